@@ -1,0 +1,50 @@
+"""dockfit: analysis and parameter identification for robotic impact docking.
+
+The method is that of Mitros, Rekleitis, Patsiaouras and Papadopoulos, "Impedance control
+design for on-orbit docking using an analytical and experimental approach". Equation
+numbers in docstrings are the paper's.
+
+The top-level names are imported lazily so that ``import dockfit`` (and the CLI's
+start-up) stays light; see :data:`__all__`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__version__ = "0.1.0"
+
+_LAZY = {
+    "Params": "dockfit.params",
+    "load_params_toml": "dockfit.params",
+    "theory": "dockfit.theory",
+    "open_recording": "dockfit.io",
+    "Recording": "dockfit.io",
+    "simulate": "dockfit.sim",
+    "sweep": "dockfit.sim",
+    "SimResult": "dockfit.sim",
+    "analyze": "dockfit.analysis",
+    "RunAnalysis": "dockfit.analysis",
+    "design": "dockfit.design",
+    "load_campaign": "dockfit.campaign",
+    "identify": "dockfit.identify",
+}
+
+__all__ = ["__version__", *sorted(_LAZY)]
+
+
+def __getattr__(name: str) -> Any:
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'dockfit' has no attribute {name!r}")
+    if name == "theory":
+        return importlib.import_module(mod)
+    module = importlib.import_module(mod)
+    if name == "identify" and mod == "dockfit.identify":
+        return module.identify_campaign
+    return getattr(module, name)
+
+
+def __dir__() -> list[str]:
+    return list(__all__)

@@ -1,0 +1,221 @@
+"""Command line: parses arguments and delegates to :mod:`dockfit.pipeline`; nothing else.
+
+Each sub-command maps to ``dockfit.pipeline.<name>.run(args)``, which returns a
+:class:`dockfit.pipeline.CommandOutput`. This module prints its text summary (or writes
+its JSON), and turns every :class:`dockfit.errors.DockfitError` into one line
+``dockfit: error: ...`` with the error's exit status. Heavy libraries are imported only
+inside the pipeline modules that use them, so start-up stays light.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from dockfit.errors import DockfitError, UsageError
+
+__all__ = ["build_parser", "main"]
+
+#: (flag, key, help) for every experiment parameter flag.
+_PARAM_FLAGS: tuple[tuple[str, str, str], ...] = (
+    ("--m-c", "m_c", "Chaser mass, kg"),
+    ("--m-t", "m_t", "Target mass, kg"),
+    ("--m-pt", "m_pt", "probe-tip mass, kg"),
+    ("--k-cp", "k_cp", "probe spring stiffness, N/m"),
+    ("--p", "p", "spring pretension length, m"),
+    ("--k-c", "k_c", "equivalent probe stiffness, N/m (default: eq. 13)"),
+    ("--b-c", "b_c", "probe damping, N·s/m (default: eq. 20)"),
+    ("--k-i", "k_i", "probe-drogue contact stiffness, N/m"),
+    ("--b-i", "b_i", "probe-drogue contact damping, N·s/m"),
+    ("--b-i-frac", "b_i_frac", "contact damping as a fraction of eq. 21"),
+    ("--d-dc", "d_dc", "drogue cavity length, m"),
+    ("--t-d", "t_d", "required docking time, s"),
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors become :class:`UsageError` (one line, exit 2)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        words = self.prog.split()
+        cmd = " ".join(["dockfit", *words[1:]])
+        raise UsageError(f"{message} (see '{cmd} --help')")
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--json",
+        metavar="PATH|-",
+        help="write the result as one JSON object to PATH, or to stdout with '-'",
+    )
+    p.add_argument("--debug", action="store_true", help="show a traceback on errors")
+    p.add_argument("--quiet", "-q", action="store_true", help="no summary on stdout")
+
+
+def _add_params(
+    p: argparse.ArgumentParser, *, file_help: str = "experiment parameters TOML"
+) -> None:
+    p.add_argument("--params", metavar="FILE", help=file_help)
+    g = p.add_argument_group("experiment parameters (override --params and embedded metadata)")
+    for flag, key, help_ in _PARAM_FLAGS:
+        g.add_argument(flag, dest=key, type=float, metavar="X", help=help_)
+
+
+def _add_sim_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--u0", type=float, metavar="M/S", help="closing speed at first contact, m/s")
+    p.add_argument(
+        "--mode",
+        choices=("impedance", "passive"),
+        default="impedance",
+        help="impedance controller (eqs. 10-11, 7-8) or passive spring-damper (section IV)",
+    )
+    p.add_argument("--k-f", dest="k_f", type=float, metavar="X", help="impedance stiffness, N/m")
+    p.add_argument("--b-f", dest="b_f", type=float, metavar="X", help="impedance damping, N·s/m")
+    p.add_argument(
+        "--m-f", dest="m_f", type=float, metavar="X", help="impedance mass, kg (default m_pt)"
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the ``dockfit`` argument parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser with one sub-parser per command.
+    """
+    parser = _Parser(
+        prog="dockfit",
+        description="Analyse robotic impact-docking runs and design impedance controllers "
+        "(Mitros, Rekleitis, Patsiaouras, Papadopoulos).",
+    )
+    from dockfit import __version__
+
+    parser.add_argument("--version", action="version", version=f"dockfit {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    a = sub.add_parser("analyze", help="analyse one recorded run (MCAP or CSV run manifest)")
+    a.add_argument("run", metavar="RUN", help="MCAP file, or run manifest TOML naming CSV files")
+    _add_params(a)
+    a.add_argument("--chaser-topic", metavar="T")
+    a.add_argument("--target-topic", metavar="T")
+    a.add_argument("--wrench-topic", metavar="T")
+    a.add_argument("--out", metavar="DIR", help="write a per-run HTML report with figures")
+    _add_common(a)
+
+    s = sub.add_parser("simulate", help="simulate one impact (eqs. 4-7, Kelvin-Voigt contact)")
+    _add_params(s)
+    _add_sim_flags(s)
+    s.add_argument("--record", metavar="OUT.mcap", help="also write the testbed twin recording")
+    s.add_argument("--record-csv", metavar="DIR", help="also write the twin as CSV + run manifest")
+    s.add_argument("--seed", type=int, default=0, help="random seed of the twin's noise")
+    s.add_argument(
+        "--method",
+        choices=("exact", "ivp"),
+        default="exact",
+        help="exact piecewise solution (default) or the solve_ivp reference",
+    )
+    _add_common(s)
+
+    d = sub.add_parser("design", help="impedance design (eqs. 8-12, 25) and the k_c_max question")
+    _add_params(d)
+    d.add_argument("--u0", type=float, metavar="M/S", help="closing speed, m/s")
+    d.add_argument(
+        "--m-f", dest="m_f", type=float, metavar="X", help="impedance mass, kg (default m_pt)"
+    )
+    _add_common(d)
+
+    w = sub.add_parser("sweep", help="evaluate a parameter grid")
+    _add_params(w)
+    _add_sim_flags(w)
+    w.add_argument(
+        "--vary",
+        action="append",
+        default=[],
+        metavar="NAME=START:STOP:N",
+        help="grid axis (repeatable); NAME a parameter key or u0",
+    )
+    w.add_argument("--csv", metavar="PATH", help="write the table as CSV")
+    w.add_argument("--workers", type=int, default=1, metavar="N", help="local worker processes")
+    _add_common(w)
+
+    i = sub.add_parser("identify", help="identify model parameters from a campaign")
+    i.add_argument("campaign", metavar="CAMPAIGN", help="campaign CSV or campaign manifest TOML")
+    i.add_argument("--free-k-cp", action="store_true", help="fit k_cp too (eq. 13)")
+    _add_common(i)
+
+    r = sub.add_parser("report", help="campaign report: HTML, PDF, tables as CSV and LaTeX")
+    r.add_argument("campaign", metavar="CAMPAIGN", help="campaign CSV or campaign manifest TOML")
+    r.add_argument("--out", metavar="DIR", required=True, help="output folder")
+    r.add_argument("--no-pdf", action="store_true", help="skip the PDF")
+    _add_common(r)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``dockfit`` command line.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit status (see :mod:`dockfit.errors`).
+    """
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in args_list
+    try:
+        parser = build_parser()
+        try:
+            ns = parser.parse_args(args_list)
+        except SystemExit as exc:  # --help / --version
+            return int(exc.code or 0)
+        if ns.command is None:
+            parser.print_help(sys.stderr)
+            return 2
+        from dockfit.pipeline import dispatch, emit
+
+        out = dispatch(ns)
+        emit(out, ns)
+        return 0
+    except DockfitError as exc:
+        if debug:
+            import traceback
+
+            traceback.print_exc()
+        print(f"dockfit: error: {exc.message}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(
+            "dockfit: error: interrupted; outputs already written are complete, "
+            "nothing partial was left",
+            file=sys.stderr,
+        )
+        return 130
+    except MemoryError:
+        print(
+            "dockfit: error: out of memory; the input is too large for this machine",
+            file=sys.stderr,
+        )
+        return 1
+    except BrokenPipeError:
+        return 0
+    except Exception as exc:
+        if debug:
+            import traceback
+
+            traceback.print_exc()
+        print(
+            f"dockfit: error: internal error ({type(exc).__name__}: {exc}); "
+            "this is a bug in dockfit, please report it with the --debug output",
+            file=sys.stderr,
+        )
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,119 @@
+"""The pipeline: the only place where I/O, computation and output meet.
+
+Each command has a module here with ``run(args) -> CommandOutput``; the CLI calls
+:func:`dispatch` and :func:`emit`. Library users call the package API instead
+(:func:`dockfit.analyze`, :func:`dockfit.simulate`, ...).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from dataclasses import dataclass, field
+from typing import Any
+
+from dockfit.errors import ParameterError
+from dockfit.params import PARAM_KEYS, Params, load_params_toml
+
+__all__ = ["CommandOutput", "dispatch", "emit", "params_from_args"]
+
+_COMMANDS = {
+    "analyze": "dockfit.pipeline.analyze",
+    "simulate": "dockfit.pipeline.simulate",
+    "design": "dockfit.pipeline.design",
+    "sweep": "dockfit.pipeline.sweep",
+    "identify": "dockfit.pipeline.identify",
+    "report": "dockfit.pipeline.report",
+}
+
+
+@dataclass
+class CommandOutput:
+    """What a command produced.
+
+    Attributes
+    ----------
+    data : dict
+        The JSON object of the spec (written by ``--json``).
+    text : str
+        Human-readable summary for the terminal.
+    warnings : list of str
+        Warnings, also present in ``data["warnings"]`` where the spec has that key.
+    """
+
+    data: dict[str, Any]
+    text: str = ""
+    warnings: list[str] = field(default_factory=list)
+
+
+def params_from_args(args: argparse.Namespace, embedded: Params | None = None) -> Params:
+    """Merge parameters: embedded metadata < ``--params FILE`` < command-line flags.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments (``params`` and one attribute per parameter key).
+    embedded : Params, optional
+        Parameters found in the input file.
+
+    Returns
+    -------
+    Params
+        The validated, merged parameters.
+    """
+    params = embedded or Params()
+    path = getattr(args, "params", None)
+    if path:
+        params = params.merged(load_params_toml(path))
+    flags = {k: getattr(args, k, None) for k in PARAM_KEYS}
+    try:
+        params = params.merged(flags)
+    except ValueError as exc:  # pragma: no cover - argparse already typed them
+        raise ParameterError(str(exc)) from None
+    return params.validate()
+
+
+def dispatch(args: argparse.Namespace) -> CommandOutput:
+    """Run the command named by ``args.command``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+
+    Returns
+    -------
+    CommandOutput
+        The command's result.
+    """
+    mod = importlib.import_module(_COMMANDS[args.command])
+    out: CommandOutput = mod.run(args)
+    return out
+
+
+def emit(out: CommandOutput, args: argparse.Namespace) -> None:
+    """Print the summary and/or write the JSON of a command.
+
+    Parameters
+    ----------
+    out : CommandOutput
+        The result.
+    args : argparse.Namespace
+        Parsed arguments (``json``, ``quiet``).
+    """
+    from dockfit._jsonutil import dumps
+
+    target = getattr(args, "json", None)
+    for w in out.warnings:
+        print(f"dockfit: warning: {w}", file=sys.stderr)
+    if target == "-":
+        sys.stdout.write(dumps(out.data) + "\n")
+        sys.stdout.flush()
+        return
+    if target:
+        from dockfit._atomic import atomic_write_json
+
+        atomic_write_json(target, out.data)
+    if not getattr(args, "quiet", False) and out.text:
+        sys.stdout.write(out.text.rstrip("\n") + "\n")

@@ -1,0 +1,792 @@
+"""The paper's equations as small pure functions (Mitros et al., eqs. 1-25).
+
+Every function is vectorised: arguments may be floats or numpy arrays that broadcast,
+and the result has their broadcast shape (a 0-d array is returned as a float). All
+quantities are SI. The equation number is in each name's docstring.
+
+A few results that the paper uses but does not number are here too, named for what
+they compute (:func:`kelvin_voigt_restitution`, :func:`equivalent_stiffness_self_consistent`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "Prediction",
+    "chaser_effective_mass",
+    "chatter_amplitude",
+    "contact_critical_damping",
+    "controller_force_pd",
+    "controller_gains",
+    "damped_frequency",
+    "damping_ratio",
+    "describing_function_stiffness",
+    "docking_success",
+    "entering_time",
+    "equivalent_stiffness_self_consistent",
+    "exiting_time",
+    "impact_time",
+    "impact_time_from_params",
+    "impedance_force",
+    "impedance_parameters",
+    "kelvin_voigt_restitution",
+    "natural_frequency",
+    "passive_equivalent",
+    "predict",
+    "pretension_from_stiffness",
+    "relative_speeds",
+    "series_damping",
+    "series_stiffness",
+    "tip_critical_damping",
+    "total_time",
+    "two_body_mass",
+]
+
+FloatOrArray = float | NDArray[np.float64]
+
+
+def _out(x: Any) -> FloatOrArray:
+    a = np.asarray(x, dtype=float)
+    return float(a) if a.ndim == 0 else a
+
+
+def _a(x: ArrayLike) -> NDArray[np.float64]:
+    return np.asarray(x, dtype=float)
+
+
+# --- Section II: docking times -------------------------------------------------------
+
+
+def total_time(t_en: ArrayLike, t_imp: ArrayLike, t_ex: ArrayLike) -> FloatOrArray:
+    """Time the probe tip stays in the drogue cavity, eq. 1: ``t_tot = t_en + t_imp + t_ex``.
+
+    Parameters
+    ----------
+    t_en, t_imp, t_ex : float or array_like
+        Entering, impact and exiting times, s.
+
+    Returns
+    -------
+    float or ndarray
+        ``t_tot``, s.
+    """
+    return _out(_a(t_en) + _a(t_imp) + _a(t_ex))
+
+
+def docking_success(t_tot: ArrayLike, t_d: ArrayLike) -> bool | NDArray[np.bool_]:
+    """Docking success condition, eq. 2: ``t_tot >= t_d``.
+
+    Parameters
+    ----------
+    t_tot : float or array_like
+        Total time in the cavity, s.
+    t_d : float or array_like
+        Required docking (latch) time, s.
+
+    Returns
+    -------
+    bool or ndarray of bool
+        True where docking succeeds (NaN inputs give False).
+    """
+    r = np.asarray(_a(t_tot) >= _a(t_d))
+    return bool(r) if r.ndim == 0 else r
+
+
+def entering_time(d_dc: ArrayLike, u_rel_0: ArrayLike) -> FloatOrArray:
+    """Entering time, eq. 3: ``t_en = d_dc / u_rel_0``.
+
+    Parameters
+    ----------
+    d_dc : float or array_like
+        Drogue cavity length, m.
+    u_rel_0 : float or array_like
+        Closing speed before impact, m/s (positive).
+
+    Returns
+    -------
+    float or ndarray
+        ``t_en``, s.
+    """
+    return _out(_a(d_dc) / _a(u_rel_0))
+
+
+def exiting_time(d_dc: ArrayLike, u_rel_f: ArrayLike) -> FloatOrArray:
+    """Exiting time, eq. 24: ``t_ex = d_dc / u_rel_f``.
+
+    Parameters
+    ----------
+    d_dc : float or array_like
+        Drogue cavity length, m.
+    u_rel_f : float or array_like
+        Separation speed after impact, m/s (positive).
+
+    Returns
+    -------
+    float or ndarray
+        ``t_ex``, s (inf where ``u_rel_f <= 0``: the probe never leaves).
+    """
+    d = _a(d_dc)
+    u = _a(u_rel_f)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(u > 0, d / np.where(u > 0, u, 1.0), np.inf)
+    return _out(t)
+
+
+def relative_speeds(
+    xdot_c_0: ArrayLike, xdot_t_0: ArrayLike, xdot_c_f: ArrayLike, xdot_t_f: ArrayLike
+) -> tuple[FloatOrArray, FloatOrArray]:
+    """Closing and separation speeds, eq. 23, with the spec's signs.
+
+    ``u_rel_0 = xdot_c_0 - xdot_t_0`` (positive when approaching) and
+    ``u_rel_f = xdot_t_f - xdot_c_f`` (positive when separating). The paper writes both
+    as Target minus Chaser; the spec reports both as positive speeds.
+
+    Parameters
+    ----------
+    xdot_c_0, xdot_t_0 : float or array_like
+        Chaser and Target velocities just before impact along the approach axis, m/s.
+    xdot_c_f, xdot_t_f : float or array_like
+        Chaser and Target velocities after impact, m/s.
+
+    Returns
+    -------
+    u_rel_0, u_rel_f : float or ndarray
+        Closing and separation speeds, m/s.
+    """
+    return _out(_a(xdot_c_0) - _a(xdot_t_0)), _out(_a(xdot_t_f) - _a(xdot_c_f))
+
+
+# --- Section III: impedance controller ------------------------------------------------
+
+
+def chaser_effective_mass(m_pt: ArrayLike, m_c: ArrayLike) -> FloatOrArray:
+    """Effective mass of the Chaser, eq. 9: ``mu_c_ef = m_pt m_c / (m_pt + m_c)``.
+
+    Parameters
+    ----------
+    m_pt : float or array_like
+        Probe-tip mass, kg.
+    m_c : float or array_like
+        Chaser mass, kg.
+
+    Returns
+    -------
+    float or ndarray
+        ``mu_c_ef``, kg.
+    """
+    a, b = _a(m_pt), _a(m_c)
+    return _out(a * b / (a + b))
+
+
+def impedance_force(
+    F_i: ArrayLike,
+    dx: ArrayLike,
+    dv: ArrayLike,
+    *,
+    m_f: ArrayLike,
+    b_f: ArrayLike,
+    k_f: ArrayLike,
+    m_pt: ArrayLike,
+    m_c: ArrayLike,
+) -> FloatOrArray:
+    """Actuator force that realises the impedance filter of eq. 7, eq. 8.
+
+    ``F_c = F_i mu_c_ef (m_f/m_pt - 1)/m_f + mu_c_ef b_f (xdot_c - xdot_pt)/m_f
+    + mu_c_ef k_f (x_c - x_pt)/m_f``.
+
+    Parameters
+    ----------
+    F_i : float or array_like
+        Contact force on the tip, N (positive pushes the tip back).
+    dx : float or array_like
+        ``x_c - x_pt``, m (deviation from the rest offset).
+    dv : float or array_like
+        ``xdot_c - xdot_pt``, m/s.
+    m_f, b_f, k_f : float or array_like
+        Impedance mass (kg), damping (N·s/m) and stiffness (N/m).
+    m_pt, m_c : float or array_like
+        Probe-tip and Chaser masses, kg.
+
+    Returns
+    -------
+    float or ndarray
+        ``F_c``, N.
+    """
+    mu = _a(chaser_effective_mass(m_pt, m_c))
+    mf = _a(m_f)
+    return _out(
+        _a(F_i) * mu * (mf / _a(m_pt) - 1.0) / mf
+        + mu * _a(b_f) * _a(dv) / mf
+        + mu * _a(k_f) * _a(dx) / mf
+    )
+
+
+def controller_force_pd(
+    dx: ArrayLike, dv: ArrayLike, k_p: ArrayLike, k_d: ArrayLike
+) -> FloatOrArray:
+    """Controller force with ``m_f = m_pt``, eq. 10: ``F_c = k_d (xdot_c - xdot_pt) + k_p (x_c - x_pt)``.
+
+    Parameters
+    ----------
+    dx : float or array_like
+        ``x_c - x_pt``, m.
+    dv : float or array_like
+        ``xdot_c - xdot_pt``, m/s.
+    k_p : float or array_like
+        Proportional gain, N/m.
+    k_d : float or array_like
+        Derivative gain, N·s/m.
+
+    Returns
+    -------
+    float or ndarray
+        ``F_c``, N.
+    """
+    return _out(_a(k_d) * _a(dv) + _a(k_p) * _a(dx))
+
+
+def controller_gains(
+    k_f: ArrayLike, b_f: ArrayLike, m_f: ArrayLike, m_pt: ArrayLike, m_c: ArrayLike
+) -> tuple[FloatOrArray, FloatOrArray]:
+    """Controller gains from impedance parameters, eq. 11.
+
+    ``k_d = mu_c_ef b_f / m_f`` and ``k_p = mu_c_ef k_f / m_f``.
+
+    Parameters
+    ----------
+    k_f : float or array_like
+        Impedance stiffness, N/m.
+    b_f : float or array_like
+        Impedance damping, N·s/m.
+    m_f : float or array_like
+        Impedance mass, kg.
+    m_pt, m_c : float or array_like
+        Probe-tip and Chaser masses, kg.
+
+    Returns
+    -------
+    k_p, k_d : float or ndarray
+        Gains, N/m and N·s/m.
+    """
+    mu = _a(chaser_effective_mass(m_pt, m_c))
+    return _out(mu * _a(k_f) / _a(m_f)), _out(mu * _a(b_f) / _a(m_f))
+
+
+def passive_equivalent(k_p: ArrayLike, k_d: ArrayLike) -> tuple[FloatOrArray, FloatOrArray]:
+    """Passive spring-damper equivalent of the controller, eq. 12: ``k_c = k_p``, ``b_c = k_d``.
+
+    Parameters
+    ----------
+    k_p : float or array_like
+        Proportional gain, N/m.
+    k_d : float or array_like
+        Derivative gain, N·s/m.
+
+    Returns
+    -------
+    k_c, b_c : float or ndarray
+        Probe stiffness (N/m) and damping (N·s/m).
+    """
+    return _out(k_p), _out(k_d)
+
+
+def impedance_parameters(
+    k_p: ArrayLike, k_d: ArrayLike, m_f: ArrayLike, m_pt: ArrayLike, m_c: ArrayLike
+) -> tuple[FloatOrArray, FloatOrArray]:
+    """Impedance parameters from the gains, eq. 25: ``b_f = k_d m_f/mu_c_ef``, ``k_f = k_p m_f/mu_c_ef``.
+
+    Parameters
+    ----------
+    k_p : float or array_like
+        Proportional gain (``= k_c`` by eq. 12), N/m.
+    k_d : float or array_like
+        Derivative gain (``= b_c`` by eq. 12), N·s/m.
+    m_f : float or array_like
+        Impedance mass (``= m_pt`` in the paper), kg.
+    m_pt, m_c : float or array_like
+        Probe-tip and Chaser masses, kg.
+
+    Returns
+    -------
+    k_f, b_f : float or ndarray
+        Impedance stiffness (N/m) and damping (N·s/m).
+    """
+    mu = _a(chaser_effective_mass(m_pt, m_c))
+    return _out(_a(k_p) * _a(m_f) / mu), _out(_a(k_d) * _a(m_f) / mu)
+
+
+# --- Section IV: passive system ------------------------------------------------------
+
+
+def describing_function_stiffness(k_cp: ArrayLike, p: ArrayLike, A: ArrayLike) -> FloatOrArray:
+    """Equivalent stiffness of a pretensioned spring, eq. 13: ``k_c = k_cp + 4 k_cp p / (pi A)``.
+
+    Parameters
+    ----------
+    k_cp : float or array_like
+        Stiffness of the pretensioned spring, N/m.
+    p : float or array_like
+        Pretension length, m.
+    A : float or array_like
+        Chatter amplitude, m: the peak-to-peak spring deflection of the slow impact mode
+        (the spec's convention).
+
+    Returns
+    -------
+    float or ndarray
+        ``k_c``, N/m.
+    """
+    return _out(_a(k_cp) + 4.0 * _a(k_cp) * _a(p) / (np.pi * _a(A)))
+
+
+def chatter_amplitude(u_rel_0: ArrayLike, mu: ArrayLike, k_c: ArrayLike) -> FloatOrArray:
+    """Self-consistent amplitude of eq. 13: ``A = 2 u_rel_0 sqrt(mu / k_c)``.
+
+    The peak-to-peak deflection of an undamped half-cycle of the slow mode that starts
+    at the closing speed ``u_rel_0`` (twice the velocity amplitude over ``omega_0``).
+
+    Parameters
+    ----------
+    u_rel_0 : float or array_like
+        Closing speed, m/s.
+    mu : float or array_like
+        Two-body mass of eq. 22, kg.
+    k_c : float or array_like
+        Equivalent probe stiffness, N/m.
+
+    Returns
+    -------
+    float or ndarray
+        ``A``, m.
+    """
+    return _out(2.0 * _a(u_rel_0) * np.sqrt(_a(mu) / _a(k_c)))
+
+
+def equivalent_stiffness_self_consistent(
+    k_cp: ArrayLike, p: ArrayLike, u_rel_0: ArrayLike, mu: ArrayLike
+) -> FloatOrArray:
+    """Solve eq. 13 together with :func:`chatter_amplitude` for ``k_c``.
+
+    With ``A = 2 u sqrt(mu/k_c)``, eq. 13 reads ``k_c = k_cp + c sqrt(k_c)`` with
+    ``c = 2 k_cp p / (pi u sqrt(mu))``, a quadratic in ``s = sqrt(k_c)`` whose positive
+    root is ``s = (c + sqrt(c**2 + 4 k_cp)) / 2``.
+
+    Parameters
+    ----------
+    k_cp : float or array_like
+        Stiffness of the pretensioned spring, N/m.
+    p : float or array_like
+        Pretension length, m.
+    u_rel_0 : float or array_like
+        Closing speed, m/s.
+    mu : float or array_like
+        Two-body mass of eq. 22, kg.
+
+    Returns
+    -------
+    float or ndarray
+        ``k_c``, N/m (``k_cp`` where ``p = 0``).
+    """
+    kcp = _a(k_cp)
+    c = 2.0 * kcp * _a(p) / (np.pi * _a(u_rel_0) * np.sqrt(_a(mu)))
+    s = 0.5 * (c + np.sqrt(c * c + 4.0 * kcp))
+    return _out(s * s)
+
+
+def pretension_from_stiffness(
+    k_c: ArrayLike, k_cp: ArrayLike, u_rel_0: ArrayLike, mu: ArrayLike
+) -> FloatOrArray:
+    """Invert the self-consistent eq. 13: the pretension ``p`` that gives ``k_c``.
+
+    ``p = (k_c - k_cp) pi u sqrt(mu) / (2 k_cp sqrt(k_c))``.
+
+    Parameters
+    ----------
+    k_c : float or array_like
+        Equivalent stiffness, N/m.
+    k_cp : float or array_like
+        Spring stiffness, N/m.
+    u_rel_0 : float or array_like
+        Closing speed, m/s.
+    mu : float or array_like
+        Two-body mass, kg.
+
+    Returns
+    -------
+    float or ndarray
+        ``p``, m.
+    """
+    kc = _a(k_c)
+    kcp = _a(k_cp)
+    return _out((kc - kcp) * np.pi * _a(u_rel_0) * np.sqrt(_a(mu)) / (2.0 * kcp * np.sqrt(kc)))
+
+
+def impact_time(omega_d: ArrayLike) -> FloatOrArray:
+    """Impact duration as a half-period, eq. 14: ``t_imp = pi / omega_d``.
+
+    Parameters
+    ----------
+    omega_d : float or array_like
+        Damped slow natural frequency, rad/s.
+
+    Returns
+    -------
+    float or ndarray
+        ``t_imp``, s (NaN where the mode is overdamped).
+    """
+    w = _a(omega_d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return _out(np.where(w > 0, np.pi / np.where(w > 0, w, 1.0), np.nan))
+
+
+def damped_frequency(zeta: ArrayLike, omega_0: ArrayLike) -> FloatOrArray:
+    """Damped frequency, eq. 15: ``omega_d = sqrt(1 - zeta**2) omega_0``.
+
+    Parameters
+    ----------
+    zeta : float or array_like
+        Damping ratio, 1.
+    omega_0 : float or array_like
+        Undamped natural frequency, rad/s.
+
+    Returns
+    -------
+    float or ndarray
+        ``omega_d``, rad/s (NaN for ``zeta >= 1``).
+    """
+    z = _a(zeta)
+    with np.errstate(invalid="ignore"):
+        return _out(np.where(z < 1, np.sqrt(np.clip(1 - z * z, 0, None)) * _a(omega_0), np.nan))
+
+
+def natural_frequency(k: ArrayLike, mu: ArrayLike) -> FloatOrArray:
+    """Slow natural frequency, eq. 16: ``omega_0 = sqrt(k / mu)``.
+
+    Parameters
+    ----------
+    k : float or array_like
+        Series stiffness of eq. 18, N/m.
+    mu : float or array_like
+        Two-body mass of eq. 22, kg.
+
+    Returns
+    -------
+    float or ndarray
+        ``omega_0``, rad/s.
+    """
+    return _out(np.sqrt(_a(k) / _a(mu)))
+
+
+def damping_ratio(b: ArrayLike, k: ArrayLike, mu: ArrayLike) -> FloatOrArray:
+    """Damping ratio, eq. 17: ``zeta = b / (2 sqrt(k mu))``.
+
+    Parameters
+    ----------
+    b : float or array_like
+        Series damping of eq. 19, N·s/m.
+    k : float or array_like
+        Series stiffness of eq. 18, N/m.
+    mu : float or array_like
+        Two-body mass, kg.
+
+    Returns
+    -------
+    float or ndarray
+        ``zeta``, 1.
+    """
+    return _out(_a(b) / (2.0 * np.sqrt(_a(k) * _a(mu))))
+
+
+def series_stiffness(k_c: ArrayLike, k_i: ArrayLike) -> FloatOrArray:
+    """Springs in series, eq. 18: ``k = k_c k_i / (k_c + k_i)``.
+
+    Parameters
+    ----------
+    k_c : float or array_like
+        Probe stiffness, N/m.
+    k_i : float or array_like
+        Contact stiffness, N/m (``inf`` gives ``k_c``).
+
+    Returns
+    -------
+    float or ndarray
+        ``k``, N/m.
+    """
+    kc, ki = _a(k_c), _a(k_i)
+    return _out(np.where(np.isinf(ki), kc, kc * ki / (kc + np.where(np.isinf(ki), 1.0, ki))))
+
+
+def series_damping(b_c: ArrayLike, b_i: ArrayLike) -> FloatOrArray:
+    """Dampers in series, eq. 19: ``b = b_c b_i / (b_c + b_i)``.
+
+    Parameters
+    ----------
+    b_c : float or array_like
+        Probe damping, N·s/m.
+    b_i : float or array_like
+        Contact damping, N·s/m (``inf`` gives ``b_c``).
+
+    Returns
+    -------
+    float or ndarray
+        ``b``, N·s/m (0 where both are 0).
+    """
+    bc, bi = _a(b_c), _a(b_i)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = bc + np.where(np.isinf(bi), 1.0, bi)
+        r = np.where(np.isinf(bi), bc, np.where(s > 0, bc * bi / np.where(s > 0, s, 1.0), 0.0))
+    return _out(r)
+
+
+def tip_critical_damping(m_pt: ArrayLike, k_c: ArrayLike) -> FloatOrArray:
+    """Probe damping for a critically damped tip, eq. 20: ``b_c = 2 sqrt(m_pt k_c)``.
+
+    Parameters
+    ----------
+    m_pt : float or array_like
+        Probe-tip mass, kg.
+    k_c : float or array_like
+        Probe stiffness, N/m.
+
+    Returns
+    -------
+    float or ndarray
+        ``b_c``, N·s/m.
+    """
+    return _out(2.0 * np.sqrt(_a(m_pt) * _a(k_c)))
+
+
+def contact_critical_damping(mu: ArrayLike, k_i: ArrayLike) -> FloatOrArray:
+    """Critical contact damping, eq. 21 as printed: ``b_i_cr = 2 sqrt(mu k_i)``.
+
+    Parameters
+    ----------
+    mu : float or array_like
+        Two-body mass of eq. 22, kg (the paper's choice of mass).
+    k_i : float or array_like
+        Contact stiffness, N/m.
+
+    Returns
+    -------
+    float or ndarray
+        ``b_i_cr``, N·s/m.
+    """
+    return _out(2.0 * np.sqrt(_a(mu) * _a(k_i)))
+
+
+def two_body_mass(m_c: ArrayLike, m_t: ArrayLike) -> FloatOrArray:
+    """Equivalent two-body mass, eq. 22: ``mu = m_c m_t / (m_c + m_t)``.
+
+    Parameters
+    ----------
+    m_c : float or array_like
+        Chaser mass, kg.
+    m_t : float or array_like
+        Target mass, kg.
+
+    Returns
+    -------
+    float or ndarray
+        ``mu``, kg.
+    """
+    a, b = _a(m_c), _a(m_t)
+    return _out(a * b / (a + b))
+
+
+def impact_time_from_params(
+    k_c: ArrayLike, b_c: ArrayLike, k_i: ArrayLike, b_i: ArrayLike, m_c: ArrayLike, m_t: ArrayLike
+) -> FloatOrArray:
+    """Eqs. 14-19 and 22 composed: the impact time of the two-body equivalent.
+
+    Parameters
+    ----------
+    k_c, b_c : float or array_like
+        Probe stiffness (N/m) and damping (N·s/m).
+    k_i, b_i : float or array_like
+        Contact stiffness (N/m) and damping (N·s/m); ``inf`` for a rigid contact.
+    m_c, m_t : float or array_like
+        Chaser and Target masses, kg.
+
+    Returns
+    -------
+    float or ndarray
+        ``t_imp``, s.
+    """
+    mu = two_body_mass(m_c, m_t)
+    k = series_stiffness(k_c, k_i)
+    b = series_damping(b_c, b_i)
+    zeta = damping_ratio(b, k, mu)
+    return impact_time(damped_frequency(zeta, natural_frequency(k, mu)))
+
+
+def kelvin_voigt_restitution(zeta: ArrayLike) -> FloatOrArray:
+    """Restitution of a linear spring-damper contact that ends when its force vanishes.
+
+    Not numbered in the paper. A half-cycle of ``x'' + 2 zeta w x' + w**2 x = 0`` from
+    ``x = 0, x' = u`` ends when ``k x + b x' = 0``, at phase ``pi - 2 atan(zeta/sqrt(1-zeta**2))``;
+    the separation speed ratio is then
+    ``exp(-zeta (pi - 2 atan(zeta / sqrt(1 - zeta**2))) / sqrt(1 - zeta**2))``.
+
+    Parameters
+    ----------
+    zeta : float or array_like
+        Damping ratio of the slow mode, 1 (< 1).
+
+    Returns
+    -------
+    float or ndarray
+        ``e = u_rel_f / u_rel_0``, 1.
+    """
+    z = _a(zeta)
+    with np.errstate(invalid="ignore"):
+        s = np.sqrt(np.clip(1 - z * z, 0, None))
+        phase = np.pi - 2.0 * np.arctan2(z, s)
+        e = np.where(z < 1, np.exp(-z * phase / np.where(s > 0, s, 1.0)), 0.0)
+    return _out(e)
+
+
+# --- composed predictions --------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """The paper's closed-form prediction for one case (theory column of Tables 1-3).
+
+    Attributes
+    ----------
+    mu : float
+        Two-body mass (eq. 22), kg.
+    k_c, b_c : float
+        Probe stiffness (given or eq. 13) and damping (given or eq. 20).
+    k_i, b_i : float
+        Contact stiffness and damping used.
+    k, b, zeta, omega_0, omega_d : float
+        Eqs. 18, 19, 17, 16, 15.
+    t_imp : float
+        Eq. 14, s.
+    restitution, u_rel_f : float
+        Force-zero Kelvin–Voigt restitution of the slow mode and ``e u_rel_0``.
+    t_en, t_ex, t_tot : float or None
+        Eqs. 3, 24, 1 (None without ``d_dc``).
+    docked : bool or None
+        Eq. 2 (None without ``d_dc`` or ``t_d``).
+    """
+
+    mu: float
+    k_c: float
+    b_c: float
+    k_i: float
+    b_i: float
+    k: float
+    b: float
+    zeta: float
+    omega_0: float
+    omega_d: float
+    t_imp: float
+    restitution: float
+    u_rel_f: float
+    t_en: float | None
+    t_ex: float | None
+    t_tot: float | None
+    docked: bool | None
+
+    def to_dict(self) -> dict[str, float | bool | None]:
+        """Return the prediction as a JSON-able dict.
+
+        Returns
+        -------
+        dict
+            Field name to value.
+        """
+        return dict(self.__dict__)
+
+
+def predict(
+    *,
+    m_c: float,
+    m_t: float,
+    m_pt: float,
+    u_rel_0: float,
+    k_c: float | None = None,
+    k_cp: float | None = None,
+    p: float | None = None,
+    b_c: float | None = None,
+    k_i: float = np.inf,
+    b_i: float | None = None,
+    b_i_frac: float | None = None,
+    d_dc: float | None = None,
+    t_d: float | None = None,
+) -> Prediction:
+    """Compose the paper's equations for one case.
+
+    ``k_c`` is taken as given, else from eq. 13 solved self-consistently with
+    ``k_cp`` and ``p``; ``b_c`` as given, else eq. 20; ``b_i`` as given, else
+    ``b_i_frac`` times eq. 21, else infinite (rigid contact: eq. 19 gives ``b = b_c``).
+
+    Parameters
+    ----------
+    m_c, m_t, m_pt : float
+        Masses, kg.
+    u_rel_0 : float
+        Closing speed, m/s.
+    k_c, k_cp, p, b_c, k_i, b_i, b_i_frac, d_dc, t_d : float, optional
+        As in :class:`dockfit.params.Params`.
+
+    Returns
+    -------
+    Prediction
+        The theory values.
+    """
+    from dockfit.errors import ParameterError
+
+    mu = float(two_body_mass(m_c, m_t))
+    if k_c is None:
+        if k_cp is None:
+            raise ParameterError("the theory needs k_c, or k_cp (with p) for eq. 13")
+        k_c = float(equivalent_stiffness_self_consistent(k_cp, p or 0.0, u_rel_0, mu))
+    if b_c is None:
+        b_c = float(tip_critical_damping(m_pt, k_c))
+    if b_i is None:
+        b_i = (
+            float(b_i_frac * contact_critical_damping(mu, k_i)) if b_i_frac is not None else np.inf
+        )
+    k = float(series_stiffness(k_c, k_i))
+    b = float(series_damping(b_c, b_i))
+    zeta = float(damping_ratio(b, k, mu))
+    w0 = float(natural_frequency(k, mu))
+    wd = float(damped_frequency(zeta, w0))
+    t_imp = float(impact_time(wd))
+    e = float(kelvin_voigt_restitution(zeta))
+    u_f = e * u_rel_0
+    t_en = t_ex = t_tot = None
+    docked = None
+    if d_dc is not None:
+        t_en = float(entering_time(d_dc, u_rel_0))
+        t_ex = float(exiting_time(d_dc, u_f))
+        t_tot = float(total_time(t_en, t_imp, t_ex))
+        if t_d is not None:
+            docked = bool(docking_success(t_tot, t_d))
+    return Prediction(
+        mu=mu,
+        k_c=float(k_c),
+        b_c=float(b_c),
+        k_i=float(k_i),
+        b_i=float(b_i),
+        k=k,
+        b=b,
+        zeta=zeta,
+        omega_0=w0,
+        omega_d=wd,
+        t_imp=t_imp,
+        restitution=e,
+        u_rel_f=u_f,
+        t_en=t_en,
+        t_ex=t_ex,
+        t_tot=t_tot,
+        docked=docked,
+    )
