@@ -1,0 +1,467 @@
+"""Campaigns: a table of experiments (one row per run), from a CSV or a manifest of runs.
+
+Two inputs give the same :class:`Campaign`:
+
+* the **campaign CSV** of the spec: columns ``case, m_c, m_t, m_pt, k_cp, u_rel_0``
+  (required), the measured ``u_rel_f, t_imp, t_tot`` where known, optional ``p, k_c, d_dc,
+  t_d`` (and any other parameter key, e.g. ``b_c``), and optional one-sigma standard errors
+  ``<name>_stderr`` of the measured columns. An empty cell means unknown. SI units.
+* the **campaign manifest** TOML, a list of recorded runs analysed one by one::
+
+      [defaults]            # optional: parameter keys shared by every run
+      m_pt = 0.003
+      t_d = 1.5
+
+      [[run]]
+      case = "A-1"          # label (unique)
+      file = "runs/a1.mcap" # MCAP file or CSV run manifest TOML; relative to this file
+      m_c = 23.0            # per-run parameter keys override [defaults]
+      k_cp = 130.0
+      # chaser_topic / target_topic / wrench_topic: optional topic names
+
+  Each run is opened with :func:`dockfit.io.open_recording` and analysed with
+  :func:`dockfit.analysis.analyze`; its measured ``u_rel_0, u_rel_f, t_imp, t_tot`` and their
+  standard errors become the row.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import sys
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from dockfit.errors import CampaignError, DockfitError, InputError
+from dockfit.params import PARAM_KEYS, PARAM_UNITS, Params, parse_params_mapping, read_toml
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+__all__ = [
+    "MEASURED",
+    "OPTIONAL",
+    "REQUIRED",
+    "Campaign",
+    "campaign_from_rows",
+    "load_campaign",
+    "read_campaign_csv",
+]
+
+#: Required columns of the campaign CSV.
+REQUIRED: tuple[str, ...] = ("case", "m_c", "m_t", "m_pt", "k_cp", "u_rel_0")
+#: Measured columns (experiment).
+MEASURED: tuple[str, ...] = ("u_rel_f", "t_imp", "t_tot")
+#: Optional parameter columns (every other parameter key is accepted too).
+OPTIONAL: tuple[str, ...] = ("p", "k_c", "d_dc", "t_d")
+
+_NUMERIC: tuple[str, ...] = tuple(
+    dict.fromkeys([*REQUIRED[1:], *MEASURED, *OPTIONAL, *PARAM_KEYS])
+)
+_STDERR: tuple[str, ...] = tuple(f"{k}_stderr" for k in ("u_rel_0", *MEASURED))
+_UNITS: dict[str, str] = {**PARAM_UNITS, "u_rel_0": "m/s", "u_rel_f": "m/s", "t_imp": "s", "t_tot": "s"}
+_POSITIVE_MEASURED = {"u_rel_0", "t_imp", "t_tot"}
+
+#: Column order of :attr:`Campaign.table`.
+COLUMNS: tuple[str, ...] = (
+    "case",
+    *REQUIRED[1:],
+    *MEASURED,
+    *[k for k in _NUMERIC if k not in REQUIRED and k not in MEASURED],
+    *_STDERR,
+)
+
+_MANIFEST_RUN_KEYS = frozenset({"case", "file", "chaser_topic", "target_topic", "wrench_topic"})
+
+
+@dataclass
+class Campaign:
+    """A campaign: one row per experiment, SI units, NaN where unknown.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        Columns :data:`COLUMNS` (``case`` first; measured ``u_rel_f, t_imp, t_tot`` in
+        m/s and s; ``*_stderr`` their one-sigma standard errors, NaN when not known).
+    source : Path or None
+        The file it was read from.
+    runs : dict
+        Per-run analyses (``case -> RunAnalysis``) for manifest campaigns, else empty.
+    warnings : list of str
+        Problems found while reading (rows used with a caveat).
+    """
+
+    table: pd.DataFrame
+    source: Path | None = None
+    runs: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def cases(self) -> list[str]:
+        """Case labels in row order.
+
+        Returns
+        -------
+        list of str
+            The labels.
+        """
+        return [str(c) for c in self.table["case"]]
+
+    def params(self, case: str) -> Params:
+        """The experiment parameters of one case (without the measured columns).
+
+        Parameters
+        ----------
+        case : str
+            Case label.
+
+        Returns
+        -------
+        Params
+            The known parameter keys of that row.
+        """
+        row = self.row(case)
+        vals = {k: float(row[k]) for k in PARAM_KEYS if k in row and _finite(row[k])}
+        return Params(**vals)
+
+    def row(self, case: str) -> dict[str, Any]:
+        """One row as a dict.
+
+        Parameters
+        ----------
+        case : str
+            Case label.
+
+        Returns
+        -------
+        dict
+            Column name to value (NaN where unknown).
+        """
+        t = self.table
+        sel = t[t["case"] == case]
+        if sel.empty:
+            raise CampaignError(f"campaign has no case {case!r}; known cases: {self.cases}")
+        return dict(sel.iloc[0].to_dict())
+
+    def __len__(self) -> int:
+        return len(self.table)
+
+    def _repr_html_(self) -> str:
+        html: str = self.table.to_html(index=False, na_rep="", float_format=lambda v: f"{v:.6g}")
+        return html
+
+
+def _finite(v: Any) -> bool:
+    try:
+        return math.isfinite(float(v))
+    except (TypeError, ValueError):
+        return False
+
+
+def _parse_number(text: str, where: str, col: str) -> float:
+    s = text.strip()
+    if s == "" or s.lower() in {"nan", "na", "null", "none"}:
+        return math.nan
+    try:
+        v = float(s)
+    except ValueError:
+        raise CampaignError(
+            f"{where}, column {col!r}: {text!r} is not a number; write it in SI units, "
+            f"e.g. 0.019 (or leave the cell empty if unknown)"
+        ) from None
+    if not math.isfinite(v):
+        raise CampaignError(f"{where}, column {col!r}: {text!r} is not a finite number")
+    return v
+
+
+def _check_row(values: Mapping[str, float], where: str) -> None:
+    for col, v in values.items():
+        if math.isnan(v):
+            continue
+        unit = _UNITS.get(col, "")
+        if col in ("m_c", "m_t", "m_pt", "k_cp", "k_c", "k_i", "d_dc", "t_d") and v <= 0:
+            raise CampaignError(f"{where}, column {col!r}: {v:g} {unit} must be positive")
+        if col in _POSITIVE_MEASURED and v <= 0:
+            raise CampaignError(f"{where}, column {col!r}: {v:g} {unit} must be positive")
+        if (col in ("p", "b_c", "b_i", "b_i_frac", "u_rel_f") or col.endswith("_stderr")) and v < 0:
+            raise CampaignError(f"{where}, column {col!r}: {v:g} {unit} must not be negative")
+
+
+def campaign_from_rows(
+    rows: Iterable[Mapping[str, Any]], *, source: str = "campaign", warnings: list[str] | None = None
+) -> Campaign:
+    """Build and validate a :class:`Campaign` from row mappings (numbers or numeric strings).
+
+    Parameters
+    ----------
+    rows : iterable of mapping
+        One mapping per experiment with at least the :data:`REQUIRED` keys; missing optional
+        keys and ``None`` / empty strings are unknown.
+    source : str, optional
+        Name used in messages.
+    warnings : list of str, optional
+        Warnings to carry.
+
+    Returns
+    -------
+    Campaign
+        The campaign.
+    """
+    import pandas as pd
+
+    out: list[dict[str, Any]] = []
+    seen: dict[str, int] = {}
+    for i, raw in enumerate(rows, start=1):
+        where = f"{source}: row {i}"
+        label = raw.get("case")
+        label_s = "" if label is None else str(label).strip()
+        if not label_s:
+            raise CampaignError(f"{where}, column 'case': the case label is empty; give every row a label")
+        if label_s in seen:
+            raise CampaignError(
+                f"{where}, column 'case': duplicate case label {label_s!r} (also row {seen[label_s]}); "
+                "labels must be unique"
+            )
+        seen[label_s] = i
+        vals: dict[str, float] = {}
+        for col in (*_NUMERIC, *_STDERR):
+            v = raw.get(col)
+            if v is None:
+                vals[col] = math.nan
+            elif isinstance(v, str):
+                vals[col] = _parse_number(v, where, col)
+            elif isinstance(v, bool):
+                raise CampaignError(f"{where}, column {col!r}: a boolean is not a number")
+            else:
+                try:
+                    fv = float(v)
+                except (TypeError, ValueError):
+                    raise CampaignError(f"{where}, column {col!r}: {v!r} is not a number") from None
+                vals[col] = fv
+        for col in REQUIRED[1:]:
+            if math.isnan(vals[col]):
+                raise CampaignError(
+                    f"{where} ({label_s}), column {col!r}: the required value is empty; "
+                    "every row needs m_c, m_t, m_pt, k_cp and u_rel_0"
+                )
+        _check_row(vals, f"{where} ({label_s})")
+        out.append({"case": label_s, **vals})
+    if not out:
+        raise CampaignError(f"{source}: the campaign has no rows; add one row per experiment")
+    table = pd.DataFrame(out, columns=list(COLUMNS))
+    return Campaign(table=table, warnings=list(warnings or []))
+
+
+def read_campaign_csv(path: str | Path) -> Campaign:
+    """Read and validate a campaign CSV (see the module docstring).
+
+    Lines starting with ``#`` are comments.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file.
+
+    Returns
+    -------
+    Campaign
+        The campaign.
+
+    Raises
+    ------
+    CampaignError
+        Naming the row and column of a bad number, a negative mass, an empty required cell,
+        a missing required column or a duplicate case label.
+    """
+    p = Path(path)
+    try:
+        text = p.read_bytes().decode("utf-8-sig")
+    except FileNotFoundError:
+        raise InputError(f"campaign file {str(p)!r} does not exist; check the path") from None
+    except IsADirectoryError:
+        raise InputError(f"campaign {str(p)!r} is a folder; give a campaign CSV or manifest TOML") from None
+    except UnicodeDecodeError:
+        raise CampaignError(f"campaign {str(p)!r} is not UTF-8 text; is it a CSV file?") from None
+    except OSError as exc:
+        raise InputError(f"cannot read campaign {str(p)!r}: {exc.strerror or exc}") from None
+    lines = [ln for ln in text.splitlines() if not ln.lstrip().startswith("#")]
+    reader = csv.reader(io.StringIO("\n".join(lines)))
+    try:
+        header = next(reader)
+    except StopIteration:
+        raise CampaignError(f"campaign {str(p)!r} is empty; it needs a header row and one row per experiment") from None
+    header = [h.strip() for h in header]
+    missing = [c for c in REQUIRED if c not in header]
+    if missing:
+        raise CampaignError(
+            f"campaign {str(p)!r}: missing required column(s) {', '.join(missing)}; "
+            f"the header needs {', '.join(REQUIRED)}"
+        )
+    dup = sorted({h for h in header if header.count(h) > 1})
+    if dup:
+        raise CampaignError(f"campaign {str(p)!r}: column(s) {', '.join(dup)} appear twice in the header")
+    warnings: list[str] = []
+    known = {"case", *_NUMERIC, *_STDERR}
+    extra = [h for h in header if h not in known and h]
+    if extra:
+        warnings.append(
+            f"campaign {p.name}: column(s) {', '.join(extra)} are not campaign columns and were ignored"
+        )
+    rows: list[dict[str, Any]] = []
+    for n, rec in enumerate(reader, start=1):
+        if not any(c.strip() for c in rec):
+            continue
+        if len(rec) != len(header):
+            raise CampaignError(
+                f"campaign {str(p)!r}: row {n} has {len(rec)} cells but the header has {len(header)}; "
+                "check for a missing or extra comma"
+            )
+        rows.append({h: v for h, v in zip(header, rec, strict=True) if h in known})
+    camp = campaign_from_rows(rows, source=f"campaign {p.name}", warnings=warnings)
+    camp.source = p
+    return camp
+
+
+def _default_progress() -> bool:
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):
+        return False
+
+
+def read_campaign_manifest(
+    path: str | Path,
+    *,
+    progress: bool | None = None,
+    analyze_run: Callable[[Path, Params, Mapping[str, Any]], Any] | None = None,
+) -> Campaign:
+    """Read a campaign manifest TOML and analyse its runs one by one.
+
+    Parameters
+    ----------
+    path : str or Path
+        The manifest.
+    progress : bool, optional
+        Show a rich progress bar on stderr (default: when stderr is a terminal).
+    analyze_run : callable, optional
+        ``analyze_run(file, params, options) -> RunAnalysis``; default opens the file with
+        :func:`dockfit.io.open_recording` and calls :func:`dockfit.analysis.analyze`.
+
+    Returns
+    -------
+    Campaign
+        The campaign table (measured values and their standard errors from the analyses)
+        and ``runs`` (``case -> RunAnalysis``).
+    """
+    p = Path(path)
+    doc = read_toml(p, what="campaign manifest")
+    unknown_top = set(doc) - {"defaults", "run", "title"}
+    if unknown_top:
+        raise CampaignError(
+            f"campaign manifest {str(p)!r}: unknown top-level key(s) {sorted(unknown_top)}; "
+            "use [defaults] and [[run]] tables"
+        )
+    defaults_raw = doc.get("defaults", {})
+    if not isinstance(defaults_raw, dict):
+        raise CampaignError(f"campaign manifest {str(p)!r}: [defaults] must be a table")
+    defaults, _ = parse_params_mapping(defaults_raw, f"{p.name} [defaults]")
+    runs_raw = doc.get("run")
+    if not isinstance(runs_raw, list) or not runs_raw:
+        raise CampaignError(
+            f"campaign manifest {str(p)!r} lists no runs; add [[run]] tables with case and file"
+        )
+    if analyze_run is None:
+        analyze_run = _analyze_file
+    show = _default_progress() if progress is None else progress
+    rows: list[dict[str, Any]] = []
+    runs: dict[str, Any] = {}
+    warnings: list[str] = []
+    specs: list[tuple[str, Path, Params, dict[str, Any]]] = []
+    for i, entry in enumerate(runs_raw, start=1):
+        where = f"{p.name}: run {i}"
+        if not isinstance(entry, dict):
+            raise CampaignError(f"{where} must be a table with case and file")
+        case = str(entry.get("case", "")).strip()
+        if not case:
+            raise CampaignError(f"{where}: 'case' (the label) is missing")
+        if "file" not in entry:
+            raise CampaignError(f"{where} ({case}): 'file' (MCAP or CSV run manifest) is missing")
+        if any(s[0] == case for s in specs):
+            raise CampaignError(f"{where}: duplicate case label {case!r}; labels must be unique")
+        pr, extra = parse_params_mapping(
+            {k: v for k, v in entry.items() if k not in ("case", "file")},
+            f"{where} ({case})",
+            extra_keys=_MANIFEST_RUN_KEYS,
+        )
+        f = Path(str(entry["file"]))
+        if not f.is_absolute():
+            f = p.parent / f
+        specs.append((case, f, defaults.merged(pr), extra))
+
+    def _one(case: str, f: Path, prm: Params, opts: dict[str, Any]) -> None:
+        try:
+            ana = analyze_run(f, prm, opts)
+        except DockfitError as exc:
+            raise type(exc)(f"campaign run {case!r} ({f.name}): {exc.message}") from exc
+        runs[case] = ana
+        d = ana.to_dict()
+        se = d.get("stderr") or {}
+        row: dict[str, Any] = {"case": case, **prm.known()}
+        for k in ("u_rel_0", *MEASURED):
+            row[k] = d.get(k)
+            row[f"{k}_stderr"] = se.get(k)
+        for w in d.get("warnings") or []:
+            warnings.append(f"{case}: {w}")
+        rows.append(row)
+
+    if show:
+        from rich.progress import Progress
+
+        from rich.console import Console
+
+        with Progress(console=Console(stderr=True), transient=True) as bar:
+            task = bar.add_task("analysing runs", total=len(specs))
+            for s in specs:
+                bar.update(task, description=f"analysing {s[0]}")
+                _one(*s)
+                bar.advance(task)
+    else:
+        for s in specs:
+            _one(*s)
+    camp = campaign_from_rows(rows, source=f"campaign manifest {p.name}", warnings=warnings)
+    camp.source = p
+    camp.runs = runs
+    return camp
+
+
+def _analyze_file(f: Path, prm: Params, opts: Mapping[str, Any]) -> Any:
+    from dockfit.analysis import analyze
+    from dockfit.io import open_recording
+
+    kw = {k: v for k, v in opts.items() if k.endswith("_topic")}
+    rec = open_recording(f, **kw) if kw else open_recording(f)
+    return analyze(rec, prm)
+
+
+def load_campaign(path: str | Path, *, progress: bool | None = None) -> Campaign:
+    """Load a campaign CSV or a campaign manifest TOML (by extension ``.toml``).
+
+    Parameters
+    ----------
+    path : str or Path
+        The campaign file.
+    progress : bool, optional
+        Progress bar for manifests (default: when stderr is a terminal).
+
+    Returns
+    -------
+    Campaign
+        The validated campaign.
+    """
+    p = Path(path)
+    if p.suffix.lower() == ".toml":
+        return read_campaign_manifest(p, progress=progress)
+    return read_campaign_csv(p)
