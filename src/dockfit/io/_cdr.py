@@ -1,0 +1,481 @@
+"""CDR (ROS 2 XCDR1) layouts of the message types dockfit reads and writes.
+
+A *layout* is found by walking the first message of a channel once: it lists where the
+values are (stamps, float64 fields) and which bytes are *structure* (encapsulation header,
+string lengths and bytes, sequence counts). When every message of a channel has the same
+length and the same structure bytes, all of them share the layout and can be decoded in
+bulk with numpy gathers (:mod:`dockfit.io._mcap_fast`). The encoders here write the same
+layouts in bulk (the testbed twin uses them).
+
+Alignment follows XCDR1: primitives are aligned to their size, relative to the byte after
+the 4-byte encapsulation header.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "POSE_STAMPED",
+    "ROS2_MSGDEFS",
+    "TF_MESSAGE",
+    "TRANSFORM_STAMPED",
+    "WRENCH_STAMPED",
+    "CdrLayout",
+    "LayoutError",
+    "encode_pose_stamped",
+    "encode_tf_message",
+    "encode_transform_stamped",
+    "encode_wrench_stamped",
+    "normalize_type",
+    "walk_layout",
+]
+
+POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+TRANSFORM_STAMPED = "geometry_msgs/msg/TransformStamped"
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
+
+_SEP = "=" * 80 + "\n"
+_HEADER = "builtin_interfaces/Time stamp\nstring frame_id\n"
+_TIME = "int32 sec\nuint32 nanosec\n"
+_DEFS = {
+    "std_msgs/Header": _HEADER,
+    "builtin_interfaces/Time": _TIME,
+    "geometry_msgs/Pose": "Point position\nQuaternion orientation\n",
+    "geometry_msgs/Point": "float64 x\nfloat64 y\nfloat64 z\n",
+    "geometry_msgs/Vector3": "float64 x\nfloat64 y\nfloat64 z\n",
+    "geometry_msgs/Quaternion": "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
+    "geometry_msgs/Transform": "Vector3 translation\nQuaternion rotation\n",
+    "geometry_msgs/Wrench": "Vector3 force\nVector3 torque\n",
+    "geometry_msgs/TransformStamped": "std_msgs/Header header\nstring child_frame_id\n"
+    "Transform transform\n",
+}
+
+
+def _msgdef(top: str, deps: list[str]) -> str:
+    parts = [top]
+    for d in deps:
+        parts.append(_SEP + f"MSG: {d}\n" + _DEFS[d])
+    return "".join(parts)
+
+
+#: ROS 2 ``.msg`` definitions (the concatenated form MCAP's ``ros2msg`` schemas carry).
+ROS2_MSGDEFS: dict[str, str] = {
+    POSE_STAMPED: _msgdef(
+        "std_msgs/Header header\ngeometry_msgs/Pose pose\n",
+        [
+            "std_msgs/Header",
+            "builtin_interfaces/Time",
+            "geometry_msgs/Pose",
+            "geometry_msgs/Point",
+            "geometry_msgs/Quaternion",
+        ],
+    ),
+    TRANSFORM_STAMPED: _msgdef(
+        "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform\n",
+        [
+            "std_msgs/Header",
+            "builtin_interfaces/Time",
+            "geometry_msgs/Transform",
+            "geometry_msgs/Vector3",
+            "geometry_msgs/Quaternion",
+        ],
+    ),
+    TF_MESSAGE: _msgdef(
+        "geometry_msgs/TransformStamped[] transforms\n",
+        [
+            "geometry_msgs/TransformStamped",
+            "std_msgs/Header",
+            "builtin_interfaces/Time",
+            "geometry_msgs/Transform",
+            "geometry_msgs/Vector3",
+            "geometry_msgs/Quaternion",
+        ],
+    ),
+    WRENCH_STAMPED: _msgdef(
+        "std_msgs/Header header\ngeometry_msgs/Wrench wrench\n",
+        [
+            "std_msgs/Header",
+            "builtin_interfaces/Time",
+            "geometry_msgs/Wrench",
+            "geometry_msgs/Vector3",
+        ],
+    ),
+}
+
+
+def normalize_type(name: str) -> str:
+    """Return a ROS 2 type name in ``pkg/msg/Type`` form.
+
+    Parameters
+    ----------
+    name : str
+        ``pkg/msg/Type`` or ``pkg/Type``.
+
+    Returns
+    -------
+    str
+        ``pkg/msg/Type``.
+    """
+    parts = name.strip().split("/")
+    if len(parts) == 2:
+        return f"{parts[0]}/msg/{parts[1]}"
+    return name.strip()
+
+
+class LayoutError(ValueError):
+    """The first message does not parse with the expected layout (internal)."""
+
+
+@dataclass
+class CdrLayout:
+    """Where the values and the structure bytes of one fixed-layout CDR message are.
+
+    Attributes
+    ----------
+    type_name : str
+        ROS 2 type.
+    size : int
+        Message length in bytes (encapsulation header included).
+    little_endian : bool
+        Byte order from the encapsulation header.
+    structure : list of (int, int)
+        Byte ranges ``[start, stop)`` that must be identical in every message sharing the
+        layout (header, string lengths and bytes, sequence counts).
+    stamps : list of int
+        Offsets of each ``builtin_interfaces/Time`` (int32 sec then uint32 nanosec), one
+        per body (one for PoseStamped, one per transform for TFMessage).
+    values : list of int
+        Offsets of each body's block of consecutive float64 values (7 for poses: x y z
+        then quaternion x y z w; 6 for a wrench: force then torque).
+    n_values : int
+        Number of float64 values per block.
+    frame_ids : list of str
+        ``header.frame_id`` of each body.
+    child_frame_ids : list of str
+        ``child_frame_id`` of each body (empty strings for types without one).
+    """
+
+    type_name: str
+    size: int
+    little_endian: bool
+    structure: list[tuple[int, int]] = field(default_factory=list)
+    stamps: list[int] = field(default_factory=list)
+    values: list[int] = field(default_factory=list)
+    n_values: int = 7
+    frame_ids: list[str] = field(default_factory=list)
+    child_frame_ids: list[str] = field(default_factory=list)
+
+    def structure_index(self) -> NDArray[np.int64]:
+        """Return the byte offsets of all structure bytes, concatenated.
+
+        Returns
+        -------
+        ndarray of int64
+            Offsets relative to the message start.
+        """
+        if not self.structure:
+            return np.zeros(0, dtype=np.int64)
+        return np.concatenate([np.arange(a, b, dtype=np.int64) for a, b in self.structure])
+
+
+class _Walker:
+    def __init__(self, data: bytes) -> None:
+        if len(data) < 4:
+            raise LayoutError("message shorter than the CDR encapsulation header")
+        kind = data[1]
+        if data[0] != 0 or kind not in (0, 1):
+            raise LayoutError(f"unsupported CDR encapsulation {data[:2].hex()}")
+        self.le = kind == 1
+        self.e = "<" if self.le else ">"
+        self.data = data
+        self.pos = 4
+        self.structure: list[tuple[int, int]] = [(0, 4)]
+
+    def align(self, n: int) -> None:
+        rel = self.pos - 4
+        self.pos += (-rel) % n
+
+    def need(self, n: int) -> None:
+        if self.pos + n > len(self.data):
+            raise LayoutError("message ends inside a field")
+
+    def uint32_struct(self) -> int:
+        self.align(4)
+        self.need(4)
+        (v,) = struct.unpack_from(self.e + "I", self.data, self.pos)
+        self.structure.append((self.pos, self.pos + 4))
+        self.pos += 4
+        return int(v)
+
+    def string(self) -> str:
+        n = self.uint32_struct()
+        self.need(n)
+        raw = self.data[self.pos : self.pos + n]
+        self.structure.append((self.pos, self.pos + n))
+        self.pos += n
+        return raw.rstrip(b"\x00").decode("utf-8", errors="replace")
+
+    def stamp(self) -> int:
+        self.align(4)
+        self.need(8)
+        off = self.pos
+        self.pos += 8
+        return off
+
+    def float64s(self, n: int) -> int:
+        self.align(8)
+        self.need(8 * n)
+        off = self.pos
+        self.pos += 8 * n
+        return off
+
+
+def walk_layout(type_name: str, data: bytes) -> CdrLayout:
+    """Find the layout of one CDR message of a supported type.
+
+    Parameters
+    ----------
+    type_name : str
+        ROS 2 type (``pkg/msg/Type`` or ``pkg/Type``).
+    data : bytes
+        One serialised message, encapsulation header included.
+
+    Returns
+    -------
+    CdrLayout
+        The layout; all messages with the same length and structure bytes share it.
+
+    Raises
+    ------
+    LayoutError
+        If the type is unsupported or the bytes do not parse.
+    """
+    t = normalize_type(type_name)
+    w = _Walker(data)
+    lay = CdrLayout(type_name=t, size=len(data), little_endian=w.le)
+
+    def header() -> None:
+        lay.stamps.append(w.stamp())
+        lay.frame_ids.append(w.string())
+
+    if t == POSE_STAMPED:
+        header()
+        lay.child_frame_ids.append("")
+        lay.values.append(w.float64s(7))
+    elif t == TRANSFORM_STAMPED:
+        header()
+        lay.child_frame_ids.append(w.string())
+        lay.values.append(w.float64s(7))
+    elif t == TF_MESSAGE:
+        count = w.uint32_struct()
+        if count > 10_000:
+            raise LayoutError("implausible TFMessage transform count")
+        for _ in range(count):
+            header()
+            lay.child_frame_ids.append(w.string())
+            lay.values.append(w.float64s(7))
+    elif t == WRENCH_STAMPED:
+        header()
+        lay.child_frame_ids.append("")
+        lay.values.append(w.float64s(6))
+        lay.n_values = 6
+    else:
+        raise LayoutError(f"no CDR layout for {type_name}")
+    if w.pos != len(data):
+        # trailing bytes are allowed only as alignment padding
+        if len(data) - w.pos >= 8 or any(data[w.pos :]):
+            raise LayoutError("unexpected trailing bytes")
+    lay.structure = w.structure
+    return lay
+
+
+# ---------------------------------------------------------------------------
+# bulk encoders (used by the testbed twin's writers)
+
+
+def _cdr_string(s: str) -> bytes:
+    b = s.encode("utf-8") + b"\x00"
+    return struct.pack("<I", len(b)) + b
+
+
+def _pad_to(buf: bytearray, n: int) -> None:
+    rel = len(buf) - 4
+    buf.extend(b"\x00" * ((-rel) % n))
+
+
+def _encode_blocks(
+    bodies: list[tuple[str, str | None]],
+    t_ns: list[NDArray[np.int64]],
+    vals: list[NDArray[np.float64]],
+    seq_count: bool,
+) -> list[bytes]:
+    """Encode messages with one header/(child)/float64-block per body, fixed layout."""
+    tmpl = bytearray(b"\x00\x01\x00\x00")
+    if seq_count:
+        tmpl.extend(struct.pack("<I", len(bodies)))
+    stamp_offs: list[int] = []
+    val_offs: list[int] = []
+    for frame_id, child in bodies:
+        _pad_to(tmpl, 4)
+        stamp_offs.append(len(tmpl))
+        tmpl.extend(b"\x00" * 8)
+        tmpl.extend(_cdr_string(frame_id))
+        if child is not None:
+            _pad_to(tmpl, 4)
+            tmpl.extend(_cdr_string(child))
+        _pad_to(tmpl, 8)
+        val_offs.append(len(tmpl))
+        tmpl.extend(b"\x00" * 8 * vals[len(val_offs) - 1].shape[1])
+    n = int(t_ns[0].shape[0])
+    size = len(tmpl)
+    out = np.tile(np.frombuffer(bytes(tmpl), dtype=np.uint8), (n, 1))
+    for so, vo, t, v in zip(stamp_offs, val_offs, t_ns, vals, strict=True):
+        t = np.asarray(t, dtype=np.int64)
+        sec = np.floor_divide(t, 1_000_000_000).astype("<i4")
+        nsec = (t - sec.astype(np.int64) * 1_000_000_000).astype("<u4")
+        out[:, so : so + 4] = sec.view(np.uint8).reshape(n, 4)
+        out[:, so + 4 : so + 8] = nsec.view(np.uint8).reshape(n, 4)
+        vv = np.ascontiguousarray(v, dtype="<f8")
+        out[:, vo : vo + vv.shape[1] * 8] = vv.view(np.uint8).reshape(n, vv.shape[1] * 8)
+    flat = out.tobytes()
+    return [flat[i * size : (i + 1) * size] for i in range(n)]
+
+
+def _pose_block(
+    position_m: NDArray[np.float64], quat_wxyz: NDArray[np.float64] | None
+) -> NDArray[np.float64]:
+    n = position_m.shape[0]
+    q = np.zeros((n, 4)) if quat_wxyz is None else np.asarray(quat_wxyz, dtype=float)
+    if quat_wxyz is None:
+        q[:, 0] = 1.0
+    return np.column_stack([position_m, q[:, 1], q[:, 2], q[:, 3], q[:, 0]])
+
+
+def encode_pose_stamped(
+    t_ns: NDArray[np.int64],
+    position_m: NDArray[np.float64],
+    quat_wxyz: NDArray[np.float64] | None,
+    frame_id: str,
+) -> list[bytes]:
+    """Serialise PoseStamped messages in bulk (little-endian CDR).
+
+    Parameters
+    ----------
+    t_ns : ndarray of int64, shape (n,)
+        Header stamps, ns.
+    position_m : ndarray, shape (n, 3)
+        Positions, m.
+    quat_wxyz : ndarray, shape (n, 4), or None
+        Orientations ``(w, x, y, z)``; identity when None.
+    frame_id : str
+        ``header.frame_id``.
+
+    Returns
+    -------
+    list of bytes
+        One serialised message per row.
+    """
+    return _encode_blocks(
+        [(frame_id, None)], [t_ns], [_pose_block(position_m, quat_wxyz)], seq_count=False
+    )
+
+
+def encode_transform_stamped(
+    t_ns: NDArray[np.int64],
+    position_m: NDArray[np.float64],
+    quat_wxyz: NDArray[np.float64] | None,
+    frame_id: str,
+    child_frame_id: str,
+) -> list[bytes]:
+    """Serialise TransformStamped messages in bulk (little-endian CDR).
+
+    Parameters
+    ----------
+    t_ns : ndarray of int64, shape (n,)
+        Header stamps, ns.
+    position_m : ndarray, shape (n, 3)
+        Translations, m.
+    quat_wxyz : ndarray, shape (n, 4), or None
+        Rotations ``(w, x, y, z)``; identity when None.
+    frame_id, child_frame_id : str
+        Parent and child frames.
+
+    Returns
+    -------
+    list of bytes
+        One serialised message per row.
+    """
+    return _encode_blocks(
+        [(frame_id, child_frame_id)],
+        [t_ns],
+        [_pose_block(position_m, quat_wxyz)],
+        seq_count=False,
+    )
+
+
+def encode_tf_message(
+    t_ns: list[NDArray[np.int64]],
+    position_m: list[NDArray[np.float64]],
+    quat_wxyz: list[NDArray[np.float64] | None],
+    frame_id: str,
+    child_frame_ids: list[str],
+) -> list[bytes]:
+    """Serialise TFMessage messages holding one transform per body, in bulk.
+
+    Parameters
+    ----------
+    t_ns : list of ndarray of int64
+        Header stamps of each body's transform, all of the same length n.
+    position_m : list of ndarray, shape (n, 3)
+        Translations, m.
+    quat_wxyz : list of ndarray or None
+        Rotations ``(w, x, y, z)``.
+    frame_id : str
+        Parent frame.
+    child_frame_ids : list of str
+        One child frame per body.
+
+    Returns
+    -------
+    list of bytes
+        One serialised TFMessage per row.
+    """
+    return _encode_blocks(
+        [(frame_id, c) for c in child_frame_ids],
+        t_ns,
+        [_pose_block(p, q) for p, q in zip(position_m, quat_wxyz, strict=True)],
+        seq_count=True,
+    )
+
+
+def encode_wrench_stamped(
+    t_ns: NDArray[np.int64],
+    force_n: NDArray[np.float64],
+    torque_nm: NDArray[np.float64],
+    frame_id: str,
+) -> list[bytes]:
+    """Serialise WrenchStamped messages in bulk (little-endian CDR).
+
+    Parameters
+    ----------
+    t_ns : ndarray of int64, shape (n,)
+        Header stamps, ns.
+    force_n, torque_nm : ndarray, shape (n, 3)
+        Force (N) and torque (N·m).
+    frame_id : str
+        Sensor frame.
+
+    Returns
+    -------
+    list of bytes
+        One serialised message per row.
+    """
+    return _encode_blocks(
+        [(frame_id, None)], [t_ns], [np.column_stack([force_n, torque_nm])], seq_count=False
+    )

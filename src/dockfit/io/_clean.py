@@ -1,0 +1,199 @@
+"""Cleaning shared by every loader: NaN/untracked samples, order, duplicates, gaps, jumps.
+
+Each function returns a new series and appends one warning string per kind of problem
+(with counts) to the list it is given. Hard impossibilities (no samples left, positions
+that cannot be in metres) raise :class:`~dockfit.errors.InputError`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dockfit.errors import InputError
+from dockfit.io.recording import PoseSeries, WrenchSeries
+
+__all__ = ["clean_pose", "clean_wrench"]
+
+#: A sample farther than this from the median of its neighbours is a mocap glitch (m).
+JUMP_M = 0.02
+#: Largest plausible body speed on the testbed (m/s); above it the units are wrong.
+MAX_SPEED_MPS = 5.0
+#: Largest plausible coordinate on the testbed (m).
+MAX_COORD_M = 100.0
+
+
+def _order(t: NDArray[np.int64], what: str, warnings: list[str]) -> NDArray[np.int64]:
+    """Indices that sort by stamp and drop duplicated stamps (first kept)."""
+    n = t.shape[0]
+    idx = np.arange(n)
+    d = np.diff(t)
+    if (d < 0).any():
+        back = int((d < 0).sum())
+        idx = np.argsort(t, kind="stable")
+        warnings.append(
+            f"{what}: timestamps are not monotonic ({back} step(s) back); sorted the samples"
+        )
+        t = t[idx]
+        d = np.diff(t)
+    dup = d == 0
+    if dup.any():
+        keep = np.concatenate([[True], ~dup])
+        warnings.append(f"{what}: dropped {int(dup.sum())} sample(s) with duplicated timestamps")
+        idx = idx[keep]
+        t = t[keep]
+        d = np.diff(t)
+    if d.size > 10:
+        med = float(np.median(d))
+        big = d > max(20.0 * med, 20e6)
+        if big.any():
+            warnings.append(
+                f"{what}: {int(big.sum())} gap(s) in the timestamps, the longest "
+                f"{float(d.max()) / 1e9:.3g} s (median step {med / 1e6:.3g} ms)"
+            )
+    return idx
+
+
+def clean_pose(s: PoseSeries, what: str, warnings: list[str]) -> PoseSeries:
+    """Drop NaN/untracked samples, sort, drop duplicates and glitches; check the units.
+
+    Parameters
+    ----------
+    s : PoseSeries
+        Raw series (positions in m).
+    what : str
+        Name for messages (``"chaser"``).
+    warnings : list of str
+        Warnings are appended here.
+
+    Returns
+    -------
+    PoseSeries
+        The cleaned series.
+
+    Raises
+    ------
+    InputError
+        If no sample is left, or positions/speeds are impossible in metres.
+    """
+    n0 = len(s)
+    if n0 == 0:
+        raise InputError(f"{what}: the pose series holds no samples; check the topic or file")
+    pos = s.position_m
+    ok = np.isfinite(pos).all(axis=1)
+    if s.quat_wxyz is not None:
+        ok &= np.isfinite(s.quat_wxyz).all(axis=1)
+    if not ok.all():
+        warnings.append(
+            f"{what}: dropped {int((~ok).sum())} of {n0} untracked or NaN pose sample(s)"
+        )
+    if not ok.any():
+        raise InputError(f"{what}: every pose sample is untracked or NaN; nothing to analyse")
+    t = s.t_ns[ok]
+    pos = pos[ok]
+    quat = s.quat_wxyz[ok] if s.quat_wxyz is not None else None
+    log = s.log_ns[ok] if s.log_ns is not None else None
+    idx = _order(t, what, warnings)
+    if idx.shape[0] != t.shape[0] or (idx != np.arange(t.shape[0])).any():
+        t, pos = t[idx], pos[idx]
+        quat = quat[idx] if quat is not None else None
+        log = log[idx] if log is not None else None
+    amax = float(np.abs(pos).max())
+    if amax > MAX_COORD_M:
+        raise InputError(
+            f"{what}: positions reach {amax:.4g} m, impossible on a testbed; the values look "
+            'like mm: set pose_units = "mm" in the run manifest (or convert the file)'
+        )
+    n = t.shape[0]
+    if n >= 5:
+        # isolated glitches: far from the median of the 4 neighbours
+        padded = np.concatenate([pos[:2][::-1], pos, pos[-2:][::-1]])
+        neigh = np.stack([padded[0:n], padded[1 : n + 1], padded[3 : n + 3], padded[4 : n + 4]])
+        med = np.median(neigh, axis=0)
+        dev = np.linalg.norm(pos - med, axis=1)
+        bad = dev > JUMP_M
+        if bad.any() and bad.sum() < 0.05 * n:
+            warnings.append(
+                f"{what}: dropped {int(bad.sum())} pose sample(s) that jump more than "
+                f"{JUMP_M * 1e3:.0f} mm away from their neighbours"
+            )
+            keep = ~bad
+            t, pos = t[keep], pos[keep]
+            quat = quat[keep] if quat is not None else None
+            log = log[keep] if log is not None else None
+            n = t.shape[0]
+    if n >= 3:
+        span_s = (float(t[-1]) - float(t[0])) / 1e9
+        if span_s > 0:
+            # speeds over ~0.1 s windows (robust to noise)
+            step = max(1, int(0.1 / (span_s / (n - 1))))
+            dt = np.diff(t[::step]).astype(float) / 1e9
+            dx = np.linalg.norm(np.diff(pos[::step], axis=0), axis=1)
+            good = dt > 0
+            if good.any():
+                v = np.median(dx[good] / dt[good])
+                if v > MAX_SPEED_MPS:
+                    raise InputError(
+                        f"{what}: the median speed is {v:.3g} m/s, impossible on a testbed; "
+                        'the positions look like mm declared as m: set pose_units = "mm"'
+                    )
+    return PoseSeries(
+        t_ns=np.ascontiguousarray(t, dtype=np.int64),
+        position_m=np.ascontiguousarray(pos, dtype=np.float64),
+        quat_wxyz=quat,
+        log_ns=log,
+        topic=s.topic,
+        frame_id=s.frame_id,
+    )
+
+
+def clean_wrench(s: WrenchSeries, what: str, warnings: list[str]) -> WrenchSeries:
+    """Drop NaN samples, sort and drop duplicated stamps of a wrench trace.
+
+    Parameters
+    ----------
+    s : WrenchSeries
+        Raw trace (N, N·m).
+    what : str
+        Name for messages.
+    warnings : list of str
+        Warnings are appended here.
+
+    Returns
+    -------
+    WrenchSeries
+        The cleaned trace.
+
+    Raises
+    ------
+    InputError
+        If no sample is left.
+    """
+    n0 = len(s)
+    if n0 == 0:
+        raise InputError(f"{what}: the wrench trace holds no samples; check the topic or file")
+    ok = np.isfinite(s.force_n).all(axis=1)
+    if s.torque_nm is not None:
+        ok &= np.isfinite(s.torque_nm).all(axis=1)
+    t, f = s.t_ns, s.force_n
+    tq, log = s.torque_nm, s.log_ns
+    if not ok.all():
+        warnings.append(f"{what}: dropped {int((~ok).sum())} of {n0} NaN wrench sample(s)")
+        if not ok.any():
+            raise InputError(f"{what}: every wrench sample is NaN; nothing to analyse")
+        t, f = t[ok], f[ok]
+        tq = tq[ok] if tq is not None else None
+        log = log[ok] if log is not None else None
+    idx = _order(t, what, warnings)
+    if idx.shape[0] != t.shape[0] or (idx != np.arange(t.shape[0])).any():
+        t, f = t[idx], f[idx]
+        tq = tq[idx] if tq is not None else None
+        log = log[idx] if log is not None else None
+    return WrenchSeries(
+        t_ns=np.ascontiguousarray(t, dtype=np.int64),
+        force_n=np.ascontiguousarray(f, dtype=np.float64),
+        torque_nm=tq,
+        log_ns=log,
+        topic=s.topic,
+        frame_id=s.frame_id,
+    )
