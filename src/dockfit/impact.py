@@ -1,0 +1,871 @@
+"""Impact timing from the probe's F/T trace: threshold method and model-based fit.
+
+Two estimates of the contact interval are produced:
+
+- the paper's threshold method (``t_imp_threshold``): bias removed with the median of a quiet
+  pre-impact segment, the force projected on its dominant axis (PCA of the bias-removed
+  pulse, sign chosen so the pulse is positive), a robust noise estimate (MAD), then
+  thresholds with hysteresis on a lightly smoothed trace, a minimum duration and the merging
+  of chatter gaps. It is biased short: the force is small near the edges of the pulse.
+- a model-based estimate that removes that bias (the best ``t_imp``): §IV of the paper
+  treats the contact as half a period of the slow two-body mode, a damped oscillator
+  ``mu x'' + b x' + k x = -P`` (``P = k_cp p`` the pedestal of a pretensioned spring,
+  0 for a linear one). The probe force ``F = P + k x + b x'`` then obeys the same
+  homogeneous equation, i.e. during the contact ``F(tau) = exp(-sigma tau) (c1 cos w tau +
+  c2 sin w tau)`` and it is zero outside. For a linear spring the pulse ends where ``F``
+  returns to zero; with a pretension it ends with a jump (the tip lands on its stop) at a free
+  time ``t1``. Both models are fitted by Levenberg–Marquardt (numpy only) to the
+  bias-removed trace, with sample-interval edges so the edge times are continuous
+  parameters; the better one by BIC is used. Standard errors come from the Jacobian and the
+  residual scatter (inflated for correlated residuals), plus the sampling quantisation of a
+  jump edge.
+
+Times inside are float seconds relative to the first wrench stamp; results are returned as
+int ns on the wrench stamp clock (the header clock).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dockfit.errors import AnalysisError, NoImpactError
+
+__all__ = ["ImpactResult", "PulseModel", "detect_impact", "levenberg_marquardt"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+#: Chatter gaps shorter than this are merged into one contact, s.
+MERGE_GAP_S = 0.025
+#: Shorter supra-threshold segments are ignored (spikes), s.
+MIN_DURATION_S = 0.01
+#: Trigger and release thresholds of the hysteresis, in noise sigmas of the smoothed trace.
+TRIGGER_SIGMA = 6.0
+RELEASE_SIGMA = 3.0
+#: Boxcar smoothing of the threshold method, s.
+SMOOTH_S = 0.002
+
+
+@dataclass(frozen=True)
+class PulseModel:
+    """The fitted force pulse (bias removed, along the dominant axis).
+
+    ``F(t) = exp(-sigma (t - t_anchor)) (c1 cos w (t - t_anchor) + c2 sin w (t - t_anchor))``
+    for ``start <= t <= end`` and 0 outside.
+
+    Attributes
+    ----------
+    kind : str
+        ``"linear"`` (linear spring: ``F = k x + b x'`` of a damped oscillator released from
+        ``x = 0``; the pulse ends where the force returns to zero) or ``"pedestal"``
+        (pretensioned spring: jumps at both edges, edge times free).
+    start, end : float
+        Contact start and end, s (relative to the trace reference).
+    t_anchor : float
+        Time origin of the shape, s.
+    omega : float
+        Damped angular frequency of the slow mode, rad/s.
+    sigma : float
+        Decay rate, 1/s.
+    c1, c2 : float
+        Cosine and sine amplitudes at ``t_anchor``, N.
+    dt : float
+        Sample interval used for the soft edges, s.
+    """
+
+    kind: str
+    start: float
+    end: float
+    t_anchor: float
+    omega: float
+    sigma: float
+    c1: float
+    c2: float
+    dt: float
+
+    def __call__(self, t: FloatArray) -> FloatArray:
+        """Model force at times ``t`` (s), N.
+
+        Parameters
+        ----------
+        t : ndarray
+            Times, s, same reference as ``start``.
+
+        Returns
+        -------
+        ndarray
+            Force along the dominant axis, N (bias removed).
+        """
+        tt = np.asarray(t, dtype=float)
+        f = _shape(tt - self.t_anchor, self.omega, self.sigma, self.c1, self.c2)
+        w = _edge_weight(tt, self.start, self.dt, True)
+        if self.kind == "linear":
+            w = w * (tt <= self.end)
+        else:
+            w = w * _edge_weight(tt, self.end, self.dt, False)
+        return np.asarray(f * w)
+
+
+@dataclass
+class ImpactResult:
+    """Contact interval of the first impact, by threshold and by model fit.
+
+    Attributes
+    ----------
+    t_ref_ns : int
+        Reference stamp of the float times (first wrench stamp), ns.
+    start_ns, end_ns : int
+        Best (model-based) contact start and end, ns.
+    t_imp : float
+        Best impact duration, s.
+    t_imp_stderr, start_stderr_s, end_stderr_s : float
+        One-sigma standard errors, s.
+    threshold_start_ns, threshold_end_ns : int
+        Threshold-method contact interval, ns.
+    t_imp_threshold : float
+        Threshold-method duration, s.
+    t_imp_threshold_stderr : float
+        Its precision (sampling and noise jitter of the two crossings; not its bias), s.
+    axis : ndarray, shape (3,)
+        Dominant force axis in the sensor frame (unit vector, pulse positive along it).
+    bias_n : ndarray, shape (3,)
+        Sensor bias removed, N.
+    noise_n : float
+        Robust noise of the projected force, N.
+    peak_force_n : float
+        Largest projected force in the pulse, N.
+    model : PulseModel or None
+        The fitted pulse (None when the fit failed and the threshold values are used).
+    n_pulses : int
+        Separate force pulses found (the first is the impact).
+    pulses_ns : list of (int, int)
+        Threshold intervals of every pulse, ns.
+    fit_window_ns : (int, int)
+        Samples used by the model fit, ns.
+    fit_rms_n : float
+        RMS residual of the model fit, N.
+    warnings : list of str
+        What was unusual.
+    """
+
+    t_ref_ns: int
+    start_ns: int
+    end_ns: int
+    t_imp: float
+    t_imp_stderr: float
+    start_stderr_s: float
+    end_stderr_s: float
+    threshold_start_ns: int
+    threshold_end_ns: int
+    t_imp_threshold: float
+    t_imp_threshold_stderr: float
+    axis: FloatArray
+    bias_n: FloatArray
+    noise_n: float
+    peak_force_n: float
+    model: PulseModel | None
+    n_pulses: int
+    pulses_ns: list[tuple[int, int]]
+    fit_window_ns: tuple[int, int]
+    fit_rms_n: float
+    warnings: list[str] = field(default_factory=list)
+
+    def projected(self, force_n: FloatArray) -> FloatArray:
+        """Bias-removed force along the dominant axis.
+
+        Parameters
+        ----------
+        force_n : ndarray, shape (n, 3)
+            Raw sensor force, N.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Projected force, N.
+        """
+        return np.asarray((np.asarray(force_n, dtype=float) - self.bias_n) @ self.axis)
+
+    def model_force(self, t_ns: IntArray) -> FloatArray:
+        """The fitted pulse at stamps ``t_ns`` (zeros when no model).
+
+        Parameters
+        ----------
+        t_ns : ndarray of int64
+            Stamps, ns.
+
+        Returns
+        -------
+        ndarray
+            Model force, N.
+        """
+        t = (np.asarray(t_ns, dtype=np.int64) - self.t_ref_ns) * 1e-9
+        if self.model is None:
+            return np.zeros(t.shape)
+        return self.model(t)
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-able summary of the timing.
+
+        Returns
+        -------
+        dict
+            Times, errors, model parameters.
+        """
+        m = self.model
+        return {
+            "t_imp": self.t_imp,
+            "t_imp_stderr": self.t_imp_stderr,
+            "impact_start_ns": self.start_ns,
+            "impact_end_ns": self.end_ns,
+            "t_imp_threshold": self.t_imp_threshold,
+            "threshold_start_ns": self.threshold_start_ns,
+            "threshold_end_ns": self.threshold_end_ns,
+            "force_axis": self.axis.tolist(),
+            "bias_n": self.bias_n.tolist(),
+            "noise_n": self.noise_n,
+            "peak_force_n": self.peak_force_n,
+            "n_pulses": self.n_pulses,
+            "model": None
+            if m is None
+            else {
+                "kind": m.kind,
+                "omega_rad_s": m.omega,
+                "sigma_1_s": m.sigma,
+                "c1_n": m.c1,
+                "c2_n": m.c2,
+                "fit_rms_n": self.fit_rms_n,
+            },
+        }
+
+
+# --- models ---------------------------------------------------------------------------
+
+
+def _edge_weight(t: FloatArray, edge: float, dt: float, rising: bool) -> FloatArray:
+    """Fraction of each sample interval ``[t - dt/2, t + dt/2]`` on the pulse side of ``edge``."""
+    if rising:
+        return np.clip((t - edge) / dt + 0.5, 0.0, 1.0)
+    return np.clip((edge - t) / dt + 0.5, 0.0, 1.0)
+
+
+def _shape(tau: FloatArray, omega: float, sigma: float, c1: float, c2: float) -> FloatArray:
+    wt = omega * tau
+    return np.asarray(np.exp(-sigma * tau) * (c1 * np.cos(wt) + c2 * np.sin(wt)))
+
+
+def _linear_phase(omega: float, sigma: float) -> float:
+    """Start phase of ``F = k x + b x'`` for a free damped oscillator released from ``x = 0``.
+
+    With ``x = (u/w) exp(-s tau) sin(w tau)``, ``k = mu (w**2 + s**2)`` and ``b = 2 mu s``,
+    ``F = R exp(-s tau) sin(w tau + phi)`` with ``phi = 2 atan(s / w)``.
+    """
+    return 2.0 * math.atan2(sigma, omega)
+
+
+def _model_linear(t: FloatArray, th: FloatArray, dt: float) -> FloatArray:
+    """Linear spring: ``th = (t0, omega, sigma, R)``; the pulse ends where F returns to 0."""
+    t0, omega, sigma, R = (float(v) for v in th)
+    omega = abs(omega) + 1e-9
+    phi = _linear_phase(omega, sigma)
+    end = t0 + (math.pi - phi) / omega
+    tau = t - t0
+    f = _shape(tau, omega, sigma, R * math.sin(phi), R * math.cos(phi))
+    w = _edge_weight(t, t0, dt, True) * (t <= end)
+    return np.asarray(f * w)
+
+
+def _model_pedestal(t: FloatArray, th: FloatArray, dt: float) -> FloatArray:
+    """Pretensioned spring: ``th = (tc, omega, sigma, c1, c2, ts, te)``, jumps at ts and te.
+
+    ``tc`` is a fixed anchor of the shape (not fitted).
+    """
+    tc, omega, sigma, c1, c2, ts, te = (float(v) for v in th)
+    f = _shape(t - tc, abs(omega), sigma, c1, c2)
+    w = _edge_weight(t, ts, dt, True) * _edge_weight(t, te, dt, False)
+    return np.asarray(f * w)
+
+
+def levenberg_marquardt(
+    fun: Callable[[FloatArray], FloatArray],
+    x0: FloatArray,
+    *,
+    steps: FloatArray,
+    max_iter: int = 100,
+    tol: float = 1e-10,
+) -> tuple[FloatArray, FloatArray, float, bool]:
+    """Minimise ``sum(fun(x)**2)`` by Levenberg–Marquardt with a central-difference Jacobian.
+
+    Parameters
+    ----------
+    fun : callable
+        Residual vector as a function of the parameters.
+    x0 : ndarray
+        Start.
+    steps : ndarray
+        Finite-difference step per parameter.
+    max_iter : int, optional
+        Iteration limit.
+    tol : float, optional
+        Relative cost decrease at which to stop.
+
+    Returns
+    -------
+    x : ndarray
+        Solution.
+    J : ndarray
+        Jacobian of the residuals at ``x``.
+    cost : float
+        ``sum(r**2)`` at ``x``.
+    converged : bool
+        Whether the relative decrease criterion was met.
+    """
+
+    def jac(x: FloatArray) -> FloatArray:
+        cols = []
+        for i, h in enumerate(steps):
+            xp = x.copy()
+            xm = x.copy()
+            xp[i] += h
+            xm[i] -= h
+            cols.append((fun(xp) - fun(xm)) / (2 * h))
+        return np.stack(cols, axis=1)
+
+    x = np.asarray(x0, dtype=float).copy()
+    r = fun(x)
+    cost = float(r @ r)
+    lam = 1e-3
+    converged = False
+    J = jac(x)
+    for _ in range(max_iter):
+        g = J.T @ r
+        A = J.T @ J
+        d = np.diag(A).copy()
+        d[d <= 0] = 1e-12
+        improved = False
+        for _inner in range(12):
+            try:
+                delta = np.linalg.solve(A + lam * np.diag(d), -g)
+            except np.linalg.LinAlgError:
+                lam *= 10
+                continue
+            xn = x + delta
+            rn = fun(xn)
+            cn = float(rn @ rn)
+            if math.isfinite(cn) and cn < cost:
+                rel = (cost - cn) / max(cost, 1e-300)
+                x, r, cost = xn, rn, cn
+                lam = max(lam / 3, 1e-12)
+                improved = True
+                if rel < tol:
+                    converged = True
+                break
+            lam *= 4
+        if not improved:
+            converged = True
+            break
+        J = jac(x)
+        if converged:
+            break
+    return x, J, cost, converged
+
+
+# --- helpers --------------------------------------------------------------------------
+
+
+def _mad(x: FloatArray) -> float:
+    if x.size == 0:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(x - np.median(x))))
+
+
+def _boxcar(x: FloatArray, n: int) -> FloatArray:
+    if n <= 1:
+        return x.copy()
+    k = np.ones(n) / n
+    pad = n // 2
+    xp = np.concatenate([np.full(pad, x[0]), x, np.full(n - 1 - pad, x[-1])])
+    return np.convolve(xp, k, mode="valid")
+
+
+def _segments(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
+    """Inclusive index ranges of the True runs of ``mask``."""
+    if not mask.any():
+        return []
+    m = mask.astype(np.int8)
+    d = np.diff(np.concatenate([[0], m, [0]]))
+    starts = np.flatnonzero(d == 1)
+    ends = np.flatnonzero(d == -1) - 1
+    return list(zip(starts.tolist(), ends.tolist(), strict=True))
+
+
+def _hysteresis_pulses(
+    t: FloatArray, y: FloatArray, low: float, high: float
+) -> list[tuple[int, int]]:
+    """Runs above ``low`` that reach ``high``, chatter gaps merged, short ones dropped."""
+    runs = [(a, b) for a, b in _segments(y > low) if float(y[a : b + 1].max()) > high]
+    merged: list[tuple[int, int]] = []
+    for a, b in runs:
+        if merged and t[a] - t[merged[-1][1]] < MERGE_GAP_S:
+            merged[-1] = (merged[-1][0], b)
+        else:
+            merged.append((a, b))
+    return [(a, b) for a, b in merged if t[b] - t[a] >= MIN_DURATION_S]
+
+
+def _ns(t_ref_ns: int, t: float) -> int:
+    return int(t_ref_ns + round(t * 1e9))
+
+
+# --- main entry -----------------------------------------------------------------------
+
+
+def detect_impact(
+    t_ns: IntArray,
+    force_n: FloatArray,
+    *,
+    quiet_s: float = 2.0,
+) -> ImpactResult:
+    """Find the first impact in an F/T trace and time it.
+
+    Parameters
+    ----------
+    t_ns : ndarray of int64, shape (n,)
+        Sorted stamps, ns.
+    force_n : ndarray, shape (n, 3)
+        Force in the sensor frame, N.
+    quiet_s : float, optional
+        Length of the quiet pre-impact segment used for the bias and the noise, s.
+
+    Returns
+    -------
+    ImpactResult
+        Threshold and model-based contact intervals with standard errors.
+
+    Raises
+    ------
+    NoImpactError
+        When no pulse stands above the noise.
+    AnalysisError
+        When the trace is too short or not finite.
+    """
+    warnings: list[str] = []
+    t_ns = np.asarray(t_ns, dtype=np.int64)
+    F = np.asarray(force_n, dtype=float)
+    if F.ndim != 2 or F.shape[1] != 3 or F.shape[0] != t_ns.shape[0]:
+        raise AnalysisError("the wrench trace must be n x 3 forces with n stamps")
+    ok = np.all(np.isfinite(F), axis=1)
+    if not ok.all():
+        warnings.append(f"{int((~ok).sum())} non-finite F/T samples ignored")
+        F = F[ok]
+        t_ns = t_ns[ok]
+    n = t_ns.size
+    if n < 50:
+        raise AnalysisError(
+            f"the F/T trace has only {n} samples; record the whole contact at 1 kHz or more"
+        )
+    t_ref_ns = int(t_ns[0])
+    t = (t_ns - t_ref_ns) * 1e-9
+    dts = np.diff(t)
+    dt = float(np.median(dts))
+    if not dt > 0:
+        raise AnalysisError("the F/T stamps do not increase; check the wrench topic")
+    nsm = max(1, round(SMOOTH_S / dt))
+
+    # 1. coarse location: global median bias, smoothed deviation magnitude
+    b0 = np.median(F, axis=0)
+    dev = F - b0
+    sig_c = np.array([_mad(np.diff(dev[:, k])) / math.sqrt(2.0) for k in range(3)])
+    sig_tot = float(np.sqrt((sig_c**2).sum()))
+    if sig_tot <= 0:
+        sig_tot = max(1e-9, 1e-6 * float(np.abs(dev).max()))
+    devs = np.stack([_boxcar(dev[:, k], nsm) for k in range(3)], axis=1)
+    mag = np.sqrt((devs**2).sum(axis=1))
+    coarse_thr = 8.0 * sig_tot / math.sqrt(nsm)
+    coarse = _hysteresis_pulses(t, mag, 0.5 * coarse_thr, coarse_thr)
+    if not coarse:
+        raise NoImpactError(
+            f"no impact found: no force pulse stands above the F/T noise "
+            f"({sig_tot:.3g} N); check the wrench topic and that the run contains a contact"
+        )
+    ca, cb = coarse[0]
+
+    # 2. quiet segment before the pulse: bias and noise
+    guard = max(0.05, 0.2 * (t[cb] - t[ca]))
+    q = (t < t[ca] - guard) & (t >= t[ca] - guard - quiet_s)
+    if q.sum() < 20:
+        after = coarse[1][0] if len(coarse) > 1 else n
+        q = np.zeros(n, dtype=bool)
+        qa = np.searchsorted(t, t[cb] + guard)
+        q[qa : min(after, qa + max(20, round(quiet_s / dt)))] = True
+        if q.sum() < 20:
+            raise AnalysisError(
+                "the F/T trace has no quiet segment before or after the impact to "
+                "estimate the sensor bias; record at least 0.1 s before the contact"
+            )
+        warnings.append(
+            "no quiet F/T segment before the impact; the sensor bias was taken after it"
+        )
+    bias = np.median(F[q], axis=0)
+
+    # 3. dominant axis: PCA (uncentred) of the bias-removed force over the pulse
+    P = F[ca : cb + 1] - bias
+    _, _, vt = np.linalg.svd(P, full_matrices=False)
+    axis = np.asarray(vt[0], dtype=float)
+    if float((P @ axis).sum()) < 0:
+        axis = -axis
+    f = (F - bias) @ axis
+    noise = _mad(f[q])
+    if noise <= 0:
+        noise = max(1e-9, 1e-6 * float(np.abs(f).max()))
+
+    # 4. threshold method with hysteresis on the smoothed projected trace
+    fs = _boxcar(f, nsm)
+    noise_s = _mad(fs[q])
+    if noise_s <= 0:
+        noise_s = noise / math.sqrt(nsm)
+    low, high = RELEASE_SIGMA * noise_s, TRIGGER_SIGMA * noise_s
+    pulses = _hysteresis_pulses(t, fs, low, high)
+    pulses = [(a, b) for a, b in pulses if b >= ca - 5 * nsm] or pulses
+    if not pulses:
+        raise NoImpactError(
+            "no impact found: the force along its dominant axis never exceeds "
+            f"{high:.3g} N for {MIN_DURATION_S * 1e3:g} ms; check the wrench topic"
+        )
+    ia, ib = pulses[0]
+    if len(pulses) > 1:
+        nxt = ", ".join(f"{t[a] - t[ia]:+.3f} s" for a, _ in pulses[1:4])
+        warnings.append(
+            f"{len(pulses)} separate force pulses (rebound or second impact?) at {nxt} "
+            "after the first; the first one is analysed"
+        )
+    thr_start, thr_end = float(t[ia]), float(t[ib])
+    t_thr = thr_end - thr_start
+    peak = float(f[ia : ib + 1].max())
+
+    def edge_jitter(i: int, rising: bool) -> float:
+        j0, j1 = max(i - nsm, 0), min(i + nsm, n - 1)
+        slope = abs(float(fs[j1] - fs[j0]) / max(t[j1] - t[j0], dt))
+        jit = noise_s / slope if slope > 0 else dt
+        return dt * dt / 12.0 + min(jit, 0.05) ** 2
+
+    thr_se = math.sqrt(edge_jitter(ia, True) + edge_jitter(ib, False))
+
+    # 5. model-based fit
+    pad = max(0.3 * t_thr, 0.04)
+    lo = thr_start - pad
+    hi = thr_end + pad
+    if len(pulses) > 1:
+        hi = min(hi, 0.5 * (thr_end + float(t[pulses[1][0]])))
+    win = (t >= lo) & (t <= hi)
+    tw = t[win]
+    yw = f[win]
+    model: PulseModel | None = None
+    fit_rms = float("nan")
+    start, end = thr_start, thr_end
+    se_start = se_end = math.sqrt(edge_jitter(ia, True))
+    se_timp = thr_se
+    try:
+        model, cov_info = _fit_pulse(tw, yw, dt, thr_start, thr_end, peak, noise)
+        start, end, se_start, se_end, se_timp, fit_rms = cov_info
+        if not (lo <= start < end <= hi) or not (0.3 * t_thr <= end - start <= 3.0 * t_thr + 0.1):
+            raise AnalysisError("model fit out of range")
+    except (AnalysisError, np.linalg.LinAlgError, FloatingPointError, ValueError):
+        model = None
+        start, end = thr_start, thr_end
+        se_start = se_end = math.sqrt(edge_jitter(ia, True))
+        se_timp = thr_se
+        warnings.append("the model fit of the force pulse failed; t_imp is the threshold estimate")
+
+    return ImpactResult(
+        t_ref_ns=t_ref_ns,
+        start_ns=_ns(t_ref_ns, start),
+        end_ns=_ns(t_ref_ns, end),
+        t_imp=end - start,
+        t_imp_stderr=se_timp,
+        start_stderr_s=se_start,
+        end_stderr_s=se_end,
+        threshold_start_ns=int(t_ns[ia]),
+        threshold_end_ns=int(t_ns[ib]),
+        t_imp_threshold=t_thr,
+        t_imp_threshold_stderr=thr_se,
+        axis=axis,
+        bias_n=np.asarray(bias, dtype=float),
+        noise_n=noise,
+        peak_force_n=peak,
+        model=model,
+        n_pulses=len(pulses),
+        pulses_ns=[(int(t_ns[a]), int(t_ns[b])) for a, b in pulses],
+        fit_window_ns=(_ns(t_ref_ns, lo), _ns(t_ref_ns, hi)),
+        fit_rms_n=fit_rms,
+        warnings=warnings,
+    )
+
+
+def _scan_edge(
+    tw: FloatArray,
+    yw: FloatArray,
+    g: FloatArray,
+    keep: NDArray[np.bool_],
+    dt: float,
+    current: float,
+    half_range: float,
+    rising: bool,
+) -> float:
+    """Exact discrete search of a jump edge for a fixed shape ``g`` (global in its range).
+
+    The cost of an edge between two samples is ``sum(y**2)`` on the outside plus
+    ``sum((y - g)**2)`` on the inside (cumulative sums), the edge sample then gets the
+    fractional weight that fits it best (the soft-edge model).
+    """
+    lo = int(np.searchsorted(tw, current - half_range))
+    hi = int(np.searchsorted(tw, current + half_range))
+    lo = max(lo, 1)
+    hi = min(hi, tw.size - 1)
+    if hi - lo < 2:
+        return current
+    y = np.where(keep[lo - 1 : hi + 1], yw[lo - 1 : hi + 1], 0.0)
+    gg = np.where(keep[lo - 1 : hi + 1], g[lo - 1 : hi + 1], 0.0)
+    out = np.concatenate([[0.0], np.cumsum(y * y)])
+    ins = np.concatenate([[0.0], np.cumsum((y - gg) ** 2)])
+    m = y.size
+    j = np.arange(m)
+    if rising:
+        # samples < j outside, >= j inside
+        cost = out[j] + (ins[m] - ins[j])
+    else:
+        # samples <= j inside, > j outside
+        cost = ins[j + 1] + (out[m] - out[j + 1])
+    jb = int(np.argmin(cost))
+    gj = float(gg[jb])
+    alpha = float(np.clip(y[jb] * gj / (gj * gj), 0.0, 1.0)) if gj != 0 else 1.0
+    tj = float(tw[lo - 1 + jb])
+    return tj + dt * (0.5 - alpha) if rising else tj + dt * (alpha - 0.5)
+
+
+def _fit_linear(
+    tw: FloatArray,
+    yw: FloatArray,
+    keep: NDArray[np.bool_],
+    dt: float,
+    thr_start: float,
+    thr_end: float,
+    peak: float,
+) -> tuple[FloatArray, FloatArray, float]:
+    D = thr_end - thr_start
+    best: tuple[float, FloatArray] | None = None
+    tk = tw[keep]
+    yk = yw[keep]
+    for ds in np.linspace(0.0, 0.12, 13):
+        t0 = thr_start - ds * D
+        for zr in (0.0, 0.05, 0.15):
+            om = math.pi / (thr_end + ds * D - t0)
+            sg = zr * om
+            g = _model_linear(tk, np.array([t0, om, sg, 1.0]), dt)
+            gg = float(g @ g)
+            if gg <= 0:
+                continue
+            R = float(g @ yk) / gg
+            r = yk - R * g
+            cost = float(r @ r)
+            if best is None or cost < best[0]:
+                best = (cost, np.array([t0, om, sg, R]))
+    if best is None:
+        raise AnalysisError("no start for the pulse fit")
+    th0 = best[1]
+    steps = np.array([0.2 * dt, 1e-4 * th0[1], 1e-3 * th0[1], 1e-4 * max(peak, 1e-6)])
+
+    def resid(th: FloatArray) -> FloatArray:
+        return np.asarray((yw - _model_linear(tw, th, dt))[keep])
+
+    th, J, cost, _ = levenberg_marquardt(resid, th0, steps=steps)
+    return th, J, cost
+
+
+def _fit_pedestal(
+    tw: FloatArray,
+    yw: FloatArray,
+    keep: NDArray[np.bool_],
+    dt: float,
+    thr_start: float,
+    thr_end: float,
+    peak: float,
+) -> tuple[FloatArray, FloatArray, float]:
+    D = thr_end - thr_start
+    tc = thr_start
+    ts, te = thr_start, thr_end
+    # shape start: grid over omega with sigma = 0 and linear c1, c2 inside [ts, te]
+    best: tuple[float, float] | None = None
+    inside = keep & (tw >= ts) & (tw <= te)
+    for wf in np.linspace(0.5, 1.2, 15):
+        om = math.pi / D * wf
+        A = np.stack([np.cos(om * (tw[inside] - tc)), np.sin(om * (tw[inside] - tc))], axis=1)
+        c, *_ = np.linalg.lstsq(A, yw[inside], rcond=None)
+        r = yw[inside] - A @ c
+        cost = float(r @ r)
+        if best is None or cost < best[0]:
+            best = (cost, om)
+    assert best is not None
+    om = best[1]
+    A = np.stack([np.cos(om * (tw[inside] - tc)), np.sin(om * (tw[inside] - tc))], axis=1)
+    c, *_ = np.linalg.lstsq(A, yw[inside], rcond=None)
+    shape = np.array([om, 0.0, float(c[0]), float(c[1])])
+    sh_steps = np.array([1e-4 * om, 1e-3 * om, 1e-4 * max(peak, 1e-6), 1e-4 * max(peak, 1e-6)])
+    for _ in range(4):
+        ts_, te_ = ts, te
+
+        def resid_shape(sh: FloatArray, ts_: float = ts_, te_: float = te_) -> FloatArray:
+            th = np.array([tc, *sh, ts_, te_])
+            return np.asarray((yw - _model_pedestal(tw, th, dt))[keep])
+
+        shape, _, _, _ = levenberg_marquardt(resid_shape, shape, steps=sh_steps, max_iter=40)
+        g = _shape(tw - tc, abs(float(shape[0])), float(shape[1]), float(shape[2]), float(shape[3]))
+        hr = max(0.08 * D, 30 * dt)
+        mid = 0.5 * (ts + te)
+        ts = _scan_edge(tw, yw, g, keep, dt, ts, min(hr, mid - ts - dt), True)
+        te = _scan_edge(tw, yw, g, keep, dt, te, min(hr, te - mid - dt), False)
+        if abs(ts - ts_) < 0.01 * dt and abs(te - te_) < 0.01 * dt:
+            break
+    th0 = np.array([*shape, ts, te])
+    steps = np.array([*sh_steps, 0.2 * dt, 0.2 * dt])
+
+    def resid(x: FloatArray) -> FloatArray:
+        return np.asarray((yw - _model_pedestal(tw, np.array([tc, *x]), dt))[keep])
+
+    x, J, cost, _ = levenberg_marquardt(resid, th0, steps=steps, max_iter=20)
+    return np.array([tc, *x]), J, cost
+
+
+def _linear_derived(th: FloatArray) -> FloatArray:
+    t0, om, sg = float(th[0]), abs(float(th[1])) + 1e-9, float(th[2])
+    end = t0 + (math.pi - _linear_phase(om, sg)) / om
+    return np.array([t0, end, end - t0])
+
+
+def _pedestal_derived(x: FloatArray) -> FloatArray:
+    # x = (omega, sigma, c1, c2, ts, te) -- the fitted parameters (anchor excluded)
+    return np.array([float(x[4]), float(x[5]), float(x[5] - x[4])])
+
+
+def _fit_pulse(
+    tw: FloatArray,
+    yw: FloatArray,
+    dt: float,
+    thr_start: float,
+    thr_end: float,
+    peak: float,
+    noise: float,
+) -> tuple[PulseModel, tuple[float, float, float, float, float, float]]:
+    """Fit both pulse models; return the BIC-best with (start, end, se's, rms)."""
+    n = tw.size
+    if n < 20:
+        raise AnalysisError("too few F/T samples around the pulse for the model fit")
+    results = []
+    for kind in ("linear", "pedestal"):
+        fitter = _fit_linear if kind == "linear" else _fit_pedestal
+        mfun = _model_linear if kind == "linear" else _model_pedestal
+        keep = np.ones(n, dtype=bool)
+        th, J, cost = fitter(tw, yw, keep, dt, thr_start, thr_end, peak)
+        # robust pass: drop gross outliers (contact spikes, glitches) and refit
+        r_all = yw - mfun(tw, th, dt)
+        keep2 = np.abs(r_all) <= 6.0 * max(_mad(r_all), noise)
+        if (~keep2).any() and keep2.sum() > 20:
+            keep = keep2
+            th, J, cost = fitter(tw, yw, keep, dt, thr_start, thr_end, peak)
+        m = int(keep.sum())
+        k = J.shape[1]
+        bic = m * math.log(max(cost, 1e-300) / m) + k * math.log(m)
+        if kind == "pedestal":
+            # a pretension shows as a clear positive jump at both edges; without it the
+            # free edges only carve noise (look-elsewhere), so demand both jumps
+            g = _shape(np.array([th[5], th[6]]) - th[0], abs(th[1]), th[2], th[3], th[4])
+            if float(g.min()) < 3.0 * noise:
+                bic = math.inf
+        results.append((bic, kind, th, J, cost, keep))
+    results.sort(key=lambda r: r[0])
+    _bic, kind, th, J, cost, keep = results[0]
+    mfun = _model_linear if kind == "linear" else _model_pedestal
+    m = int(keep.sum())
+    k = J.shape[1]
+    r = (yw - mfun(tw, th, dt))[keep]
+    s2 = max(cost / max(m - k, 1), noise * noise)
+    rho = 0.0
+    if r.size > 10:
+        rc = r - r.mean()
+        den = float(rc @ rc)
+        if den > 0:
+            rho = float((rc[1:] @ rc[:-1]) / den)
+    infl2 = (1 + rho) / (1 - rho) if 0 < rho < 0.99 else (100.0 if rho >= 0.99 else 1.0)
+    if kind == "linear":
+        # the small start jump (b u, about the noise) must not lend the start a sub-sample
+        # precision through the soft edge: its information comes from the shape only
+        near = np.abs(tw[keep] - float(th[0])) < 1.5 * dt
+        J = J[~near]
+    cov = np.linalg.pinv(J.T @ J) * s2 * infl2
+    if kind == "linear":
+        x = th
+        derived = _linear_derived
+    else:
+        x = th[1:]
+        derived = _pedestal_derived
+    g0 = derived(x)
+    G = np.zeros((3, k))
+    for i in range(k):
+        h = (
+            1e-3 * dt
+            if (kind == "linear" and i == 0) or (kind != "linear" and i >= 4)
+            else (1e-7 * max(abs(float(x[i])), 1e-3))
+        )
+        xp = x.copy()
+        xm = x.copy()
+        xp[i] += h
+        xm[i] -= h
+        G[:, i] = (derived(xp) - derived(xm)) / (2 * h)
+    C = G @ cov @ G.T
+    quant = dt * dt / 12.0
+    ped = kind == "pedestal"
+    v_start = float(C[0, 0]) + quant
+    v_end = float(C[1, 1]) + (quant if ped else 0.0)
+    v_timp = float(C[2, 2]) + quant + (quant if ped else 0.0)
+    if kind == "linear":
+        t0, om, sg, R = (float(v) for v in th)
+        om = abs(om)
+        phi = _linear_phase(om, sg)
+        model = PulseModel(
+            kind=kind,
+            start=float(g0[0]),
+            end=float(g0[1]),
+            t_anchor=t0,
+            omega=om,
+            sigma=sg,
+            c1=R * math.sin(phi),
+            c2=R * math.cos(phi),
+            dt=dt,
+        )
+    else:
+        tc, om, sg, c1, c2, ts, te = (float(v) for v in th)
+        model = PulseModel(
+            kind=kind,
+            start=ts,
+            end=te,
+            t_anchor=tc,
+            omega=abs(om),
+            sigma=sg,
+            c1=c1,
+            c2=c2,
+            dt=dt,
+        )
+    rms = math.sqrt(cost / max(m, 1))
+    return model, (
+        float(g0[0]),
+        float(g0[1]),
+        math.sqrt(max(v_start, 0.0)),
+        math.sqrt(max(v_end, 0.0)),
+        math.sqrt(max(v_timp, 0.0)),
+        rms,
+    )

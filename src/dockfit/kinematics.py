@@ -1,0 +1,529 @@
+"""Kinematics of a docking run: approach axis, projected motion and straight-line fits.
+
+The paper (§V, Fig. 5) obtains the Chaser's and Target's velocities before and after the
+impact as the slopes of the two straight lines that the position history along the motion
+axis consists of. This module does that from the data alone:
+
+- :func:`approach_axis` -- unit vector from the Chaser CoM to the Target CoM at the impact
+  (the spec's sign convention), optionally restricted to the plane of motion;
+- :func:`fit_line` -- weighted least-squares straight line with iterative sigma clipping and
+  a standard error from the residual scatter (inflated for serially correlated residuals);
+- :func:`select_window` -- grows a window away from the impact while the motion is still a
+  straight line within the noise (no significant curvature, no structured residuals), so the
+  controlled approach (thrusters on) and the contact are excluded;
+- :func:`body_velocities` -- both of the above for one body, before and after the impact.
+
+Everything is pure numpy (no scipy), so the ``--json`` path stays light. Times are seconds
+relative to a reference instant, positions metres, velocities m/s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dockfit.errors import AnalysisError
+
+__all__ = [
+    "BodyKinematics",
+    "LineFit",
+    "Window",
+    "approach_axis",
+    "body_velocities",
+    "fit_line",
+    "point_at",
+    "select_window",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: z-value of the curvature / block-residual tests that stop a window from growing.
+LINEARITY_Z = 4.0
+
+
+@dataclass(frozen=True)
+class LineFit:
+    """A straight line ``s(t) = intercept + slope * (t - t_ref)``.
+
+    Attributes
+    ----------
+    slope : float
+        Velocity, m/s.
+    slope_stderr : float
+        One-sigma standard error of ``slope``, m/s.
+    intercept : float
+        Position at ``t_ref``, m.
+    intercept_stderr : float
+        Standard error of ``intercept``, m.
+    t_ref : float
+        Reference time of the intercept, s.
+    sigma : float
+        Robust residual scatter (noise), m.
+    n_used : int
+        Samples kept after sigma clipping.
+    n_total : int
+        Samples in the window.
+    t_start, t_end : float
+        Time span of the window, s.
+    rho : float
+        Lag-1 autocorrelation of the residuals (used to inflate the standard errors).
+    """
+
+    slope: float
+    slope_stderr: float
+    intercept: float
+    intercept_stderr: float
+    t_ref: float
+    sigma: float
+    n_used: int
+    n_total: int
+    t_start: float
+    t_end: float
+    rho: float = 0.0
+
+    def __call__(self, t: FloatArray | float) -> FloatArray:
+        """Evaluate the line.
+
+        Parameters
+        ----------
+        t : float or ndarray
+            Times, s (same reference as the fit).
+
+        Returns
+        -------
+        ndarray
+            Positions, m.
+        """
+        return np.asarray(self.intercept + self.slope * (np.asarray(t, dtype=float) - self.t_ref))
+
+
+@dataclass(frozen=True)
+class Window:
+    """A fit window chosen from the data.
+
+    Attributes
+    ----------
+    t_start, t_end : float
+        Window bounds, s.
+    fit : LineFit
+        The straight-line fit over the window.
+    limited_by : str
+        Why the window stopped growing: ``"data"`` (start/end of the recording),
+        ``"curvature"`` (the motion stops being a straight line) or ``"max"``.
+    """
+
+    t_start: float
+    t_end: float
+    fit: LineFit
+    limited_by: str
+
+
+@dataclass
+class BodyKinematics:
+    """Velocity of one body along the approach axis before and after the impact.
+
+    Attributes
+    ----------
+    pre, post : Window
+        Pre- and post-impact windows with their line fits.
+    s_t : ndarray
+        Sample times, s (relative to the analysis reference).
+    s_m : ndarray
+        Positions projected on the approach axis, m.
+    warnings : list of str
+        What was unusual.
+    """
+
+    pre: Window
+    post: Window
+    s_t: FloatArray
+    s_m: FloatArray
+    warnings: list[str] = field(default_factory=list)
+
+
+def _mad_sigma(x: FloatArray) -> float:
+    if x.size == 0:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(x - np.median(x))))
+
+
+def fit_line(
+    t: FloatArray,
+    s: FloatArray,
+    *,
+    weights: FloatArray | None = None,
+    clip: float = 4.0,
+    max_iter: int = 6,
+    t_ref: float | None = None,
+) -> LineFit:
+    """Straight-line weighted least squares with iterative sigma clipping.
+
+    Parameters
+    ----------
+    t : ndarray
+        Times, s.
+    s : ndarray
+        Positions, m.
+    weights : ndarray, optional
+        Relative weights (inverse variances up to a common factor); uniform if omitted.
+    clip : float, optional
+        Residuals beyond ``clip`` robust sigmas are dropped and the line refitted.
+    max_iter : int, optional
+        Maximum clipping iterations.
+    t_ref : float, optional
+        Reference time of the intercept; default the weighted mean time.
+
+    Returns
+    -------
+    LineFit
+        Slope and intercept with standard errors from the residual scatter. When the
+        residuals are positively autocorrelated (lag-1 ``rho``), the errors are inflated by
+        ``sqrt((1 + rho) / (1 - rho))``.
+
+    Raises
+    ------
+    AnalysisError
+        With fewer than 3 samples or no time spread.
+    """
+    t = np.asarray(t, dtype=float)
+    s = np.asarray(s, dtype=float)
+    n = t.size
+    if n < 3:
+        raise AnalysisError(f"only {n} samples for a straight-line fit; the recording is too short")
+    w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
+    keep = np.isfinite(t) & np.isfinite(s) & (w > 0)
+    tr = 0.0
+    slope = intercept = 0.0
+    for _ in range(max_iter):
+        ww = w[keep]
+        tt = t[keep]
+        ss = s[keep]
+        if tt.size < 3:
+            raise AnalysisError("too few samples left for a straight-line fit after clipping")
+        W = ww.sum()
+        tr = float((ww * tt).sum() / W) if t_ref is None else float(t_ref)
+        dt = tt - tr
+        tm = float((ww * dt).sum() / W)
+        sm = float((ww * ss).sum() / W)
+        sxx = float((ww * (dt - tm) ** 2).sum())
+        if sxx <= 0:
+            raise AnalysisError("the fit window has no time spread; the recording is too short")
+        slope = float((ww * (dt - tm) * (ss - sm)).sum() / sxx)
+        intercept = sm - slope * tm
+        r_all = s - (intercept + slope * (t - tr))
+        sig = _mad_sigma(r_all[keep] * np.sqrt(w[keep] / w[keep].mean()))
+        if sig <= 0:
+            break
+        new_keep = keep & (np.abs(r_all) * np.sqrt(w / w[keep].mean()) <= clip * sig)
+        if np.array_equal(new_keep, keep):
+            break
+        keep = new_keep
+    ww = w[keep]
+    tt = t[keep]
+    dt = tt - tr
+    W = ww.sum()
+    tm = float((ww * dt).sum() / W)
+    sxx = float((ww * (dt - tm) ** 2).sum())
+    r = s[keep] - (intercept + slope * dt)
+    nu = max(int(keep.sum()) - 2, 1)
+    s2 = float((ww * r * r).sum() / nu)  # residual variance per unit weight
+    rho = 0.0
+    if r.size > 10:
+        rc = r - r.mean()
+        den = float((rc * rc).sum())
+        if den > 0:
+            rho = float((rc[1:] * rc[:-1]).sum() / den)
+    infl = math.sqrt((1 + rho) / (1 - rho)) if 0 < rho < 0.99 else (10.0 if rho >= 0.99 else 1.0)
+    se_slope = math.sqrt(s2 / sxx) * infl
+    se_int = math.sqrt(s2 * (1.0 / W + tm * tm / sxx)) * infl
+    return LineFit(
+        slope=slope,
+        slope_stderr=se_slope,
+        intercept=intercept,
+        intercept_stderr=se_int,
+        t_ref=tr,
+        sigma=math.sqrt(s2 / (W / ww.size)),
+        n_used=int(keep.sum()),
+        n_total=n,
+        t_start=float(t.min()),
+        t_end=float(t.max()),
+        rho=rho,
+    )
+
+
+def _is_straight(t: FloatArray, s: FloatArray, noise: float, n_blocks: int = 8) -> bool:
+    """Return True when ``s(t)`` is a straight line within ``noise`` (m, per sample)."""
+    n = t.size
+    if n < 12:
+        return True
+    tm = t.mean()
+    span = max(float(t.max() - t.min()), 1e-12)
+    x = (t - tm) / span
+    # quadratic fit: curvature t-statistic
+    A = np.stack([np.ones(n), x, x * x - np.mean(x * x)], axis=1)
+    coef, *_ = np.linalg.lstsq(A, s, rcond=None)
+    ata = A.T @ A
+    try:
+        cov = np.linalg.inv(ata) * noise * noise
+    except np.linalg.LinAlgError:
+        return True
+    se2 = math.sqrt(max(float(cov[2, 2]), 1e-300))
+    if abs(float(coef[2])) / se2 > LINEARITY_Z:
+        return False
+    # block means of the straight-line residuals: structured deviations (thruster ripple)
+    A1 = A[:, :2]
+    c1, *_ = np.linalg.lstsq(A1, s, rcond=None)
+    r = s - A1 @ c1
+    nb = min(n_blocks, n // 6)
+    if nb < 3:
+        return True
+    edges = np.linspace(0, n, nb + 1).astype(int)
+    z2 = 0.0
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        m = b - a
+        z2 += (float(r[a:b].mean()) / (noise / math.sqrt(m))) ** 2
+    dof = nb - 2
+    return z2 <= dof + LINEARITY_Z * math.sqrt(2.0 * dof) + 4.0
+
+
+def _noise_from_differences(s: FloatArray) -> float:
+    """Per-sample white noise from second differences (robust, insensitive to a slope)."""
+    if s.size < 5:
+        return 0.0
+    d2 = s[2:] - 2 * s[1:-1] + s[:-2]
+    return _mad_sigma(d2) / math.sqrt(6.0)
+
+
+def select_window(
+    t: FloatArray,
+    s: FloatArray,
+    *,
+    anchor: float,
+    direction: int,
+    min_len_s: float = 0.3,
+    max_len_s: float = 30.0,
+    growth: float = 1.25,
+    noise_m: float | None = None,
+) -> Window:
+    """Grow a straight-line window away from ``anchor`` while the motion stays a line.
+
+    Parameters
+    ----------
+    t : ndarray
+        Sample times, s (sorted).
+    s : ndarray
+        Positions along the axis, m.
+    anchor : float
+        The window's fixed end, s (a margin before the impact start for ``direction=-1``,
+        a margin after the impact end for ``direction=+1``).
+    direction : {-1, +1}
+        Grow backwards (pre-impact) or forwards (post-impact).
+    min_len_s : float, optional
+        Initial window length, s.
+    max_len_s : float, optional
+        Longest window considered, s.
+    growth : float, optional
+        Length ratio between successive candidate windows.
+    noise_m : float, optional
+        Per-sample position noise, m; estimated from second differences if omitted.
+
+    Returns
+    -------
+    Window
+        The longest window (from ``anchor``) over which no curvature or structured residual
+        is significant, with its line fit.
+
+    Raises
+    ------
+    AnalysisError
+        When fewer than 10 samples lie in the initial window.
+    """
+    if direction < 0:
+        side = t <= anchor
+        lo_data = float(t[side].min()) if side.any() else anchor
+        avail = anchor - lo_data
+    else:
+        side = t >= anchor
+        hi_data = float(t[side].max()) if side.any() else anchor
+        avail = hi_data - anchor
+    ts = t[side]
+    ss = s[side]
+    if ts.size < 10:
+        where = "before" if direction < 0 else "after"
+        raise AnalysisError(
+            f"only {ts.size} pose samples {where} the impact; record at least "
+            f"{min_len_s:g} s of free motion {where} the contact"
+        )
+    if noise_m is None or noise_m <= 0:
+        noise_m = _noise_from_differences(ss)
+    noise = max(noise_m, 1e-9)
+    length = min(min_len_s, avail)
+    limited_by = "data" if avail <= min_len_s else "max"
+    best_len = length
+    while True:
+        if length >= avail:
+            limited_by = "data"
+            break
+        if length >= max_len_s:
+            limited_by = "max"
+            break
+        nxt = min(length * growth, avail, max_len_s)
+        m = (ts >= anchor - nxt) if direction < 0 else (ts <= anchor + nxt)
+        if not _is_straight(ts[m], ss[m], noise):
+            limited_by = "curvature"
+            break
+        length = nxt
+        best_len = nxt
+    m = (ts >= anchor - best_len) if direction < 0 else (ts <= anchor + best_len)
+    fit = fit_line(ts[m], ss[m])
+    if direction < 0:
+        return Window(anchor - best_len, anchor, fit, limited_by)
+    return Window(anchor, anchor + best_len, fit, limited_by)
+
+
+def point_at(t: FloatArray, pos: FloatArray, t0: float, span_s: float = 0.3) -> FloatArray:
+    """Position of a body at ``t0`` from a local 3-D line fit of the samples before ``t0``.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times, s.
+    pos : ndarray, shape (n, 3)
+        Positions, m.
+    t0 : float
+        Instant, s.
+    span_s : float, optional
+        Length of the local fit window, s.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        Position at ``t0``, m.
+    """
+    m = (t <= t0) & (t >= t0 - span_s)
+    if m.sum() < 5:
+        return np.array([np.interp(t0, t, pos[:, k]) for k in range(3)])
+    tt = t[m] - t0
+    A = np.stack([np.ones(tt.size), tt], axis=1)
+    coef, *_ = np.linalg.lstsq(A, pos[m], rcond=None)
+    return np.asarray(coef[0], dtype=float)
+
+
+def approach_axis(
+    chaser_t: FloatArray,
+    chaser_pos: FloatArray,
+    target_t: FloatArray,
+    target_pos: FloatArray,
+    t_imp: float,
+    *,
+    margin_s: float = 0.05,
+) -> tuple[FloatArray, dict[str, Any]]:
+    """Unit vector from the Chaser CoM to the Target CoM at the impact.
+
+    Positions are taken just before the impact (local line fits ending ``margin_s`` before
+    ``t_imp``, extrapolated to ``t_imp``). When the plane of motion is well determined from
+    the data (the motion spreads in two directions far above the noise), the vertical
+    offset between the two CoMs (out of that plane) is removed, so the axis lies in the
+    plane of the table whatever the rotation of the lab frame; otherwise the 3-D
+    separation is used.
+
+    Parameters
+    ----------
+    chaser_t, target_t : ndarray
+        Sample times, s.
+    chaser_pos, target_pos : ndarray, shape (n, 3)
+        Positions, m, lab frame.
+    t_imp : float
+        Impact start, s.
+    margin_s : float, optional
+        Gap before the impact, s.
+
+    Returns
+    -------
+    axis : ndarray, shape (3,)
+        Unit vector, lab frame.
+    info : dict
+        ``separation_m`` (distance), ``plane_normal`` (or None).
+
+    Raises
+    ------
+    AnalysisError
+        When both CoMs coincide.
+    """
+    pc = point_at(chaser_t, chaser_pos, t_imp - margin_s)
+    pt = point_at(target_t, target_pos, t_imp - margin_s)
+    d = pt - pc
+    normal = _plane_normal(chaser_pos, target_pos)
+    if normal is not None:
+        d = d - float(d @ normal) * normal
+    dist = float(np.linalg.norm(d))
+    if not math.isfinite(dist) or dist <= 1e-6:
+        raise AnalysisError(
+            "the Chaser and Target positions coincide at the impact; check the pose topics "
+            "(--chaser-topic/--target-topic)"
+        )
+    return d / dist, {
+        "separation_m": float(np.linalg.norm(pt - pc)),
+        "plane_normal": None if normal is None else normal.tolist(),
+    }
+
+
+def _plane_normal(a: FloatArray, b: FloatArray) -> FloatArray | None:
+    """Normal of the plane of motion, when the data determine it well."""
+    parts = [p - p.mean(axis=0) for p in (a, b) if p.shape[0] > 10]
+    if not parts:
+        return None
+    x = np.concatenate(parts, axis=0)
+    cov = x.T @ x / x.shape[0]
+    evals, evecs = np.linalg.eigh(cov)
+    l3, l2 = float(evals[0]), float(evals[1])
+    if l2 > 25.0 * max(l3, 1e-18):
+        return np.asarray(evecs[:, 0], dtype=float)
+    return None
+
+
+def body_velocities(
+    t: FloatArray,
+    pos: FloatArray,
+    axis: FloatArray,
+    *,
+    impact_start: float,
+    impact_end: float,
+    margin_s: float,
+    min_len_s: float = 0.3,
+) -> BodyKinematics:
+    """Velocities of one body along ``axis`` before and after the impact.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times, s (relative to the analysis reference).
+    pos : ndarray, shape (n, 3)
+        Positions, m.
+    axis : ndarray, shape (3,)
+        Approach axis (unit vector).
+    impact_start, impact_end : float
+        Contact interval, s.
+    margin_s : float
+        Gap kept between each window and the contact, s.
+    min_len_s : float, optional
+        Minimum window length, s.
+
+    Returns
+    -------
+    BodyKinematics
+        The two windows and line fits.
+    """
+    s = (pos - pos.mean(axis=0)) @ axis
+    noise = _noise_from_differences(s)
+    pre = select_window(
+        t, s, anchor=impact_start - margin_s, direction=-1, min_len_s=min_len_s, noise_m=noise
+    )
+    post = select_window(
+        t, s, anchor=impact_end + margin_s, direction=+1, min_len_s=min_len_s, noise_m=noise
+    )
+    return BodyKinematics(pre=pre, post=post, s_t=t, s_m=s)
