@@ -5,12 +5,14 @@ Model (per case ``i`` of spring ``s``; the paper's eqs. 13-22 with the spec's am
     k_c,i  = eq. 13 self-consistent (k_cp_s, p_s, u_rel_0,i, mu_i)
     k_i    = series(k_c,i, k_i)                       (eq. 18; k_i from the row or 1e5 N/m)
     zeta_i = b_s / (2 sqrt(k_i mu_i))                 (eq. 17, b_s the effective damping)
-    t_imp  = pi / (sqrt(k_i/mu_i) sqrt(1 - zeta_i^2)) (eqs. 14-16)
+    t_imp  = phase(zeta_i) / omega_d,i                 (eqs. 14-16 with the force-zero end)
     u_f    = e(zeta_i) u_rel_0                        (Kelvin-Voigt restitution)
     t_tot  = d_dc / u_rel_0 + t_imp + d_dc / u_f      (eqs. 1, 3, 24)
 
 Per case, the measured ``t_imp`` and restitution are inverted directly (the stiffness
-``k_c`` and damping ratio ``zeta`` they imply); per spring, ``p`` (and ``k_cp`` with
+``k_c`` and damping ratio ``zeta`` they imply). The contact ends where the Kelvin-Voigt
+force returns to zero (:func:`contact_phase`), consistently with the restitution and with
+the simulator; eq. 14's half period is the ``zeta -> 0`` limit. Per spring, ``p`` (and ``k_cp`` with
 ``free_k_cp``) and ``b`` are fitted across that spring's cases; ``d_dc`` across all cases.
 
 Noise model: a measured column's ``*_stderr`` is used where given (one sigma); where it is
@@ -45,10 +47,13 @@ if TYPE_CHECKING:  # pragma: no cover
     from dockfit.campaign import Campaign
 
 __all__ = [
+    "PAPER_DESIGN",
+    "make_twin_campaign",
     "OUTLIER_SIGMA",
     "PAPER_MEAN_ERRORS",
     "IdentifyResult",
     "cavity_length_from_times",
+    "contact_phase",
     "cross_validate",
     "identify_campaign",
     "model_times",
@@ -97,12 +102,35 @@ def zeta_from_restitution(e: float) -> float:
     return float(brentq(lambda z: float(T.kelvin_voigt_restitution(z)) - e, 0.0, _ZETA_MAX, xtol=1e-14))
 
 
+def contact_phase(zeta: FArr | float) -> FArr | float:
+    """Phase of the damped slow mode at which a Kelvin-Voigt contact force returns to zero.
+
+    ``pi - 2 atan(zeta / sqrt(1 - zeta^2))``: the contact ends before the half period of
+    eq. 14 because the damper force cancels the spring force first; ``t_imp = phase / omega_d``.
+    For ``zeta -> 0`` this is eq. 14's ``pi``.
+
+    Parameters
+    ----------
+    zeta : float or ndarray
+        Damping ratio, 1 (< 1).
+
+    Returns
+    -------
+    float or ndarray
+        The phase, rad.
+    """
+    z = np.clip(np.asarray(zeta, dtype=float), 0.0, _ZETA_MAX)
+    out = np.pi - 2.0 * np.arctan2(z, np.sqrt(1.0 - z * z))
+    return float(out) if out.ndim == 0 else out
+
+
 def stiffness_from_impact_time(
     t_imp: float, mu: float, zeta: float = 0.0, k_i: float = math.inf
 ) -> float:
     """Invert eqs. 14-18: the probe stiffness ``k_c`` that a measured impact time implies.
 
-    ``omega_d = pi / t_imp``, ``k = mu (omega_d / sqrt(1 - zeta^2))^2`` and eq. 18 solved
+    ``omega_d = phase(zeta) / t_imp`` (:func:`contact_phase`; eq. 14's ``pi`` for
+    ``zeta = 0``), ``k = mu (omega_d / sqrt(1 - zeta^2))^2`` and eq. 18 solved
     for ``k_c = k k_i / (k_i - k)``.
 
     Parameters
@@ -123,7 +151,7 @@ def stiffness_from_impact_time(
     """
     if not (math.isfinite(t_imp) and t_imp > 0 and math.isfinite(zeta) and 0 <= zeta < 1):
         return math.nan
-    k = mu * (math.pi / t_imp) ** 2 / (1.0 - zeta * zeta)
+    k = mu * (float(contact_phase(zeta)) / t_imp) ** 2 / (1.0 - zeta * zeta)
     if math.isinf(k_i):
         return k
     if k >= k_i:
@@ -188,7 +216,7 @@ def model_times(
     zeta = np.asarray(T.damping_ratio(b, k, mu), dtype=float)
     zc = np.clip(zeta, 0.0, _ZETA_MAX)
     w_d = np.sqrt(k / mu) * np.sqrt(1.0 - zc * zc)
-    t_imp = np.pi / w_d
+    t_imp = contact_phase(zc) / w_d
     e = np.asarray(T.kelvin_voigt_restitution(zc), dtype=float)
     return k_c, zeta, t_imp, e * np.asarray(u_rel_0, dtype=float)
 
@@ -308,7 +336,8 @@ class _Noise:
 
     sigma: FArr
     source: str
-    rel_sigma: float | None
+    scale: float | None
+    dof: int = 0
 
 
 def _lm_min(
@@ -411,24 +440,48 @@ def _stderr(res: Any, name: str) -> float | None:
     return float(se)
 
 
-def _noise(values: FArr, stderr: FArr, rel: float | None) -> _Noise:
+def _noise(values: FArr, stderr: FArr, scale: float | None) -> _Noise:
     have = np.isfinite(stderr) & (stderr > 0)
-    r = rel if rel is not None else _DEFAULT_REL_SIGMA
-    sig = np.where(have, stderr, r * np.abs(values))
-    sig = np.where(np.isfinite(sig) & (sig > 0), sig, 1.0)
     known = np.isfinite(values)
+    if scale is not None:
+        r = scale
+    else:
+        r = _DEFAULT_REL_SIGMA * float(np.median(np.abs(values[known]))) if known.any() else 1.0
+    sig = np.where(have, stderr, r)
+    sig = np.where(np.isfinite(sig) & (sig > 0), sig, 1.0)
     if known.any() and have[known].all():
         return _Noise(sig, "stderr", None)
-    return _Noise(sig, "stderr + scatter" if have[known].any() else "scatter", r)
+    src = "scatter" if scale is not None else "assumed 5 % of the median"
+    return _Noise(sig, ("stderr + " + src) if have[known].any() else src, r)
 
 
-def _robust_rel_scale(rel_resid: list[float], n_par: int) -> float | None:
-    r = np.asarray([v for v in rel_resid if math.isfinite(v)], dtype=float)
-    dof = r.size - n_par
-    if r.size == 0 or dof <= 0:
+def _robust_scale(resid: list[float], n_par: int) -> float | None:
+    """Residual scale: mask points beyond 4 MAD-sigmas, then iterate the RMS (3.5-sigma clip)."""
+    r = np.asarray([v for v in resid if math.isfinite(v)], dtype=float)
+    if r.size - n_par <= 0:
         return None
-    s = 1.4826 * float(np.median(np.abs(r))) * math.sqrt(r.size / dof)
-    return max(s, _MIN_REL_SIGMA)
+    s0 = 1.4826 * float(np.median(np.abs(r - np.median(r))))
+    keep = r[np.abs(r) <= 4.0 * s0] if s0 > 0 else r
+    s = math.nan
+    for _ in range(5):
+        dof = keep.size - n_par
+        if dof <= 0:
+            keep, dof = r, r.size - n_par
+        s = math.sqrt(float(np.sum(keep**2)) / dof)
+        new = r[np.abs(r) <= 3.5 * s]
+        if new.size == keep.size:
+            break
+        keep = new
+    return max(s, 1e-12)
+
+
+def _threshold(noise: _Noise, dof: int) -> float:
+    """Outlier threshold: 3 sigma with known errors; the equal-tail Student-t quantile otherwise."""
+    if noise.source == "stderr" or dof <= 0:
+        return OUTLIER_SIGMA
+    from scipy.stats import norm, t
+
+    return float(t.ppf(norm.cdf(OUTLIER_SIGMA), dof))
 
 
 def _fit_springs(
@@ -453,7 +506,7 @@ def _fit_springs(
                 kcp = rt.params["k_cp"].value
                 npar_t += 1 + int(rt.params["k_cp"].vary)
                 _, _, t, _ = model_times(k_cp=kcp, p=p, b=b_guess[s.k_cp], u_rel_0=d.u0[ix], mu=d.mu[ix], k_i=d.k_i[ix])
-                rel_t += list((t - d.t_imp[ix]) / d.t_imp[ix])
+                rel_t += list(t - d.t_imp[ix])
             else:
                 p, kcp = 0.0, s.k_cp
             ru, jx = _fit_b(d, s.cases, kcp, p, noise["u_rel_f"].sigma, exclude=set(), robust=True)
@@ -461,17 +514,19 @@ def _fit_springs(
                 b_guess[s.k_cp] = ru.params["b"].value
                 npar_u += 1
                 _, _, _, uf = model_times(k_cp=kcp, p=p, b=b_guess[s.k_cp], u_rel_0=d.u0[jx], mu=d.mu[jx], k_i=d.k_i[jx])
-                rel_u += list((uf - d.uf[jx]) / d.uf[jx])
+                rel_u += list(uf - d.uf[jx])
         if sweep == 0:
             noise = {
-                "t_imp": _noise(d.t_imp, d.se_t_imp, _robust_rel_scale(rel_t, npar_t)),
-                "u_rel_f": _noise(d.uf, d.se_uf, _robust_rel_scale(rel_u, npar_u)),
+                "t_imp": _noise(d.t_imp, d.se_t_imp, _robust_scale(rel_t, npar_t)),
+                "u_rel_f": _noise(d.uf, d.se_uf, _robust_scale(rel_u, npar_u)),
             }
+            noise["t_imp"].dof = len(rel_t) - npar_t
+            noise["u_rel_f"].dof = len(rel_u) - npar_u
     for q, nz in noise.items():
-        if nz.source != "stderr" and nz.rel_sigma is None:
+        if "assumed" in nz.source:
             warnings.append(
-                f"too few cases to estimate the scatter of {q}; a relative error of "
-                f"{100 * _DEFAULT_REL_SIGMA:.0f} % was assumed for its standard errors"
+                f"too few cases to estimate the scatter of {q}; an error of "
+                f"{100 * _DEFAULT_REL_SIGMA:.0f} % of its median was assumed for its standard errors"
             )
     # robust fit, flag, final fit without outliers
     for s in springs:
@@ -484,7 +539,8 @@ def _fit_springs(
                                      u_rel_0=d.u0[ix], mu=d.mu[ix], k_i=d.k_i[ix])
             z = (d.t_imp[ix] - t) / sig_t[ix]
             if ix.size >= 3:
-                s.outliers_t_imp = [int(i) for i, zz in zip(ix, z, strict=True) if abs(zz) > OUTLIER_SIGMA]
+                thr = _threshold(noise["t_imp"], noise["t_imp"].dof)
+                s.outliers_t_imp = [int(i) for i, zz in zip(ix, z, strict=True) if abs(zz) > thr]
         rt, ix = _fit_p(d, s.cases, s.k_cp, b, sig_t, free_k_cp=free_k_cp,
                         exclude=set(s.outliers_t_imp), robust=False)
         s.n_t_imp = int(ix.size)
@@ -497,7 +553,7 @@ def _fit_springs(
             dof = ix.size - nfree
             chi2 = float(np.sum(np.asarray(rt.residual) ** 2))
             s.redchi_t_imp = chi2 / dof if dof > 0 else None
-            if noise["t_imp"].source != "scatter" and s.redchi_t_imp and s.redchi_t_imp > 1:
+            if noise["t_imp"].source == "stderr" and s.redchi_t_imp and s.redchi_t_imp > 1:
                 f = math.sqrt(s.redchi_t_imp)
                 s.p_stderr = s.p_stderr * f if s.p_stderr is not None else None
                 s.k_cp_stderr = s.k_cp_stderr * f if s.k_cp_stderr is not None else None
@@ -521,7 +577,8 @@ def _fit_springs(
         if jx.size >= 3:
             _, _, _, uf = model_times(k_cp=kcp, p=p, b=ru.params["b"].value, u_rel_0=d.u0[jx], mu=d.mu[jx], k_i=d.k_i[jx])
             z = (d.uf[jx] - uf) / sig_u[jx]
-            s.outliers_u_rel_f = [int(i) for i, zz in zip(jx, z, strict=True) if abs(zz) > OUTLIER_SIGMA]
+            thr = _threshold(noise["u_rel_f"], noise["u_rel_f"].dof)
+            s.outliers_u_rel_f = [int(i) for i, zz in zip(jx, z, strict=True) if abs(zz) > thr]
         ru, jx = _fit_b(d, s.cases, kcp, p, sig_u, exclude=set(s.outliers_u_rel_f), robust=False)
         s.n_u_rel_f = int(jx.size)
         if jx.size:
@@ -530,7 +587,7 @@ def _fit_springs(
             dof = jx.size - 1
             chi2 = float(np.sum(np.asarray(ru.residual) ** 2))
             s.redchi_u_rel_f = chi2 / dof if dof > 0 else None
-            if noise["u_rel_f"].source != "scatter" and s.redchi_u_rel_f and s.redchi_u_rel_f > 1:
+            if noise["u_rel_f"].source == "stderr" and s.redchi_u_rel_f and s.redchi_u_rel_f > 1:
                 s.b_stderr = s.b_stderr * math.sqrt(s.redchi_u_rel_f) if s.b_stderr is not None else None
             for i, zz in zip(jx, np.asarray(ru.residual), strict=True):
                 s.z_u_rel_f[int(i)] = float(-zz)
@@ -546,7 +603,7 @@ def _report(res: Any) -> str:
 
 
 def _robust_mean(
-    x: FArr, sig: FArr, *, flag: bool = True
+    x: FArr, sig: FArr, *, flag: bool = True, threshold: float = OUTLIER_SIGMA
 ) -> tuple[float, float | None, list[int], float | None]:
     """Weighted mean with soft-L1 first pass and 3-sigma rejection; returns mean, se, outliers, redchi."""
     import lmfit
@@ -564,7 +621,7 @@ def _robust_mean(
     if flag and ok.size >= 3:
         r = fit(ok, True)
         m = r.params["m"].value
-        out = [int(i) for i in ok if abs((x[i] - m) / sig[i]) > OUTLIER_SIGMA]
+        out = [int(i) for i in ok if abs((x[i] - m) / sig[i]) > threshold]
     keep = np.asarray([i for i in ok if i not in out], dtype=int)
     r = fit(keep, False)
     m = float(r.params["m"].value)
@@ -634,8 +691,10 @@ class IdentifyResult:
                 "free_k_cp": self.free_k_cp,
                 "noise": self.noise,
                 "outlier_rule": (
-                    f"soft-L1 fit, then |residual| > {OUTLIER_SIGMA:g} sigma (springs and d_dc with "
-                    f">= 3 cases); flagged cases are left out of the final least-squares fit"
+                    f"soft-L1 fit, then |residual| > {OUTLIER_SIGMA:g} sigma with given standard errors, or "
+                    f"beyond the Student-t quantile of the same tail probability when the scale is estimated "
+                    f"from the campaign's scatter (springs and d_dc with >= 3 cases); flagged cases are left "
+                    f"out of the final least-squares fit"
                 ),
                 "warnings": self.warnings,
                 "cv": self.cv,
@@ -876,14 +935,21 @@ def _identify_data(d: _Data, *, free_k_cp: bool) -> IdentifyResult:
     d_out: list[int] = []
     if have.any():
         if not np.isfinite(d_sig[have]).all():
+            # homoscedastic y = t_tot - t_imp = d_dc x, x = 1/u0 + 1/u_f: sigma_d,i = sigma_y / x_i
+            x = 1.0 / d.u0 + 1.0 / d.uf
             m0 = float(np.nanmedian(d_case))
-            rel_dd = list((d_case[have] - m0) / m0)
-            r = _robust_rel_scale(rel_dd, 1) or _DEFAULT_REL_SIGMA
-            d_sig = np.where(np.isfinite(d_sig), d_sig, r * np.abs(d_case))
-            noise["d_dc"] = _Noise(d_sig, "scatter", r)
+            y_res = list(((d_case - m0) * x)[have])
+            sy = _robust_scale(y_res, 1)
+            if sy is None:
+                sy = _DEFAULT_REL_SIGMA * float(np.nanmedian(np.abs(d_case * x)))
+                warnings.append("too few cases to estimate the scatter of t_tot; 5 % was assumed for d_dc's error")
+            d_sig = np.where(np.isfinite(d_sig), d_sig, sy / x)
+            noise["d_dc"] = _Noise(d_sig, "scatter", sy, int(have.sum()) - 1)
         else:
             noise["d_dc"] = _Noise(d_sig, "stderr", None)
-        m, se, d_out, redchi = _robust_mean(d_case, d_sig)
+        m, se, d_out, redchi = _robust_mean(
+            d_case, d_sig, threshold=_threshold(noise["d_dc"], noise["d_dc"].dof)
+        )
         if noise["d_dc"].source == "stderr" and redchi and redchi > 1 and se is not None:
             se *= math.sqrt(redchi)
         d_dc, d_se = _f(m), _f(se)
@@ -946,7 +1012,7 @@ def _identify_data(d: _Data, *, free_k_cp: bool) -> IdentifyResult:
         reports[f"{s.k_cp:g}:t_imp"] = s.report_t_imp
         reports[f"{s.k_cp:g}:u_rel_f"] = s.report_u_rel_f
     noise_out = {
-        q: {"source": nz.source, "rel_sigma": _f(nz.rel_sigma)} for q, nz in noise.items()
+        q: {"source": nz.source, "sigma": _f(nz.scale)} for q, nz in noise.items()
     }
     return IdentifyResult(
         springs=spring_out,
@@ -1037,7 +1103,7 @@ def _paper_sim(d: _Data, i: int) -> tuple[float, float, float | None]:
         m_c=kw["m_c"], m_t=kw["m_t"], m_pt=kw["m_pt"], k_cp=kw["k_cp"], k_c=k_c, b_c=kw["b_c"],
         b_i=kw["b_i"], d_dc=_f(d.d_dc[i]), t_d=_f(d.t_d[i]),
     )
-    r = simulate(prm, float(d.u0[i]), mode="impedance")
+    r = simulate(prm, float(d.u0[i]), mode="impedance", dense=False)
     return float(r.t_imp), float(r.u_rel_f), _f(getattr(r, "t_tot", None))
 
 
@@ -1167,3 +1233,115 @@ def cross_validate(campaign: Campaign, *, free_k_cp: bool = False, simulate: boo
     out = _cross_validate_data(d, free_k_cp=free_k_cp, simulate=simulate, warnings=w)
     out["warnings"] = w
     return out
+
+
+# --- twin campaigns (known truth) ------------------------------------------------------
+
+#: The paper's campaign design: (case, m_c, m_t, k_cp, u_rel_0).
+PAPER_DESIGN: tuple[tuple[str, float, float, float, float], ...] = (
+    ("A-1", 23.0, 15.1, 130.0, 0.019),
+    ("A-2", 23.0, 15.1, 130.0, 0.025),
+    ("A-3", 23.0, 15.1, 130.0, 0.038),
+    ("B-1", 23.0, 15.1, 220.0, 0.015),
+    ("B-2", 23.0, 15.1, 220.0, 0.018),
+    ("B-3", 23.0, 15.1, 220.0, 0.038),
+    ("C-1", 23.0, 15.1, 270.0, 0.016),
+    ("C-2", 23.0, 15.1, 270.0, 0.025),
+    ("C-3", 23.0, 15.1, 270.0, 0.029),
+    ("D", 19.2, 15.1, 220.0, 0.022),
+    ("E", 23.0, 17.15, 220.0, 0.018),
+)
+
+
+def make_twin_campaign(
+    *,
+    p: dict[float, float],
+    b: dict[float, float],
+    d_dc: float,
+    seed: int = 0,
+    design: Sequence[tuple[str, float, float, float, float]] = PAPER_DESIGN,
+    m_pt: float = 0.003,
+    k_i: float = math.inf,
+    sigma_t_imp: float = 0.01,
+    sigma_u_rel_f: float = 0.0005,
+    sigma_t_tot: float = 0.02,
+    with_stderr: bool = True,
+    outliers: dict[str, float] | None = None,
+    simulator: bool = False,
+) -> Campaign:
+    """A campaign with known truth: the model's (or the simulator's) values plus Gaussian noise.
+
+    Parameters
+    ----------
+    p : dict
+        True pretension per spring ``{k_cp: p}``, m.
+    b : dict
+        True effective damping per spring ``{k_cp: b}``, N·s/m (the simulator gets
+        ``b_c = b`` and a nearly rigid, undamped-enough contact).
+    d_dc : float
+        True cavity length, m.
+    seed : int, optional
+        Random seed.
+    design : sequence, optional
+        ``(case, m_c, m_t, k_cp, u_rel_0)`` rows (default the paper's 11 cases).
+    m_pt : float, optional
+        Probe-tip mass, kg.
+    k_i : float, optional
+        Contact stiffness used by the closed-form twin, N/m.
+    sigma_t_imp, sigma_u_rel_f, sigma_t_tot : float, optional
+        One-sigma noise of the measured columns (s, m/s, s).
+    with_stderr : bool, optional
+        Write the ``*_stderr`` columns (the true sigmas).
+    outliers : dict, optional
+        ``{case: factor}``: multiply that case's measured ``t_imp`` by ``factor`` (planted outlier).
+    simulator : bool, optional
+        Use :func:`dockfit.sim.simulate` (passive mode with the pretension) instead of the
+        closed-form model.
+
+    Returns
+    -------
+    Campaign
+        The noisy campaign (``k_c`` and ``p`` columns left empty: to be identified).
+    """
+    from dockfit.campaign import campaign_from_rows
+
+    rng = np.random.default_rng(seed)
+    rows = []
+    for case, m_c, m_t, k_cp, u0 in design:
+        mu = float(T.two_body_mass(m_c, m_t))
+        if simulator:
+            from dockfit.params import Params
+            from dockfit.sim import simulate
+
+            k_c_true = float(T.equivalent_stiffness_self_consistent(k_cp, p[k_cp], u0, mu))
+            prm = Params(m_c=m_c, m_t=m_t, m_pt=m_pt, k_cp=k_cp, k_c=k_c_true, b_c=b[k_cp], d_dc=d_dc)
+            r = simulate(prm, u0, mode="impedance", dense=False)
+            t_imp, uf, t_tot = float(r.t_imp), float(r.u_rel_f), float(r.t_tot)
+        else:
+            _, _, t, u = model_times(
+                k_cp=k_cp, p=p[k_cp], b=b[k_cp], u_rel_0=np.array([u0]), mu=np.array([mu]), k_i=k_i
+            )
+            t_imp, uf = float(t[0]), float(u[0])
+            t_tot = _t_tot(d_dc, u0, t_imp, uf)
+        row: dict[str, Any] = {
+            "case": case,
+            "m_c": m_c,
+            "m_t": m_t,
+            "m_pt": m_pt,
+            "k_cp": k_cp,
+            "u_rel_0": u0,
+            "t_imp": t_imp + rng.normal(0, sigma_t_imp),
+            "u_rel_f": uf + rng.normal(0, sigma_u_rel_f),
+            "t_tot": t_tot + rng.normal(0, sigma_t_tot),
+            "t_d": 1.5,
+        }
+        if not math.isinf(k_i):
+            row["k_i"] = k_i
+        if outliers and case in outliers:
+            row["t_imp"] *= outliers[case]
+        if with_stderr:
+            row.update(
+                t_imp_stderr=sigma_t_imp, u_rel_f_stderr=sigma_u_rel_f, t_tot_stderr=sigma_t_tot
+            )
+        rows.append(row)
+    return campaign_from_rows(rows, source="twin campaign")
