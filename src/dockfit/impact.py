@@ -204,7 +204,7 @@ class ImpactResult:
         ndarray
             Model force, N.
         """
-        t = (np.asarray(t_ns, dtype=np.int64) - self.t_ref_ns) * 1e-9
+        t = np.asarray((np.asarray(t_ns, dtype=np.int64) - self.t_ref_ns) * 1e-9, dtype=float)
         if self.model is None:
             return np.zeros(t.shape)
         return self.model(t)
@@ -470,7 +470,7 @@ def detect_impact(
             f"the F/T trace has only {n} samples; record the whole contact at 1 kHz or more"
         )
     t_ref_ns = int(t_ns[0])
-    t = (t_ns - t_ref_ns) * 1e-9
+    t = np.asarray((t_ns - t_ref_ns) * 1e-9, dtype=float)
     dts = np.diff(t)
     dt = float(np.median(dts))
     if not dt > 0:
@@ -635,12 +635,8 @@ def _scan_edge(
     ins = np.concatenate([[0.0], np.cumsum((y - gg) ** 2)])
     m = y.size
     j = np.arange(m)
-    if rising:
-        # samples < j outside, >= j inside
-        cost = out[j] + (ins[m] - ins[j])
-    else:
-        # samples <= j inside, > j outside
-        cost = ins[j + 1] + (out[m] - out[j + 1])
+    # rising: samples < j outside, >= j inside; falling: samples <= j inside, > j outside
+    cost = out[j] + (ins[m] - ins[j]) if rising else ins[j + 1] + (out[m] - out[j + 1])
     jb = int(np.argmin(cost))
     gj = float(gg[jb])
     alpha = float(np.clip(y[jb] * gj / (gj * gj), 0.0, 1.0)) if gj != 0 else 1.0
@@ -807,6 +803,7 @@ def _fit_pulse(
         near = np.abs(tw[keep] - float(th[0])) < 1.5 * dt
         J = J[~near]
     cov = np.linalg.pinv(J.T @ J) * s2 * infl2
+    derived: Callable[[FloatArray], FloatArray]
     if kind == "linear":
         x = th
         derived = _linear_derived

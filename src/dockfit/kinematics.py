@@ -19,6 +19,7 @@ relative to a reference instant, positions metres, velocities m/s.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -283,7 +284,7 @@ def _is_straight(t: FloatArray, s: FloatArray, noise: float, n_blocks: int = 8) 
         return True
     edges = np.linspace(0, n, nb + 1).astype(int)
     z2 = 0.0
-    for a, b in zip(edges[:-1], edges[1:], strict=True):
+    for a, b in itertools.pairwise(edges.tolist()):
         m = b - a
         z2 += (float(r[a:b].mean()) / (noise / math.sqrt(m))) ** 2
     dof = nb - 2
@@ -372,17 +373,31 @@ def select_window(
             limited_by = "max"
             break
         nxt = min(length * growth, avail, max_len_s)
-        m = (ts >= anchor - nxt) if direction < 0 else (ts <= anchor + nxt)
-        if not _is_straight(ts[m], ss[m], noise):
-            limited_by = "curvature"
-            break
+        if not _straight_window(ts, ss, anchor, nxt, direction, noise):
+            # a change of motion persists into every longer window; a single failure
+            # followed by a pass is a false alarm of the test
+            nxt2 = min(nxt * growth, avail, max_len_s)
+            if nxt2 <= nxt or not _straight_window(ts, ss, anchor, nxt2, direction, noise):
+                limited_by = "curvature"
+                break
+            nxt = nxt2
         length = nxt
         best_len = nxt
+    if limited_by == "curvature":
+        # back off one step: the last accepted window may hold the onset of the change
+        best_len = max(min(min_len_s, avail), best_len / growth)
     m = (ts >= anchor - best_len) if direction < 0 else (ts <= anchor + best_len)
     fit = fit_line(ts[m], ss[m])
     if direction < 0:
         return Window(anchor - best_len, anchor, fit, limited_by)
     return Window(anchor, anchor + best_len, fit, limited_by)
+
+
+def _straight_window(
+    ts: FloatArray, ss: FloatArray, anchor: float, length: float, direction: int, noise: float
+) -> bool:
+    m = (ts >= anchor - length) if direction < 0 else (ts <= anchor + length)
+    return _is_straight(ts[m], ss[m], noise)
 
 
 def point_at(t: FloatArray, pos: FloatArray, t0: float, span_s: float = 0.3) -> FloatArray:

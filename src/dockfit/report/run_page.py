@@ -1,0 +1,122 @@
+"""The per-run HTML page of ``dockfit analyze --out DIR``.
+
+Self-contained (figures inline as base64 PNG), rendered by jinja2 with autoescaping on,
+so no topic name, frame id or metadata string from the recording can inject markup. The
+file name is chosen by the caller from the run file's (sanitised) stem.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from dockfit.analysis import RunAnalysis
+
+__all__ = ["render_run_page", "write_run_page"]
+
+_TEMPLATE = "run.html.j2"
+
+
+def _png(fig: Any) -> str:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    return base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def _figures(res: RunAnalysis) -> dict[str, str]:
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    out = {}
+    for key, fn in (("pose", res.plot_pose), ("force", res.plot_force)):
+        fig, ax = plt.subplots(figsize=(8, 4.2))
+        try:
+            fn(ax=ax)
+            out[key] = _png(fig)
+        finally:
+            plt.close(fig)
+    return out
+
+
+def render_run_page(res: RunAnalysis, *, run_label: str = "") -> str:
+    """Render the HTML page of one analysed run.
+
+    Parameters
+    ----------
+    res : RunAnalysis
+        The analysis.
+    run_label : str, optional
+        Name of the run shown in the title (escaped).
+
+    Returns
+    -------
+    str
+        The HTML document.
+    """
+    import jinja2
+
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("dockfit", "report/templates"),
+        autoescape=True,
+        undefined=jinja2.StrictUndefined,
+    )
+    rec = res.recording
+    topics = []
+    if rec is not None:
+        for role, s in (("Chaser", rec.chaser), ("Target", rec.target), ("F/T", rec.wrench)):
+            topics.append((role, s.topic, s.frame_id, len(s)))
+    params = [(k, v) for k, v in res.params.to_dict().items() if v is not None]
+    theo = [
+        (k, v)
+        for k, v in res.theory.items()
+        if k != "missing" and isinstance(v, (int, float)) and not isinstance(v, bool)
+    ]
+    return env.get_template(_TEMPLATE).render(
+        run_label=run_label,
+        rows=res.table_rows(),
+        verdict=res.verdict(),
+        docked=res.values.get("docked"),
+        warnings=res.warnings,
+        figures=_figures(res),
+        topics=topics,
+        params=params,
+        theory=theo,
+        theory_missing=res.theory.get("missing"),
+        fit_report=res.fit_report(),
+        impact_start_ns=res.values.get("impact_start_ns"),
+        impact_end_ns=res.values.get("impact_end_ns"),
+        clock_offset_ns=res.extras.get("clock_offset_ns"),
+    )
+
+
+def write_run_page(
+    res: RunAnalysis, out_dir: str | Path, *, stem: str, run_label: str = ""
+) -> Path:
+    """Write ``out_dir/<stem>.html`` atomically.
+
+    Parameters
+    ----------
+    res : RunAnalysis
+        The analysis.
+    out_dir : str or Path
+        Output folder (created if needed).
+    stem : str
+        File stem, already sanitised by the caller (from the run path, not file content).
+    run_label : str, optional
+        Title label (escaped in the page).
+
+    Returns
+    -------
+    Path
+        The written page.
+    """
+    from dockfit._atomic import atomic_write_text, ensure_dir
+
+    folder = ensure_dir(out_dir)
+    html = render_run_page(res, run_label=run_label)
+    return atomic_write_text(folder / f"{stem}.html", html)
