@@ -1,0 +1,297 @@
+"""Impedance design (eqs. 8-13, 20, 25) and the design question of eq. 2.
+
+:func:`design` turns the experiment parameters into the controller gains and impedance
+parameters of the paper and, given the closing speed ``u0``, the cavity length ``d_dc``
+and the required docking time ``t_d``, answers the design question: the largest probe
+stiffness ``k_c`` for which ``t_tot >= t_d`` (eq. 2), both with the closed-form theory
+(eqs. 1, 3, 14-22, 24 with the Kelvin–Voigt force-zero restitution) and with the simulator.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from dockfit.errors import ParameterError
+from dockfit.params import DEFAULT_B_I_FRAC, DEFAULT_K_I, Params
+
+__all__ = ["DesignResult", "design", "k_c_max_search"]
+
+#: Search range of the design question, N/m.
+K_C_SEARCH_RANGE: tuple[float, float] = (1e-2, 1e5)
+
+
+@dataclass
+class DesignResult:
+    """Impedance design of one configuration (SI).
+
+    Attributes
+    ----------
+    mu_c_ef : float
+        Chaser effective mass, eq. 9, kg.
+    k_c, b_c : float
+        Probe stiffness (given or eq. 13, N/m) and damping (given or eq. 20, N·s/m).
+    k_c_source, b_c_source : str
+        Where they came from.
+    k_p, k_d : float
+        Controller gains, eq. 12 (``k_p = k_c``, ``k_d = b_c``).
+    m_f, k_f, b_f : float
+        Impedance mass (kg, ``m_pt`` unless given), stiffness (N/m) and damping (N·s/m),
+        eq. 25.
+    u0 : float or None
+        Closing speed used, m/s.
+    t_tot, docked : float, bool or None
+        Theory ``t_tot`` (s) and eq. 2 at this ``k_c`` (needs ``u0, d_dc`` / ``t_d``).
+    k_c_max, k_c_max_k_f, k_c_max_b_f : float or None
+        Largest ``k_c`` with ``t_tot >= t_d`` by the theory, and its impedance parameters.
+    k_c_max_sim, k_c_max_sim_k_f, k_c_max_sim_b_f : float or None
+        The same with the simulated ``t_tot`` (impedance mode, exact solver).
+    k_c_max_model : str or None
+        Description of the models used.
+    t_tot_monotone : bool or None
+        Whether the theory ``t_tot(k_c)`` was found monotone over the search range.
+    warnings : list of str
+        Notes (no solution, non-monotone ``t_tot``, ...).
+    """
+
+    mu_c_ef: float
+    k_c: float
+    b_c: float
+    k_c_source: str
+    b_c_source: str
+    k_p: float
+    k_d: float
+    m_f: float
+    k_f: float
+    b_f: float
+    u0: float | None = None
+    t_tot: float | None = None
+    docked: bool | None = None
+    k_c_max: float | None = None
+    k_c_max_k_f: float | None = None
+    k_c_max_b_f: float | None = None
+    k_c_max_sim: float | None = None
+    k_c_max_sim_k_f: float | None = None
+    k_c_max_sim_b_f: float | None = None
+    k_c_max_model: str | None = None
+    t_tot_monotone: bool | None = None
+    warnings: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the JSON object of ``dockfit design``.
+
+        Returns
+        -------
+        dict
+            Every attribute (the spec keys ``mu_c_ef, k_c, b_c, k_p, k_d, m_f, k_f, b_f,
+            k_c_max`` and the extras).
+        """
+        return asdict(self)
+
+
+def k_c_max_search(
+    t_tot_of_k: Callable[[float], float],
+    t_d: float,
+    k_lo: float,
+    k_hi: float,
+    *,
+    n: int = 121,
+    rtol: float = 1e-10,
+) -> tuple[float | None, bool, str | None]:
+    """Largest ``k`` in ``[k_lo, k_hi]`` with ``t_tot(k) >= t_d``, by scan and bracketing.
+
+    The function is sampled on a log grid; if it is monotone the single crossing is refined
+    with Brent's method; otherwise the crossing with the largest ``k`` is refined (so a
+    non-monotone ``t_tot`` is handled, and reported).
+
+    Parameters
+    ----------
+    t_tot_of_k : callable
+        ``k_c`` (N/m) to ``t_tot`` (s); NaN counts as failing eq. 2.
+    t_d : float
+        Required docking time, s.
+    k_lo, k_hi : float
+        Search range, N/m.
+    n : int, optional
+        Grid size.
+    rtol : float, optional
+        Relative tolerance on ``k``.
+
+    Returns
+    -------
+    k_max : float or None
+        The answer; ``None`` if no ``k`` in the range satisfies eq. 2 or every ``k`` does
+        (see ``note``).
+    monotone : bool
+        Whether the sampled ``t_tot`` was non-increasing in ``k``.
+    note : str or None
+        Why there is no answer.
+    """
+    from scipy.optimize import brentq
+
+    ks = np.geomspace(k_lo, k_hi, n)
+    tt = np.array([t_tot_of_k(float(k)) for k in ks])
+    ok = np.where(np.isfinite(tt), tt >= t_d, False)
+    finite = np.isfinite(tt)
+    monotone = bool(np.all(np.diff(tt[finite]) <= 1e-12 * np.abs(tt[finite][1:])))
+    if not ok.any():
+        return None, monotone, f"t_tot < t_d for every k_c in [{k_lo:g}, {k_hi:g}] N/m"
+    j = int(np.flatnonzero(ok)[-1])
+    if j == n - 1:
+        return None, monotone, f"t_tot >= t_d for every k_c up to {k_hi:g} N/m"
+
+    def f(lk: float) -> float:
+        v = t_tot_of_k(math.exp(lk))
+        return v - t_d if math.isfinite(v) else -1.0
+
+    lk = brentq(f, math.log(ks[j]), math.log(ks[j + 1]), xtol=rtol, rtol=1e-14)
+    return float(math.exp(lk)), monotone, None
+
+
+def design(params: Params, *, u0: float | None = None, m_f: float | None = None) -> DesignResult:
+    """Impedance design and, with ``u0``, ``d_dc`` and ``t_d``, the largest admissible ``k_c``.
+
+    Parameters
+    ----------
+    params : Params
+        ``m_c, m_pt`` and ``k_c`` (or ``k_cp``, ``p``, ``m_t`` and ``u0`` for eq. 13);
+        optional ``b_c`` (else eq. 20), ``k_i``, ``b_i``/``b_i_frac``, ``d_dc``, ``t_d``.
+    u0 : float, optional
+        Closing speed, m/s.
+    m_f : float, optional
+        Impedance mass, kg (default ``m_pt``).
+
+    Returns
+    -------
+    DesignResult
+        Gains, impedance parameters and the design answer.
+
+    Raises
+    ------
+    ParameterError
+        When the parameters do not determine the design.
+    """
+    from dockfit import theory
+
+    params.validate()
+    params.require("m_c", "m_pt", what="the impedance design")
+    assert params.m_c is not None and params.m_pt is not None
+    if u0 is not None and (not math.isfinite(u0) or u0 <= 0):
+        raise ParameterError(f"--u0 {u0} must be a positive closing speed in m/s")
+    if m_f is not None and (not math.isfinite(m_f) or m_f <= 0):
+        raise ParameterError(f"--m-f {m_f} must be a positive mass in kg")
+    m_c, m_pt = params.m_c, params.m_pt
+    mf = m_f if m_f is not None else m_pt
+    warnings: list[str] = []
+    if params.k_c is not None:
+        k_c, k_src = float(params.k_c), "given"
+    elif params.k_cp is not None:
+        p = params.p or 0.0
+        if p > 0:
+            if u0 is None or params.m_t is None:
+                raise ParameterError(
+                    "k_c from eq. 13 needs the closing speed and the Target mass; give --u0 "
+                    "and --m-t (or give --k-c)"
+                )
+            mu = float(theory.two_body_mass(m_c, params.m_t))
+            k_c = float(theory.equivalent_stiffness_self_consistent(params.k_cp, p, u0, mu))
+            k_src = "eq. 13 (self-consistent amplitude)"
+        else:
+            k_c, k_src = params.k_cp, "k_cp (no pretension)"
+    else:
+        raise ParameterError("the design needs k_c, or k_cp (with p) for eq. 13; give --k-c")
+    if params.b_c is not None:
+        b_c, b_src = float(params.b_c), "given"
+    else:
+        b_c, b_src = float(theory.tip_critical_damping(m_pt, k_c)), "eq. 20"
+    mu_c = float(theory.chaser_effective_mass(m_pt, m_c))
+    k_p, k_d = (float(x) for x in theory.passive_equivalent(k_c, b_c))
+    k_f, b_f = (float(x) for x in theory.impedance_parameters(k_p, k_d, mf, m_pt, m_c))
+    res = DesignResult(
+        mu_c_ef=mu_c, k_c=k_c, b_c=b_c, k_c_source=k_src, b_c_source=b_src, k_p=k_p,
+        k_d=k_d, m_f=mf, k_f=k_f, b_f=b_f, u0=u0, warnings=warnings,
+    )  # fmt: skip
+    if u0 is None or params.d_dc is None or params.t_d is None or params.m_t is None:
+        missing = [
+            n
+            for n, v in (("u0", u0), ("d_dc", params.d_dc), ("t_d", params.t_d), ("m_t", params.m_t))
+            if v is None
+        ]
+        if any(v is not None for v in (u0, params.d_dc, params.t_d)):
+            warnings.append(
+                f"no k_c_max: the design question needs {', '.join(missing)} as well"
+            )
+        return res
+    m_t, d_dc, t_d = params.m_t, params.d_dc, params.t_d
+    mu = float(theory.two_body_mass(m_c, m_t))
+    k_i = params.k_i if params.k_i is not None else DEFAULT_K_I
+    if params.b_i is not None:
+        b_i = params.b_i
+    else:
+        frac = params.b_i_frac if params.b_i_frac is not None else DEFAULT_B_I_FRAC
+        b_i = frac * float(theory.contact_critical_damping(mu, k_i))
+
+    def bc_of(k: float) -> float:
+        return b_c if params.b_c is not None else float(theory.tip_critical_damping(m_pt, k))
+
+    def t_tot_theory(k: float) -> float:
+        pr = theory.predict(
+            m_c=m_c, m_t=m_t, m_pt=m_pt, u_rel_0=u0, k_c=k, b_c=bc_of(k), k_i=k_i, b_i=b_i,
+            d_dc=d_dc, t_d=t_d,
+        )  # fmt: skip
+        return float(pr.t_tot) if pr.t_tot is not None else math.nan
+
+    res.t_tot = t_tot_theory(k_c)
+    res.docked = bool(res.t_tot >= t_d) if math.isfinite(res.t_tot) else False
+    k_lo, k_hi = K_C_SEARCH_RANGE
+    k_hi = min(k_hi, k_i)
+    kmax, mono, note = k_c_max_search(t_tot_theory, t_d, k_lo, k_hi)
+    res.t_tot_monotone = mono
+    if not mono:
+        warnings.append("t_tot(k_c) is not monotone; k_c_max is the largest crossing")
+    if note:
+        warnings.append(f"no theory k_c_max: {note}")
+    bc_rule = "given b_c" if params.b_c is not None else "b_c from eq. 20 at each k_c"
+    res.k_c_max_model = (
+        "theory: t_tot = d_dc/u0 + t_imp (eq. 14, series k and b of eqs. 18-19) + "
+        "d_dc/(e u0) with the Kelvin-Voigt force-zero restitution e; sim: exact simulator, "
+        f"impedance mode (eq. 12 gains); {bc_rule}; k_i = {k_i:g} N/m, b_i = {b_i:.4g} N·s/m"
+    )
+    if kmax is not None:
+        res.k_c_max = kmax
+        res.k_c_max_k_f, res.k_c_max_b_f = (
+            float(x) for x in theory.impedance_parameters(kmax, bc_of(kmax), mf, m_pt, m_c)
+        )
+
+    from dockfit.sim import simulate
+
+    def t_tot_sim(k: float) -> float:
+        base = Params(
+            m_c=m_c, m_t=m_t, m_pt=m_pt, k_c=k, b_c=bc_of(k), k_i=k_i, b_i=b_i, d_dc=d_dc,
+            t_d=t_d,
+        )  # fmt: skip
+        r = simulate(base, u0, mode="impedance", dense=False)
+        return float(r.t_tot) if r.t_tot is not None else math.nan
+
+    if kmax is not None:
+        lo, hi = max(k_lo, kmax / 4.0), min(k_hi, kmax * 4.0)
+        n = 25
+    else:
+        lo, hi, n = k_lo, k_hi, 41
+    ksim, mono_s, note_s = k_c_max_search(t_tot_sim, t_d, lo, hi, n=n, rtol=1e-9)
+    if note_s and kmax is not None:  # widen once to the whole range
+        ksim, mono_s, note_s = k_c_max_search(t_tot_sim, t_d, k_lo, k_hi, n=41, rtol=1e-9)
+    if not mono_s:
+        warnings.append("simulated t_tot(k_c) is not monotone; k_c_max_sim is the largest crossing")
+    if note_s:
+        warnings.append(f"no simulated k_c_max: {note_s}")
+    if ksim is not None:
+        res.k_c_max_sim = ksim
+        res.k_c_max_sim_k_f, res.k_c_max_sim_b_f = (
+            float(x) for x in theory.impedance_parameters(ksim, bc_of(ksim), mf, m_pt, m_c)
+        )
+    return res

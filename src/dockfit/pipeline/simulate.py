@@ -1,0 +1,87 @@
+"""``dockfit simulate``: one simulated impact (eqs. 4-7), optionally the testbed twin recording."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+from dockfit.errors import FeatureUnavailableError, ParameterError
+from dockfit.pipeline import CommandOutput, params_from_args
+
+__all__ = ["run"]
+
+
+def _fmt(v: Any, unit: str, scale: float = 1.0, digits: int = 4) -> str:
+    if v is None:
+        return "n/a"
+    if isinstance(v, float) and not math.isfinite(v):
+        return "infinite"
+    return f"{v * scale:.{digits}g} {unit}".rstrip()
+
+
+def run(args: argparse.Namespace) -> CommandOutput:
+    """Run ``dockfit simulate``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments (parameter flags, ``u0``, ``mode``, ``k_f/b_f/m_f``, ``method``,
+        ``record``, ``record_csv``, ``seed``).
+
+    Returns
+    -------
+    CommandOutput
+        JSON of the spec (``t_imp, u_rel_f, restitution, peak_force, t_en, t_ex, t_tot,
+        docked`` and extras) and a text summary.
+    """
+    from dockfit.sim import simulate
+
+    params = params_from_args(args)
+    if getattr(args, "u0", None) is None:
+        raise ParameterError("simulate needs the closing speed; give --u0 in m/s (e.g. --u0 0.038)")
+    kw = {"k_f": getattr(args, "k_f", None), "b_f": getattr(args, "b_f", None),
+          "m_f": getattr(args, "m_f", None)}  # fmt: skip
+    res = simulate(params, args.u0, mode=args.mode, method=getattr(args, "method", "exact"), **kw)
+    data = res.to_dict()
+    warnings = list(res.warnings)
+    record = getattr(args, "record", None)
+    record_csv = getattr(args, "record_csv", None)
+    if record or record_csv:
+        try:
+            from dockfit.sim.twin import record_twin
+        except ImportError:
+            raise FeatureUnavailableError(
+                "--record/--record-csv need the testbed twin (dockfit.sim.twin), which is not "
+                "available in this installation; run without them"
+            ) from None
+        truth = record_twin(
+            params, args.u0, mode=args.mode, mcap_path=record, csv_dir=record_csv,
+            seed=getattr(args, "seed", 0), **kw,
+        )  # fmt: skip
+        data["record"] = truth
+    data["warnings"] = warnings
+    r = res.resolved
+    lines = [
+        f"dockfit simulate ({res.mode} mode, {res.method} solver), u0 = {_fmt(res.u0, 'mm/s', 1e3)}",
+        f"  probe: k_c = {_fmt(r.get('k_c'), 'N/m')}, b_c = {_fmt(r.get('b_c'), 'N·s/m')}"
+        + (f", k_f = {_fmt(r.get('k_f'), 'N/m')}, b_f = {_fmt(r.get('b_f'), 'N·s/m')}, "
+           f"m_f = {_fmt(r.get('m_f'), 'kg')}" if res.mode == "impedance" else "")
+        + (f", pretension p = {_fmt(r.get('p'), 'mm', 1e3)} (preload {_fmt(r.get('preload'), 'N')})"
+           if (r.get("preload") or 0) > 0 else ""),
+        f"  contact: k_i = {_fmt(r.get('k_i'), 'N/m')}, b_i = {_fmt(r.get('b_i'), 'N·s/m')}"
+        f" ({_fmt(r.get('b_i_frac'), '', 100, 3)}% of eq. 21)",
+        f"  impact time t_imp    {_fmt(res.t_imp, 's', 1, 5)}  ({len(res.contact_intervals)} contact interval(s))",
+        f"  separation u_rel_f   {_fmt(res.u_rel_f, 'mm/s', 1e3, 5)}  (restitution {res.restitution:.4f})",
+        f"  peak contact force   {_fmt(res.peak_force, 'N')}",
+        f"  t_en / t_ex / t_tot  {_fmt(res.t_en, 's')} / {_fmt(res.t_ex, 's')} / {_fmt(res.t_tot, 's')}",
+    ]
+    if res.docked is not None:
+        lines.append(
+            f"  docked (t_tot >= t_d = {_fmt(params.t_d, 's')}): {'yes' if res.docked else 'NO'}"
+        )
+    elif params.d_dc is None:
+        lines.append("  (give --d-dc and --t-d for t_tot and the docking verdict)")
+    if record or record_csv:
+        lines.append(f"  twin recording written: {', '.join(p for p in (record, record_csv) if p)}")
+    return CommandOutput(data=data, text="\n".join(lines), warnings=warnings)

@@ -1,0 +1,1 @@
+"""Figures of dockfit (matplotlib is imported only inside the plotting functions)."""

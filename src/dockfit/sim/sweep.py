@@ -1,0 +1,215 @@
+"""Parameter sweeps: many simulations, one table row each.
+
+Each point is one exact simulation without dense output (about 1-3 ms on one core); with
+``workers > 1`` the points are split into chunks evaluated by local worker processes.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from dockfit.errors import DockfitError, ParameterError
+from dockfit.params import PARAM_KEYS, Params
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+__all__ = ["OUTPUT_COLUMNS", "SWEEP_NAMES", "expand_grid", "sweep"]
+
+#: Names that a sweep may vary: every parameter key, the closing speed and the impedance
+#: parameters.
+SWEEP_NAMES: tuple[str, ...] = (*PARAM_KEYS, "u0", "k_f", "b_f", "m_f")
+
+#: Result columns of every row (after the input columns).
+OUTPUT_COLUMNS: tuple[str, ...] = (
+    "t_imp",
+    "u_rel_f",
+    "restitution",
+    "peak_force",
+    "n_contacts",
+    "t_en",
+    "t_ex",
+    "t_tot",
+    "docked",
+)
+
+_IMPEDANCE = ("k_f", "b_f", "m_f")
+
+
+def expand_grid(
+    grid: Mapping[str, ArrayLike] | Sequence[Mapping[str, float]],
+) -> tuple[list[str], list[dict[str, float]]]:
+    """Turn a grid specification into a list of points.
+
+    Parameters
+    ----------
+    grid : mapping of name to array, or sequence of mappings
+        A mapping gives the axes of a Cartesian grid (the first name varies slowest); a
+        sequence gives the points themselves.
+
+    Returns
+    -------
+    names : list of str
+        The varied names, in order.
+    points : list of dict
+        One ``{name: value}`` per point.
+
+    Raises
+    ------
+    ParameterError
+        On an unknown name or a non-numeric value.
+    """
+    if isinstance(grid, Mapping):
+        names = list(grid)
+        axes = []
+        for n in names:
+            a = np.atleast_1d(np.asarray(grid[n], dtype=float)).ravel()
+            axes.append(a)
+        points = [dict(zip(names, map(float, vals), strict=True)) for vals in itertools.product(*axes)]
+    else:
+        points = [{k: float(v) for k, v in p.items()} for p in grid]
+        names = []
+        for p in points:
+            for k in p:
+                if k not in names:
+                    names.append(k)
+    unknown = [n for n in names if n not in SWEEP_NAMES]
+    if unknown:
+        raise ParameterError(
+            f"cannot vary {', '.join(map(repr, unknown))}; choose from {', '.join(SWEEP_NAMES)}"
+        )
+    return names, points
+
+
+def _eval_point(
+    base: Params,
+    point: Mapping[str, float],
+    mode: str,
+    u0: float | None,
+    imp: Mapping[str, float | None],
+) -> dict[str, Any]:
+    from dockfit.sim import simulate
+
+    pvals = {k: v for k, v in point.items() if k in PARAM_KEYS}
+    params = base.merged(pvals)
+    u = point.get("u0", u0)
+    if u is None:
+        raise ParameterError("the sweep needs a closing speed: give --u0 or vary u0")
+    kw = {k: point.get(k, imp.get(k)) for k in _IMPEDANCE}
+    r = simulate(params, u, mode=mode, dense=False, **kw)
+    return {
+        "t_imp": r.t_imp,
+        "u_rel_f": r.u_rel_f,
+        "restitution": r.restitution,
+        "peak_force": r.peak_force,
+        "n_contacts": len(r.contact_intervals),
+        "t_en": r.t_en,
+        "t_ex": r.t_ex,
+        "t_tot": r.t_tot,
+        "docked": r.docked,
+    }
+
+
+def _eval_chunk(
+    base: dict[str, float | None],
+    points: list[dict[str, float]],
+    mode: str,
+    u0: float | None,
+    imp: dict[str, float | None],
+) -> list[dict[str, Any]]:
+    params = Params(**base)
+    out: list[dict[str, Any]] = []
+    for p in points:
+        try:
+            out.append(_eval_point(params, p, mode, u0, imp))
+        except DockfitError as exc:
+            out.append({"error": exc.message})
+    return out
+
+
+def sweep(
+    base: Params,
+    grid: Mapping[str, ArrayLike] | Sequence[Mapping[str, float]],
+    *,
+    mode: str = "impedance",
+    u0: float | None = None,
+    workers: int = 1,
+    k_f: float | None = None,
+    b_f: float | None = None,
+    m_f: float | None = None,
+) -> pd.DataFrame:
+    """Simulate every point of a grid (exact solver) and tabulate the results.
+
+    Parameters
+    ----------
+    base : Params
+        Base parameters; each point overrides the names it varies.
+    grid : mapping of name to array, or sequence of mappings
+        Axes of a Cartesian grid (names: parameter keys, ``u0``, ``k_f``, ``b_f``,
+        ``m_f``), or explicit points.
+    mode : {"impedance", "passive"}, optional
+        Probe model.
+    u0 : float, optional
+        Closing speed (m/s) when ``u0`` is not varied.
+    workers : int, optional
+        Local worker processes (1: in this process).
+    k_f, b_f, m_f : float, optional
+        Impedance parameters when not varied.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per point: the varied inputs, then ``t_imp`` (s), ``u_rel_f`` (m/s),
+        ``restitution``, ``peak_force`` (N), ``n_contacts``, ``t_en, t_ex, t_tot`` (s, NaN
+        without ``d_dc``), ``docked`` (bool or None); an ``error`` column when points failed.
+
+    Raises
+    ------
+    ParameterError
+        When a name is unknown, the grid is empty, or the first point cannot be simulated.
+    """
+    import pandas as pd
+
+    names, points = expand_grid(grid)
+    if not points:
+        raise ParameterError("the sweep grid is empty; give at least one point")
+    if workers < 1:
+        raise ParameterError(f"--workers {workers} must be at least 1")
+    imp = {"k_f": k_f, "b_f": b_f, "m_f": m_f}
+    # the first point raises its error at once (missing parameters are common to all points)
+    first = _eval_point(base, points[0], mode, u0, imp)
+    rest = points[1:]
+    results: list[dict[str, Any]] = [first]
+    base_d = base.to_dict()
+    if workers == 1 or len(rest) < 2 * workers:
+        results += _eval_chunk(base_d, rest, mode, u0, imp)
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        n_chunks = workers * 4
+        size = math.ceil(len(rest) / n_chunks)
+        chunks = [rest[i : i + size] for i in range(0, len(rest), size)]
+        with ProcessPoolExecutor(max_workers=workers) as ex:
+            futs = [ex.submit(_eval_chunk, base_d, c, mode, u0, imp) for c in chunks]
+            for f in futs:
+                results += f.result()
+    rows = []
+    for p, r in zip(points, results, strict=True):
+        row: dict[str, Any] = {n: p.get(n, math.nan) for n in names}
+        for c in OUTPUT_COLUMNS:
+            row[c] = r.get(c)
+        if "error" in r:
+            row["error"] = r["error"]
+        rows.append(row)
+    df = pd.DataFrame(rows)
+    for c in ("t_imp", "u_rel_f", "restitution", "peak_force", "t_en", "t_ex", "t_tot"):
+        df[c] = pd.to_numeric(df[c], errors="coerce").astype(float)
+    if "error" in df.columns:
+        df["error"] = df["error"].fillna("")
+    return df
