@@ -1,0 +1,165 @@
+"""Impact timing: threshold method and model-based pulse fit on synthetic F/T traces.
+
+The traces are the slow two-body mode of §IV sampled exactly (linear spring, and a
+pretensioned spring with its force pedestal), projected on a random sensor axis with a
+bias and white noise; the truth is known in closed form.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dockfit.errors import NoImpactError
+from dockfit.impact import detect_impact, levenberg_marquardt
+
+T0_NS = 1_700_000_000_000_000_000
+
+
+def slow_mode_pulse(t, t0, *, mu, k, b, u, P):
+    """Force of mu x'' + b x' + k x = -P (contact from x = 0, x' = u); returns F, duration."""
+    w0 = math.sqrt(k / mu)
+    z = b / (2 * math.sqrt(k * mu))
+    wd = w0 * math.sqrt(1 - z * z)
+    s = z * w0
+    A = P / k
+    B = (u + s * A) / wd
+
+    def fy(tau):
+        e = np.exp(-s * tau)
+        y = e * (A * np.cos(wd * tau) + B * np.sin(wd * tau))
+        yd = e * ((-s * A + wd * B) * np.cos(wd * tau) + (-s * B - wd * A) * np.sin(wd * tau))
+        return k * y + b * yd, y - A
+
+    tt = np.linspace(1e-7, 3 * math.pi / wd, 400001)
+    FF, xx = fy(tt)
+    bad = (FF < 0) | ((xx < 0) if P > 0 else np.zeros_like(xx, dtype=bool))
+    dur = float(tt[np.argmax(bad)])
+    tau = t - t0
+    F, _ = fy(np.clip(tau, 0, None))
+    return np.where((tau >= 0) & (tau <= dur), F, 0.0), dur
+
+
+def make_trace(rng, *, fs, k, u, P, noise=0.05, mu=8.9, b=1.3, dur_s=5.0, t0=2.0):
+    t = np.arange(0, dur_s, 1 / fs) + rng.uniform(0, 1 / fs)
+    t0 = t0 + rng.uniform(0, 0.01)
+    F, d = slow_mode_pulse(t, t0, mu=mu, k=k, b=b, u=u, P=P)
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    bias = rng.uniform(-1, 1, size=3)
+    Fm = F[:, None] * axis[None, :] + bias + rng.normal(scale=noise, size=(t.size, 3))
+    t_ns = T0_NS + np.round(t * 1e9).astype(np.int64)
+    return t_ns, Fm, t0, d, axis, bias
+
+
+CASES = [
+    # (fs, k, u, P)
+    (7000, 147, 0.038, 0.0),
+    (7000, 400, 0.015, 0.0),
+    (3000, 250, 0.025, 0.0),
+    (1000, 130, 0.019, 0.0),
+    (7000, 130, 0.038, 0.26),
+    (3000, 220, 0.018, 0.44),
+    (1000, 270, 0.029, 0.54),
+    (7000, 398, 0.025, 0.3),
+    (2000, 180, 0.040, 0.0),
+    (2000, 300, 0.016, 0.5),
+]
+
+
+@pytest.fixture(scope="module")
+def results():
+    rng = np.random.default_rng(42)
+    out = []
+    for fs, k, u, P in CASES:
+        for _ in range(2):
+            t_ns, F, t0, d, axis, bias = make_trace(rng, fs=fs, k=k, u=u, P=P)
+            r = detect_impact(t_ns, F)
+            out.append((r, t0, d, axis, bias, P))
+    return out
+
+
+def test_model_estimate_is_accurate(results):
+    for r, t0, d, _axis, _bias, P in results:
+        start = (r.start_ns - T0_NS) * 1e-9
+        assert abs(r.t_imp - d) < 0.01 * d, (r.t_imp, d, P)
+        assert abs(start - t0) < 0.005, (start, t0, P)
+        assert r.model is not None
+        assert r.model.kind == ("pedestal" if P > 0 else "linear")
+
+
+def test_axis_sign_and_bias(results):
+    for r, _t0, _d, axis, bias, _P in results:
+        assert float(r.axis @ axis) > 0.999
+        assert np.allclose(r.bias_n, bias, atol=0.02)
+
+
+def test_stderr_coverage(results):
+    z_t = []
+    z_s = []
+    for r, t0, d, *_ in results:
+        z_t.append((r.t_imp - d) / r.t_imp_stderr)
+        z_s.append(((r.start_ns - T0_NS) * 1e-9 - t0) / r.start_stderr_s)
+    cov_t = np.mean(np.abs(z_t) < 2)
+    cov_s = np.mean(np.abs(z_s) < 2)
+    assert cov_t >= 0.8, z_t
+    assert cov_s >= 0.8, z_s
+    # not absurdly conservative either
+    assert np.median(np.abs(z_t)) > 0.1
+
+
+def test_model_beats_threshold(results):
+    e_model = np.mean([abs(r.t_imp - d) for r, _t0, d, *_ in results])
+    e_thr = np.mean([abs(r.t_imp_threshold - d) for r, _t0, d, *_ in results])
+    assert e_model < e_thr
+    lin = [(r, d) for r, _t0, d, _a, _b, P in results if P == 0]
+    # the threshold is biased short on a linear spring: the force is small at the edges
+    assert all(r.t_imp_threshold < d for r, d in lin)
+
+
+def test_no_pulse_raises():
+    rng = np.random.default_rng(1)
+    t_ns = T0_NS + np.arange(20000, dtype=np.int64) * 500_000
+    F = rng.normal(scale=0.05, size=(t_ns.size, 3)) + 0.3
+    with pytest.raises(NoImpactError, match="no impact found"):
+        detect_impact(t_ns, F)
+
+
+def test_second_pulse_warns_and_first_is_used():
+    rng = np.random.default_rng(2)
+    t_ns, F, t0, d, axis, _ = make_trace(rng, fs=3000, k=300, u=0.03, P=0.0, dur_s=6.0)
+    t = (t_ns - T0_NS) * 1e-9
+    F2, _d2 = slow_mode_pulse(t, t0 + d + 0.8, mu=8.9, k=300, b=1.3, u=0.01, P=0.0)
+    F = F + F2[:, None] * axis
+    r = detect_impact(t_ns, F)
+    assert r.n_pulses == 2
+    assert any("separate force pulses" in w for w in r.warnings)
+    assert abs(r.t_imp - d) < 0.01 * d
+
+
+def test_spike_and_chatter():
+    rng = np.random.default_rng(3)
+    t_ns, F, t0, d, axis, _ = make_trace(rng, fs=5000, k=250, u=0.03, P=0.3)
+    t = (t_ns - T0_NS) * 1e-9
+    # a single-sample glitch well before the impact, and a 5 ms dropout to zero force
+    F[np.searchsorted(t, 0.7)] += 5 * axis
+    gap = (t > t0 + 0.3 * d) & (t < t0 + 0.3 * d + 0.005)
+    F[gap] -= np.outer(F[gap] @ axis, axis) - 0.0
+    r = detect_impact(t_ns, F)
+    assert r.n_pulses == 1
+    assert abs(r.t_imp - d) < 0.01 * d
+
+
+def test_levenberg_marquardt_exponential():
+    t = np.linspace(0, 1, 50)
+    y = 2.0 * np.exp(-3.0 * t)
+
+    def f(x):
+        return y - x[0] * np.exp(-x[1] * t)
+
+    x, J, cost, ok = levenberg_marquardt(f, np.array([1.0, 1.0]), steps=np.array([1e-6, 1e-6]))
+    assert ok and cost < 1e-12
+    assert np.allclose(x, [2.0, 3.0], atol=1e-5)
+    assert J.shape == (50, 2)
