@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from dockfit.errors import AnalysisError, ParameterError
 from dockfit.impact import ImpactResult, detect_impact
-from dockfit.io.recording import Recording
+from dockfit.io.recording import PoseSeries, Recording
 from dockfit.kinematics import BodyKinematics, approach_axis, body_velocities
 from dockfit.params import DEFAULT_B_I_FRAC, DEFAULT_K_I, Params
 
@@ -390,6 +390,19 @@ def _theory(params: Params, u_rel_0: float) -> tuple[dict[str, Any], list[str]]:
     return out, []
 
 
+def _finite_poses(s: PoseSeries, name: str, warnings: list[str]) -> PoseSeries:
+    """Drop non-finite (untracked) pose samples and unsorted stamps, with a warning."""
+    t = np.asarray(s.t_ns, dtype=np.int64)
+    pos = np.asarray(s.position_m, dtype=float)
+    ok = np.all(np.isfinite(pos), axis=1)
+    if t.size > 1:
+        ok[1:] &= np.diff(t) > 0
+    if ok.all():
+        return s
+    warnings.append(f"{name}: {int((~ok).sum())} untracked or out-of-order pose samples ignored")
+    return PoseSeries(t_ns=t[ok], position_m=pos[ok], topic=s.topic, frame_id=s.frame_id)
+
+
 def _rel_s(t_ns: NDArray[np.int64], t_ref_ns: int) -> FloatArray:
     return np.asarray((np.asarray(t_ns, dtype=np.int64) - t_ref_ns) * 1e-9, dtype=float)
 
@@ -421,7 +434,9 @@ def analyze(recording: Recording, params: Params | None = None) -> RunAnalysis:
     """
     p = recording.params if params is None else params
     warnings: list[str] = list(recording.warnings)
-    ch, tg, wr = recording.chaser, recording.target, recording.wrench
+    ch = _finite_poses(recording.chaser, "Chaser", warnings)
+    tg = _finite_poses(recording.target, "Target", warnings)
+    wr = recording.wrench
     for name, s in (("Chaser", ch), ("Target", tg)):
         if len(s) < 20:
             raise AnalysisError(

@@ -1,0 +1,221 @@
+"""Acceptance of ``dockfit.analysis.analyze`` against the testbed twin's ground truth.
+
+A session fixture generates 24 twin recordings across the range of the issue (k_c / k_cp
+130-400 N/m, u0 15-40 mm/s, m_c 19-23 kg, m_t 15-17.2 kg, linear and pretensioned springs,
+mocap noise up to 0.5 mm, F/T noise up to 0.05 N, random yaw and full 3-D frame rotations,
+Target drift), writes each as MCAP, reads it back with ``open_recording`` and analyses it.
+The accuracy and the coverage of the standard errors are asserted and printed (``-s``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dockfit.analysis import SPEC_KEYS, analyze
+from dockfit.errors import AnalysisError, NoImpactError
+from dockfit.io import open_recording
+from dockfit.io.recording import PoseSeries, Recording, WrenchSeries
+from dockfit.params import Params
+from dockfit.sim.twin import make_twin, write_mcap
+
+VEL_KEYS = ("xdot_c_0", "xdot_c_f", "xdot_t_0", "xdot_t_f", "u_rel_0", "u_rel_f")
+N_RUNS = 24
+
+
+def _random_rotation(rng):
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def _case(i, rng):
+    k = float(rng.uniform(130, 400))
+    p = 0.0 if i % 2 == 0 else float(rng.choice([0.001, 0.002, 0.003]))
+    params = Params(
+        m_c=float(rng.uniform(19, 23)),
+        m_t=float(rng.uniform(15, 17.2)),
+        m_pt=0.003,
+        k_cp=k,
+        p=p,
+        d_dc=float(rng.uniform(0.015, 0.03)),
+        t_d=1.5,
+    )
+    kw = dict(
+        seed=1000 + i,
+        mocap_hz=480.0 if i % 3 else 960.0,
+        ft_hz=float(rng.choice([1000.0, 2000.0, 3000.0])),
+        duration_s=14.0,
+        mocap_noise_m=float(rng.uniform(0.2e-3, 0.5e-3)),
+        ft_noise_n=float(rng.uniform(0.01, 0.05)),
+        target_drift_mps=float(rng.uniform(-2e-3, 2e-3)) if i % 4 else 0.0,
+        rotation=_random_rotation(rng) if i % 5 == 0 else None,
+        ft_sign=int(rng.choice([-1, 1])),
+    )
+    return params, float(rng.uniform(0.015, 0.040)), kw
+
+
+@pytest.fixture(scope="session")
+def twin_runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("twins")
+    rng = np.random.default_rng(20261213)
+    runs = []
+    for i in range(N_RUNS):
+        params, u0, kw = _case(i, rng)
+        tw = make_twin(params, u0, **kw)
+        path = write_mcap(tw, root / f"run{i:02d}.mcap")
+        rec = open_recording(str(path))
+        res = analyze(rec)
+        runs.append((tw.truth, res.to_dict(), res, path))
+    return runs
+
+
+def _tol_vel(truth):
+    return max(0.01 * abs(truth), 1e-4)
+
+
+def test_keys_are_the_spec(twin_runs):
+    _, d, _, _ = twin_runs[0]
+    for k in (*SPEC_KEYS, "stderr", "theory", "warnings"):
+        assert k in d
+    assert set(d["stderr"]) == set(SPEC_KEYS)
+    assert isinstance(d["impact_start_ns"], int) and isinstance(d["impact_end_ns"], int)
+    assert d["theory"]["t_imp"] is not None and d["theory"]["t_imp"] > 0
+
+
+def test_velocities_within_1_percent(twin_runs):
+    for truth, d, _, path in twin_runs:
+        for k in VEL_KEYS:
+            assert abs(d[k] - truth[k]) < _tol_vel(truth[k]), (path.name, k, d[k], truth[k])
+        assert d["restitution"] == pytest.approx(truth["restitution"], rel=0.02)
+
+
+def test_impact_time_and_start(twin_runs):
+    for truth, d, _, path in twin_runs:
+        assert abs(d["t_imp"] - truth["t_imp"]) < 0.02 * truth["t_imp"], path.name
+        assert abs(d["impact_start_ns"] - truth["impact_start_ns"]) < 10e6, path.name
+        assert abs(d["impact_end_ns"] - truth["impact_end_ns"]) < 20e6, path.name
+
+
+def test_total_time_and_verdict(twin_runs):
+    for truth, d, _, path in twin_runs:
+        assert abs(d["t_tot"] - truth["t_tot"]) < 0.03 * truth["t_tot"], path.name
+        assert d["t_en"] == pytest.approx(truth["t_en"], rel=0.01)
+        assert d["docked"] == truth["docked"] or abs(truth["t_tot"] - 1.5) < 0.02
+
+
+def test_axis_matches_truth(twin_runs):
+    for truth, d, _, _ in twin_runs:
+        assert float(np.dot(d["axis"], truth["axis"])) > 0.9999
+
+
+def test_model_beats_threshold(twin_runs):
+    e_model = [abs(d["t_imp"] - t["t_imp"]) for t, d, _, _ in twin_runs]
+    e_thr = [abs(d["t_imp_threshold"] - t["t_imp"]) for t, d, _, _ in twin_runs]
+    s_model = [abs(d["impact_start_ns"] - t["impact_start_ns"]) for t, d, _, _ in twin_runs]
+    s_thr = [
+        abs(d["impact"]["threshold_start_ns"] - t["impact_start_ns"]) for t, d, _, _ in twin_runs
+    ]
+    print(
+        f"\nmean |t_imp error|: model {np.mean(e_model) * 1e3:.3f} ms, "
+        f"threshold {np.mean(e_thr) * 1e3:.3f} ms; mean |start error|: model "
+        f"{np.mean(s_model) / 1e6:.3f} ms, threshold {np.mean(s_thr) / 1e6:.3f} ms"
+    )
+    assert np.mean(e_model) < np.mean(e_thr)
+    assert np.mean(s_model) < np.mean(s_thr)
+
+
+def test_stderr_coverage(twin_runs):
+    keys = (*VEL_KEYS, "restitution", "t_imp", "t_tot", "impact_start_ns")
+    cover = {}
+    zs_all = []
+    for k in keys:
+        zs = []
+        for truth, d, _, _ in twin_runs:
+            se = d["stderr"][k]
+            assert se is not None and se > 0 and math.isfinite(se), k
+            zs.append((d[k] - truth[k]) / se)
+        zs = np.abs(np.array(zs))
+        zs_all.extend(zs.tolist())
+        cover[k] = float(np.mean(zs < 2))
+    total = float(np.mean(np.array(zs_all) < 2))
+    print("\nstderr coverage (|est - truth| < 2 sigma):")
+    for k, c in cover.items():
+        print(f"  {k:16s} {c:.2f}")
+    print(f"  {'all':16s} {total:.2f}  (n = {len(zs_all)})")
+    assert total >= 0.85
+    assert min(cover.values()) >= 0.7
+    # errors are not absurdly conservative either
+    assert float(np.mean(np.array(zs_all) < 0.5)) < 0.75
+
+
+def test_analysis_object_api(twin_runs):
+    _, _, res, _ = twin_runs[1]
+    text = res.fit_report()
+    assert "t_imp" in text and "window" in text
+    s = res.summary()
+    assert s["quantities"]["u_rel_0"]["value"] == res.values["u_rel_0"]
+    html = res._repr_html_()
+    assert "<table>" in html
+    assert res["t_imp"] == res.values["t_imp"]
+
+
+def _rec_from(res):
+    rec = res.recording
+    return rec
+
+
+def test_mm_declared_as_m_is_an_error(twin_runs):
+    _, _, res, _ = twin_runs[2]
+    rec = _rec_from(res)
+    bad = Recording(
+        chaser=PoseSeries(rec.chaser.t_ns, rec.chaser.position_m * 1000.0),
+        target=PoseSeries(rec.target.t_ns, rec.target.position_m * 1000.0),
+        wrench=rec.wrench,
+        params=rec.params,
+    )
+    with pytest.raises(AnalysisError, match="mm"):
+        analyze(bad)
+
+
+def test_no_impact_is_an_error(twin_runs):
+    _, _, res, _ = twin_runs[3]
+    rec = _rec_from(res)
+    w = rec.wrench
+    quiet = WrenchSeries(w.t_ns, np.tile(np.median(w.force_n, axis=0), (len(w), 1)))
+    rng = np.random.default_rng(0)
+    quiet.force_n = quiet.force_n + rng.normal(scale=0.05, size=quiet.force_n.shape)
+    with pytest.raises(NoImpactError, match="no impact found"):
+        analyze(Recording(rec.chaser, rec.target, quiet, params=rec.params))
+
+
+def test_too_few_samples_is_an_error(twin_runs):
+    _, _, res, _ = twin_runs[4]
+    rec = _rec_from(res)
+    start = res.values["impact_start_ns"]
+    m = rec.chaser.t_ns > start - int(0.03e9)  # nothing before the impact
+    short = Recording(
+        PoseSeries(rec.chaser.t_ns[m], rec.chaser.position_m[m]), rec.target, rec.wrench
+    )
+    with pytest.raises(AnalysisError):
+        analyze(short)
+
+
+def test_without_d_dc_times_are_null(twin_runs):
+    _, _, res, _ = twin_runs[5]
+    rec = _rec_from(res)
+    p = Params(m_c=rec.params.m_c, m_t=rec.params.m_t)
+    d = analyze(rec, p).to_dict()
+    assert d["t_en"] is None and d["t_ex"] is None and d["t_tot"] is None
+    assert d["docked"] is None
+    assert d["theory"]["t_imp"] is None and "missing" in d["theory"]
+    assert d["u_rel_0"] == pytest.approx(res.values["u_rel_0"])
