@@ -409,7 +409,9 @@ def read_campaign_manifest(
         runs[case] = ana
         d = ana.to_dict()
         se = d.get("stderr") or {}
-        row: dict[str, Any] = {"case": case, **prm.known()}
+        used = getattr(ana, "params", None)
+        known = used.known() if isinstance(used, Params) else prm.known()
+        row: dict[str, Any] = {"case": case, **known}
         for k in ("u_rel_0", *MEASURED):
             row[k] = d.get(k)
             row[f"{k}_stderr"] = se.get(k)
@@ -441,9 +443,11 @@ def _analyze_file(f: Path, prm: Params, opts: Mapping[str, Any]) -> Any:
     from dockfit.analysis import analyze
     from dockfit.io import open_recording
 
-    kw = {k: v for k, v in opts.items() if k.endswith("_topic")}
-    rec = open_recording(f, **kw) if kw else open_recording(f)
-    return analyze(rec, prm)
+    kw = {k: str(v) for k, v in opts.items() if k.endswith("_topic")}
+    rec = open_recording(str(f), **kw)
+    embedded = getattr(rec, "params", None)
+    merged = embedded.merged(prm) if isinstance(embedded, Params) else prm
+    return analyze(rec, merged)
 
 
 def load_campaign(path: str | Path, *, progress: bool | None = None) -> Campaign:

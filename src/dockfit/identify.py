@@ -546,6 +546,12 @@ def _fit_springs(
         s.n_t_imp = int(ix.size)
         if ix.size:
             s.p = float(rt.params["p"].value)
+            if s.p < 1e-9:
+                s.p = 0.0
+                warnings.append(
+                    f"spring k_cp = {s.k_cp:g} N/m: the fitted pretension is at its bound p = 0 (the measured "
+                    f"t_imp imply k_c <= k_cp); its standard error is one-sided"
+                )
             s.k_cp_fit = float(rt.params["k_cp"].value)
             s.p_stderr = _stderr(rt, "p")
             s.k_cp_stderr = _stderr(rt, "k_cp")

@@ -1,0 +1,247 @@
+"""Campaign figures: mass effect (Fig. 3), predicted vs measured, design map, eq. 13 fits.
+
+Every function draws on a new figure (or the given axes) and returns the matplotlib
+Figure; nothing is shown or saved here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from dockfit import theory as T
+
+__all__ = [
+    "plot_design_map",
+    "plot_identified_stiffness",
+    "plot_mass_effect",
+    "plot_predicted_vs_measured",
+]
+
+
+def _fig_ax(ax: Any, size: tuple[float, float] = (6.0, 4.5)) -> tuple[Any, Any]:
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        fig, ax = plt.subplots(figsize=size, layout="constrained")
+        return fig, ax
+    return ax.figure, ax
+
+
+def plot_mass_effect(
+    m_c: Sequence[float] = (5.0, 40.0),
+    m_t: Sequence[float] = (5.0, 40.0),
+    *,
+    points: Sequence[tuple[str, float, float]] = (),
+    n: int = 60,
+    ax: Any = None,
+) -> Any:
+    """The paper's Fig. 3: ``pi sqrt(mu) = t_imp sqrt(1 - zeta^2) sqrt(k)`` over both masses.
+
+    Parameters
+    ----------
+    m_c, m_t : (float, float), optional
+        Chaser and Target mass ranges, kg.
+    points : sequence of (label, m_c, m_t), optional
+        Campaign cases to mark.
+    n : int, optional
+        Grid points per axis.
+    ax : matplotlib Axes, optional
+        Where to draw.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
+    fig, ax = _fig_ax(ax)
+    mc = np.linspace(m_c[0], m_c[1], n)
+    mt = np.linspace(m_t[0], m_t[1], n)
+    MC, MT = np.meshgrid(mc, mt)
+    Z = np.pi * np.sqrt(np.asarray(T.two_body_mass(MC, MT)))
+    cs = ax.contourf(MC, MT, Z, levels=14, cmap="viridis")
+    ax.contour(MC, MT, Z, levels=14, colors="k", linewidths=0.4, alpha=0.5)
+    fig.colorbar(cs, ax=ax, label=r"$\pi\sqrt{\mu}$ = $t_{imp}\sqrt{1-\zeta^2}\sqrt{k}$  (s·(N/m)$^{1/2}$)")
+    seen: set[tuple[float, float]] = set()
+    for label, a, b in points:
+        if (a, b) in seen:
+            continue
+        seen.add((a, b))
+        ax.plot(a, b, "wo", mec="k")
+        ax.annotate(str(label), (a, b), textcoords="offset points", xytext=(5, 4), color="w", fontsize=8)
+    ax.set_xlabel("Chaser mass $m_c$ (kg)")
+    ax.set_ylabel("Target mass $m_t$ (kg)")
+    ax.set_title("Effect of mass variation on impact duration (Fig. 3)")
+    return fig
+
+
+def plot_predicted_vs_measured(cv: dict[str, Any], *, axes: Any = None) -> Any:
+    """Leave-one-out predictions against measured values for t_imp, u_rel_f and t_tot.
+
+    Parameters
+    ----------
+    cv : dict
+        :func:`dockfit.identify.cross_validate` output (``cases`` rows).
+    axes : sequence of three matplotlib Axes, optional
+        Where to draw.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
+    import matplotlib.pyplot as plt
+
+    if axes is None:
+        fig, axes = plt.subplots(1, 3, figsize=(12, 4.2), layout="constrained")
+    else:
+        fig = axes[0].figure
+    spec = (("t_imp", "s", 1.0), ("u_rel_f", "mm/s", 1e3), ("t_tot", "s", 1.0))
+    style = {
+        "theory": ("s", "tab:blue", "paper model: eq. 14 / eq. 20"),
+        "sim": ("^", "tab:orange", "paper model: simulation"),
+        "identified": ("o", "tab:green", "identified (leave-one-out)"),
+    }
+    rows = cv.get("cases", [])
+    for ax, (q, unit, sc) in zip(axes, spec, strict=True):
+        lo, hi = math.inf, -math.inf
+        for m, (mk, col, lab) in style.items():
+            xs, ys = [], []
+            for r in rows:
+                a, b = r.get(q), r.get(f"{q}_{m}")
+                if a is not None and b is not None and math.isfinite(a) and math.isfinite(b):
+                    xs.append(a * sc)
+                    ys.append(b * sc)
+            if xs:
+                ax.plot(xs, ys, mk, color=col, label=lab, alpha=0.85)
+                lo = min(lo, *xs, *ys)
+                hi = max(hi, *xs, *ys)
+        if math.isfinite(lo):
+            pad = 0.05 * (hi - lo or 1.0)
+            ax.plot([lo - pad, hi + pad], [lo - pad, hi + pad], "k-", lw=0.8)
+            ax.plot([lo - pad, hi + pad], [(lo - pad) * 1.1, (hi + pad) * 1.1], "k:", lw=0.6)
+            ax.plot([lo - pad, hi + pad], [(lo - pad) * 0.9, (hi + pad) * 0.9], "k:", lw=0.6)
+        ax.set_xlabel(f"measured {q} ({unit})")
+        ax.set_ylabel(f"predicted {q} ({unit})")
+        ax.set_title(q)
+    axes[0].legend(fontsize=7, loc="upper left")
+    fig.suptitle("Predicted against measured (dotted: ±10 %)")
+    return fig
+
+
+def plot_design_map(
+    *,
+    m_c: float,
+    m_t: float,
+    m_pt: float,
+    d_dc: float,
+    t_d: float,
+    k_c: Sequence[float] = (100.0, 450.0),
+    u0: Sequence[float] = (0.01, 0.045),
+    b: float | None = None,
+    points: Sequence[tuple[str, float, float, bool | None]] = (),
+    n: int = 80,
+    ax: Any = None,
+) -> Any:
+    """Design map: t_tot over probe stiffness k_c and closing speed u0, with the t_d contour.
+
+    Uses the closed form (eqs. 1, 3, 14-20, 24 and the Kelvin-Voigt restitution).
+
+    Parameters
+    ----------
+    m_c, m_t, m_pt : float
+        Masses, kg.
+    d_dc : float
+        Cavity length, m.
+    t_d : float
+        Required docking time, s (the contour drawn).
+    k_c : (float, float), optional
+        Stiffness range, N/m.
+    u0 : (float, float), optional
+        Closing-speed range, m/s.
+    b : float, optional
+        Effective damping, N·s/m (default eq. 20's ``b_c`` at each ``k_c``).
+    points : sequence of (label, k_c, u0, docked), optional
+        Cases to mark (filled when docked experimentally, open otherwise).
+    n : int, optional
+        Grid points per axis.
+    ax : matplotlib Axes, optional
+        Where to draw.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
+    from dockfit.identify import model_times
+
+    fig, ax = _fig_ax(ax)
+    kc = np.linspace(k_c[0], k_c[1], n)
+    uu = np.linspace(u0[0], u0[1], n)
+    K, U = np.meshgrid(kc, uu)
+    mu = float(T.two_body_mass(m_c, m_t))
+    bb = np.asarray(T.tip_critical_damping(m_pt, K)) if b is None else np.full_like(K, b)
+    _, _, t_imp, uf = model_times(k_cp=K, p=0.0, b=bb, u_rel_0=U, mu=np.full_like(K, mu))
+    ttot = np.asarray(T.total_time(T.entering_time(d_dc, U), t_imp, T.exiting_time(d_dc, uf)))
+    cs = ax.contourf(K, U * 1e3, ttot, levels=16, cmap="magma")
+    fig.colorbar(cs, ax=ax, label="$t_{tot}$ (s)")
+    c = ax.contour(K, U * 1e3, ttot, levels=[t_d], colors="c", linewidths=2)
+    ax.clabel(c, fmt={t_d: f"t_d = {t_d:g} s"}, fontsize=8)
+    for label, k, u, ok in points:
+        face = "c" if ok else "none"
+        ax.plot(k, u * 1e3, "o", mfc=face, mec="c")
+        ax.annotate(str(label), (k, u * 1e3), textcoords="offset points", xytext=(4, 3), color="w", fontsize=7)
+    ax.set_xlabel("probe stiffness $k_c$ (N/m)")
+    ax.set_ylabel("closing speed $u_{rel,0}$ (mm/s)")
+    ax.set_title(
+        f"Design map: $t_{{tot}}$ for m_c={m_c:g}, m_t={m_t:g} kg, d_dc={1e3 * d_dc:.3g} mm (success left of/below t_d)"
+    )
+    ax.title.set_fontsize(9)
+    return fig
+
+
+def plot_identified_stiffness(result: Any, ax: Any = None) -> Any:
+    """Per-case k_c implied by the measured t_imp against u_rel_0, with each spring's eq. 13 fit.
+
+    Parameters
+    ----------
+    result : IdentifyResult
+        Identification result.
+    ax : matplotlib Axes, optional
+        Where to draw.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
+    fig, ax = _fig_ax(ax)
+    colors = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown"]
+    cases = {c["case"]: c for c in result.cases}
+    for j, s in enumerate(result.springs):
+        col = colors[j % len(colors)]
+        cs = [cases[n] for n in s["cases"]]
+        for c in cs:
+            if c["k_c"] is not None:
+                mk = "x" if c["outlier"] else "o"
+                ax.errorbar(c["u_rel_0"] * 1e3, c["k_c"], yerr=c["k_c_stderr"] or 0, fmt=mk, color=col)
+                ax.annotate(c["case"], (c["u_rel_0"] * 1e3, c["k_c"]), textcoords="offset points",
+                            xytext=(4, 3), fontsize=7)
+            if c["k_c_given"] is not None:
+                ax.plot(c["u_rel_0"] * 1e3, c["k_c_given"], "s", mfc="none", color=col, alpha=0.6)
+        if s["p"] is not None and cs:
+            mus = sorted({c["mu"] for c in cs})
+            uu = np.linspace(0.01, 0.045, 100)
+            for mu in mus:
+                k = T.equivalent_stiffness_self_consistent(s["k_cp"], s["p"], uu, mu)
+                ax.plot(uu * 1e3, k, "-", color=col, lw=1,
+                        label=f"k_cp={s['k_cp']:g} N/m, p={1e3 * s['p']:.2f} mm" if mu == mus[0] else None)
+    ax.plot([], [], "ks", mfc="none", label="campaign's k_c column")
+    ax.set_xlabel("closing speed $u_{rel,0}$ (mm/s)")
+    ax.set_ylabel("$k_c$ (N/m)")
+    ax.set_title("Stiffness implied by the measured $t_{imp}$ and eq. 13 fits")
+    ax.legend(fontsize=7)
+    return fig

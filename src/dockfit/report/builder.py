@@ -1,0 +1,801 @@
+"""Assemble a campaign report: tables (DataFrames), figures (PNG bytes) and notes.
+
+:func:`build_report` computes everything (identification, cross-validation, the
+paper's Tables 1-3 with our theory and simulation columns, figures); :func:`write_report`
+writes ``report.html``, ``report.pdf`` and every table as CSV and LaTeX into a folder,
+atomically (built in a temporary folder beside it, then moved in file by file).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import io
+import math
+import os
+import shutil
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from dockfit import theory as T
+from dockfit.errors import FeatureUnavailableError, OutputError
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+    from dockfit.campaign import Campaign
+    from dockfit.identify import IdentifyResult
+
+__all__ = [
+    "Report",
+    "ReportFigure",
+    "ReportTable",
+    "build_report",
+    "load_printed",
+    "write_report",
+]
+
+#: Half a unit of the last printed digit: differences below this are rounding.
+_ROUNDING = {"u_rel_f": 0.005e-3, "t_imp": 0.005, "t_tot": 0.005}
+
+
+@dataclass
+class ReportTable:
+    """One table of the report.
+
+    Attributes
+    ----------
+    name : str
+        File stem (``<name>.csv``, ``<name>.tex``).
+    title : str
+        Heading.
+    frame : pandas.DataFrame
+        The values (numbers unrounded; units in the column names).
+    caption : str
+        Explanation under the table.
+    """
+
+    name: str
+    title: str
+    frame: pd.DataFrame
+    caption: str = ""
+
+
+@dataclass
+class ReportFigure:
+    """One figure: PNG bytes with a title and caption.
+
+    Attributes
+    ----------
+    name : str
+        File stem.
+    title : str
+        Heading.
+    png : bytes
+        The PNG image.
+    caption : str
+        Explanation.
+    """
+
+    name: str
+    title: str
+    png: bytes
+    caption: str = ""
+
+
+@dataclass
+class Report:
+    """A campaign report, ready to render.
+
+    Attributes
+    ----------
+    title : str
+        Report title.
+    source : str
+        Campaign file name.
+    created : str
+        UTC time stamp.
+    tables : list of ReportTable
+        Tables in order.
+    figures : list of ReportFigure
+        Figures in order.
+    notes : list of str
+        Paragraphs (plain text; escaped by the renderers).
+    warnings : list of str
+        Warnings from reading, identification and simulation.
+    summary : dict
+        Key figures (cross-validated errors, d_dc, ...), JSON-able.
+    """
+
+    title: str
+    source: str
+    created: str
+    tables: list[ReportTable] = field(default_factory=list)
+    figures: list[ReportFigure] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    summary: dict[str, Any] = field(default_factory=dict)
+
+    def table(self, name: str) -> ReportTable:
+        """Return the table called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            Table name.
+
+        Returns
+        -------
+        ReportTable
+            The table.
+        """
+        for t in self.tables:
+            if t.name == name:
+                return t
+        raise KeyError(name)
+
+
+def load_printed(campaign_path: str | Path | None) -> pd.DataFrame | None:
+    """Load the companion ``<stem>_printed.csv`` of a campaign CSV (printed model columns).
+
+    Parameters
+    ----------
+    campaign_path : path-like or None
+        The campaign file.
+
+    Returns
+    -------
+    pandas.DataFrame or None
+        Indexed by ``case``; None when there is no companion file.
+    """
+    import pandas as pd
+
+    if campaign_path is None:
+        return None
+    p = Path(campaign_path)
+    comp = p.with_name(f"{p.stem}_printed.csv")
+    if not comp.is_file():
+        return None
+    try:
+        df = pd.read_csv(comp, dtype={"case": str})
+    except (OSError, ValueError):
+        return None
+    if "case" not in df:
+        return None
+    return df.set_index("case")
+
+
+def _png(fig: Any) -> bytes:
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _figure_of(obj: Any) -> Any:
+    if hasattr(obj, "savefig"):
+        return obj
+    if hasattr(obj, "figure"):
+        return obj.figure
+    if isinstance(obj, (list, tuple, np.ndarray)):
+        first = np.ravel(np.asarray(obj, dtype=object))[0]
+        return first.figure
+    raise TypeError("not a matplotlib object")
+
+
+def _v(x: Any) -> float:
+    try:
+        f = float(x)
+    except (TypeError, ValueError):
+        return math.nan
+    return f
+
+
+def _pct(pred: float, meas: float) -> float:
+    if not (math.isfinite(pred) and math.isfinite(meas)) or meas == 0:
+        return math.nan
+    return 100.0 * abs(pred - meas) / abs(meas)
+
+
+def _sim_case(row: dict[str, Any], d_dc: float | None, m_pt: float | None = None) -> Any:
+    from dockfit.params import Params
+    from dockfit.sim import simulate
+
+    k_c = _v(row.get("k_c"))
+    mu = float(T.two_body_mass(row["m_c"], row["m_t"]))
+    if not math.isfinite(k_c):
+        p = _v(row.get("p"))
+        k_c = float(T.equivalent_stiffness_self_consistent(row["k_cp"], p if math.isfinite(p) else 0.0, row["u_rel_0"], mu))
+    opt = {k: _v(row.get(k)) for k in ("b_c", "k_i", "b_i", "b_i_frac", "t_d")}
+    prm = Params(
+        m_c=float(row["m_c"]),
+        m_t=float(row["m_t"]),
+        m_pt=float(m_pt if m_pt is not None else row["m_pt"]),
+        k_cp=float(row["k_cp"]),
+        k_c=k_c,
+        d_dc=d_dc,
+        **{k: v for k, v in opt.items() if math.isfinite(v)},
+    )
+    return simulate(prm, float(row["u_rel_0"]), mode="impedance")
+
+
+def build_report(
+    campaign: Campaign,
+    *,
+    result: IdentifyResult | None = None,
+    printed: pd.DataFrame | None = None,
+    figures: bool = True,
+    simulate: bool = True,
+) -> Report:
+    """Compute every table and figure of the campaign report.
+
+    Parameters
+    ----------
+    campaign : Campaign
+        The campaign.
+    result : IdentifyResult, optional
+        Identification (with ``cv``); computed when omitted.
+    printed : pandas.DataFrame, optional
+        Printed model columns indexed by case (default: the campaign's companion
+        ``<stem>_printed.csv`` when there is one).
+    figures : bool, optional
+        Draw the figures (default True).
+    simulate : bool, optional
+        Use the simulator for the "sim." columns (default True, when available).
+
+    Returns
+    -------
+    Report
+        The report.
+    """
+    import pandas as pd
+
+    from dockfit.identify import PAPER_MEAN_ERRORS, identify_campaign
+
+    if result is None:
+        result = identify_campaign(campaign, simulate=simulate)
+    if printed is None and campaign.source is not None and campaign.source.suffix.lower() == ".csv":
+        printed = load_printed(campaign.source)
+    tab = campaign.table
+    warnings = list(result.warnings)
+    source = campaign.source.name if campaign.source is not None else "campaign"
+    rep = Report(
+        title=f"dockfit campaign report: {source}",
+        source=source,
+        created=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+    )
+    cvrows = {r["case"]: r for r in (result.cv or {}).get("cases", [])}
+    d_dc_id = result.d_dc
+    # --- per-case model values (ours) -----------------------------------------------
+    sim_ok = simulate
+    if simulate:
+        try:
+            from dockfit.sim import simulate as _s  # noqa: F401
+        except ImportError:
+            sim_ok = False
+    ours: dict[str, dict[str, float]] = {}
+    sims: dict[str, Any] = {}
+    for row in tab.to_dict("records"):
+        c = str(row["case"])
+        cv = cvrows.get(c, {})
+        d_case = _v(row.get("d_dc"))
+        d_use = d_case if math.isfinite(d_case) else (d_dc_id if d_dc_id is not None else None)
+        o = {
+            "t_imp_theory": _v(cv.get("t_imp_theory")),
+            "u_rel_f_theory": _v(cv.get("u_rel_f_theory")),
+            "t_imp_sim": math.nan,
+            "u_rel_f_sim": math.nan,
+            "t_tot_sim": math.nan,
+            "t_tot_theory": math.nan,
+            "d_dc_used": _v(d_use),
+        }
+        if d_use is not None:
+            o["t_tot_theory"] = _v(
+                T.total_time(T.entering_time(d_use, row["u_rel_0"]), o["t_imp_theory"], T.exiting_time(d_use, o["u_rel_f_theory"]))
+            ) if math.isfinite(o["t_imp_theory"]) else math.nan
+        if sim_ok:
+            try:
+                r = _sim_case(row, d_use)
+                sims[c] = r
+                o["t_imp_sim"], o["u_rel_f_sim"] = float(r.t_imp), float(r.u_rel_f)
+                o["t_tot_sim"] = _v(r.t_tot)
+            except Exception as exc:  # another engineer's simulator must not kill the report
+                warnings.append(f"{c}: simulation failed ({type(exc).__name__}: {exc})")
+        ours[c] = o
+    if simulate and not sim_ok:
+        warnings.append("the simulator (dockfit.sim) is not available: the sim. columns are empty")
+
+    def pr(c: str, col: str) -> float:
+        if printed is None or c not in printed.index or col not in printed.columns:
+            return math.nan
+        return _v(printed.loc[c, col])
+
+    cases = [str(c) for c in tab["case"]]
+    has_printed = printed is not None
+    # --- campaign table -------------------------------------------------------------------
+    camp = pd.DataFrame(
+        {
+            "case": cases,
+            "m_c (kg)": tab["m_c"],
+            "m_t (kg)": tab["m_t"],
+            "m_pt (kg)": tab["m_pt"],
+            "k_cp (N/m)": tab["k_cp"],
+            "k_c (N/m)": tab["k_c"],
+            "p (mm)": tab["p"] * 1e3,
+            "u_rel_0 (mm/s)": tab["u_rel_0"] * 1e3,
+            "u_rel_f (mm/s)": tab["u_rel_f"] * 1e3,
+            "t_imp (s)": tab["t_imp"],
+            "t_tot (s)": tab["t_tot"],
+            "d_dc (mm)": tab["d_dc"] * 1e3,
+            "t_d (s)": tab["t_d"],
+        }
+    )
+    camp = camp.loc[:, [c for c in camp.columns if c == "case" or camp[c].notna().any()]]
+    rep.tables.append(ReportTable("campaign", "The campaign", camp, "Inputs and measured values (empty = unknown)."))
+    # --- Table 1 ------------------------------------------------------------------------
+    t1 = pd.DataFrame(
+        {
+            "case": cases,
+            "m_c (kg)": tab["m_c"],
+            "m_t (kg)": tab["m_t"],
+            "k_cp (N/m)": tab["k_cp"],
+            "k_c (N/m)": tab["k_c"],
+            "u_rel_0 (mm/s)": tab["u_rel_0"] * 1e3,
+            "u_rel_f sim (mm/s)": [ours[c]["u_rel_f_sim"] * 1e3 for c in cases],
+            "u_rel_f exp (mm/s)": tab["u_rel_f"] * 1e3,
+            "e (%)": [_pct(ours[c]["u_rel_f_sim"], _v(u)) for c, u in zip(cases, tab["u_rel_f"], strict=True)],
+        }
+    )
+    if has_printed:
+        t1["u_rel_f sim printed (mm/s)"] = [pr(c, "u_rel_f_sim") * 1e3 for c in cases]
+        t1["e printed (%)"] = [pr(c, "e_u_rel_f_pct") for c in cases]
+    rep.tables.append(
+        ReportTable(
+            "table1",
+            "Table 1: post-impact relative velocity u_rel_f",
+            t1,
+            "sim = our simulator (impedance mode, gains of eq. 12 from the campaign's k_c, b_c of eq. 20, "
+            "Kelvin-Voigt contact); e = |sim - exp| / exp as in the paper.",
+        )
+    )
+    # --- Table 2 ------------------------------------------------------------------------
+    t2 = pd.DataFrame(
+        {
+            "case": cases,
+            "m_c (kg)": tab["m_c"],
+            "m_t (kg)": tab["m_t"],
+            "k_c (N/m)": tab["k_c"],
+            "u_rel_0 (mm/s)": tab["u_rel_0"] * 1e3,
+            "t_imp theory (s)": [ours[c]["t_imp_theory"] for c in cases],
+            "t_imp exp (s)": tab["t_imp"],
+            "t_imp sim (s)": [ours[c]["t_imp_sim"] for c in cases],
+            "e th-exp (%)": [_pct(ours[c]["t_imp_theory"], _v(t)) for c, t in zip(cases, tab["t_imp"], strict=True)],
+            "e sim-exp (%)": [_pct(ours[c]["t_imp_sim"], _v(t)) for c, t in zip(cases, tab["t_imp"], strict=True)],
+        }
+    )
+    if has_printed:
+        t2["theory printed (s)"] = [pr(c, "t_imp_theory") for c in cases]
+        t2["sim printed (s)"] = [pr(c, "t_imp_sim") for c in cases]
+        t2["e th printed (%)"] = [pr(c, "e_t_imp_theory_pct") for c in cases]
+        t2["e sim printed (%)"] = [pr(c, "e_t_imp_sim_pct") for c in cases]
+    rep.tables.append(
+        ReportTable(
+            "table2",
+            "Table 2: impact duration t_imp",
+            t2,
+            "theory = eq. 14 with the campaign's k_c, mu of eq. 22, b_c of eq. 20, rigid contact; "
+            "sim = our simulator (first to last instant of non-zero contact force).",
+        )
+    )
+    # --- Table 3 ------------------------------------------------------------------------
+    d_used = sorted({round(ours[c]["d_dc_used"] * 1e3, 4) for c in cases if math.isfinite(ours[c]["d_dc_used"])})
+    t3 = pd.DataFrame(
+        {
+            "case": cases,
+            "m_c (kg)": tab["m_c"],
+            "m_t (kg)": tab["m_t"],
+            "k_cp (N/m)": tab["k_cp"],
+            "u_rel_0 (mm/s)": tab["u_rel_0"] * 1e3,
+            "t_tot estimate (s)": [ours[c]["t_tot_sim"] if math.isfinite(ours[c]["t_tot_sim"]) else ours[c]["t_tot_theory"] for c in cases],
+            "t_tot exp (s)": tab["t_tot"],
+        }
+    )
+    t3["e (%)"] = [_pct(_v(a), _v(b)) for a, b in zip(t3["t_tot estimate (s)"], tab["t_tot"], strict=True)]
+    if has_printed:
+        t3["estimate printed (s)"] = [pr(c, "t_tot_estimate") for c in cases]
+        t3["e printed (%)"] = [pr(c, "e_t_tot_pct") for c in cases]
+    d_src = (
+        "the campaign's d_dc"
+        if tab["d_dc"].notna().all()
+        else f"d_dc = {', '.join(f'{x:g}' for x in d_used)} mm identified from the measured t_tot, t_imp and velocities (all cases)"
+    )
+    rep.tables.append(
+        ReportTable(
+            "table3",
+            "Table 3: total available docking time t_tot",
+            t3,
+            f"estimate = eqs. 1, 3, 24 with the simulated t_imp and u_rel_f and {d_src}.",
+        )
+    )
+    # --- docking success -----------------------------------------------------------------
+    t_d = tab["t_d"]
+    dock = pd.DataFrame({"case": cases, "t_d (s)": t_d, "t_tot exp (s)": tab["t_tot"]})
+    dock["docked exp"] = [_yn(_v(a) >= _v(b)) if math.isfinite(_v(a)) and math.isfinite(_v(b)) else "" for a, b in zip(tab["t_tot"], t_d, strict=True)]
+    dock["t_tot model (s)"] = t3["t_tot estimate (s)"]
+    dock["docked model"] = [_yn(_v(a) >= _v(b)) if math.isfinite(_v(a)) and math.isfinite(_v(b)) else "" for a, b in zip(t3["t_tot estimate (s)"], t_d, strict=True)]
+    if has_printed:
+        dock["t_tot printed (s)"] = t3["estimate printed (s)"]
+        dock["docked printed"] = [_yn(_v(a) >= _v(b)) if math.isfinite(_v(a)) and math.isfinite(_v(b)) else "" for a, b in zip(t3["estimate printed (s)"], t_d, strict=True)]
+    dock["agree"] = [_yn(a == b) if a and b else "" for a, b in zip(dock["docked exp"], dock["docked model"], strict=True)]
+    rep.tables.append(ReportTable("docking", "Docking success, eq. 2 (t_tot >= t_d)", dock,
+                                  "By experiment, by our model (Table 3's estimate) and by the printed estimate."))
+    # --- identification ------------------------------------------------------------------
+    sp = pd.DataFrame(
+        [
+            {
+                "k_cp (N/m)": s["k_cp"],
+                "k_cp stderr (N/m)": s["k_cp_stderr"],
+                "cases": ", ".join(s["cases"]),
+                "p (mm)": _mm(s["p"]),
+                "p stderr (mm)": _mm(s["p_stderr"]),
+                "b (N s/m)": s["b"],
+                "b stderr (N s/m)": s["b_stderr"],
+                "outliers": ", ".join(s["outliers"]),
+                "p from campaign k_c (mm)": _mm(s["p_given_k_c"]),
+                "outliers of that": ", ".join(s["outliers_given_k_c"]),
+            }
+            for s in result.springs
+        ]
+    )
+    if not result.free_k_cp:
+        sp = sp.drop(columns=["k_cp stderr (N/m)"])
+    rep.tables.append(
+        ReportTable(
+            "identified_springs",
+            "Identified parameters per spring",
+            sp,
+            "p: eq. 13 pretension fitted to the measured t_imp; b: effective damping fitted to the measured "
+            "u_rel_f; 'p from campaign k_c': eq. 13 inverted from the campaign's own k_c column. "
+            f"d_dc = {_fmt_mm(result.d_dc, result.d_dc_stderr)}. {_rule(result)}",
+        )
+    )
+    cs = pd.DataFrame(
+        [
+            {
+                "case": c["case"],
+                "k_c from t_imp (N/m)": c["k_c"],
+                "stderr (N/m)": c["k_c_stderr"],
+                "k_c eq. 13 fit (N/m)": c["k_c_model"],
+                "k_c campaign (N/m)": c["k_c_given"],
+                "zeta": c["zeta"],
+                "b (N s/m)": c["b"],
+                "b_c (N s/m)": c["b_c"],
+                "b_i (N s/m)": c["b_i"],
+                "d_dc (mm)": _mm(c["d_dc"]),
+                "outlier": _yn(c["outlier"]) + ("*" if c["outlier_given_k_c"] else ""),
+                "why": "; ".join(c["outlier_reasons"] + (["campaign k_c off its spring's eq. 13"] if c["outlier_given_k_c"] else [])),
+            }
+            for c in result.cases
+        ]
+    )
+    rep.tables.append(
+        ReportTable(
+            "identified_cases",
+            "Per-case identification",
+            cs,
+            "k_c from t_imp: eqs. 14-18 inverted (force-zero contact end); zeta from the measured restitution; "
+            "b_i from eq. 19 where b < b_c (empty: the losses exceed what the probe damper allows). "
+            "outlier '*' = the campaign's k_c is an outlier of its spring's eq. 13 fit.",
+        )
+    )
+    # --- cross-validation ------------------------------------------------------------------
+    cvs = (result.cv or {}).get("errors", {})
+    names = {"u_rel_f": "u_rel_f (Table 1)", "t_imp": "t_imp (Table 2)", "t_tot": "t_tot (Table 3)"}
+    cvt = pd.DataFrame(
+        [
+            {
+                "quantity": names[q],
+                "paper printed mean (%)": PAPER_MEAN_ERRORS[q],
+                "paper model, eq. 14/20 (%)": (cvs.get(q, {}).get("theory") or {}).get("mean_abs_pct"),
+                "paper model, simulation (%)": (cvs.get(q, {}).get("sim") or {}).get("mean_abs_pct"),
+                "identified, leave-one-out (%)": (cvs.get(q, {}).get("identified") or {}).get("mean_abs_pct"),
+                "n": (cvs.get(q, {}).get("identified") or {}).get("n"),
+            }
+            for q in ("u_rel_f", "t_imp", "t_tot")
+        ]
+    )
+    rep.tables.append(
+        ReportTable(
+            "cv_errors",
+            "Cross-validated prediction errors (mean |pred - meas| / meas)",
+            cvt,
+            (result.cv or {}).get("method", "no cross-validation"),
+        )
+    )
+    if cvrows:
+        cvc = pd.DataFrame(
+            [
+                {
+                    "case": r["case"],
+                    "t_imp exp (s)": r["t_imp"],
+                    "t_imp LOO (s)": r["t_imp_identified"],
+                    "u_rel_f exp (mm/s)": _scale(r["u_rel_f"], 1e3),
+                    "u_rel_f LOO (mm/s)": _scale(r["u_rel_f_identified"], 1e3),
+                    "t_tot exp (s)": r["t_tot"],
+                    "t_tot LOO (s)": r["t_tot_identified"],
+                    "d_dc train (mm)": _mm(r["d_dc_train"]),
+                }
+                for r in cvrows.values()
+            ]
+        )
+        rep.tables.append(ReportTable("cv_cases", "Leave-one-out predictions per case", cvc,
+                                      "Each case predicted from the parameters identified on the other cases."))
+    # --- ours vs printed -----------------------------------------------------------------
+    if has_printed:
+        diffs = []
+        for c in cases:
+            for q, col_p, ours_key, why in (
+                ("u_rel_f sim (mm/s)", "u_rel_f_sim", "u_rel_f_sim", "our simulator vs the paper's Simulink model"),
+                ("t_imp theory (s)", "t_imp_theory", "t_imp_theory", "eq. 14 with the printed k_c does not give the printed value (data/paper/README.md, item 2)"),
+                ("t_imp sim (s)", "t_imp_sim", "t_imp_sim", "contact model and k_i, b_i of the paper's simulation are not given; ours ends the contact when the force returns to zero"),
+                ("t_tot estimate (s)", "t_tot_estimate", "t_tot_sim", "d_dc is not printed: ours is identified from the experiments; the printed estimates imply 10.2-10.5 mm (README item 5)"),
+            ):
+                a = pr(c, col_p)
+                b = ours[c][ours_key]
+                if not math.isfinite(b) and ours_key == "t_tot_sim":
+                    b = ours[c]["t_tot_theory"]
+                if not (math.isfinite(a) and math.isfinite(b)):
+                    continue
+                scale = 1e3 if "mm/s" in q else 1.0
+                base = q.split()[0]
+                tol = _ROUNDING.get(base, 0.005)
+                beyond = abs(a - b) > tol
+                diffs.append(
+                    {
+                        "case": c,
+                        "quantity": q,
+                        "printed": a * scale,
+                        "ours": b * scale,
+                        "difference (%)": 100 * (b - a) / a if a else math.nan,
+                        "beyond rounding": _yn(beyond),
+                        "why": why if beyond else "",
+                    }
+                )
+        dd = pd.DataFrame(diffs)
+        rep.tables.append(
+            ReportTable(
+                "ours_vs_printed",
+                "Where our computed values differ from the printed ones",
+                dd,
+                "Rounding = half a unit of the printed last digit. The campaign's inputs were never adjusted to "
+                "match the printed values.",
+            )
+        )
+        n_beyond = int((dd["beyond rounding"] == "yes").sum()) if len(dd) else 0
+        rep.notes.append(
+            f"{n_beyond} of {len(dd)} printed model values differ from ours by more than their rounding. "
+            "Table 1's simulated u_rel_f is reproduced (it is the Kelvin-Voigt restitution of eq. 20's b_c); "
+            "Table 2's theory column does not follow from eq. 14 with Table 1's k_c (the paper's "
+            "C-1/C-2 values look swapped and C-2's k_c = 398 N/m contradicts eq. 13); Table 3's estimates "
+            "depend on a cavity length the paper does not print. See data/paper/README.md for every "
+            "inconsistency found in the printed tables."
+        )
+    # --- notes / summary -------------------------------------------------------------------
+    rep.notes.insert(
+        0,
+        f"Campaign {source}: {len(cases)} cases over {len(result.springs)} springs. Identified cavity length "
+        f"d_dc = {_fmt_mm(result.d_dc, result.d_dc_stderr)}.",
+    )
+    cvline = []
+    for q in ("u_rel_f", "t_imp", "t_tot"):
+        e = cvs.get(q, {})
+        cvline.append(
+            f"{q}: identified {_pc((e.get('identified') or {}).get('mean_abs_pct'))}, paper model "
+            f"{_pc((e.get('theory') or {}).get('mean_abs_pct'))} (eq. 14/20) / "
+            f"{_pc((e.get('sim') or {}).get('mean_abs_pct'))} (sim), paper printed {PAPER_MEAN_ERRORS[q]:g} %"
+        )
+    rep.notes.insert(1, "Leave-one-out mean errors: " + "; ".join(cvline) + ".")
+    rep.warnings = list(dict.fromkeys(warnings))
+    rep.summary = {
+        "source": source,
+        "d_dc": result.d_dc,
+        "d_dc_stderr": result.d_dc_stderr,
+        "cv_errors": cvs,
+        "paper_mean_errors": PAPER_MEAN_ERRORS,
+        "tables": [t.name for t in rep.tables],
+    }
+    if figures:
+        rep.figures = _figures(campaign, result, sims, ours, sim_ok, rep.warnings)
+        rep.summary["figures"] = [f.name for f in rep.figures]
+    return rep
+
+
+def _figures(
+    campaign: Campaign,
+    result: IdentifyResult,
+    sims: dict[str, Any],
+    ours: dict[str, dict[str, float]],
+    sim_ok: bool,
+    warnings: list[str],
+) -> list[ReportFigure]:
+    from dockfit.plotting import campaign as P
+
+    tab = campaign.table
+    figs: list[ReportFigure] = []
+
+    def add(name: str, title: str, make: Callable[[], Any], caption: str = "") -> None:
+        try:
+            figs.append(ReportFigure(name, title, _png(_figure_of(make())), caption))
+        except Exception as exc:  # a figure must not kill the report
+            warnings.append(f"figure {name!r} could not be drawn ({type(exc).__name__}: {exc})")
+
+    pts = [(str(r["case"]), float(r["m_c"]), float(r["m_t"])) for r in tab.to_dict("records")]
+    add("fig3_mass_effect", "Fig. 3: effect of the masses on the impact duration",
+        lambda: P.plot_mass_effect(points=pts), "pi sqrt(mu) (eq. 22) over Chaser and Target mass; campaign masses marked.")
+    if sim_ok and len(tab):
+        # the case whose k_c is lowest (the paper's Fig. 7 uses k_c = 147 N/m)
+        kc = tab["k_c"].to_numpy(dtype=float)
+        idx = int(np.nanargmin(kc)) if np.isfinite(kc).any() else 0
+        row = tab.iloc[idx].to_dict()
+        c = str(row["case"])
+        d_use = ours[c]["d_dc_used"]
+        d_use_o = d_use if math.isfinite(d_use) else None
+        if c in sims:
+            add("fig7_forces", f"Fig. 7 (a, d): simulated forces, case {c}, m_pt = {row['m_pt']:g} kg",
+                lambda: sims[c].plot(), "Contact force and impedance-controller force (our simulator).")
+        add("fig7_forces_mpt3", f"Fig. 7 (b, c): simulated forces, case {c} with m_pt = 3 kg",
+            lambda: _sim_case(row, d_use_o, m_pt=3.0).plot(), "A heavy probe tip: contact and controller forces differ.")
+    if result.cv:
+        add("predicted_vs_measured", "Predicted against measured", lambda: P.plot_predicted_vs_measured(result.cv or {}),
+            "Leave-one-out predictions of the identified model beside the paper's model.")
+    add("identified_stiffness", "Stiffness implied by the measured impact times", lambda: P.plot_identified_stiffness(result))
+    if len(tab):
+        r0 = tab.iloc[0].to_dict()
+        d_dc = result.d_dc
+        dcol = tab["d_dc"].to_numpy(dtype=float)
+        if np.isfinite(dcol).any():
+            d_dc = float(np.nanmedian(dcol))
+        tdc = tab["t_d"].to_numpy(dtype=float)
+        t_d = float(np.nanmedian(tdc)) if np.isfinite(tdc).any() else None
+        if d_dc is not None and t_d is not None:
+            sel = tab[(tab["m_c"] == r0["m_c"]) & (tab["m_t"] == r0["m_t"])]
+            kc_pts = []
+            for r in sel.to_dict("records"):
+                kc = _v(r.get("k_c"))
+                if not math.isfinite(kc):
+                    continue
+                tt = _v(r.get("t_tot"))
+                kc_pts.append((str(r["case"]), kc, float(r["u_rel_0"]), (tt >= t_d) if math.isfinite(tt) else None))
+            add("design_map", "Design map: t_tot over k_c and u_rel_0",
+                lambda: P.plot_design_map(m_c=float(r0["m_c"]), m_t=float(r0["m_t"]), m_pt=float(r0["m_pt"]),
+                                          d_dc=float(d_dc), t_d=t_d, points=kc_pts),
+                f"Closed-form t_tot (eqs. 1, 3, 14-20, 24) with d_dc = {1e3 * float(d_dc):.3g} mm; the cyan line is "
+                f"t_tot = t_d; cases of these masses marked at their campaign k_c (filled: docked in the experiment).")
+        else:
+            warnings.append("design map skipped: it needs d_dc and t_d")
+    for case, ana in campaign.runs.items():
+        for kind, fn, lab in (("pose", "plot_pose", "Fig. 5: Chaser/Target pose"), ("force", "plot_force", "Fig. 6: F/T force")):
+            meth = getattr(ana, fn, None)
+            if meth is None:
+                continue
+            add(f"run_{_safe(case)}_{kind}", f"{lab}, run {case}", meth)
+    return figs
+
+
+def _safe(s: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in s)[:60] or "run"
+
+
+def _yn(b: Any) -> str:
+    return "yes" if bool(b) else "no"
+
+
+def _mm(v: Any) -> float:
+    f = _v(v)
+    return f * 1e3 if math.isfinite(f) else math.nan
+
+
+def _scale(v: Any, s: float) -> float:
+    f = _v(v)
+    return f * s if math.isfinite(f) else math.nan
+
+
+def _pc(v: Any) -> str:
+    f = _v(v)
+    return f"{f:.1f} %" if math.isfinite(f) else "n/a"
+
+
+def _fmt_mm(v: Any, se: Any) -> str:
+    f = _v(v)
+    if not math.isfinite(f):
+        return "unknown"
+    s = _v(se)
+    return f"{1e3 * f:.3g} ± {1e3 * s:.2g} mm" if math.isfinite(s) else f"{1e3 * f:.3g} mm"
+
+
+def _rule(result: IdentifyResult) -> str:
+    return str(result.summary().get("outlier_rule", ""))
+
+
+# --- writing ---------------------------------------------------------------------------
+
+
+def write_report(report: Report, out_dir: str | os.PathLike[str], *, pdf: bool = True) -> list[Path]:
+    """Write the report folder atomically: HTML, PDF, tables as CSV and LaTeX, figures as PNG.
+
+    Everything is built in a temporary folder beside ``out_dir`` and then moved in file by
+    file with :func:`os.replace`, so that an interrupted run leaves each file either old or
+    new, never partial.
+
+    Parameters
+    ----------
+    report : Report
+        What to write.
+    out_dir : path-like
+        The output folder (created if needed).
+    pdf : bool, optional
+        Write ``report.pdf`` (default True). Without reportlab the PDF is skipped with a
+        warning appended to ``report.warnings`` (the HTML is still written).
+
+    Returns
+    -------
+    list of Path
+        The files written (final paths).
+    """
+    from dockfit._atomic import atomic_write_bytes, atomic_write_text, ensure_dir
+    from dockfit.report.html import render_html
+    from dockfit.report.latex import table_to_latex
+
+    out = Path(out_dir)
+    parent = out.parent if str(out.parent) else Path()
+    ensure_dir(parent)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"output path {str(out)!r} exists and is not a folder; choose another --out")
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=parent))
+    except OSError as exc:
+        raise OutputError(f"cannot write in {str(parent)!r}: {exc.strerror or exc}; choose a writable folder") from exc
+    try:
+        names: list[str] = []
+        for t in report.tables:
+            atomic_write_text(tmp / f"{t.name}.csv", t.frame.to_csv(index=False, float_format="%.6g"))
+            atomic_write_text(tmp / f"{t.name}.tex", table_to_latex(t))
+            names += [f"{t.name}.csv", f"{t.name}.tex"]
+        (tmp / "figures").mkdir()
+        for f in report.figures:
+            atomic_write_bytes(tmp / "figures" / f"{f.name}.png", f.png)
+            names.append(f"figures/{f.name}.png")
+        if pdf:
+            try:
+                from dockfit.report.pdf import render_pdf
+
+                atomic_write_bytes(tmp / "report.pdf", render_pdf(report))
+                names.append("report.pdf")
+            except FeatureUnavailableError as exc:
+                report.warnings.append(exc.message)
+        from dockfit._jsonutil import dumps
+
+        atomic_write_text(tmp / "summary.json", dumps({**report.summary, "warnings": report.warnings}) + "\n")
+        names.append("summary.json")
+        atomic_write_text(tmp / "report.html", render_html(report))
+        names.append("report.html")
+        ensure_dir(out)
+        ensure_dir(out / "figures")
+        written: list[Path] = []
+        for n in names:  # report.html last: it references the rest
+            try:
+                os.replace(tmp / n, out / n)
+            except OSError as exc:
+                raise OutputError(f"cannot write {str(out / n)!r}: {exc.strerror or exc}") from exc
+            written.append(out / n)
+        return written
+    finally:
+        with contextlib.suppress(OSError):
+            shutil.rmtree(tmp)
