@@ -1,0 +1,104 @@
+"""Impedance design: the paper's worked example, eq. 13, and the k_c_max design question."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dockfit import theory
+from dockfit.cli import main
+from dockfit.design import design, k_c_max_search
+from dockfit.errors import ParameterError
+from dockfit.params import Params
+from dockfit.sim import simulate
+
+PAPER = dict(m_c=23.0, m_t=15.1, m_pt=0.003)
+
+
+def test_worked_example_from_the_cli(tmp_path: Path) -> None:
+    out = tmp_path / "d.json"
+    rc = main(["design", "--k-c", "147", "--m-c", "23", "--m-t", "15.1", "--m-pt", "0.003",
+               "--json", str(out)])  # fmt: skip
+    assert rc == 0
+    d = json.loads(out.read_text())
+    assert round(d["k_f"], 4) == 147.0192
+    assert round(d["b_f"], 5) == 1.32833
+    for k in ("mu_c_ef", "k_c", "b_c", "k_p", "k_d", "m_f", "k_f", "b_f", "k_c_max"):
+        assert k in d
+    assert d["k_c_max"] is None
+    assert d["mu_c_ef"] == pytest.approx(0.003 * 23 / 23.003)
+    assert d["k_p"] == 147.0 and d["k_d"] == pytest.approx(2 * math.sqrt(0.003 * 147))
+
+
+@pytest.mark.parametrize(("u0", "k_c_table"), [(0.019, 168.0), (0.025, 157.0), (0.038, 147.0)])
+def test_eq13_reproduces_spring_A(u0: float, k_c_table: float) -> None:
+    r = design(Params(**PAPER, k_cp=130.0, p=0.002), u0=u0)
+    assert abs(r.k_c - k_c_table) < 1.0
+    assert r.k_c_source.startswith("eq. 13")
+
+
+def test_eq13_needs_u0() -> None:
+    with pytest.raises(ParameterError, match="u0"):
+        design(Params(**PAPER, k_cp=130.0, p=0.002))
+
+
+def test_general_impedance_mass() -> None:
+    r = design(Params(**PAPER, k_c=200.0), m_f=0.05)
+    mu = theory.chaser_effective_mass(0.003, 23.0)
+    assert r.m_f == 0.05 and r.k_f == pytest.approx(200.0 * 0.05 / mu)
+    # eq. 11 inverts eq. 25
+    kp, kd = theory.controller_gains(r.k_f, r.b_f, r.m_f, 0.003, 23.0)
+    assert kp == pytest.approx(r.k_p) and kd == pytest.approx(r.k_d)
+
+
+@pytest.mark.parametrize("u0", [0.018, 0.025, 0.038])
+def test_k_c_max_theory_and_simulation(u0: float) -> None:
+    p = Params(**PAPER, k_c=147.0, d_dc=0.0103, t_d=1.5)
+    r = design(p, u0=u0)
+    assert r.t_tot_monotone is True
+    assert r.k_c_max is not None and r.k_c_max_sim is not None
+    # theory: t_tot(k_c_max) = t_d, larger k_c fails eq. 2, smaller passes
+    def t_th(k: float) -> float:
+        pr = theory.predict(m_c=23.0, m_t=15.1, m_pt=0.003, u_rel_0=u0, k_c=k, k_i=1e5,
+                            b_i=0.05 * 2 * math.sqrt(theory.two_body_mass(23.0, 15.1) * 1e5),
+                            d_dc=0.0103, t_d=1.5)  # fmt: skip
+        return float(pr.t_tot)
+
+    assert t_th(r.k_c_max) == pytest.approx(1.5, abs=1e-8)
+    assert t_th(r.k_c_max * 1.01) < 1.5 < t_th(r.k_c_max * 0.99)
+    # simulated: the same with the exact simulator
+    def t_sim(k: float) -> float:
+        return float(simulate(Params(**PAPER, k_c=k, d_dc=0.0103, t_d=1.5), u0, dense=False).t_tot)
+
+    assert t_sim(r.k_c_max_sim) == pytest.approx(1.5, abs=1e-6)
+    assert t_sim(r.k_c_max_sim * 1.01) < 1.5 < t_sim(r.k_c_max_sim * 0.99)
+    assert r.k_c_max_sim == pytest.approx(r.k_c_max, rel=0.05)
+    # its impedance parameters are eq. 25 at k_c_max with b_c of eq. 20
+    kf, bf = theory.impedance_parameters(r.k_c_max, 2 * math.sqrt(0.003 * r.k_c_max), 0.003, 0.003, 23.0)
+    assert r.k_c_max_k_f == pytest.approx(kf) and r.k_c_max_b_f == pytest.approx(bf)
+    # the k_c given is judged consistently with k_c_max
+    assert r.docked == (147.0 <= r.k_c_max)
+
+
+def test_k_c_max_search_handles_non_monotone_and_edges() -> None:
+    # t_tot dips below t_d in the middle and rises again: the largest crossing is returned
+    f = lambda k: 2.0 - np.sin(np.log(k))  # noqa: E731
+    kmax, mono, note = k_c_max_search(f, 2.5, 1.0, 1e3)
+    assert not mono and note is None
+    assert f(kmax) == pytest.approx(2.5, abs=1e-9)
+    ks = np.geomspace(kmax * 1.0001, 1e3, 500)
+    assert np.all(np.array([f(k) for k in ks]) < 2.5)
+    assert k_c_max_search(lambda k: 10.0, 1.0, 1.0, 10.0)[0] is None
+    none, _, note = k_c_max_search(lambda k: 0.1, 1.0, 1.0, 10.0)
+    assert none is None and "every" in note
+
+
+def test_design_cli_text_and_k_c_max(capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["design", "--params", "data/paper/spring_A.toml", "--u0", "0.038"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "k_f" in out and "largest k_c" in out
