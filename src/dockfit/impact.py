@@ -299,7 +299,7 @@ def levenberg_marquardt(
     max_iter: int = 100,
     tol: float = 1e-10,
 ) -> tuple[FloatArray, FloatArray, float, bool]:
-    """Minimise ``sum(fun(x)**2)`` by Levenberg–Marquardt with a central-difference Jacobian.
+    """Minimise ``sum(fun(x)**2)`` by Levenberg–Marquardt with a forward-difference Jacobian.
 
     Parameters
     ----------
@@ -308,7 +308,7 @@ def levenberg_marquardt(
     x0 : ndarray
         Start.
     steps : ndarray
-        Finite-difference step per parameter.
+        Forward-difference step per parameter.
     max_iter : int, optional
         Iteration limit.
     tol : float, optional
@@ -326,14 +326,13 @@ def levenberg_marquardt(
         Whether the relative decrease criterion was met.
     """
 
-    def jac(x: FloatArray) -> FloatArray:
+    def jac(x: FloatArray, r0: FloatArray) -> FloatArray:
+        # forward differences: one residual evaluation per parameter
         cols = []
         for i, h in enumerate(steps):
             xp = x.copy()
-            xm = x.copy()
             xp[i] += h
-            xm[i] -= h
-            cols.append((fun(xp) - fun(xm)) / (2 * h))
+            cols.append((fun(xp) - r0) / h)
         return np.stack(cols, axis=1)
 
     x = np.asarray(x0, dtype=float).copy()
@@ -341,7 +340,7 @@ def levenberg_marquardt(
     cost = float(r @ r)
     lam = 1e-3
     converged = False
-    J = jac(x)
+    J = jac(x, r)
     for _ in range(max_iter):
         g = J.T @ r
         A = J.T @ J
@@ -369,7 +368,7 @@ def levenberg_marquardt(
         if not improved:
             converged = True
             break
-        J = jac(x)
+        J = jac(x, r)
         if converged:
             break
     return x, J, cost, converged
@@ -385,12 +384,13 @@ def _mad(x: FloatArray) -> float:
 
 
 def _boxcar(x: FloatArray, n: int) -> FloatArray:
+    """Centred moving average of ``n`` samples (edges padded with the end values)."""
     if n <= 1:
         return x.copy()
-    k = np.ones(n) / n
     pad = n // 2
     xp = np.concatenate([np.full(pad, x[0]), x, np.full(n - 1 - pad, x[-1])])
-    return np.convolve(xp, k, mode="valid")
+    c = np.concatenate([[0.0], np.cumsum(xp)])
+    return np.asarray((c[n:] - c[:-n]) / n)
 
 
 def _segments(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
@@ -478,9 +478,10 @@ def detect_impact(
     nsm = max(1, round(SMOOTH_S / dt))
 
     # 1. coarse location: global median bias, smoothed deviation magnitude
-    b0 = np.median(F, axis=0)
+    sub = max(1, n // 50000)  # robust statistics on a subsample: enough, and fast
+    b0 = np.median(F[::sub], axis=0)
     dev = F - b0
-    sig_c = np.array([_mad(np.diff(dev[:, k])) / math.sqrt(2.0) for k in range(3)])
+    sig_c = np.array([_mad(np.diff(dev[:, k])[::sub]) / math.sqrt(2.0) for k in range(3)])
     sig_tot = float(np.sqrt((sig_c**2).sum()))
     if sig_tot <= 0:
         sig_tot = max(1e-9, 1e-6 * float(np.abs(dev).max()))
