@@ -1,0 +1,272 @@
+"""Clock offset between the F/T sensor and the mocap, estimated from the impact itself.
+
+During the impact the probe force accelerates the two bodies apart: along the approach
+axis ``m_c a_c = -F`` and ``m_t a_t = +F``, so the relative distance ``r = (p_t - p_c)·e``
+obeys ``r'' = F (1/m_c + 1/m_t)``. Integrating the force pulse twice gives a curve ``K(t)``
+on the wrench clock; the mocap's ``r(t)`` over the free-flight windows around the impact
+is fitted, for each candidate offset ``tau``, as ``r = a + b t + c K(t - tau)`` (linear in
+``a, b, c``; no masses needed), and ``tau`` minimises the residual sum of squares. The
+standard error comes from the curvature of that profile: ``var(tau) = 2 s^2 / SSR''``.
+
+A coarse offset comes first: the peak of the mocap's smoothed relative acceleration
+(the impact; the PD approach accelerates the other way) against the impulse-weighted
+centre of the force pulse. Only free flight is assumed in the windows (about 0.8 s
+before and 1.5 s after the impact).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dockfit.errors import InputError, NoImpactError
+from dockfit.io.recording import PoseSeries, WrenchSeries
+
+__all__ = ["ClockSync", "estimate_clock_offset", "force_pulse"]
+
+FArr = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ClockSync:
+    """Result of :func:`estimate_clock_offset`.
+
+    Attributes
+    ----------
+    offset_ns : int
+        Add to the wrench stamps to put them on the pose clock, ns.
+    stderr_ns : float
+        One-sigma standard error, ns.
+    n_samples : int
+        Mocap samples used in the fit.
+    coarse_offset_ns : int
+        The coarse (acceleration peak) estimate, ns.
+    """
+
+    offset_ns: int
+    stderr_ns: float
+    n_samples: int
+    coarse_offset_ns: int
+
+
+def _moving_average(x: FArr, w: int) -> FArr:
+    if w <= 1:
+        return x
+    c = np.cumsum(np.concatenate([[0.0], x]))
+    out = (c[w:] - c[:-w]) / w
+    pad_l = (w - 1) // 2
+    pad_r = w - 1 - pad_l
+    return np.concatenate([np.full(pad_l, out[0]), out, np.full(pad_r, out[-1])])
+
+
+def force_pulse(wrench: WrenchSeries) -> tuple[FArr, FArr, tuple[int, int], float]:
+    """Find the impact pulse of a wrench trace along its dominant direction.
+
+    Parameters
+    ----------
+    wrench : WrenchSeries
+        The trace (any clock, any bias).
+
+    Returns
+    -------
+    t_s : ndarray
+        Sample times relative to the first sample, s.
+    f_n : ndarray
+        Bias-free force along the dominant direction (positive at the peak), N, zeroed
+        outside the pulse.
+    region : tuple of int
+        First and last sample index of the pulse (padded).
+    noise_n : float
+        Noise standard deviation of the component, N.
+
+    Raises
+    ------
+    NoImpactError
+        If no pulse stands out of the noise.
+    """
+    t = (wrench.t_ns - wrench.t_ns[0]).astype(np.float64) / 1e9
+    n = t.shape[0]
+    if n < 50:
+        raise NoImpactError("the wrench trace is too short to find an impact; check the F/T file")
+    dt = float(np.median(np.diff(t)))
+    F = wrench.force_n
+    dev = F - np.median(F, axis=0)
+    w = max(1, int(round(0.005 / dt)))
+    sm = np.column_stack([_moving_average(dev[:, k], w) for k in range(3)])
+    k = int(np.argmax(np.linalg.norm(sm, axis=1)))
+    u = sm[k] / max(float(np.linalg.norm(sm[k])), 1e-300)
+    f = dev @ u
+    noise = float(np.median(np.abs(np.diff(f))) / 0.6745 / np.sqrt(2.0))
+    fs = _moving_average(f, w)
+    peak = float(fs[k])
+    noise_s = noise / np.sqrt(w)
+    if not peak > max(10.0 * noise_s, 1e-9):
+        raise NoImpactError(
+            "no impact pulse stands out of the F/T noise, so the clocks cannot be "
+            "synchronised; give clock_offset_s in the run manifest or check the F/T file"
+        )
+    thr = max(5.0 * noise_s, 0.03 * peak)
+    above = fs > thr
+    # grow the region around the peak, merging chatter gaps shorter than 0.2 s
+    gap = int(round(0.2 / dt))
+    idx = np.flatnonzero(above)
+    lo = hi = k
+    pos = int(np.searchsorted(idx, k))
+    j = pos
+    while j + 1 < idx.size and idx[j + 1] - idx[j] <= gap:
+        j += 1
+    hi = int(idx[j]) if idx.size else k
+    j = min(pos, idx.size - 1)
+    while j - 1 >= 0 and idx[j] - idx[j - 1] <= gap:
+        j -= 1
+    lo = int(idx[j]) if idx.size else k
+    pad = int(round(0.02 / dt))
+    lo, hi = max(0, lo - pad), min(n - 1, hi + pad)
+    f_out = np.zeros(n)
+    f_out[lo : hi + 1] = f[lo : hi + 1]
+    return t, f_out, (lo, hi), noise
+
+
+def _relative_distance(chaser: PoseSeries, target: PoseSeries) -> tuple[FArr, FArr, int]:
+    tc = chaser.t_ns
+    tt = target.t_ns
+    if tc.size < 20 or tt.size < 20:
+        raise InputError("too few pose samples to synchronise the clocks")
+    t0 = int(tc[0])
+    xc = (tc - t0).astype(np.float64) / 1e9
+    xt = (tt - t0).astype(np.float64) / 1e9
+    pt = np.column_stack([np.interp(xc, xt, target.position_m[:, k]) for k in range(3)])
+    # keep chaser samples with a target sample within 5 ms
+    j = np.clip(np.searchsorted(xt, xc), 1, xt.size - 1)
+    near = np.minimum(np.abs(xt[j] - xc), np.abs(xt[j - 1] - xc)) < 0.005
+    d = pt - chaser.position_m
+    d, xc = d[near], xc[near]
+    e = d.mean(axis=0)
+    e = e / max(float(np.linalg.norm(e)), 1e-300)
+    return xc, d @ e, t0
+
+
+def estimate_clock_offset(
+    chaser: PoseSeries,
+    target: PoseSeries,
+    wrench: WrenchSeries,
+    *,
+    before_s: float = 0.8,
+    after_s: float = 1.5,
+) -> ClockSync:
+    """Estimate the offset that puts the wrench stamps on the pose clock.
+
+    Parameters
+    ----------
+    chaser, target : PoseSeries
+        Cleaned poses (m) on the pose clock.
+    wrench : WrenchSeries
+        Cleaned F/T trace on its own clock.
+    before_s, after_s : float, optional
+        Free-flight windows of mocap data used before and after the pulse, s.
+
+    Returns
+    -------
+    ClockSync
+        Offset (ns, add to the wrench stamps) and its standard error.
+
+    Raises
+    ------
+    NoImpactError
+        If the force trace shows no impact.
+    InputError
+        If the poses cannot locate it.
+    """
+    tw, f, (lo, hi), _noise = force_pulse(wrench)
+    dur = float(tw[hi] - tw[lo])
+    dtw = np.diff(tw, prepend=tw[0])
+    J = np.cumsum(f * dtw)
+    K = np.cumsum(J * dtw)
+    imp = float(J[-1])
+    if not imp > 0:
+        raise NoImpactError("the force pulse has no net impulse; cannot synchronise the clocks")
+    t_half_f = float(np.interp(0.5 * imp, J[lo : hi + 1], tw[lo : hi + 1]))
+
+    xp, r, tp0 = _relative_distance(chaser, target)
+    # coarse: peak of the smoothed relative acceleration (second difference over h)
+    h = max(dur, 0.1)
+    grid = np.arange(xp[0], xp[-1], 0.005)
+    if grid.size < 10:
+        raise InputError("the pose series are too short to synchronise the clocks")
+    rg = np.interp(grid, xp, r)
+    m = int(round(h / 0.005))
+    if grid.size <= 2 * m + 2:
+        raise InputError(
+            "the pose series are too short around the impact to synchronise the clocks"
+        )
+    acc = (rg[2 * m :] - 2 * rg[m:-m] + rg[: -2 * m]) / h**2
+    t_acc = grid[m:-m]
+    t_peak_p = float(t_acc[int(np.argmax(acc))])
+    # offset in the relative clocks: t_pose_rel = t_wrench_rel + tau
+    tau0 = t_peak_p - t_half_f
+    base_ns = tp0 - int(wrench.t_ns[0])
+
+    def ssr_for(taus: FArr, sel: NDArray[np.bool_]) -> tuple[FArr, int]:
+        x = xp[sel]
+        y = r[sel]
+        xm = x - x.mean()
+        out = np.empty(taus.shape[0])
+        for i, tau in enumerate(taus.tolist()):
+            k = np.interp(x - tau, tw, K, left=0.0, right=float(K[-1]) + imp * 0.0)
+            # K beyond the trace end continues linearly with slope imp
+            beyond = x - tau > tw[-1]
+            if beyond.any():
+                k[beyond] = K[-1] + imp * (x[beyond] - tau - tw[-1])
+            A = np.column_stack([np.ones_like(x), xm, k])
+            coef, res, rank, _sv = np.linalg.lstsq(A, y, rcond=None)
+            if rank < 3 or coef[2] <= 0:
+                out[i] = np.inf
+                continue
+            out[i] = float(res[0]) if res.size else float(np.sum((A @ coef - y) ** 2))
+        return out, int(x.size)
+
+    def window(tau: float) -> NDArray[np.bool_]:
+        a = tw[lo] + tau - before_s
+        b = tw[hi] + tau + after_s
+        return (xp >= a) & (xp <= b)
+
+    span = max(0.3, dur)
+    sel = window(tau0)
+    if sel.sum() < 30:
+        raise InputError(
+            "too few pose samples around the impact to synchronise the clocks; check the "
+            "pose files or give clock_offset_s in the run manifest"
+        )
+    taus = tau0 + np.arange(-span, span + 1e-9, 0.002)
+    ssr, _n = ssr_for(taus, sel)
+    if not np.isfinite(ssr).any():
+        raise InputError(
+            "the poses do not fit the force pulse; give clock_offset_s in the manifest"
+        )
+    tb = float(taus[int(np.argmin(ssr))])
+    sel = window(tb)
+    fine = tb + np.arange(-0.004, 0.004 + 1e-12, 0.0002)
+    ssr_f, n = ssr_for(fine, sel)
+    ok = np.isfinite(ssr_f)
+    i = int(np.argmin(np.where(ok, ssr_f, np.inf)))
+    # parabola through the points within +-2 ms of the minimum
+    near = ok & (np.abs(fine - fine[i]) <= 0.002)
+    cpar = np.polyfit(fine[near] - fine[i], ssr_f[near], 2)
+    a2 = float(cpar[0])
+    if a2 > 0:
+        tau = float(fine[i] - cpar[1] / (2 * a2))
+        if abs(tau - fine[i]) > 0.002:
+            tau = float(fine[i])
+        s2 = float(ssr_f[i]) / max(n - 3, 1)
+        stderr = float(np.sqrt(2 * s2 / (2 * a2)))
+    else:
+        tau = float(fine[i])
+        stderr = 0.002
+    return ClockSync(
+        offset_ns=base_ns + int(round(tau * 1e9)),
+        stderr_ns=stderr * 1e9,
+        n_samples=n,
+        coarse_offset_ns=base_ns + int(round(tau0 * 1e9)),
+    )
