@@ -1,0 +1,153 @@
+"""``dockfit analyze`` end to end: JSON on stdout, light imports, HTML page, errors."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from dockfit.cli import main
+from dockfit.params import Params
+from dockfit.pipeline.analyze import safe_stem
+from dockfit.sim.twin import make_twin, write_mcap
+
+HEAVY = ("lmfit", "pandas", "matplotlib", "scipy.optimize", "scipy.signal")
+
+
+@pytest.fixture(scope="module")
+def run_file(tmp_path_factory):
+    root = tmp_path_factory.mktemp("cli")
+    params = Params(m_c=23, m_t=15.1, m_pt=0.003, k_cp=220, p=0.002, d_dc=0.02, t_d=1.5)
+    tw = make_twin(params, 0.025, seed=11, mocap_hz=480, ft_hz=1000, duration_s=12)
+    path = write_mcap(tw, root / "case B-2.mcap")
+    return path, tw.truth
+
+
+@pytest.fixture(scope="module")
+def evil_run(tmp_path_factory):
+    """Topic names and frame ids carrying markup; auto-detection still finds them."""
+    root = tmp_path_factory.mktemp("evil")
+    params = Params(m_c=21, m_t=16, m_pt=0.003, k_cp=300, d_dc=0.02, t_d=1.5)
+    tw = make_twin(params, 0.03, seed=12, mocap_hz=480, ft_hz=1000, duration_s=12)
+    tw.chaser.frame_id = '<img src=x onerror="alert(1)">'
+    path = write_mcap(
+        tw,
+        root / "evil.mcap",
+        chaser_topic="/chaser<script>alert(1)</script>/pose",
+        target_topic="/target<b>bold</b>/pose",
+    )
+    return path
+
+
+def _run(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "dockfit", "analyze", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def test_json_stdout_is_one_object(run_file):
+    path, truth = run_file
+    p = _run(path, "--json", "-")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)  # stdout holds nothing but the JSON object
+    assert abs(d["u_rel_0"] - truth["u_rel_0"]) < 1e-4
+    assert abs(d["t_imp"] - truth["t_imp"]) < 0.02 * truth["t_imp"]
+    assert d["docked"] == truth["docked"]
+    assert isinstance(d["warnings"], list)
+    assert set(d["stderr"]) >= {"xdot_c_0", "t_imp", "t_tot"}
+
+
+def test_json_path_imports_nothing_heavy(run_file, tmp_path):
+    path, _ = run_file
+    out = tmp_path / "a.json"
+    code = (
+        "import sys, json\n"
+        "from dockfit.cli import main\n"
+        f"rc = main(['analyze', {str(path)!r}, '--json', {str(out)!r}, '-q'])\n"
+        "mods = sorted(m for m in sys.modules if m.split('.')[0] in "
+        "('lmfit', 'pandas', 'matplotlib') or m.startswith(('scipy.optimize', 'scipy.signal')))\n"
+        "print(json.dumps({'rc': rc, 'mods': mods}))\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    res = json.loads(p.stdout.strip().splitlines()[-1])
+    assert res["rc"] == 0, p.stderr
+    assert res["mods"] == [], res["mods"]
+    assert json.loads(out.read_text())["t_imp"] > 0
+
+
+def test_terminal_summary_and_flags_override(run_file, capsys):
+    path, truth = run_file
+    rc = main(["analyze", str(path), "--d-dc", "0.04"])
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "measured" in out and "theory" in out and "eq. 2" in out
+    rc = main(["analyze", str(path), "--d-dc", "0.04", "--json", "-"])
+    d = json.loads(capsys.readouterr().out)
+    assert d["t_en"] == pytest.approx(0.04 / truth["u_rel_0"], rel=0.01)
+
+
+def test_out_dir_html_page(run_file, tmp_path):
+    path, _ = run_file
+    rc = main(["analyze", str(path), "--out", str(tmp_path / "rep"), "-q"])
+    assert rc == 0
+    page = tmp_path / "rep" / "case_B-2.html"  # stem sanitised by our code
+    html = page.read_text()
+    assert html.count("data:image/png;base64,") == 2  # Fig. 5 and Fig. 6 inline
+    assert "Fig. 5" in html and "Fig. 6" in html
+    assert "DOCKED" in html and "±" in html
+    assert not re.search(r'src="(https?:)?//', html)  # self-contained
+    assert not list((tmp_path / "rep").glob(".*part"))  # atomic, no leftovers
+
+
+def test_html_escapes_recording_strings(evil_run, tmp_path):
+    rc = main(["analyze", str(evil_run), "--out", str(tmp_path), "-q"])
+    assert rc == 0
+    html = (tmp_path / "evil.html").read_text()
+    assert "<script>" not in html and "<b>bold</b>" not in html
+    assert "onerror=" not in html.replace("onerror=&#34;", "").replace("onerror=&quot;", "")
+    assert "&lt;script&gt;" in html
+
+
+def test_safe_stem():
+    assert safe_stem("/a/b/run 1<x>.mcap") == "run_1_x_"
+    assert safe_stem("..hidden.mcap") == "hidden"
+    assert safe_stem("/x/.mcap") == "mcap"
+    assert "/" not in safe_stem("a/../../etc/passwd.toml")
+
+
+def test_missing_file_is_one_line_error(tmp_path):
+    p = _run(tmp_path / "nope.mcap", "--json", "-")
+    assert p.returncode == 4
+    assert p.stdout == ""
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("dockfit: error:")
+
+
+def test_no_impact_exit_status(tmp_path):
+    """A recording without contact: exit 5 and a 'no impact' message, never a number."""
+    params = Params(m_c=23, m_t=15.1, m_pt=0.003, k_cp=200)
+    tw = make_twin(params, 0.02, seed=3, mocap_hz=240, ft_hz=1000, duration_s=8)
+    w = tw.wrench
+    w.force_n[:] = w.force_n[0]
+    path = write_mcap(tw, tmp_path / "quiet.mcap")
+    p = _run(path, "--json", "-")
+    assert p.returncode == 5
+    assert p.stdout == ""
+    assert "no impact found" in p.stderr
+
+
+def test_output_dir_not_writable(run_file, tmp_path):
+    path, _ = run_file
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    p = _run(path, "--out", blocker / "sub")
+    assert p.returncode == 6
+    assert p.stderr.strip().startswith("dockfit: error:")
+    assert not Path(blocker / "sub").exists()
