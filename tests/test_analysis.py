@@ -219,3 +219,51 @@ def test_without_d_dc_times_are_null(twin_runs):
     assert d["docked"] is None
     assert d["theory"]["t_imp"] is None and "missing" in d["theory"]
     assert d["u_rel_0"] == pytest.approx(res.values["u_rel_0"])
+
+
+@pytest.fixture(scope="session")
+def format_triples(tmp_path_factory):
+    """The same twin runs as MCAP, CSV with the ATI export and CSV with a plain wrench file
+    on an unsynchronised clock."""
+    from dockfit.sim.twin import write_csv_run
+
+    root = tmp_path_factory.mktemp("formats")
+    rng = np.random.default_rng(77)
+    out = []
+    for i in range(3):
+        params, u0, kw = _case(i + 1, rng)
+        kw["rotation"] = None
+        tw = make_twin(params, u0, **kw)
+        paths = {
+            "mcap": write_mcap(tw, root / f"r{i}" / "run.mcap"),
+            "ati": write_csv_run(tw, root / f"r{i}" / "ati", wrench_format="ati"),
+            "plain": write_csv_run(
+                tw,
+                root / f"r{i}" / "plain",
+                wrench_format="plain",
+                clock_offset_s=float(rng.uniform(-5, 5)),
+            ),
+        }
+        res = {}
+        for name, path in paths.items():
+            rec = open_recording(str(path))
+            res[name] = (rec, analyze(rec).to_dict())
+        out.append((tw.truth, res))
+    return out
+
+
+def test_csv_runs_match_mcap(format_triples):
+    for truth, res in format_triples:
+        _, m = res["mcap"]
+        for name in ("ati", "plain"):
+            rec, c = res[name]
+            assert rec.clock_offset_ns is not None  # unsynchronised: estimated and reported
+            assert c["clock_offset_ns"] == rec.clock_offset_ns
+            for k in (*VEL_KEYS, "restitution", "t_imp", "t_tot"):
+                sig = math.hypot(m["stderr"][k], c["stderr"][k])
+                # same samples, different file formats: far inside the standard errors
+                assert abs(c[k] - m[k]) < 0.3 * sig, (name, k, c[k], m[k], sig)
+            # the contact start on the pose clock depends on the estimated clock offset
+            d_start = abs(c["impact_start_ns"] - m["impact_start_ns"])
+            assert d_start < 3 * c["stderr"]["impact_start_ns"] + 1e6, (name, d_start)
+            assert abs(c["impact_start_ns"] - truth["impact_start_ns"]) < 10e6

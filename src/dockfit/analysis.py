@@ -541,8 +541,10 @@ def analyze(recording: Recording, params: Params | None = None) -> RunAnalysis:
     t_imp = imp.t_imp
     se["t_imp"] = imp.t_imp_stderr
     se["t_imp_threshold"] = imp.t_imp_threshold_stderr
-    se["impact_start_ns"] = imp.start_stderr_s * 1e9
-    se["impact_end_ns"] = imp.end_stderr_s * 1e9
+    # on the pose clock: a CSV run's estimated F/T clock offset adds its own uncertainty
+    clock_se = float(recording.clock_offset_stderr_ns or 0.0)
+    se["impact_start_ns"] = math.hypot(imp.start_stderr_s * 1e9, clock_se)
+    se["impact_end_ns"] = math.hypot(imp.end_stderr_s * 1e9, clock_se)
     t_en = t_ex = t_tot = None
     docked = None
     if p.d_dc is not None:
