@@ -432,6 +432,28 @@ def analyze(recording: Recording, params: Params | None = None) -> RunAnalysis:
         When the data cannot give the answer (too few samples, implausible units,
         an impact outside the pose recording).
     """
+    import warnings as _pywarnings
+
+    with np.errstate(all="ignore"), _pywarnings.catch_warnings():
+        _pywarnings.simplefilter("ignore", RuntimeWarning)
+        try:
+            res = _analyze(recording, params)
+        except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError) as exc:
+            raise AnalysisError(
+                f"the fits did not converge on this recording ({exc}); check that it holds "
+                "free motion before and after one impact"
+            ) from None
+    for key in ("xdot_c_0", "xdot_c_f", "xdot_t_0", "xdot_t_f", "u_rel_0", "t_imp"):
+        v = res.values[key]
+        if not math.isfinite(v) or not math.isfinite(res.stderr[key] or 0.0):
+            raise AnalysisError(
+                f"{key} could not be estimated from this recording (not finite); check the "
+                "pose and wrench data around the impact"
+            )
+    return res
+
+
+def _analyze(recording: Recording, params: Params | None) -> RunAnalysis:
     p = recording.params if params is None else params
     warnings: list[str] = list(recording.warnings)
     ch = _finite_poses(recording.chaser, "Chaser", warnings)
