@@ -1,0 +1,346 @@
+"""MCAP loader: round trips of every message type, fast path vs fallback, topics, damage."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dockfit.errors import FormatError, ParameterError, TopicError
+from dockfit.io import _mcap_fast as fast
+from dockfit.io import open_recording
+from dockfit.io.mcap import list_sources, open_mcap
+from dockfit.params import Params
+from dockfit.sim.twin import POSE_FORMATS, make_twin, write_mcap
+
+PARAMS = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.002, d_dc=0.0103, t_d=1.5)
+
+
+@pytest.fixture(scope="module")
+def twin():
+    return make_twin(PARAMS, 0.025, seed=11, duration_s=8.0, mocap_hz=480, ft_hz=1000)
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    return tmp_path_factory.mktemp("mcap")
+
+
+@pytest.fixture(scope="module")
+def pose_file(twin, folder):
+    return write_mcap(twin, folder / "run.mcap", chunk_size=64 * 1024)
+
+
+def _tracked(s):
+    ok = np.isfinite(s.position_m).all(axis=1)
+    return s.t_ns[ok], s.position_m[ok], s.quat_wxyz[ok]
+
+
+@pytest.mark.parametrize("fmt", POSE_FORMATS)
+def test_every_pose_format_round_trips(twin, folder, fmt):
+    path = write_mcap(twin, folder / f"{fmt}.mcap", pose_format=fmt, chunk_size=64 * 1024)
+    rec = open_mcap(path)
+    for got, want in ((rec.chaser, twin.chaser), (rec.target, twin.target)):
+        t, p, q = _tracked(want)
+        np.testing.assert_array_equal(got.t_ns, t)
+        np.testing.assert_array_equal(got.position_m, p)
+        np.testing.assert_allclose(got.quat_wxyz, q, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(rec.wrench.t_ns, twin.wrench.t_ns)
+    np.testing.assert_array_equal(rec.wrench.force_n, twin.wrench.force_n)
+    np.testing.assert_array_equal(rec.wrench.torque_nm, twin.wrench.torque_nm)
+    assert rec.params == PARAMS
+    assert rec.meta["types"]["wrench"] == "geometry_msgs/msg/WrenchStamped"
+    # log time is kept and comes after the header stamp
+    assert rec.chaser.log_ns is not None and np.all(rec.chaser.log_ns >= rec.chaser.t_ns)
+
+
+@pytest.mark.parametrize("fmt", ["pose", "transform", "tf", "tf_split", "foxglove_pb", "foxglove_json"])
+def test_fast_path_and_fallback_agree_exactly(twin, folder, fmt):
+    path = write_mcap(twin, folder / f"agree_{fmt}.mcap", pose_format=fmt, chunk_size=64 * 1024)
+    a = open_mcap(path)
+    b = open_mcap(path, fast_path=False)
+    for sa, sb in ((a.chaser, b.chaser), (a.target, b.target)):
+        np.testing.assert_array_equal(sa.t_ns, sb.t_ns)
+        np.testing.assert_array_equal(sa.log_ns, sb.log_ns)
+        np.testing.assert_array_equal(sa.position_m, sb.position_m)
+        np.testing.assert_array_equal(sa.quat_wxyz, sb.quat_wxyz)
+    np.testing.assert_array_equal(a.wrench.force_n, b.wrench.force_n)
+    np.testing.assert_array_equal(a.wrench.t_ns, b.wrench.t_ns)
+    assert a.warnings == b.warnings
+    assert sum(v["general"] for v in b.meta["decoded"].values()) > 0
+    if fmt in ("pose", "transform", "tf"):
+        assert all(v["general"] == 0 for v in a.meta["decoded"].values())
+
+
+def test_mcap_ros2_writer_and_bulk_encoder_agree(twin, folder):
+    a = open_mcap(write_mcap(twin, folder / "bulk.mcap"))
+    b = open_mcap(write_mcap(twin, folder / "ros2w.mcap", use_ros2_writer=True))
+    np.testing.assert_array_equal(a.chaser.position_m, b.chaser.position_m)
+    np.testing.assert_array_equal(a.target.t_ns, b.target.t_ns)
+    np.testing.assert_array_equal(a.wrench.torque_nm, b.wrench.torque_nm)
+    assert b.params == PARAMS
+
+
+@pytest.mark.parametrize("compression", ["lz4", "none"])
+def test_compressions(twin, folder, compression):
+    rec = open_mcap(write_mcap(twin, folder / f"c_{compression}.mcap", compression=compression))
+    np.testing.assert_array_equal(rec.wrench.force_n, twin.wrench.force_n)
+
+
+def test_truth_json_beside_file(pose_file, twin):
+    truth = json.loads(Path(pose_file).with_suffix(".truth.json").read_text())
+    assert truth["u_rel_0"] == pytest.approx(twin.truth["u_rel_0"])
+    assert truth["impact_start_ns"] == twin.truth["impact_start_ns"]
+
+
+def test_only_needed_channels_are_decoded(twin, folder):
+    # an extra heavy channel that is never requested must not be decoded
+    from mcap.writer import Writer
+
+    from dockfit.io import _cdr
+
+    path = folder / "extra.mcap"
+    base = open_mcap(write_mcap(twin, folder / "extra_base.mcap"))
+    with path.open("wb") as fh:
+        w = Writer(fh)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema(_cdr.POSE_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED].encode())
+        wid = w.register_schema(_cdr.WRENCH_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.WRENCH_STAMPED].encode())
+        cc = w.register_channel("/chaser", "cdr", sid)
+        ct = w.register_channel("/target", "cdr", sid)
+        cw = w.register_channel("/ft", "cdr", wid)
+        junk = w.register_channel("/camera/garbage", "cdr", sid)
+        for s, ch in ((base.chaser, cc), (base.target, ct)):
+            for t, m in zip(s.t_ns.tolist(), _cdr.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, "lab"), strict=True):
+                w.add_message(ch, log_time=t, publish_time=t, data=m)
+        ws = base.wrench
+        for t, m in zip(ws.t_ns.tolist(), _cdr.encode_wrench_stamped(ws.t_ns, ws.force_n, ws.torque_nm, "ft"), strict=True):
+            w.add_message(cw, log_time=t, publish_time=t, data=m)
+        for i in range(200):
+            w.add_message(junk, log_time=i, publish_time=i, data=b"\xff" * 7)  # undecodable
+        w.finish()
+    rec = open_mcap(path)
+    assert "/camera/garbage" not in rec.meta["decoded"]
+    assert not rec.warnings or all("garbage" not in x for x in rec.warnings)
+    np.testing.assert_array_equal(rec.chaser.position_m, base.chaser.position_m)
+
+
+# ---------------------------------------------------------------------------
+# topics
+
+
+def test_topic_detection_and_flags(twin, folder):
+    path = write_mcap(
+        twin, folder / "names.mcap", chaser_topic="/mocap/Chaser_Body", target_topic="/mocap/TARGET"
+    )
+    rec = open_mcap(path)
+    assert rec.meta["topics"]["chaser"] == "/mocap/Chaser_Body"
+    # ambiguous: both names contain "chaser"
+    amb = write_mcap(twin, folder / "amb.mcap", chaser_topic="/a/chaser", target_topic="/b/chaser")
+    with pytest.raises(TopicError) as ei:
+        open_mcap(amb)
+    assert "/a/chaser" in str(ei.value) and "/b/chaser" in str(ei.value)
+    assert "--chaser-topic" in str(ei.value)
+    rec = open_mcap(amb, chaser_topic="/a/chaser", target_topic="/b/chaser")
+    np.testing.assert_array_equal(rec.target.t_ns, _tracked(twin.target)[0])
+    # swapped by flags
+    rec = open_mcap(amb, chaser_topic="/b/chaser", target_topic="/a/chaser")
+    np.testing.assert_array_equal(rec.chaser.position_m, _tracked(twin.target)[1])
+    with pytest.raises(TopicError, match="not a pose topic"):
+        open_mcap(amb, chaser_topic="/nope", target_topic="/a/chaser")
+    with pytest.raises(TopicError, match="no topic"):
+        open_mcap(path, wrench_topic="/nope")
+    with pytest.raises(TopicError, match="not geometry_msgs/msg/WrenchStamped"):
+        open_mcap(path, wrench_topic="/mocap/TARGET")
+
+
+def test_tf_child_frames_select_bodies(twin, folder):
+    path = write_mcap(twin, folder / "tfsel.mcap", pose_format="tf")
+    assert sorted(list_sources(path)["poses"]) == ["/tf:chaser", "/tf:target"]
+    rec = open_mcap(path, chaser_topic="/tf:target", target_topic="chaser")
+    np.testing.assert_array_equal(rec.chaser.position_m, _tracked(twin.target)[1])
+    # a multi-body topic as flag picks the child named for the role
+    rec = open_mcap(path, chaser_topic="/tf", target_topic="/tf")
+    np.testing.assert_array_equal(rec.chaser.position_m, _tracked(twin.chaser)[1])
+    with pytest.raises(TopicError, match="not a pose topic"):
+        open_mcap(path, chaser_topic="/tf:nobody")
+
+
+def test_missing_wrench_or_poses(twin, folder):
+    from mcap.writer import Writer
+
+    from dockfit.io import _cdr
+
+    path = folder / "nowrench.mcap"
+    s = twin.chaser
+    with path.open("wb") as fh:
+        w = Writer(fh)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema(_cdr.POSE_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED].encode())
+        for topic in ("/chaser", "/target"):
+            ch = w.register_channel(topic, "cdr", sid)
+            for t, m in zip(s.t_ns[:100].tolist(), _cdr.encode_pose_stamped(s.t_ns[:100], s.position_m[:100], None, "lab"), strict=True):
+                w.add_message(ch, log_time=t, publish_time=t, data=m)
+        w.finish()
+    with pytest.raises(TopicError, match="WrenchStamped"):
+        open_mcap(path)
+
+
+# ---------------------------------------------------------------------------
+# parameters
+
+
+def test_metadata_unknown_key_is_an_error(twin, folder):
+    from mcap.writer import Writer
+
+    src = folder / "run_meta_src.mcap"
+    write_mcap(twin, src, embed_params=False)
+    rec = open_mcap(src)
+    assert rec.params == Params()
+    # rewrite with a typo in the metadata record
+    path = folder / "typo.mcap"
+    with path.open("wb") as fh:
+        w = Writer(fh)
+        w.start(profile="ros2", library="test")
+        w.add_metadata("dockfit.experiment", {"m_c": "23", "m_tt": "15"})
+        w.finish()
+    with pytest.raises(FormatError):
+        open_mcap(path)  # no channels at all
+    good = open_mcap(folder / "run.mcap") if (folder / "run.mcap").exists() else None
+    assert good is None or good.params.m_c == 23.0
+    from dockfit.io.mcap import _params_from_metadata
+
+    cat = fast.Catalog(size=0, metadata=[("dockfit.experiment", {"m_c": "23", "m_tt": "15"})])
+    with pytest.raises(ParameterError, match="m_tt"):
+        _params_from_metadata(cat, "x.mcap")
+
+
+# ---------------------------------------------------------------------------
+# damaged files
+
+
+def _full(path):
+    return open_mcap(path)
+
+
+@pytest.mark.parametrize("frac", [0.5, 0.9])
+def test_truncated_file_yields_readable_prefix(pose_file, folder, frac):
+    full = _full(pose_file)
+    data = Path(pose_file).read_bytes()
+    cut = folder / f"cut_{int(frac * 100)}.mcap"
+    cut.write_bytes(data[: int(len(data) * frac)])
+    rec = open_mcap(cut)
+    assert any("truncated" in w for w in rec.warnings)
+    n = len(rec.wrench)
+    assert 0.3 * frac * len(full.wrench) < n < len(full.wrench)
+    np.testing.assert_array_equal(rec.wrench.force_n, full.wrench.force_n[:n])
+    k = len(rec.chaser)
+    np.testing.assert_array_equal(rec.chaser.position_m, full.chaser.position_m[:k])
+
+
+@pytest.mark.parametrize("index", ["none", "message"])
+def test_no_summary_is_scanned_linearly(twin, folder, index):
+    from mcap.writer import IndexType, Writer
+
+    from dockfit.io import _cdr
+
+    base = _full(write_mcap(twin, folder / "ns_base.mcap"))
+    path = folder / f"nosummary_{index}.mcap"
+    with path.open("wb") as fh:
+        w = Writer(fh, use_summary_offsets=False, repeat_channels=False, repeat_schemas=False,
+                   use_statistics=False, use_chunking=True, chunk_size=32 * 1024,
+                   index_types=IndexType.NONE if index == "none" else IndexType.MESSAGE)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema(_cdr.POSE_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED].encode())
+        wid = w.register_schema(_cdr.WRENCH_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.WRENCH_STAMPED].encode())
+        cc = w.register_channel("/chaser/pose", "cdr", sid)
+        ct = w.register_channel("/target/pose", "cdr", sid)
+        cw = w.register_channel("/ft", "cdr", wid)
+        for s, ch in ((base.chaser, cc), (base.target, ct)):
+            for t, m in zip(s.t_ns.tolist(), _cdr.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, "lab"), strict=True):
+                w.add_message(ch, log_time=t, publish_time=t, data=m)
+        ws = base.wrench
+        for t, m in zip(ws.t_ns.tolist(), _cdr.encode_wrench_stamped(ws.t_ns, ws.force_n, ws.torque_nm, "ft"), strict=True):
+            w.add_message(cw, log_time=t, publish_time=t, data=m)
+        w.finish()
+    rec = open_mcap(path)
+    assert rec.warnings, "a file without summary must say it was scanned"
+    np.testing.assert_array_equal(rec.chaser.position_m, base.chaser.position_m)
+    np.testing.assert_array_equal(rec.wrench.force_n, base.wrench.force_n)
+
+
+def _chunks(path):
+    with open(path, "rb") as f:
+        return fast.read_catalog(f, os.path.getsize(path), "x").chunks
+
+
+@pytest.mark.parametrize("how", ["crc", "garbage"])
+def test_corrupt_chunk_is_skipped(pose_file, folder, how):
+    full = _full(pose_file)
+    data = bytearray(Path(pose_file).read_bytes())
+    ch = _chunks(pose_file)
+    assert len(ch) >= 4
+    c = ch[len(ch) // 2]
+    if how == "crc":
+        # the uncompressed CRC field: opcode(1) len(8) start(8) end(8) size(8) -> crc
+        pos = c.offset + 9 + 24
+        data[pos] ^= 0xFF
+    else:
+        mid = c.offset + c.length // 2
+        data[mid : mid + 64] = os.urandom(64)
+    bad = folder / f"bad_{how}.mcap"
+    bad.write_bytes(bytes(data))
+    rec = open_mcap(bad)
+    assert any("corrupt chunk" in w for w in rec.warnings)
+    assert 0 < len(rec.wrench) < len(full.wrench)
+
+
+def test_all_chunks_corrupt_is_format_error(pose_file, folder):
+    data = bytearray(Path(pose_file).read_bytes())
+    for c in _chunks(pose_file):
+        data[c.offset + 9 + 24] ^= 0xFF
+    bad = folder / "allbad.mcap"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(FormatError):
+        open_mcap(bad)
+
+
+@pytest.mark.parametrize(
+    "content", [b"", os.urandom(5000), b"time,x,y,z\n1,2,3,4\n", b"\x89MCAP0\r\n"]
+)
+def test_not_mcap_is_format_error(folder, content):
+    p = folder / "notmcap.mcap"
+    p.write_bytes(content)
+    with pytest.raises(FormatError) as ei:
+        open_recording(str(p))
+    assert str(ei.value).count("\n") == 0
+
+
+def test_random_mutations_raise_only_dockfit_errors(pose_file, folder):
+    from dockfit.errors import DockfitError
+
+    data = Path(pose_file).read_bytes()
+    rng = np.random.default_rng(0)
+    for i in range(25):
+        b = bytearray(data)
+        for _ in range(int(rng.integers(1, 20))):
+            pos = int(rng.integers(0, len(b)))
+            b[pos] = int(rng.integers(0, 256))
+        if i % 5 == 0:
+            b = b[: int(rng.integers(8, len(b)))]
+        p = folder / "mut.mcap"
+        p.write_bytes(bytes(b))
+        try:
+            open_mcap(p)
+        except DockfitError:
+            pass
+
+
+def test_nan_and_unsorted_samples_are_cleaned(twin, folder):
+    rec = open_mcap(write_mcap(twin, folder / "clean.mcap"))
+    assert any("untracked or NaN" in w for w in rec.warnings)
+    assert np.all(np.diff(rec.chaser.t_ns) > 0)
+    assert np.isfinite(rec.chaser.position_m).all()
