@@ -16,6 +16,10 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["render_html"]
 
 
+def _numeric(v: object) -> bool:
+    return isinstance(v, (int, float)) or hasattr(v, "__float__")
+
+
 def render_html(report: Report) -> str:
     """Render the report as HTML text.
 
@@ -45,7 +49,10 @@ def render_html(report: Report) -> str:
             "title": t.title,
             "caption": t.caption,
             "columns": [str(c) for c in t.frame.columns],
-            "rows": [[format_cell(v) for v in row] for row in t.frame.itertuples(index=False)],
+            "rows": [
+                [(format_cell(v), not _numeric(v)) for v in row]
+                for row in t.frame.itertuples(index=False)
+            ],
         }
         for t in report.tables
     ]

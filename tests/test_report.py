@@ -1,0 +1,202 @@
+"""Campaign report: files, HTML safety and self-containment, PDF, LaTeX, atomic output."""
+
+import csv
+import html.parser
+import os
+from pathlib import Path
+
+import pytest
+
+from dockfit.campaign import campaign_from_rows, load_campaign
+from dockfit.cli import main
+from dockfit.errors import FeatureUnavailableError, OutputError
+from dockfit.identify import make_twin_campaign
+from dockfit.report.builder import build_report, write_report
+from dockfit.report.latex import latex_escape
+
+PAPER = Path(__file__).resolve().parents[1] / "data" / "paper" / "campaign.csv"
+TABLES = ("campaign", "table1", "table2", "table3", "docking", "identified_springs",
+          "identified_cases", "cv_errors", "cv_cases")
+FIGS = ("fig3_mass_effect", "fig7_forces", "fig7_forces_mpt3", "predicted_vs_measured",
+        "identified_stiffness", "design_map")
+
+
+class _Collect(html.parser.HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.tags, self.srcs, self.text = [], [], []
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append(tag)
+        d = dict(attrs)
+        for k in ("src", "href"):
+            if k in d:
+                self.srcs.append(d[k])
+
+    def handle_data(self, data):
+        self.text.append(data)
+
+
+@pytest.fixture(scope="module")
+def paper_report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rep") / "paper"
+    assert main(["report", str(PAPER), "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def test_report_files(paper_report):
+    for t in TABLES + ("ours_vs_printed",):
+        assert (paper_report / f"{t}.csv").is_file(), t
+        tex = (paper_report / f"{t}.tex").read_text()
+        assert "\\toprule" in tex and "\\midrule" in tex and "\\bottomrule" in tex
+    for f in FIGS:
+        assert (paper_report / "figures" / f"{f}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", f
+    assert (paper_report / "report.pdf").read_bytes()[:5] == b"%PDF-"
+    leftovers = [p for p in paper_report.parent.iterdir() if p.name.startswith(".")]
+    assert leftovers == []
+
+
+def test_html_self_contained_and_complete(paper_report):
+    text = (paper_report / "report.html").read_text()
+    p = _Collect()
+    p.feed(text)
+    assert p.srcs and all(s.startswith("data:image/png;base64,") for s in p.srcs)
+    assert "script" not in p.tags and "link" not in p.tags
+    assert p.tags.count("img") == len(FIGS)
+    body = " ".join(p.text)
+    for needle in ("Table 1", "Table 2", "Table 3", "Docking success", "Identified parameters",
+                   "Cross-validated", "12.5", "8.7", "10.3", "differ from the printed"):
+        assert needle in body, needle
+
+
+def test_tables_content(paper_report):
+    with (paper_report / "table1.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["case"] for r in rows][:3] == ["A-1", "A-2", "A-3"]
+    for r in rows:  # our simulated u_rel_f reproduces the paper's Table 1 sim column
+        assert abs(float(r["u_rel_f sim (mm/s)"]) - float(r["u_rel_f sim printed (mm/s)"])) < 0.05
+    with (paper_report / "cv_errors.csv").open() as fh:
+        cv = {r["quantity"]: r for r in csv.DictReader(fh)}
+    assert float(cv["t_imp (Table 2)"]["paper printed mean (%)"]) == 8.7
+    assert float(cv["t_imp (Table 2)"]["identified, leave-one-out (%)"]) > 0
+    with (paper_report / "docking.csv").open() as fh:
+        dock = {r["case"]: r for r in csv.DictReader(fh)}
+    assert dock["C-2"]["docked exp"] == "yes" and dock["C-2"]["docked printed"] == "no"
+
+
+def _evil_campaign():
+    c = make_twin_campaign(p={130.0: 0.002, 220.0: 0.001}, b={130.0: 3.0, 220.0: 5.0}, d_dc=0.0103, seed=1,
+                           design=[("<script>alert(1)</script>", 23, 15.1, 130.0, 0.02),
+                                   ("a&b \"q\" 'x' {y}_%$#", 23, 15.1, 130.0, 0.03),
+                                   ("<img src=x onerror=alert(2)>", 23, 15.1, 130.0, 0.04),
+                                   ("B", 23, 15.1, 220.0, 0.02), ("B2", 23, 15.1, 220.0, 0.03)])
+    t = c.table.copy()
+    t["k_c"] = 150.0
+    return campaign_from_rows(t.to_dict("records"))
+
+
+def test_labels_cannot_inject_markup(tmp_path):
+    rep = build_report(_evil_campaign(), simulate=False)
+    write_report(rep, tmp_path / "r")
+    text = (tmp_path / "r" / "report.html").read_text()
+    assert "<script>" not in text and "<img src=x" not in text
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;" in text
+    p = _Collect()
+    p.feed(text)
+    assert "script" not in p.tags and all(s.startswith("data:") for s in p.srcs)
+    tex = (tmp_path / "r" / "campaign.tex").read_text()
+    assert "\\textless{}script\\textgreater{}" in tex and "\\_\\%\\$\\#" in tex
+    assert (tmp_path / "r" / "report.pdf").read_bytes()[:5] == b"%PDF-"
+
+
+def test_latex_escape():
+    assert latex_escape("a_b%c&d$e#f{g}h~i^j\\k") == (
+        "a\\_b\\%c\\&d\\$e\\#f\\{g\\}h\\textasciitilde{}i\\textasciicircum{}j\\textbackslash{}k"
+    )
+
+
+def _old_report(folder):
+    folder.mkdir()
+    (folder / "report.html").write_text("OLD")
+    (folder / "table1.csv").write_text("OLD")
+
+
+def test_failure_leaves_the_old_report(tmp_path, monkeypatch):
+    out = tmp_path / "r"
+    _old_report(out)
+    rep = build_report(load_campaign(PAPER), figures=False, simulate=False)
+    import dockfit.report.html as H
+
+    def boom(report):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(H, "render_html", boom)
+    with pytest.raises(KeyboardInterrupt):
+        write_report(rep, out)
+    assert (out / "report.html").read_text() == "OLD" and (out / "table1.csv").read_text() == "OLD"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]  # temp folder removed
+    monkeypatch.undo()
+    write_report(rep, out)
+    assert (out / "report.html").read_text().startswith("<!DOCTYPE html>")
+    assert not any(p.name.endswith(".part") for p in out.rglob("*"))
+
+
+def test_pdf_unavailable_degrades(tmp_path, monkeypatch):
+    import dockfit.report.pdf as P
+
+    def no_pdf(report):
+        raise FeatureUnavailableError("PDF output needs reportlab, which is not installed")
+
+    monkeypatch.setattr(P, "render_pdf", no_pdf)
+    rep = build_report(load_campaign(PAPER), figures=False, simulate=False)
+    write_report(rep, tmp_path / "r")
+    assert (tmp_path / "r" / "report.html").is_file() and not (tmp_path / "r" / "report.pdf").exists()
+    assert any("reportlab" in w for w in rep.warnings)
+
+
+def test_pdf_without_reportlab_module(monkeypatch):
+    import builtins
+
+    real = builtins.__import__
+
+    def fake(name, *a, **k):
+        if name.startswith("reportlab"):
+            raise ImportError(name)
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", fake)
+    from dockfit.report.pdf import render_pdf
+
+    with pytest.raises(FeatureUnavailableError, match="pip install reportlab"):
+        render_pdf(build_report(load_campaign(PAPER), figures=False, simulate=False))
+
+
+def test_out_is_a_file(tmp_path, capsys):
+    f = tmp_path / "x"
+    f.write_text("")
+    rep = build_report(load_campaign(PAPER), figures=False, simulate=False)
+    with pytest.raises(OutputError):
+        write_report(rep, f)
+    assert main(["report", str(PAPER), "--out", str(f)]) == 6
+    err = capsys.readouterr().err
+    assert err.startswith("dockfit: error:") and "Traceback" not in err
+
+
+def test_no_pdf_flag_and_json(tmp_path, capsys):
+    assert main(["report", str(PAPER), "--out", str(tmp_path / "r"), "--no-pdf", "--json", "-"]) == 0
+    import json
+
+    d = json.loads(capsys.readouterr().out)
+    assert not (tmp_path / "r" / "report.pdf").exists()
+    assert d["summary"]["cv_errors"]["t_imp"]["paper_printed_mean_pct"] == 8.7
+    assert os.path.isfile(d["files"][-1])
+
+
+def test_identify_cli_json(capsys):
+    import json
+
+    assert main(["identify", str(PAPER), "--json", "-"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert {"springs", "cases", "d_dc", "d_dc_stderr", "warnings", "cv"} <= set(d)
+    assert all({"k_cp", "p", "p_stderr", "cases"} <= set(s) for s in d["springs"])
+    assert all({"case", "k_c", "zeta", "outlier"} <= set(c) for c in d["cases"])
