@@ -49,18 +49,13 @@ def plot_pose(res: RunAnalysis, ax: Any = None) -> Any:
             ms=1.5,
             color=col,
             alpha=0.5,
-            label=f"{name} (along axis)",
+            label=f"{name}: {bk.pre.fit.slope * 1e3:.2f} → {bk.post.fit.slope * 1e3:.2f} mm/s",
         )
         for w, ls in ((bk.pre, "-"), (bk.post, "--")):
             tt = np.array([w.t_start, w.t_end])
             ax.plot(tt, w.fit(tt) * 1e3, ls, color="k", lw=1.2)
-        ax.annotate(
-            f"{bk.pre.fit.slope * 1e3:.2f} → {bk.post.fit.slope * 1e3:.2f} mm/s",
-            xy=(bk.post.t_start, float(bk.post.fit(bk.post.t_start)) * 1e3),
-            fontsize=8,
-            color=col,
-        )
     ax.axvspan(t_start, t_end, color="0.85", label="contact")
+    ax.plot([], [], "k-", lw=1.2, label="line fits (pre: solid, post: dashed)")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("position along approach axis (mm)")
     ax.set_title("Pose history with fitted lines (cf. paper Fig. 5)")
