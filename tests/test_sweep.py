@@ -33,7 +33,10 @@ def test_rows_equal_single_simulations() -> None:
     assert len(df) == 6
     for row in df.itertuples():
         r = simulate(BASE.merged({"k_c": row.k_c}), row.u0, dense=False)
-        assert row.t_imp == r.t_imp and row.u_rel_f == r.u_rel_f and row.t_tot == r.t_tot
+        assert row.t_imp == pytest.approx(r.t_imp, rel=1e-12)
+        assert row.u_rel_f == pytest.approx(r.u_rel_f, rel=1e-12)
+        assert row.t_tot == pytest.approx(r.t_tot, rel=1e-12)
+        assert row.peak_force == pytest.approx(r.peak_force, rel=1e-12)
         assert row.docked == r.docked
     for c in ("t_imp", "u_rel_f", "restitution", "peak_force", "t_tot", "docked"):
         assert c in df.columns
@@ -43,7 +46,23 @@ def test_point_list_and_passive_mode() -> None:
     pts = [{"k_cp": 130.0, "p": 0.002, "u0": 0.02}, {"k_cp": 220.0, "p": 0.0, "u0": 0.03}]
     df = sweep(BASE, pts, mode="passive")
     r = simulate(BASE.merged({"k_cp": 220.0, "p": 0.0}), 0.03, mode="passive", dense=False)
-    assert df.loc[1, "t_imp"] == r.t_imp
+    assert df.loc[1, "t_imp"] == pytest.approx(r.t_imp, rel=1e-12)
+    r0 = simulate(BASE.merged({"k_cp": 130.0, "p": 0.002}), 0.02, mode="passive", dense=False)
+    assert df.loc[0, "t_imp"] == pytest.approx(r0.t_imp, rel=1e-12)
+
+
+def test_batched_path_and_single_runs_agree_with_chatter_points() -> None:
+    """Heavy tips and soft, lightly damped contacts chatter: those points take the single path."""
+    grid = {"m_pt": [0.003, 0.3, 3.0], "b_i_frac": [0.01, 0.1], "u0": [0.015, 0.04]}
+    base = BASE.merged({"k_c": 200.0, "k_i": 1e4})
+    df = sweep(base, grid)
+    assert (df["n_contacts"] > 1).any() and (df["n_contacts"] == 1).any()
+    for row in df.itertuples():
+        r = simulate(base.merged({"m_pt": row.m_pt, "b_i_frac": row.b_i_frac}), row.u0, dense=False)
+        assert row.n_contacts == len(r.contact_intervals)
+        assert row.t_imp == pytest.approx(r.t_imp, rel=1e-12)
+        assert row.u_rel_f == pytest.approx(r.u_rel_f, rel=1e-10)
+        assert row.peak_force == pytest.approx(r.peak_force, rel=1e-9)
 
 
 def test_workers_give_the_same_table() -> None:

@@ -29,6 +29,7 @@ All quantities are SI. The public entry point is :func:`dockfit.sim.simulate`.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -600,30 +601,47 @@ def _final_bound(ph: Phase, s: FArr, d: FArr, sd: FArr) -> FArr:
 
 
 class _Grid:
-    """Scan grid of one phase: step bounded by the significant modes' time scales."""
+    """Scan grid of one phase: step bounded by the significant modes' time scales.
+
+    The step at ``tau`` is ``min(max(GROWTH tau, h_min), h_sig(tau))`` where ``h_sig`` is
+    ``(pi/4)/|lambda|`` minimised over the modes not yet decayed by ``EFOLDS`` e-folds.
+    """
 
     def __init__(self, lam: NDArray[np.complex128], scale: float) -> None:
         mag = np.abs(lam)
-        mag = mag[mag > 0]
-        self.mag = mag
-        self.rate = np.abs(lam.real)[np.abs(lam) > 0]
-        fast = float(mag.max()) if mag.size else 1.0 / scale
+        keep = mag > 0
+        mags = [float(x) for x in mag[keep]]
+        rates = [float(x) for x in np.abs(lam.real)[keep]]
+        fast = max(mags) if mags else 1.0 / scale
         self.h_min = 0.05 / fast
+        # thresholds (tau beyond which a mode is insignificant) and suffix minima of h
+        pairs = sorted(
+            ((_EFOLDS / r if r > 0 else math.inf), _HFRAC / mg) for r, mg in zip(rates, mags, strict=True)
+        )
+        self.thr = [p[0] for p in pairs]
+        suf = [math.inf] * (len(pairs) + 1)
+        for i in range(len(pairs) - 1, -1, -1):
+            suf[i] = min(suf[i + 1], pairs[i][1])
+        self.suf = suf
         self.tau = 0.0
 
-    def h(self, tau: float) -> float:
-        sig = self.rate * tau < _EFOLDS
-        h_sig = float(_HFRAC / self.mag[sig].min()) if np.any(sig) else math.inf
-        return min(max(_GROWTH * tau, self.h_min), h_sig)
-
     def next_chunk(self, n: int) -> FArr:
-        out = np.empty(n)
+        out = [0.0] * n
         t = self.tau
+        thr, suf, h_min = self.thr, self.suf, self.h_min
+        j = bisect.bisect_right(thr, t)
         for i in range(n):
-            t = t + self.h(t)
+            while j < len(thr) and thr[j] <= t:
+                j += 1
+            h = _GROWTH * t
+            if h < h_min:
+                h = h_min
+            if h > suf[j]:
+                h = suf[j]
+            t = t + h
             out[i] = t
         self.tau = t
-        return out
+        return np.array(out)
 
 
 def _refine(ph: Phase, fn: _EvFn, a: float, b: float) -> float:
@@ -943,3 +961,303 @@ def _refine_peak(ph: Phase, tau: FArr, k: int, tau_end: float) -> tuple[float, f
     fx = -negF(x)
     fk = -negF(float(tau[k]))
     return (x, fx) if fx >= fk else (float(tau[k]), fk)
+
+
+# --------------------------------------------------------------------------------------
+# batched fast path (sweeps): the common single-contact history, vectorised over points
+# --------------------------------------------------------------------------------------
+
+
+def _grid_steps(t: FArr, mags: FArr, rates: FArr, h_min: FArr, n: int) -> FArr:
+    """``n`` further scan-grid times for each row (the step rule of :class:`_Grid`)."""
+    with np.errstate(divide="ignore"):
+        hm = np.where(mags > 0, _HFRAC / np.where(mags > 0, mags, 1.0), np.inf)
+    out = np.empty((t.size, n))
+    for i in range(n):
+        sig = rates * t[:, None] < _EFOLDS
+        h_sig = np.min(np.where(sig, hm, np.inf), axis=1)
+        h = np.minimum(np.maximum(_GROWTH * t, h_min), h_sig)
+        t = t + h
+        out[:, i] = t
+    return out
+
+
+def _bisect_batch(
+    g: Callable[[FArr, NDArray[np.bool_]], FArr], a: FArr, b: FArr, iters: int = 60
+) -> FArr:
+    """Vectorised bisection of ``g(tau, rows) >= 0`` on brackets with g(a) < 0 <= g(b)."""
+    rows = np.arange(a.size)
+    for _ in range(iters):
+        mid = 0.5 * (a + b)
+        gm = g(mid, rows)
+        up = gm >= 0
+        b = np.where(up, mid, b)
+        a = np.where(up, a, mid)
+        if np.all(b - a <= 1e-14 * np.maximum(1.0, b)):
+            break
+    return b
+
+
+def _first_up(G: FArr, prev: FArr) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
+    """Index of the first column with ``G >= 0`` per row (and whether there is one)."""
+    hit = G >= 0
+    has = hit.any(axis=1)
+    return np.argmax(hit, axis=1), has
+
+
+def _hermite_rows(g: FArr, gd: FArr, tau: FArr, lim: NDArray[np.intp]) -> NDArray[np.bool_]:
+    """Rows where a cubic Hermite interpolant between two negative samples reaches zero."""
+    ga, gb, da, db = g[:, :-1], g[:, 1:], gd[:, :-1], gd[:, 1:]
+    h = np.diff(tau, axis=1)
+    cand = (da > 0) & (db < 0) & (ga < 0) & (gb < 0)
+    cols = np.arange(ga.shape[1])[None, :]
+    cand &= cols < lim[:, None]
+    if not cand.any():
+        return np.zeros(g.shape[0], bool)
+    x = np.linspace(0.0, 1.0, 17)[None, None, :]
+    h00 = 2 * x**3 - 3 * x**2 + 1
+    h10 = x**3 - 2 * x**2 + x
+    h01 = -2 * x**3 + 3 * x**2
+    h11 = x**3 - x**2
+    c = (
+        h00 * ga[..., None]
+        + h10 * (h * da)[..., None]
+        + h01 * gb[..., None]
+        + h11 * (h * db)[..., None]
+    )
+    bad = (c.max(axis=2) >= 0.1 * np.maximum(ga, gb)) & cand
+    return np.asarray(bad.any(axis=1))
+
+
+def run_batch(models: Sequence[Model], u0: FArr) -> dict[str, FArr]:
+    """Vectorised exact solution for many points whose impact is a single contact.
+
+    For models without a pretension stop, the first contact phase (4x4, batched
+    eigen-decomposition) and the following free flight (2x2 closed form) are scanned and
+    refined for all points at once, with the same step rule, Hermite guard and
+    final-separation proof as :func:`run_exact`. Points that need anything else (a
+    re-contact, an ill-conditioned eigenbasis, a suspected grazing, a pretension stop) are
+    flagged ``ok = False`` for the caller to run with :func:`run_exact`.
+
+    Parameters
+    ----------
+    models : sequence of Model
+        One model per point.
+    u0 : ndarray
+        Closing speeds, m/s.
+
+    Returns
+    -------
+    dict of ndarray
+        ``ok`` (bool), ``t_imp`` (s), ``u_rel_f`` (m/s), ``peak_force`` (N) per point
+        (NaN where not ok).
+    """
+    N = len(models)
+    u0 = np.asarray(u0, dtype=float)
+    f = {k: np.array([getattr(m, k) for m in models], dtype=float) for k in
+         ("m_c", "m_pt", "m_t", "k_p", "k_d", "gamma", "preload", "k_i", "b_i")}  # fmt: skip
+    out = {
+        "ok": np.zeros(N, bool),
+        "t_imp": np.full(N, np.nan),
+        "u_rel_f": np.full(N, np.nan),
+        "peak_force": np.full(N, np.nan),
+    }
+    if N == 0:
+        return out
+    m_c, m_pt, m_t = f["m_c"], f["m_pt"], f["m_t"]
+    k_p, k_d, gam, k_i, b_i = f["k_p"], f["k_d"], f["gamma"], f["k_i"], f["b_i"]
+    M_c = m_c + m_pt
+    mu_c = m_c * m_pt / M_c
+    r = m_c / M_c
+    # -- contact phase: w = (s, delta, s', delta'), w0 = (0, 0, 0, u0) -------------------
+    Fi = np.zeros((N, 4))
+    Fi[:, 1], Fi[:, 3] = k_i, b_i
+    Fc = np.zeros((N, 4))
+    Fc[:, 0], Fc[:, 2] = k_p, k_d
+    Fc += gam[:, None] * Fi
+    A = np.zeros((N, 4, 4))
+    A[:, 0, 2] = 1.0
+    A[:, 1, 3] = 1.0
+    A[:, 2] = -Fc / mu_c[:, None] + Fi / m_pt[:, None]
+    A[:, 3] = Fc / m_pt[:, None] - Fi * (1.0 / m_pt + 1.0 / m_t)[:, None]
+    lam, V = np.linalg.eig(A)
+    with np.errstate(all="ignore"):
+        Vinv = np.linalg.inv(V)
+        cond = np.linalg.norm(V, axis=(1, 2)) * np.linalg.norm(Vinv, axis=(1, 2))
+    good = (f["preload"] == 0) & np.isfinite(cond) & (cond < _COND_MAX)
+    c = Vinv[:, :, 3] * u0[:, None]  # V^-1 w0
+    Vc = V * c[:, None, :]  # (N, 4 state, 4 modes)
+    ell = Fi.astype(complex)  # F_i = ell . w
+    aF = np.einsum("ns,nsm->nm", ell, Vc)  # modal amplitudes of F_i
+
+    def F_at(tau: FArr, rows: NDArray[np.intp]) -> FArr:
+        E = np.exp(lam[rows] * tau[:, None])
+        return np.asarray(np.einsum("nm,nm->n", aF[rows], E).real)
+
+    def Fd_at(tau: FArr, rows: NDArray[np.intp]) -> FArr:
+        E = np.exp(lam[rows] * tau[:, None])
+        return np.asarray(np.einsum("nm,nm->n", aF[rows] * lam[rows], E).real)
+
+    mags = np.abs(lam)
+    rates = np.abs(lam.real)
+    h_min = 0.05 / mags.max(axis=1)
+    t_end = np.full(N, np.nan)
+    lo = np.zeros(N)
+    hi = np.zeros(N)
+    peak = b_i * u0  # F at first contact (Kelvin-Voigt jump)
+    peak_lo = np.full(N, np.nan)
+    peak_hi = np.full(N, np.nan)
+    peak_val = np.full(N, -np.inf)
+    active = np.flatnonzero(good)
+    t_cur = np.zeros(N)
+    g_prev = np.full(N, -1.0)
+    d_prev = np.zeros(N)
+    first = np.ones(N, bool)
+    horizon = 1e3 * 2 * np.pi / np.min(np.where(mags > 0, mags, np.inf), axis=1)
+    while active.size:
+        tau = _grid_steps(t_cur[active], mags[active], rates[active], h_min[active], _CHUNK)
+        E = np.exp(lam[active][:, None, :] * tau[:, :, None])
+        Fg = np.einsum("nm,nkm->nk", aF[active], E).real
+        Fdg = np.einsum("nm,nkm->nk", aF[active] * lam[active], E).real
+        G = -Fg
+        Gd = -Fdg
+        k, has = _first_up(G, g_prev[active])
+        # an event at the very first grid point of the phase: leave it to run_exact
+        bad = has & (k == 0) & first[active]
+        allt = np.concatenate([t_cur[active][:, None], tau], axis=1)
+        allg = np.concatenate([g_prev[active][:, None], G], axis=1)
+        alld = np.concatenate([d_prev[active][:, None], Gd], axis=1)
+        lim = np.where(has, k + 1, G.shape[1] + 1)
+        bad |= _hermite_rows(allg, alld, allt, lim)
+        # peak force on the samples before the contact end
+        cols = np.arange(G.shape[1])[None, :]
+        Fm = np.where(cols < np.where(has, k, G.shape[1])[:, None], Fg, -np.inf)
+        j = np.argmax(Fm, axis=1)
+        fj = Fm[np.arange(j.size), j]
+        better = fj > peak_val[active]
+        rows_b = active[better]
+        peak_val[rows_b] = fj[better]
+        jb = j[better]
+        prev_t = allt[better, jb]  # the sample before (allt is shifted by one)
+        here_t = tau[better, jb]
+        nxt = np.minimum(jb + 2, allt.shape[1] - 1)
+        next_t = np.where(jb + 2 < allt.shape[1], allt[better, nxt], here_t + 2 * (here_t - prev_t))
+        peak_lo[rows_b] = prev_t
+        peak_hi[rows_b] = next_t
+        done = has & ~bad
+        rows_d = active[done]
+        kd = k[done]
+        lo[rows_d] = allt[done, kd]
+        hi[rows_d] = tau[done, kd]
+        good[active[bad]] = False
+        t_cur[active] = tau[:, -1]
+        g_prev[active] = G[:, -1]
+        d_prev[active] = Gd[:, -1]
+        first[active] = False
+        over = tau[:, -1] > horizon[active]
+        good[active[over & ~done]] = False
+        active = active[~has & ~bad & ~over]
+    rows = np.flatnonzero(good)
+    if rows.size == 0:
+        return out
+    t_end[rows] = _bisect_batch(lambda t, rr: -F_at(t, rows[rr]), lo[rows], hi[rows])
+    # refine interior force maxima (root of F' between the neighbours of the best sample)
+    pk = rows[np.isfinite(peak_lo[rows]) & (peak_val[rows] > peak[rows])]
+    if pk.size:
+        a_ = peak_lo[pk]
+        b_ = np.minimum(peak_hi[pk], t_end[pk])
+        da = Fd_at(a_, pk)
+        db = Fd_at(b_, pk)
+        brk = (da > 0) & (db < 0)
+        pb = pk[brk]
+        if pb.size:
+            tp = _bisect_batch(lambda t, rr: -Fd_at(t, pb[rr]), a_[brk], b_[brk])
+            peak_val[pb] = np.maximum(peak_val[pb], F_at(tp, pb))
+    peak = np.maximum(peak, np.where(np.isfinite(peak_val), peak_val, -np.inf))
+    # state at the contact end
+    Ee = np.exp(lam[rows] * t_end[rows][:, None])
+    w = np.einsum("nsm,nm->ns", Vc[rows], Ee).real
+    s, d, sd, dd = w[:, 0], w[:, 1], w[:, 2], w[:, 3]
+    gap = d + r[rows] * s
+    gd = dd + r[rows] * sd
+    # -- free flight: (s, s') 2x2 closed form, gap linear ----------------------------------
+    kp, kd_, muc, rr_, ki, bi = k_p[rows], k_d[rows], mu_c[rows], r[rows], k_i[rows], b_i[rows]
+    a2 = -kd_ / (2 * muc)
+    det = kp / muc
+    dsc = a2 * a2 - det
+    q = np.sqrt(np.abs(dsc))
+    u_s, u_sd = s, sd
+    v_s = -a2 * u_s + u_sd  # (A - aI) u with A = [[0, 1], [-det, 2a]]
+    v_sd = -det * u_s + a2 * u_sd
+    real2 = dsc[:, None] >= 0
+    lam_re = np.stack([a2 + q, a2 - q], 1)
+    mags2 = np.where(real2, np.abs(lam_re), np.sqrt(a2 * a2 + q * q)[:, None])
+    rates2 = np.where(real2, np.abs(lam_re), np.abs(a2)[:, None])
+    h_min2 = 0.05 / np.maximum(mags2.max(axis=1), 1e-300)
+
+    def free(tau: FArr, rr: NDArray[np.intp]) -> tuple[FArr, FArr, FArr, FArr]:
+        A_, Q, D = a2[rr][:, None], q[rr][:, None], dsc[rr][:, None]
+        with np.errstate(all="ignore"):
+            ep = np.exp((A_ + Q) * tau)
+            em = np.exp((A_ - Q) * tau)
+            ea = np.exp(A_ * tau)
+            Qs = np.where(Q > 0, Q, 1.0)
+            E1 = np.where(D > 0, 0.5 * (ep + em), np.where(D < 0, ea * np.cos(Q * tau), ea))
+            E2 = np.where(
+                D > 0,
+                ep * (-np.expm1(-2.0 * Q * tau)) / (2.0 * Qs),
+                np.where(D < 0, ea * tau * np.sinc(Q * tau / np.pi), ea * tau),
+            )
+        ss = u_s[rr][:, None] * E1 + v_s[rr][:, None] * E2
+        ssd = u_sd[rr][:, None] * E1 + v_sd[rr][:, None] * E2
+        dl = gap[rr][:, None] + gd[rr][:, None] * tau - rr_[rr][:, None] * ss
+        dld = gd[rr][:, None] - rr_[rr][:, None] * ssd
+        return ss, ssd, dl, dld
+
+    n2 = rows.size
+    ok2 = (gd <= 0) & (q == q)
+    act = np.flatnonzero(ok2)
+    t2 = np.zeros(n2)
+    first2 = np.ones(n2, bool)
+    fin = np.zeros(n2, bool)
+    g2p = np.full(n2, -1.0)
+    d2p = np.zeros(n2)
+    it = 0
+    while act.size and it < 200:
+        it += 1
+        tau = _grid_steps(t2[act], mags2[act], rates2[act], h_min2[act], _CHUNK)
+        ss, ssd, dl, dld = free(tau, act)
+        sdd = -(kp[act][:, None] * ss + kd_[act][:, None] * ssd) / muc[act][:, None]
+        dldd = -rr_[act][:, None] * sdd
+        g1, g1d = ki[act][:, None] * dl, ki[act][:, None] * dld
+        g2 = ki[act][:, None] * dl + bi[act][:, None] * dld
+        g2d = ki[act][:, None] * dld + bi[act][:, None] * dldd
+        use1 = g1 <= g2
+        G = np.where(use1, g1, g2)
+        Gd = np.where(use1, g1d, g2d)
+        k, has = _first_up(G, g2p[act])
+        E = 0.5 * muc[act][:, None] * ssd**2 + 0.5 * kp[act][:, None] * ss**2
+        bound = dl + rr_[act][:, None] * ss + rr_[act][:, None] * np.sqrt(2 * E / kp[act][:, None])
+        pf = bound < 0
+        kf = np.argmax(pf, axis=1)
+        hasf = pf.any(axis=1)
+        allt = np.concatenate([t2[act][:, None], tau], axis=1)
+        allg = np.concatenate([g2p[act][:, None], G], axis=1)
+        alld = np.concatenate([d2p[act][:, None], Gd], axis=1)
+        lim = np.where(hasf, kf + 1, G.shape[1] + 1)
+        sus = _hermite_rows(allg, alld, allt, lim)
+        ev_first = has & (~hasf | (k <= kf))
+        done_final = hasf & ~ev_first & ~sus
+        fin[act[done_final]] = True
+        dead = ev_first | (sus & ~done_final)
+        t2[act] = tau[:, -1]
+        g2p[act] = G[:, -1]
+        d2p[act] = Gd[:, -1]
+        first2[act] = False
+        act = act[~done_final & ~dead]
+    okrows = rows[fin]
+    out["ok"][okrows] = True
+    out["t_imp"][okrows] = t_end[okrows]
+    out["u_rel_f"][okrows] = -gd[fin]
+    out["peak_force"][okrows] = peak[okrows]
+    return out

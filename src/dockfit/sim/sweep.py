@@ -1,7 +1,10 @@
 """Parameter sweeps: many simulations, one table row each.
 
-Each point is one exact simulation without dense output (about 1-3 ms on one core); with
-``workers > 1`` the points are split into chunks evaluated by local worker processes.
+Points whose impact is a single contact without a pretension stop (the common case) are
+solved together by the vectorised exact path :func:`dockfit.sim.core.run_batch` (batched
+eigen-decompositions, scans and bisections; about 0.2 ms per point); every other point is
+one exact :func:`dockfit.sim.simulate` run (1-3 ms). With ``workers > 1`` the points are
+split into chunks evaluated by local worker processes.
 """
 
 from __future__ import annotations
@@ -123,14 +126,59 @@ def _eval_chunk(
     u0: float | None,
     imp: dict[str, float | None],
 ) -> list[dict[str, Any]]:
+    """Evaluate points: the batched exact path where it applies, single runs otherwise."""
+    from dockfit import theory
+    from dockfit.sim.core import resolve_model, run_batch
+
     params = Params(**base)
-    out: list[dict[str, Any]] = []
-    for p in points:
+    out: list[dict[str, Any] | None] = [None] * len(points)
+    models, where, u0s, pps = [], [], [], []
+    for i, pt in enumerate(points):
         try:
-            out.append(_eval_point(params, p, mode, u0, imp))
+            pp = params.merged({k: v for k, v in pt.items() if k in PARAM_KEYS})
+            u = pt.get("u0", u0)
+            if u is None:
+                raise ParameterError("the sweep needs a closing speed: give --u0 or vary u0")
+            kw = {k: pt.get(k, imp.get(k)) for k in _IMPEDANCE}
+            m, _ = resolve_model(pp, u, mode=mode, **kw)
         except DockfitError as exc:
-            out.append({"error": exc.message})
-    return out
+            out[i] = {"error": exc.message}
+            continue
+        models.append(m)
+        where.append(i)
+        u0s.append(float(u))
+        pps.append(pp)
+    if models:
+        b = run_batch(models, np.array(u0s))
+        for j, i in enumerate(where):
+            if not b["ok"][j]:
+                continue
+            pp, u = pps[j], u0s[j]
+            row: dict[str, Any] = {
+                "t_imp": float(b["t_imp"][j]),
+                "u_rel_f": float(b["u_rel_f"][j]),
+                "restitution": float(b["u_rel_f"][j]) / u,
+                "peak_force": float(b["peak_force"][j]),
+                "n_contacts": 1,
+                "t_en": None,
+                "t_ex": None,
+                "t_tot": None,
+                "docked": None,
+            }
+            if pp.d_dc is not None:
+                row["t_en"] = float(theory.entering_time(pp.d_dc, u))
+                row["t_ex"] = float(theory.exiting_time(pp.d_dc, row["u_rel_f"]))
+                row["t_tot"] = row["t_en"] + row["t_imp"] + row["t_ex"]
+                if pp.t_d is not None:
+                    row["docked"] = bool(row["t_tot"] >= pp.t_d)
+            out[i] = row
+    for i, pt in enumerate(points):
+        if out[i] is None:
+            try:
+                out[i] = _eval_point(params, pt, mode, u0, imp)
+            except DockfitError as exc:
+                out[i] = {"error": exc.message}
+    return [o if o is not None else {"error": "not evaluated"} for o in out]
 
 
 def sweep(
@@ -183,9 +231,17 @@ def sweep(
         raise ParameterError(f"--workers {workers} must be at least 1")
     imp = {"k_f": k_f, "b_f": b_f, "m_f": m_f}
     # the first point raises its error at once (missing parameters are common to all points)
-    first = _eval_point(base, points[0], mode, u0, imp)
-    rest = points[1:]
-    results: list[dict[str, Any]] = [first]
+    from dockfit.sim.core import resolve_model
+
+    p0 = points[0]
+    resolve_model(
+        base.merged({k: v for k, v in p0.items() if k in PARAM_KEYS}),
+        p0.get("u0", u0),  # type: ignore[arg-type]
+        mode=mode,
+        **{k: p0.get(k, imp.get(k)) for k in _IMPEDANCE},
+    )
+    rest = points
+    results: list[dict[str, Any]] = []
     base_d = base.to_dict()
     if workers == 1 or len(rest) < 2 * workers:
         results += _eval_chunk(base_d, rest, mode, u0, imp)
