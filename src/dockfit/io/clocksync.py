@@ -10,8 +10,9 @@ standard error comes from the curvature of that profile: ``var(tau) = 2 s^2 / SS
 
 A coarse offset comes first: the peak of the mocap's smoothed relative acceleration
 (the impact; the PD approach accelerates the other way) against the impulse-weighted
-centre of the force pulse. Only free flight is assumed in the windows (about 0.8 s
-before and 1.5 s after the impact).
+centre of the force pulse. Only free flight is assumed in the windows (1 s before and
+3 s after the pulse). Precision: about 1-3 ms at 480 Hz and 0.5 mm mocap noise, better
+at 960 Hz and higher closing speeds.
 """
 
 from __future__ import annotations
@@ -153,8 +154,8 @@ def estimate_clock_offset(
     target: PoseSeries,
     wrench: WrenchSeries,
     *,
-    before_s: float = 0.8,
-    after_s: float = 1.5,
+    before_s: float = 1.0,
+    after_s: float = 3.0,
 ) -> ClockSync:
     """Estimate the offset that puts the wrench stamps on the pose clock.
 

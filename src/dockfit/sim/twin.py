@@ -263,7 +263,8 @@ def make_twin(
     TwinRun
         Poses, wrench and ``truth``: ``xdot_c_0, xdot_c_f, xdot_t_0, xdot_t_f, u_rel_0,
         u_rel_f, restitution, t_imp, impact_start_ns, impact_end_ns, t_en, t_ex, t_tot,
-        docked``, ``peak_force``, the parameters, ``axis`` (lab unit vector), ``rotation``,
+        docked``, ``peak_force`` (contact force ``F_i``), ``peak_probe_force`` (``|F_c|``,
+        what the F/T sensor at the probe base sees), the parameters, ``axis`` (lab unit vector), ``rotation``,
         noise levels and ``seed``.
     """
     from dockfit import theory
@@ -443,7 +444,9 @@ def make_twin(
     t_tot = t_en + t_imp + t_ex if t_en is not None and t_ex is not None else None
     docked = bool(t_tot >= t_d) if t_tot is not None and t_d is not None else None
     grid = np.linspace(c0, c1, 4001)
-    peak = float(np.max(sim.evaluate(grid)["F_i"]))
+    evg = sim.evaluate(grid)
+    peak = float(np.max(evg["F_i"]))
+    peak_c = float(np.max(np.abs(evg["F_c"])))
     truth: dict[str, Any] = {
         "xdot_c_0": u0 + vt0,
         "xdot_c_f": xdot_c_f,
@@ -461,6 +464,7 @@ def make_twin(
         "t_d": t_d,
         "docked": docked,
         "peak_force": peak,
+        "peak_probe_force": peak_c,
         "n_contacts": int(contacts.shape[0]),
         "t_thrusters_off_ns": EPOCH_NS + int(round(t_off * 1e9)),
         "mode": mode,
