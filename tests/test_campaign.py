@@ -56,14 +56,20 @@ def test_csv_validation_names_row_and_column(tmp_path, text, needle):
 
 
 def test_empty_cells_are_unknown_and_comments_skipped(tmp_path):
-    text = "# a comment\n" + HEADER + "A,23,15.1,0.003,130,0.019,,,\nB,23,15.1,0.003,220,0.02,0.017,0.6,1.9\n"
+    text = (
+        "# a comment\n"
+        + HEADER
+        + "A,23,15.1,0.003,130,0.019,,,\nB,23,15.1,0.003,220,0.02,0.017,0.6,1.9\n"
+    )
     c = load_campaign(_write(tmp_path, text))
     assert math.isnan(c.row("A")["t_imp"]) and math.isnan(c.row("A")["u_rel_f"])
     assert c.row("B")["t_imp"] == 0.6
 
 
 def test_unknown_column_is_a_warning(tmp_path):
-    c = load_campaign(_write(tmp_path, "case,m_c,m_t,m_pt,k_cp,u_rel_0,colour\nA,23,15,0.003,130,0.02,red\n"))
+    c = load_campaign(
+        _write(tmp_path, "case,m_c,m_t,m_pt,k_cp,u_rel_0,colour\nA,23,15,0.003,130,0.02,red\n")
+    )
     assert any("colour" in w for w in c.warnings)
 
 
@@ -84,9 +90,14 @@ def test_rows_api_and_required():
 
 class _FakeAnalysis:
     def __init__(self, u0, uf, t, tt):
-        self.d = {"u_rel_0": u0, "u_rel_f": uf, "t_imp": t, "t_tot": tt,
-                  "stderr": {"u_rel_0": 1e-5, "u_rel_f": 2e-5, "t_imp": 3e-3, "t_tot": 4e-3},
-                  "warnings": ["a dropout"]}
+        self.d = {
+            "u_rel_0": u0,
+            "u_rel_f": uf,
+            "t_imp": t,
+            "t_tot": tt,
+            "stderr": {"u_rel_0": 1e-5, "u_rel_f": 2e-5, "t_imp": 3e-3, "t_tot": 4e-3},
+            "warnings": ["a dropout"],
+        }
 
     def to_dict(self):
         return self.d
@@ -96,7 +107,7 @@ def test_manifest_resolves_paths_merges_defaults(tmp_path):
     (tmp_path / "runs").mkdir()
     m = tmp_path / "camp.toml"
     m.write_text(
-        '[defaults]\nm_pt = 0.003\nm_t = 15.1\n\n'
+        "[defaults]\nm_pt = 0.003\nm_t = 15.1\n\n"
         '[[run]]\ncase = "r1"\nfile = "runs/a.mcap"\nm_c = 23.0\nk_cp = 130.0\n\n'
         '[[run]]\ncase = "r2"\nfile = "runs/b.mcap"\nm_c = 19.2\nk_cp = 220.0\nm_t = 17.0\n'
     )
@@ -129,7 +140,9 @@ def test_manifest_errors(tmp_path, body, err):
     m = tmp_path / "m.toml"
     m.write_text(body)
     with pytest.raises(err):
-        read_campaign_manifest(m, analyze_run=lambda *a: _FakeAnalysis(0.02, 0.017, 0.7, 1.9), progress=False)
+        read_campaign_manifest(
+            m, analyze_run=lambda *a: _FakeAnalysis(0.02, 0.017, 0.7, 1.9), progress=False
+        )
 
 
 def test_manifest_of_twin_recordings(tmp_path):

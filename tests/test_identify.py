@@ -47,7 +47,9 @@ def test_stiffness_inverts_the_impact_time(k_c, zeta, k_i):
     t = contact_phase(zeta) / (math.sqrt(k / mu) * math.sqrt(1 - zeta**2))
     assert stiffness_from_impact_time(t, mu, zeta, k_i) == pytest.approx(k_c, rel=1e-9)
     if zeta == 0:  # eq. 14 exactly
-        assert t == pytest.approx(T.impact_time_from_params(k_c, 0.0, k_i, 0.0, 19.2, 17.15), rel=1e-12)
+        assert t == pytest.approx(
+            T.impact_time_from_params(k_c, 0.0, k_i, 0.0, 19.2, 17.15), rel=1e-12
+        )
 
 
 def test_contact_phase_matches_the_simulator():
@@ -57,8 +59,15 @@ def test_contact_phase_matches_the_simulator():
 
     mu = float(T.two_body_mass(23.0, 15.1))
     for k_c, b in ((150.0, 3.0), (300.0, 7.0)):
-        r = simulate(Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_c=k_c, b_c=b), 0.025, mode="impedance", dense=False)
-        _, _, t, uf = model_times(k_cp=k_c, p=0.0, b=b, u_rel_0=np.array([0.025]), mu=np.array([mu]))
+        r = simulate(
+            Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_c=k_c, b_c=b),
+            0.025,
+            mode="impedance",
+            dense=False,
+        )
+        _, _, t, uf = model_times(
+            k_cp=k_c, p=0.0, b=b, u_rel_0=np.array([0.025]), mu=np.array([mu])
+        )
         assert r.t_imp == pytest.approx(t[0], rel=3e-3)
         assert r.u_rel_f == pytest.approx(uf[0], rel=1e-3)
 
@@ -77,8 +86,12 @@ def _coverage(n_seeds, **kw):
         r = identify_campaign(c, cv=False)
         for s in r.springs:
             k = s["k_cp_nominal"]
-            hit["p"].append(s["p_stderr"] is not None and abs(s["p"] - P_TRUE[k]) < 2 * s["p_stderr"])
-            hit["b"].append(s["b_stderr"] is not None and abs(s["b"] - B_TRUE[k]) < 2 * s["b_stderr"])
+            hit["p"].append(
+                s["p_stderr"] is not None and abs(s["p"] - P_TRUE[k]) < 2 * s["p_stderr"]
+            )
+            hit["b"].append(
+                s["b_stderr"] is not None and abs(s["b"] - B_TRUE[k]) < 2 * s["b_stderr"]
+            )
         hit["d_dc"].append(abs(r.d_dc - D_TRUE) < 2 * r.d_dc_stderr)
         flags += sum(c["outlier"] for c in r.cases)
     return {k: float(np.mean(v)) for k, v in hit.items()}, flags
@@ -113,7 +126,9 @@ def test_recovery_from_simulated_campaign():
     assert np.mean(errs < 2) >= 0.85 and np.all(errs < 4), errs
 
 
-@pytest.mark.parametrize(("case", "factor"), [("B-2", 1.2), ("A-1", 0.85), ("C-2", 1.15), ("E", 1.25)])
+@pytest.mark.parametrize(
+    ("case", "factor"), [("B-2", 1.2), ("A-1", 0.85), ("C-2", 1.15), ("E", 1.25)]
+)
 def test_planted_outlier_is_flagged(case, factor):
     for seed in range(5):
         c = make_twin_campaign(p=P_TRUE, b=B_TRUE, d_dc=D_TRUE, seed=seed, outliers={case: factor})
@@ -129,8 +144,14 @@ def test_free_k_cp_recovers_the_spring():
     design = [(f"S-{i}", 23.0, 15.1, 200.0, u) for i, u in enumerate(np.linspace(0.012, 0.045, 8))]
     res = []
     for seed in range(6):
-        c = make_twin_campaign(p={200.0: 0.0015}, b={200.0: 4.0}, d_dc=D_TRUE, seed=seed, design=design,
-                               sigma_t_imp=0.003)
+        c = make_twin_campaign(
+            p={200.0: 0.0015},
+            b={200.0: 4.0},
+            d_dc=D_TRUE,
+            seed=seed,
+            design=design,
+            sigma_t_imp=0.003,
+        )
         r = identify_campaign(c, cv=False, free_k_cp=True)
         s = r.springs[0]
         assert s["k_cp_stderr"] is not None
@@ -157,7 +178,9 @@ def test_cross_validation_never_sees_the_held_out_case():
 
 def test_identified_model_beats_the_wrong_model_on_a_twin():
     """On a twin, LOO errors of the identified model approach the noise; eq. 20 damping is wrong."""
-    c = make_twin_campaign(p=P_TRUE, b=B_TRUE, d_dc=D_TRUE, seed=5, sigma_t_imp=0.005, sigma_u_rel_f=0.0002)
+    c = make_twin_campaign(
+        p=P_TRUE, b=B_TRUE, d_dc=D_TRUE, seed=5, sigma_t_imp=0.005, sigma_u_rel_f=0.0002
+    )
     r = identify_campaign(c, simulate=False)
     e = r.cv["errors"]
     assert e["u_rel_f"]["identified"]["mean_abs_pct"] < 3.0

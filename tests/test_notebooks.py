@@ -28,9 +28,17 @@ def test_notebook_runs(path, monkeypatch):
 
     monkeypatch.setenv("MPLBACKEND", "Agg")
     nb = nbformat.read(path, as_version=4)
-    client = NotebookClient(nb, timeout=120, kernel_name="python3", resources={"metadata": {"path": str(NB_DIR)}})
+    client = NotebookClient(
+        nb, timeout=120, kernel_name="python3", resources={"metadata": {"path": str(NB_DIR)}}
+    )
     client.execute()
-    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"]
+    errors = [
+        o for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"
+    ]
     assert not errors
-    assert any(o.output_type in ("execute_result", "display_data") for c in nb.cells for o in c.get("outputs", []))
+    assert any(
+        o.output_type in ("execute_result", "display_data")
+        for c in nb.cells
+        for o in c.get("outputs", [])
+    )
     assert os.environ.get("MPLBACKEND") == "Agg"

@@ -56,13 +56,23 @@ def test_documented_inconsistencies_hold(camp, printed):
     t = camp.table.set_index("case")
     assert math.isnan(t.loc["C-3", "t_imp"]) and math.isnan(printed.loc["C-3", "t_imp_theory"])
     mu = T.two_body_mass(23.0, 15.1)
-    eq14 = {c: T.impact_time_from_params(t.loc[c, "k_c"], 0.0, np.inf, 0.0, 23.0, 15.1) for c in ("B-1", "C-1", "C-2")}
+    eq14 = {
+        c: T.impact_time_from_params(t.loc[c, "k_c"], 0.0, np.inf, 0.0, 23.0, 15.1)
+        for c in ("B-1", "C-1", "C-2")
+    }
     assert eq14["B-1"] == pytest.approx(0.579, abs=1e-3)
-    assert eq14["C-1"] == pytest.approx(0.518, abs=1e-3) and eq14["C-2"] == pytest.approx(0.476, abs=1e-3)
-    assert t.loc["C-2", "k_c"] > t.loc["C-1", "k_c"] and t.loc["C-2", "u_rel_0"] > t.loc["C-1", "u_rel_0"]
+    assert eq14["C-1"] == pytest.approx(0.518, abs=1e-3) and eq14["C-2"] == pytest.approx(
+        0.476, abs=1e-3
+    )
+    assert (
+        t.loc["C-2", "k_c"] > t.loc["C-1", "k_c"]
+        and t.loc["C-2", "u_rel_0"] > t.loc["C-1", "u_rel_0"]
+    )
     assert T.pretension_from_stiffness(398.0, 270.0, 0.025, mu) == pytest.approx(0.00282, abs=2e-5)
     # Table 3's estimates imply d_dc ~ 10.3-10.5 mm with the printed sim columns
-    d = (printed["t_tot_estimate"] - printed["t_imp_sim"]) / (1 / t["u_rel_0"] + 1 / printed["u_rel_f_sim"])
+    d = (printed["t_tot_estimate"] - printed["t_imp_sim"]) / (
+        1 / t["u_rel_0"] + 1 / printed["u_rel_f_sim"]
+    )
     assert d.dropna().between(0.0102, 0.0106).all()
     # C-2 classified differently by experiment and estimate (eq. 2, t_d = 1.5 s)
     assert t.loc["C-2", "t_tot"] >= 1.5 > printed.loc["C-2", "t_tot_estimate"]
@@ -79,20 +89,34 @@ def _rows(p):
 def test_committed_paper_report_is_reproduced(tmp_path):
     from dockfit.cli import main
 
-    assert main(["report", str(DATA / "campaign.csv"), "--out", str(tmp_path / "r"), "--no-pdf", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "report",
+                str(DATA / "campaign.csv"),
+                "--out",
+                str(tmp_path / "r"),
+                "--no-pdf",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     committed = sorted(p.name for p in REPORT.glob("*.csv"))
     assert "table1.csv" in committed and "cv_errors.csv" in committed
     assert committed == sorted(p.name for p in (tmp_path / "r").glob("*.csv"))
     for name in committed:
         a, b = _rows(REPORT / name), _rows(tmp_path / "r" / name)
         assert a[0] == b[0] and len(a) == len(b), name
-        for ra, rb in zip(a[1:], b[1:]):
+        for ra, rb in zip(a[1:], b[1:], strict=False):
             for x, y in zip(ra, rb, strict=True):
                 try:
                     fx, fy = float(x), float(y)
                 except ValueError:
                     assert x == y, (name, x, y)
                     continue
-                assert fx == pytest.approx(fy, rel=1e-4, abs=1e-9) or (math.isnan(fx) and math.isnan(fy)), name
+                assert fx == pytest.approx(fy, rel=1e-4, abs=1e-9) or (
+                    math.isnan(fx) and math.isnan(fy)
+                ), name
     for f in ("report.html", "report.pdf"):
         assert (REPORT / f).is_file()

@@ -15,10 +15,25 @@ from dockfit.report.builder import build_report, write_report
 from dockfit.report.latex import latex_escape
 
 PAPER = Path(__file__).resolve().parents[1] / "data" / "paper" / "campaign.csv"
-TABLES = ("campaign", "table1", "table2", "table3", "docking", "identified_springs",
-          "identified_cases", "cv_errors", "cv_cases")
-FIGS = ("fig3_mass_effect", "fig7_forces", "fig7_forces_mpt3", "predicted_vs_measured",
-        "identified_stiffness", "design_map")
+TABLES = (
+    "campaign",
+    "table1",
+    "table2",
+    "table3",
+    "docking",
+    "identified_springs",
+    "identified_cases",
+    "cv_errors",
+    "cv_cases",
+)
+FIGS = (
+    "fig3_mass_effect",
+    "fig7_forces",
+    "fig7_forces_mpt3",
+    "predicted_vs_measured",
+    "identified_stiffness",
+    "design_map",
+)
 
 
 class _Collect(html.parser.HTMLParser):
@@ -45,7 +60,7 @@ def paper_report(tmp_path_factory):
 
 
 def test_report_files(paper_report):
-    for t in TABLES + ("ours_vs_printed",):
+    for t in (*TABLES, "ours_vs_printed"):
         assert (paper_report / f"{t}.csv").is_file(), t
         tex = (paper_report / f"{t}.tex").read_text()
         assert "\\toprule" in tex and "\\midrule" in tex and "\\bottomrule" in tex
@@ -64,8 +79,18 @@ def test_html_self_contained_and_complete(paper_report):
     assert "script" not in p.tags and "link" not in p.tags
     assert p.tags.count("img") == len(FIGS)
     body = " ".join(p.text)
-    for needle in ("Table 1", "Table 2", "Table 3", "Docking success", "Identified parameters",
-                   "Cross-validated", "12.5", "8.7", "10.3", "differ from the printed"):
+    for needle in (
+        "Table 1",
+        "Table 2",
+        "Table 3",
+        "Docking success",
+        "Identified parameters",
+        "Cross-validated",
+        "12.5",
+        "8.7",
+        "10.3",
+        "differ from the printed",
+    ):
         assert needle in body, needle
 
 
@@ -85,11 +110,19 @@ def test_tables_content(paper_report):
 
 
 def _evil_campaign():
-    c = make_twin_campaign(p={130.0: 0.002, 220.0: 0.001}, b={130.0: 3.0, 220.0: 5.0}, d_dc=0.0103, seed=1,
-                           design=[("<script>alert(1)</script>", 23, 15.1, 130.0, 0.02),
-                                   ("a&b \"q\" 'x' {y}_%$#", 23, 15.1, 130.0, 0.03),
-                                   ("<img src=x onerror=alert(2)>", 23, 15.1, 130.0, 0.04),
-                                   ("B", 23, 15.1, 220.0, 0.02), ("B2", 23, 15.1, 220.0, 0.03)])
+    c = make_twin_campaign(
+        p={130.0: 0.002, 220.0: 0.001},
+        b={130.0: 3.0, 220.0: 5.0},
+        d_dc=0.0103,
+        seed=1,
+        design=[
+            ("<script>alert(1)</script>", 23, 15.1, 130.0, 0.02),
+            ("a&b \"q\" 'x' {y}_%$#", 23, 15.1, 130.0, 0.03),
+            ("<img src=x onerror=alert(2)>", 23, 15.1, 130.0, 0.04),
+            ("B", 23, 15.1, 220.0, 0.02),
+            ("B2", 23, 15.1, 220.0, 0.03),
+        ],
+    )
     t = c.table.copy()
     t["k_c"] = 150.0
     return campaign_from_rows(t.to_dict("records"))
@@ -150,7 +183,9 @@ def test_pdf_unavailable_degrades(tmp_path, monkeypatch):
     monkeypatch.setattr(P, "render_pdf", no_pdf)
     rep = build_report(load_campaign(PAPER), figures=False, simulate=False)
     write_report(rep, tmp_path / "r")
-    assert (tmp_path / "r" / "report.html").is_file() and not (tmp_path / "r" / "report.pdf").exists()
+    assert (tmp_path / "r" / "report.html").is_file() and not (
+        tmp_path / "r" / "report.pdf"
+    ).exists()
     assert any("reportlab" in w for w in rep.warnings)
 
 
@@ -183,7 +218,9 @@ def test_out_is_a_file(tmp_path, capsys):
 
 
 def test_no_pdf_flag_and_json(tmp_path, capsys):
-    assert main(["report", str(PAPER), "--out", str(tmp_path / "r"), "--no-pdf", "--json", "-"]) == 0
+    assert (
+        main(["report", str(PAPER), "--out", str(tmp_path / "r"), "--no-pdf", "--json", "-"]) == 0
+    )
     import json
 
     d = json.loads(capsys.readouterr().out)

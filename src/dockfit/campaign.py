@@ -58,11 +58,15 @@ MEASURED: tuple[str, ...] = ("u_rel_f", "t_imp", "t_tot")
 #: Optional parameter columns (every other parameter key is accepted too).
 OPTIONAL: tuple[str, ...] = ("p", "k_c", "d_dc", "t_d")
 
-_NUMERIC: tuple[str, ...] = tuple(
-    dict.fromkeys([*REQUIRED[1:], *MEASURED, *OPTIONAL, *PARAM_KEYS])
-)
+_NUMERIC: tuple[str, ...] = tuple(dict.fromkeys([*REQUIRED[1:], *MEASURED, *OPTIONAL, *PARAM_KEYS]))
 _STDERR: tuple[str, ...] = tuple(f"{k}_stderr" for k in ("u_rel_0", *MEASURED))
-_UNITS: dict[str, str] = {**PARAM_UNITS, "u_rel_0": "m/s", "u_rel_f": "m/s", "t_imp": "s", "t_tot": "s"}
+_UNITS: dict[str, str] = {
+    **PARAM_UNITS,
+    "u_rel_0": "m/s",
+    "u_rel_f": "m/s",
+    "t_imp": "s",
+    "t_tot": "s",
+}
 _POSITIVE_MEASURED = {"u_rel_0", "t_imp", "t_tot"}
 
 #: Column order of :attr:`Campaign.table`.
@@ -144,7 +148,7 @@ class Campaign:
         sel = t[t["case"] == case]
         if sel.empty:
             raise CampaignError(f"campaign has no case {case!r}; known cases: {self.cases}")
-        return dict(sel.iloc[0].to_dict())
+        return {str(k): v for k, v in sel.iloc[0].to_dict().items()}
 
     def __len__(self) -> int:
         return len(self.table)
@@ -191,7 +195,10 @@ def _check_row(values: Mapping[str, float], where: str) -> None:
 
 
 def campaign_from_rows(
-    rows: Iterable[Mapping[str, Any]], *, source: str = "campaign", warnings: list[str] | None = None
+    rows: Iterable[Mapping[str, Any]],
+    *,
+    source: str = "campaign",
+    warnings: list[str] | None = None,
 ) -> Campaign:
     """Build and validate a :class:`Campaign` from row mappings (numbers or numeric strings).
 
@@ -219,7 +226,9 @@ def campaign_from_rows(
         label = raw.get("case")
         label_s = "" if label is None else str(label).strip()
         if not label_s:
-            raise CampaignError(f"{where}, column 'case': the case label is empty; give every row a label")
+            raise CampaignError(
+                f"{where}, column 'case': the case label is empty; give every row a label"
+            )
         if label_s in seen:
             raise CampaignError(
                 f"{where}, column 'case': duplicate case label {label_s!r} (also row {seen[label_s]}); "
@@ -282,7 +291,9 @@ def read_campaign_csv(path: str | Path) -> Campaign:
     except FileNotFoundError:
         raise InputError(f"campaign file {str(p)!r} does not exist; check the path") from None
     except IsADirectoryError:
-        raise InputError(f"campaign {str(p)!r} is a folder; give a campaign CSV or manifest TOML") from None
+        raise InputError(
+            f"campaign {str(p)!r} is a folder; give a campaign CSV or manifest TOML"
+        ) from None
     except UnicodeDecodeError:
         raise CampaignError(f"campaign {str(p)!r} is not UTF-8 text; is it a CSV file?") from None
     except OSError as exc:
@@ -292,7 +303,9 @@ def read_campaign_csv(path: str | Path) -> Campaign:
     try:
         header = next(reader)
     except StopIteration:
-        raise CampaignError(f"campaign {str(p)!r} is empty; it needs a header row and one row per experiment") from None
+        raise CampaignError(
+            f"campaign {str(p)!r} is empty; it needs a header row and one row per experiment"
+        ) from None
     header = [h.strip() for h in header]
     missing = [c for c in REQUIRED if c not in header]
     if missing:
@@ -302,7 +315,9 @@ def read_campaign_csv(path: str | Path) -> Campaign:
         )
     dup = sorted({h for h in header if header.count(h) > 1})
     if dup:
-        raise CampaignError(f"campaign {str(p)!r}: column(s) {', '.join(dup)} appear twice in the header")
+        raise CampaignError(
+            f"campaign {str(p)!r}: column(s) {', '.join(dup)} appear twice in the header"
+        )
     warnings: list[str] = []
     known = {"case", *_NUMERIC, *_STDERR}
     extra = [h for h in header if h not in known and h]
@@ -420,9 +435,8 @@ def read_campaign_manifest(
         rows.append(row)
 
     if show:
-        from rich.progress import Progress
-
         from rich.console import Console
+        from rich.progress import Progress
 
         with Progress(console=Console(stderr=True), transient=True) as bar:
             task = bar.add_task("analysing runs", total=len(specs))

@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dockfit import theory as T
+from dockfit import theory as T  # noqa: N812
 from dockfit.errors import AnalysisError
 from dockfit.params import DEFAULT_K_I
 
@@ -47,15 +47,15 @@ if TYPE_CHECKING:  # pragma: no cover
     from dockfit.campaign import Campaign
 
 __all__ = [
-    "PAPER_DESIGN",
-    "make_twin_campaign",
     "OUTLIER_SIGMA",
+    "PAPER_DESIGN",
     "PAPER_MEAN_ERRORS",
     "IdentifyResult",
     "cavity_length_from_times",
     "contact_phase",
     "cross_validate",
     "identify_campaign",
+    "make_twin_campaign",
     "model_times",
     "series_contact_damping",
     "stiffness_from_impact_time",
@@ -99,7 +99,9 @@ def zeta_from_restitution(e: float) -> float:
     lo = float(T.kelvin_voigt_restitution(_ZETA_MAX))
     if e <= lo:
         return math.nan
-    return float(brentq(lambda z: float(T.kelvin_voigt_restitution(z)) - e, 0.0, _ZETA_MAX, xtol=1e-14))
+    return float(
+        brentq(lambda z: float(T.kelvin_voigt_restitution(z)) - e, 0.0, _ZETA_MAX, xtol=1e-14)
+    )
 
 
 def contact_phase(zeta: FArr | float) -> FArr | float:
@@ -340,9 +342,7 @@ class _Noise:
     dof: int = 0
 
 
-def _lm_min(
-    resid: Callable[[Any], FArr], params: Any, *, robust: bool
-) -> Any:
+def _lm_min(resid: Callable[[Any], FArr], params: Any, *, robust: bool) -> Any:
     import lmfit
 
     kws: dict[str, Any] = {"loss": "soft_l1", "f_scale": 1.0} if robust else {}
@@ -399,7 +399,12 @@ def _fit_p(
 
     def resid(pp: Any) -> FArr:
         _, _, t, _ = model_times(
-            k_cp=pp["k_cp"].value, p=pp["p"].value, b=b, u_rel_0=d.u0[ix], mu=d.mu[ix], k_i=d.k_i[ix]
+            k_cp=pp["k_cp"].value,
+            p=pp["p"].value,
+            b=b,
+            u_rel_0=d.u0[ix],
+            mu=d.mu[ix],
+            k_i=d.k_i[ix],
         )
         return np.asarray((t - d.t_imp[ix]) / sig[ix], dtype=float)
 
@@ -499,13 +504,23 @@ def _fit_springs(
         rel_u: list[float] = []
         npar_t = npar_u = 0
         for s in springs:
-            rt, ix = _fit_p(d, s.cases, s.k_cp, b_guess[s.k_cp], noise["t_imp"].sigma,
-                            free_k_cp=free_k_cp, exclude=set(), robust=True)
+            rt, ix = _fit_p(
+                d,
+                s.cases,
+                s.k_cp,
+                b_guess[s.k_cp],
+                noise["t_imp"].sigma,
+                free_k_cp=free_k_cp,
+                exclude=set(),
+                robust=True,
+            )
             if ix.size:
                 p = rt.params["p"].value
                 kcp = rt.params["k_cp"].value
                 npar_t += 1 + int(rt.params["k_cp"].vary)
-                _, _, t, _ = model_times(k_cp=kcp, p=p, b=b_guess[s.k_cp], u_rel_0=d.u0[ix], mu=d.mu[ix], k_i=d.k_i[ix])
+                _, _, t, _ = model_times(
+                    k_cp=kcp, p=p, b=b_guess[s.k_cp], u_rel_0=d.u0[ix], mu=d.mu[ix], k_i=d.k_i[ix]
+                )
                 rel_t += list(t - d.t_imp[ix])
             else:
                 p, kcp = 0.0, s.k_cp
@@ -513,7 +528,9 @@ def _fit_springs(
             if jx.size:
                 b_guess[s.k_cp] = ru.params["b"].value
                 npar_u += 1
-                _, _, _, uf = model_times(k_cp=kcp, p=p, b=b_guess[s.k_cp], u_rel_0=d.u0[jx], mu=d.mu[jx], k_i=d.k_i[jx])
+                _, _, _, uf = model_times(
+                    k_cp=kcp, p=p, b=b_guess[s.k_cp], u_rel_0=d.u0[jx], mu=d.mu[jx], k_i=d.k_i[jx]
+                )
                 rel_u += list(uf - d.uf[jx])
         if sweep == 0:
             noise = {
@@ -533,16 +550,32 @@ def _fit_springs(
         b = b_guess[s.k_cp]
         sig_t = noise["t_imp"].sigma
         sig_u = noise["u_rel_f"].sigma
-        rt, ix = _fit_p(d, s.cases, s.k_cp, b, sig_t, free_k_cp=free_k_cp, exclude=set(), robust=True)
+        rt, ix = _fit_p(
+            d, s.cases, s.k_cp, b, sig_t, free_k_cp=free_k_cp, exclude=set(), robust=True
+        )
         if ix.size:
-            _, _, t, _ = model_times(k_cp=rt.params["k_cp"].value, p=rt.params["p"].value, b=b,
-                                     u_rel_0=d.u0[ix], mu=d.mu[ix], k_i=d.k_i[ix])
+            _, _, t, _ = model_times(
+                k_cp=rt.params["k_cp"].value,
+                p=rt.params["p"].value,
+                b=b,
+                u_rel_0=d.u0[ix],
+                mu=d.mu[ix],
+                k_i=d.k_i[ix],
+            )
             z = (d.t_imp[ix] - t) / sig_t[ix]
             if ix.size >= 3:
                 thr = _threshold(noise["t_imp"], noise["t_imp"].dof)
                 s.outliers_t_imp = [int(i) for i, zz in zip(ix, z, strict=True) if abs(zz) > thr]
-        rt, ix = _fit_p(d, s.cases, s.k_cp, b, sig_t, free_k_cp=free_k_cp,
-                        exclude=set(s.outliers_t_imp), robust=False)
+        rt, ix = _fit_p(
+            d,
+            s.cases,
+            s.k_cp,
+            b,
+            sig_t,
+            free_k_cp=free_k_cp,
+            exclude=set(s.outliers_t_imp),
+            robust=False,
+        )
         s.n_t_imp = int(ix.size)
         if ix.size:
             s.p = float(rt.params["p"].value)
@@ -564,7 +597,9 @@ def _fit_springs(
                 s.p_stderr = s.p_stderr * f if s.p_stderr is not None else None
                 s.k_cp_stderr = s.k_cp_stderr * f if s.k_cp_stderr is not None else None
             if free_k_cp and not rt.params["k_cp"].vary:
-                warnings.append(f"spring k_cp = {s.k_cp:g} N/m: too few cases to free k_cp; kept fixed")
+                warnings.append(
+                    f"spring k_cp = {s.k_cp:g} N/m: too few cases to free k_cp; kept fixed"
+                )
             if free_k_cp and ix.size == 2 and rt.params["k_cp"].vary:
                 warnings.append(
                     f"spring k_cp = {s.k_cp:g} N/m: k_cp and p fitted to 2 cases exactly; no standard errors"
@@ -581,7 +616,9 @@ def _fit_springs(
         p = s.p if math.isfinite(s.p) else 0.0
         ru, jx = _fit_b(d, s.cases, kcp, p, sig_u, exclude=set(), robust=True)
         if jx.size >= 3:
-            _, _, _, uf = model_times(k_cp=kcp, p=p, b=ru.params["b"].value, u_rel_0=d.u0[jx], mu=d.mu[jx], k_i=d.k_i[jx])
+            _, _, _, uf = model_times(
+                k_cp=kcp, p=p, b=ru.params["b"].value, u_rel_0=d.u0[jx], mu=d.mu[jx], k_i=d.k_i[jx]
+            )
             z = (d.uf[jx] - uf) / sig_u[jx]
             thr = _threshold(noise["u_rel_f"], noise["u_rel_f"].dof)
             s.outliers_u_rel_f = [int(i) for i, zz in zip(jx, z, strict=True) if abs(zz) > thr]
@@ -594,7 +631,9 @@ def _fit_springs(
             chi2 = float(np.sum(np.asarray(ru.residual) ** 2))
             s.redchi_u_rel_f = chi2 / dof if dof > 0 else None
             if noise["u_rel_f"].source == "stderr" and s.redchi_u_rel_f and s.redchi_u_rel_f > 1:
-                s.b_stderr = s.b_stderr * math.sqrt(s.redchi_u_rel_f) if s.b_stderr is not None else None
+                s.b_stderr = (
+                    s.b_stderr * math.sqrt(s.redchi_u_rel_f) if s.b_stderr is not None else None
+                )
             for i, zz in zip(jx, np.asarray(ru.residual), strict=True):
                 s.z_u_rel_f[int(i)] = float(-zz)
             s.report_u_rel_f = _report(ru)
@@ -618,10 +657,14 @@ def _robust_mean(
     if ok.size == 0:
         return math.nan, None, [], None
 
-    def fit(ix: FArr, robust: bool) -> Any:
+    def fit(ix: NDArray[np.intp], robust: bool) -> Any:
         pars = lmfit.Parameters()
         pars.add("m", value=float(np.median(x[ix])))
-        return _lm_min(lambda pp: np.asarray((x[ix] - pp["m"].value) / sig[ix], dtype=float), pars, robust=robust)
+        return _lm_min(
+            lambda pp: np.asarray((x[ix] - pp["m"].value) / sig[ix], dtype=float),
+            pars,
+            robust=robust,
+        )
 
     out: list[int] = []
     if flag and ok.size >= 3:
@@ -728,8 +771,12 @@ class IdentifyResult:
         """
         lines: list[str] = []
         for s in self.springs:
-            lines.append(f"== spring k_cp = {s['k_cp_nominal']:g} N/m, cases {', '.join(s['cases'])}")
-            lines.append(f"   p = {_fmt(s['p'], 1e3, 'mm', s['p_stderr'])}; b = {_fmt(s['b'], 1, 'N s/m', s['b_stderr'])}")
+            lines.append(
+                f"== spring k_cp = {s['k_cp_nominal']:g} N/m, cases {', '.join(s['cases'])}"
+            )
+            lines.append(
+                f"   p = {_fmt(s['p'], 1e3, 'mm', s['p_stderr'])}; b = {_fmt(s['b'], 1, 'N s/m', s['b_stderr'])}"
+            )
             if s["outliers"]:
                 lines.append(f"   outliers: {', '.join(s['outliers'])}")
             for key in ("t_imp", "u_rel_f"):
@@ -767,7 +814,10 @@ class IdentifyResult:
         """
         import pandas as pd
 
-        rows = [{k: (", ".join(v) if isinstance(v, list) else v) for k, v in s.items()} for s in self.springs]
+        rows = [
+            {k: (", ".join(v) if isinstance(v, list) else v) for k, v in s.items()}
+            for s in self.springs
+        ]
         return pd.DataFrame(rows)
 
     def _repr_html_(self) -> str:
@@ -775,9 +825,14 @@ class IdentifyResult:
 
         parts = ["<h4>Springs</h4>", self.springs_frame().to_html(index=False, na_rep="")]
         parts.append(f"<p>d_dc = {_html.escape(_fmt(self.d_dc, 1e3, 'mm', self.d_dc_stderr))}</p>")
-        parts += ["<h4>Cases</h4>", self.cases_frame().to_html(index=False, na_rep="", float_format=lambda v: f"{v:.4g}")]
+        parts += [
+            "<h4>Cases</h4>",
+            self.cases_frame().to_html(index=False, na_rep="", float_format=lambda v: f"{v:.4g}"),
+        ]
         if self.warnings:
-            parts.append("<ul>" + "".join(f"<li>{_html.escape(w)}</li>" for w in self.warnings) + "</ul>")
+            parts.append(
+                "<ul>" + "".join(f"<li>{_html.escape(w)}</li>" for w in self.warnings) + "</ul>"
+            )
         return "\n".join(parts)
 
     def plot_stiffness(self, ax: Any = None) -> Any:
@@ -808,7 +863,9 @@ class IdentifyResult:
         from dockfit.plotting.campaign import plot_predicted_vs_measured
 
         if self.cv is None:
-            raise AnalysisError("no cross-validation in this result; call identify_campaign(..., cv=True)")
+            raise AnalysisError(
+                "no cross-validation in this result; call identify_campaign(..., cv=True)"
+            )
         return plot_predicted_vs_measured(self.cv)
 
 
@@ -843,14 +900,15 @@ def _identify_data(d: _Data, *, free_k_cp: bool) -> IdentifyResult:
     unexplained: list[str] = []
     d_case = np.full(len(d), np.nan)
     d_sig = np.full(len(d), np.nan)
-    rel_dd: list[float] = []
     for i in range(len(d)):
         s = by_case[i]
         mu = float(d.mu[i])
         e = d.uf[i] / d.u0[i] if np.isfinite(d.uf[i]) else math.nan
         zeta = zeta_from_restitution(float(e))
         if math.isfinite(e) and e >= 1:
-            warnings.append(f"{d.case[i]}: u_rel_f >= u_rel_0 (restitution {e:.3f} >= 1); no damping can be inferred")
+            warnings.append(
+                f"{d.case[i]}: u_rel_f >= u_rel_0 (restitution {e:.3f} >= 1); no damping can be inferred"
+            )
         z_for_k = zeta if math.isfinite(zeta) else 0.0
         k_c = stiffness_from_impact_time(float(d.t_imp[i]), mu, z_for_k, float(d.k_i[i]))
         se_t = float(noise["t_imp"].sigma[i]) if np.isfinite(d.t_imp[i]) else math.nan
@@ -858,12 +916,18 @@ def _identify_data(d: _Data, *, free_k_cp: bool) -> IdentifyResult:
         k_ser = float(T.series_stiffness(k_c, d.k_i[i])) if math.isfinite(k_c) else math.nan
         # damping: b from zeta with the (implied or modelled) stiffness
         k_model = float(
-            T.equivalent_stiffness_self_consistent(s.k_cp_fit, s.p if math.isfinite(s.p) else 0.0, d.u0[i], mu)
+            T.equivalent_stiffness_self_consistent(
+                s.k_cp_fit, s.p if math.isfinite(s.p) else 0.0, d.u0[i], mu
+            )
         )
         k_for_b = k_ser if math.isfinite(k_ser) else float(T.series_stiffness(k_model, d.k_i[i]))
         b = 2.0 * zeta * math.sqrt(k_for_b * mu) if math.isfinite(zeta) else math.nan
         kc_for_bc = k_c if math.isfinite(k_c) else k_model
-        b_c = float(d.b_c[i]) if np.isfinite(d.b_c[i]) else float(T.tip_critical_damping(d.m_pt[i], kc_for_bc))
+        b_c = (
+            float(d.b_c[i])
+            if np.isfinite(d.b_c[i])
+            else float(T.tip_critical_damping(d.m_pt[i], kc_for_bc))
+        )
         b_i = series_contact_damping(b, b_c)
         explained = bool(math.isfinite(b_i)) if math.isfinite(b) else None
         damping_note = None
@@ -875,12 +939,18 @@ def _identify_data(d: _Data, *, free_k_cp: bool) -> IdentifyResult:
             )
             unexplained.append(d.case[i])
         p_case = (
-            float(T.pretension_from_stiffness(k_c, s.k_cp_fit, d.u0[i], mu)) if math.isfinite(k_c) else math.nan
+            float(T.pretension_from_stiffness(k_c, s.k_cp_fit, d.u0[i], mu))
+            if math.isfinite(k_c)
+            else math.nan
         )
         p_given = (
-            float(T.pretension_from_stiffness(d.k_c[i], d.k_cp[i], d.u0[i], mu)) if np.isfinite(d.k_c[i]) else math.nan
+            float(T.pretension_from_stiffness(d.k_c[i], d.k_cp[i], d.u0[i], mu))
+            if np.isfinite(d.k_c[i])
+            else math.nan
         )
-        dd = cavity_length_from_times(float(d.t_tot[i]), float(d.t_imp[i]), float(d.u0[i]), float(d.uf[i]))
+        dd = cavity_length_from_times(
+            float(d.t_tot[i]), float(d.t_imp[i]), float(d.u0[i]), float(d.uf[i])
+        )
         d_case[i] = dd
         if math.isfinite(dd):
             x = 1.0 / d.u0[i] + 1.0 / d.uf[i]
@@ -897,7 +967,9 @@ def _identify_data(d: _Data, *, free_k_cp: bool) -> IdentifyResult:
                 d_sig[i] = math.sqrt(var)
         outlier_reasons: list[str] = []
         if i in s.outliers_t_imp:
-            outlier_reasons.append(f"t_imp residual {s.z_t_imp.get(i, math.nan):+.1f} sigma off the spring's eq. 13 fit")
+            outlier_reasons.append(
+                f"t_imp residual {s.z_t_imp.get(i, math.nan):+.1f} sigma off the spring's eq. 13 fit"
+            )
         if i in s.outliers_u_rel_f:
             outlier_reasons.append("u_rel_f off the spring's damping fit")
         cases.append(
@@ -948,7 +1020,9 @@ def _identify_data(d: _Data, *, free_k_cp: bool) -> IdentifyResult:
             sy = _robust_scale(y_res, 1)
             if sy is None:
                 sy = _DEFAULT_REL_SIGMA * float(np.nanmedian(np.abs(d_case * x)))
-                warnings.append("too few cases to estimate the scatter of t_tot; 5 % was assumed for d_dc's error")
+                warnings.append(
+                    "too few cases to estimate the scatter of t_tot; 5 % was assumed for d_dc's error"
+                )
             d_sig = np.where(np.isfinite(d_sig), d_sig, sy / x)
             noise["d_dc"] = _Noise(d_sig, "scatter", sy, int(have.sum()) - 1)
         else:
@@ -973,7 +1047,12 @@ def _identify_data(d: _Data, *, free_k_cp: bool) -> IdentifyResult:
     # springs for output (+ eq. 13 fitted to the campaign's own k_c column)
     spring_out: list[dict[str, Any]] = []
     for s in springs:
-        pg = np.array([cases[i]["p_given_k_c"] if cases[i]["p_given_k_c"] is not None else np.nan for i in s.cases])
+        pg = np.array(
+            [
+                cases[i]["p_given_k_c"] if cases[i]["p_given_k_c"] is not None else np.nan
+                for i in s.cases
+            ]
+        )
         pg_out: list[int] = []
         pg_m: float | None = None
         pg_se: float | None = None
@@ -981,8 +1060,14 @@ def _identify_data(d: _Data, *, free_k_cp: bool) -> IdentifyResult:
             med = float(np.nanmedian(pg))
             mad = float(np.nanmedian(np.abs(pg - med)))
             scale = max(1.4826 * mad, 0.1 * abs(med), 1e-6)
-            pg_out = [s.cases[j] for j in range(len(pg)) if np.isfinite(pg[j]) and abs(pg[j] - med) > OUTLIER_SIGMA * scale]
-            keep = [pg[j] for j in range(len(pg)) if np.isfinite(pg[j]) and s.cases[j] not in pg_out]
+            pg_out = [
+                s.cases[j]
+                for j in range(len(pg))
+                if np.isfinite(pg[j]) and abs(pg[j] - med) > OUTLIER_SIGMA * scale
+            ]
+            keep = [
+                pg[j] for j in range(len(pg)) if np.isfinite(pg[j]) and s.cases[j] not in pg_out
+            ]
             pg_m = float(np.mean(keep)) if keep else None
             pg_se = float(np.std(keep, ddof=1) / math.sqrt(len(keep))) if len(keep) > 1 else None
             for i in pg_out:
@@ -1017,9 +1102,7 @@ def _identify_data(d: _Data, *, free_k_cp: bool) -> IdentifyResult:
     for s in springs:
         reports[f"{s.k_cp:g}:t_imp"] = s.report_t_imp
         reports[f"{s.k_cp:g}:u_rel_f"] = s.report_u_rel_f
-    noise_out = {
-        q: {"source": nz.source, "sigma": _f(nz.scale)} for q, nz in noise.items()
-    }
+    noise_out = {q: {"source": nz.source, "sigma": _f(nz.scale)} for q, nz in noise.items()}
     return IdentifyResult(
         springs=spring_out,
         cases=cases,
@@ -1059,7 +1142,9 @@ def identify_campaign(
     res = _identify_data(d, free_k_cp=free_k_cp)
     res.warnings = list(dict.fromkeys([*campaign.warnings, *res.warnings]))
     if cv:
-        res.cv = _cross_validate_data(d, free_k_cp=free_k_cp, simulate=simulate, warnings=res.warnings)
+        res.cv = _cross_validate_data(
+            d, free_k_cp=free_k_cp, simulate=simulate, warnings=res.warnings
+        )
     return res
 
 
@@ -1104,10 +1189,19 @@ def _paper_sim(d: _Data, i: int) -> tuple[float, float, float | None]:
         return math.nan, math.nan, None
     k_c = kw["k_c"]
     if k_c is None:
-        k_c = float(T.equivalent_stiffness_self_consistent(kw["k_cp"], kw["p"], kw["u_rel_0"], d.mu[i]))
+        k_c = float(
+            T.equivalent_stiffness_self_consistent(kw["k_cp"], kw["p"], kw["u_rel_0"], d.mu[i])
+        )
     prm = Params(
-        m_c=kw["m_c"], m_t=kw["m_t"], m_pt=kw["m_pt"], k_cp=kw["k_cp"], k_c=k_c, b_c=kw["b_c"],
-        b_i=kw["b_i"], d_dc=_f(d.d_dc[i]), t_d=_f(d.t_d[i]),
+        m_c=kw["m_c"],
+        m_t=kw["m_t"],
+        m_pt=kw["m_pt"],
+        k_cp=kw["k_cp"],
+        k_c=k_c,
+        b_c=kw["b_c"],
+        b_i=kw["b_i"],
+        d_dc=_f(d.d_dc[i]),
+        t_d=_f(d.t_d[i]),
     )
     r = simulate(prm, float(d.u0[i]), mode="impedance", dense=False)
     return float(r.t_imp), float(r.u_rel_f), _f(getattr(r, "t_tot", None))
@@ -1136,8 +1230,14 @@ def _predict_identified(train: IdentifyResult, d: _Data, i: int) -> tuple[float,
         k = float(T.equivalent_stiffness_self_consistent(kcp, p, d.u0[i], d.mu[i]))
         b = 2 * z * math.sqrt(k * d.mu[i])
     else:
-        b = float(T.tip_critical_damping(d.m_pt[i], T.equivalent_stiffness_self_consistent(kcp, p, d.u0[i], d.mu[i])))
-    _, _, t, uf = model_times(k_cp=kcp, p=p, b=b, u_rel_0=d.u0[i : i + 1], mu=d.mu[i : i + 1], k_i=d.k_i[i : i + 1])
+        b = float(
+            T.tip_critical_damping(
+                d.m_pt[i], T.equivalent_stiffness_self_consistent(kcp, p, d.u0[i], d.mu[i])
+            )
+        )
+    _, _, t, uf = model_times(
+        k_cp=kcp, p=p, b=b, u_rel_0=d.u0[i : i + 1], mu=d.mu[i : i + 1], k_i=d.k_i[i : i + 1]
+    )
     d_dc = _f(d.d_dc[i]) if np.isfinite(d.d_dc[i]) else train.d_dc
     return float(t[0]), float(uf[0]), _t_tot(d_dc, float(d.u0[i]), float(t[0]), float(uf[0]))
 
@@ -1158,12 +1258,16 @@ def _cross_validate_data(
             from dockfit.sim import simulate as _sim  # noqa: F401
         except ImportError:
             sim_ok = False
-            warnings.append("the simulator (dockfit.sim) is not available; the simulation columns are empty")
+            warnings.append(
+                "the simulator (dockfit.sim) is not available; the simulation columns are empty"
+            )
     rows: list[dict[str, Any]] = []
     for i in range(n):
         others = [j for j in range(n) if j != i]
         train = _identify_data(d.subset(others), free_k_cp=free_k_cp) if others else None
-        t_id, u_id, tt_id = _predict_identified(train, d, i) if train is not None else (math.nan,) * 3
+        t_id, u_id, tt_id = (
+            _predict_identified(train, d, i) if train is not None else (math.nan,) * 3
+        )
         t_th, u_th = _paper_theory(d, i)
         d_dc_paper = _f(d.d_dc[i]) if np.isfinite(d.d_dc[i]) else (train.d_dc if train else None)
         tt_th = _t_tot(d_dc_paper, float(d.u0[i]), t_th, u_th)
@@ -1171,10 +1275,14 @@ def _cross_validate_data(
         if sim_ok:
             try:
                 t_sim, u_sim, tt_s = _paper_sim(d, i)
-                tt_sim = tt_s if (tt_s is not None and np.isfinite(d.d_dc[i])) else _t_tot(
-                    d_dc_paper, float(d.u0[i]), t_sim, u_sim
+                tt_sim = (
+                    tt_s
+                    if (tt_s is not None and np.isfinite(d.d_dc[i]))
+                    else _t_tot(d_dc_paper, float(d.u0[i]), t_sim, u_sim)
                 )
-            except Exception as exc:  # the simulator is another engineer's; never let it kill identify
+            except (
+                Exception
+            ) as exc:  # the simulator is another engineer's; never let it kill identify
                 warnings.append(f"{d.case[i]}: simulation failed ({type(exc).__name__}: {exc})")
         rows.append(
             {
@@ -1198,7 +1306,13 @@ def _cross_validate_data(
     for q in ("t_imp", "u_rel_f", "t_tot"):
         summary[q] = {}
         for m in ("theory", "sim", "identified"):
-            errs = [_pct(r[f"{q}_{m}"] if r[f"{q}_{m}"] is not None else math.nan, r[q] if r[q] is not None else math.nan) for r in rows]
+            errs = [
+                _pct(
+                    r[f"{q}_{m}"] if r[f"{q}_{m}"] is not None else math.nan,
+                    r[q] if r[q] is not None else math.nan,
+                )
+                for r in rows
+            ]
             for r, e in zip(rows, errs, strict=True):
                 r[f"e_{q}_{m}_pct"] = e
             vals = [e for e in errs if e is not None]
@@ -1216,7 +1330,9 @@ def _cross_validate_data(
     }
 
 
-def cross_validate(campaign: Campaign, *, free_k_cp: bool = False, simulate: bool = True) -> dict[str, Any]:
+def cross_validate(
+    campaign: Campaign, *, free_k_cp: bool = False, simulate: bool = True
+) -> dict[str, Any]:
     """Leave-one-out cross-validated prediction errors of t_imp, u_rel_f and t_tot.
 
     Parameters
@@ -1320,9 +1436,12 @@ def make_twin_campaign(
             from dockfit.sim import simulate
 
             k_c_true = float(T.equivalent_stiffness_self_consistent(k_cp, p[k_cp], u0, mu))
-            prm = Params(m_c=m_c, m_t=m_t, m_pt=m_pt, k_cp=k_cp, k_c=k_c_true, b_c=b[k_cp], d_dc=d_dc)
+            prm = Params(
+                m_c=m_c, m_t=m_t, m_pt=m_pt, k_cp=k_cp, k_c=k_c_true, b_c=b[k_cp], d_dc=d_dc
+            )
             r = simulate(prm, u0, mode="impedance", dense=False)
-            t_imp, uf, t_tot = float(r.t_imp), float(r.u_rel_f), float(r.t_tot)
+            t_imp, uf = float(r.t_imp), float(r.u_rel_f)
+            t_tot = _t_tot(d_dc, u0, t_imp, uf)
         else:
             _, _, t, u = model_times(
                 k_cp=k_cp, p=p[k_cp], b=b[k_cp], u_rel_0=np.array([u0]), mu=np.array([mu]), k_i=k_i

@@ -44,7 +44,9 @@ def format_summary(data: dict[str, Any]) -> str:
     lines.append(f"d_dc = {_mm(dd)}" + (f" ± {_mm(dse)}" if dse is not None else ""))
     cv = data.get("cv")
     if cv:
-        lines.append("leave-one-out mean |error| (%): model      theory  sim  identified  (paper printed)")
+        lines.append(
+            "leave-one-out mean |error| (%): model      theory  sim  identified  (paper printed)"
+        )
         for q, e in cv["errors"].items():
 
             def f(m: str, e: dict[str, Any] = e) -> str:

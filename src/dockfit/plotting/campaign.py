@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from dockfit import theory as T
+from dockfit import theory as T  # noqa: N812
 
 __all__ = [
     "plot_design_map",
@@ -64,14 +64,18 @@ def plot_mass_effect(
     Z = np.pi * np.sqrt(np.asarray(T.two_body_mass(MC, MT)))
     cs = ax.contourf(MC, MT, Z, levels=14, cmap="viridis")
     ax.contour(MC, MT, Z, levels=14, colors="k", linewidths=0.4, alpha=0.5)
-    fig.colorbar(cs, ax=ax, label=r"$\pi\sqrt{\mu}$ = $t_{imp}\sqrt{1-\zeta^2}\sqrt{k}$  (s·(N/m)$^{1/2}$)")
+    fig.colorbar(
+        cs, ax=ax, label=r"$\pi\sqrt{\mu}$ = $t_{imp}\sqrt{1-\zeta^2}\sqrt{k}$  (s·(N/m)$^{1/2}$)"
+    )
     seen: set[tuple[float, float]] = set()
     for label, a, b in points:
         if (a, b) in seen:
             continue
         seen.add((a, b))
         ax.plot(a, b, "wo", mec="k")
-        ax.annotate(str(label), (a, b), textcoords="offset points", xytext=(5, 4), color="w", fontsize=8)
+        ax.annotate(
+            str(label), (a, b), textcoords="offset points", xytext=(5, 4), color="w", fontsize=8
+        )
     ax.set_xlabel("Chaser mass $m_c$ (kg)")
     ax.set_ylabel("Target mass $m_t$ (kg)")
     ax.set_title("Effect of mass variation on impact duration (Fig. 3)")
@@ -193,7 +197,14 @@ def plot_design_map(
     for label, k, u, ok in points:
         face = "c" if ok else "none"
         ax.plot(k, u * 1e3, "o", mfc=face, mec="c")
-        ax.annotate(str(label), (k, u * 1e3), textcoords="offset points", xytext=(4, 3), color="w", fontsize=7)
+        ax.annotate(
+            str(label),
+            (k, u * 1e3),
+            textcoords="offset points",
+            xytext=(4, 3),
+            color="w",
+            fontsize=7,
+        )
     ax.set_xlabel("probe stiffness $k_c$ (N/m)")
     ax.set_ylabel("closing speed $u_{rel,0}$ (mm/s)")
     ax.set_title(
@@ -227,9 +238,16 @@ def plot_identified_stiffness(result: Any, ax: Any = None) -> Any:
         for c in cs:
             if c["k_c"] is not None:
                 mk = "x" if c["outlier"] else "o"
-                ax.errorbar(c["u_rel_0"] * 1e3, c["k_c"], yerr=c["k_c_stderr"] or 0, fmt=mk, color=col)
-                ax.annotate(c["case"], (c["u_rel_0"] * 1e3, c["k_c"]), textcoords="offset points",
-                            xytext=(4, 3), fontsize=7)
+                ax.errorbar(
+                    c["u_rel_0"] * 1e3, c["k_c"], yerr=c["k_c_stderr"] or 0, fmt=mk, color=col
+                )
+                ax.annotate(
+                    c["case"],
+                    (c["u_rel_0"] * 1e3, c["k_c"]),
+                    textcoords="offset points",
+                    xytext=(4, 3),
+                    fontsize=7,
+                )
             if c["k_c_given"] is not None:
                 ax.plot(c["u_rel_0"] * 1e3, c["k_c_given"], "s", mfc="none", color=col, alpha=0.6)
         if s["p"] is not None and cs:
@@ -237,8 +255,16 @@ def plot_identified_stiffness(result: Any, ax: Any = None) -> Any:
             uu = np.linspace(0.01, 0.045, 100)
             for mu in mus:
                 k = T.equivalent_stiffness_self_consistent(s["k_cp"], s["p"], uu, mu)
-                ax.plot(uu * 1e3, k, "-", color=col, lw=1,
-                        label=f"k_cp={s['k_cp']:g} N/m, p={1e3 * s['p']:.2f} mm" if mu == mus[0] else None)
+                ax.plot(
+                    uu * 1e3,
+                    k,
+                    "-",
+                    color=col,
+                    lw=1,
+                    label=f"k_cp={s['k_cp']:g} N/m, p={1e3 * s['p']:.2f} mm"
+                    if mu == mus[0]
+                    else None,
+                )
     ax.plot([], [], "ks", mfc="none", label="campaign's k_c column")
     ax.set_xlabel("closing speed $u_{rel,0}$ (mm/s)")
     ax.set_ylabel("$k_c$ (N/m)")

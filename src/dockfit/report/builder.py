@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from dockfit import theory as T
+from dockfit import theory as T  # noqa: N812
 from dockfit.errors import FeatureUnavailableError, OutputError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -212,7 +212,11 @@ def _sim_case(row: dict[str, Any], d_dc: float | None, m_pt: float | None = None
     mu = float(T.two_body_mass(row["m_c"], row["m_t"]))
     if not math.isfinite(k_c):
         p = _v(row.get("p"))
-        k_c = float(T.equivalent_stiffness_self_consistent(row["k_cp"], p if math.isfinite(p) else 0.0, row["u_rel_0"], mu))
+        k_c = float(
+            T.equivalent_stiffness_self_consistent(
+                row["k_cp"], p if math.isfinite(p) else 0.0, row["u_rel_0"], mu
+            )
+        )
     opt = {k: _v(row.get(k)) for k in ("b_c", "k_i", "b_i", "b_i_frac", "t_d")}
     prm = Params(
         m_c=float(row["m_c"]),
@@ -282,7 +286,8 @@ def build_report(
             sim_ok = False
     ours: dict[str, dict[str, float]] = {}
     sims: dict[str, Any] = {}
-    for row in tab.to_dict("records"):
+    for rec in tab.to_dict("records"):
+        row = {str(k): v for k, v in rec.items()}
         c = str(row["case"])
         cv = cvrows.get(c, {})
         d_case = _v(row.get("d_dc"))
@@ -297,9 +302,17 @@ def build_report(
             "d_dc_used": _v(d_use),
         }
         if d_use is not None:
-            o["t_tot_theory"] = _v(
-                T.total_time(T.entering_time(d_use, row["u_rel_0"]), o["t_imp_theory"], T.exiting_time(d_use, o["u_rel_f_theory"]))
-            ) if math.isfinite(o["t_imp_theory"]) else math.nan
+            o["t_tot_theory"] = (
+                _v(
+                    T.total_time(
+                        T.entering_time(d_use, row["u_rel_0"]),
+                        o["t_imp_theory"],
+                        T.exiting_time(d_use, o["u_rel_f_theory"]),
+                    )
+                )
+                if math.isfinite(o["t_imp_theory"])
+                else math.nan
+            )
         if sim_ok:
             try:
                 r = _sim_case(row, d_use)
@@ -338,7 +351,11 @@ def build_report(
         }
     )
     camp = camp.loc[:, [c for c in camp.columns if c == "case" or camp[c].notna().any()]]
-    rep.tables.append(ReportTable("campaign", "The campaign", camp, "Inputs and measured values (empty = unknown)."))
+    rep.tables.append(
+        ReportTable(
+            "campaign", "The campaign", camp, "Inputs and measured values (empty = unknown)."
+        )
+    )
     # --- Table 1 ------------------------------------------------------------------------
     t1 = pd.DataFrame(
         {
@@ -350,7 +367,10 @@ def build_report(
             "u_rel_0 (mm/s)": tab["u_rel_0"] * 1e3,
             "u_rel_f sim (mm/s)": [ours[c]["u_rel_f_sim"] * 1e3 for c in cases],
             "u_rel_f exp (mm/s)": tab["u_rel_f"] * 1e3,
-            "e (%)": [_pct(ours[c]["u_rel_f_sim"], _v(u)) for c, u in zip(cases, tab["u_rel_f"], strict=True)],
+            "e (%)": [
+                _pct(ours[c]["u_rel_f_sim"], _v(u))
+                for c, u in zip(cases, tab["u_rel_f"], strict=True)
+            ],
         }
     )
     if has_printed:
@@ -376,8 +396,13 @@ def build_report(
             "t_imp theory (s)": [ours[c]["t_imp_theory"] for c in cases],
             "t_imp exp (s)": tab["t_imp"],
             "t_imp sim (s)": [ours[c]["t_imp_sim"] for c in cases],
-            "e th-exp (%)": [_pct(ours[c]["t_imp_theory"], _v(t)) for c, t in zip(cases, tab["t_imp"], strict=True)],
-            "e sim-exp (%)": [_pct(ours[c]["t_imp_sim"], _v(t)) for c, t in zip(cases, tab["t_imp"], strict=True)],
+            "e th-exp (%)": [
+                _pct(ours[c]["t_imp_theory"], _v(t))
+                for c, t in zip(cases, tab["t_imp"], strict=True)
+            ],
+            "e sim-exp (%)": [
+                _pct(ours[c]["t_imp_sim"], _v(t)) for c, t in zip(cases, tab["t_imp"], strict=True)
+            ],
         }
     )
     if has_printed:
@@ -395,7 +420,9 @@ def build_report(
         )
     )
     # --- Table 3 ------------------------------------------------------------------------
-    d_used = sorted({round(ours[c]["d_dc_used"] * 1e3, 4) for c in cases if math.isfinite(ours[c]["d_dc_used"])})
+    d_used = sorted(
+        {round(ours[c]["d_dc_used"] * 1e3, 4) for c in cases if math.isfinite(ours[c]["d_dc_used"])}
+    )
     t3 = pd.DataFrame(
         {
             "case": cases,
@@ -403,11 +430,18 @@ def build_report(
             "m_t (kg)": tab["m_t"],
             "k_cp (N/m)": tab["k_cp"],
             "u_rel_0 (mm/s)": tab["u_rel_0"] * 1e3,
-            "t_tot estimate (s)": [ours[c]["t_tot_sim"] if math.isfinite(ours[c]["t_tot_sim"]) else ours[c]["t_tot_theory"] for c in cases],
+            "t_tot estimate (s)": [
+                ours[c]["t_tot_sim"]
+                if math.isfinite(ours[c]["t_tot_sim"])
+                else ours[c]["t_tot_theory"]
+                for c in cases
+            ],
             "t_tot exp (s)": tab["t_tot"],
         }
     )
-    t3["e (%)"] = [_pct(_v(a), _v(b)) for a, b in zip(t3["t_tot estimate (s)"], tab["t_tot"], strict=True)]
+    t3["e (%)"] = [
+        _pct(_v(a), _v(b)) for a, b in zip(t3["t_tot estimate (s)"], tab["t_tot"], strict=True)
+    ]
     if has_printed:
         t3["estimate printed (s)"] = [pr(c, "t_tot_estimate") for c in cases]
         t3["e printed (%)"] = [pr(c, "e_t_tot_pct") for c in cases]
@@ -427,15 +461,33 @@ def build_report(
     # --- docking success -----------------------------------------------------------------
     t_d = tab["t_d"]
     dock = pd.DataFrame({"case": cases, "t_d (s)": t_d, "t_tot exp (s)": tab["t_tot"]})
-    dock["docked exp"] = [_yn(_v(a) >= _v(b)) if math.isfinite(_v(a)) and math.isfinite(_v(b)) else "" for a, b in zip(tab["t_tot"], t_d, strict=True)]
+    dock["docked exp"] = [
+        _yn(_v(a) >= _v(b)) if math.isfinite(_v(a)) and math.isfinite(_v(b)) else ""
+        for a, b in zip(tab["t_tot"], t_d, strict=True)
+    ]
     dock["t_tot model (s)"] = t3["t_tot estimate (s)"]
-    dock["docked model"] = [_yn(_v(a) >= _v(b)) if math.isfinite(_v(a)) and math.isfinite(_v(b)) else "" for a, b in zip(t3["t_tot estimate (s)"], t_d, strict=True)]
+    dock["docked model"] = [
+        _yn(_v(a) >= _v(b)) if math.isfinite(_v(a)) and math.isfinite(_v(b)) else ""
+        for a, b in zip(t3["t_tot estimate (s)"], t_d, strict=True)
+    ]
     if has_printed:
         dock["t_tot printed (s)"] = t3["estimate printed (s)"]
-        dock["docked printed"] = [_yn(_v(a) >= _v(b)) if math.isfinite(_v(a)) and math.isfinite(_v(b)) else "" for a, b in zip(t3["estimate printed (s)"], t_d, strict=True)]
-    dock["agree"] = [_yn(a == b) if a and b else "" for a, b in zip(dock["docked exp"], dock["docked model"], strict=True)]
-    rep.tables.append(ReportTable("docking", "Docking success, eq. 2 (t_tot >= t_d)", dock,
-                                  "By experiment, by our model (Table 3's estimate) and by the printed estimate."))
+        dock["docked printed"] = [
+            _yn(_v(a) >= _v(b)) if math.isfinite(_v(a)) and math.isfinite(_v(b)) else ""
+            for a, b in zip(t3["estimate printed (s)"], t_d, strict=True)
+        ]
+    dock["agree"] = [
+        _yn(a == b) if a and b else ""
+        for a, b in zip(dock["docked exp"], dock["docked model"], strict=True)
+    ]
+    rep.tables.append(
+        ReportTable(
+            "docking",
+            "Docking success, eq. 2 (t_tot >= t_d)",
+            dock,
+            "By experiment, by our model (Table 3's estimate) and by the printed estimate.",
+        )
+    )
     # --- identification ------------------------------------------------------------------
     sp = pd.DataFrame(
         [
@@ -480,7 +532,10 @@ def build_report(
                 "b_i (N s/m)": c["b_i"],
                 "d_dc (mm)": _mm(c["d_dc"]),
                 "outlier": _yn(c["outlier"]) + ("*" if c["outlier_given_k_c"] else ""),
-                "why": "; ".join(c["outlier_reasons"] + (["campaign k_c off its spring's eq. 13"] if c["outlier_given_k_c"] else [])),
+                "why": "; ".join(
+                    c["outlier_reasons"]
+                    + (["campaign k_c off its spring's eq. 13"] if c["outlier_given_k_c"] else [])
+                ),
             }
             for c in result.cases
         ]
@@ -503,9 +558,15 @@ def build_report(
             {
                 "quantity": names[q],
                 "paper printed mean (%)": PAPER_MEAN_ERRORS[q],
-                "paper model, eq. 14/20 (%)": (cvs.get(q, {}).get("theory") or {}).get("mean_abs_pct"),
-                "paper model, simulation (%)": (cvs.get(q, {}).get("sim") or {}).get("mean_abs_pct"),
-                "identified, leave-one-out (%)": (cvs.get(q, {}).get("identified") or {}).get("mean_abs_pct"),
+                "paper model, eq. 14/20 (%)": (cvs.get(q, {}).get("theory") or {}).get(
+                    "mean_abs_pct"
+                ),
+                "paper model, simulation (%)": (cvs.get(q, {}).get("sim") or {}).get(
+                    "mean_abs_pct"
+                ),
+                "identified, leave-one-out (%)": (cvs.get(q, {}).get("identified") or {}).get(
+                    "mean_abs_pct"
+                ),
                 "n": (cvs.get(q, {}).get("identified") or {}).get("n"),
             }
             for q in ("u_rel_f", "t_imp", "t_tot")
@@ -535,17 +596,43 @@ def build_report(
                 for r in cvrows.values()
             ]
         )
-        rep.tables.append(ReportTable("cv_cases", "Leave-one-out predictions per case", cvc,
-                                      "Each case predicted from the parameters identified on the other cases."))
+        rep.tables.append(
+            ReportTable(
+                "cv_cases",
+                "Leave-one-out predictions per case",
+                cvc,
+                "Each case predicted from the parameters identified on the other cases.",
+            )
+        )
     # --- ours vs printed -----------------------------------------------------------------
     if has_printed:
         diffs = []
         for c in cases:
             for q, col_p, ours_key, why in (
-                ("u_rel_f sim (mm/s)", "u_rel_f_sim", "u_rel_f_sim", "our simulator vs the paper's Simulink model"),
-                ("t_imp theory (s)", "t_imp_theory", "t_imp_theory", "eq. 14 with the printed k_c does not give the printed value (data/paper/README.md, item 2)"),
-                ("t_imp sim (s)", "t_imp_sim", "t_imp_sim", "contact model and k_i, b_i of the paper's simulation are not given; ours ends the contact when the force returns to zero"),
-                ("t_tot estimate (s)", "t_tot_estimate", "t_tot_sim", "d_dc is not printed: ours is identified from the experiments; the printed estimates imply 10.2-10.5 mm (README item 5)"),
+                (
+                    "u_rel_f sim (mm/s)",
+                    "u_rel_f_sim",
+                    "u_rel_f_sim",
+                    "our simulator vs the paper's Simulink model",
+                ),
+                (
+                    "t_imp theory (s)",
+                    "t_imp_theory",
+                    "t_imp_theory",
+                    "eq. 14 with the printed k_c does not give the printed value (data/paper/README.md, item 2)",
+                ),
+                (
+                    "t_imp sim (s)",
+                    "t_imp_sim",
+                    "t_imp_sim",
+                    "contact model and k_i, b_i of the paper's simulation are not given; ours ends the contact when the force returns to zero",
+                ),
+                (
+                    "t_tot estimate (s)",
+                    "t_tot_estimate",
+                    "t_tot_sim",
+                    "d_dc is not printed: ours is identified from the experiments; the printed estimates imply 10.2-10.5 mm (README item 5)",
+                ),
             ):
                 a = pr(c, col_p)
                 b = ours[c][ours_key]
@@ -625,7 +712,7 @@ def _figures(
     sim_ok: bool,
     warnings: list[str],
 ) -> list[ReportFigure]:
-    from dockfit.plotting import campaign as P
+    from dockfit.plotting import campaign as P  # noqa: N812
 
     tab = campaign.table
     figs: list[ReportFigure] = []
@@ -637,25 +724,45 @@ def _figures(
             warnings.append(f"figure {name!r} could not be drawn ({type(exc).__name__}: {exc})")
 
     pts = [(str(r["case"]), float(r["m_c"]), float(r["m_t"])) for r in tab.to_dict("records")]
-    add("fig3_mass_effect", "Fig. 3: effect of the masses on the impact duration",
-        lambda: P.plot_mass_effect(points=pts), "pi sqrt(mu) (eq. 22) over Chaser and Target mass; campaign masses marked.")
+    add(
+        "fig3_mass_effect",
+        "Fig. 3: effect of the masses on the impact duration",
+        lambda: P.plot_mass_effect(points=pts),
+        "pi sqrt(mu) (eq. 22) over Chaser and Target mass; campaign masses marked.",
+    )
     if sim_ok and len(tab):
         # the case whose k_c is lowest (the paper's Fig. 7 uses k_c = 147 N/m)
         kc = tab["k_c"].to_numpy(dtype=float)
         idx = int(np.nanargmin(kc)) if np.isfinite(kc).any() else 0
-        row = tab.iloc[idx].to_dict()
-        c = str(row["case"])
+        row0 = {str(k): v for k, v in tab.iloc[idx].to_dict().items()}
+        c = str(row0["case"])
         d_use = ours[c]["d_dc_used"]
         d_use_o = d_use if math.isfinite(d_use) else None
         if c in sims:
-            add("fig7_forces", f"Fig. 7 (a, d): simulated forces, case {c}, m_pt = {row['m_pt']:g} kg",
-                lambda: sims[c].plot(), "Contact force and impedance-controller force (our simulator).")
-        add("fig7_forces_mpt3", f"Fig. 7 (b, c): simulated forces, case {c} with m_pt = 3 kg",
-            lambda: _sim_case(row, d_use_o, m_pt=3.0).plot(), "A heavy probe tip: contact and controller forces differ.")
+            add(
+                "fig7_forces",
+                f"Fig. 7 (a, d): simulated forces, case {c}, m_pt = {row0['m_pt']:g} kg",
+                lambda: sims[c].plot(),
+                "Contact force and impedance-controller force (our simulator).",
+            )
+        add(
+            "fig7_forces_mpt3",
+            f"Fig. 7 (b, c): simulated forces, case {c} with m_pt = 3 kg",
+            lambda: _sim_case(row0, d_use_o, m_pt=3.0).plot(),
+            "A heavy probe tip: contact and controller forces differ.",
+        )
     if result.cv:
-        add("predicted_vs_measured", "Predicted against measured", lambda: P.plot_predicted_vs_measured(result.cv or {}),
-            "Leave-one-out predictions of the identified model beside the paper's model.")
-    add("identified_stiffness", "Stiffness implied by the measured impact times", lambda: P.plot_identified_stiffness(result))
+        add(
+            "predicted_vs_measured",
+            "Predicted against measured",
+            lambda: P.plot_predicted_vs_measured(result.cv or {}),
+            "Leave-one-out predictions of the identified model beside the paper's model.",
+        )
+    add(
+        "identified_stiffness",
+        "Stiffness implied by the measured impact times",
+        lambda: P.plot_identified_stiffness(result),
+    )
     if len(tab):
         r0 = tab.iloc[0].to_dict()
         d_dc = result.d_dc
@@ -668,20 +775,39 @@ def _figures(
             sel = tab[(tab["m_c"] == r0["m_c"]) & (tab["m_t"] == r0["m_t"])]
             kc_pts = []
             for r in sel.to_dict("records"):
-                kc = _v(r.get("k_c"))
-                if not math.isfinite(kc):
+                kc_r = _v(r.get("k_c"))
+                if not math.isfinite(kc_r):
                     continue
                 tt = _v(r.get("t_tot"))
-                kc_pts.append((str(r["case"]), kc, float(r["u_rel_0"]), (tt >= t_d) if math.isfinite(tt) else None))
-            add("design_map", "Design map: t_tot over k_c and u_rel_0",
-                lambda: P.plot_design_map(m_c=float(r0["m_c"]), m_t=float(r0["m_t"]), m_pt=float(r0["m_pt"]),
-                                          d_dc=float(d_dc), t_d=t_d, points=kc_pts),
+                kc_pts.append(
+                    (
+                        str(r["case"]),
+                        kc_r,
+                        float(r["u_rel_0"]),
+                        (tt >= t_d) if math.isfinite(tt) else None,
+                    )
+                )
+            add(
+                "design_map",
+                "Design map: t_tot over k_c and u_rel_0",
+                lambda: P.plot_design_map(
+                    m_c=float(r0["m_c"]),
+                    m_t=float(r0["m_t"]),
+                    m_pt=float(r0["m_pt"]),
+                    d_dc=float(d_dc),
+                    t_d=t_d,
+                    points=kc_pts,
+                ),
                 f"Closed-form t_tot (eqs. 1, 3, 14-20, 24) with d_dc = {1e3 * float(d_dc):.3g} mm; the cyan line is "
-                f"t_tot = t_d; cases of these masses marked at their campaign k_c (filled: docked in the experiment).")
+                f"t_tot = t_d; cases of these masses marked at their campaign k_c (filled: docked in the experiment).",
+            )
         else:
             warnings.append("design map skipped: it needs d_dc and t_d")
     for case, ana in campaign.runs.items():
-        for kind, fn, lab in (("pose", "plot_pose", "Fig. 5: Chaser/Target pose"), ("force", "plot_force", "Fig. 6: F/T force")):
+        for kind, fn, lab in (
+            ("pose", "plot_pose", "Fig. 5: Chaser/Target pose"),
+            ("force", "plot_force", "Fig. 6: F/T force"),
+        ):
             meth = getattr(ana, fn, None)
             if meth is None:
                 continue
@@ -727,7 +853,9 @@ def _rule(result: IdentifyResult) -> str:
 # --- writing ---------------------------------------------------------------------------
 
 
-def write_report(report: Report, out_dir: str | os.PathLike[str], *, pdf: bool = True) -> list[Path]:
+def write_report(
+    report: Report, out_dir: str | os.PathLike[str], *, pdf: bool = True
+) -> list[Path]:
     """Write the report folder atomically: HTML, PDF, tables as CSV and LaTeX, figures as PNG.
 
     Everything is built in a temporary folder beside ``out_dir`` and then moved in file by
@@ -757,15 +885,21 @@ def write_report(report: Report, out_dir: str | os.PathLike[str], *, pdf: bool =
     parent = out.parent if str(out.parent) else Path()
     ensure_dir(parent)
     if out.exists() and not out.is_dir():
-        raise OutputError(f"output path {str(out)!r} exists and is not a folder; choose another --out")
+        raise OutputError(
+            f"output path {str(out)!r} exists and is not a folder; choose another --out"
+        )
     try:
         tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=parent))
     except OSError as exc:
-        raise OutputError(f"cannot write in {str(parent)!r}: {exc.strerror or exc}; choose a writable folder") from exc
+        raise OutputError(
+            f"cannot write in {str(parent)!r}: {exc.strerror or exc}; choose a writable folder"
+        ) from exc
     try:
         names: list[str] = []
         for t in report.tables:
-            atomic_write_text(tmp / f"{t.name}.csv", t.frame.to_csv(index=False, float_format="%.6g"))
+            atomic_write_text(
+                tmp / f"{t.name}.csv", t.frame.to_csv(index=False, float_format="%.6g")
+            )
             atomic_write_text(tmp / f"{t.name}.tex", table_to_latex(t))
             names += [f"{t.name}.csv", f"{t.name}.tex"]
         (tmp / "figures").mkdir()
@@ -782,7 +916,9 @@ def write_report(report: Report, out_dir: str | os.PathLike[str], *, pdf: bool =
                 report.warnings.append(exc.message)
         from dockfit._jsonutil import dumps
 
-        atomic_write_text(tmp / "summary.json", dumps({**report.summary, "warnings": report.warnings}) + "\n")
+        atomic_write_text(
+            tmp / "summary.json", dumps({**report.summary, "warnings": report.warnings}) + "\n"
+        )
         names.append("summary.json")
         atomic_write_text(tmp / "report.html", render_html(report))
         names.append("report.html")
@@ -791,7 +927,7 @@ def write_report(report: Report, out_dir: str | os.PathLike[str], *, pdf: bool =
         written: list[Path] = []
         for n in names:  # report.html last: it references the rest
             try:
-                os.replace(tmp / n, out / n)
+                (tmp / n).replace(out / n)
             except OSError as exc:
                 raise OutputError(f"cannot write {str(out / n)!r}: {exc.strerror or exc}") from exc
             written.append(out / n)

@@ -66,19 +66,27 @@ def render_pdf(report: Report) -> bytes:
     buf = io.BytesIO()
     page = landscape(A4)
     doc = SimpleDocTemplate(
-        buf, pagesize=page, leftMargin=12 * mm, rightMargin=12 * mm, topMargin=12 * mm,
-        bottomMargin=12 * mm, title=report.title, author="dockfit",
+        buf,
+        pagesize=page,
+        leftMargin=12 * mm,
+        rightMargin=12 * mm,
+        topMargin=12 * mm,
+        bottomMargin=12 * mm,
+        title=report.title,
+        author="dockfit",
     )
     ss = getSampleStyleSheet()
     small = ss["BodyText"].clone("small", fontSize=7.5, leading=9)
-    cell = ss["BodyText"].clone("cell", fontSize=6.5, leading=7.5)
+    cellst = ss["BodyText"].clone("cell", fontSize=6.5, leading=7.5)
     head = ss["BodyText"].clone("head", fontSize=6.5, leading=7.5, fontName="Helvetica-Bold")
     width = page[0] - 24 * mm
     story: list[Any] = [Paragraph(_esc(report.title), ss["Title"])]
-    story.append(Paragraph(_esc(f"Source: {report.source}; generated {report.created} by dockfit."), small))
+    story.append(
+        Paragraph(_esc(f"Source: {report.source}; generated {report.created} by dockfit."), small)
+    )
     story.append(Paragraph("Summary", ss["Heading2"]))
-    for n in report.notes:
-        story.append(Paragraph(_esc(n), ss["BodyText"]))
+    for note in report.notes:
+        story.append(Paragraph(_esc(note), ss["BodyText"]))
     if report.warnings:
         story.append(Paragraph("Warnings", ss["Heading2"]))
         for w in report.warnings:
@@ -87,10 +95,12 @@ def render_pdf(report: Report) -> bytes:
         cols = [str(c) for c in t.frame.columns]
         data = [[Paragraph(_esc(c), head) for c in cols]]
         for row in t.frame.itertuples(index=False):
-            data.append([Paragraph(_esc(format_cell(v)), cell) for v in row])
+            data.append([Paragraph(_esc(format_cell(v)), cellst) for v in row])
         n = max(len(cols), 1)
-        first = min(0.16 * width, 60 * mm) if n > 1 else width
-        widths = [first] + [(width - first) / (n - 1)] * (n - 1) if n > 1 else [width]
+        first = float(min(0.16 * width, 60 * mm)) if n > 1 else float(width)
+        widths: list[float] = (
+            [first] + [(width - first) / (n - 1)] * (n - 1) if n > 1 else [float(width)]
+        )
         if t.name in ("identified_cases", "ours_vs_printed", "identified_springs"):
             # wide free-text last column
             last = 0.3 * width
