@@ -63,7 +63,10 @@ def _child(code: str, argv: list[str]) -> tuple[float, int, int, str]:
         dt = time.perf_counter() - t0
         peak = int(hwm.read_text()) * 1024 if hwm.exists() else 0
     if p.returncode != 0:
-        print(f"child failed ({p.returncode}): {p.stderr.decode(errors='replace')[-2000:]}", file=sys.stderr)
+        print(
+            f"child failed ({p.returncode}): {p.stderr.decode(errors='replace')[-2000:]}",
+            file=sys.stderr,
+        )
     return dt, p.returncode, peak, p.stdout.decode(errors="replace")
 
 
@@ -130,7 +133,9 @@ def main() -> int:
     t_write = time.perf_counter() - t0
     n_msgs = len(twin.chaser) + len(twin.target) + len(twin.wrench)
     size = path.stat().st_size
-    print(f"recording: {path.name}, {n_msgs} messages, {size / 1e6:.1f} MB, written in {t_write:.1f} s")
+    print(
+        f"recording: {path.name}, {n_msgs} messages, {size / 1e6:.1f} MB, written in {t_write:.1f} s"
+    )
 
     topics = ["/phasespace/chaser/pose", "/phasespace/target/pose", "/ft_sensor/wrench"]
     floor = min(_floor(path) for _ in range(args.repeat))
@@ -168,7 +173,11 @@ def main() -> int:
     t_base = min(b[0] for b in base)
     rss_base = min(b[2] for b in base)
 
-    what = "dockfit analyze --json - (subprocess)" if have_analyze else "open_recording only (subprocess; analyze not available)"
+    what = (
+        "dockfit analyze --json - (subprocess)"
+        if have_analyze
+        else "open_recording only (subprocess; analyze not available)"
+    )
     res = {
         "messages": n_msgs,
         "file_mb": size / 1e6,
@@ -193,7 +202,9 @@ def main() -> int:
     print(f"(b) DecoderFactory + iter_decoded_messages -> arrays: {t_df:.3f} s ({n_df} messages)")
     print(f"(c) read + decompress chunks (floor): {floor:.3f} s")
     print(f"(d) open_recording in process: {t_open:.3f} s")
-    print(f"ratios: b/a = {t_df / t_a:.1f} (>= 10 required), a/c = {t_a / floor:.1f}, d/c = {t_open / floor:.1f}")
+    print(
+        f"ratios: b/a = {t_df / t_a:.1f} (>= 10 required), a/c = {t_a / floor:.1f}, d/c = {t_open / floor:.1f}"
+    )
     print(
         f"memory: decoded arrays {decoded_bytes / 1e6:.1f} MB; analyze peak RSS {rss_a / 1e6:.1f} MB; "
         f"baseline (python + imports) {rss_base / 1e6:.1f} MB; delta {(rss_a - rss_base) / 1e6:.1f} MB "

@@ -25,8 +25,9 @@ CASES = [
 def test_offset_recovered_within_a_few_ms(case):
     m_c, m_t, k_cp, p, k_c, u0, mhz, fhz, seed, drift = case
     params = Params(m_c=m_c, m_t=m_t, m_pt=0.003, k_cp=k_cp, p=p, k_c=k_c)
-    tw = make_twin(params, u0, seed=seed, duration_s=9.0, mocap_hz=mhz, ft_hz=fhz,
-                   target_drift_mps=drift)
+    tw = make_twin(
+        params, u0, seed=seed, duration_s=9.0, mocap_hz=mhz, ft_hz=fhz, target_drift_mps=drift
+    )
     rng = np.random.default_rng(seed)
     true_off = int(rng.integers(-50, 50) * 1e9 + rng.integers(0, 10**9))
     w = tw.wrench

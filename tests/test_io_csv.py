@@ -103,7 +103,9 @@ def test_ati_parser_units_and_status():
         "Counts per Unit Force:,1000\nTorque Units:,lbf-in\nCounts per Unit Torque:,100\n"
         "Status (hex),RDT Sequence,F/T Sequence,Fx,Fy,Fz,Tx,Ty,Tz,Time\n"
     )
-    rows = [f"0x00000000,{k},{k + 7},{1000 * k},0,-2000,100,0,0,10:00:00.{k:03d}" for k in range(1, 11)]
+    rows = [
+        f"0x00000000,{k},{k + 7},{1000 * k},0,-2000,100,0,0,10:00:00.{k:03d}" for k in range(1, 11)
+    ]
     rows[4] = rows[4].replace("0x00000000", "0x80010000")
     rows[6] = "0x00000000,oops"
     w: list[str] = []

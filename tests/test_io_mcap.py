@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from pathlib import Path
@@ -57,7 +58,9 @@ def test_every_pose_format_round_trips(twin, folder, fmt):
     assert rec.chaser.log_ns is not None and np.all(rec.chaser.log_ns >= rec.chaser.t_ns)
 
 
-@pytest.mark.parametrize("fmt", ["pose", "transform", "tf", "tf_split", "foxglove_pb", "foxglove_json"])
+@pytest.mark.parametrize(
+    "fmt", ["pose", "transform", "tf", "tf_split", "foxglove_pb", "foxglove_json"]
+)
 def test_fast_path_and_fallback_agree_exactly(twin, folder, fmt):
     path = write_mcap(twin, folder / f"agree_{fmt}.mcap", pose_format=fmt, chunk_size=64 * 1024)
     a = open_mcap(path)
@@ -107,17 +110,29 @@ def test_only_needed_channels_are_decoded(twin, folder):
     with path.open("wb") as fh:
         w = Writer(fh)
         w.start(profile="ros2", library="test")
-        sid = w.register_schema(_cdr.POSE_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED].encode())
-        wid = w.register_schema(_cdr.WRENCH_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.WRENCH_STAMPED].encode())
+        sid = w.register_schema(
+            _cdr.POSE_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED].encode()
+        )
+        wid = w.register_schema(
+            _cdr.WRENCH_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.WRENCH_STAMPED].encode()
+        )
         cc = w.register_channel("/chaser", "cdr", sid)
         ct = w.register_channel("/target", "cdr", sid)
         cw = w.register_channel("/ft", "cdr", wid)
         junk = w.register_channel("/camera/garbage", "cdr", sid)
         for s, ch in ((base.chaser, cc), (base.target, ct)):
-            for t, m in zip(s.t_ns.tolist(), _cdr.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, "lab"), strict=True):
+            for t, m in zip(
+                s.t_ns.tolist(),
+                _cdr.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, "lab"),
+                strict=True,
+            ):
                 w.add_message(ch, log_time=t, publish_time=t, data=m)
         ws = base.wrench
-        for t, m in zip(ws.t_ns.tolist(), _cdr.encode_wrench_stamped(ws.t_ns, ws.force_n, ws.torque_nm, "ft"), strict=True):
+        for t, m in zip(
+            ws.t_ns.tolist(),
+            _cdr.encode_wrench_stamped(ws.t_ns, ws.force_n, ws.torque_nm, "ft"),
+            strict=True,
+        ):
             w.add_message(cw, log_time=t, publish_time=t, data=m)
         for i in range(200):
             w.add_message(junk, log_time=i, publish_time=i, data=b"\xff" * 7)  # undecodable
@@ -179,10 +194,16 @@ def test_missing_wrench_or_poses(twin, folder):
     with path.open("wb") as fh:
         w = Writer(fh)
         w.start(profile="ros2", library="test")
-        sid = w.register_schema(_cdr.POSE_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED].encode())
+        sid = w.register_schema(
+            _cdr.POSE_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED].encode()
+        )
         for topic in ("/chaser", "/target"):
             ch = w.register_channel(topic, "cdr", sid)
-            for t, m in zip(s.t_ns[:100].tolist(), _cdr.encode_pose_stamped(s.t_ns[:100], s.position_m[:100], None, "lab"), strict=True):
+            for t, m in zip(
+                s.t_ns[:100].tolist(),
+                _cdr.encode_pose_stamped(s.t_ns[:100], s.position_m[:100], None, "lab"),
+                strict=True,
+            ):
                 w.add_message(ch, log_time=t, publish_time=t, data=m)
         w.finish()
     with pytest.raises(TopicError, match="WrenchStamped"):
@@ -250,20 +271,39 @@ def test_no_summary_is_scanned_linearly(twin, folder, index):
     base = _full(write_mcap(twin, folder / "ns_base.mcap"))
     path = folder / f"nosummary_{index}.mcap"
     with path.open("wb") as fh:
-        w = Writer(fh, use_summary_offsets=False, repeat_channels=False, repeat_schemas=False,
-                   use_statistics=False, use_chunking=True, chunk_size=32 * 1024,
-                   index_types=IndexType.NONE if index == "none" else IndexType.MESSAGE)
+        w = Writer(
+            fh,
+            use_summary_offsets=False,
+            repeat_channels=False,
+            repeat_schemas=False,
+            use_statistics=False,
+            use_chunking=True,
+            chunk_size=32 * 1024,
+            index_types=IndexType.NONE if index == "none" else IndexType.MESSAGE,
+        )
         w.start(profile="ros2", library="test")
-        sid = w.register_schema(_cdr.POSE_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED].encode())
-        wid = w.register_schema(_cdr.WRENCH_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.WRENCH_STAMPED].encode())
+        sid = w.register_schema(
+            _cdr.POSE_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED].encode()
+        )
+        wid = w.register_schema(
+            _cdr.WRENCH_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.WRENCH_STAMPED].encode()
+        )
         cc = w.register_channel("/chaser/pose", "cdr", sid)
         ct = w.register_channel("/target/pose", "cdr", sid)
         cw = w.register_channel("/ft", "cdr", wid)
         for s, ch in ((base.chaser, cc), (base.target, ct)):
-            for t, m in zip(s.t_ns.tolist(), _cdr.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, "lab"), strict=True):
+            for t, m in zip(
+                s.t_ns.tolist(),
+                _cdr.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, "lab"),
+                strict=True,
+            ):
                 w.add_message(ch, log_time=t, publish_time=t, data=m)
         ws = base.wrench
-        for t, m in zip(ws.t_ns.tolist(), _cdr.encode_wrench_stamped(ws.t_ns, ws.force_n, ws.torque_nm, "ft"), strict=True):
+        for t, m in zip(
+            ws.t_ns.tolist(),
+            _cdr.encode_wrench_stamped(ws.t_ns, ws.force_n, ws.torque_nm, "ft"),
+            strict=True,
+        ):
             w.add_message(cw, log_time=t, publish_time=t, data=m)
         w.finish()
     rec = open_mcap(path)
@@ -333,10 +373,8 @@ def test_random_mutations_raise_only_dockfit_errors(pose_file, folder):
             b = b[: int(rng.integers(8, len(b)))]
         p = folder / "mut.mcap"
         p.write_bytes(bytes(b))
-        try:
+        with contextlib.suppress(DockfitError):
             open_mcap(p)
-        except DockfitError:
-            pass
 
 
 def test_nan_and_unsorted_samples_are_cleaned(twin, folder):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import struct
 import tempfile
 from pathlib import Path
@@ -38,7 +39,10 @@ def test_pose_csv_round_trip(table, tcol, units):
         tv = [str(v) for v in t_us]
     else:
         tv = [str(v * 1000) for v in t_us]
-    rows = [f"{a},{x!r},{y!r},{z!r},{c}" for a, (x, y, z), c in zip(tv, xyz.tolist(), cond.tolist(), strict=True)]
+    rows = [
+        f"{a},{x!r},{y!r},{z!r},{c}"
+        for a, (x, y, z), c in zip(tv, xyz.tolist(), cond.tolist(), strict=True)
+    ]
     text = f"{tcol},x,y,z,cond\n" + "\n".join(rows) + "\n"
     keep = cond > 0
     if not keep.any():
@@ -52,7 +56,11 @@ def test_pose_csv_round_trip(table, tcol, units):
 
 
 @SETTINGS
-@given(st.lists(st.text(alphabet=st.characters(blacklist_categories=("Cs",)), max_size=30), max_size=30))
+@given(
+    st.lists(
+        st.text(alphabet=st.characters(blacklist_categories=("Cs",)), max_size=30), max_size=30
+    )
+)
 def test_pose_csv_garbage_gives_only_dockfit_errors(lines):
     text = "time,x,y,z\n" + "\n".join(lines)
     try:
@@ -86,12 +94,16 @@ def test_ati_counts_conversion(n, rate, cpf, counts):
         f"Torque Units:,N-m\nCounts per Unit Torque:,{cpf!r}\n"
         "Status (hex),RDT Sequence,F/T Sequence,Fx,Fy,Fz,Tx,Ty,Tz,Time\n"
     )
-    rows = [f"0x00000000,{k},{k},{','.join(map(str, counts))},00:00:00.000" for k in range(1, n + 1)]
+    rows = [
+        f"0x00000000,{k},{k},{','.join(map(str, counts))},00:00:00.000" for k in range(1, n + 1)
+    ]
     w, kind = parse_wrench_csv(pre + "\n".join(rows))
     assert kind == "ati" and len(w) == n
     np.testing.assert_allclose(w.force_n[0], np.array(counts[:3]) / cpf)
     np.testing.assert_allclose(w.torque_nm[-1], np.array(counts[3:]) / cpf)
-    np.testing.assert_array_equal(w.t_ns, np.round(np.arange(1, n + 1) * (1e9 / rate)).astype(np.int64))
+    np.testing.assert_array_equal(
+        w.t_ns, np.round(np.arange(1, n + 1) * (1e9 / rate)).astype(np.int64)
+    )
 
 
 manifest_values = st.one_of(
@@ -100,9 +112,27 @@ manifest_values = st.one_of(
 
 
 @SETTINGS
-@given(st.dictionaries(st.sampled_from(
-    ["chaser", "target", "wrench", "pose_units", "clocks_synchronized", "clock_offset_s",
-     "time_origin_ns", "m_c", "m_t", "bogus", "p"]), manifest_values, max_size=8))
+@given(
+    st.dictionaries(
+        st.sampled_from(
+            [
+                "chaser",
+                "target",
+                "wrench",
+                "pose_units",
+                "clocks_synchronized",
+                "clock_offset_s",
+                "time_origin_ns",
+                "m_c",
+                "m_t",
+                "bogus",
+                "p",
+            ]
+        ),
+        manifest_values,
+        max_size=8,
+    )
+)
 def test_manifest_any_values_give_only_dockfit_errors(doc):
     import tomli_w
 
@@ -137,14 +167,15 @@ def test_mcap_parser_on_random_bytes_after_magic(tail):
     with tempfile.TemporaryDirectory() as d:
         p = Path(d) / "x.mcap"
         p.write_bytes(b"\x89MCAP0\r\n" + tail)
-        try:
+        with contextlib.suppress(DockfitError):
             open_mcap(p)
-        except DockfitError:
-            pass
 
 
 @SETTINGS
-@given(st.lists(st.integers(0, 2**31 - 1), min_size=1, max_size=5), st.lists(finite, min_size=7, max_size=7))
+@given(
+    st.lists(st.integers(0, 2**31 - 1), min_size=1, max_size=5),
+    st.lists(finite, min_size=7, max_size=7),
+)
 def test_cdr_encoders_round_trip_through_mcap_ros2(secs, vals):
     from mcap_ros2._dynamic import generate_dynamic
 
@@ -152,7 +183,9 @@ def test_cdr_encoders_round_trip_through_mcap_ros2(secs, vals):
     n = t.size
     pos = np.tile(vals[:3], (n, 1))
     q = np.tile(vals[3:], (n, 1))
-    dec = generate_dynamic(_cdr.POSE_STAMPED, _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED])[_cdr.POSE_STAMPED]
+    dec = generate_dynamic(_cdr.POSE_STAMPED, _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED])[
+        _cdr.POSE_STAMPED
+    ]
     for k, m in enumerate(_cdr.encode_pose_stamped(t, pos, q, "frame")):
         msg = dec(m)
         assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == t[k]

@@ -25,8 +25,9 @@ def _line(t, x):
     [(A3, 0.038, 0.0, 1, 960), (A3, 0.019, 0.003, 2, 480), (LINEAR, 0.025, -0.002, 3, 960)],
 )
 def test_truth_matches_the_data(params, u0, drift, seed, hz):
-    tw = make_twin(params, u0, seed=seed, duration_s=10.0, mocap_hz=hz, ft_hz=2000,
-                   target_drift_mps=drift)
+    tw = make_twin(
+        params, u0, seed=seed, duration_s=10.0, mocap_hz=hz, ft_hz=2000, target_drift_mps=drift
+    )
     tr = tw.truth
     m_c, m_t, m_pt = params.m_c, params.m_t, params.m_pt
     # definitions and momentum (Chaser side = base + tip)
@@ -84,8 +85,9 @@ def test_same_seed_same_run_and_different_seed_differs():
 
 def test_rotation_matrix_and_errors():
     R = np.array([[0.0, -1, 0], [1, 0, 0], [0, 0, 1]])
-    tw = make_twin(A3, 0.03, seed=1, duration_s=6.0, mocap_hz=480, ft_hz=1000, rotation=R,
-                   offset_m=np.zeros(3))
+    tw = make_twin(
+        A3, 0.03, seed=1, duration_s=6.0, mocap_hz=480, ft_hz=1000, rotation=R, offset_m=np.zeros(3)
+    )
     np.testing.assert_allclose(tw.truth["axis"], [0, 1, 0], atol=1e-15)
     with pytest.raises(ParameterError):
         make_twin(A3, -0.03, seed=1)
@@ -96,9 +98,17 @@ def test_rotation_matrix_and_errors():
 
 
 def test_record_twin_writes_files(tmp_path):
-    truth = record_twin(A3, 0.025, mode="passive", mcap_path=tmp_path / "r.mcap",
-                        csv_dir=tmp_path / "csv", seed=3, duration_s=6.0, mocap_hz=480,
-                        ft_hz=1000)
+    truth = record_twin(
+        A3,
+        0.025,
+        mode="passive",
+        mcap_path=tmp_path / "r.mcap",
+        csv_dir=tmp_path / "csv",
+        seed=3,
+        duration_s=6.0,
+        mocap_hz=480,
+        ft_hz=1000,
+    )
     for f in truth["files"]:
         assert (tmp_path / f).exists() or __import__("os").path.exists(f)
     on_disk = json.loads((tmp_path / "r.truth.json").read_text())
@@ -110,8 +120,17 @@ def test_record_twin_writes_files(tmp_path):
 
 def test_impedance_mode_twin(tmp_path):
     p = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_c=147.0)
-    tw = make_twin(p, 0.038, seed=2, mode="impedance", duration_s=6.0, mocap_hz=480, ft_hz=1000,
-                   k_f=147.0192, b_f=1.32833)
+    tw = make_twin(
+        p,
+        0.038,
+        seed=2,
+        mode="impedance",
+        duration_s=6.0,
+        mocap_hz=480,
+        ft_hz=1000,
+        k_f=147.0192,
+        b_f=1.32833,
+    )
     assert tw.truth["mode"] == "impedance"
     assert 0.5 < tw.truth["t_imp"] < 1.2
     write_mcap(tw, tmp_path / "imp.mcap")

@@ -287,10 +287,9 @@ def walk_layout(type_name: str, data: bytes) -> CdrLayout:
         lay.n_values = 6
     else:
         raise LayoutError(f"no CDR layout for {type_name}")
-    if w.pos != len(data):
-        # trailing bytes are allowed only as alignment padding
-        if len(data) - w.pos >= 8 or any(data[w.pos :]):
-            raise LayoutError("unexpected trailing bytes")
+    # trailing bytes are allowed only as (zero) alignment padding
+    if w.pos != len(data) and (len(data) - w.pos >= 8 or any(data[w.pos :])):
+        raise LayoutError("unexpected trailing bytes")
     lay.structure = w.structure
     return lay
 

@@ -90,7 +90,7 @@ class _Buf:
         p = self._take(n)
         return bytes(self.data[p : p + n])
 
-    def str(self) -> str:
+    def string(self) -> str:
         return self.raw(self.u32()).decode("utf-8", errors="replace")
 
     def bytes32(self) -> bytes:
@@ -100,8 +100,8 @@ class _Buf:
         end = self.u32() + self.pos
         out: dict[str, str] = {}
         while self.pos < end:
-            k = self.str()
-            out[k] = self.str()
+            k = self.string()
+            out[k] = self.string()
         return out
 
     def map_u16_u64(self) -> dict[int, int]:
@@ -183,21 +183,21 @@ def _read_at(f: IO[bytes], offset: int, n: int) -> bytes:
 
 def _parse_schema(b: _Buf) -> SchemaInfo:
     sid = b.u16()
-    name = b.str()
-    enc = b.str()
+    name = b.string()
+    enc = b.string()
     return SchemaInfo(sid, name, enc, b.bytes32())
 
 
 def _parse_channel(b: _Buf) -> ChannelInfo:
     cid = b.u16()
     sid = b.u16()
-    topic = b.str()
-    enc = b.str()
+    topic = b.string()
+    enc = b.string()
     return ChannelInfo(cid, topic, enc, sid, b.map_str())
 
 
 def _parse_metadata(b: _Buf) -> tuple[str, dict[str, str]]:
-    name = b.str()
+    name = b.string()
     return name, b.map_str()
 
 
@@ -333,8 +333,8 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
         (hl,) = struct.unpack_from("<Q", hdr, 1)
         try:
             hb = _Buf(_read_at(f, 17, min(hl, 1 << 16)))
-            cat.profile = hb.str()
-            cat.library = hb.str()
+            cat.profile = hb.string()
+            cat.library = hb.string()
         except (ValueError, struct.error):
             pass
     cat.chunks.sort(key=lambda c: c.offset)
@@ -382,13 +382,13 @@ def _linear_scan(f: IO[bytes], cat: Catalog, name: str) -> None:
                     s = _parse_schema(b)
                     cat.schemas.setdefault(s.id, s)
                 elif op == OP_CHANNEL:
-                    c = _parse_channel(b)
-                    cat.channels.setdefault(c.id, c)
+                    chan = _parse_channel(b)
+                    cat.channels.setdefault(chan.id, chan)
                 elif op == OP_METADATA:
                     cat.metadata.append(_parse_metadata(b))
                 elif op == OP_HEADER:
-                    cat.profile = b.str()
-                    cat.library = b.str()
+                    cat.profile = b.string()
+                    cat.library = b.string()
                 else:
                     cid = b.u16()
                     b.u32()
@@ -550,7 +550,7 @@ def _load_chunk(
         b.u64()
         usize = b.u64()
         crc = b.u32()
-        comp = b.str()
+        comp = b.string()
         clen = b.u64()
         if b.pos + clen > c.length - 9:
             raise ValueError("chunk data overruns its record")
@@ -748,7 +748,7 @@ def _generic_decoder(ch: ChannelInfo) -> Callable[[bytes], Any]:
             f"topic {ch.topic!r}: message encoding {enc!r} with schema encoding "
             f"{sch.encoding!r} is not supported"
         )
-    return dec  # type: ignore[no-any-return]
+    return dec
 
 
 def _g(obj: Any, name: str, default: Any = 0.0) -> Any:

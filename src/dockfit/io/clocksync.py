@@ -94,7 +94,7 @@ def force_pulse(wrench: WrenchSeries) -> tuple[FArr, FArr, tuple[int, int], floa
     dt = float(np.median(np.diff(t)))
     F = wrench.force_n
     dev = F - np.median(F, axis=0)
-    w = max(1, int(round(0.005 / dt)))
+    w = max(1, round(0.005 / dt))
     sm = np.column_stack([_moving_average(dev[:, k], w) for k in range(3)])
     k = int(np.argmax(np.linalg.norm(sm, axis=1)))
     u = sm[k] / max(float(np.linalg.norm(sm[k])), 1e-300)
@@ -111,7 +111,7 @@ def force_pulse(wrench: WrenchSeries) -> tuple[FArr, FArr, tuple[int, int], floa
     thr = max(5.0 * noise_s, 0.03 * peak)
     above = fs > thr
     # grow the region around the peak, merging chatter gaps shorter than 0.2 s
-    gap = int(round(0.2 / dt))
+    gap = round(0.2 / dt)
     idx = np.flatnonzero(above)
     lo = hi = k
     pos = int(np.searchsorted(idx, k))
@@ -123,7 +123,7 @@ def force_pulse(wrench: WrenchSeries) -> tuple[FArr, FArr, tuple[int, int], floa
     while j - 1 >= 0 and idx[j] - idx[j - 1] <= gap:
         j -= 1
     lo = int(idx[j]) if idx.size else k
-    pad = int(round(0.02 / dt))
+    pad = round(0.02 / dt)
     lo, hi = max(0, lo - pad), min(n - 1, hi + pad)
     f_out = np.zeros(n)
     f_out[lo : hi + 1] = f[lo : hi + 1]
@@ -197,7 +197,7 @@ def estimate_clock_offset(
     if grid.size < 10:
         raise InputError("the pose series are too short to synchronise the clocks")
     rg = np.interp(grid, xp, r)
-    m = int(round(h / 0.005))
+    m = round(h / 0.005)
     if grid.size <= 2 * m + 2:
         raise InputError(
             "the pose series are too short around the impact to synchronise the clocks"
@@ -231,7 +231,8 @@ def estimate_clock_offset(
     def window(tau: float) -> NDArray[np.bool_]:
         a = tw[lo] + tau - before_s
         b = tw[hi] + tau + after_s
-        return (xp >= a) & (xp <= b)
+        sel: NDArray[np.bool_] = (xp >= a) & (xp <= b)
+        return sel
 
     span = max(0.3, dur)
     sel = window(tau0)
@@ -266,8 +267,8 @@ def estimate_clock_offset(
         tau = float(fine[i])
         stderr = 0.002
     return ClockSync(
-        offset_ns=base_ns + int(round(tau * 1e9)),
+        offset_ns=base_ns + round(tau * 1e9),
         stderr_ns=stderr * 1e9,
         n_samples=n,
-        coarse_offset_ns=base_ns + int(round(tau0 * 1e9)),
+        coarse_offset_ns=base_ns + round(tau0 * 1e9),
     )

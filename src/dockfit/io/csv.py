@@ -503,7 +503,7 @@ def open_csv_run(path: str | os.PathLike[str]) -> Recording:
     offset_ns: int | None = None
     stderr_ns: float | None = None
     if off is not None:
-        offset_ns = int(round(float(off) * 1e9))
+        offset_ns = round(float(off) * 1e9)
         stderr_ns = 0.0
     elif kind == "ati" and not sync:
         offset_ns, stderr_ns = _estimate(chaser, target, wrench, warnings)

@@ -107,10 +107,9 @@ def _simulate(
     m_f: float | None,
 ) -> tuple[Any, FArr]:
     """Run the exact simulator; return an object with ``evaluate`` and the contacts."""
-    try:
-        from dockfit.sim import simulate  # type: ignore[attr-defined]
-    except ImportError:
-        simulate = None
+    import importlib
+
+    simulate = getattr(importlib.import_module("dockfit.sim"), "simulate", None)
     if simulate is not None:
         res = simulate(params, u0, mode=mode, k_f=k_f, b_f=b_f, m_f=m_f)
         return res, np.asarray(res.contact_intervals, dtype=float).reshape(-1, 2)
@@ -275,7 +274,7 @@ def make_twin(
         raise ParameterError("mocap_hz and ft_hz must be positive and duration_s > 2 s")
     params.require("m_c", "m_t", "m_pt", what="the testbed twin")
     assert params.m_c is not None and params.m_t is not None and params.m_pt is not None
-    m_c, m_t, m_pt = params.m_c, params.m_t, params.m_pt
+    m_c, _m_t, m_pt = params.m_c, params.m_t, params.m_pt
     rng = np.random.default_rng(seed)
     sim, contacts = _simulate(params, u0, mode, k_f, b_f, m_f)
     if contacts.size == 0:
@@ -296,7 +295,7 @@ def make_twin(
     if rotation is None:
         R = _rot_z(rng.uniform(-math.pi, math.pi))
     elif np.ndim(rotation) == 0:
-        R = _rot_z(float(rotation))  # type: ignore[arg-type]
+        R = _rot_z(float(rotation))
     else:
         R = np.asarray(rotation, dtype=float).reshape(3, 3)
         if not np.allclose(R @ R.T, np.eye(3), atol=1e-9):
@@ -435,8 +434,8 @@ def make_twin(
     xdot_c_f = float(v_cm[-1]) + vt0
     xdot_t_f = float(eva["v_t"][-1]) + vt0
     u_rel_f = xdot_t_f - xdot_c_f
-    start_ns = EPOCH_NS + int(round((tc + c0) * 1e9))
-    end_ns = EPOCH_NS + int(round((tc + c1) * 1e9))
+    start_ns = EPOCH_NS + round((tc + c0) * 1e9)
+    end_ns = EPOCH_NS + round((tc + c1) * 1e9)
     axis = R @ np.array([1.0, 0.0, 0.0])
     d_dc, t_d = params.d_dc, params.t_d
     t_en = float(theory.entering_time(d_dc, u0)) if d_dc is not None else None
@@ -466,7 +465,7 @@ def make_twin(
         "peak_force": peak,
         "peak_probe_force": peak_c,
         "n_contacts": int(contacts.shape[0]),
-        "t_thrusters_off_ns": EPOCH_NS + int(round(t_off * 1e9)),
+        "t_thrusters_off_ns": EPOCH_NS + round(t_off * 1e9),
         "mode": mode,
         "params": params.known(),
         "k_f": k_f,
@@ -611,10 +610,15 @@ def _pose_payloads(fmt: str, s: PoseSeries, child: str) -> tuple[str, str, str, 
         kind = "pose" if fmt == "foxglove_json" else "transform"
         return name, "jsonschema", "json", _foxglove_json_schema(kind), out
     if fmt in ("foxglove_pb", "frametransform_pb"):
+        Cls: Any
         if fmt == "foxglove_pb":
-            from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame as Cls
+            from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
+
+            Cls = PoseInFrame
         else:
-            from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform as Cls
+            from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+
+            Cls = FrameTransform
         out = []
         for t, p, r in zip(s.t_ns.tolist(), s.position_m.tolist(), qq.tolist(), strict=True):
             msg = Cls()
@@ -799,7 +803,7 @@ def write_mcap(
                 )
             if embed_params:
                 rw.add_metadata("dockfit.experiment", _metadata(twin.params))
-            rw.finish()
+            rw.finish()  # type: ignore[no-untyped-call]
         else:
             wr = Writer(fh, chunk_size=chunk_size, compression=comp[compression])
             wr.start(profile="ros2" if streams[0][3] == "cdr" else "", library="dockfit twin")
@@ -827,7 +831,7 @@ def write_mcap(
                 )
             if embed_params:
                 wr.add_metadata("dockfit.experiment", _metadata(twin.params))
-            wr.finish()
+            wr.finish()  # type: ignore[no-untyped-call]
     if write_truth:
         atomic_write_json(dst.with_suffix(".truth.json"), twin.truth)
     return dst
@@ -837,7 +841,7 @@ def write_mcap(
 # CSV writer
 
 
-def _fmt_cols(cols: list[FArr], fmts: list[str]) -> str:
+def _fmt_cols(cols: list[NDArray[Any]], fmts: list[str]) -> str:
     fmt = ",".join(fmts)
     rows = np.column_stack(cols)
     import io
@@ -953,7 +957,7 @@ def write_csv_run(
         )
         atomic_write_text(out / "ft.csv", "time,fx,fy,fz,tx,ty,tz\n" + body)
         sync = clock_offset_s is None
-        truth["clock_offset_ns"] = int(round(off_s * 1e9))
+        truth["clock_offset_ns"] = round(off_s * 1e9)
     else:
         # ATI: the clock is RDT sequence / rate, starting at sequence 1 = first sample.
         rate = twin.ft_rate_hz
@@ -962,7 +966,7 @@ def write_csv_run(
         # RDT sequence k (from 1) is the k-th sample: on the mocap clock at about
         # t_first + (k - 1) / rate, so the ATI clock (seq / rate) is behind by this offset
         t_first_s = (w.t_ns[0] - origin) / 1e9
-        truth["clock_offset_ns"] = int(origin) + int(round((t_first_s - 1.0 / rate) * 1e9))
+        truth["clock_offset_ns"] = int(origin) + round((t_first_s - 1.0 / rate) * 1e9)
         fc = np.round(w.force_n * counts_per_force)
         tc = np.round(tq * counts_per_torque)
         status = ["0x00000000"] * n
