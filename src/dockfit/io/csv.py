@@ -506,11 +506,11 @@ def open_csv_run(path: str | os.PathLike[str]) -> Recording:
         offset_ns = round(float(off) * 1e9)
         stderr_ns = 0.0
     elif kind == "ati" and not sync:
-        offset_ns, stderr_ns = _estimate(chaser, target, wrench, warnings)
+        offset_ns, stderr_ns = _estimate(chaser, target, wrench, warnings, origin)
     elif kind == "ati":
         offset_ns = int(origin)
     elif not sync:
-        offset_ns, stderr_ns = _estimate(chaser, target, wrench, warnings)
+        offset_ns, stderr_ns = _estimate(chaser, target, wrench, warnings, origin)
     if offset_ns:
         wrench.t_ns = wrench.t_ns + np.int64(offset_ns)
     return Recording(
@@ -534,13 +534,18 @@ def open_csv_run(path: str | os.PathLike[str]) -> Recording:
 
 
 def _estimate(
-    chaser: PoseSeries, target: PoseSeries, wrench: WrenchSeries, warnings: list[str]
+    chaser: PoseSeries,
+    target: PoseSeries,
+    wrench: WrenchSeries,
+    warnings: list[str],
+    origin_ns: int,
 ) -> tuple[int, float]:
     from dockfit.io.clocksync import estimate_clock_offset
 
     cs = estimate_clock_offset(chaser, target, wrench)
     warnings.append(
-        f"clocks not synchronised: the wrench clock offset was estimated from the impact as "
-        f"{cs.offset_ns / 1e9:.6f} s ± {cs.stderr_ns / 1e6:.2f} ms"
+        "clocks not synchronised: the wrench clock offset was estimated from the impact as "
+        f"{(cs.offset_ns - origin_ns) / 1e9:.6f} s ± {cs.stderr_ns / 1e6:.2f} ms"
+        + (" (after time_origin_ns)" if origin_ns else "")
     )
     return cs.offset_ns, cs.stderr_ns

@@ -251,9 +251,10 @@ def make_twin(
     log_delay_s : float, optional
         Mean delay of the log time after the header stamp, s.
     quantize : bool, optional
-        Round positions to 2**-17 m (7.6 µm), quaternions to 2**-20 and forces/torques to
-        2**-16 N (N·m), far below the noise, like the instruments' finite resolution; it
-        also lets the recordings compress well.
+        Round positions to 2**-14 m (61 µm, rms error 18 µm against 0.5 mm noise),
+        quaternions to 2**-16, forces to 2**-10 N (1 mN) and torques to 2**-12 N·m, below
+        the noise, like the instruments' finite resolution; it lets the recordings compress
+        about 2x.
     k_f, b_f, m_f : float, optional
         Impedance parameters (impedance mode).
 
@@ -352,8 +353,8 @@ def make_twin(
     pos_c = pos_c + rng.normal(0.0, mocap_noise_m, pos_c.shape)
     pos_t = pos_t + rng.normal(0.0, mocap_noise_m, pos_t.shape)
     if quantize:
-        pos_c, pos_t = _quant(pos_c, 17), _quant(pos_t, 17)
-        q_c, q_t = _quant(q_c, 20), _quant(q_t, 20)
+        pos_c, pos_t = _quant(pos_c, 14), _quant(pos_t, 14)
+        q_c, q_t = _quant(q_c, 16), _quant(q_t, 16)
 
     stamp = EPOCH_NS + np.round((t_true + rng.normal(0, stamp_jitter_s, n_m)) * 1e9).astype(
         np.int64
@@ -408,7 +409,7 @@ def make_twin(
     torque = np.cross(lever, np.column_stack([np.zeros(n_f), np.zeros(n_f), ft_sign * Fc]))
     torque += rng.normal(0.0, 0.02, 3) + rng.normal(0.0, 0.05 * ft_noise_n, torque.shape)
     if quantize:
-        force, torque = _quant(force, 16), _quant(torque, 16)
+        force, torque = _quant(force, 10), _quant(torque, 12)
     fstamp = EPOCH_NS + np.round(
         (tf_true + rng.normal(0, 0.25 * stamp_jitter_s, n_f)) * 1e9
     ).astype(np.int64)
