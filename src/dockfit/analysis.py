@@ -53,6 +53,12 @@ SPEC_KEYS: tuple[str, ...] = (
 #: Faster than this (m/s) is impossible on an air-bearing testbed: wrong position units.
 MAX_PLAUSIBLE_SPEED = 2.0
 
+#: Width of the prior on the slow mode's damping ratio taken from the measured
+#: restitution (linear-spring pulse model): ``sd = REL * zeta_e + ABS``. Other losses
+#: (cross-axis motion, the tip's impact) make the restitution a loose guide only.
+ZETA_PRIOR_REL = 0.5
+ZETA_PRIOR_ABS = 0.005
+
 FloatArray = NDArray[np.float64]
 
 
@@ -390,6 +396,20 @@ def _theory(params: Params, u_rel_0: float) -> tuple[dict[str, Any], list[str]]:
     return out, []
 
 
+def _zeta_from_restitution(e: float) -> float:
+    """Invert the force-zero Kelvin–Voigt restitution (:func:`theory.kelvin_voigt_restitution`)."""
+    from dockfit.theory import kelvin_voigt_restitution
+
+    lo, hi = 0.0, 0.999
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if float(kelvin_voigt_restitution(mid)) > e:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
 def _finite_poses(s: PoseSeries, name: str, warnings: list[str]) -> PoseSeries:
     """Drop non-finite (untracked) pose samples and unsorted stamps, with a warning."""
     t = np.asarray(s.t_ns, dtype=np.int64)
@@ -559,6 +579,20 @@ def _analyze(recording: Recording, params: Params | None) -> RunAnalysis:
     if kin_c.post.t_start <= t_end or kin_t.post.t_start <= t_end:
         raise AnalysisError("a post-impact fit window overlaps the contact (internal check)")
 
+    # --- refine the linear-spring pulse fit with the damping the kinematics measured ---
+    if imp.model is not None and imp.model.kind == "linear" and 0.0 < e < 1.0:
+        zeta_e = _zeta_from_restitution(e)
+        prior = (zeta_e, ZETA_PRIOR_REL * zeta_e + ZETA_PRIOR_ABS)
+        imp2 = detect_impact(wr.t_ns, wr.force_n, zeta_prior=prior)
+        if imp2.model is not None and imp2.model.kind == "linear":
+            moved = max(abs(imp2.start_ns - imp.start_ns), abs(imp2.end_ns - imp.end_ns))
+            if moved * 1e-9 < 0.5 * margin:
+                imp = imp2
+            else:
+                warnings.append(
+                    "the force-pulse fit with the damping from the restitution moved the "
+                    f"contact by {moved / 1e6:.1f} ms; the unconstrained fit is kept"
+                )
     # --- times (eqs. 3, 24, 1) and verdict (eq. 2) ---
     t_imp = imp.t_imp
     se["t_imp"] = imp.t_imp_stderr

@@ -50,6 +50,10 @@ TRIGGER_SIGMA = 6.0
 RELEASE_SIGMA = 3.0
 #: Boxcar smoothing of the threshold method, s.
 SMOOTH_S = 0.002
+#: Boxcar smoothing of the coarse pulse search, s.
+COARSE_SMOOTH_S = 0.02
+#: Width of the (small) start edge of the linear-spring pulse model, s.
+LINEAR_EDGE_S = 0.004
 
 
 @dataclass(frozen=True)
@@ -76,7 +80,8 @@ class PulseModel:
     c1, c2 : float
         Cosine and sine amplitudes at ``t_anchor``, N.
     dt : float
-        Sample interval used for the soft edges, s.
+        Width of the soft edges, s (the sample interval; a few ms for the small start
+        edge of the linear model).
     """
 
     kind: str
@@ -276,7 +281,9 @@ def _model_linear(t: FloatArray, th: FloatArray, dt: float) -> FloatArray:
     end = t0 + (math.pi - phi) / omega
     tau = t - t0
     f = _shape(tau, omega, sigma, R * math.sin(phi), R * math.cos(phi))
-    w = _edge_weight(t, t0, dt, True) * (t <= end)
+    # the start jump (b u) is about the noise: a ramp of a few ms (centred, so unbiased)
+    # keeps the cost smooth in t0 instead of rugged at the sample scale
+    w = _edge_weight(t, t0, max(dt, LINEAR_EDGE_S), True) * (t <= end)
     return np.asarray(f * w)
 
 
@@ -430,6 +437,7 @@ def detect_impact(
     force_n: FloatArray,
     *,
     quiet_s: float = 2.0,
+    zeta_prior: tuple[float, float] | None = None,
 ) -> ImpactResult:
     """Find the first impact in an F/T trace and time it.
 
@@ -441,6 +449,9 @@ def detect_impact(
         Force in the sensor frame, N.
     quiet_s : float, optional
         Length of the quiet pre-impact segment used for the bias and the noise, s.
+    zeta_prior : (float, float), optional
+        Mean and standard deviation of a Gaussian prior on the damping ratio of the slow
+        mode for the linear-spring pulse model (e.g. from the measured restitution).
 
     Returns
     -------
@@ -485,9 +496,11 @@ def detect_impact(
     sig_tot = float(np.sqrt((sig_c**2).sum()))
     if sig_tot <= 0:
         sig_tot = max(1e-9, 1e-6 * float(np.abs(dev).max()))
-    devs = np.stack([_boxcar(dev[:, k], nsm) for k in range(3)], axis=1)
+    # (the pulse lasts >= 0.1 s: a 20 ms average keeps it and cuts the noise)
+    ncs = max(1, round(COARSE_SMOOTH_S / dt))
+    devs = np.stack([_boxcar(dev[:, k], ncs) for k in range(3)], axis=1)
     mag = np.sqrt((devs**2).sum(axis=1))
-    coarse_thr = 8.0 * sig_tot / math.sqrt(nsm)
+    coarse_thr = 8.0 * sig_tot / math.sqrt(ncs)
     coarse = _hysteresis_pulses(t, mag, 0.5 * coarse_thr, coarse_thr)
     if not coarse:
         raise NoImpactError(
@@ -572,7 +585,7 @@ def detect_impact(
     se_start = se_end = math.sqrt(edge_jitter(ia, True))
     se_timp = thr_se
     try:
-        model, cov_info = _fit_pulse(tw, yw, dt, thr_start, thr_end, peak, noise)
+        model, cov_info = _fit_pulse(tw, yw, dt, thr_start, thr_end, peak, noise, zeta_prior)
         start, end, se_start, se_end, se_timp, fit_rms = cov_info
         if not (lo <= start < end <= hi) or not (0.3 * t_thr <= end - start <= 3.0 * t_thr + 0.1):
             raise AnalysisError("model fit out of range")
@@ -653,6 +666,8 @@ def _fit_linear(
     thr_start: float,
     thr_end: float,
     peak: float,
+    zeta_prior: tuple[float, float] | None = None,
+    noise: float = 1.0,
 ) -> tuple[FloatArray, FloatArray, float]:
     D = thr_end - thr_start
     best: tuple[float, FloatArray] | None = None
@@ -678,8 +693,17 @@ def _fit_linear(
     steps = np.array([0.2 * dt, 1e-4 * th0[1], 1e-3 * th0[1], 1e-4 * max(peak, 1e-6)])
 
     def resid(th: FloatArray) -> FloatArray:
-        return np.asarray((yw - _model_linear(tw, th, dt))[keep])
+        r = np.asarray((yw - _model_linear(tw, th, dt))[keep])
+        if zeta_prior is None:
+            return r
+        # prior on the damping ratio (from the measured restitution), in noise units
+        om = abs(float(th[1])) + 1e-9
+        zeta = float(th[2]) / math.hypot(om, float(th[2]))
+        return np.concatenate([r, [noise * (zeta - zeta_prior[0]) / zeta_prior[1]]])
 
+    if zeta_prior is not None:
+        z0 = zeta_prior[0]
+        th0[2] = z0 / math.sqrt(max(1.0 - z0 * z0, 1e-6)) * th0[1]
     th, J, cost, _ = levenberg_marquardt(resid, th0, steps=steps)
     return th, J, cost
 
@@ -757,6 +781,7 @@ def _fit_pulse(
     thr_end: float,
     peak: float,
     noise: float,
+    zeta_prior: tuple[float, float] | None = None,
 ) -> tuple[PulseModel, tuple[float, float, float, float, float, float]]:
     """Fit both pulse models; return the BIC-best with (start, end, se's, rms)."""
     n = tw.size
@@ -767,13 +792,14 @@ def _fit_pulse(
         fitter = _fit_linear if kind == "linear" else _fit_pedestal
         mfun = _model_linear if kind == "linear" else _model_pedestal
         keep = np.ones(n, dtype=bool)
-        th, J, cost = fitter(tw, yw, keep, dt, thr_start, thr_end, peak)
+        kw: dict[str, Any] = {"zeta_prior": zeta_prior, "noise": noise} if kind == "linear" else {}
+        th, J, cost = fitter(tw, yw, keep, dt, thr_start, thr_end, peak, **kw)
         # robust pass: drop gross outliers (contact spikes, glitches) and refit
         r_all = yw - mfun(tw, th, dt)
         keep2 = np.abs(r_all) <= 6.0 * max(_mad(r_all), noise)
         if (~keep2).any() and keep2.sum() > 20:
             keep = keep2
-            th, J, cost = fitter(tw, yw, keep, dt, thr_start, thr_end, peak)
+            th, J, cost = fitter(tw, yw, keep, dt, thr_start, thr_end, peak, **kw)
         m = int(keep.sum())
         k = J.shape[1]
         bic = m * math.log(max(cost, 1e-300) / m) + k * math.log(m)
@@ -801,7 +827,9 @@ def _fit_pulse(
     if kind == "linear":
         # the small start jump (b u, about the noise) must not lend the start a sub-sample
         # precision through the soft edge: its information comes from the shape only
-        near = np.abs(tw[keep] - float(th[0])) < 1.5 * dt
+        near = np.abs(tw[keep] - float(th[0])) < 0.5 * max(dt, LINEAR_EDGE_S) + dt
+        if J.shape[0] > near.size:  # the prior row
+            near = np.concatenate([near, np.zeros(J.shape[0] - near.size, dtype=bool)])
         J = J[~near]
     cov = np.linalg.pinv(J.T @ J) * s2 * infl2
     derived: Callable[[FloatArray], FloatArray]
@@ -843,7 +871,7 @@ def _fit_pulse(
             sigma=sg,
             c1=R * math.sin(phi),
             c2=R * math.cos(phi),
-            dt=dt,
+            dt=max(dt, LINEAR_EDGE_S),
         )
     else:
         tc, om, sg, c1, c2, ts, te = (float(v) for v in th)
