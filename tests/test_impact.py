@@ -163,3 +163,24 @@ def test_levenberg_marquardt_exponential():
     assert ok and cost < 1e-12
     assert np.allclose(x, [2.0, 3.0], atol=1e-5)
     assert J.shape == (50, 2)
+
+
+def test_damping_prior_tightens_low_snr_fit():
+    """A prior on zeta (from the measured restitution) narrows a noisy linear-pulse fit
+    without biasing it: the errors stay honest over several noisy traces."""
+    mu, k, b, u = 8.9, 130.0, 1.3, 0.015
+    zeta = b / (2 * math.sqrt(k * mu))
+    rng = np.random.default_rng(9)
+    se_free, se_prior, z = [], [], []
+    for _ in range(12):
+        t_ns, F, _t0, d, _axis, _bias = make_trace(
+            rng, fs=1000, k=k, u=u, P=0.0, noise=0.05, mu=mu, b=b
+        )
+        r0 = detect_impact(t_ns, F)
+        r1 = detect_impact(t_ns, F, zeta_prior=(zeta, 0.5 * zeta + 0.005))
+        assert r0.model is not None and r1.model is not None
+        se_free.append(r0.t_imp_stderr)
+        se_prior.append(r1.t_imp_stderr)
+        z.append((r1.t_imp - d) / r1.t_imp_stderr)
+    assert np.mean(se_prior) < 0.9 * np.mean(se_free)
+    assert np.mean(np.abs(z) < 2) >= 0.75
