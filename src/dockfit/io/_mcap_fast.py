@@ -611,12 +611,41 @@ def iter_chunks(f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int]) ->
         if got is None:
             continue
         buf, index = got
+        if index is not None and not _index_valid(buf, index, channel_ids):
+            cat.warnings.append(
+                f"{name}: the message index of the chunk at byte {c.offset} is inconsistent; "
+                "read the chunk record by record instead"
+            )
+            index = None
         if index is None:
             index = _index_by_walking(buf, channel_ids)
         sel = {cid: v for cid, v in index.items() if cid in channel_ids and v[1].size}
         if sel:
             yield buf, sel
         del buf
+
+
+def _index_valid(
+    buf: bytes,
+    index: dict[int, tuple[NDArray[np.int64], NDArray[np.int64]]],
+    channel_ids: set[int],
+) -> bool:
+    """Check that every indexed offset of the wanted channels starts one of their messages."""
+    arr = np.frombuffer(buf, dtype=np.uint8)
+    for cid, (_log, offs) in index.items():
+        if cid not in channel_ids or offs.size == 0:
+            continue
+        if offs.min() < 0 or offs.max() + MSG_PREFIX > arr.shape[0]:
+            return False
+        if not (arr[offs] == OP_MESSAGE).all() or not (_gather_u16(arr, offs + 9) == cid).all():
+            return False
+        rl = _gather_u64(arr, offs + 1)
+        if (
+            not (rl <= np.uint64(arr.shape[0])).all()
+            or not ((offs + 9 + rl.astype(np.int64)) <= arr.shape[0]).all()
+        ):
+            return False
+    return True
 
 
 def _index_by_walking(

@@ -295,6 +295,7 @@ def open_mcap(
         )
         fast.decode_channels(f, cat, name, decoders)
     warnings: list[str] = list(dict.fromkeys(cat.warnings))
+    cat.skipped_chunks = sum("skipped a corrupt chunk" in w for w in warnings)
     for d in decoders.values():
         if d.n_bad:
             warnings.append(f"{name}: {d.n_bad} undecodable message(s) on {d.ch.topic!r} skipped")

@@ -1,0 +1,157 @@
+"""Cleaning shared by the loaders: NaN, order, duplicates, gaps, glitches, units."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dockfit.errors import InputError
+from dockfit.io._clean import clean_pose, clean_wrench
+from dockfit.io.recording import PoseSeries, WrenchSeries
+
+
+def _series(n=2000, hz=480.0, v=0.03, seed=0):
+    rng = np.random.default_rng(seed)
+    t = np.round(np.arange(n) / hz * 1e9).astype(np.int64) + 10**18
+    x = np.column_stack([v * np.arange(n) / hz, np.zeros(n), np.full(n, 0.3)])
+    x += rng.normal(0, 5e-4, x.shape)
+    q = np.tile([1.0, 0, 0, 0], (n, 1))
+    return PoseSeries(t_ns=t, position_m=x, quat_wxyz=q, log_ns=t + 3_000_000)
+
+
+def test_unsorted_and_duplicated_stamps():
+    s = _series()
+    perm = np.arange(len(s))
+    perm[100:110] = perm[100:110][::-1]
+    dup = np.concatenate([perm, perm[500:520]])
+    raw = PoseSeries(
+        t_ns=s.t_ns[dup],
+        position_m=s.position_m[dup],
+        quat_wxyz=s.quat_wxyz[dup],
+        log_ns=s.log_ns[dup],
+    )
+    w: list[str] = []
+    c = clean_pose(raw, "chaser", w)
+    np.testing.assert_array_equal(c.t_ns, s.t_ns)
+    np.testing.assert_array_equal(c.position_m, s.position_m)
+    np.testing.assert_array_equal(c.log_ns, s.log_ns)
+    assert any("not monotonic" in x for x in w)
+    assert any("dropped 20 sample(s) with duplicated" in x for x in w)
+
+
+def test_nan_gap_and_glitch():
+    s = _series()
+    p = s.position_m.copy()
+    p[50] = np.nan
+    p[700] += [0.5, 0.0, 0.0]  # one mocap glitch of 0.5 m
+    keep = np.ones(len(s), bool)
+    keep[1000:1200] = False  # 0.4 s dropout
+    raw = PoseSeries(t_ns=s.t_ns[keep], position_m=p[keep], quat_wxyz=s.quat_wxyz[keep])
+    w: list[str] = []
+    c = clean_pose(raw, "target", w)
+    assert len(c) == keep.sum() - 2
+    assert np.isfinite(c.position_m).all()
+    assert np.abs(c.position_m[:, 0] - 0.03 * (c.t_ns - c.t_ns[0]) / 1e9).max() < 0.005
+    assert any("NaN" in x for x in w)
+    assert any("jump" in x for x in w)
+    assert any("gap" in x and "0.4" in x for x in w)
+
+
+def test_mm_declared_as_m_is_caught():
+    s = _series()
+    with pytest.raises(InputError, match="mm"):
+        clean_pose(PoseSeries(t_ns=s.t_ns, position_m=s.position_m * 1000 + 1500), "chaser", [])
+    # small coordinates but impossible speeds (mm values near the origin)
+    fast = PoseSeries(t_ns=s.t_ns[:400], position_m=s.position_m[:400] * 1000)
+    with pytest.raises(InputError, match="speed"):
+        clean_pose(fast, "chaser", [])
+
+
+def test_all_nan_and_empty():
+    s = _series(n=10)
+    with pytest.raises(InputError):
+        clean_pose(PoseSeries(t_ns=s.t_ns, position_m=np.full((10, 3), np.nan)), "chaser", [])
+    with pytest.raises(InputError):
+        clean_pose(PoseSeries(t_ns=s.t_ns[:0], position_m=s.position_m[:0]), "chaser", [])
+    with pytest.raises(InputError):
+        clean_wrench(WrenchSeries(t_ns=s.t_ns, force_n=np.full((10, 3), np.nan)), "wrench", [])
+
+
+def test_wrench_cleaning():
+    n = 1000
+    t = np.arange(n, dtype=np.int64) * 1_000_000
+    f = np.random.default_rng(1).normal(0, 0.05, (n, 3))
+    f[10] = np.nan
+    order = np.concatenate([np.arange(500, n), np.arange(0, 500), [3, 4]])
+    w: list[str] = []
+    c = clean_wrench(WrenchSeries(t_ns=t[order], force_n=f[order]), "wrench", w)
+    assert len(c) == n - 1
+    assert np.all(np.diff(c.t_ns) > 0)
+    assert len(w) == 3
+
+
+def test_zero_header_stamps_fall_back_to_log_time(tmp_path):
+    from mcap.writer import Writer
+
+    from dockfit.io import _cdr
+    from dockfit.io.mcap import open_mcap
+
+    s = _series()
+    n = len(s)
+    tw = s.t_ns[0] + np.arange(4 * n, dtype=np.int64) * 520_833
+    path = tmp_path / "zero.mcap"
+    with path.open("wb") as fh:
+        w = Writer(fh)
+        w.start(profile="ros2", library="t")
+        sid = w.register_schema(
+            _cdr.POSE_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED].encode()
+        )
+        wid = w.register_schema(
+            _cdr.WRENCH_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.WRENCH_STAMPED].encode()
+        )
+        for topic in ("/chaser", "/target"):
+            ch = w.register_channel(topic, "cdr", sid)
+            msgs = _cdr.encode_pose_stamped(np.zeros(n, np.int64), s.position_m, None, "lab")
+            for t, m in zip(s.t_ns.tolist(), msgs, strict=True):
+                w.add_message(ch, log_time=t, publish_time=t, data=m)
+        ch = w.register_channel("/ft", "cdr", wid)
+        z = np.zeros((4 * n, 3))
+        for t, m in zip(tw.tolist(), _cdr.encode_wrench_stamped(tw, z, z, "ft"), strict=True):
+            w.add_message(ch, log_time=t, publish_time=t, data=m)
+        w.finish()
+    rec = open_mcap(path)
+    np.testing.assert_array_equal(rec.chaser.t_ns, s.t_ns)
+    assert any("header stamps are all zero" in x for x in rec.warnings)
+
+
+def test_corrupt_message_index_falls_back_to_walking(tmp_path):
+    import os
+
+    from dockfit.io import _mcap_fast as fast
+    from dockfit.io.mcap import open_mcap
+    from dockfit.params import Params
+    from dockfit.sim.twin import make_twin, write_mcap
+
+    tw = make_twin(
+        Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_c=200.0),
+        0.03,
+        seed=1,
+        duration_s=6.0,
+        mocap_hz=480,
+        ft_hz=1000,
+    )
+    path = write_mcap(tw, tmp_path / "idx.mcap", chunk_size=64 * 1024)
+    full = open_mcap(path)
+    with open(path, "rb") as f:
+        cat = fast.read_catalog(f, os.path.getsize(path), "x")
+    c = cat.chunks[1]
+    data = bytearray(path.read_bytes())
+    ioff = next(iter(c.index_offsets.values()))
+    # corrupt the first offset entry of one message index record
+    data[ioff + 15 + 8] ^= 0x5A
+    bad = tmp_path / "idx_bad.mcap"
+    bad.write_bytes(bytes(data))
+    rec = open_mcap(bad)
+    assert any("message index" in x for x in rec.warnings)
+    np.testing.assert_array_equal(rec.wrench.force_n, full.wrench.force_n)
+    np.testing.assert_array_equal(rec.chaser.position_m, full.chaser.position_m)
