@@ -62,7 +62,9 @@ def test_mm_declared_as_m_is_caught():
     with pytest.raises(InputError, match="mm"):
         clean_pose(PoseSeries(t_ns=s.t_ns, position_m=s.position_m * 1000 + 1500), "chaser", [])
     # small coordinates but impossible speeds (mm values near the origin)
-    fast = PoseSeries(t_ns=s.t_ns[:400], position_m=s.position_m[:400] * 1000)
+    p = s.position_m[:400] * 1000
+    p[:, 2] = 0.3
+    fast = PoseSeries(t_ns=s.t_ns[:400], position_m=p)
     with pytest.raises(InputError, match="speed"):
         clean_pose(fast, "chaser", [])
 
