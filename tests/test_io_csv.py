@@ -152,3 +152,29 @@ def test_no_impact_cannot_sync(twin, tmp_path):
     (tmp_path / "ft.csv").write_text("\n".join(ft[: 7 + 2000]) + "\n")
     with pytest.raises(NoImpactError):
         open_csv_run(m)
+
+
+@pytest.mark.parametrize(
+    ("wrench_format", "offset"), [("ati", None), ("plain", 7.25), ("plain", None)]
+)
+def test_csv_and_mcap_give_the_same_measurements(tmp_path, wrench_format, offset):
+    """Acceptance 2 of issue 3: CSV runs (both formats, unsynchronised clocks) = MCAP."""
+    from dockfit.analysis import analyze
+
+    tw = make_twin(
+        PARAMS, 0.022, seed=17, duration_s=10.0, mocap_hz=480, ft_hz=2000, target_drift_mps=0.001
+    )
+    a = analyze(open_mcap(write_mcap(tw, tmp_path / "run.mcap"))).to_dict()
+    m = write_csv_run(tw, tmp_path / "csv", wrench_format=wrench_format, clock_offset_s=offset)
+    rec = open_csv_run(m)
+    if wrench_format == "plain" and offset is None:
+        assert rec.clock_offset_ns is None
+    else:
+        assert rec.clock_offset_ns is not None
+    b = analyze(rec).to_dict()
+    for k in ("xdot_c_0", "xdot_c_f", "xdot_t_0", "xdot_t_f", "u_rel_0", "u_rel_f"):
+        assert b[k] == pytest.approx(a[k], abs=1e-4), k
+    assert b["t_imp"] == pytest.approx(a["t_imp"], rel=0.01)
+    assert abs(b["impact_start_ns"] - a["impact_start_ns"]) < 5e6
+    assert b["t_tot"] == pytest.approx(a["t_tot"], rel=0.01)
+    assert b["docked"] == a["docked"]
