@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, example, given, settings
 from hypothesis import strategies as st
 
 from dockfit import theory
@@ -73,6 +75,8 @@ def test_final_separation_is_final(p: Params, u0: float, mode: str) -> None:
     kv = r.k_i * delta + r.b_i * (ev["v_pt"] - ev["v_t"])
     assert np.all(np.minimum(r.k_i * delta, kv) <= 1e-12)
     assert r.u_rel_f > 0
+    if (r.preload or 0) > 0:  # the tip never passes its stop, also after the last contact
+        assert np.min(ev["x_c"] - ev["x_pt"]) >= -1e-12
     # u_rel_f is the exact momentum-based separation speed
     vcm = (r.m_c * ev["v_c"][-1] + r.m_pt * ev["v_pt"][-1]) / (r.m_c + r.m_pt)
     assert ev["v_t"][-1] - vcm == pytest.approx(r.u_rel_f, rel=1e-10)
@@ -110,7 +114,9 @@ def test_eq14_approached_as_tip_mass_vanishes_and_contact_stiffens() -> None:
     mu = theory.two_body_mass(m_c, m_t)
     errs, gaps = [], []
     for m_pt, k_i in [(1e-2, 1e5), (1e-3, 1e6), (1e-4, 1e7), (1e-5, 1e8), (1e-6, 1e9)]:
-        r = simulate(Params(m_c=m_c, m_t=m_t, m_pt=m_pt, k_c=k_c, b_c=b_c, k_i=k_i), 0.03, dense=False)
+        r = simulate(
+            Params(m_c=m_c, m_t=m_t, m_pt=m_pt, k_c=k_c, b_c=b_c, k_i=k_i), 0.03, dense=False
+        )
         t14 = theory.impact_time_from_params(k_c, b_c, k_i, r.b_i, m_c, m_t)
         k = theory.series_stiffness(k_c, k_i)
         b = theory.series_damping(b_c, r.b_i)
@@ -121,7 +127,7 @@ def test_eq14_approached_as_tip_mass_vanishes_and_contact_stiffens() -> None:
         gaps.append((t14 - r.t_imp) / shortening)
         # the restitution tends to the Kelvin-Voigt force-zero value of the same zeta
         last_e = (r.restitution, theory.kelvin_voigt_restitution(z))
-    assert all(a > b for a, b in zip(errs, errs[1:], strict=False))
+    assert all(a > b for a, b in itertools.pairwise(errs))
     assert errs[-1] < 5e-4
     assert gaps[-1] == pytest.approx(1.0, abs=2e-3)
     assert last_e[0] == pytest.approx(last_e[1], rel=2e-3)
@@ -129,7 +135,14 @@ def test_eq14_approached_as_tip_mass_vanishes_and_contact_stiffens() -> None:
     assert gaps[0] > 0.5
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=30,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+    phases=[Phase.explicit, Phase.reuse, Phase.generate],  # no shrinking: keeps the file fast
+)
+@example(m_c=5.0, m_t=5.0, m_pt=1.0, k_c=50.0, u0=0.0625, log_k_i=4.0, frac=0.0625, mode="pretension")
+@example(m_c=5.0, m_t=5.0, m_pt=1.0, k_c=507.0, u0=0.015625, log_k_i=7.0, frac=0.0625, mode="pretension")
 @given(
     m_c=st.floats(5.0, 50.0),
     m_t=st.floats(5.0, 50.0),
@@ -141,7 +154,14 @@ def test_eq14_approached_as_tip_mass_vanishes_and_contact_stiffens() -> None:
     mode=st.sampled_from(["impedance", "passive", "pretension"]),
 )
 def test_properties_across_the_parameter_range(
-    m_c: float, m_t: float, m_pt: float, k_c: float, u0: float, log_k_i: float, frac: float, mode: str
+    m_c: float,
+    m_t: float,
+    m_pt: float,
+    k_c: float,
+    u0: float,
+    log_k_i: float,
+    frac: float,
+    mode: str,
 ) -> None:
     if mode == "pretension":
         p = Params(m_c=m_c, m_t=m_t, m_pt=m_pt, k_cp=k_c, p=0.002, k_i=10**log_k_i, b_i_frac=frac)
@@ -161,7 +181,9 @@ def test_properties_across_the_parameter_range(
     t14 = theory.impact_time_from_params(r.k_p, r.b_c, np.inf, np.inf, m_c, m_t)
     assert r.t_imp < 3.0 * t14
     # and the independent solve_ivp reference agrees on the whole event sequence
-    ref = simulate(p, u0, mode="passive" if mode == "pretension" else mode, method="ivp", dense=False)
+    ref = simulate(
+        p, u0, mode="passive" if mode == "pretension" else mode, method="ivp", dense=False
+    )
     assert [k for _, k in ref.events] == [k for _, k in r.events]
     assert r.t_imp == pytest.approx(ref.t_imp, rel=1e-6)
     assert r.u_rel_f == pytest.approx(ref.u_rel_f, rel=1e-6)
@@ -187,13 +209,17 @@ def test_resolution_rules() -> None:
     p = Params(**PAPER, k_cp=130.0, p=0.002)
     m, res = resolve_model(p, 0.038)
     mu = theory.two_body_mass(23.0, 15.1)
-    assert res["k_c"] == pytest.approx(theory.equivalent_stiffness_self_consistent(130, 0.002, 0.038, mu))
+    assert res["k_c"] == pytest.approx(
+        theory.equivalent_stiffness_self_consistent(130, 0.002, 0.038, mu)
+    )
     assert abs(res["k_c"] - 147.0) < 1.0
     # eq. 11 from k_f, b_f; eq. 8 feed-through only when m_f != m_pt
     m, res = resolve_model(Params(**PAPER), 0.02, k_f=147.0192, b_f=1.32833)
     assert m.k_p == pytest.approx(147.0, rel=1e-6) and m.gamma == 0.0
     m, _ = resolve_model(Params(**PAPER, k_c=147.0), 0.02, m_f=0.01)
-    assert m.gamma == pytest.approx(theory.chaser_effective_mass(0.003, 23.0) * (0.01 / 0.003 - 1) / 0.01)
+    assert m.gamma == pytest.approx(
+        theory.chaser_effective_mass(0.003, 23.0) * (0.01 / 0.003 - 1) / 0.01
+    )
     # passive pretension: the physical spring, preload k_cp p, b_c from eq. 20 with k_cp
     m, _ = resolve_model(p, 0.02, mode="passive")
     assert m.k_p == 130.0 and m.preload == pytest.approx(0.26)
@@ -223,7 +249,11 @@ def test_batched_path_matches_single_runs_on_random_points() -> None:
             k_i=float(10 ** rng.uniform(4, 7)), b_i_frac=float(rng.uniform(0.01, 0.1)),
         )  # fmt: skip
         mode = str(rng.choice(["impedance", "passive"]))
-        kw = {"m_f": float(rng.uniform(0.5, 2)) * p.m_pt} if mode == "impedance" and rng.random() < 0.3 else {}
+        kw = (
+            {"m_f": float(rng.uniform(0.5, 2)) * p.m_pt}
+            if mode == "impedance" and rng.random() < 0.3
+            else {}
+        )
         pts.append((p, float(rng.uniform(0.005, 0.1)), mode, kw))
     models = [resolve_model(p, u, mode=mode, **kw)[0] for p, u, mode, kw in pts]
     b = run_batch(models, np.array([u for _, u, _, _ in pts]))

@@ -120,7 +120,9 @@ def simulate(
     if dense:
         res.set_grid(_dense_grid(t_imp, traj.events))
         inside = (res.t >= 0) & (res.t <= t_imp)
-        res.peak_force_controller = float(np.max(np.abs(res.F_c[inside]))) if np.any(inside) else 0.0
+        res.peak_force_controller = (
+            float(np.max(np.abs(res.F_c[inside]))) if np.any(inside) else 0.0
+        )
         if res.F_i.size:
             res.peak_force = max(res.peak_force, float(np.max(res.F_i)))
     return res

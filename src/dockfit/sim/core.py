@@ -214,13 +214,19 @@ def resolve_model(
                     "impedance mode needs k_c (or k_cp and p for eq. 13, or --k-f and --b-f); "
                     "give --k-c"
                 )
-            b_c = params.b_c if params.b_c is not None else float(theory.tip_critical_damping(m_pt, k_c))
+            b_c = (
+                params.b_c
+                if params.b_c is not None
+                else float(theory.tip_critical_damping(m_pt, k_c))
+            )
             kf_c, bf_c = (float(x) for x in theory.impedance_parameters(k_c, b_c, mf, m_pt, m_c))
             kf = k_f if k_f is not None else kf_c
             bf = b_f if b_f is not None else bf_c
             k_p, k_d = (float(x) for x in theory.controller_gains(kf, bf, mf, m_pt, m_c))
             k_c, b_c = k_p, k_d
-        k_f_r, b_f_r = (float(x) for x in theory.impedance_parameters(k_p, k_d, mf, m_pt, m_c))
+        kf_r, bf_r = theory.impedance_parameters(k_p, k_d, mf, m_pt, m_c)
+        k_f_r: float | None = float(kf_r)
+        b_f_r: float | None = float(bf_r)
         gamma = mu_c * (mf / m_pt - 1.0) / mf
         m_f_r: float | None = mf
     else:
@@ -242,9 +248,12 @@ def resolve_model(
             k_p = params.k_cp
         else:
             raise ParameterError("passive mode needs k_c or k_cp; give --k-c or --k-cp")
-        k_d = params.b_c if params.b_c is not None else float(theory.tip_critical_damping(m_pt, k_p))
+        k_d = (
+            params.b_c if params.b_c is not None else float(theory.tip_critical_damping(m_pt, k_p))
+        )
         k_c, b_c = k_p, k_d
-        k_f_r = b_f_r = m_f_r = None
+        k_f_r = b_f_r = None
+        m_f_r = None
     if k_p <= 0:
         raise ParameterError(f"the probe stiffness resolves to {k_p:g} N/m; it must be positive")
     if k_d < 0:
@@ -317,7 +326,8 @@ class _Prop2:
             ea = np.exp(a * tau)
             E1 = ea
             E2 = ea * tau
-        return self.w_eq[:, None] + np.outer(self.u, E1) + np.outer(self.v, E2)
+        out = self.w_eq[:, None] + np.outer(self.u, E1) + np.outer(self.v, E2)
+        return np.asarray(out, dtype=float)
 
 
 class _PropN:
@@ -337,7 +347,8 @@ class _PropN:
     def __call__(self, tau: FArr) -> FArr:
         if self.use_eig:
             E = np.exp(np.outer(self.lam, tau))
-            return self.w_eq[:, None] + (self.Vc @ E).real
+            res: FArr = self.w_eq[:, None] + (self.Vc @ E).real
+            return res
         from scipy.linalg import expm
 
         Ph = expm(self.A[None, :, :] * tau[:, None, None])
@@ -442,9 +453,7 @@ class Phase:
         w = self._prop(tau)
         return w[0], gap - r * w[0], w[1], self.gd - r * w[1]
 
-    def forces(
-        self, s: FArr, d: FArr, sd: FArr, dd: FArr
-    ) -> tuple[FArr, FArr]:
+    def forces(self, s: FArr, d: FArr, sd: FArr, dd: FArr) -> tuple[FArr, FArr]:
         """Contact force ``F_i`` and probe force ``F_c`` for relative states of this phase.
 
         Parameters
@@ -616,7 +625,8 @@ class _Grid:
         self.h_min = 0.05 / fast
         # thresholds (tau beyond which a mode is insignificant) and suffix minima of h
         pairs = sorted(
-            ((_EFOLDS / r if r > 0 else math.inf), _HFRAC / mg) for r, mg in zip(rates, mags, strict=True)
+            ((_EFOLDS / r if r > 0 else math.inf), _HFRAC / mg)
+            for r, mg in zip(rates, mags, strict=True)
         )
         self.thr = [p[0] for p in pairs]
         suf = [math.inf] * (len(pairs) + 1)
@@ -680,12 +690,18 @@ class _ScanResult:
     tau: float
     kind: str
     grid_tau: FArr
-    grid_Fi: FArr
+    grid_fi: FArr
 
 
-def _scan(ph: Phase, scale: float) -> _ScanResult:
-    """Find the first switch of a phase (or the proof of final separation)."""
+def _scan(ph: Phase, scale: float, *, proven: bool = False) -> _ScanResult:
+    """Find the first switch of a phase (or the proof of final separation).
+
+    With ``proven`` (final separation already proven, tip lifted off its stop) only the
+    stop hit is looked for: contact is impossible.
+    """
     evs = _events_for(ph)
+    if proven:
+        evs = [e for e in evs if e[0] == "stop_hit"]
     grid = _Grid(ph.eigenvalues, scale)
     lam_mag = np.abs(ph.eigenvalues)
     slow = float(lam_mag[lam_mag > 0].min()) if np.any(lam_mag > 0) else 1.0 / scale
@@ -711,7 +727,10 @@ def _scan(ph: Phase, scale: float) -> _ScanResult:
             # Hermite guard on the intervals before the first sign change
             lim = k if k >= 0 else g.size
             if prev_G is not None and prev_Gd is not None:
-                gprev, dprev = np.concatenate([[prev_G[j]], g]), np.concatenate([[prev_Gd[j]], Gd[j]])
+                gprev, dprev = (
+                    np.concatenate([[prev_G[j]], g]),
+                    np.concatenate([[prev_Gd[j]], Gd[j]]),
+                )
             else:
                 gprev = np.concatenate([[-1.0], g])
                 dprev = np.concatenate([[0.0], Gd[j]])
@@ -745,7 +764,7 @@ def _scan(ph: Phase, scale: float) -> _ScanResult:
                 t_ev = cand[0] if cand[0] == cand[1] else _refine(ph, fn, cand[0], cand[1])
                 if best is None or t_ev < best[0]:
                     best = (t_ev, kind)
-        if not ph.contact and (ph.gd <= 0):
+        if not ph.contact and (ph.gd <= 0) and not proven:
             fb = _final_bound(ph, s, d, sd)
             fin = np.flatnonzero(fb < 0)
             if fin.size and (best is None or best[0] > tau[fin[0]]):
@@ -896,6 +915,7 @@ def run_exact(model: Model, u0: float) -> Trajectory:
     t = 0.0
     phases: list[Phase] = []
     peak, peak_t = 0.0, 0.0
+    proven = False
     while True:
         ph = Phase(m, t, y, contact, stuck)
         if phases:
@@ -905,16 +925,24 @@ def run_exact(model: Model, u0: float) -> Trajectory:
             Fi0 = m.k_i * ph.d0 + m.b_i * ph.dd0
             if Fi0 > peak:
                 peak, peak_t = Fi0, t
-        res = _scan(ph, scale)
-        if ph.contact and res.grid_Fi.size:
+        if proven and stuck:
+            break  # tip back on its stop, separation proven: uniform motion from here on
+        res = _scan(ph, scale, proven=proven)
+        if ph.contact and res.grid_fi.size:
             valid = res.grid_tau <= res.tau
             if np.any(valid):
-                k = int(np.argmax(np.where(valid, res.grid_Fi, -np.inf)))
-                if res.grid_Fi[k] > peak:
+                k = int(np.argmax(np.where(valid, res.grid_fi, -np.inf)))
+                if res.grid_fi[k] > peak:
                     tp, fp = _refine_peak(ph, res.grid_tau, k, res.tau)
                     if fp > peak:
                         peak, peak_t = fp, t + tp
         if res.kind == "final":
+            if m.pretension and not stuck:
+                # no contact is possible any more, but the lifted tip still returns to its
+                # stop: follow it there so the last phase is exact for all later times
+                proven = True
+                phases.pop()
+                continue
             break
         tau = res.tau
         y = ph.states(np.array([tau]))[:, 0]
@@ -951,7 +979,7 @@ def _refine_peak(ph: Phase, tau: FArr, k: int, tau_end: float) -> tuple[float, f
     hi = min(tau[k + 1] if k + 1 < tau.size else tau[k], tau_end)
 
     def negF(x: float) -> float:
-        s, d, sd, dd = ph.rel(np.array([x]))
+        _s, d, _sd, dd = ph.rel(np.array([x]))
         return float(-(ph.model.k_i * d[0] + ph.model.b_i * dd[0]))
 
     if hi <= lo:
@@ -983,7 +1011,7 @@ def _grid_steps(t: FArr, mags: FArr, rates: FArr, h_min: FArr, n: int) -> FArr:
 
 
 def _bisect_batch(
-    g: Callable[[FArr, NDArray[np.bool_]], FArr], a: FArr, b: FArr, iters: int = 60
+    g: Callable[[FArr, NDArray[np.intp]], FArr], a: FArr, b: FArr, iters: int = 60
 ) -> FArr:
     """Vectorised bisection of ``g(tau, rows) >= 0`` on brackets with g(a) < 0 <= g(b)."""
     rows = np.arange(a.size)
@@ -1001,8 +1029,9 @@ def _bisect_batch(
 def _first_up(G: FArr, prev: FArr) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
     """Index of the first column with ``G >= 0`` per row (and whether there is one)."""
     hit = G >= 0
-    has = hit.any(axis=1)
-    return np.argmax(hit, axis=1), has
+    has: NDArray[np.bool_] = np.asarray(hit.any(axis=1))
+    idx: NDArray[np.intp] = np.asarray(np.argmax(hit, axis=1))
+    return idx, has
 
 
 def _hermite_rows(g: FArr, gd: FArr, tau: FArr, lim: NDArray[np.intp]) -> NDArray[np.bool_]:

@@ -238,9 +238,11 @@ def run_ivp(model: Model, u0: float, *, rtol: float = _RTOL) -> IvpTrajectory:
         if m.pretension:
             if stuck and contact:
                 thr = m.preload * (m.m_c + m.m_pt) / m.m_c
-                evs.append(
-                    mk(lambda yy: float(m.k_i * (yy[2] - yy[4]) + m.b_i * (yy[3] - yy[5]) - thr))
-                )
+
+                def lift(yy: FArr, thr: float = thr) -> float:
+                    return float(m.k_i * (yy[2] - yy[4]) + m.b_i * (yy[3] - yy[5]) - thr)
+
+                evs.append(mk(lift))
                 kinds.append("stop_lift")
             elif not stuck:
                 evs.append(mk(lambda yy: -float(yy[0] - yy[2])))
@@ -264,21 +266,24 @@ def run_ivp(model: Model, u0: float, *, rtol: float = _RTOL) -> IvpTrajectory:
             k = int(np.argmax(Fi_steps))
             if Fi_steps[k] > traj.peak_force:
                 traj.peak_force, traj.peak_force_time = float(Fi_steps[k]), float(sol.t[k])
-        fired = [(float(te[0]), j) for j, te in enumerate(sol.t_events) if len(te)]
+        fired = [(float(te[0]), j) for j, te in enumerate(sol.t_events or []) if len(te)]
         traj.segments.append(_Segment(t, float(sol.t[-1]), contact, stuck, sol.sol))
         if not fired:
             y = sol.y[:, -1].copy()
             t = float(sol.t[-1])
             if contact:
                 raise AnalysisError("the reference contact did not end within 20 half-periods")
-            if _final_bound(m, y) < 0 and (y[3] - y[5]) + (m.m_c / (m.m_c + m.m_pt)) * (
-                (y[1] - y[3])
-            ) <= 0:
+            if (
+                _final_bound(m, y) < 0
+                and (y[3] - y[5]) + (m.m_c / (m.m_c + m.m_pt)) * (y[1] - y[3]) <= 0
+                and (stuck or not m.pretension)  # a lifted tip still returns to its stop
+            ):
                 break
             window *= 2.0
             # merge consecutive free-flight windows into one conceptual phase
             continue
         te, j = min(fired)
+        assert sol.y_events is not None
         y = sol.y_events[j][0].copy()
         t = te
         traj.segments[-1].t1 = te

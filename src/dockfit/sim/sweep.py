@@ -74,7 +74,9 @@ def expand_grid(
         for n in names:
             a = np.atleast_1d(np.asarray(grid[n], dtype=float)).ravel()
             axes.append(a)
-        points = [dict(zip(names, map(float, vals), strict=True)) for vals in itertools.product(*axes)]
+        points = [
+            dict(zip(names, map(float, vals), strict=True)) for vals in itertools.product(*axes)
+        ]
     else:
         points = [{k: float(v) for k, v in p.items()} for p in grid]
         names = []
@@ -105,7 +107,7 @@ def _eval_point(
     if u is None:
         raise ParameterError("the sweep needs a closing speed: give --u0 or vary u0")
     kw = {k: point.get(k, imp.get(k)) for k in _IMPEDANCE}
-    r = simulate(params, u, mode=mode, dense=False, **kw)
+    r = simulate(params, u, mode=mode, dense=False, k_f=kw["k_f"], b_f=kw["b_f"], m_f=kw["m_f"])
     return {
         "t_imp": r.t_imp,
         "u_rel_f": r.u_rel_f,
