@@ -61,6 +61,7 @@ def test_k_c_max_theory_and_simulation(u0: float) -> None:
     r = design(p, u0=u0)
     assert r.t_tot_monotone is True
     assert r.k_c_max is not None and r.k_c_max_sim is not None
+
     # theory: t_tot(k_c_max) = t_d, larger k_c fails eq. 2, smaller passes
     def t_th(k: float) -> float:
         pr = theory.predict(m_c=23.0, m_t=15.1, m_pt=0.003, u_rel_0=u0, k_c=k, k_i=1e5,
@@ -70,6 +71,7 @@ def test_k_c_max_theory_and_simulation(u0: float) -> None:
 
     assert t_th(r.k_c_max) == pytest.approx(1.5, abs=1e-8)
     assert t_th(r.k_c_max * 1.01) < 1.5 < t_th(r.k_c_max * 0.99)
+
     # simulated: the same with the exact simulator
     def t_sim(k: float) -> float:
         return float(simulate(Params(**PAPER, k_c=k, d_dc=0.0103, t_d=1.5), u0, dense=False).t_tot)
@@ -78,10 +80,12 @@ def test_k_c_max_theory_and_simulation(u0: float) -> None:
     assert t_sim(r.k_c_max_sim * 1.01) < 1.5 < t_sim(r.k_c_max_sim * 0.99)
     assert r.k_c_max_sim == pytest.approx(r.k_c_max, rel=0.05)
     # its impedance parameters are eq. 25 at k_c_max with b_c of eq. 20
-    kf, bf = theory.impedance_parameters(r.k_c_max, 2 * math.sqrt(0.003 * r.k_c_max), 0.003, 0.003, 23.0)
+    kf, bf = theory.impedance_parameters(
+        r.k_c_max, 2 * math.sqrt(0.003 * r.k_c_max), 0.003, 0.003, 23.0
+    )
     assert r.k_c_max_k_f == pytest.approx(kf) and r.k_c_max_b_f == pytest.approx(bf)
     # the k_c given is judged consistently with k_c_max
-    assert r.docked == (147.0 <= r.k_c_max)
+    assert r.docked == (r.k_c_max >= 147.0)
 
 
 def test_k_c_max_search_handles_non_monotone_and_edges() -> None:

@@ -26,7 +26,15 @@ def test_simulate_json_stdout(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_simulate_ivp_and_passive_text(capsys: pytest.CaptureFixture[str]) -> None:
-    args = ["simulate", "--params", "data/paper/spring_A.toml", "--u0", "0.025", "--mode", "passive"]
+    args = [
+        "simulate",
+        "--params",
+        "data/paper/spring_A.toml",
+        "--u0",
+        "0.025",
+        "--mode",
+        "passive",
+    ]
     assert main([*args, "--method", "ivp", "--json", "-"]) == 0
     ivp = json.loads(capsys.readouterr().out)
     assert main([*args, "--json", "-"]) == 0

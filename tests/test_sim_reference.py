@@ -12,14 +12,29 @@ PAPER = dict(m_c=23.0, m_t=15.1, m_pt=0.003)
 
 CASES = {
     "impedance": (Params(**PAPER, k_c=147.0), 0.038, "impedance", {}),
-    "impedance-chatter": (Params(**PAPER, k_c=147.0, k_i=1e4, b_i_frac=0.01), 0.038, "impedance", {}),
-    "impedance-heavy-tip": (Params(m_c=23.0, m_t=15.1, m_pt=3.0, k_c=147.0), 0.038, "impedance", {}),
+    "impedance-chatter": (
+        Params(**PAPER, k_c=147.0, k_i=1e4, b_i_frac=0.01),
+        0.038,
+        "impedance",
+        {},
+    ),
+    "impedance-heavy-tip": (
+        Params(m_c=23.0, m_t=15.1, m_pt=3.0, k_c=147.0),
+        0.038,
+        "impedance",
+        {},
+    ),
     "impedance-eq8": (Params(**PAPER, k_c=147.0), 0.025, "impedance", {"m_f": 0.01}),
     "impedance-kf-bf": (Params(**PAPER), 0.02, "impedance", {"k_f": 250.0, "b_f": 3.0}),
     "passive": (Params(**PAPER, k_cp=220.0), 0.018, "passive", {}),
     "passive-pretension": (Params(**PAPER, k_cp=130.0, p=0.002), 0.038, "passive", {}),
     "passive-pretension-slow": (Params(**PAPER, k_cp=270.0, p=0.002), 0.016, "passive", {}),
-    "passive-pretension-no-bi": (Params(**PAPER, k_cp=130.0, p=0.002, b_i=0.0), 0.025, "passive", {}),
+    "passive-pretension-no-bi": (
+        Params(**PAPER, k_cp=130.0, p=0.002, b_i=0.0),
+        0.025,
+        "passive",
+        {},
+    ),
 }
 
 

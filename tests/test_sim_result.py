@@ -72,7 +72,7 @@ def test_plot_fig7(res: SimResult) -> None:
     axes = res.plot()
     assert len(axes) == 2
     assert axes[0].get_lines()[0].get_ydata().max() == pytest.approx(res.F_i.max())
-    fig, ax = plt.subplots()
+    _fig, ax = plt.subplots()
     assert res.plot(ax=ax) is ax
     assert len(ax.get_lines()) == 2
     plt.close("all")

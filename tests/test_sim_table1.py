@@ -40,7 +40,9 @@ def test_defaults_are_the_documented_ones() -> None:
 
 
 @pytest.mark.parametrize("case", TABLE1, ids=[c[0] for c in TABLE1])
-def test_table1_u_rel_f_within_005_mm_s(case: tuple[str, float, float, float, float, float]) -> None:
+def test_table1_u_rel_f_within_005_mm_s(
+    case: tuple[str, float, float, float, float, float],
+) -> None:
     _, m_c, m_t, k_c, u0, expected = case
     r = simulate(_case(m_c, m_t, k_c), u0 * 1e-3, mode="impedance", dense=False)
     assert abs(r.u_rel_f * 1e3 - expected) < 0.05

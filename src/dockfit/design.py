@@ -218,13 +218,16 @@ def design(params: Params, *, u0: float | None = None, m_f: float | None = None)
     if u0 is None or params.d_dc is None or params.t_d is None or params.m_t is None:
         missing = [
             n
-            for n, v in (("u0", u0), ("d_dc", params.d_dc), ("t_d", params.t_d), ("m_t", params.m_t))
+            for n, v in (
+                ("u0", u0),
+                ("d_dc", params.d_dc),
+                ("t_d", params.t_d),
+                ("m_t", params.m_t),
+            )
             if v is None
         ]
         if any(v is not None for v in (u0, params.d_dc, params.t_d)):
-            warnings.append(
-                f"no k_c_max: the design question needs {', '.join(missing)} as well"
-            )
+            warnings.append(f"no k_c_max: the design question needs {', '.join(missing)} as well")
         return res
     m_t, d_dc, t_d = params.m_t, params.d_dc, params.t_d
     mu = float(theory.two_body_mass(m_c, m_t))

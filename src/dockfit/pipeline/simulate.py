@@ -42,7 +42,15 @@ def run(args: argparse.Namespace) -> CommandOutput:
         raise ParameterError("simulate needs the closing speed; give --u0 in m/s (e.g. --u0 0.038)")
     kw = {"k_f": getattr(args, "k_f", None), "b_f": getattr(args, "b_f", None),
           "m_f": getattr(args, "m_f", None)}  # fmt: skip
-    res = simulate(params, args.u0, mode=args.mode, method=getattr(args, "method", "exact"), **kw)
+    res = simulate(
+        params,
+        args.u0,
+        mode=args.mode,
+        method=getattr(args, "method", "exact"),
+        k_f=kw["k_f"],
+        b_f=kw["b_f"],
+        m_f=kw["m_f"],
+    )
     data = res.to_dict()
     warnings = list(res.warnings)
     record = getattr(args, "record", None)
@@ -65,10 +73,17 @@ def run(args: argparse.Namespace) -> CommandOutput:
     lines = [
         f"dockfit simulate ({res.mode} mode, {res.method} solver), u0 = {_fmt(res.u0, 'mm/s', 1e3)}",
         f"  probe: k_c = {_fmt(r.get('k_c'), 'N/m')}, b_c = {_fmt(r.get('b_c'), 'N·s/m')}"
-        + (f", k_f = {_fmt(r.get('k_f'), 'N/m')}, b_f = {_fmt(r.get('b_f'), 'N·s/m')}, "
-           f"m_f = {_fmt(r.get('m_f'), 'kg')}" if res.mode == "impedance" else "")
-        + (f", pretension p = {_fmt(r.get('p'), 'mm', 1e3)} (preload {_fmt(r.get('preload'), 'N')})"
-           if (r.get("preload") or 0) > 0 else ""),
+        + (
+            f", k_f = {_fmt(r.get('k_f'), 'N/m')}, b_f = {_fmt(r.get('b_f'), 'N·s/m')}, "
+            f"m_f = {_fmt(r.get('m_f'), 'kg')}"
+            if res.mode == "impedance"
+            else ""
+        )
+        + (
+            f", pretension p = {_fmt(r.get('p'), 'mm', 1e3)} (preload {_fmt(r.get('preload'), 'N')})"
+            if (r.get("preload") or 0) > 0
+            else ""
+        ),
         f"  contact: k_i = {_fmt(r.get('k_i'), 'N/m')}, b_i = {_fmt(r.get('b_i'), 'N·s/m')}"
         f" ({_fmt(r.get('b_i_frac'), '', 100, 3)}% of eq. 21)",
         f"  impact time t_imp    {_fmt(res.t_imp, 's', 1, 5)}  ({len(res.contact_intervals)} contact interval(s))",

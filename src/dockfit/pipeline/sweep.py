@@ -82,7 +82,9 @@ def run(args: argparse.Namespace) -> CommandOutput:
     params = params_from_args(args)
     axes = parse_vary(list(getattr(args, "vary", []) or []))
     if not axes:
-        raise UsageError("sweep needs at least one --vary NAME=START:STOP:N (e.g. --vary u0=0.015:0.04:41)")
+        raise UsageError(
+            "sweep needs at least one --vary NAME=START:STOP:N (e.g. --vary u0=0.015:0.04:41)"
+        )
     n_pts = int(np.prod([len(v) for v in axes.values()]))
     if n_pts > 2_000_000:
         raise ParameterError(f"the grid has {n_pts} points; keep it below 2,000,000")
@@ -107,11 +109,15 @@ def run(args: argparse.Namespace) -> CommandOutput:
     rows = df.to_dict(orient="records")
     data = {"rows": rows, "n_points": len(df), "varied": list(axes), "mode": args.mode,
             "warnings": warnings}  # fmt: skip
-    lines = [f"dockfit sweep ({args.mode} mode): {len(df)} points over " + " x ".join(
-        f"{k} [{v[0]:.6g} .. {v[-1]:.6g}] ({len(v)})" for k, v in axes.items())]
+    lines = [
+        f"dockfit sweep ({args.mode} mode): {len(df)} points over "
+        + " x ".join(f"{k} [{v[0]:.6g} .. {v[-1]:.6g}] ({len(v)})" for k, v in axes.items())
+    ]
     ok = df["t_imp"].notna()
     if ok.any():
-        lines.append(f"  t_imp    {df.loc[ok, 't_imp'].min():.4g} .. {df.loc[ok, 't_imp'].max():.4g} s")
+        lines.append(
+            f"  t_imp    {df.loc[ok, 't_imp'].min():.4g} .. {df.loc[ok, 't_imp'].max():.4g} s"
+        )
         lines.append(
             f"  u_rel_f  {df.loc[ok, 'u_rel_f'].min() * 1e3:.4g} .. {df.loc[ok, 'u_rel_f'].max() * 1e3:.4g} mm/s"
         )
@@ -119,7 +125,9 @@ def run(args: argparse.Namespace) -> CommandOutput:
             lines.append(f"  t_tot    {df['t_tot'].min():.4g} .. {df['t_tot'].max():.4g} s")
         dk = df["docked"].dropna()
         if len(dk):
-            lines.append(f"  docked   {int(dk.astype(bool).sum())} of {len(dk)} points (t_tot >= t_d)")
+            lines.append(
+                f"  docked   {int(dk.astype(bool).sum())} of {len(dk)} points (t_tot >= t_d)"
+            )
     if csv_path:
         lines.append(f"  table written to {csv_path}")
     elif getattr(args, "json", None) is None:
