@@ -412,7 +412,7 @@ def _segments(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
 
 
 def _hysteresis_pulses(
-    t: FloatArray, y: FloatArray, low: float, high: float
+    t: FloatArray, y: FloatArray, low: float, high: float, min_duration: float = MIN_DURATION_S
 ) -> list[tuple[int, int]]:
     """Runs above ``low`` that reach ``high``, chatter gaps merged, short ones dropped."""
     runs = [(a, b) for a, b in _segments(y > low) if float(y[a : b + 1].max()) > high]
@@ -422,7 +422,7 @@ def _hysteresis_pulses(
             merged[-1] = (merged[-1][0], b)
         else:
             merged.append((a, b))
-    return [(a, b) for a, b in merged if t[b] - t[a] >= MIN_DURATION_S]
+    return [(a, b) for a, b in merged if t[b] - t[a] >= min_duration]
 
 
 def _ns(t_ref_ns: int, t: float) -> int:
@@ -496,18 +496,37 @@ def detect_impact(
     sig_tot = float(np.sqrt((sig_c**2).sum()))
     if sig_tot <= 0:
         sig_tot = max(1e-9, 1e-6 * float(np.abs(dev).max()))
-    # (the pulse lasts >= 0.1 s: a 20 ms average keeps it and cuts the noise)
+    # (the pulse lasts >= 0.1 s: 20 ms block means keep it, cut the noise, and are fast)
     ncs = max(1, round(COARSE_SMOOTH_S / dt))
-    devs = np.stack([_boxcar(dev[:, k], ncs) for k in range(3)], axis=1)
-    mag = np.sqrt((devs**2).sum(axis=1))
-    coarse_thr = 8.0 * sig_tot / math.sqrt(ncs)
-    coarse = _hysteresis_pulses(t, mag, 0.5 * coarse_thr, coarse_thr)
+    nblk = n // ncs
+    if nblk >= 20:
+        Fb = dev[: nblk * ncs].reshape(nblk, ncs, 3).mean(axis=1)
+        tb = t[: nblk * ncs].reshape(nblk, ncs).mean(axis=1)
+        mag = np.sqrt((Fb**2).sum(axis=1))
+        coarse_thr = 8.0 * sig_tot / math.sqrt(ncs)
+        cblk = _hysteresis_pulses(tb, mag, 0.5 * coarse_thr, coarse_thr, min_duration=0.0)
+        coarse = [(a * ncs, min((b + 1) * ncs - 1, n - 1)) for a, b in cblk]
+    else:
+        devs = np.stack([_boxcar(dev[:, k], ncs) for k in range(3)], axis=1)
+        mag = np.sqrt((devs**2).sum(axis=1))
+        coarse_thr = 8.0 * sig_tot / math.sqrt(ncs)
+        coarse = _hysteresis_pulses(t, mag, 0.5 * coarse_thr, coarse_thr)
     if not coarse:
         raise NoImpactError(
             f"no impact found: no force pulse stands above the F/T noise "
             f"({sig_tot:.3g} N); check the wrench topic and that the run contains a contact"
         )
     ca, cb = coarse[0]
+    n_coarse = len(coarse)
+    # crop to the region of the first impact (quiet segment before, room after)
+    dur = t[cb] - t[ca]
+    r0 = int(np.searchsorted(t, t[ca] - max(0.05, 0.2 * dur) - quiet_s - 0.2))
+    r1 = int(np.searchsorted(t, t[cb] + max(1.0, 2.0 * dur)))
+    if r0 > 0 or r1 < n:
+        coarse = [(a - r0, b - r0) for a, b in coarse if a >= r0 and b < r1] or [(ca - r0, cb - r0)]
+        t, F, t_ns = t[r0:r1], F[r0:r1], t_ns[r0:r1]
+        ca, cb = ca - r0, cb - r0
+        n = t.size
 
     # 2. quiet segment before the pulse: bias and noise
     guard = max(0.05, 0.2 * (t[cb] - t[ca]))
@@ -557,6 +576,10 @@ def detect_impact(
         warnings.append(
             f"{len(pulses)} separate force pulses (rebound or second impact?) at {nxt} "
             "after the first; the first one is analysed"
+        )
+    elif n_coarse > 1:
+        warnings.append(
+            f"{n_coarse} separate force pulses (a later impact?); the first one is analysed"
         )
     thr_start, thr_end = float(t[ia]), float(t[ib])
     t_thr = thr_end - thr_start
@@ -613,7 +636,7 @@ def detect_impact(
         noise_n=noise,
         peak_force_n=peak,
         model=model,
-        n_pulses=len(pulses),
+        n_pulses=max(len(pulses), n_coarse),
         pulses_ns=[(int(t_ns[a]), int(t_ns[b])) for a, b in pulses],
         fit_window_ns=(_ns(t_ref_ns, lo), _ns(t_ref_ns, hi)),
         fit_rms_n=fit_rms,

@@ -19,7 +19,6 @@ relative to a reference instant, positions metres, velocities m/s.
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -257,36 +256,43 @@ def fit_line(
 
 
 def _is_straight(t: FloatArray, s: FloatArray, noise: float, n_blocks: int = 8) -> bool:
-    """Return True when ``s(t)`` is a straight line within ``noise`` (m, per sample)."""
+    """Return True when ``s(t)`` is a straight line within ``noise`` (m, per sample).
+
+    Two tests: the t-statistic of a quadratic term (curvature), and the chi-square of the
+    block means of the straight-line residuals (structured deviations such as thruster
+    pulses). Normal equations on centred, scaled times (fast and well conditioned).
+    """
     n = t.size
     if n < 12:
         return True
-    tm = t.mean()
+    tm = float(t.mean())
     span = max(float(t.max() - t.min()), 1e-12)
     x = (t - tm) / span
-    # quadratic fit: curvature t-statistic
-    A = np.stack([np.ones(n), x, x * x - np.mean(x * x)], axis=1)
-    coef, *_ = np.linalg.lstsq(A, s, rcond=None)
-    ata = A.T @ A
-    try:
-        cov = np.linalg.inv(ata) * noise * noise
-    except np.linalg.LinAlgError:
+    x2 = x * x
+    q = x2 - float(x2.mean())
+    sm = float(s.mean())
+    y = s - sm
+    # line: y = a x (x centred); quadratic adds c q (q centred)
+    sxx = float(x @ x)
+    sxq = float(x @ q)
+    sqq = float(q @ q)
+    sxy = float(x @ y)
+    sqy = float(q @ y)
+    det = sxx * sqq - sxq * sxq
+    if sxx <= 0 or det <= 1e-30 * max(sxx * sqq, 1e-300):
         return True
-    se2 = math.sqrt(max(float(cov[2, 2]), 1e-300))
-    if abs(float(coef[2])) / se2 > LINEARITY_Z:
+    c = (sxx * sqy - sxq * sxy) / det
+    var_c = noise * noise * sxx / det
+    if abs(c) / math.sqrt(max(var_c, 1e-300)) > LINEARITY_Z:
         return False
-    # block means of the straight-line residuals: structured deviations (thruster ripple)
-    A1 = A[:, :2]
-    c1, *_ = np.linalg.lstsq(A1, s, rcond=None)
-    r = s - A1 @ c1
+    r = y - (sxy / sxx) * x
     nb = min(n_blocks, n // 6)
     if nb < 3:
         return True
-    edges = np.linspace(0, n, nb + 1).astype(int)
-    z2 = 0.0
-    for a, b in itertools.pairwise(edges.tolist()):
-        m = b - a
-        z2 += (float(r[a:b].mean()) / (noise / math.sqrt(m))) ** 2
+    edges = np.linspace(0, n, nb + 1).astype(np.int64)
+    sums = np.add.reduceat(r, edges[:-1])
+    counts = np.diff(edges).astype(float)
+    z2 = float((((sums / counts) / (noise / np.sqrt(counts))) ** 2).sum())
     dof = nb - 2
     return z2 <= dof + LINEARITY_Z * math.sqrt(2.0 * dof) + 4.0
 
