@@ -617,6 +617,12 @@ def _analyze(recording: Recording, params: Params | None) -> RunAnalysis:
             t_tot = math.inf
         if p.t_d is not None:
             docked = bool(t_tot >= float(p.t_d))
+            se_tot = se.get("t_tot")
+            if se_tot is not None and abs(t_tot - float(p.t_d)) < 2.0 * se_tot:
+                warnings.append(
+                    f"t_tot = {t_tot:.3f} ± {se_tot:.3f} s is within 2 sigma of t_d = "
+                    f"{float(p.t_d):.3f} s: the eq. 2 verdict is uncertain"
+                )
     values: dict[str, Any] = {
         "xdot_c_0": xc0,
         "xdot_c_f": xcf,
