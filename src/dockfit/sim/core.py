@@ -371,6 +371,10 @@ class Phase:
         Probe-drogue contact.
     stuck : bool
         Tip resting on its pretension stop (``s = s' = 0``).
+    t1 : float, optional
+        End time, s (set when the next phase starts; ``inf`` for the last one).
+    _prop : object, optional
+        Internal propagator (built from the other fields).
     """
 
     model: Model
