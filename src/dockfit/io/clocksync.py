@@ -209,24 +209,42 @@ def estimate_clock_offset(
     tau0 = t_peak_p - t_half_f
     base_ns = tp0 - int(wrench.t_ns[0])
 
+    seg_t = tw[lo : hi + 1]
+    seg_k = K[lo : hi + 1]
+    k_end, j_end, t_end = float(seg_k[-1]), float(J[hi]), float(seg_t[-1])
+
+    def kcurve(u: FArr) -> FArr:
+        """Double integral of the pulse at wrench-clock times u (0 before, linear after)."""
+        out = np.interp(u, seg_t, seg_k, left=0.0, right=k_end)
+        after = u > t_end
+        out[after] = k_end + j_end * (u[after] - t_end)
+        return np.asarray(out, dtype=np.float64)
+
     def ssr_for(taus: FArr, sel: NDArray[np.bool_]) -> tuple[FArr, int]:
+        """Residual sum of squares of r = a + b t + c K(t - tau) for every tau (vectorised)."""
         x = xp[sel]
-        y = r[sel]
+        y = r[sel] - r[sel].mean()
         xm = x - x.mean()
+        n = x.size
         out = np.empty(taus.shape[0])
-        for i, tau in enumerate(taus.tolist()):
-            k = np.interp(x - tau, tw, K, left=0.0, right=float(K[-1]) + imp * 0.0)
-            # K beyond the trace end continues linearly with slope imp
-            beyond = x - tau > tw[-1]
-            if beyond.any():
-                k[beyond] = K[-1] + imp * (x[beyond] - tau - tw[-1])
-            A = np.column_stack([np.ones_like(x), xm, k])
-            coef, res, rank, _sv = np.linalg.lstsq(A, y, rcond=None)
-            if rank < 3 or coef[2] <= 0:
-                out[i] = np.inf
-                continue
-            out[i] = float(res[0]) if res.size else float(np.sum((A @ coef - y) ** 2))
-        return out, int(x.size)
+        sxx = float(xm @ xm)
+        sxy = float(xm @ y)
+        syy = float(y @ y)
+        for i0 in range(0, taus.shape[0], 64):
+            tb = taus[i0 : i0 + 64]
+            k = kcurve((x[None, :] - tb[:, None]).ravel()).reshape(tb.size, n)
+            k = k - k.mean(axis=1, keepdims=True)  # the constant column is absorbed
+            skk = np.einsum("ij,ij->i", k, k)
+            skx = k @ xm
+            sky = k @ y
+            det = sxx * skk - skx**2
+            ok = det > 1e-12 * sxx * np.maximum(skk, 1e-300)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                cb = (skk * sxy - skx * sky) / det
+                cc = (sxx * sky - skx * sxy) / det
+                ssr = syy - cb * sxy - cc * sky
+            out[i0 : i0 + 64] = np.where(ok & (cc > 0), np.maximum(ssr, 0.0), np.inf)
+        return out, int(n)
 
     def window(tau: float) -> NDArray[np.bool_]:
         a = tw[lo] + tau - before_s

@@ -139,15 +139,17 @@ def _parse_rows(
     return np.asarray(vals, dtype=np.float64), kept
 
 
-def _fast_rows(lines: list[str], usecols: list[int]) -> NDArray[np.float64] | None:
+def _fast_rows(block: str, usecols: list[int]) -> NDArray[np.float64] | None:
     """All rows at once with numpy; None when any row is irregular (then go row by row)."""
+    if not block.strip():
+        return None
     try:
         import warnings as _w
 
         with _w.catch_warnings():
             _w.simplefilter("error")
             arr = np.loadtxt(
-                io.StringIO("\n".join(lines)),
+                io.StringIO(block),
                 delimiter=",",
                 usecols=usecols,
                 ndmin=2,
@@ -157,6 +159,27 @@ def _fast_rows(lines: list[str], usecols: list[int]) -> NDArray[np.float64] | No
     except (ValueError, IndexError, UserWarning):
         return None
     return np.asarray(arr, dtype=np.float64)
+
+
+def _newlines(text: str) -> str:
+    if "\r" in text:
+        return text.replace("\r\n", "\n").replace("\r", "\n")
+    return text
+
+
+def _after_line(text: str, hi: int) -> str:
+    """The text after line ``hi`` (0-based) of a text with ``\\n`` newlines."""
+    pos = 0
+    for _ in range(hi + 1):
+        j = text.find("\n", pos)
+        if j < 0:
+            return ""
+        pos = j + 1
+    return text[pos:]
+
+
+def _lines(block: str) -> list[str]:
+    return [ln for ln in block.split("\n") if ln.strip()]
 
 
 def _time_ns(col: str, values: NDArray[np.float64], raw: list[str] | None) -> NDArray[np.int64]:
@@ -208,7 +231,8 @@ def parse_pose_csv(
     warns = warnings if warnings is not None else []
     if units not in ("mm", "m"):
         raise ParameterError(f'pose_units = {units!r} is unknown; use "mm" or "m"')
-    lines = text.splitlines()
+    text = _newlines(text)
+    lines = text[:65536].split("\n")
     hi = next((i for i, ln in enumerate(lines) if ln.strip()), None)
     if hi is None:
         raise InputError(f"{what}: the file is empty; export the rigid-body CSV again")
@@ -227,16 +251,16 @@ def parse_pose_csv(
     has_cond = "cond" in header
     if has_cond:
         cols.append(header.index("cond"))
-    data_lines = [ln for ln in lines[hi + 1 :] if ln.strip()]
+    block = _after_line(text, hi)
     ncols = max(cols) + 1
-    arr = _fast_rows(data_lines, cols) if data_lines else None
+    arr = _fast_rows(block, cols)
     raw_t: list[str] | None = None
-    if arr is None or arr.shape[0] != len(data_lines):
-        arr, kept = _parse_rows(data_lines, ncols, cols, what, warns)
+    if arr is None:
+        arr, kept = _parse_rows(_lines(block), ncols, cols, what, warns)
         if tcol == "time_ns":
             raw_t = [r[cols[0]].strip() for r in kept]
     elif tcol == "time_ns":
-        raw_t = [ln.split(",")[cols[0]].strip() for ln in data_lines]
+        raw_t = [ln.split(",")[cols[0]].strip() for ln in _lines(block)]
     keep = np.isfinite(arr[:, 0])
     if not keep.all():
         warns.append(f"{what}: dropped {int((~keep).sum())} row(s) without a valid time")
@@ -304,7 +328,8 @@ def parse_wrench_csv(
         If neither format is recognised or no row parses.
     """
     warns = warnings if warnings is not None else []
-    lines = text.splitlines()
+    text = _newlines(text)
+    lines = text[:65536].split("\n")
     hi = None
     for i, ln in enumerate(lines[:50]):
         n = _norm(ln)
@@ -312,7 +337,7 @@ def parse_wrench_csv(
             hi = i
             break
     if hi is not None:
-        return _parse_ati(lines, hi, what, warns), "ati"
+        return _parse_ati(text, lines, hi, what, warns), "ati"
     hi = next((i for i, ln in enumerate(lines) if ln.strip()), None)
     if hi is None:
         raise InputError(f"{what}: the file is empty; export the F/T data again")
@@ -327,15 +352,15 @@ def parse_wrench_csv(
     has_t = all(c in header for c in ("tx", "ty", "tz"))
     if has_t:
         cols += [header.index(c) for c in ("tx", "ty", "tz")]
-    data_lines = [ln for ln in lines[hi + 1 :] if ln.strip()]
-    arr = _fast_rows(data_lines, cols) if data_lines else None
+    block = _after_line(text, hi)
+    arr = _fast_rows(block, cols)
     raw_t: list[str] | None = None
-    if arr is None or arr.shape[0] != len(data_lines):
-        arr, kept = _parse_rows(data_lines, max(cols) + 1, cols, what, warns)
+    if arr is None:
+        arr, kept = _parse_rows(_lines(block), max(cols) + 1, cols, what, warns)
         if tcol == "time_ns":
             raw_t = [r[cols[0]].strip() for r in kept]
     elif tcol == "time_ns":
-        raw_t = [ln.split(",")[cols[0]].strip() for ln in data_lines]
+        raw_t = [ln.split(",")[cols[0]].strip() for ln in _lines(block)]
     ok = np.isfinite(arr[:, 0])
     if not ok.all():
         warns.append(f"{what}: dropped {int((~ok).sum())} row(s) without a valid time")
@@ -352,7 +377,7 @@ def parse_wrench_csv(
     return WrenchSeries(t_ns=t, force_n=force, torque_nm=torque, topic=what), "plain"
 
 
-def _parse_ati(lines: list[str], hi: int, what: str, warns: list[str]) -> WrenchSeries:
+def _parse_ati(text: str, lines: list[str], hi: int, what: str, warns: list[str]) -> WrenchSeries:
     pre: dict[str, str] = {}
     for ln in lines[:hi]:
         if ln.strip():
@@ -389,14 +414,17 @@ def _parse_ati(lines: list[str], hi: int, what: str, warns: list[str]) -> Wrench
         raise InputError(f"{what}: the ATI header lacks {', '.join(missing)}")
     cols = [header.index(c) for c in need]
     st_col = header.index("status(hex)") if "status(hex)" in header else None
-    data_lines = [ln for ln in lines[hi + 1 :] if ln.strip()]
-    arr = _fast_rows(data_lines, cols) if data_lines else None
-    statuses: list[str]
-    if arr is None or arr.shape[0] != len(data_lines):
-        arr, kept = _parse_rows(data_lines, max(cols) + 1, cols, what, warns)
+    block = _after_line(text, hi)
+    arr = _fast_rows(block, cols)
+    statuses: list[str] = []
+    if arr is None:
+        arr, kept = _parse_rows(_lines(block), max(cols) + 1, cols, what, warns)
         statuses = [r[st_col].strip() for r in kept] if st_col is not None else []
-    else:
-        statuses = [ln.split(",", 1)[0].strip() for ln in data_lines] if st_col == 0 else []
+    elif st_col is not None:
+        zero = "0x00000000,"
+        n_zero = int(block.startswith(zero)) + block.count("\n" + zero)
+        if n_zero != arr.shape[0]:  # some status is not plainly zero: read them all
+            statuses = [ln.split(",")[st_col].strip() for ln in _lines(block)]
     if statuses:
         try:
             st = np.array([int(s, 16) for s in statuses], dtype=np.int64)
