@@ -267,3 +267,19 @@ def test_csv_runs_match_mcap(format_triples):
             d_start = abs(c["impact_start_ns"] - m["impact_start_ns"])
             assert d_start < 3 * c["stderr"]["impact_start_ns"] + 1e6, (name, d_start)
             assert abs(c["impact_start_ns"] - truth["impact_start_ns"]) < 10e6
+
+
+def test_cog_height_offset_removed_with_orientations(twin_runs):
+    """Planar bodies rotate about the table normal: with the orientations, a height offset
+    between the two CoMs (any lab rotation) does not tilt the approach axis."""
+    for truth, _, res, _ in twin_runs[:10:3]:
+        rec = res.recording
+        R = np.asarray(truth["rotation"])
+        up = R @ np.array([0.0, 0.0, 1.0])
+        tg = rec.target
+        raised = PoseSeries(tg.t_ns, tg.position_m + 0.08 * up, quat_wxyz=tg.quat_wxyz)
+        d = analyze(Recording(rec.chaser, raised, rec.wrench, params=rec.params)).to_dict()
+        assert d["plane_normal_from"] == "orientation"
+        assert float(np.dot(d["axis"], truth["axis"])) > 0.99999
+        for k in VEL_KEYS:
+            assert abs(d[k] - truth[k]) < _tol_vel(truth[k]), k

@@ -420,7 +420,10 @@ def _finite_poses(s: PoseSeries, name: str, warnings: list[str]) -> PoseSeries:
     if ok.all():
         return s
     warnings.append(f"{name}: {int((~ok).sum())} untracked or out-of-order pose samples ignored")
-    return PoseSeries(t_ns=t[ok], position_m=pos[ok], topic=s.topic, frame_id=s.frame_id)
+    q = None if s.quat_wxyz is None else np.asarray(s.quat_wxyz, dtype=float)[ok]
+    return PoseSeries(
+        t_ns=t[ok], position_m=pos[ok], quat_wxyz=q, topic=s.topic, frame_id=s.frame_id
+    )
 
 
 def _rel_s(t_ns: NDArray[np.int64], t_ref_ns: int) -> FloatArray:
@@ -523,7 +526,16 @@ def _analyze(recording: Recording, params: Params | None) -> RunAnalysis:
     margin = max(0.05, 5.0 / rate)
     if recording.clock_offset_stderr_ns is not None:
         margin += 3.0 * recording.clock_offset_stderr_ns * 1e-9
-    axis, axis_info = approach_axis(tc, ch.position_m, tt, tg.position_m, t_start, margin_s=margin)
+    axis, axis_info = approach_axis(
+        tc,
+        ch.position_m,
+        tt,
+        tg.position_m,
+        t_start,
+        margin_s=margin,
+        chaser_quat=ch.quat_wxyz,
+        target_quat=tg.quat_wxyz,
+    )
     kin_c = body_velocities(
         tc, ch.position_m, axis, impact_start=t_start, impact_end=t_end, margin_s=margin
     )
@@ -653,6 +665,7 @@ def _analyze(recording: Recording, params: Params | None) -> RunAnalysis:
         "axis": axis.tolist(),
         "separation_m": axis_info["separation_m"],
         "plane_normal": axis_info["plane_normal"],
+        "plane_normal_from": axis_info["plane_normal_from"],
         "clock_offset_ns": recording.clock_offset_ns,
         "clock_offset_stderr_ns": recording.clock_offset_stderr_ns,
         "windows_ns": {

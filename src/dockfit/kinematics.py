@@ -442,6 +442,8 @@ def approach_axis(
     t_imp: float,
     *,
     margin_s: float = 0.05,
+    chaser_quat: FloatArray | None = None,
+    target_quat: FloatArray | None = None,
 ) -> tuple[FloatArray, dict[str, Any]]:
     """Unit vector from the Chaser CoM to the Target CoM at the impact.
 
@@ -462,6 +464,10 @@ def approach_axis(
         Impact start, s.
     margin_s : float, optional
         Gap before the impact, s.
+    chaser_quat, target_quat : ndarray, shape (n, 4), optional
+        Orientations ``(w, x, y, z)``. Planar (air-bearing) bodies rotate about the table
+        normal only, so the axis of their orientation changes gives the vertical in any
+        lab frame; the CoMs' height difference is then removed from the axis.
 
     Returns
     -------
@@ -478,7 +484,11 @@ def approach_axis(
     pc = point_at(chaser_t, chaser_pos, t_imp - margin_s)
     pt = point_at(target_t, target_pos, t_imp - margin_s)
     d = pt - pc
-    normal = _plane_normal(chaser_pos, target_pos)
+    normal = _rotation_normal([q for q in (chaser_quat, target_quat) if q is not None])
+    source = "orientation" if normal is not None else None
+    if normal is None:
+        normal = _plane_normal(chaser_pos, target_pos)
+        source = "motion" if normal is not None else None
     if normal is not None:
         d = d - float(d @ normal) * normal
     dist = float(np.linalg.norm(d))
@@ -490,7 +500,41 @@ def approach_axis(
     return d / dist, {
         "separation_m": float(np.linalg.norm(pt - pc)),
         "plane_normal": None if normal is None else normal.tolist(),
+        "plane_normal_from": source,
     }
+
+
+def _rotation_normal(quats: list[FloatArray], min_angle: float = 0.005) -> FloatArray | None:
+    """Common rotation axis of the bodies' orientation changes (the table normal)."""
+    axes = []
+    for q in quats:
+        q = np.asarray(q, dtype=float)
+        ok = np.all(np.isfinite(q), axis=1)
+        q = q[ok]
+        if q.shape[0] < 20:
+            continue
+        q = q / np.linalg.norm(q, axis=1, keepdims=True)
+        q0 = q[0]
+        # relative rotation q * conj(q0): vector part = sin(angle/2) * axis
+        w0, v0 = q0[0], q0[1:]
+        w, v = q[:, 0], q[:, 1:]
+        rv = -w[:, None] * v0 + w0 * v - np.cross(v, v0)
+        rw = w * w0 + v @ v0
+        rv = rv * np.sign(np.where(rw == 0, 1.0, rw))[:, None]
+        mag = np.linalg.norm(rv, axis=1)
+        if float(mag.max()) < math.sin(0.5 * min_angle):
+            continue
+        ref = rv[int(np.argmax(mag))]
+        rv = rv * np.sign(rv @ ref)[:, None]
+        axes.append(rv.sum(axis=0))
+    if not axes:
+        return None
+    ref = axes[0]
+    tot = sum((a * float(np.sign(a @ ref) or 1.0) for a in axes), np.zeros(3))
+    nrm = float(np.linalg.norm(tot))
+    if nrm <= 0:
+        return None
+    return np.asarray(tot / nrm, dtype=float)
 
 
 def _plane_normal(a: FloatArray, b: FloatArray) -> FloatArray | None:
