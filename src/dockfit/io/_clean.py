@@ -107,11 +107,17 @@ def clean_pose(s: PoseSeries, what: str, warnings: list[str]) -> PoseSeries:
     n = t.shape[0]
     if n >= 5:
         # isolated glitches: far from the median of the 4 neighbours
+        # cheap pre-filter: distance from the mean of the two neighbours (a glitch of one
+        # or two samples of size J shows at least J/2 there), then the median test
+        mid = pos[1:-1] - 0.5 * (pos[:-2] + pos[2:])
+        d2 = np.einsum("ij,ij->i", mid, mid)
+        cand = np.flatnonzero(d2 > (0.5 * JUMP_M) ** 2) + 1
+        cand = np.union1d(cand, [0, 1, n - 2, n - 1])
         padded = np.concatenate([pos[:2][::-1], pos, pos[-2:][::-1]])
-        neigh = np.stack([padded[0:n], padded[1 : n + 1], padded[3 : n + 3], padded[4 : n + 4]])
+        neigh = np.stack([padded[cand], padded[cand + 1], padded[cand + 3], padded[cand + 4]])
         med = np.median(neigh, axis=0)
-        dev = np.linalg.norm(pos - med, axis=1)
-        bad = dev > JUMP_M
+        bad = np.zeros(n, dtype=bool)
+        bad[cand] = np.linalg.norm(pos[cand] - med, axis=1) > JUMP_M
         if bad.any() and bad.sum() < 0.05 * n:
             warnings.append(
                 f"{what}: dropped {int(bad.sum())} pose sample(s) that jump more than "

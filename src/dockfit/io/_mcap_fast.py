@@ -523,13 +523,19 @@ def _gather_words(
     return out.astype(out.dtype.newbyteorder("="), copy=False)
 
 
+_ZSTD: list[Any] = []
+
+
 def _decompress(compression: str, data: bytes, usize: int) -> bytes:
     if compression == "":
         return data
     if compression == "zstd":
-        import zstandard
+        if not _ZSTD:
+            import zstandard
 
-        return bytes(zstandard.ZstdDecompressor().decompress(data, max_output_size=usize))
+            _ZSTD.append(zstandard.ZstdDecompressor())
+        out = _ZSTD[0].decompress(data, max_output_size=usize)
+        return out if isinstance(out, bytes) else bytes(out)
     if compression == "lz4":
         import lz4.frame
 
@@ -601,8 +607,9 @@ def iter_chunks(f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int]) ->
     Yields
     ------
     tuple
-        The decompressed chunk (bytes) and, per wanted channel present, the log times and
-        the offsets of its message records (int64 arrays).
+        The decompressed chunk (bytes); per wanted channel present, the log times and
+        the offsets of its message records (int64 arrays); whether these come from the
+        file's message index (else from walking the chunk); the chunk's file offset.
     """
     for c in cat.chunks:
         if c.index_offsets is not None and not c.walk and not (channel_ids & set(c.index_offsets)):
@@ -611,41 +618,13 @@ def iter_chunks(f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int]) ->
         if got is None:
             continue
         buf, index = got
-        if index is not None and not _index_valid(buf, index, channel_ids):
-            cat.warnings.append(
-                f"{name}: the message index of the chunk at byte {c.offset} is inconsistent; "
-                "read the chunk record by record instead"
-            )
-            index = None
+        indexed = index is not None
         if index is None:
             index = _index_by_walking(buf, channel_ids)
         sel = {cid: v for cid, v in index.items() if cid in channel_ids and v[1].size}
         if sel:
-            yield buf, sel
+            yield buf, sel, indexed, c.offset
         del buf
-
-
-def _index_valid(
-    buf: bytes,
-    index: dict[int, tuple[NDArray[np.int64], NDArray[np.int64]]],
-    channel_ids: set[int],
-) -> bool:
-    """Check that every indexed offset of the wanted channels starts one of their messages."""
-    arr = np.frombuffer(buf, dtype=np.uint8)
-    for cid, (_log, offs) in index.items():
-        if cid not in channel_ids or offs.size == 0:
-            continue
-        if offs.min() < 0 or offs.max() + MSG_PREFIX > arr.shape[0]:
-            return False
-        if not (arr[offs] == OP_MESSAGE).all() or not (_gather_u16(arr, offs + 9) == cid).all():
-            return False
-        rl = _gather_u64(arr, offs + 1)
-        if (
-            not (rl <= np.uint64(arr.shape[0])).all()
-            or not ((offs + 9 + rl.astype(np.int64)) <= arr.shape[0]).all()
-        ):
-            return False
-    return True
 
 
 def _index_by_walking(
@@ -927,7 +906,14 @@ class ChannelDecoder:
     def _wanted(self, child: str) -> bool:
         return self.children is None or child in self.children
 
-    def add_chunk(self, buf: bytes, log_ns: NDArray[np.int64], offs: NDArray[np.int64]) -> None:
+    def add_chunk(
+        self,
+        buf: bytes,
+        log_ns: NDArray[np.int64],
+        offs: NDArray[np.int64],
+        *,
+        strict: bool = False,
+    ) -> bool:
         """Decode this channel's messages of one decompressed chunk.
 
         Parameters
@@ -936,27 +922,42 @@ class ChannelDecoder:
             Decompressed chunk records.
         log_ns, offs : ndarray of int64
             Log times and record offsets of the channel's messages (message index).
+        strict : bool, optional
+            If any offset does not start one of this channel's messages, add nothing and
+            return False (the caller then walks the chunk); otherwise skip such entries.
+
+        Returns
+        -------
+        bool
+            False only when ``strict`` rejected the offsets.
         """
         arr = np.frombuffer(buf, dtype=np.uint8)
         ok = (offs >= 0) & (offs + MSG_PREFIX <= arr.shape[0])
         if not ok.all():
+            if strict:
+                return False
             self.n_bad += int((~ok).sum())
             offs, log_ns = offs[ok], log_ns[ok]
         if offs.size == 0:
-            return
-        good = (arr[offs] == OP_MESSAGE) & (_gather_u16(arr, offs + 9) == self.ch.id)
-        rl = _gather_u64(arr, offs + 1).astype(np.int64)
+            return True
+        prefix = _rows(arr, offs, 11)
+        rl = prefix[:, 1:9].copy().view("<u8").reshape(-1).astype(np.int64)
+        cid = prefix[:, 9:11].copy().view("<u2").reshape(-1)
+        good = (prefix[:, 0] == OP_MESSAGE) & (cid == self.ch.id)
         good &= (rl >= 22) & (offs + 9 + rl <= arr.shape[0])
         if not good.all():
+            if strict:
+                return False
             self.n_bad += int((~good).sum())
             offs, log_ns, rl = offs[good], log_ns[good], rl[good]
             if offs.size == 0:
-                return
+                return True
         dlen = rl - 22
         data0 = offs + MSG_PREFIX
         if self.fast and self._fast_chunk(buf, arr, log_ns, data0, dlen):
-            return
+            return True
         self._generic_chunk(buf, log_ns, data0, dlen)
+        return True
 
     def _fast_chunk(
         self,
@@ -979,18 +980,16 @@ class ChannelDecoder:
         assert self.struct_idx is not None and self.template is not None
         if not (dlen == lay.size).all():
             return False
-        pos = 0
-        for a, b in lay.structure:
-            if not (_rows(arr, data0 + a, b - a) == self.template[None, pos : pos + b - a]).all():
-                return False
-            pos += b - a
+        rows = _rows(arr, data0, lay.size)
+        if not (rows[:, self.struct_idx] == self.template[None, :]).all():
+            return False
         e = "<" if lay.little_endian else ">"
         n = data0.shape[0]
         for k, (so, vo) in enumerate(zip(lay.stamps, lay.values, strict=True)):
             child = lay.child_frame_ids[k]
             if not self._wanted(child):
                 continue
-            word = _gather_words(arr, data0 + so, 1, e + "u8").reshape(n)
+            word = rows[:, so : so + 8].copy().view(e + "u8").reshape(n)
             if lay.little_endian:
                 sec = (word & np.uint64(0xFFFFFFFF)).astype(np.uint32).view(np.int32)
                 nsec = (word >> np.uint64(32)).astype(np.int64)
@@ -998,7 +997,8 @@ class ChannelDecoder:
                 sec = (word >> np.uint64(32)).astype(np.uint32).view(np.int32)
                 nsec = (word & np.uint64(0xFFFFFFFF)).astype(np.int64)
             t = sec.astype(np.int64) * 1_000_000_000 + nsec
-            vals = _gather_words(arr, data0 + vo, lay.n_values, e + "f8")
+            raw = rows[:, vo : vo + 8 * lay.n_values].copy().view(e + "f8")
+            vals = raw.astype(np.float64, copy=False).reshape(n, lay.n_values)
             body = self._body(child)
             body.frame_id = lay.frame_ids[k]
             body.add(t, log_ns, vals)
@@ -1078,9 +1078,22 @@ def decode_channels(
         Channel id to :class:`ChannelDecoder`.
     """
     wanted = set(decoders)
-    for buf, sel in iter_chunks(f, cat, name, wanted):
-        for cid, (log_ns, offs) in sel.items():
-            decoders[cid].add_chunk(buf, log_ns, offs)
+    for buf, sel, indexed, offset in iter_chunks(f, cat, name, wanted):
+        redo = [
+            cid
+            for cid, (log_ns, offs) in sel.items()
+            if not decoders[cid].add_chunk(buf, log_ns, offs, strict=indexed)
+        ]
+        if redo:
+            # the file's message index does not match the chunk: walk the records instead
+            cat.warnings.append(
+                f"{name}: the message index of the chunk at byte {offset} is inconsistent; "
+                "read that chunk record by record instead"
+            )
+            walked = _index_by_walking(buf, set(redo))
+            for cid in redo:
+                if cid in walked:
+                    decoders[cid].add_chunk(buf, walked[cid][0], walked[cid][1])
     for cid, dec in decoders.items():
         dec.add_loose(cat.loose.get(cid, []))
 
@@ -1127,7 +1140,7 @@ def peek_children(
     for _lg, d in loose[:limit]:
         visit(d)
     if not seen:
-        for buf, sel in iter_chunks(f, cat, name, {ch.id}):
+        for buf, sel, _indexed, _off in iter_chunks(f, cat, name, {ch.id}):
             arr = np.frombuffer(buf, dtype=np.uint8)
             _lg, offs = sel[ch.id]
             for o in offs[:limit].tolist():
