@@ -301,7 +301,8 @@ def open_mcap(
             warnings.append(f"{name}: {d.n_bad} undecodable message(s) on {d.ch.topic!r} skipped")
 
     def pose_of(src: PoseSource, role: str) -> PoseSeries:
-        body = decoders[src.channel_id].bodies.get(src.child)
+        # take the arrays out of the decoder so that only the cleaned copies survive
+        body = decoders[src.channel_id].bodies.pop(src.child, None)
         if body is None or body.n == 0:
             raise FormatError(
                 f"{name}: no readable {role} poses on {src.label!r}"
@@ -322,7 +323,7 @@ def open_mcap(
 
     c_series = pose_of(chaser, "chaser")
     t_series = pose_of(target, "target")
-    wbody = decoders[wrench.id].bodies.get("")
+    wbody = decoders[wrench.id].bodies.pop("", None)
     if wbody is None or wbody.n == 0:
         raise FormatError(
             f"{name}: no readable wrench samples on {wrench.topic!r}"
