@@ -54,6 +54,10 @@ SMOOTH_S = 0.002
 COARSE_SMOOTH_S = 0.02
 #: Width of the (small) start edge of the linear-spring pulse model, s.
 LINEAR_EDGE_S = 0.004
+#: The pedestal (pretension) model must beat the linear one by this much BIC, with both
+#: edge jumps at least this many noise sigmas (two free edges search the noise).
+PEDESTAL_BIC_MARGIN = 20.0
+PEDESTAL_MIN_JUMP = 1.5
 
 
 @dataclass(frozen=True)
@@ -827,11 +831,14 @@ def _fit_pulse(
         k = J.shape[1]
         bic = m * math.log(max(cost, 1e-300) / m) + k * math.log(m)
         if kind == "pedestal":
-            # a pretension shows as a clear positive jump at both edges; without it the
-            # free edges only carve noise (look-elsewhere), so demand both jumps
+            # a pretension shows as a positive jump at both edges; without it the free
+            # edges only carve noise (look-elsewhere), so demand both jumps and a clear
+            # gain over the linear model
             g = _shape(np.array([th[5], th[6]]) - th[0], abs(th[1]), th[2], th[3], th[4])
-            if float(g.min()) < 3.0 * noise:
+            if float(g.min()) < PEDESTAL_MIN_JUMP * noise:
                 bic = math.inf
+            else:
+                bic += PEDESTAL_BIC_MARGIN
         results.append((bic, kind, th, J, cost, keep))
     results.sort(key=lambda r: r[0])
     _bic, kind, th, J, cost, keep = results[0]
