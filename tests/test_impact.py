@@ -184,3 +184,14 @@ def test_damping_prior_tightens_low_snr_fit():
         z.append((r1.t_imp - d) / r1.t_imp_stderr)
     assert np.mean(se_prior) < 0.9 * np.mean(se_free)
     assert np.mean(np.abs(z) < 2) >= 0.75
+
+
+def test_small_pretension_is_recognised():
+    """A pedestal of ~3.5 noise sigmas (k_cp p = 0.14 N) is still fitted as a pedestal."""
+    rng = np.random.default_rng(38)
+    for _ in range(4):
+        t_ns, F, t0, d, _axis, _bias = make_trace(rng, fs=1000, k=143, u=0.038, P=0.143, noise=0.04)
+        r = detect_impact(t_ns, F)
+        assert r.model is not None and r.model.kind == "pedestal"
+        assert abs(r.t_imp - d) < 0.01 * d
+        assert abs((r.start_ns - T0_NS) * 1e-9 - t0) < 0.003
