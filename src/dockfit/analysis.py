@@ -28,7 +28,7 @@ from dockfit.io.recording import PoseSeries, Recording
 from dockfit.kinematics import BodyKinematics, approach_axis, body_velocities
 from dockfit.params import DEFAULT_B_I_FRAC, DEFAULT_K_I, Params
 
-__all__ = ["SPEC_KEYS", "RunAnalysis", "analyze"]
+__all__ = ["SPEC_KEYS", "RunAnalysis", "analyze", "format_table"]
 
 #: The analyze JSON keys of the spec (besides ``stderr``, ``theory``, ``warnings``).
 SPEC_KEYS: tuple[str, ...] = (
