@@ -23,7 +23,8 @@ def test_unsorted_and_duplicated_stamps():
     s = _series()
     perm = np.arange(len(s))
     perm[100:110] = perm[100:110][::-1]
-    dup = np.concatenate([perm, perm[500:520]])
+    dup = np.sort(np.concatenate([perm, perm[500:520]]), kind="stable")
+    dup[100:110] = dup[100:110][::-1]
     raw = PoseSeries(
         t_ns=s.t_ns[dup],
         position_m=s.position_m[dup],
@@ -84,7 +85,8 @@ def test_wrench_cleaning():
     t = np.arange(n, dtype=np.int64) * 1_000_000
     f = np.random.default_rng(1).normal(0, 0.05, (n, 3))
     f[10] = np.nan
-    order = np.concatenate([np.arange(500, n), np.arange(0, 500), [3, 4]])
+    order = np.concatenate([np.arange(n), [3, 4]])
+    order[200:205] = order[200:205][::-1]
     w: list[str] = []
     c = clean_wrench(WrenchSeries(t_ns=t[order], force_n=f[order]), "wrench", w)
     assert len(c) == n - 1
@@ -157,3 +159,13 @@ def test_corrupt_message_index_falls_back_to_walking(tmp_path):
     assert any("message index" in x for x in rec.warnings)
     np.testing.assert_array_equal(rec.wrench.force_n, full.wrench.force_n)
     np.testing.assert_array_equal(rec.chaser.position_m, full.chaser.position_m)
+
+
+def test_clock_jump_back_keeps_the_longest_part():
+    s = _series()
+    order = np.concatenate([np.arange(600, len(s)), np.arange(0, 600)])  # restarted clock
+    raw = PoseSeries(t_ns=s.t_ns[order], position_m=s.position_m[order])
+    w: list[str] = []
+    c = clean_pose(raw, "chaser", w)
+    np.testing.assert_array_equal(c.t_ns, s.t_ns[600:])
+    assert any("jump back" in x for x in w)

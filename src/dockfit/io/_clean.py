@@ -28,13 +28,28 @@ def _order(t: NDArray[np.int64], what: str, warnings: list[str]) -> NDArray[np.i
     n = t.shape[0]
     idx = np.arange(n)
     d = np.diff(t)
+    if d.size > 10 and (d < 0).any():
+        med = float(np.median(np.abs(d)))
+        big = np.flatnonzero(d < -max(50.0 * med, 100e6))
+        if big.size:
+            # a clock jump back: sorting would interleave two runs; keep the longest part
+            cuts = np.concatenate([[0], big + 1, [n]])
+            k = int(np.argmax(np.diff(cuts)))
+            a, b = int(cuts[k]), int(cuts[k + 1])
+            warnings.append(
+                f"{what}: the timestamps jump back by up to {-float(d[big].min()) / 1e9:.3g} s "
+                f"({big.size} time(s)); kept the longest continuous part ({b - a} of {n} samples)"
+            )
+            idx = idx[a:b]
+            t = t[a:b]
+            d = np.diff(t)
     if (d < 0).any():
         back = int((d < 0).sum())
-        idx = np.argsort(t, kind="stable")
+        idx = idx[np.argsort(t, kind="stable")]
         warnings.append(
             f"{what}: timestamps are not monotonic ({back} step(s) back); sorted the samples"
         )
-        t = t[idx]
+        t = np.sort(t, kind="stable")
         d = np.diff(t)
     dup = d == 0
     if dup.any():
@@ -45,10 +60,10 @@ def _order(t: NDArray[np.int64], what: str, warnings: list[str]) -> NDArray[np.i
         d = np.diff(t)
     if d.size > 10:
         med = float(np.median(d))
-        big = d > max(20.0 * med, 20e6)
-        if big.any():
+        gaps = d > max(20.0 * med, 20e6)
+        if gaps.any():
             warnings.append(
-                f"{what}: {int(big.sum())} gap(s) in the timestamps, the longest "
+                f"{what}: {int(gaps.sum())} gap(s) in the timestamps, the longest "
                 f"{float(d.max()) / 1e9:.3g} s (median step {med / 1e6:.3g} ms)"
             )
     return idx
