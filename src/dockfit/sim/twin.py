@@ -1060,7 +1060,10 @@ def record_twin(
         files += [str(p), str(Path(p).with_suffix(".truth.json"))]
     if csv_dir is not None:
         m = write_csv_run(twin, csv_dir)
-        files += [str(m.parent / n) for n in ("chaser.csv", "target.csv", "ft.csv", "run.toml")]
+        files += [
+            str(m.parent / n)
+            for n in ("chaser.csv", "target.csv", "ft.csv", "run.toml", "run.truth.json")
+        ]
     truth = dict(twin.truth)
     truth["files"] = files
     return truth
