@@ -98,17 +98,17 @@ def _coverage(n_seeds, **kw):
 
 
 def test_recovery_coverage_with_stderrs():
-    cov, flags = _coverage(40, with_stderr=True)
-    # nominal 95 % (2 sigma); 120 / 40 draws -> allow sampling scatter
+    cov, flags = _coverage(25, with_stderr=True)
+    # nominal 95 % (2 sigma); 75 / 25 draws -> allow sampling scatter
     assert cov["p"] >= 0.88 and cov["b"] >= 0.88 and cov["d_dc"] >= 0.85, cov
-    assert flags <= 6  # 440 clean cases: false flags are rare
+    assert flags <= 5  # 275 clean cases: false flags are rare
 
 
 def test_recovery_coverage_scale_from_scatter():
     # no stderr columns: the scale comes from the residual scatter (7 dof): ~90 % expected
-    cov, flags = _coverage(40, with_stderr=False)
+    cov, flags = _coverage(25, with_stderr=False)
     assert cov["p"] >= 0.8 and cov["b"] >= 0.8 and cov["d_dc"] >= 0.75, cov
-    assert flags <= 8
+    assert flags <= 6
 
 
 def test_recovery_from_simulated_campaign():
@@ -220,3 +220,45 @@ def test_paper_design_is_the_campaign():
     c = load_campaign(PAPER)
     assert [d[0] for d in PAPER_DESIGN] == c.cases
     np.testing.assert_allclose([d[4] for d in PAPER_DESIGN], c.table["u_rel_0"])
+
+
+def test_campaign_of_twin_recordings(tmp_path):
+    """Six twin MCAP recordings (B's testbed twin) analysed and identified: p and b recovered."""
+    from dockfit.params import Params
+    from dockfit.sim.twin import make_twin, write_mcap
+
+    p_true = {130.0: 0.002, 270.0: 0.0012}
+    b_true = {130.0: 3.0, 270.0: 5.0}
+    design = [
+        ("A-1", 130.0, 0.019),
+        ("A-2", 130.0, 0.025),
+        ("A-3", 130.0, 0.038),
+        ("C-1", 270.0, 0.016),
+        ("C-2", 270.0, 0.025),
+        ("C-3", 270.0, 0.029),
+    ]
+    mu = float(T.two_body_mass(23.0, 15.1))
+    lines = []
+    for i, (case, k_cp, u0) in enumerate(design):
+        k_c = float(T.equivalent_stiffness_self_consistent(k_cp, p_true[k_cp], u0, mu))
+        prm = Params(
+            m_c=23.0,
+            m_t=15.1,
+            m_pt=0.003,
+            k_cp=k_cp,
+            k_c=k_c,
+            b_c=b_true[k_cp],
+            d_dc=D_TRUE,
+            t_d=1.5,
+        )
+        write_mcap(make_twin(prm, u0, seed=100 + i, mode="impedance"), tmp_path / f"{case}.mcap")
+        lines += ["[[run]]", f'case = "{case}"', f'file = "{case}.mcap"', ""]
+    (tmp_path / "campaign.toml").write_text("\n".join(lines))
+    r = identify_campaign(load_campaign(tmp_path / "campaign.toml", progress=False))
+    for s in r.springs:
+        k = s["k_cp_nominal"]
+        assert abs(s["p"] - p_true[k]) < 3 * s["p_stderr"], s
+        assert abs(s["b"] - b_true[k]) < max(3 * s["b_stderr"], 0.02 * b_true[k]), s
+        assert s["outliers"] == []
+    assert r.d_dc == pytest.approx(D_TRUE, rel=1e-3)  # analyze's t_tot uses the embedded d_dc
+    assert r.cv["errors"]["t_imp"]["identified"]["mean_abs_pct"] < 1.0

@@ -20,7 +20,7 @@ not, a relative error common to the campaign is estimated from the robust residu
 of all springs together (stated in ``noise``). Outlier rule: a first fit with the soft-L1
 loss (``f_scale`` = 1 sigma); a case whose residual exceeds 3 sigma is flagged and left out
 of the final ordinary least-squares fit, whose covariance gives the standard errors (scaled
-up by the Birge ratio when given standard errors underestimate the scatter).
+up by the campaign's robust Birge ratio when given standard errors understate the scatter).
 
 Leave-one-out cross-validation (:func:`cross_validate`) predicts each case from parameters
 fitted on the other cases only, beside the paper's model as printed (eq. 14 with the
@@ -340,6 +340,7 @@ class _Noise:
     source: str
     scale: float | None
     dof: int = 0
+    birge: float = 1.0
 
 
 def _lm_min(resid: Callable[[Any], FArr], params: Any, *, robust: bool) -> Any:
@@ -489,154 +490,267 @@ def _threshold(noise: _Noise, dof: int) -> float:
     return float(t.ppf(norm.cdf(OUTLIER_SIGMA), dof))
 
 
+_Fit = Callable[[set[int]], tuple[Any, NDArray[np.intp]]]
+_Pred = Callable[[Any, int], float]
+
+
+def _pred_var(res: Any, pred: _Pred, i: int) -> float:
+    """Variance of a prediction from the fit's covariance (finite-difference gradient)."""
+    names = [n for n, par in res.params.items() if par.vary]
+    cov = getattr(res, "covar", None)
+    if not names or cov is None:
+        return 0.0
+    g = np.zeros(len(names))
+    base = pred(res.params, i)
+    for j, n in enumerate(names):
+        pp = res.params.copy()
+        h = 1e-6 * max(abs(pp[n].value), 1e-6)
+        pp[n].set(value=pp[n].value + h)
+        g[j] = (pred(pp, i) - base) / h
+    v = float(g @ np.asarray(cov, dtype=float) @ g)
+    return v if math.isfinite(v) and v > 0 else 0.0
+
+
+def _loo_z(
+    fit: _Fit, pred: _Pred, idx: list[int], y: FArr, sig: FArr, exclude: set[int]
+) -> dict[int, float]:
+    """Leave-one-out standardised prediction residuals ``(y_i - yhat_-i) / sqrt(sig_i^2 + var)``."""
+    out: dict[int, float] = {}
+    use = [i for i in idx if np.isfinite(y[i]) and i not in exclude]
+    for i in use:
+        res, ix = fit({*exclude, i})
+        if ix.size == 0:
+            continue
+        yh = pred(res.params, i)
+        v = _pred_var(res, pred, i)
+        out[i] = float((y[i] - yh) / math.sqrt(sig[i] ** 2 + v))
+    return out
+
+
+def _sequential_outliers(
+    fit: _Fit, pred: _Pred, idx: list[int], y: FArr, sig: FArr, thr: float, n_par: int
+) -> list[int]:
+    """Flag the worst leave-one-out residual beyond ``thr``, one at a time, while >= 3 remain.
+
+    Deleting one case at a time (and a minority at most) keeps a high-leverage outlier from
+    hiding by dragging the fit towards itself.
+    """
+    flagged: list[int] = []
+    n = sum(1 for i in idx if np.isfinite(y[i]))
+    while n - len(flagged) >= max(3, n_par + 2) and len(flagged) < (n - 1) // 2:
+        z = _loo_z(fit, pred, idx, y, sig, set(flagged))
+        if not z:
+            break
+        worst = max(z, key=lambda k: abs(z[k]))
+        if abs(z[worst]) <= thr:
+            break
+        flagged.append(worst)
+    return flagged
+
+
 def _fit_springs(
     d: _Data, *, free_k_cp: bool, warnings: list[str]
 ) -> tuple[list[_SpringFit], dict[str, _Noise]]:
     springs = [_SpringFit(k_cp=k, cases=idx) for k, idx in _springs(d)]
-    # pass 0: unit relative weights -> robust relative scatter of t_imp and u_rel_f
-    noise = {
-        "t_imp": _noise(d.t_imp, d.se_t_imp, None),
-        "u_rel_f": _noise(d.uf, d.se_uf, None),
-    }
-    b_guess = {s.k_cp: 0.0 for s in springs}
-    for sweep in range(2):
-        rel_t: list[float] = []
-        rel_u: list[float] = []
-        npar_t = npar_u = 0
-        for s in springs:
-            rt, ix = _fit_p(
-                d,
-                s.cases,
-                s.k_cp,
-                b_guess[s.k_cp],
-                noise["t_imp"].sigma,
-                free_k_cp=free_k_cp,
-                exclude=set(),
-                robust=True,
+    have_t = np.isfinite(d.se_t_imp) & (d.se_t_imp > 0)
+    have_u = np.isfinite(d.se_uf) & (d.se_uf > 0)
+    unit_t = np.where(have_t, d.se_t_imp, 1.0)
+    unit_u = np.where(have_u, d.se_uf, 1.0)
+    all_t = bool(have_t[np.isfinite(d.t_imp)].all()) and np.isfinite(d.t_imp).any()
+    all_u = bool(have_u[np.isfinite(d.uf)].all()) and np.isfinite(d.uf).any()
+
+    def fits(s: _SpringFit, sig_t: FArr, sig_u: FArr, b: float) -> tuple[_Fit, _Pred, _Fit, _Pred]:
+        def fit_t(ex: set[int]) -> tuple[Any, NDArray[np.intp]]:
+            r: tuple[Any, NDArray[np.intp]] = _fit_p(
+                d, s.cases, s.k_cp, b, sig_t, free_k_cp=free_k_cp, exclude=ex, robust=False
             )
-            if ix.size:
-                p = rt.params["p"].value
-                kcp = rt.params["k_cp"].value
-                npar_t += 1 + int(rt.params["k_cp"].vary)
-                _, _, t, _ = model_times(
-                    k_cp=kcp, p=p, b=b_guess[s.k_cp], u_rel_0=d.u0[ix], mu=d.mu[ix], k_i=d.k_i[ix]
-                )
-                rel_t += list(t - d.t_imp[ix])
-            else:
-                p, kcp = 0.0, s.k_cp
-            ru, jx = _fit_b(d, s.cases, kcp, p, noise["u_rel_f"].sigma, exclude=set(), robust=True)
-            if jx.size:
-                b_guess[s.k_cp] = ru.params["b"].value
-                npar_u += 1
-                _, _, _, uf = model_times(
-                    k_cp=kcp, p=p, b=b_guess[s.k_cp], u_rel_0=d.u0[jx], mu=d.mu[jx], k_i=d.k_i[jx]
-                )
-                rel_u += list(uf - d.uf[jx])
-        if sweep == 0:
-            noise = {
-                "t_imp": _noise(d.t_imp, d.se_t_imp, _robust_scale(rel_t, npar_t)),
-                "u_rel_f": _noise(d.uf, d.se_uf, _robust_scale(rel_u, npar_u)),
-            }
-            noise["t_imp"].dof = len(rel_t) - npar_t
-            noise["u_rel_f"].dof = len(rel_u) - npar_u
-    for q, nz in noise.items():
-        if "assumed" in nz.source:
-            warnings.append(
-                f"too few cases to estimate the scatter of {q}; an error of "
-                f"{100 * _DEFAULT_REL_SIGMA:.0f} % of its median was assumed for its standard errors"
-            )
-    # robust fit, flag, final fit without outliers
-    for s in springs:
-        b = b_guess[s.k_cp]
-        sig_t = noise["t_imp"].sigma
-        sig_u = noise["u_rel_f"].sigma
-        rt, ix = _fit_p(
-            d, s.cases, s.k_cp, b, sig_t, free_k_cp=free_k_cp, exclude=set(), robust=True
-        )
-        if ix.size:
+            return r
+
+        def pred_t(pp: Any, i: int) -> float:
             _, _, t, _ = model_times(
-                k_cp=rt.params["k_cp"].value,
-                p=rt.params["p"].value,
+                k_cp=pp["k_cp"].value,
+                p=pp["p"].value,
                 b=b,
-                u_rel_0=d.u0[ix],
-                mu=d.mu[ix],
-                k_i=d.k_i[ix],
+                u_rel_0=d.u0[i : i + 1],
+                mu=d.mu[i : i + 1],
+                k_i=d.k_i[i : i + 1],
             )
-            z = (d.t_imp[ix] - t) / sig_t[ix]
-            if ix.size >= 3:
-                thr = _threshold(noise["t_imp"], noise["t_imp"].dof)
-                s.outliers_t_imp = [int(i) for i, zz in zip(ix, z, strict=True) if abs(zz) > thr]
-        rt, ix = _fit_p(
-            d,
-            s.cases,
-            s.k_cp,
-            b,
-            sig_t,
-            free_k_cp=free_k_cp,
-            exclude=set(s.outliers_t_imp),
-            robust=False,
+            return float(t[0])
+
+        kcp = s.k_cp_fit if math.isfinite(s.k_cp_fit) else s.k_cp
+        p = s.p if math.isfinite(s.p) else 0.0
+
+        def fit_u(ex: set[int]) -> tuple[Any, NDArray[np.intp]]:
+            r: tuple[Any, NDArray[np.intp]] = _fit_b(
+                d, s.cases, kcp, p, sig_u, exclude=ex, robust=False
+            )
+            return r
+
+        def pred_u(pp: Any, i: int) -> float:
+            _, _, _, uf = model_times(
+                k_cp=kcp,
+                p=p,
+                b=pp["b"].value,
+                u_rel_0=d.u0[i : i + 1],
+                mu=d.mu[i : i + 1],
+                k_i=d.k_i[i : i + 1],
+            )
+            return float(uf[0])
+
+        return fit_t, pred_t, fit_u, pred_u
+
+    def fit_all(
+        sig_t: FArr, sig_u: FArr, out_t: dict[float, list[int]], out_u: dict[float, list[int]]
+    ) -> None:
+        for s in springs:
+            for _ in range(2):  # p and b are nearly decoupled: alternate twice
+                ft, _, fu, _ = fits(s, sig_t, sig_u, s.b if math.isfinite(s.b) else 0.0)
+                rt, ix = ft(set(out_t.get(s.k_cp, [])))
+                s.n_t_imp = int(ix.size)
+                if ix.size:
+                    s.p, s.k_cp_fit = float(rt.params["p"].value), float(rt.params["k_cp"].value)
+                    s._rt = rt  # type: ignore[attr-defined]
+                else:
+                    s.p, s.k_cp_fit = math.nan, s.k_cp
+                _, _, fu, _ = fits(s, sig_t, sig_u, s.b if math.isfinite(s.b) else 0.0)
+                ru, jx = fu(set(out_u.get(s.k_cp, [])))
+                s.n_u_rel_f = int(jx.size)
+                if jx.size:
+                    s.b = float(ru.params["b"].value)
+                    s._ru = ru  # type: ignore[attr-defined]
+
+    # 1. first fits with the given errors (unit weights where none are given)
+    fit_all(unit_t, unit_u, {}, {})
+    # 2. the scale of each quantity from leave-one-out residuals (robust to a minority of outliers)
+    z_t: list[float] = []
+    z_u: list[float] = []
+    npar_t = npar_u = 0
+    for s in springs:
+        ft, pt, fu, pu = fits(s, unit_t, unit_u, s.b if math.isfinite(s.b) else 0.0)
+        if s.n_t_imp >= 2 + int(free_k_cp):
+            z_t += list(_loo_z(ft, pt, s.cases, d.t_imp, unit_t, set()).values())
+        npar_t += (1 + int(free_k_cp and s.n_t_imp >= 2)) if s.n_t_imp else 0
+        if s.n_u_rel_f >= 2:
+            z_u += list(_loo_z(fu, pu, s.cases, d.uf, unit_u, set()).values())
+        npar_u += 1 if s.n_u_rel_f else 0
+    noise: dict[str, _Noise] = {}
+    for q, zs, npar, all_given, unit, vals in (
+        ("t_imp", z_t, npar_t, all_t, unit_t, d.t_imp),
+        ("u_rel_f", z_u, npar_u, all_u, unit_u, d.uf),
+    ):
+        n_q = int(np.isfinite(vals).sum())
+        zz = np.abs(np.asarray([z for z in zs if math.isfinite(z)]))
+        robust = 1.4826 * float(np.median(zz)) if zz.size >= 3 else None
+        if all_given:
+            birge = max(1.0, robust) if robust is not None else 1.0
+            noise[q] = _Noise(unit * birge, "stderr", None, n_q - npar, birge)
+            if birge > 2.0:
+                warnings.append(
+                    f"the given standard errors of {q} understate its scatter about the model by a "
+                    f"factor {birge:.3g}; they were inflated by it"
+                )
+        elif robust is not None and robust > 0 and n_q - npar > 0:
+            noise[q] = _Noise(np.full(len(d), robust), "scatter", robust, n_q - npar)
+        else:
+            r = _DEFAULT_REL_SIGMA * float(np.nanmedian(np.abs(vals))) if n_q else 1.0
+            noise[q] = _Noise(np.full(len(d), r), "assumed 5 % of the median", r, 0)
+            if n_q:
+                warnings.append(
+                    f"too few cases to estimate the scatter of {q}; an error of "
+                    f"{100 * _DEFAULT_REL_SIGMA:.0f} % of its median was assumed for its standard errors"
+                )
+    # 3. outliers: sequential leave-one-out deletion per spring
+    out_t: dict[float, list[int]] = {}
+    out_u: dict[float, list[int]] = {}
+    thr_t = _threshold(noise["t_imp"], noise["t_imp"].dof)
+    thr_u = _threshold(noise["u_rel_f"], noise["u_rel_f"].dof)
+    for s in springs:
+        ft, pt, fu, pu = fits(
+            s, noise["t_imp"].sigma, noise["u_rel_f"].sigma, s.b if math.isfinite(s.b) else 0.0
         )
-        s.n_t_imp = int(ix.size)
-        if ix.size:
-            s.p = float(rt.params["p"].value)
+        out_t[s.k_cp] = _sequential_outliers(
+            ft, pt, s.cases, d.t_imp, noise["t_imp"].sigma, thr_t, 1 + int(free_k_cp)
+        )
+        out_u[s.k_cp] = _sequential_outliers(
+            fu, pu, s.cases, d.uf, noise["u_rel_f"].sigma, thr_u, 1
+        )
+        s.outliers_t_imp = out_t[s.k_cp]
+        s.outliers_u_rel_f = out_u[s.k_cp]
+    # 4. scatter mode: refine the scale from the inliers' residuals (more efficient than the MAD)
+    for s in springs:
+        s.b = math.nan
+    fit_all(noise["t_imp"].sigma, noise["u_rel_f"].sigma, out_t, out_u)
+    for q, attr in (("t_imp", "_rt"), ("u_rel_f", "_ru")):
+        nz = noise[q]
+        if nz.source != "scatter":
+            continue
+        r2 = 0.0
+        n_in = npar = 0
+        for s in springs:
+            res = getattr(s, attr, None)
+            if res is None:
+                continue
+            r2 += float(np.sum(np.asarray(res.residual) ** 2)) * float(nz.scale or 1.0) ** 2
+            n_in += int(np.asarray(res.residual).size)
+            npar += int(sum(1 for par in res.params.values() if par.vary))
+        if n_in - npar > 0:
+            sc = max(math.sqrt(r2 / (n_in - npar)), 1e-12)
+            nz.sigma = np.full(len(d), sc)
+            nz.scale = sc
+            nz.dof = n_in - npar
+    fit_all(noise["t_imp"].sigma, noise["u_rel_f"].sigma, out_t, out_u)
+    # 5. results
+    for s in springs:
+        rt = getattr(s, "_rt", None)
+        if rt is not None and s.n_t_imp:
             if s.p < 1e-9:
                 s.p = 0.0
                 warnings.append(
                     f"spring k_cp = {s.k_cp:g} N/m: the fitted pretension is at its bound p = 0 (the measured "
                     f"t_imp imply k_c <= k_cp); its standard error is one-sided"
                 )
-            s.k_cp_fit = float(rt.params["k_cp"].value)
             s.p_stderr = _stderr(rt, "p")
             s.k_cp_stderr = _stderr(rt, "k_cp")
             nfree = 1 + int(rt.params["k_cp"].vary)
-            dof = ix.size - nfree
-            chi2 = float(np.sum(np.asarray(rt.residual) ** 2))
-            s.redchi_t_imp = chi2 / dof if dof > 0 else None
-            if noise["t_imp"].source == "stderr" and s.redchi_t_imp and s.redchi_t_imp > 1:
-                f = math.sqrt(s.redchi_t_imp)
-                s.p_stderr = s.p_stderr * f if s.p_stderr is not None else None
-                s.k_cp_stderr = s.k_cp_stderr * f if s.k_cp_stderr is not None else None
+            dof = s.n_t_imp - nfree
+            s.redchi_t_imp = float(np.sum(np.asarray(rt.residual) ** 2)) / dof if dof > 0 else None
             if free_k_cp and not rt.params["k_cp"].vary:
                 warnings.append(
                     f"spring k_cp = {s.k_cp:g} N/m: too few cases to free k_cp; kept fixed"
                 )
-            if free_k_cp and ix.size == 2 and rt.params["k_cp"].vary:
+            if free_k_cp and s.n_t_imp == 2 and rt.params["k_cp"].vary:
                 warnings.append(
                     f"spring k_cp = {s.k_cp:g} N/m: k_cp and p fitted to 2 cases exactly; no standard errors"
                 )
+            ix = [i for i in s.cases if np.isfinite(d.t_imp[i]) and i not in s.outliers_t_imp]
             for i, zz in zip(ix, np.asarray(rt.residual), strict=True):
                 s.z_t_imp[int(i)] = float(-zz)
             s.report_t_imp = _report(rt)
         else:
-            s.k_cp_fit = s.k_cp
+            s.p, s.k_cp_fit = math.nan, s.k_cp
             warnings.append(
                 f"spring k_cp = {s.k_cp:g} N/m has no measured t_imp; its pretension p is unknown"
             )
-        kcp = s.k_cp_fit
-        p = s.p if math.isfinite(s.p) else 0.0
-        ru, jx = _fit_b(d, s.cases, kcp, p, sig_u, exclude=set(), robust=True)
-        if jx.size >= 3:
-            _, _, _, uf = model_times(
-                k_cp=kcp, p=p, b=ru.params["b"].value, u_rel_0=d.u0[jx], mu=d.mu[jx], k_i=d.k_i[jx]
-            )
-            z = (d.uf[jx] - uf) / sig_u[jx]
-            thr = _threshold(noise["u_rel_f"], noise["u_rel_f"].dof)
-            s.outliers_u_rel_f = [int(i) for i, zz in zip(jx, z, strict=True) if abs(zz) > thr]
-        ru, jx = _fit_b(d, s.cases, kcp, p, sig_u, exclude=set(s.outliers_u_rel_f), robust=False)
-        s.n_u_rel_f = int(jx.size)
-        if jx.size:
-            s.b = float(ru.params["b"].value)
+        ru = getattr(s, "_ru", None)
+        if ru is not None and s.n_u_rel_f:
             s.b_stderr = _stderr(ru, "b")
-            dof = jx.size - 1
-            chi2 = float(np.sum(np.asarray(ru.residual) ** 2))
-            s.redchi_u_rel_f = chi2 / dof if dof > 0 else None
-            if noise["u_rel_f"].source == "stderr" and s.redchi_u_rel_f and s.redchi_u_rel_f > 1:
-                s.b_stderr = (
-                    s.b_stderr * math.sqrt(s.redchi_u_rel_f) if s.b_stderr is not None else None
-                )
+            dof = s.n_u_rel_f - 1
+            s.redchi_u_rel_f = (
+                float(np.sum(np.asarray(ru.residual) ** 2)) / dof if dof > 0 else None
+            )
+            jx = [i for i in s.cases if np.isfinite(d.uf[i]) and i not in s.outliers_u_rel_f]
             for i, zz in zip(jx, np.asarray(ru.residual), strict=True):
                 s.z_u_rel_f[int(i)] = float(-zz)
             s.report_u_rel_f = _report(ru)
+        else:
+            s.b = math.nan
+        # outlier residuals: their leave-one-out z against the final fit
+        for i in s.outliers_t_imp:
+            ft, pt, _, _ = fits(
+                s, noise["t_imp"].sigma, noise["u_rel_f"].sigma, s.b if math.isfinite(s.b) else 0.0
+            )
+            res, _ = ft(set(s.outliers_t_imp))
+            s.z_t_imp[i] = float((d.t_imp[i] - pt(res.params, i)) / noise["t_imp"].sigma[i])
     return springs, noise
 
 
@@ -1102,7 +1216,10 @@ def _identify_data(d: _Data, *, free_k_cp: bool) -> IdentifyResult:
     for s in springs:
         reports[f"{s.k_cp:g}:t_imp"] = s.report_t_imp
         reports[f"{s.k_cp:g}:u_rel_f"] = s.report_u_rel_f
-    noise_out = {q: {"source": nz.source, "sigma": _f(nz.scale)} for q, nz in noise.items()}
+    noise_out = {
+        q: {"source": nz.source, "sigma": _f(nz.scale), "birge_factor": nz.birge}
+        for q, nz in noise.items()
+    }
     return IdentifyResult(
         springs=spring_out,
         cases=cases,
