@@ -283,3 +283,35 @@ def test_cog_height_offset_removed_with_orientations(twin_runs):
         assert float(np.dot(d["axis"], truth["axis"])) > 0.99999
         for k in VEL_KEYS:
             assert abs(d[k] - truth[k]) < _tol_vel(truth[k]), k
+
+
+def test_second_impact_ends_the_post_window(twin_runs):
+    """A later pulse (second impact) changes the motion: the post-impact fits stop before
+    it, the first impact is analysed and a warning says so."""
+    truth, d0, res, _ = twin_runs[6]
+    rec = res.recording
+    t2_ns = truth["impact_end_ns"] + int(2.5e9)
+    w = rec.wrench
+    tau = (w.t_ns - t2_ns) * 1e-9
+    pulse = np.where((tau > 0) & (tau < 0.3), 0.8 * np.sin(np.pi * tau / 0.3), 0.0)
+    f_axis = np.asarray(d0["impact"]["force_axis"])
+    F = w.force_n + pulse[:, None] * f_axis
+    axis = np.asarray(truth["axis"])
+
+    def kick(s, dv):
+        dt = np.clip((s.t_ns - t2_ns) * 1e-9, 0, None)
+        return PoseSeries(s.t_ns, s.position_m + (dv * dt)[:, None] * axis, quat_wxyz=s.quat_wxyz)
+
+    rec2 = Recording(
+        kick(rec.chaser, -0.004),
+        kick(rec.target, 0.006),
+        WrenchSeries(w.t_ns, F),
+        params=rec.params,
+    )
+    r = analyze(rec2)
+    d = r.to_dict()
+    assert any("separate force pulses" in msg for msg in r.warnings)
+    for k in VEL_KEYS:
+        assert abs(d[k] - truth[k]) < _tol_vel(truth[k]), k
+    assert d["windows_ns"]["target_post"][1] < t2_ns
+    assert abs(d["t_imp"] - truth["t_imp"]) < 0.02 * truth["t_imp"]

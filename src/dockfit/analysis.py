@@ -536,11 +536,27 @@ def _analyze(recording: Recording, params: Params | None) -> RunAnalysis:
         chaser_quat=ch.quat_wxyz,
         target_quat=tg.quat_wxyz,
     )
+    # a later force pulse (second impact) ends the post-impact free flight
+    post_limit = None
+    if len(imp.pulses_ns) > 1:
+        post_limit = (imp.pulses_ns[1][0] - t_ref_ns) * 1e-9 - margin
     kin_c = body_velocities(
-        tc, ch.position_m, axis, impact_start=t_start, impact_end=t_end, margin_s=margin
+        tc,
+        ch.position_m,
+        axis,
+        impact_start=t_start,
+        impact_end=t_end,
+        margin_s=margin,
+        post_limit=post_limit,
     )
     kin_t = body_velocities(
-        tt, tg.position_m, axis, impact_start=t_start, impact_end=t_end, margin_s=margin
+        tt,
+        tg.position_m,
+        axis,
+        impact_start=t_start,
+        impact_end=t_end,
+        margin_s=margin,
+        post_limit=post_limit,
     )
     xc0, xcf = kin_c.pre.fit.slope, kin_c.post.fit.slope
     xt0, xtf = kin_t.pre.fit.slope, kin_t.post.fit.slope

@@ -429,6 +429,14 @@ def _hysteresis_pulses(
     return [(a, b) for a, b in merged if t[b] - t[a] >= min_duration]
 
 
+def _all_pulses(
+    fine: list[tuple[int, int]], coarse: list[tuple[int, int]]
+) -> list[tuple[int, int]]:
+    """Threshold pulses near the impact, then the coarse ones found later in the trace."""
+    last = fine[-1][1] if fine else -(2**62)
+    return fine + [c for c in coarse if c[0] > last]
+
+
 def _ns(t_ref_ns: int, t: float) -> int:
     return int(t_ref_ns + round(t * 1e9))
 
@@ -522,6 +530,7 @@ def detect_impact(
         )
     ca, cb = coarse[0]
     n_coarse = len(coarse)
+    coarse_ns = [(int(t_ns[a]), int(t_ns[b])) for a, b in coarse]
     # crop to the region of the first impact (quiet segment before, room after)
     dur = t[cb] - t[ca]
     r0 = int(np.searchsorted(t, t[ca] - max(0.05, 0.2 * dur) - quiet_s - 0.2))
@@ -641,7 +650,7 @@ def detect_impact(
         peak_force_n=peak,
         model=model,
         n_pulses=max(len(pulses), n_coarse),
-        pulses_ns=[(int(t_ns[a]), int(t_ns[b])) for a, b in pulses],
+        pulses_ns=_all_pulses([(int(t_ns[a]), int(t_ns[b])) for a, b in pulses], coarse_ns),
         fit_window_ns=(_ns(t_ref_ns, lo), _ns(t_ref_ns, hi)),
         fit_rms_n=fit_rms,
         warnings=warnings,

@@ -560,6 +560,7 @@ def body_velocities(
     impact_end: float,
     margin_s: float,
     min_len_s: float = 0.3,
+    post_limit: float | None = None,
 ) -> BodyKinematics:
     """Velocities of one body along ``axis`` before and after the impact.
 
@@ -577,6 +578,8 @@ def body_velocities(
         Gap kept between each window and the contact, s.
     min_len_s : float, optional
         Minimum window length, s.
+    post_limit : float, optional
+        The post-impact window ends before this time, s (e.g. a second impact).
 
     Returns
     -------
@@ -588,7 +591,8 @@ def body_velocities(
     pre = select_window(
         t, s, anchor=impact_start - margin_s, direction=-1, min_len_s=min_len_s, noise_m=noise
     )
+    m = t <= post_limit if post_limit is not None else np.ones(t.size, dtype=bool)
     post = select_window(
-        t, s, anchor=impact_end + margin_s, direction=+1, min_len_s=min_len_s, noise_m=noise
+        t[m], s[m], anchor=impact_end + margin_s, direction=+1, min_len_s=min_len_s, noise_m=noise
     )
     return BodyKinematics(pre=pre, post=post, s_t=t, s_m=s)
