@@ -382,3 +382,62 @@ def test_nan_and_unsorted_samples_are_cleaned(twin, folder):
     assert any("untracked or NaN" in w for w in rec.warnings)
     assert np.all(np.diff(rec.chaser.t_ns) > 0)
     assert np.isfinite(rec.chaser.position_m).all()
+
+
+def _write_raw(path, streams, *, use_chunking=True):
+    """streams: list of (topic, type, [(t_ns, payload)]) written with the plain mcap Writer."""
+    from mcap.writer import Writer
+
+    from dockfit.io import _cdr
+
+    with open(path, "wb") as fh:
+        w = Writer(fh, use_chunking=use_chunking)
+        w.start(profile="ros2", library="test")
+        sids = {}
+        for topic, typ, msgs in streams:
+            if typ not in sids:
+                sids[typ] = w.register_schema(typ, "ros2msg", _cdr.ROS2_MSGDEFS[typ].encode())
+            ch = w.register_channel(topic, "cdr", sids[typ])
+            for t, m in msgs:
+                w.add_message(ch, log_time=int(t), publish_time=int(t), data=m)
+        w.add_metadata("dockfit.experiment", {"m_c": "23.0"})
+        w.finish()
+
+
+def test_unchunked_file_and_big_endian_cdr(twin, folder):
+    import struct
+
+    from dockfit.io import _cdr
+
+    def be_pose(t, p, q):
+        out = []
+        for ti, pi, qi in zip(t.tolist(), p.tolist(), q.tolist(), strict=True):
+            b = bytearray(b"\x00\x00\x00\x00")
+            b += struct.pack(">iI", ti // 10**9, ti % 10**9)
+            b += struct.pack(">I", 4) + b"lab\x00"
+            b += b"\x00" * ((-(len(b) - 4)) % 8)
+            b += struct.pack(">7d", *pi, qi[1], qi[2], qi[3], qi[0])
+            out.append(bytes(b))
+        return out
+
+    t, p, q = _tracked(twin.chaser)
+    t2, p2, q2 = _tracked(twin.target)
+    w = twin.wrench
+    wm = _cdr.encode_wrench_stamped(w.t_ns, w.force_n, w.torque_nm, "ft")
+    streams = [
+        ("/chaser", _cdr.POSE_STAMPED, list(zip(t.tolist(), be_pose(t, p, q), strict=True))),
+        ("/target", _cdr.POSE_STAMPED, list(zip(t2.tolist(), be_pose(t2, p2, q2), strict=True))),
+        ("/ft", _cdr.WRENCH_STAMPED, list(zip(w.t_ns.tolist(), wm, strict=True))),
+    ]
+    for chunked in (True, False):
+        path = folder / f"be_{chunked}.mcap"
+        _write_raw(path, streams, use_chunking=chunked)
+        a = open_mcap(path)
+        b = open_mcap(path, fast_path=False)
+        np.testing.assert_array_equal(a.chaser.position_m, p)
+        np.testing.assert_array_equal(a.chaser.t_ns, t)
+        np.testing.assert_array_equal(b.chaser.position_m, p)
+        np.testing.assert_allclose(a.target.quat_wxyz, q2, atol=1e-15)
+        np.testing.assert_array_equal(a.wrench.force_n, w.force_n)
+        assert a.params.m_c == 23.0
+        assert a.meta["decoded"]["/chaser"]["fast"] == len(t)

@@ -170,7 +170,8 @@ class Catalog:
     chunks: list[ChunkRef] = field(default_factory=list)
     metadata: list[tuple[str, dict[str, str]]] = field(default_factory=list)
     message_counts: dict[int, int] = field(default_factory=dict)
-    loose: dict[int, list[tuple[int, bytes]]] = field(default_factory=dict)
+    #: messages outside chunks: channel -> [(log_ns, file offset of the data, length)]
+    loose: dict[int, list[tuple[int, int, int]]] = field(default_factory=dict)
     indexed: bool = False
     warnings: list[str] = field(default_factory=list)
     skipped_chunks: int = 0
@@ -234,6 +235,12 @@ def read_catalog(f: IO[bytes], size: int, name: str) -> Catalog:
     cat = Catalog(size=size)
     if not _try_summary(f, cat, name):
         _linear_scan(f, cat, name)
+    elif not cat.chunks:
+        # a valid but unchunked file: the messages sit in the data section
+        cat.schemas.clear()
+        cat.channels.clear()
+        cat.metadata.clear()
+        _linear_scan(f, cat, name, quiet=True)
     for ch in cat.channels.values():
         ch.schema = cat.schemas.get(ch.schema_id)
     return cat
@@ -346,7 +353,7 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
     return True
 
 
-def _linear_scan(f: IO[bytes], cat: Catalog, name: str) -> None:
+def _linear_scan(f: IO[bytes], cat: Catalog, name: str, *, quiet: bool = False) -> None:
     size = cat.size
     pos = 8
     f.seek(pos)
@@ -374,7 +381,13 @@ def _linear_scan(f: IO[bytes], cat: Catalog, name: str) -> None:
                 assert last_chunk.index_offsets is not None
                 last_chunk.index_offsets[cid] = pos
                 last_chunk.index_length = pos + 9 + rl - last_chunk.index_start
-        elif op in (OP_SCHEMA, OP_CHANNEL, OP_METADATA, OP_HEADER, OP_MESSAGE):
+        elif op == OP_MESSAGE:
+            # only the record prefix is read now; the data is read if the channel is needed
+            pre = _read_at(f, pos + 9, 22)
+            if rl >= 22 and len(pre) == 22:
+                cid, _seq, log, _pub = struct.unpack_from("<HIQQ", pre)
+                cat.loose.setdefault(cid, []).append((log, pos + 9 + 22, rl - 22))
+        elif op in (OP_SCHEMA, OP_CHANNEL, OP_METADATA, OP_HEADER):
             body = _read_at(f, pos + 9, rl)
             try:
                 b = _Buf(body)
@@ -386,18 +399,12 @@ def _linear_scan(f: IO[bytes], cat: Catalog, name: str) -> None:
                     cat.channels.setdefault(chan.id, chan)
                 elif op == OP_METADATA:
                     cat.metadata.append(_parse_metadata(b))
-                elif op == OP_HEADER:
+                else:
                     cat.profile = b.string()
                     cat.library = b.string()
-                else:
-                    cid = b.u16()
-                    b.u32()
-                    log = b.u64()
-                    b.u64()
-                    cat.loose.setdefault(cid, []).append((log, bytes(body[22:])))
             except (ValueError, struct.error):
                 cat.warnings.append(f"{name}: a corrupt record at byte {pos} was ignored")
-            last_chunk = None if op != OP_MESSAGE else last_chunk
+            last_chunk = None
         elif op == OP_FOOTER:
             clean_end = True
             break
@@ -417,7 +424,7 @@ def _linear_scan(f: IO[bytes], cat: Catalog, name: str) -> None:
         )
     elif not clean_end:
         cat.warnings.append(f"{name}: the file has no footer; scanned it linearly")
-    else:
+    elif not quiet:
         cat.warnings.append(f"{name}: the file has no summary; scanned it linearly")
     _channels_from_chunks(f, cat, name)
 
@@ -1095,7 +1102,9 @@ def decode_channels(
                 if cid in walked:
                     decoders[cid].add_chunk(buf, walked[cid][0], walked[cid][1])
     for cid, dec in decoders.items():
-        dec.add_loose(cat.loose.get(cid, []))
+        loose = cat.loose.get(cid)
+        if loose:
+            dec.add_loose([(lg, _read_at(f, off, ln)) for lg, off, ln in loose])
 
 
 def peek_children(
@@ -1136,9 +1145,8 @@ def peek_children(
         except Exception:  # undecodable message: ignore while peeking
             return
 
-    loose = cat.loose.get(ch.id, [])
-    for _lg, d in loose[:limit]:
-        visit(d)
+    for _lg, off, ln in cat.loose.get(ch.id, [])[:limit]:
+        visit(_read_at(f, off, ln))
     if not seen:
         for buf, sel, _indexed, _off in iter_chunks(f, cat, name, {ch.id}):
             arr = np.frombuffer(buf, dtype=np.uint8)
