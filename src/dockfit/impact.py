@@ -456,7 +456,7 @@ def detect_impact(
     Parameters
     ----------
     t_ns : ndarray of int64, shape (n,)
-        Sorted stamps, ns.
+        Stamps, ns (sorted here if they are not; duplicates dropped with a warning).
     force_n : ndarray, shape (n, 3)
         Force in the sensor frame, N.
     quiet_s : float, optional
@@ -487,6 +487,14 @@ def detect_impact(
         warnings.append(f"{int((~ok).sum())} non-finite F/T samples ignored")
         F = F[ok]
         t_ns = t_ns[ok]
+    if t_ns.size > 1 and bool(np.any(np.diff(t_ns) <= 0)):
+        order = np.argsort(t_ns, kind="stable")
+        t_ns, F = t_ns[order], F[order]
+        keep = np.concatenate([[True], np.diff(t_ns) > 0])
+        warnings.append(
+            f"F/T stamps out of order: sorted, {int((~keep).sum())} duplicated stamp(s) dropped"
+        )
+        t_ns, F = t_ns[keep], F[keep]
     n = t_ns.size
     if n < 50:
         raise AnalysisError(
