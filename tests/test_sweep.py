@@ -110,3 +110,19 @@ def test_cli_errors(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["sweep", "--m-c", "23"]) == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err and err.count("dockfit: error:") == 3
+
+
+def test_eq13_stiffness_follows_u0_in_a_sweep() -> None:
+    """In impedance mode without k_c, eq. 13 makes the model depend on u0 (no stale reuse)."""
+    base = BASE.merged({"k_cp": 130.0, "p": 0.002})
+    df = sweep(base, {"u0": [0.019, 0.025, 0.038]})
+    for row in df.itertuples():
+        r = simulate(base, row.u0, dense=False)
+        assert row.t_imp == pytest.approx(r.t_imp, rel=1e-12)
+    assert df["t_imp"].is_monotonic_increasing  # k_c(eq. 13) falls with u0: 168, 157, 147 N/m
+
+
+def test_bad_point_gets_an_error_row() -> None:
+    df = sweep(BASE.merged({"k_c": 150.0}), [{"u0": 0.02}, {"u0": -0.01}])
+    assert df.loc[0, "error"] == "" and "u0" in df.loc[1, "error"]
+    assert np.isnan(df.loc[1, "t_imp"])

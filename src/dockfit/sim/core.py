@@ -1047,19 +1047,19 @@ def _hermite_rows(g: FArr, gd: FArr, tau: FArr, lim: NDArray[np.intp]) -> NDArra
     cand &= cols < lim[:, None]
     if not cand.any():
         return np.zeros(g.shape[0], bool)
-    x = np.linspace(0.0, 1.0, 17)[None, None, :]
+    ri, ci = np.nonzero(cand)
+    x = np.linspace(0.0, 1.0, 17)[None, :]
     h00 = 2 * x**3 - 3 * x**2 + 1
     h10 = x**3 - 2 * x**2 + x
     h01 = -2 * x**3 + 3 * x**2
     h11 = x**3 - x**2
-    c = (
-        h00 * ga[..., None]
-        + h10 * (h * da)[..., None]
-        + h01 * gb[..., None]
-        + h11 * (h * db)[..., None]
-    )
-    bad = (c.max(axis=2) >= 0.1 * np.maximum(ga, gb)) & cand
-    return np.asarray(bad.any(axis=1))
+    A_, B_ = ga[ri, ci][:, None], gb[ri, ci][:, None]
+    H = h[ri, ci][:, None]
+    c = h00 * A_ + h10 * H * da[ri, ci][:, None] + h01 * B_ + h11 * H * db[ri, ci][:, None]
+    bad_c = c.max(axis=1) >= 0.1 * np.maximum(A_, B_)[:, 0]
+    out = np.zeros(g.shape[0], bool)
+    out[ri[bad_c]] = True
+    return out
 
 
 def run_batch(models: Sequence[Model], u0: FArr) -> dict[str, FArr]:

@@ -23,6 +23,8 @@ from dockfit.params import PARAM_KEYS, Params
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
+    from dockfit.sim.core import Model
+
 __all__ = ["OUTPUT_COLUMNS", "SWEEP_NAMES", "expand_grid", "sweep"]
 
 #: Names that a sweep may vary: every parameter key, the closing speed and the impedance
@@ -135,14 +137,31 @@ def _eval_chunk(
     params = Params(**base)
     out: list[dict[str, Any] | None] = [None] * len(points)
     models, where, u0s, pps = [], [], [], []
+    cache: dict[tuple[Any, ...], tuple[Params, Model]] = {}
     for i, pt in enumerate(points):
         try:
-            pp = params.merged({k: v for k, v in pt.items() if k in PARAM_KEYS})
+            pv = tuple((k, v) for k, v in pt.items() if k in PARAM_KEYS)
             u = pt.get("u0", u0)
             if u is None:
                 raise ParameterError("the sweep needs a closing speed: give --u0 or vary u0")
+            if not (math.isfinite(u) and u > 0):
+                raise ParameterError(f"the closing speed u0 = {u} must be a positive number in m/s")
             kw = {k: pt.get(k, imp.get(k)) for k in _IMPEDANCE}
-            m, _ = resolve_model(pp, u, mode=mode, **kw)
+            # the model depends on u0 only through eq. 13 (impedance mode without k_c)
+            key = (pv, tuple(kw.values()), u)
+            key_nou = (pv, tuple(kw.values()), None)
+            hit = cache.get(key_nou) or cache.get(key)
+            if hit is None:
+                pp = params.merged(dict(pv))
+                m, _ = resolve_model(pp, u, mode=mode, **kw)
+                eq13 = (
+                    mode == "impedance"
+                    and pp.k_c is None
+                    and (kw["k_f"] is None or kw["b_f"] is None)
+                )
+                cache[key if eq13 else key_nou] = (pp, m)
+            else:
+                pp, m = hit
         except DockfitError as exc:
             out[i] = {"error": exc.message}
             continue
