@@ -237,3 +237,27 @@ def test_identify_cli_json(capsys):
     assert {"springs", "cases", "d_dc", "d_dc_stderr", "warnings", "cv"} <= set(d)
     assert all({"k_cp", "p", "p_stderr", "cases"} <= set(s) for s in d["springs"])
     assert all({"case", "k_c", "zeta", "outlier"} <= set(c) for c in d["cases"])
+
+
+def test_report_of_a_manifest_campaign_has_run_figures(tmp_path):
+    """Twin MCAP recordings through a manifest: each run's Fig. 5 / Fig. 6 is in the report."""
+    from dockfit import theory as T
+    from dockfit.params import Params
+    from dockfit.sim.twin import make_twin, write_mcap
+
+    mu = float(T.two_body_mass(23.0, 15.1))
+    lines = []
+    for i, u0 in enumerate((0.02, 0.03, 0.04)):
+        k_c = float(T.equivalent_stiffness_self_consistent(130.0, 0.002, u0, mu))
+        prm = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, k_c=k_c, d_dc=0.0103, t_d=1.5)
+        write_mcap(make_twin(prm, u0, seed=50 + i, mode="impedance"), tmp_path / f"r{i}.mcap")
+        lines += ["[[run]]", f'case = "<b>run {i}</b>"', f'file = "r{i}.mcap"', ""]
+    (tmp_path / "c.toml").write_text("\n".join(lines))
+    camp = load_campaign(tmp_path / "c.toml", progress=True)
+    rep = build_report(camp)
+    names = [f.name for f in rep.figures]
+    for i in range(3):
+        assert f"run__b_run_{i}__b__pose" in names and f"run__b_run_{i}__b__force" in names
+    write_report(rep, tmp_path / "out", pdf=False)
+    text = (tmp_path / "out" / "report.html").read_text()
+    assert "<b>run 0</b>" not in text and "&lt;b&gt;run 0&lt;/b&gt;" in text

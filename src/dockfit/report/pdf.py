@@ -50,6 +50,7 @@ def render_pdf(report: Report) -> bytes:
         from reportlab.platypus import (
             Image,
             KeepTogether,
+            PageBreak,
             Paragraph,
             SimpleDocTemplate,
             Spacer,
@@ -123,6 +124,7 @@ def render_pdf(report: Report) -> bytes:
         if t.caption:
             story.append(Paragraph(_esc(t.caption), small))
         story.append(Spacer(1, 4 * mm))
+    story.append(PageBreak())
     story.append(Paragraph("Figures", ss["Heading2"]))
     from reportlab.lib.utils import ImageReader
 
