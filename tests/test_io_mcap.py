@@ -74,7 +74,7 @@ def test_fast_path_and_fallback_agree_exactly(twin, folder, fmt):
     np.testing.assert_array_equal(a.wrench.t_ns, b.wrench.t_ns)
     assert a.warnings == b.warnings
     assert sum(v["general"] for v in b.meta["decoded"].values()) > 0
-    if fmt in ("pose", "transform", "tf"):
+    if fmt in ("pose", "transform", "tf", "tf_split"):
         assert all(v["general"] == 0 for v in a.meta["decoded"].values())
 
 
@@ -441,3 +441,53 @@ def test_unchunked_file_and_big_endian_cdr(twin, folder):
         np.testing.assert_array_equal(a.wrench.force_n, w.force_n)
         assert a.params.m_c == 23.0
         assert a.meta["decoded"]["/chaser"]["fast"] == len(t)
+
+
+@pytest.mark.parametrize("n_frames", [2, 30])
+def test_mixed_layouts_in_one_channel(twin, folder, n_frames):
+    """Frame ids that change between messages: bulk per layout group (up to MAX_LAYOUTS),
+    the rest by the general decoder, merged back in message order."""
+    from dockfit.io import _cdr
+
+    t, p, q = _tracked(twin.chaser)
+    t2, p2, q2 = _tracked(twin.target)
+    frames = [f"f{'x' * k}" for k in range(n_frames)]
+    msgs = []
+    for i in range(t.size):
+        fr = frames[i % n_frames]
+        msgs.append(
+            (int(t[i]), _cdr.encode_pose_stamped(t[i : i + 1], p[i : i + 1], q[i : i + 1], fr)[0])
+        )
+    w = twin.wrench
+    streams = [
+        ("/chaser", _cdr.POSE_STAMPED, msgs),
+        (
+            "/target",
+            _cdr.POSE_STAMPED,
+            list(zip(t2.tolist(), _cdr.encode_pose_stamped(t2, p2, q2, "lab"), strict=True)),
+        ),
+        (
+            "/ft",
+            _cdr.WRENCH_STAMPED,
+            list(
+                zip(
+                    w.t_ns.tolist(),
+                    _cdr.encode_wrench_stamped(w.t_ns, w.force_n, w.torque_nm, "ft"),
+                    strict=True,
+                )
+            ),
+        ),
+    ]
+    path = folder / f"mixed_{n_frames}.mcap"
+    _write_raw(path, streams)
+    a = open_mcap(path)
+    b = open_mcap(path, fast_path=False)
+    np.testing.assert_array_equal(a.chaser.t_ns, t)
+    np.testing.assert_array_equal(a.chaser.position_m, p)
+    np.testing.assert_array_equal(b.chaser.position_m, p)
+    assert not any("monotonic" in x for x in a.warnings)
+    dec = a.meta["decoded"]["/chaser"]
+    if n_frames <= fast.MAX_LAYOUTS:
+        assert dec["general"] == 0
+    else:
+        assert dec["fast"] > 0 and dec["general"] > 0

@@ -47,6 +47,9 @@ OP_DATA_END = 0x0F
 
 _KNOWN_OPS = frozenset(range(0x01, 0x10))
 
+#: Distinct fixed layouts per channel decoded in bulk; further ones go the general way.
+MAX_LAYOUTS = 8
+
 #: Message record prefix: opcode(1) length(8) channel(2) sequence(4) log(8) publish(8).
 MSG_PREFIX = 31
 
@@ -895,9 +898,8 @@ class ChannelDecoder:
         self.fast = fast and ch.message_encoding == "cdr" and ch.type_name in _cdr.ROS2_MSGDEFS
         self.n_values = 6 if kind == "wrench" else 7
         self.bodies: dict[str, BodyArrays] = {}
-        self.layout: _cdr.CdrLayout | None = None
-        self.template: NDArray[np.uint8] | None = None
-        self.struct_idx: NDArray[np.int64] | None = None
+        #: fixed layouts seen on this channel: (layout, structure byte offsets, their bytes)
+        self.layouts: list[tuple[_cdr.CdrLayout, NDArray[np.int64], NDArray[np.uint8]]] = []
         self._generic: Callable[[bytes], Any] | None = None
         self.n_fast = 0
         self.n_generic = 0
@@ -961,70 +963,115 @@ class ChannelDecoder:
                 return True
         dlen = rl - 22
         data0 = offs + MSG_PREFIX
-        if self.fast and self._fast_chunk(buf, arr, log_ns, data0, dlen):
-            return True
-        self._generic_chunk(buf, log_ns, data0, dlen)
+        self._decode(buf, arr, log_ns, data0, dlen)
         return True
 
-    def _fast_chunk(
+    def _decode(
         self,
         buf: bytes,
         arr: NDArray[np.uint8],
         log_ns: NDArray[np.int64],
         data0: NDArray[np.int64],
         dlen: NDArray[np.int64],
-    ) -> bool:
-        if self.layout is None:
-            first = bytes(arr[data0[0] : data0[0] + dlen[0]])
-            try:
-                self.layout = _cdr.walk_layout(self.ch.type_name, first)
-            except _cdr.LayoutError:
-                self.fast = False
-                return False
-            self.struct_idx = self.layout.structure_index()
-            self.template = np.frombuffer(first, dtype=np.uint8)[self.struct_idx].copy()
-        lay = self.layout
-        assert self.struct_idx is not None and self.template is not None
-        if not (dlen == lay.size).all():
-            return False
-        rows = _rows(arr, data0, lay.size)
-        if not (rows[:, self.struct_idx] == self.template[None, :]).all():
-            return False
-        e = "<" if lay.little_endian else ">"
-        n = data0.shape[0]
-        for k, (so, vo) in enumerate(zip(lay.stamps, lay.values, strict=True)):
-            child = lay.child_frame_ids[k]
-            if not self._wanted(child):
-                continue
-            word = rows[:, so : so + 8].copy().view(e + "u8").reshape(n)
-            if lay.little_endian:
-                sec = (word & np.uint64(0xFFFFFFFF)).astype(np.uint32).view(np.int32)
-                nsec = (word >> np.uint64(32)).astype(np.int64)
+    ) -> None:
+        """Decode messages (fast per layout group, general for the rest), in message order."""
+        n = int(data0.shape[0])
+        parts: dict[
+            str, list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]]
+        ] = {}
+        frames: dict[str, str] = {}
+        left = np.ones(n, dtype=bool)
+        if self.fast:
+            self._fast_groups(arr, data0, dlen, left, parts, frames)
+            self.n_fast += n - int(left.sum())
+        if left.any():
+            rest = np.flatnonzero(left)
+            self._generic_rows(buf, rest, data0[rest], dlen[rest], parts, frames)
+            self.n_generic += int(rest.size)
+        for child, plist in parts.items():
+            if len(plist) == 1:
+                idx, t, vals = plist[0]
             else:
-                sec = (word >> np.uint64(32)).astype(np.uint32).view(np.int32)
-                nsec = (word & np.uint64(0xFFFFFFFF)).astype(np.int64)
-            t = sec.astype(np.int64) * 1_000_000_000 + nsec
-            raw = rows[:, vo : vo + 8 * lay.n_values].copy().view(e + "f8")
-            vals = raw.astype(np.float64, copy=False).reshape(n, lay.n_values)
+                idx = np.concatenate([p[0] for p in plist])
+                order = np.argsort(idx, kind="stable")
+                idx = idx[order]
+                t = np.concatenate([p[1] for p in plist])[order]
+                vals = np.concatenate([p[2] for p in plist])[order]
             body = self._body(child)
-            body.frame_id = lay.frame_ids[k]
-            body.add(t, log_ns, vals)
-        self.n_fast += n
-        return True
+            body.frame_id = frames[child]
+            body.add(t, log_ns[idx], vals)
 
-    def _generic_chunk(
+    def _fast_groups(
         self,
-        buf: bytes,
-        log_ns: NDArray[np.int64],
+        arr: NDArray[np.uint8],
         data0: NDArray[np.int64],
         dlen: NDArray[np.int64],
+        left: NDArray[np.bool_],
+        parts: dict[str, list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]]],
+        frames: dict[str, str],
     ) -> None:
+        """Bulk-decode every group of messages sharing a known (or new) fixed layout."""
+        li = 0
+        while left.any():
+            if li == len(self.layouts):
+                if len(self.layouts) >= MAX_LAYOUTS:
+                    return
+                j = int(np.flatnonzero(left)[0])
+                first = bytes(arr[data0[j] : data0[j] + dlen[j]])
+                try:
+                    lay = _cdr.walk_layout(self.ch.type_name, first)
+                except _cdr.LayoutError:
+                    return
+                sidx = lay.structure_index()
+                self.layouts.append((lay, sidx, np.frombuffer(first, dtype=np.uint8)[sidx].copy()))
+            lay, sidx, tmpl = self.layouts[li]
+            li += 1
+            cand = np.flatnonzero(left & (dlen == lay.size))
+            if cand.size == 0:
+                continue
+            rows = _rows(arr, data0[cand], lay.size)
+            match = (rows[:, sidx] == tmpl[None, :]).all(axis=1)
+            if not match.any():
+                continue
+            sel = cand[match]
+            if not match.all():
+                rows = rows[match]
+            left[sel] = False
+            m = int(sel.size)
+            e = "<" if lay.little_endian else ">"
+            for k, (so, vo) in enumerate(zip(lay.stamps, lay.values, strict=True)):
+                child = lay.child_frame_ids[k]
+                if not self._wanted(child):
+                    continue
+                word = rows[:, so : so + 8].copy().view(e + "u8").reshape(m)
+                if lay.little_endian:
+                    sec = (word & np.uint64(0xFFFFFFFF)).astype(np.uint32).view(np.int32)
+                    nsec = (word >> np.uint64(32)).astype(np.int64)
+                else:
+                    sec = (word >> np.uint64(32)).astype(np.uint32).view(np.int32)
+                    nsec = (word & np.uint64(0xFFFFFFFF)).astype(np.int64)
+                t = sec.astype(np.int64) * 1_000_000_000 + nsec
+                raw = rows[:, vo : vo + 8 * lay.n_values].copy().view(e + "f8")
+                vals = raw.astype(np.float64, copy=False).reshape(m, lay.n_values)
+                parts.setdefault(child, []).append((sel, t, vals))
+                frames.setdefault(child, lay.frame_ids[k])
+
+    def _generic_rows(
+        self,
+        buf: bytes,
+        msg_idx: NDArray[np.int64],
+        data0: NDArray[np.int64],
+        dlen: NDArray[np.int64],
+        parts: dict[str, list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]]],
+        frames: dict[str, str],
+    ) -> None:
+        """Decode messages one by one with the general decoder (per-message Python)."""
         if self._generic is None:
             self._generic = _generic_decoder(self.ch)
         dec = self._generic
         rows: dict[str, tuple[list[int], list[int], list[list[float]], str]] = {}
         mv = memoryview(buf)
-        for lg, a, ln in zip(log_ns.tolist(), data0.tolist(), dlen.tolist(), strict=True):
+        for i, a, ln in zip(msg_idx.tolist(), data0.tolist(), dlen.tolist(), strict=True):
             try:
                 msg = dec(bytes(mv[a : a + ln]))
                 items = generic_bodies(self.kind, msg)
@@ -1035,18 +1082,18 @@ class ChannelDecoder:
                 if not self._wanted(child) or len(vals) != self.n_values:
                     continue
                 r = rows.setdefault(child, ([], [], [], frame))
-                r[0].append(t)
-                r[1].append(lg)
+                r[0].append(i)
+                r[1].append(t)
                 r[2].append(vals)
-        for child, (ts, lgs, vs, frame) in rows.items():
-            body = self._body(child)
-            body.frame_id = frame
-            body.add(
-                np.array(ts, dtype=np.int64),
-                np.array(lgs, dtype=np.int64),
-                np.array(vs, dtype=np.float64).reshape(-1, self.n_values),
+        for child, (ii, ts, vs, frame) in rows.items():
+            parts.setdefault(child, []).append(
+                (
+                    np.array(ii, dtype=np.int64),
+                    np.array(ts, dtype=np.int64),
+                    np.array(vs, dtype=np.float64).reshape(-1, self.n_values),
+                )
             )
-        self.n_generic += int(data0.shape[0])
+            frames.setdefault(child, frame)
 
     def add_loose(self, msgs: list[tuple[int, bytes]]) -> None:
         """Decode messages that were stored outside chunks (unchunked files).
@@ -1063,9 +1110,7 @@ class ChannelDecoder:
         starts = np.concatenate([[0], np.cumsum(lens)[:-1]]).astype(np.int64)
         logs = np.array([lg for lg, _ in msgs], dtype=np.int64)
         arr = np.frombuffer(blob, dtype=np.uint8)
-        if self.fast and self._fast_chunk(blob, arr, logs, starts, lens):
-            return
-        self._generic_chunk(blob, logs, starts, lens)
+        self._decode(blob, arr, logs, starts, lens)
 
 
 def decode_channels(
