@@ -76,6 +76,10 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
         raise OutputError(
             f"cannot write in {str(folder)!r}: {exc.strerror or exc}; choose a writable folder"
         ) from exc
+    # mkstemp creates 0600; give the file the mode a plain open() would (0666 & ~umask)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.fchmod(fd, 0o666 & ~umask)
     os.close(fd)
     tmp = Path(tmp_name)
     try:
