@@ -733,6 +733,8 @@ def _fit_springs(
             )
         ru = getattr(s, "_ru", None)
         if ru is not None and s.n_u_rel_f:
+            if s.b < 1e-9:
+                s.b = 0.0
             s.b_stderr = _stderr(ru, "b")
             dof = s.n_u_rel_f - 1
             s.redchi_u_rel_f = (

@@ -131,7 +131,8 @@ def plot_predicted_vs_measured(cv: dict[str, Any], *, axes: Any = None) -> Any:
         ax.set_xlabel(f"measured {q} ({unit})")
         ax.set_ylabel(f"predicted {q} ({unit})")
         ax.set_title(q)
-    axes[0].legend(fontsize=7, loc="upper left")
+    if axes[0].get_legend_handles_labels()[0]:
+        axes[0].legend(fontsize=7, loc="upper left")
     fig.suptitle("Predicted against measured (dotted: ±10 %)")
     return fig
 

@@ -718,8 +718,12 @@ def _figures(
     figs: list[ReportFigure] = []
 
     def add(name: str, title: str, make: Callable[[], Any], caption: str = "") -> None:
+        import warnings as _w
+
         try:
-            figs.append(ReportFigure(name, title, _png(_figure_of(make())), caption))
+            with _w.catch_warnings():
+                _w.simplefilter("ignore")  # plotting chatter must not reach the user
+                figs.append(ReportFigure(name, title, _png(_figure_of(make())), caption))
         except Exception as exc:  # a figure must not kill the report
             warnings.append(f"figure {name!r} could not be drawn ({type(exc).__name__}: {exc})")
 
