@@ -1,0 +1,140 @@
+"""Every corpus case of bad input gets its clean answer (issue 5, acceptance 1).
+
+The corpus (``tests/corpus/make_corpus.py``) is generated once per test session from the
+testbed twin and small hand-written files. Each case runs ``dockfit.cli.main`` in-process
+and checks the exit status, the one ``dockfit: error:`` line (its fragment), and for data
+that are partly usable the JSON's ``warnings`` and the answer against the twin's truth.
+Cases that dockfit does not answer correctly yet are strict xfails naming the bug.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+import pytest
+from corpus.make_corpus import CASES, Case, build, checksums
+
+from dockfit.cli import main
+
+#: Largest acceptable error of a partly usable recording's answer against the truth.
+TOL_SPEED_MPS = 1.0e-3
+TOL_TIME_S = 0.010
+
+_STATE: dict[str, Any] = {}
+
+
+@pytest.fixture(scope="module")
+def corpus(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The corpus folder (built once) and the checksums of every file in it."""
+    folder = build(tmp_path_factory.mktemp("corpus"))
+    _STATE["sums"] = checksums(folder)
+    return folder
+
+
+def _matches(pattern: str, text: str) -> bool:
+    return any(alt.strip().lower() in text.lower() for alt in pattern.split("|"))
+
+
+def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    code = main(argv)
+    cap = capsys.readouterr()
+    return code, cap.out, cap.err
+
+
+def check_answer(case: Case, corpus: Path, code: int, out: str, err: str) -> None:
+    """Assert that one run gave the clean answer of ``case``.
+
+    Parameters
+    ----------
+    case : Case
+        The corpus case.
+    corpus : Path
+        The corpus folder (for the truth).
+    code : int
+        Exit status.
+    out, err : str
+        Captured stdout and stderr.
+    """
+    errors = [ln for ln in err.splitlines() if ln.startswith("dockfit: error:")]
+    assert "Traceback" not in err
+    assert code in case.codes, f"exit {code}, expected {case.codes}; stderr: {err[-800:]}"
+    if code != 0:
+        assert len(errors) == 1, err
+        msg = errors[0]
+        assert "internal error" not in msg
+        assert _matches(case.message, msg), f"{msg!r} does not say {case.message!r}"
+        assert out.strip() == "", "a failed --json - run must not write to stdout"
+        return
+    assert errors == [], err
+    data = json.loads(out)
+    if case.warning:
+        warns = data.get("warnings") or []
+        assert any(_matches(case.warning, w) for w in warns), (
+            f"no warning about {case.warning!r} in {warns}"
+        )
+    if case.truth:
+        truth = json.loads((corpus / "truth.json").read_text())
+        for key in ("u_rel_0", "u_rel_f", "xdot_c_0", "xdot_t_f"):
+            assert abs(data[key] - truth[key]) < TOL_SPEED_MPS, (key, data[key], truth[key])
+        assert abs(data["t_imp"] - truth["t_imp"]) < TOL_TIME_S, (data["t_imp"], truth["t_imp"])
+        start_err = abs(int(data["impact_start_ns"]) - int(truth["impact_start_ns"])) * 1e-9
+        assert start_err < TOL_TIME_S, start_err
+        # the standard error must cover the actual error (no false precision)
+        assert abs(data["t_imp"] - truth["t_imp"]) < 6 * data["stderr"]["t_imp"] + 2e-3
+
+
+def _param(case: Case) -> Any:
+    marks = [pytest.mark.xfail(strict=True, reason=case.bug)] if case.bug else []
+    return pytest.param(case, id=case.name, marks=marks)
+
+
+@pytest.mark.parametrize("case", [_param(c) for c in CASES])
+def test_corpus_case(case: Case, corpus: Path, tmp_path: Path, capsys: Any) -> None:
+    """One corpus case: exit status, message / warnings, answer vs truth."""
+    code, out, err = _run(case.args(corpus, tmp_path), capsys)
+    check_answer(case, corpus, code, out, err)
+
+
+def test_hostile_topic_names_choose_no_path(corpus: Path, tmp_path: Path, capsys: Any) -> None:
+    """Topic names like ``../../tmp/x`` or ``<script>`` neither place files nor inject HTML."""
+    out_dir = tmp_path / "page"
+    code, out, err = _run(
+        ["analyze", str(corpus / "hostile_topics.mcap"), "--out", str(out_dir), "--json", "-"],
+        capsys,
+    )
+    assert code == 0, err
+    written = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*"))
+    assert written == ["page", "page/hostile_topics.html"]
+    assert not Path("/tmp/dockfit_pwned").exists()
+    html = (out_dir / "hostile_topics.html").read_text()
+    assert "<script>alert" not in html
+    assert json.loads(out)["report_html"].endswith("hostile_topics.html")
+
+
+def test_hostile_case_labels_choose_no_path(corpus: Path, tmp_path: Path, capsys: Any) -> None:
+    """Campaign case labels with ``/``, ``..`` or ``<script>`` stay inside the report."""
+    out_dir = tmp_path / "rep"
+    argv = ["report", str(corpus / "campaign/hostile_labels.csv"), "--out", str(out_dir)]
+    code, _out, err = _run([*argv, "--no-pdf", "--json", "-"], capsys)
+    assert code == 0, err
+    for p in tmp_path.rglob("*"):
+        rel = p.relative_to(tmp_path).as_posix()
+        assert rel == "rep" or rel.startswith("rep/"), rel
+        assert "pwned" not in p.name and "script" not in p.name, rel
+    assert not Path("/tmp/dockfit_pwned_case").exists()
+    html = (out_dir / "report.html").read_text()
+    assert "<script>alert" not in html
+    assert "&lt;script&gt;alert" in html
+    for tex in out_dir.glob("*.tex"):
+        text = tex.read_text()
+        # a raw backslash from a label would be a LaTeX command
+        assert not re.search(r"a/b\\c", text), tex.name
+
+
+def test_corpus_inputs_never_modified(corpus: Path) -> None:
+    """After every case ran, each corpus file still has its checksum (and no file was added)."""
+    sums = _STATE["sums"]
+    assert checksums(corpus) == sums
