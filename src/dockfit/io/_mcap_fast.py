@@ -1153,7 +1153,13 @@ def decode_channels(
 
 
 def peek_children(
-    f: IO[bytes], cat: Catalog, name: str, ch: ChannelInfo, kind: str, limit: int = 256
+    f: IO[bytes],
+    cat: Catalog,
+    name: str,
+    ch: ChannelInfo,
+    kind: str,
+    limit: int = 256,
+    chunks: int = 4,
 ) -> list[str]:
     """List the ``child_frame_id`` values in the first messages of a channel.
 
@@ -1170,7 +1176,9 @@ def peek_children(
     kind : str
         ``"transform"`` or ``"tf"``.
     limit : int, optional
-        Messages to look at.
+        Messages to look at per chunk.
+    chunks : int, optional
+        Chunks to look into until two child frames are seen.
 
     Returns
     -------
@@ -1192,7 +1200,9 @@ def peek_children(
 
     for _lg, off, ln in cat.loose.get(ch.id, [])[:limit]:
         visit(_read_at(f, off, ln))
-    if not seen:
+    if len(seen) < 2:
+        # the first messages of up to `chunks` chunks (bodies may appear a bit later)
+        n_chunks = 0
         for buf, sel, _indexed, _off in iter_chunks(f, cat, name, {ch.id}):
             arr = np.frombuffer(buf, dtype=np.uint8)
             _lg, offs = sel[ch.id]
@@ -1201,5 +1211,7 @@ def peek_children(
                     continue
                 rl = int(_gather_u64(arr, np.array([o + 1], dtype=np.int64))[0])
                 visit(bytes(buf[o + MSG_PREFIX : o + 9 + rl]))
-            break
+            n_chunks += 1
+            if len(seen) >= 2 or n_chunks >= chunks:
+                break
     return list(seen)
