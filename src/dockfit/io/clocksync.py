@@ -123,6 +123,12 @@ def force_pulse(wrench: WrenchSeries) -> tuple[FArr, FArr, tuple[int, int], floa
     while j - 1 >= 0 and idx[j] - idx[j - 1] <= gap:
         j -= 1
     lo = int(idx[j]) if idx.size else k
+    # further contacts (rebounds) shortly after or before the main pulse move the bodies
+    # too: include every strong pulse within 1 s before and 3 s after it
+    strong = idx[fs[idx] > max(thr, 0.1 * peak)] if idx.size else idx
+    near = strong[(t[strong] >= t[lo] - 1.0) & (t[strong] <= t[hi] + 3.0)]
+    if near.size:
+        lo, hi = min(lo, int(near[0])), max(hi, int(near[-1]))
     pad = round(0.02 / dt)
     lo, hi = max(0, lo - pad), min(n - 1, hi + pad)
     f_out = np.zeros(n)
