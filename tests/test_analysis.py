@@ -315,3 +315,57 @@ def test_second_impact_ends_the_post_window(twin_runs):
         assert abs(d[k] - truth[k]) < _tol_vel(truth[k]), k
     assert d["windows_ns"]["target_post"][1] < t2_ns
     assert abs(d["t_imp"] - truth["t_imp"]) < 0.02 * truth["t_imp"]
+
+
+def test_degenerate_recordings_raise_dockfit_errors(twin_runs):
+    """Garbage in: only dockfit errors (one sentence) come out, never a traceback."""
+    from dockfit.errors import DockfitError
+
+    _, _, res, _ = twin_runs[7]
+    rec = res.recording
+    rng = np.random.default_rng(5)
+    n = len(rec.chaser)
+    cases = {
+        "constant poses": Recording(
+            PoseSeries(rec.chaser.t_ns, np.zeros((n, 3))),
+            PoseSeries(rec.chaser.t_ns, np.zeros((n, 3))),
+            rec.wrench,
+        ),
+        "random poses": Recording(
+            PoseSeries(rec.chaser.t_ns, rng.normal(size=(n, 3))),
+            PoseSeries(rec.chaser.t_ns, rng.normal(size=(n, 3))),
+            rec.wrench,
+        ),
+        "all-NaN chaser": Recording(
+            PoseSeries(rec.chaser.t_ns, np.full((n, 3), np.nan)), rec.target, rec.wrench
+        ),
+        "tiny wrench": Recording(
+            rec.chaser, rec.target, WrenchSeries(rec.wrench.t_ns[:10], rec.wrench.force_n[:10])
+        ),
+        "wrench on another clock": Recording(
+            rec.chaser,
+            rec.target,
+            WrenchSeries(rec.wrench.t_ns + int(3600e9), rec.wrench.force_n),
+        ),
+    }
+    for name, bad in cases.items():
+        with pytest.raises(DockfitError) as info:
+            analyze(bad)
+        msg = str(info.value)
+        assert msg and "\n" not in msg, name
+
+
+def test_swapped_topics_are_flagged(twin_runs):
+    """Swapping the bodies is symmetric for the kinematics; the masses reveal it."""
+    checked = 0
+    for _truth, d, res, _ in twin_runs:
+        rec = res.recording
+        p = rec.params
+        assert abs(d["momentum"]["relative_imbalance"]) < 0.01
+        if abs(math.log(p.m_c / p.m_t)) < 0.1:
+            continue
+        assert not any("swapped" in w for w in d["warnings"])
+        r = analyze(Recording(rec.target, rec.chaser, rec.wrench, params=p))
+        assert any("swapped" in w for w in r.warnings)
+        checked += 1
+    assert checked >= 5

@@ -607,6 +607,26 @@ def _analyze(recording: Recording, params: Params | None) -> RunAnalysis:
     if kin_c.post.t_start <= t_end or kin_t.post.t_start <= t_end:
         raise AnalysisError("a post-impact fit window overlaps the contact (internal check)")
 
+    # --- momentum balance (needs the masses): m_c dv_c + m_t dv_t = 0 ---
+    momentum: dict[str, Any] | None = None
+    if p.m_c is not None and p.m_t is not None:
+        dvc, dvt = xcf - xc0, xtf - xt0
+        m_c, m_t = float(p.m_c), float(p.m_t)
+        imbalance = (m_c * dvc + m_t * dvt) / max(m_c * abs(dvc), 1e-12)
+        momentum = {"delta_v_c": dvc, "delta_v_t": dvt, "relative_imbalance": imbalance}
+        if dvc < 0 < dvt and abs(math.log(m_c / m_t)) > 0.05:
+            r = math.log(abs(dvt / dvc))
+            if abs(r - math.log(m_t / m_c)) < abs(r - math.log(m_c / m_t)):
+                warnings.append(
+                    f"the velocity changes (Target/Chaser = {abs(dvt / dvc):.3f}) match "
+                    f"m_t/m_c = {m_t / m_c:.3f}, not m_c/m_t: are the chaser and target "
+                    "topics (or masses) swapped?"
+                )
+            elif abs(imbalance) > 0.1:
+                warnings.append(
+                    f"momentum is not conserved within 10 % (m_c dv_c + m_t dv_t is "
+                    f"{imbalance * 100:.1f} % of m_c |dv_c|); check the masses m_c, m_t"
+                )
     # --- refine the linear-spring pulse fit with the damping the kinematics measured ---
     if imp.model is not None and imp.model.kind == "linear" and 0.0 < e < 1.0:
         zeta_e = _zeta_from_restitution(e)
@@ -707,6 +727,7 @@ def _analyze(recording: Recording, params: Params | None) -> RunAnalysis:
         },
         "position_noise_m": {"chaser": kin_c.pre.fit.sigma, "target": kin_t.pre.fit.sigma},
         "impact": imp.summary(),
+        "momentum": momentum,
     }
     return RunAnalysis(
         values=values,
