@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import json
 import re
+import warnings
 from pathlib import Path
 from typing import Any
 
 import pytest
-from corpus.make_corpus import CASES, Case, build, checksums
+from corpus.make_corpus import CASES, Case, cached, checksums
 
 from dockfit.cli import main
 
@@ -29,7 +30,7 @@ _STATE: dict[str, Any] = {}
 @pytest.fixture(scope="module")
 def corpus(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The corpus folder (built once) and the checksums of every file in it."""
-    folder = build(tmp_path_factory.mktemp("corpus"))
+    folder = cached(lambda: tmp_path_factory.mktemp("corpus"))
     _STATE["sums"] = checksums(folder)
     return folder
 
@@ -39,8 +40,17 @@ def _matches(pattern: str, text: str) -> bool:
 
 
 def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    code = main(argv)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        code = main(argv)
     cap = capsys.readouterr()
+    leaked = [
+        f"{w.category.__name__}: {w.message} ({Path(w.filename).name}:{w.lineno})"
+        for w in caught
+        if not issubclass(w.category, DeprecationWarning | PendingDeprecationWarning)
+    ]
+    # a Python/numpy warning would reach the user's terminal as stray stderr lines
+    assert leaked == [], f"warnings escaped to the user: {leaked[:3]}"
     return code, cap.out, cap.err
 
 

@@ -300,6 +300,7 @@ CASES: list[Case] = [
         alt=(4,),
         warning="time",
         truth="good",
+        bug="BUG: out-of-range time values are cast to int64 unchecked (numpy RuntimeWarning 'invalid value encountered in cast' reaches stderr; the garbage stamp is then reported as a 9.22e9 s jump back) in src/dockfit/io/csv.py _time_ns",
     ),
     Case(
         "csv_pose_time_huge",
@@ -309,6 +310,7 @@ CASES: list[Case] = [
         alt=(4,),
         warning="time",
         truth="good",
+        bug="BUG: out-of-range time values are cast to int64 unchecked (numpy RuntimeWarning 'invalid value encountered in cast' reaches stderr; the garbage stamp is then reported as a 9.22e9 s jump back) in src/dockfit/io/csv.py _time_ns",
     ),
     Case("manifest_unknown_key", _a("analyze", "{C}/csv_unknown_key/run.toml", *J), 3, "unknown"),
     Case("manifest_bad_units", _a("analyze", "{C}/csv_bad_units/run.toml", *J), 3, "pose_units"),

@@ -1,0 +1,202 @@
+"""No traceback reaches a user: ``python -m dockfit ...`` on the corpus, as a subprocess.
+
+For every case: stderr holds nothing but ``dockfit: warning: ...`` lines and, on failure,
+exactly one ``dockfit: error: ...`` line (no ``Traceback``, no numpy/Python warning); the
+exit status is the case's; nothing but the JSON goes to stdout with ``--json -``; the run
+ends within a time limit (no hang). The subprocesses run two at a time.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pytest
+from corpus.make_corpus import CASES, Case, cached
+
+#: Per-run limit, s (a normal run takes 0.3-2 s here; the limit catches hangs).
+TIMEOUT_S = 25.0
+
+#: Corpus cases run as subprocesses: one or more of each kind of bad input.
+SELECTED = (
+    "good_mcap",
+    "empty_mcap",
+    "random_mcap",
+    "truncated_05",
+    "truncated_85",
+    "bad_crc_chunk",
+    "garbled_impact_chunk",
+    "no_wrench_topic",
+    "no_impact",
+    "rebounds",
+    "stamp_outlier",
+    "mm_as_m_mcap",
+    "csv_garbage_rows",
+    "csv_binary",
+    "csv_wrench_time_ns_huge",
+    "manifest_malformed",
+    "params_unknown_key",
+    "params_zero_mass",
+    "params_malformed",
+    "flag_not_a_number",
+    "simulate_huge_mass",
+    "sweep_huge_grid",
+    "campaign_bad_number",
+    "campaign_binary",
+    "campaign_manifest_bad_run",
+    "json_under_file",
+    "out_in_proc",
+)
+
+_SIM_BUG = (
+    "BUG: extreme parameter values overflow inside the simulator (numpy RuntimeWarnings "
+    "reach stderr; LinAlgError or an endless event scan) in src/dockfit/sim/core.py run_exact"
+)
+
+#: Extra subprocess-only cases: numbers that make the simulator overflow or loop.
+EXTRA = (
+    # finishes, but numpy's overflow warnings are printed to the user
+    Case(
+        "simulate_huge_u0_warnings",
+        ("simulate", "--params", "{C}/params/good.toml", "--u0", "1e300", "--json", "-"),
+        3,
+        "u0|speed|range",
+        alt=(0, 5),
+        bug=_SIM_BUG,
+    ),
+    Case(
+        "simulate_huge_k_c_warnings",
+        (
+            "simulate",
+            "--params",
+            "{C}/params/good.toml",
+            "--u0",
+            "0.03",
+            "--k-c",
+            "1e300",
+            "--json",
+            "-",
+        ),
+        3,
+        "k_c|stiffness|range",
+        alt=(5,),
+        bug=_SIM_BUG,
+    ),
+    # never returns (more than 60 s measured)
+    Case(
+        "simulate_tiny_k_cp_hang",
+        (
+            "simulate",
+            "--params",
+            "{C}/params/good.toml",
+            "--u0",
+            "0.03",
+            "--k-cp",
+            "1e-300",
+            "--json",
+            "-",
+        ),
+        3,
+        "k_cp|stiffness|range",
+        alt=(0, 5),
+        bug=_SIM_BUG,
+    ),
+)
+
+_BY_NAME = {c.name: c for c in CASES}
+RUN_CASES: list[Case] = [_BY_NAME[n] for n in SELECTED] + list(EXTRA)
+
+#: Hang cases get a shorter limit (they cost their whole limit).
+_LIMITS = {"simulate_tiny_k_cp_hang": 8.0}
+
+
+@dataclass
+class Result:
+    """One subprocess run."""
+
+    code: int | None
+    out: str
+    err: str
+    seconds: float
+
+
+def _run(case: Case, corpus: Path, scratch: Path) -> Result:
+    out_dir = scratch / case.name
+    out_dir.mkdir(parents=True, exist_ok=True)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONWARNINGS"}
+    env["MPLBACKEND"] = "Agg"
+    t0 = time.perf_counter()
+    try:
+        p = subprocess.run(
+            [sys.executable, "-m", "dockfit", *case.args(corpus, out_dir)],
+            capture_output=True,
+            text=True,
+            timeout=_LIMITS.get(case.name, TIMEOUT_S),
+            env=env,
+            check=False,
+        )
+    except subprocess.TimeoutExpired as exc:
+        err = exc.stderr.decode() if isinstance(exc.stderr, bytes) else (exc.stderr or "")
+        return Result(None, "", err, time.perf_counter() - t0)
+    return Result(p.returncode, p.stdout, p.stderr, time.perf_counter() - t0)
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Result]:
+    """Run every selected case once, two subprocesses at a time."""
+    corpus = cached(lambda: tmp_path_factory.mktemp("corpus"))
+    scratch = tmp_path_factory.mktemp("out_tb")
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        futs = {c.name: pool.submit(_run, c, corpus, scratch) for c in RUN_CASES}
+        return {k: f.result() for k, f in futs.items()}
+
+
+def _param(case: Case) -> Any:
+    marks = [pytest.mark.xfail(strict=True, reason=case.bug)] if case.bug else []
+    return pytest.param(case, id=case.name, marks=marks)
+
+
+def _matches(pattern: str, text: str) -> bool:
+    return any(alt.strip().lower() in text.lower() for alt in pattern.split("|"))
+
+
+@pytest.mark.parametrize("case", [_param(c) for c in RUN_CASES])
+def test_no_traceback(case: Case, results: dict[str, Result]) -> None:
+    """Exactly one ``dockfit: error:`` line on failure, nothing else but warnings."""
+    r = results[case.name]
+    assert r.code is not None, f"no answer within {_LIMITS.get(case.name, TIMEOUT_S)} s (hang)"
+    assert "Traceback" not in r.err, r.err[-1500:]
+    lines = [ln for ln in r.err.splitlines() if ln.strip()]
+    stray = [ln for ln in lines if not ln.startswith(("dockfit: warning: ", "dockfit: error: "))]
+    assert stray == [], f"stray stderr output: {stray[:5]}"
+    errors = [ln for ln in lines if ln.startswith("dockfit: error: ")]
+    assert r.code in case.codes, (r.code, case.codes, errors)
+    if r.code == 0:
+        assert errors == []
+        json.loads(r.out)  # stdout is one JSON object and nothing else
+    else:
+        assert len(errors) == 1, errors
+        assert "internal error" not in errors[0]
+        assert _matches(case.message, errors[0]), errors[0]
+        assert r.out == ""
+
+
+def test_debug_shows_traceback(tmp_path: Path) -> None:
+    """``--debug`` may show a traceback; the last stderr line is still the one error line."""
+    p = subprocess.run(
+        [sys.executable, "-m", "dockfit", "analyze", str(tmp_path / "none.mcap"), "--debug"],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT_S,
+        check=False,
+    )
+    assert p.returncode == 4
+    assert p.stderr.strip().splitlines()[-1].startswith("dockfit: error: ")
+    assert "does not exist" in p.stderr
