@@ -192,3 +192,67 @@ def test_cdr_encoders_round_trip_through_mcap_ros2(secs, vals):
         assert msg.pose.orientation.w == q[k, 0]
         assert msg.pose.position.z == pos[k, 2]
     assert struct.unpack_from("<I", m, 12)[0] == len("frame") + 1
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.integers(20, 300),
+    st.sampled_from(["zstd", "lz4", "none"]),
+    st.integers(200, 20000),
+    st.text(alphabet="abcdefghijklmnopqrstuvwxyz_/", min_size=0, max_size=13),
+    st.text(alphabet="abcdefghijklmnopqrstuvwxyz_/", min_size=0, max_size=13),
+    st.integers(0, 2**31),
+)
+def test_random_valid_mcap_round_trips(n, compression, chunk_size, frame_a, frame_b, seed):
+    """Any chunking, compression and frame-id length (CDR alignment) decodes exactly."""
+    from mcap.writer import CompressionType, Writer
+
+    from dockfit.io.mcap import open_mcap
+
+    rng = np.random.default_rng(seed)
+    comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+    t = 10**18 + np.cumsum(rng.integers(1, 4_000_000, n)).astype(np.int64)
+    pos = {
+        k: np.cumsum(rng.normal(0, 1e-4, (n, 3)), axis=0) + np.array([k, 0.0, 0.0]) for k in (0, 1)
+    }
+    quat = rng.normal(size=(n, 4))
+    nw = 3 * n
+    tw = 10**18 + np.cumsum(rng.integers(1, 1_000_000, nw)).astype(np.int64)
+    force = rng.normal(size=(nw, 3))
+    torque = rng.normal(size=(nw, 3))
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "r.mcap"
+        with path.open("wb") as fh:
+            w = Writer(fh, chunk_size=chunk_size, compression=comp[compression])
+            w.start(profile="ros2", library="hypothesis")
+            sp = w.register_schema(
+                _cdr.POSE_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED].encode()
+            )
+            sw = w.register_schema(
+                _cdr.WRENCH_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.WRENCH_STAMPED].encode()
+            )
+            cc = w.register_channel("/x/Chaser", "cdr", sp)
+            ct = w.register_channel("/x/target_pose", "cdr", sp)
+            cw = w.register_channel("/ft", "cdr", sw)
+            mc = _cdr.encode_pose_stamped(t, pos[0], quat, frame_a)
+            mt = _cdr.encode_pose_stamped(t, pos[1], quat, frame_b)
+            mw = _cdr.encode_wrench_stamped(tw, force, torque, frame_b)
+            ev = sorted(
+                [(x, 0, i) for i, x in enumerate(t.tolist())]
+                + [(x, 1, i) for i, x in enumerate(t.tolist())]
+                + [(x, 2, i) for i, x in enumerate(tw.tolist())]
+            )
+            for x, k, i in ev:
+                ch, msgs = ((cc, mc), (ct, mt), (cw, mw))[k]
+                w.add_message(ch, log_time=x, publish_time=x, data=msgs[i])
+            w.finish()
+        rec = open_mcap(path)
+        np.testing.assert_array_equal(rec.chaser.t_ns, t)
+        np.testing.assert_array_equal(rec.chaser.position_m, pos[0])
+        np.testing.assert_array_equal(rec.target.position_m, pos[1])
+        np.testing.assert_array_equal(rec.chaser.quat_wxyz, quat)
+        np.testing.assert_array_equal(rec.wrench.t_ns, tw)
+        np.testing.assert_array_equal(rec.wrench.force_n, force)
+        np.testing.assert_array_equal(rec.wrench.torque_nm, torque)
+        assert rec.chaser.frame_id == frame_a
+        assert all(v["general"] == 0 for v in rec.meta["decoded"].values())
