@@ -134,3 +134,13 @@ def test_impedance_mode_twin(tmp_path):
     assert tw.truth["mode"] == "impedance"
     assert 0.5 < tw.truth["t_imp"] < 1.2
     write_mcap(tw, tmp_path / "imp.mcap")
+
+
+def test_untracked_dropped_in_mcap(tmp_path):
+    from dockfit.io.mcap import open_mcap
+
+    tw = make_twin(A3, 0.03, seed=8, duration_s=6.0, mocap_hz=480, ft_hz=1000)
+    rec = open_mcap(write_mcap(tw, tmp_path / "d.mcap", untracked="drop"))
+    assert not any("NaN" in w for w in rec.warnings)
+    ok = np.isfinite(tw.chaser.position_m).all(axis=1)
+    np.testing.assert_array_equal(rec.chaser.t_ns, tw.chaser.t_ns[ok])

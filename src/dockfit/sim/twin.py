@@ -652,6 +652,7 @@ def write_mcap(
     chaser_topic: str = TOPIC_CHASER,
     target_topic: str = TOPIC_TARGET,
     wrench_topic: str = TOPIC_WRENCH,
+    untracked: str = "nan",
 ) -> Path:
     """Write a twin run as an MCAP recording (atomically), with its truth beside it.
 
@@ -679,6 +680,9 @@ def write_mcap(
         Also write the truth JSON.
     chaser_topic, target_topic, wrench_topic : str, optional
         Topic names (``tf`` formats use ``/tf`` for both bodies).
+    untracked : {"nan", "drop"}, optional
+        Write untracked mocap samples as NaN poses (default; the loader drops them with
+        a warning) or leave them out like a recorder that skips them.
 
     Returns
     -------
@@ -700,7 +704,23 @@ def write_mcap(
     streams: list[
         tuple[str, str, str, str, bytes, list[bytes], NDArray[np.int64], NDArray[np.int64]]
     ] = []
+    if untracked not in ("nan", "drop"):
+        raise ParameterError("untracked must be 'nan' or 'drop'")
     c, t = twin.chaser, twin.target
+    if untracked == "drop":
+
+        def tracked(s: PoseSeries) -> PoseSeries:
+            ok = np.isfinite(s.position_m).all(axis=1)
+            return PoseSeries(
+                t_ns=s.t_ns[ok],
+                position_m=s.position_m[ok],
+                quat_wxyz=s.quat_wxyz[ok] if s.quat_wxyz is not None else None,
+                log_ns=s.log_ns[ok] if s.log_ns is not None else None,
+                topic=s.topic,
+                frame_id=s.frame_id,
+            )
+
+        c, t = tracked(c), tracked(t)
     if pose_format == "tf":
         # both bodies in one TFMessage per tick (the union of ticks; a missing body's
         # transform is written NaN so every message keeps the fixed layout)
