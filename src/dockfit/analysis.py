@@ -396,6 +396,17 @@ def _theory(params: Params, u_rel_0: float) -> tuple[dict[str, Any], list[str]]:
     return out, []
 
 
+_DAMAGE_WORDS = ("truncat", "corrupt", "damaged", "lost")
+
+
+def _with_damage_note(exc: AnalysisError, recording: Recording) -> AnalysisError:
+    """The same error, saying that the file is damaged when the loader said so."""
+    damage = [w for w in recording.warnings if any(k in w.lower() for k in _DAMAGE_WORDS)]
+    if not damage:
+        return exc
+    return type(exc)(f"{exc.message} (the recording is damaged: {damage[0]})")
+
+
 def _zeta_from_restitution(e: float) -> float:
     """Invert the force-zero Kelvin–Voigt restitution (:func:`theory.kelvin_voigt_restitution`)."""
     from dockfit.theory import kelvin_voigt_restitution
@@ -462,10 +473,15 @@ def analyze(recording: Recording, params: Params | None = None) -> RunAnalysis:
         try:
             res = _analyze(recording, params)
         except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError) as exc:
-            raise AnalysisError(
-                f"the fits did not converge on this recording ({exc}); check that it holds "
-                "free motion before and after one impact"
+            raise _with_damage_note(
+                AnalysisError(
+                    f"the fits did not converge on this recording ({exc}); check that it "
+                    "holds free motion before and after one impact"
+                ),
+                recording,
             ) from None
+        except AnalysisError as exc:
+            raise _with_damage_note(exc, recording) from None
     for key in ("xdot_c_0", "xdot_c_f", "xdot_t_0", "xdot_t_f", "u_rel_0", "t_imp"):
         v = res.values[key]
         if not math.isfinite(v) or not math.isfinite(res.stderr[key] or 0.0):

@@ -54,6 +54,10 @@ SMOOTH_S = 0.002
 COARSE_SMOOTH_S = 0.02
 #: Width of the (small) start edge of the linear-spring pulse model, s.
 LINEAR_EDGE_S = 0.004
+#: A gap in the F/T trace around the contact longer than this many samples (and this
+#: many seconds) makes the impact untimeable.
+MAX_GAP_SAMPLES = 20
+MAX_GAP_S = 0.01
 #: The pedestal (pretension) model must beat the linear one by this much BIC, with both
 #: edge jumps at least this many noise sigmas (two free edges search the noise).
 PEDESTAL_BIC_MARGIN = 20.0
@@ -623,6 +627,25 @@ def detect_impact(
     win = (t >= lo) & (t <= hi)
     tw = t[win]
     yw = f[win]
+    # a hole in the trace around the contact (lost or corrupt data) makes any timing wrong
+    i_lo, i_hi = int(np.searchsorted(t, lo)), int(np.searchsorted(t, hi))
+    seg = t[max(i_lo - 1, 0) : min(i_hi + 1, n)]
+    if seg.size > 1:
+        gaps = np.diff(seg)
+        big = float(gaps.max())
+        if big > max(MAX_GAP_SAMPLES * dt, MAX_GAP_S):
+            j = int(np.argmax(gaps))
+            raise AnalysisError(
+                f"the F/T trace has a gap of {big * 1e3:.0f} ms at the impact "
+                f"({seg[j] - thr_start:+.3f} s from its start): data are missing or were "
+                "lost, so the contact cannot be timed"
+            )
+        n_small = int((gaps > 3.0 * dt).sum())
+        if n_small:
+            warnings.append(
+                f"{n_small} short gap(s) in the F/T trace during the impact (longest "
+                f"{big * 1e3:.1f} ms); the fit uses the samples present"
+            )
     model: PulseModel | None = None
     fit_rms = float("nan")
     start, end = thr_start, thr_end
