@@ -369,3 +369,43 @@ def test_swapped_topics_are_flagged(twin_runs):
         assert any("swapped" in w for w in r.warnings)
         checked += 1
     assert checked >= 5
+
+
+def test_hole_in_force_trace_at_impact_is_an_error(twin_runs):
+    truth, _, res, _ = twin_runs[8]
+    rec = res.recording
+    w = rec.wrench
+    s = truth["impact_start_ns"]
+    keep = (w.t_ns < s + int(0.1e9)) | (w.t_ns > s + int(0.3e9))
+    holed = WrenchSeries(w.t_ns[keep], w.force_n[keep])
+    with pytest.raises(AnalysisError, match="gap"):
+        analyze(Recording(rec.chaser, rec.target, holed, params=rec.params))
+    # a few lost samples are harmless: used, with a warning
+    keep = np.ones(len(w), dtype=bool)
+    i0 = int(np.searchsorted(w.t_ns, s + int(0.2e9)))
+    keep[i0 : i0 + 5] = False
+    d = analyze(
+        Recording(
+            rec.chaser, rec.target, WrenchSeries(w.t_ns[keep], w.force_n[keep]), params=rec.params
+        )
+    ).to_dict()
+    assert abs(d["t_imp"] - truth["t_imp"]) < 0.02 * truth["t_imp"]
+    assert any("short gap" in m for m in d["warnings"])
+
+
+def test_errors_on_damaged_files_say_so(twin_runs):
+    _, _, res, _ = twin_runs[9]
+    rec = res.recording
+    w = rec.wrench
+    quiet = WrenchSeries(w.t_ns, np.tile(np.median(w.force_n, axis=0), (len(w), 1)))
+    rng = np.random.default_rng(1)
+    quiet.force_n = quiet.force_n + rng.normal(scale=0.05, size=quiet.force_n.shape)
+    cut = Recording(
+        rec.chaser,
+        rec.target,
+        quiet,
+        params=rec.params,
+        warnings=["x.mcap: the file is truncated or damaged at byte 10 of 99"],
+    )
+    with pytest.raises(NoImpactError, match="truncated"):
+        analyze(cut)
