@@ -491,3 +491,30 @@ def test_mixed_layouts_in_one_channel(twin, folder, n_frames):
         assert dec["general"] == 0
     else:
         assert dec["fast"] > 0 and dec["general"] > 0
+
+
+def test_memory_is_bounded_by_the_output_arrays(folder):
+    """Chunk by chunk: the peak (tracemalloc, numpy included) stays near the decoded arrays,
+    far below what holding all decompressed chunks would need."""
+    import tracemalloc
+
+    tw = make_twin(PARAMS, 0.03, seed=2, duration_s=16.0, mocap_hz=960, ft_hz=7000)
+    path = write_mcap(tw, folder / "mem.mcap", write_truth=False)
+    with open(path, "rb") as f:
+        cat = fast.read_catalog(f, os.path.getsize(path), "mem")
+        uncompressed = 0
+        for c in cat.chunks:
+            got = fast._load_chunk(f, c, cat, "mem")
+            assert got is not None
+            uncompressed += len(got[0])
+    del tw
+    open_mcap(path)  # warm imports and caches
+    tracemalloc.start()
+    try:
+        rec = open_mcap(path)
+        current, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert uncompressed > rec.nbytes  # holding all chunks would cost more than the output
+    assert peak < 1.5 * rec.nbytes + 3e6, (peak, rec.nbytes)
+    assert current < rec.nbytes + 1e6
