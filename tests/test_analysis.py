@@ -409,3 +409,16 @@ def test_errors_on_damaged_files_say_so(twin_runs):
     )
     with pytest.raises(NoImpactError, match="truncated"):
         analyze(cut)
+
+
+def test_m_declared_as_mm_is_an_error(twin_runs):
+    _, _, res, _ = twin_runs[10]
+    rec = res.recording
+    small = Recording(
+        chaser=PoseSeries(rec.chaser.t_ns, rec.chaser.position_m / 1000.0),
+        target=PoseSeries(rec.target.t_ns, rec.target.position_m / 1000.0),
+        wrench=rec.wrench,
+        params=rec.params,
+    )
+    with pytest.raises(AnalysisError, match="millimetres"):
+        analyze(small)

@@ -52,6 +52,8 @@ SPEC_KEYS: tuple[str, ...] = (
 
 #: Faster than this (m/s) is impossible on an air-bearing testbed: wrong position units.
 MAX_PLAUSIBLE_SPEED = 2.0
+#: A docking approach moves the Chaser at least this far (m) over a run.
+MIN_PLAUSIBLE_TRAVEL_M = 2e-3
 
 #: Width of the prior on the slow mode's damping ratio taken from the measured
 #: restitution (linear-spring pulse model): ``sd = REL * zeta_e + ABS``. Other losses
@@ -525,6 +527,13 @@ def _analyze(recording: Recording, params: Params | None) -> RunAnalysis:
                 f"outside the {name} pose record ({ts[0]:.3f} .. {ts[-1]:.3f} s); are the "
                 "pose and F/T clocks the same? (for CSV runs set clocks_synchronized = false)"
             )
+    ext_c = float(np.linalg.norm(np.ptp(ch.position_m, axis=0)))
+    if ext_c < MIN_PLAUSIBLE_TRAVEL_M:
+        raise AnalysisError(
+            f"the Chaser moves only {ext_c * 1e3:.3g} mm during the whole run; the positions "
+            'look like metres declared as millimetres (set pose_units = "m" in the run '
+            "manifest) or the chaser topic is wrong"
+        )
     for name, s in (("Chaser", ch), ("Target", tg)):
         ext = float(np.ptp(s.position_m, axis=0).max())
         if ext > 50.0:
