@@ -17,20 +17,29 @@ from fuzz.fuzz_mcap import _classify, iter_mutants, make_seeds, mutate, run_fuzz
 
 _MCAP_FAST_BUG = "BUG: {what} in src/dockfit/io/_mcap_fast.py {where}"
 
-#: Mutants of ``iter_mutants(seeds, n, seed=0)`` that failed, with the bug each shows.
-KNOWN = {
-    66: _MCAP_FAST_BUG.format(
-        what="a garbled ros2msg schema text raises mcap_ros2's InvalidFieldDefinition (and "
-        "mcap_ros2 prints 'Error with: ...' to stderr)",
-        where="_generic_decoder",
+#: Mutants ``(mutation seed, index)`` that failed in a run (the 150-mutant CI run has
+#: seed 0, the 2,000-mutant run seed 1), with the failure seen. Those fixed since are plain
+#: regression tests; the others are strict xfails naming the bug.
+REGRESSIONS: dict[tuple[int, int], str] = {
+    (0, 66): "InvalidFieldDefinition from mcap_ros2 on a garbled ros2msg schema",
+    (0, 134): "IndexError in _rows: negative gather index from a garbled CDR length",
+    (0, 135): "IndexError in _gap_records: record offset past the buffer end",
+    (1, 33): "protobuf DecodeError on a garbled FileDescriptorSet",
+    (1, 513): "TypeError from protobuf: unresolvable type name in the schema",
+    (1, 809): "IndexError in _rows (as (0, 134))",
+    (1, 924): "UnicodeDecodeError on a garbled schema text",
+    (1, 1576): "InvalidFieldDefinition (as (0, 66))",
+}
+OPEN_BUGS: dict[tuple[int, int], str] = {
+    (1, 763): _MCAP_FAST_BUG.format(
+        what="a garbled chunk length makes the loader allocate the declared size "
+        "(MemoryError escapes; the CLI says 'out of memory' instead of 'corrupt file')",
+        where="_read_at / _load_chunk (check offset + length against the file size)",
     ),
-    134: _MCAP_FAST_BUG.format(
-        what="a garbled CDR length field gives a negative gather index (IndexError)",
-        where="_rows / _gather_u64",
-    ),
-    135: _MCAP_FAST_BUG.format(
-        what="a record opcode offset past the buffer end (IndexError)",
-        where="_gap_records",
+    (1, 1140): _MCAP_FAST_BUG.format(
+        what="a garbled chunk offset beyond 2**63 makes f.seek raise OSError "
+        "[Errno 22] (internal error)",
+        where="_read_at / _load_chunk (check offset + length against the file size)",
     ),
 }
 
@@ -63,32 +72,40 @@ def test_mutations_change_the_file(seeds: list[tuple[str, bytes]]) -> None:
         assert changed >= 4, kind
 
 
-@pytest.mark.parametrize(
-    "index",
-    [pytest.param(i, marks=pytest.mark.xfail(strict=True, reason=r)) for i, r in KNOWN.items()],
-)
-def test_known_failing_mutant(index: int, seeds: list[tuple[str, bytes]], tmp_path: Path) -> None:
-    """Mutants that once failed now give an analysis or a clean dockfit error."""
-    for i, _fmt, _kind, data in iter_mutants(seeds, index + 1, 0):
-        if i == index:
-            p = tmp_path / "mutant.mcap"
-            p.write_bytes(data)
-            res, klass, detail = _classify(data, p, 20.0)
-            assert res != "fail", f"{klass}: {detail[:300]}"
+@pytest.fixture(scope="module")
+def recorded(seeds: list[tuple[str, bytes]]) -> dict[tuple[int, int], bytes]:
+    """The mutants of :data:`REGRESSIONS` and :data:`OPEN_BUGS`, regenerated."""
+    want = {**REGRESSIONS, **OPEN_BUGS}
+    out = {}
+    for seed in {s for s, _ in want}:
+        last = max(i for s, i in want if s == seed)
+        for i, _fmt, _kind, data in iter_mutants(seeds, last + 1, seed):
+            if (seed, i) in want:
+                out[seed, i] = data
+    return out
 
 
-def _fuzz_param() -> Any:
-    return pytest.param(
-        150,
-        marks=pytest.mark.xfail(
-            strict=True,
-            reason="BUG: 3 of 150 mutants escape as IndexError / InvalidFieldDefinition in "
-            "src/dockfit/io/_mcap_fast.py (see test_known_failing_mutant)",
-        ),
-    )
+def _cases() -> list[Any]:
+    out = [pytest.param(k, id=f"seed{k[0]}-{k[1]}") for k in REGRESSIONS]
+    out += [
+        pytest.param(k, id=f"seed{k[0]}-{k[1]}", marks=pytest.mark.xfail(strict=True, reason=r))
+        for k, r in OPEN_BUGS.items()
+    ]
+    return out
 
 
-@pytest.mark.parametrize("n", [_fuzz_param()])
+@pytest.mark.parametrize("key", _cases())
+def test_recorded_mutant(
+    key: tuple[int, int], recorded: dict[tuple[int, int], bytes], tmp_path: Path
+) -> None:
+    """Mutants that once failed give an analysis or a clean dockfit error."""
+    p = tmp_path / "mutant.mcap"
+    p.write_bytes(recorded[key])
+    res, klass, detail = _classify(recorded[key], p, 20.0)
+    assert res != "fail", f"{klass}: {detail[:300]}"
+
+
+@pytest.mark.parametrize("n", [150])
 def test_fuzz_no_uncaught_exception(n: int, seeds: list[tuple[str, bytes]]) -> None:
     """150 mutants: each analysed or answered by a clean dockfit error; no hang."""
     stats = run_fuzz(n, seed=0, timeout_s=20.0, seeds=seeds)

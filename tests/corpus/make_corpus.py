@@ -613,7 +613,7 @@ CASES: list[Case] = [
     ),
     Case(
         "report_under_file",
-        _a("report", "{C}/campaign/good.csv", "--out", "{C}/a_file.txt/rep", "--no-pdf", *J),
+        _a("report", "{C}/campaign/small.csv", "--out", "{C}/a_file.txt/rep", "--no-pdf", *J),
         6,
         "cannot|not a folder",
     ),
@@ -1040,6 +1040,7 @@ def build(folder: str | Path) -> Path:
         "B-3,23,15.1,0.003,220,0.041,0.0338,0.65,1.084,,,1.5",
     ]
     (cdir / "good.csv").write_text(hdr + "\n".join(rows) + "\n")
+    (cdir / "small.csv").write_text(hdr + "\n".join(rows[:3]) + "\n")
     (cdir / "bad_number.csv").write_text(
         hdr + "\n".join([rows[0], rows[1].replace("0.025", "0.0 25"), *rows[2:]]) + "\n"
     )
@@ -1065,7 +1066,7 @@ def build(folder: str | Path) -> Path:
         r.replace("A-1", "../../../tmp/dockfit_pwned_case")
         .replace("A-2", "<script>alert('x')</script>")
         .replace("A-3", "a/b\\c:d")
-        for r in rows
+        for r in rows[:3]
     ]
     (cdir / "hostile_labels.csv").write_text(hdr + "\n".join(hostile) + "\n")
     (cdir / "hostile_labels_b.csv").write_text(
