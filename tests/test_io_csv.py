@@ -178,3 +178,23 @@ def test_csv_and_mcap_give_the_same_measurements(tmp_path, wrench_format, offset
     assert abs(b["impact_start_ns"] - a["impact_start_ns"]) < 5e6
     assert b["t_tot"] == pytest.approx(a["t_tot"], rel=0.01)
     assert b["docked"] == a["docked"]
+
+
+@pytest.mark.parametrize("tcol", ["time", "time_us", "time_ns"])
+def test_out_of_range_times_are_dropped_without_numpy_warnings(tcol):
+    import warnings
+
+    rows = [f"{tcol},x,y,z"] + [f"{i},{i},0,0" for i in range(50)]
+    rows[10] = "1e30,1,0,0"
+    rows[20] = "-9.3e18,1,0,0"
+    rows[30] = "inf,1,0,0"
+    w: list[str] = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        s = parse_pose_csv("\n".join(rows), warnings=w)
+        ws, _ = parse_wrench_csv(
+            "\n".join([f"{tcol},fx,fy,fz"] + [r.split(",", 1)[0] + ",1,2,3" for r in rows[1:]]),
+            warnings=w,
+        )
+    assert len(s) == 47 and len(ws) == 47
+    assert sum("out of range" in x for x in w) == 2

@@ -518,3 +518,41 @@ def test_memory_is_bounded_by_the_output_arrays(folder):
     assert uncompressed > rec.nbytes  # holding all chunks would cost more than the output
     assert peak < 1.5 * rec.nbytes + 3e6, (peak, rec.nbytes)
     assert current < rec.nbytes + 1e6
+
+
+def test_garbled_schema_is_a_clean_error_and_prints_nothing(capfd):
+    from dockfit.errors import FormatError as FE
+
+    ch = fast.ChannelInfo(1, "/tf", "cdr", 1)
+    ch.schema = fast.SchemaInfo(
+        1, "tf2_msgs/msg/TFMessage", "ros2msg", b"===== 5= garbage\nfoo bar baz\n"
+    )
+    with pytest.raises(FE, match="cannot be parsed"):
+        fast._generic_decoder(ch)
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+
+
+@pytest.mark.parametrize("byte", [0, 7])
+def test_garbled_message_index_offsets(twin, folder, byte):
+    """Huge (negative as int64) or shifted index offsets: only dockfit answers escape."""
+    from dockfit.errors import DockfitError
+
+    path = write_mcap(twin, folder / f"gidx{byte}.mcap", pose_format="tf", chunk_size=32 * 1024)
+    full = open_mcap(path)
+    with open(path, "rb") as f:
+        cat = fast.read_catalog(f, os.path.getsize(path), "x")
+    data = bytearray(Path(path).read_bytes())
+    for c in cat.chunks[:3]:
+        for ioff in c.index_offsets.values():
+            data[ioff + 15 + 8 + byte] ^= 0xFF  # first entry's offset field
+    # drop the summary so the linear scan (and the gap search for channels) runs too
+    for variant in ("summary", "nosummary"):
+        raw = bytes(data) if variant == "summary" else bytes(data[: len(data) - 40])
+        bad = folder / f"gidx{byte}_{variant}.mcap"
+        bad.write_bytes(raw)
+        try:
+            rec = open_mcap(bad)
+        except DockfitError:
+            continue
+        assert len(rec.wrench) <= len(full.wrench)

@@ -465,15 +465,24 @@ def _gap_records(
         offs = np.sort(np.concatenate([v[1] for v in index.values()]))
     else:
         offs = np.zeros(0, dtype=np.int64)
-    offs = offs[(offs >= 0) & (offs + 9 <= len(buf))]
-    lens = _gather_u64(arr, offs + 1).astype(np.int64) if offs.size else offs
+    size = len(buf)
+    offs = offs[(offs >= 0) & (offs + 9 <= size)]
+    if offs.size:
+        lens_u = _gather_u64(arr, offs + 1)
+        ok = lens_u <= np.uint64(size)  # a garbled index or length: ignore that entry
+        offs = offs[ok]
+        lens = lens_u[ok].astype(np.int64)
+        ok2 = offs + 9 + lens <= size
+        offs, lens = offs[ok2], lens[ok2]
+    else:
+        lens = offs
     ends = offs + 9 + lens
     starts = np.concatenate([[0], ends])
-    stops = np.concatenate([offs, [len(buf)]])
+    stops = np.concatenate([offs, [size]])
     out: list[tuple[int, int, int]] = []
     for a, b in zip(starts.tolist(), stops.tolist(), strict=True):
-        p = a
-        while p + 9 <= b:
+        p = max(0, int(a))
+        while p + 9 <= min(int(b), size):
             op = buf[p]
             (rl,) = struct.unpack_from("<Q", buf, p + 1)
             if p + 9 + rl > len(buf):
@@ -749,18 +758,29 @@ def _generic_decoder(ch: ChannelInfo) -> Callable[[bytes], Any]:
         raise FormatError(f"channel {ch.topic!r} has no schema; cannot decode it")
     rec = Schema(id=sch.id, name=sch.name, encoding=sch.encoding, data=sch.data)
     enc = ch.message_encoding
-    if enc == "cdr":
-        from mcap_ros2.decoder import DecoderFactory as Ros2Factory
-
-        dec = Ros2Factory().decoder_for(enc, rec)
-    elif enc == "protobuf":
-        from mcap_protobuf.decoder import DecoderFactory as PbFactory
-
-        dec = PbFactory().decoder_for(enc, rec)
-    elif enc == "json":
+    if enc == "json":
         return json.loads
-    else:
-        dec = None
+    import contextlib
+    import io
+
+    dec = None
+    # the decoder libraries may print parse errors; keep stdout (--json -) and stderr clean
+    sink = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
+            if enc == "cdr":
+                from mcap_ros2.decoder import DecoderFactory as Ros2Factory
+
+                dec = Ros2Factory().decoder_for(enc, rec)
+            elif enc == "protobuf":
+                from mcap_protobuf.decoder import DecoderFactory as PbFactory
+
+                dec = PbFactory().decoder_for(enc, rec)
+    except Exception as exc:  # a garbled schema: any parser error
+        raise FormatError(
+            f"topic {ch.topic!r}: its schema {sch.name!r} cannot be parsed "
+            f"({type(exc).__name__}); the recording is damaged"
+        ) from None
     if dec is None:
         raise FormatError(
             f"topic {ch.topic!r}: message encoding {enc!r} with schema encoding "
@@ -901,6 +921,8 @@ class ChannelDecoder:
         #: fixed layouts seen on this channel: (layout, structure byte offsets, their bytes)
         self.layouts: list[tuple[_cdr.CdrLayout, NDArray[np.int64], NDArray[np.uint8]]] = []
         self._generic: Callable[[bytes], Any] | None = None
+        #: why the general decoder is unavailable (garbled schema), if it is
+        self.generic_error: str | None = None
         self.n_fast = 0
         self.n_generic = 0
         self.n_bad = 0
@@ -1067,7 +1089,15 @@ class ChannelDecoder:
     ) -> None:
         """Decode messages one by one with the general decoder (per-message Python)."""
         if self._generic is None:
-            self._generic = _generic_decoder(self.ch)
+            if self.generic_error is not None:
+                self.n_bad += int(msg_idx.size)
+                return
+            try:
+                self._generic = _generic_decoder(self.ch)
+            except FormatError as exc:
+                self.generic_error = str(exc)
+                self.n_bad += int(msg_idx.size)
+                return
         dec = self._generic
         rows: dict[str, tuple[list[int], list[int], list[list[float]], str]] = {}
         mv = memoryview(buf)
@@ -1207,9 +1237,11 @@ def peek_children(
             arr = np.frombuffer(buf, dtype=np.uint8)
             _lg, offs = sel[ch.id]
             for o in offs[:limit].tolist():
-                if o + MSG_PREFIX > len(buf):
+                if o < 0 or o + MSG_PREFIX > len(buf) or buf[o] != OP_MESSAGE:
                     continue
                 rl = int(_gather_u64(arr, np.array([o + 1], dtype=np.int64))[0])
+                if rl < 22 or o + 9 + rl > len(buf):
+                    continue
                 visit(bytes(buf[o + MSG_PREFIX : o + 9 + rl]))
             n_chunks += 1
             if len(seen) >= 2 or n_chunks >= chunks:

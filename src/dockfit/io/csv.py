@@ -182,6 +182,19 @@ def _lines(block: str) -> list[str]:
     return [ln for ln in block.split("\n") if ln.strip()]
 
 
+#: Largest |time| in ns accepted from a CSV (int64 holds 9.22e18; 2.9e11 s is ~9,000 years).
+_MAX_ABS_NS = 9.0e18
+
+
+def _time_ok(col: str, values: NDArray[np.float64], origin_ns: int) -> NDArray[np.bool_]:
+    """Rows whose time value is finite and fits in int64 nanoseconds (with the origin)."""
+    scale = {"time": 1e9, "time_us": 1e3, "time_ns": 1.0}[col]
+    with np.errstate(over="ignore", invalid="ignore"):
+        ns = values * scale + float(origin_ns)
+        ok: NDArray[np.bool_] = np.isfinite(ns) & (np.abs(ns) < _MAX_ABS_NS)
+    return ok
+
+
 def _time_ns(col: str, values: NDArray[np.float64], raw: list[str] | None) -> NDArray[np.int64]:
     if col == "time_ns":
         if raw is not None:
@@ -261,9 +274,12 @@ def parse_pose_csv(
             raw_t = [r[cols[0]].strip() for r in kept]
     elif tcol == "time_ns":
         raw_t = [ln.split(",")[cols[0]].strip() for ln in _lines(block)]
-    keep = np.isfinite(arr[:, 0])
+    keep = _time_ok(tcol, arr[:, 0], time_origin_ns)
     if not keep.all():
-        warns.append(f"{what}: dropped {int((~keep).sum())} row(s) without a valid time")
+        warns.append(
+            f"{what}: dropped {int((~keep).sum())} row(s) without a valid time value "
+            "(missing, NaN or out of range)"
+        )
     if has_cond:
         tracked = arr[:, -1] > 0
         if not (tracked | ~keep).all():
@@ -361,9 +377,12 @@ def parse_wrench_csv(
             raw_t = [r[cols[0]].strip() for r in kept]
     elif tcol == "time_ns":
         raw_t = [ln.split(",")[cols[0]].strip() for ln in _lines(block)]
-    ok = np.isfinite(arr[:, 0])
+    ok = _time_ok(tcol, arr[:, 0], time_origin_ns)
     if not ok.all():
-        warns.append(f"{what}: dropped {int((~ok).sum())} row(s) without a valid time")
+        warns.append(
+            f"{what}: dropped {int((~ok).sum())} row(s) without a valid time value "
+            "(missing, NaN or out of range)"
+        )
         arr = arr[ok]
         raw_t = [x for x, k in zip(raw_t, ok.tolist(), strict=True) if k] if raw_t else None
         if arr.shape[0] == 0:
@@ -438,13 +457,15 @@ def _parse_ati(text: str, lines: list[str], hi: int, what: str, warns: list[str]
             if arr.shape[0] == 0:
                 raise InputError(f"{what}: every row has a non-zero sensor status")
     seq = arr[:, 0]
-    ok = np.isfinite(seq) & (seq >= 0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        ok = np.isfinite(seq) & (seq >= 0) & (seq * (1e9 / rate) < _MAX_ABS_NS)
     if not ok.all():
         warns.append(f"{what}: dropped {int((~ok).sum())} row(s) with an invalid RDT sequence")
         arr, seq = arr[ok], seq[ok]
     t = np.round(seq * (1e9 / rate)).astype(np.int64)
-    force = arr[:, 1:4] / cpf * _FORCE_UNITS[fu]
-    torque = arr[:, 4:7] / cpt * _TORQUE_UNITS[tu]
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        force = arr[:, 1:4] / cpf * _FORCE_UNITS[fu]
+        torque = arr[:, 4:7] / cpt * _TORQUE_UNITS[tu]
     return WrenchSeries(t_ns=t, force_n=force, torque_nm=torque, topic=what, frame_id="ati")
 
 

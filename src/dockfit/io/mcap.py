@@ -297,6 +297,8 @@ def open_mcap(
     warnings: list[str] = list(dict.fromkeys(cat.warnings))
     cat.skipped_chunks = sum("skipped a corrupt chunk" in w for w in warnings)
     for d in decoders.values():
+        if d.generic_error:
+            warnings.append(d.generic_error)
         if d.n_bad:
             warnings.append(f"{name}: {d.n_bad} undecodable message(s) on {d.ch.topic!r} skipped")
 
