@@ -256,3 +256,37 @@ def test_random_valid_mcap_round_trips(n, compression, chunk_size, frame_a, fram
         np.testing.assert_array_equal(rec.wrench.torque_nm, torque)
         assert rec.chaser.frame_id == frame_a
         assert all(v["general"] == 0 for v in rec.meta["decoded"].values())
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.integers(0, 2**31),
+    st.integers(30, 3000),
+    st.integers(60, 6000),
+    st.floats(0.0, 5.0),
+    st.floats(1e-4, 0.05),
+)
+def test_clock_sync_on_arbitrary_data_only_dockfit_errors(seed, n_pose, n_ft, pulse, noise):
+    """Random poses and force traces: a result or a dockfit error, never a numpy warning."""
+    import warnings
+
+    from dockfit.io.clocksync import estimate_clock_offset
+    from dockfit.io.recording import PoseSeries, WrenchSeries
+
+    rng = np.random.default_rng(seed)
+    tp = np.cumsum(rng.integers(1, 5_000_000, n_pose)).astype(np.int64)
+    tf = np.cumsum(rng.integers(1, 2_000_000, n_ft)).astype(np.int64)
+    c = PoseSeries(t_ns=tp, position_m=rng.normal(0, noise, (n_pose, 3)))
+    t = PoseSeries(
+        t_ns=tp, position_m=rng.normal(0, noise, (n_pose, 3)) + np.array([0.5, 0.0, 0.0])
+    )
+    f = rng.normal(0, 0.05, (n_ft, 3))
+    k = int(rng.integers(0, n_ft))
+    f[k : k + n_ft // 20, 2] += pulse
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            cs = estimate_clock_offset(c, t, WrenchSeries(t_ns=tf, force_n=f))
+        except DockfitError:
+            return
+    assert np.isfinite(cs.stderr_ns)

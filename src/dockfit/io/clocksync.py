@@ -278,10 +278,20 @@ def estimate_clock_offset(
     ok = np.isfinite(ssr_f)
     i = int(np.argmin(np.where(ok, ssr_f, np.inf)))
     # parabola through the points within +-2 ms of the minimum
+    if not ok.any():
+        raise InputError(
+            "the poses do not fit the force pulse; give clock_offset_s in the manifest"
+        )
     near = ok & (np.abs(fine - fine[i]) <= 0.002)
-    cpar = np.polyfit(fine[near] - fine[i], ssr_f[near], 2)
-    a2 = float(cpar[0])
-    if a2 > 0:
+    a2 = 0.0
+    cpar = np.zeros(3)
+    if int(near.sum()) >= 5:
+        # least-squares parabola (Vandermonde solve: no RankWarning can reach the user)
+        xs = fine[near] - fine[i]
+        V = np.column_stack([xs**2, xs, np.ones_like(xs)])
+        cpar = np.linalg.lstsq(V, ssr_f[near], rcond=None)[0]
+        a2 = float(cpar[0])
+    if a2 > 0 and np.isfinite(a2):
         tau = float(fine[i] - cpar[1] / (2 * a2))
         if abs(tau - fine[i]) > 0.002:
             tau = float(fine[i])
