@@ -47,6 +47,9 @@ OP_DATA_END = 0x0F
 
 _KNOWN_OPS = frozenset(range(0x01, 0x10))
 
+#: Stamps beyond this (ns) do not fit int64 arithmetic: such messages are undecodable.
+_MAX_STAMP_NS = 9_000_000_000_000_000_000
+
 #: Distinct fixed layouts per channel decoded in bulk; further ones go the general way.
 MAX_LAYOUTS = 8
 
@@ -1110,6 +1113,9 @@ class ChannelDecoder:
                 continue
             for child, frame, t, vals in items:
                 if not self._wanted(child) or len(vals) != self.n_values:
+                    continue
+                if not -_MAX_STAMP_NS < t < _MAX_STAMP_NS:
+                    self.n_bad += 1
                     continue
                 r = rows.setdefault(child, ([], [], [], frame))
                 r[0].append(i)
