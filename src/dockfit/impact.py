@@ -738,8 +738,9 @@ def _fit_linear(
 ) -> tuple[FloatArray, FloatArray, float]:
     D = thr_end - thr_start
     best: tuple[float, FloatArray] | None = None
-    tk = tw[keep]
-    yk = yw[keep]
+    sub = max(1, int(keep.sum()) // 1500)  # the start grid needs no more samples
+    tk = tw[keep][::sub]
+    yk = yw[keep][::sub]
     for ds in np.linspace(0.0, 0.12, 13):
         t0 = thr_start - ds * D
         for zr in (0.0, 0.05, 0.15):

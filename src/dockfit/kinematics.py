@@ -509,6 +509,7 @@ def _rotation_normal(quats: list[FloatArray], min_angle: float = 0.005) -> Float
     axes = []
     for q in quats:
         q = np.asarray(q, dtype=float)
+        q = q[:: max(1, q.shape[0] // 5000)]  # a few thousand orientations are plenty
         ok = np.all(np.isfinite(q), axis=1)
         q = q[ok]
         if q.shape[0] < 20:
