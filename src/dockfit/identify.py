@@ -527,6 +527,13 @@ def _loo_z(
     return out
 
 
+def _trim_worst(z: dict[int, float]) -> list[float]:
+    """Leave-one-out residuals of a spring without its worst one (when >= 3): the scale estimate
+    must not be inflated by the outlier it is meant to find."""
+    v = sorted(z.values(), key=abs)
+    return v[:-1] if len(v) >= 3 else v
+
+
 def _sequential_outliers(
     fit: _Fit, pred: _Pred, idx: list[int], y: FArr, sig: FArr, thr: float, n_par: int
 ) -> list[int]:
@@ -628,10 +635,10 @@ def _fit_springs(
     for s in springs:
         ft, pt, fu, pu = fits(s, unit_t, unit_u, s.b if math.isfinite(s.b) else 0.0)
         if s.n_t_imp >= 2 + int(free_k_cp):
-            z_t += list(_loo_z(ft, pt, s.cases, d.t_imp, unit_t, set()).values())
+            z_t += _trim_worst(_loo_z(ft, pt, s.cases, d.t_imp, unit_t, set()))
         npar_t += (1 + int(free_k_cp and s.n_t_imp >= 2)) if s.n_t_imp else 0
         if s.n_u_rel_f >= 2:
-            z_u += list(_loo_z(fu, pu, s.cases, d.uf, unit_u, set()).values())
+            z_u += _trim_worst(_loo_z(fu, pu, s.cases, d.uf, unit_u, set()))
         npar_u += 1 if s.n_u_rel_f else 0
     noise: dict[str, _Noise] = {}
     for q, zs, npar, all_given, unit, vals in (
@@ -659,46 +666,54 @@ def _fit_springs(
                     f"too few cases to estimate the scatter of {q}; an error of "
                     f"{100 * _DEFAULT_REL_SIGMA:.0f} % of its median was assumed for its standard errors"
                 )
-    # 3. outliers: sequential leave-one-out deletion per spring
+    # 3./4. outliers by sequential leave-one-out deletion per spring; in scatter mode the scale
+    # is then re-estimated from the inliers' residuals (more efficient than the MAD) and the
+    # flags are redone with it, until they settle
     out_t: dict[float, list[int]] = {}
     out_u: dict[float, list[int]] = {}
-    thr_t = _threshold(noise["t_imp"], noise["t_imp"].dof)
-    thr_u = _threshold(noise["u_rel_f"], noise["u_rel_f"].dof)
-    for s in springs:
-        ft, pt, fu, pu = fits(
-            s, noise["t_imp"].sigma, noise["u_rel_f"].sigma, s.b if math.isfinite(s.b) else 0.0
-        )
-        out_t[s.k_cp] = _sequential_outliers(
-            ft, pt, s.cases, d.t_imp, noise["t_imp"].sigma, thr_t, 1 + int(free_k_cp)
-        )
-        out_u[s.k_cp] = _sequential_outliers(
-            fu, pu, s.cases, d.uf, noise["u_rel_f"].sigma, thr_u, 1
-        )
-        s.outliers_t_imp = out_t[s.k_cp]
-        s.outliers_u_rel_f = out_u[s.k_cp]
-    # 4. scatter mode: refine the scale from the inliers' residuals (more efficient than the MAD)
-    for s in springs:
-        s.b = math.nan
-    fit_all(noise["t_imp"].sigma, noise["u_rel_f"].sigma, out_t, out_u)
-    for q, attr in (("t_imp", "_rt"), ("u_rel_f", "_ru")):
-        nz = noise[q]
-        if nz.source != "scatter":
-            continue
-        r2 = 0.0
-        n_in = npar = 0
+    for _round in range(3):
+        thr_t = _threshold(noise["t_imp"], noise["t_imp"].dof)
+        thr_u = _threshold(noise["u_rel_f"], noise["u_rel_f"].dof)
+        new_t: dict[float, list[int]] = {}
+        new_u: dict[float, list[int]] = {}
         for s in springs:
-            res = getattr(s, attr, None)
-            if res is None:
+            ft, pt, fu, pu = fits(
+                s, noise["t_imp"].sigma, noise["u_rel_f"].sigma, s.b if math.isfinite(s.b) else 0.0
+            )
+            new_t[s.k_cp] = _sequential_outliers(
+                ft, pt, s.cases, d.t_imp, noise["t_imp"].sigma, thr_t, 1 + int(free_k_cp)
+            )
+            new_u[s.k_cp] = _sequential_outliers(
+                fu, pu, s.cases, d.uf, noise["u_rel_f"].sigma, thr_u, 1
+            )
+        settled = new_t == out_t and new_u == out_u
+        out_t, out_u = new_t, new_u
+        for s in springs:
+            s.outliers_t_imp = out_t[s.k_cp]
+            s.outliers_u_rel_f = out_u[s.k_cp]
+            s.b = math.nan
+        fit_all(noise["t_imp"].sigma, noise["u_rel_f"].sigma, out_t, out_u)
+        if settled or all(noise[q].source != "scatter" for q in ("t_imp", "u_rel_f")):
+            break
+        for q, attr in (("t_imp", "_rt"), ("u_rel_f", "_ru")):
+            nz = noise[q]
+            if nz.source != "scatter":
                 continue
-            r2 += float(np.sum(np.asarray(res.residual) ** 2)) * float(nz.scale or 1.0) ** 2
-            n_in += int(np.asarray(res.residual).size)
-            npar += int(sum(1 for par in res.params.values() if par.vary))
-        if n_in - npar > 0:
-            sc = max(math.sqrt(r2 / (n_in - npar)), 1e-12)
-            nz.sigma = np.full(len(d), sc)
-            nz.scale = sc
-            nz.dof = n_in - npar
-    fit_all(noise["t_imp"].sigma, noise["u_rel_f"].sigma, out_t, out_u)
+            r2 = 0.0
+            n_in = npar = 0
+            for s in springs:
+                res = getattr(s, attr, None)
+                if res is None:
+                    continue
+                r2 += float(np.sum(np.asarray(res.residual) ** 2)) * float(nz.scale or 1.0) ** 2
+                n_in += int(np.asarray(res.residual).size)
+                npar += int(sum(1 for par in res.params.values() if par.vary))
+            if n_in - npar > 0:
+                sc = max(math.sqrt(r2 / (n_in - npar)), 1e-12)
+                nz.sigma = np.full(len(d), sc)
+                nz.scale = sc
+                nz.dof = n_in - npar
+        fit_all(noise["t_imp"].sigma, noise["u_rel_f"].sigma, out_t, out_u)
     # 5. results
     for s in springs:
         rt = getattr(s, "_rt", None)
