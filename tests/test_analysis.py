@@ -422,3 +422,27 @@ def test_m_declared_as_mm_is_an_error(twin_runs):
     )
     with pytest.raises(AnalysisError, match="millimetres"):
         analyze(small)
+
+
+def test_plots_draw(twin_runs):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    _, _, res, _ = twin_runs[11]
+    for fn in (res.plot_pose, res.plot_cross_axis, res.plot_force):
+        ax = fn()
+        assert ax.has_data()
+        plt.close(ax.figure)
+    # without orientations (PhaseSpace CSV without quaternions) the panel still draws
+    rec = res.recording
+    bare = Recording(
+        PoseSeries(rec.chaser.t_ns, rec.chaser.position_m),
+        PoseSeries(rec.target.t_ns, rec.target.position_m),
+        rec.wrench,
+        params=rec.params,
+    )
+    ax = analyze(bare).plot_cross_axis()
+    assert ax.has_data()
+    plt.close(ax.figure)

@@ -99,7 +99,7 @@ def test_out_dir_html_page(run_file, tmp_path):
     assert rc == 0
     page = tmp_path / "rep" / "case_B-2.html"  # stem sanitised by our code
     html = page.read_text()
-    assert html.count("data:image/png;base64,") == 2  # Fig. 5 and Fig. 6 inline
+    assert html.count("data:image/png;base64,") == 3  # Fig. 5 (two panels) and Fig. 6 inline
     assert "Fig. 5" in html and "Fig. 6" in html
     assert "DOCKED" in html and "±" in html
     assert not re.search(r'src="(https?:)?//', html)  # self-contained

@@ -314,6 +314,23 @@ class RunAnalysis:
 
         return plot_pose(self, ax=ax)
 
+    def plot_cross_axis(self, ax: Any = None) -> Any:
+        """Companion of Fig. 5: motion across the approach axis and the Chaser's yaw.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Where to draw; a new figure if omitted.
+
+        Returns
+        -------
+        matplotlib Axes
+            The axes drawn on.
+        """
+        from dockfit.plotting.run import plot_cross_axis
+
+        return plot_cross_axis(self, ax=ax)
+
     def plot_force(self, ax: Any = None) -> Any:
         """The paper's Fig. 6: F/T trace with the detected contact and the fitted pulse.
 

@@ -10,7 +10,7 @@ import numpy as np
 if TYPE_CHECKING:
     from dockfit.analysis import RunAnalysis
 
-__all__ = ["plot_force", "plot_pose"]
+__all__ = ["plot_cross_axis", "plot_force", "plot_pose"]
 
 
 def _axes(ax: Any) -> Any:
@@ -104,4 +104,74 @@ def plot_force(res: RunAnalysis, ax: Any = None) -> Any:
     ax.set_ylabel("force (N)")
     ax.set_title(f"Probe F/T reading, t_imp = {im.t_imp:.3f} s (cf. paper Fig. 6)")
     ax.legend(loc="best", fontsize=7)
+    return ax
+
+
+def plot_cross_axis(res: RunAnalysis, ax: Any = None) -> Any:
+    """Companion of Fig. 5: motion across the approach axis and the Chaser's yaw.
+
+    The paper notes that the Chaser's y motion and rotation change little across the
+    impact (the central-impact hypothesis); this panel shows both, for both bodies'
+    cross-axis position (mm, in the plane of motion) and the Chaser's yaw (deg, right axis).
+
+    Parameters
+    ----------
+    res : RunAnalysis
+        The analysis (needs ``res.recording``).
+    ax : matplotlib Axes, optional
+        Where to draw.
+
+    Returns
+    -------
+    matplotlib Axes
+        The axes.
+    """
+    ax = _axes(ax)
+    rec = res.recording
+    axis = np.asarray(res.extras["axis"], dtype=float)
+    normal = res.extras.get("plane_normal")
+    if normal is not None:
+        lat = np.cross(np.asarray(normal, dtype=float), axis)
+    else:  # a horizontal perpendicular as well as we can tell
+        lat = np.cross(np.array([0.0, 0.0, 1.0]), axis)
+        if np.linalg.norm(lat) < 1e-6:
+            lat = np.cross(np.array([0.0, 1.0, 0.0]), axis)
+    lat = lat / np.linalg.norm(lat)
+    t_start = (res.impact.start_ns - res.t_ref_ns) * 1e-9
+    t_end = (res.impact.end_ns - res.t_ref_ns) * 1e-9
+    if rec is not None:
+        for name, s, col in (("Chaser", rec.chaser, "C0"), ("Target", rec.target, "C1")):
+            ok = np.all(np.isfinite(s.position_m), axis=1)
+            t = (s.t_ns[ok] - res.t_ref_ns) * 1e-9
+            y = (s.position_m[ok] - s.position_m[ok].mean(axis=0)) @ lat
+            step = max(1, t.size // 4000)
+            ax.plot(
+                t[::step],
+                y[::step] * 1e3,
+                ".",
+                ms=1.5,
+                color=col,
+                alpha=0.5,
+                label=f"{name} across the axis",
+            )
+        q = rec.chaser.quat_wxyz
+        if q is not None and normal is not None:
+            qq = np.asarray(q, dtype=float)
+            ok = np.all(np.isfinite(qq), axis=1)
+            qq = qq[ok] / np.linalg.norm(qq[ok], axis=1, keepdims=True)
+            w0, v0 = qq[0, 0], qq[0, 1:]
+            rv = -qq[:, :1] * v0 + w0 * qq[:, 1:] - np.cross(qq[:, 1:], v0)
+            rw = qq[:, 0] * w0 + qq[:, 1:] @ v0
+            yaw = np.degrees(2.0 * np.arctan2(rv @ np.asarray(normal, dtype=float), rw))
+            yaw = (yaw + 180.0) % 360.0 - 180.0
+            t = (rec.chaser.t_ns[ok] - res.t_ref_ns) * 1e-9
+            ax2 = ax.twinx()
+            step = max(1, t.size // 4000)
+            ax2.plot(t[::step], yaw[::step], "-", lw=0.8, color="C2", label="Chaser yaw")
+            ax2.set_ylabel("Chaser yaw change (deg)", color="C2")
+    ax.axvspan(t_start, t_end, color="0.85")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("position across the axis (mm)")
+    ax.set_title("Cross-axis motion and Chaser yaw (cf. paper Fig. 5, y and rotation)")
+    ax.legend(loc="upper left", fontsize=8)
     return ax

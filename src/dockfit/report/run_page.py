@@ -32,8 +32,13 @@ def _figures(res: RunAnalysis) -> dict[str, str]:
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
+    from dockfit.plotting.run import plot_cross_axis
+
+    def cross(ax: Any = None) -> Any:
+        return plot_cross_axis(res, ax=ax)
+
     out = {}
-    for key, fn in (("pose", res.plot_pose), ("force", res.plot_force)):
+    for key, fn in (("pose", res.plot_pose), ("cross", cross), ("force", res.plot_force)):
         fig, ax = plt.subplots(figsize=(8, 4.2))
         try:
             fn(ax=ax)
