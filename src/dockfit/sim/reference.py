@@ -248,17 +248,29 @@ def run_ivp(model: Model, u0: float, *, rtol: float = _RTOL) -> IvpTrajectory:
                 evs.append(mk(lambda yy: -float(yy[0] - yy[2])))
                 kinds.append("stop_hit")
         t_stop = t + (20.0 * T if contact else window)
-        sol = solve_ivp(
-            _rhs(m, contact, stuck),
-            (t, t_stop),
-            y,
-            method="Radau",
-            jac=_jac(m, contact, stuck),
-            rtol=rtol,
-            atol=atol,
-            events=evs,
-            dense_output=True,
-        )
+        # A tiny first step samples the event functions just after the switch, where they
+        # have their pre-event sign; steps then grow at most 10x, so a phase of length D is
+        # sampled inside (D/10, D) and short chatter phases are not stepped over. When an
+        # event function starts at exactly zero and round-off gives it the event sign at
+        # once (a marginal stop lift-off), the segment is redone with the default first step.
+        for first in (1e-9 * T, None):
+            sol = solve_ivp(
+                _rhs(m, contact, stuck),
+                (t, t_stop),
+                y,
+                method="Radau",
+                jac=_jac(m, contact, stuck),
+                rtol=rtol,
+                atol=atol,
+                events=evs,
+                dense_output=True,
+                first_step=first,
+            )
+            t_first = min(
+                (float(te[0]) for te in (sol.t_events or []) if len(te)), default=math.inf
+            )
+            if t_first - t > 1e-12 * T:
+                break
         if not sol.success:  # pragma: no cover - defensive
             raise AnalysisError(f"the reference integration failed: {sol.message}")
         if contact:
