@@ -54,6 +54,8 @@ SMOOTH_S = 0.002
 COARSE_SMOOTH_S = 0.02
 #: Width of the (small) start edge of the linear-spring pulse model, s.
 LINEAR_EDGE_S = 0.004
+#: No docking impact lasts longer than this, s (the paper's t_imp are 0.5-0.8 s).
+MAX_PULSE_S = 5.0
 #: A gap in the F/T trace around the contact longer than this many samples (and this
 #: many seconds) makes the impact untimeable.
 MAX_GAP_SAMPLES = 20
@@ -541,6 +543,11 @@ def detect_impact(
             f"({sig_tot:.3g} N); check the wrench topic and that the run contains a contact"
         )
     ca, cb = coarse[0]
+    if t[cb] - t[ca] > MAX_PULSE_S:
+        raise AnalysisError(
+            f"the F/T force stays off its baseline for {t[cb] - t[ca]:.1f} s, far longer than "
+            "an impact: a bias step or drift of the sensor, not a contact; check the F/T data"
+        )
     n_coarse = len(coarse)
     coarse_ns = [(int(t_ns[a]), int(t_ns[b])) for a, b in coarse]
     # crop to the region of the first impact (quiet segment before, room after)
