@@ -556,3 +556,42 @@ def test_garbled_message_index_offsets(twin, folder, byte):
         except DockfitError:
             continue
         assert len(rec.wrench) <= len(full.wrench)
+
+
+@pytest.mark.parametrize("field", ["offset", "length", "stats"])
+def test_garbled_summary_values(pose_file, folder, field):
+    """Huge offsets/lengths in chunk indexes or counts in the statistics: no OSError,
+    MemoryError or huge allocation; a recording or a dockfit error."""
+    import struct
+
+    from dockfit.errors import DockfitError
+
+    data = bytearray(Path(pose_file).read_bytes())
+    (summary_start,) = struct.unpack_from("<Q", data, len(data) - 8 - 20 - 0)
+    pos = summary_start
+    end = len(data) - 37
+    touched = 0
+    while pos < end:
+        op = data[pos]
+        (rl,) = struct.unpack_from("<Q", data, pos + 1)
+        body = pos + 9
+        if op == 0x08 and field in ("offset", "length") and touched < 2:
+            at = body + 16 if field == "offset" else body + 24
+            struct.pack_into("<Q", data, at, 2**63 + 12345 if field == "offset" else 2**62)
+            touched += 1
+        if op == 0x0B and field == "stats":
+            # channel_message_counts map: after u64 + u16 + 4*u32 + 2*u64 and its u32 length
+            m = body + 8 + 2 + 16 + 16 + 4
+            while m + 10 <= body + rl:
+                struct.pack_into("<Q", data, m + 2, 2**61)
+                m += 10
+            touched += 1
+        pos = body + rl
+    assert touched
+    bad = folder / f"gsum_{field}.mcap"
+    bad.write_bytes(bytes(data))
+    try:
+        rec = open_mcap(bad)
+    except DockfitError:
+        return
+    assert len(rec.wrench) > 0

@@ -18,6 +18,7 @@ compression is skipped. Every such event appends a warning.
 from __future__ import annotations
 
 import json
+import os
 import struct
 import zlib
 from collections.abc import Callable
@@ -183,9 +184,24 @@ class Catalog:
     skipped_chunks: int = 0
 
 
+def _file_size(f: IO[bytes]) -> int:
+    try:
+        return os.fstat(f.fileno()).st_size
+    except (OSError, AttributeError, ValueError):
+        pos = f.tell()
+        end = f.seek(0, 2)
+        f.seek(pos)
+        return int(end)
+
+
 def _read_at(f: IO[bytes], offset: int, n: int) -> bytes:
+    """Read up to ``n`` bytes at ``offset``; garbled offsets or lengths (from a damaged
+    index) give short or empty reads, never a huge allocation or an OSError."""
+    size = _file_size(f)
+    if offset < 0 or offset >= size or n <= 0:
+        return b""
     f.seek(offset)
-    return f.read(n)
+    return f.read(min(n, size - offset))
 
 
 def _parse_schema(b: _Buf) -> SchemaInfo:
@@ -583,6 +599,8 @@ def _load_chunk(
         if b.pos + clen > c.length - 9:
             raise ValueError("chunk data overruns its record")
         data = bytes(raw[9 + b.pos : 9 + b.pos + clen])
+        if usize > max(1 << 26, 2000 * clen):
+            raise ValueError(f"implausible uncompressed size {usize} for {clen} bytes")
         buf = _decompress(comp, data, usize)
         del data
         if len(buf) != usize:

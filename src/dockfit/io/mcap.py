@@ -210,6 +210,12 @@ def _params_from_metadata(cat: fast.Catalog, name: str) -> Params:
     return params
 
 
+def _capacity(cat: fast.Catalog, channel_id: int) -> int:
+    """Rows to preallocate: the Statistics count, bounded by what the file could hold
+    (a garbled count must not allocate gigabytes; the arrays grow if needed)."""
+    return max(16, min(cat.message_counts.get(channel_id, 0), max(1024, cat.size // 8)))
+
+
 def _stamps(
     t: np.ndarray[Any, Any], log: np.ndarray[Any, Any], what: str, warnings: list[str]
 ) -> np.ndarray[Any, Any]:
@@ -284,14 +290,14 @@ def open_mcap(
                     ch,
                     src.kind,
                     set() if src.kind != "pose" else None,
-                    cat.message_counts.get(ch.id, 0),
+                    _capacity(cat, ch.id),
                     fast=fast_path,
                 )
                 decoders[src.channel_id] = d
             if d.children is not None:
                 d.children.add(src.child)
         decoders[wrench.id] = fast.ChannelDecoder(
-            wrench, "wrench", None, cat.message_counts.get(wrench.id, 0), fast=fast_path
+            wrench, "wrench", None, _capacity(cat, wrench.id), fast=fast_path
         )
         fast.decode_channels(f, cat, name, decoders)
     warnings: list[str] = list(dict.fromkeys(cat.warnings))
