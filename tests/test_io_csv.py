@@ -198,3 +198,41 @@ def test_out_of_range_times_are_dropped_without_numpy_warnings(tcol):
         )
     assert len(s) == 47 and len(ws) == 47
     assert sum("out of range" in x for x in w) == 2
+
+
+def test_mutated_csv_runs_give_only_dockfit_errors(twin, tmp_path):
+    """Byte mutations of the four files of a CSV run: a recording or a one-line dockfit
+    error, never another exception or a Python/numpy warning."""
+    import shutil
+    import warnings
+
+    from dockfit.errors import DockfitError
+
+    src = tmp_path / "src"
+    write_csv_run(twin, src)
+    rng = np.random.default_rng(3)
+    run = tmp_path / "run"
+    for _ in range(60):
+        shutil.copytree(src, run, dirs_exist_ok=True)
+        name = str(rng.choice(["chaser.csv", "target.csv", "ft.csv", "run.toml"]))
+        b = bytearray((run / name).read_bytes())
+        for _ in range(int(rng.integers(1, 30))):
+            if len(b) < 2:
+                break
+            k = int(rng.integers(0, len(b)))
+            r = rng.random()
+            if r < 0.4:
+                b[k] = int(rng.integers(0, 256))
+            elif r < 0.6:
+                b[k:k] = bytes(rng.choice(list(b",.-e\nnan0x9"), 3))
+            elif r < 0.8:
+                del b[k : k + int(rng.integers(1, 50))]
+            elif r < 0.9:
+                b = b[:k]
+        (run / name).write_bytes(bytes(b))
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            try:
+                open_csv_run(run / "run.toml")
+            except DockfitError as exc:
+                assert "\n" not in str(exc)
