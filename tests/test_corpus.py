@@ -86,7 +86,8 @@ def check_answer(case: Case, corpus: Path, code: int, out: str, err: str) -> Non
             f"no warning about {case.warning!r} in {warns}"
         )
     if case.truth:
-        truth = json.loads((corpus / "truth.json").read_text())
+        name = "truth.json" if case.truth == "good" else f"{case.truth}.truth.json"
+        truth = json.loads((corpus / name).read_text())
         for key in ("u_rel_0", "u_rel_f", "xdot_c_0", "xdot_t_f"):
             assert abs(data[key] - truth[key]) < TOL_SPEED_MPS, (key, data[key], truth[key])
         assert abs(data["t_imp"] - truth["t_imp"]) < TOL_TIME_S, (data["t_imp"], truth["t_imp"])

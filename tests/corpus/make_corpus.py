@@ -143,7 +143,6 @@ CASES: list[Case] = [
         5,
         "truncat",
         alt=(4,),
-        bug="BUG: an analysis error on a truncated MCAP does not say the file is truncated (the loader's warning is dropped) in src/dockfit/pipeline/analyze.py run",
     ),
     Case(
         "truncated_30",
@@ -151,7 +150,6 @@ CASES: list[Case] = [
         5,
         "truncat",
         alt=(4,),
-        bug="BUG: an analysis error on a truncated MCAP does not say the file is truncated (the loader's warning is dropped) in src/dockfit/pipeline/analyze.py run",
     ),
     Case(
         "truncated_85",
@@ -190,7 +188,6 @@ CASES: list[Case] = [
         5,
         "gap|corrupt|lost|missing",
         alt=(4,),
-        bug="BUG: impact timed across a hole in the F/T trace (lost chunk at the impact) without error in src/dockfit/analysis.py _analyze / src/dockfit/impact.py detect_impact",
     ),
     # --- topics
     Case("no_wrench_topic", _a("analyze", "{C}/no_wrench.mcap", *J), 4, "wrench"),
@@ -208,6 +205,73 @@ CASES: list[Case] = [
         _a("analyze", "{C}/good.mcap", "--chaser-topic", "/nope", *J),
         4,
         "not a pose topic",
+    ),
+    Case(
+        "bad_json_messages",
+        _a("analyze", "{C}/bad_json_messages.mcap", *J),
+        0,
+        warning="undecodable|skipped",
+        truth="good",
+        bug="BUG: garbled foxglove JSON poses ('{}', sec = 1) are decoded with made-up stamps "
+        "instead of being skipped, and the stamp cleaning then keeps only 197 of 1846 Chaser "
+        "samples (impact 'outside the pose record') in src/dockfit/io/_mcap_fast.py (JSON "
+        "decoder) and src/dockfit/io/_clean.py _order",
+    ),
+    Case(
+        "short_wrench_messages",
+        _a("analyze", "{C}/short_wrench_messages.mcap", *J),
+        0,
+        warning="undecodable|skipped",
+        truth="good",
+    ),
+    # (a number is acceptable here only with the warning that names the swap)
+    Case(
+        "swapped_topics",
+        _a("analyze", "{C}/swapped_topics.mcap", *J),
+        0,
+        "swapped",
+        alt=(5,),
+        warning="swapped",
+    ),
+    Case("meta_overflow", _a("analyze", "{C}/meta_overflow.mcap", *J), 3, "finite"),
+    Case("meta_empty_value", _a("analyze", "{C}/meta_empty_value.mcap", *J), 3, "m_pt"),
+    Case("untared_ft", _a("analyze", "{C}/untared_ft.mcap", *J), 0, truth="untared_ft"),
+    Case(
+        "ft_sign_flipped", _a("analyze", "{C}/ft_sign_flipped.mcap", *J), 0, truth="ft_sign_flipped"
+    ),
+    Case(
+        "target_lost_after_impact",
+        _a("analyze", "{C}/target_lost.mcap", *J),
+        5,
+        "outside|target|after the impact|lost",
+    ),
+    Case(
+        "late_start",
+        _a("analyze", "{C}/late_start.mcap", *J),
+        5,
+        "before the impact|too few|outside|straight|free",
+        alt=(0,),
+        warning="straight line|imprecise|before",
+    ),
+    Case("csv_crlf_bom", _a("analyze", "{C}/csv_crlf_bom/run.toml", *J), 0, truth="good"),
+    Case(
+        "csv_semicolon", _a("analyze", "{C}/csv_semicolon/run.toml", *J), 4, "header|comma|delimit"
+    ),
+    Case(
+        "csv_same_body",
+        _a("analyze", "{C}/csv_same_body/run.toml", *J),
+        3,
+        "same file|same|both",
+        alt=(4, 5),
+        bug="BUG: a run manifest naming one file as both chaser and target gets the misleading "
+        "'the poses do not fit the force pulse; give clock_offset_s' in "
+        "src/dockfit/io/csv.py open_csv_run (check that chaser, target, wrench are distinct)",
+    ),
+    Case(
+        "csv_path_not_string", _a("analyze", "{C}/csv_path_not_string/run.toml", *J), 3, "file name"
+    ),
+    Case(
+        "csv_etc_passwd", _a("analyze", "{C}/csv_etc_passwd/run.toml", *J), 4, "header|time column"
     ),
     # --- the data cannot answer
     Case("no_impact", _a("analyze", "{C}/no_impact.mcap", *J), 5, "no impact"),
@@ -243,6 +307,16 @@ CASES: list[Case] = [
         0,
         warning="gap|jump|stamp",
         truth="good",
+    ),
+    Case(
+        "sporadic_zero_stamps",
+        _a("analyze", "{C}/sporadic_zero_stamps.mcap", *J),
+        0,
+        warning="stamp",
+        truth="good",
+        bug="BUG: 12 isolated pose messages with a zero header stamp make the cleaning keep a "
+        "'longest continuous part' that starts at t = 0 (impact 'outside the pose record "
+        "0 .. 1.8e9 s') instead of dropping the 12 samples, in src/dockfit/io/_clean.py _order",
     ),
     Case(
         "zero_stamps",
@@ -300,7 +374,6 @@ CASES: list[Case] = [
         alt=(4,),
         warning="time",
         truth="good",
-        bug="BUG: out-of-range time values are cast to int64 unchecked (numpy RuntimeWarning 'invalid value encountered in cast' reaches stderr; the garbage stamp is then reported as a 9.22e9 s jump back) in src/dockfit/io/csv.py _time_ns",
     ),
     Case(
         "csv_pose_time_huge",
@@ -310,7 +383,6 @@ CASES: list[Case] = [
         alt=(4,),
         warning="time",
         truth="good",
-        bug="BUG: out-of-range time values are cast to int64 unchecked (numpy RuntimeWarning 'invalid value encountered in cast' reaches stderr; the garbage stamp is then reported as a 9.22e9 s jump back) in src/dockfit/io/csv.py _time_ns",
     ),
     Case("manifest_unknown_key", _a("analyze", "{C}/csv_unknown_key/run.toml", *J), 3, "unknown"),
     Case("manifest_bad_units", _a("analyze", "{C}/csv_bad_units/run.toml", *J), 3, "pose_units"),
@@ -518,6 +590,16 @@ CASES: list[Case] = [
         "duplicate",
     ),
     Case("campaign_binary", _a("identify", "{C}/campaign/binary.csv", *J), 4, "utf-8|binary"),
+    Case("campaign_crlf_bom", _a("identify", "{C}/campaign/crlf_bom.csv", *J), 0),
+    Case(
+        "campaign_restitution_above_1",
+        _a("identify", "{C}/campaign/restitution_above_1.csv", *J),
+        4,
+        "u_rel_f|restitution",
+        alt=(0, 5),
+        warning="restitution|u_rel_f|outlier|A-2",
+    ),
+    Case("campaign_zero_t_imp", _a("identify", "{C}/campaign/zero_t_imp.csv", *J), 4, "positive"),
     Case(
         "campaign_one_row",
         _a("identify", "{C}/campaign/one_row.csv", *J),
@@ -700,13 +782,19 @@ def _rewrite(
     rename: dict[str, str] | None = None,
     copy_as: dict[str, str] | None = None,
     metadata: dict[str, str] | None = None,
+    transform: dict[str, Any] | None = None,
 ) -> Path:
-    """Copy an MCAP file message by message: drop topics, rename them, duplicate them."""
+    """Copy an MCAP file message by message: drop topics, rename, duplicate or edit them.
+
+    ``transform`` maps a topic to ``fn(i, data) -> bytes`` applied to its i-th message.
+    """
     from mcap.reader import make_reader
     from mcap.writer import CompressionType, Writer
 
     rename = rename or {}
     copy_as = copy_as or {}
+    transform = transform or {}
+    counts: dict[str, int] = {}
     with src.open("rb") as f, dst.open("wb") as g:
         reader = make_reader(f)
         summary = reader.get_summary()
@@ -733,8 +821,13 @@ def _rewrite(
                 )
             chans[cid] = ids
         for _sc, ch, msg in reader.iter_messages():
+            data = msg.data
+            if ch.topic in transform:
+                i = counts.get(ch.topic, 0)
+                counts[ch.topic] = i + 1
+                data = transform[ch.topic](i, data)
             for cid in chans.get(ch.id, []):
-                w.add_message(cid, msg.log_time, msg.data, msg.publish_time, msg.sequence)
+                w.add_message(cid, msg.log_time, data, msg.publish_time, msg.sequence)
         meta = metadata
         if meta is None:
             meta = {k: repr(float(v)) for k, v in BASE_PARAMS.items()}
@@ -858,10 +951,40 @@ def build(folder: str | Path) -> Path:
             TOPIC_WRENCH: "/../../etc/wrench",
         },
     )
+    # -- messages that do not decode: garbled foxglove JSON poses, short CDR wrenches
+    fox = _write(tw, out / "_foxglove_src.mcap", pose_format="foxglove_json", chunk_size=64 * 1024)
+    bad_json = [
+        b'{"timestamp": {"sec": 1, "nsec": 0}, "pose": {"position": null}}',
+        b"{}",
+        b'{"pose": ',
+        b"\xff\xfe",
+        b'{"timestamp": {"sec": "x"}, "pose": {"position": {"x": "abc", "y": 0, "z": 0}}}',
+    ]
+    _rewrite(
+        fox,
+        out / "bad_json_messages.mcap",
+        transform={
+            TOPIC_CHASER: lambda i, d: bad_json[(i // 50) % len(bad_json)] if i % 50 == 7 else d
+        },
+    )
+    fox.unlink()
+    _rewrite(
+        good,
+        out / "short_wrench_messages.mcap",
+        transform={TOPIC_WRENCH: lambda i, d: d[:11] if i % 97 == 5 else d},
+    )
+    # chaser and target swapped (topic names)
+    _rewrite(
+        good,
+        out / "swapped_topics.mcap",
+        rename={TOPIC_CHASER: TOPIC_TARGET, TOPIC_TARGET: TOPIC_CHASER},
+    )
     # -- embedded parameters that are wrong
     _rewrite(good, out / "meta_negative_mass.mcap", metadata={**_meta(), "m_t": "-15.1"})
     _rewrite(good, out / "meta_unknown_key.mcap", metadata={**_meta(), "mass_chaser": "23"})
     _rewrite(good, out / "meta_not_a_number.mcap", metadata={**_meta(), "m_c": "twenty"})
+    _rewrite(good, out / "meta_overflow.mcap", metadata={**_meta(), "k_cp": "1e400"})
+    _rewrite(good, out / "meta_empty_value.mcap", metadata={**_meta(), "m_pt": ""})
 
     # -- the data cannot answer: no impact (the F/T sensor sees only bias and noise)
     w = tw.wrench
@@ -931,10 +1054,32 @@ def build(folder: str | Path) -> Path:
     j = int(np.flatnonzero(t_rel < -2.0)[-1])
     t_out[j] += 3600 * 1_000_000_000  # one message stamped an hour late
     _write(_with(tw, chaser=_pose(c, t_ns=t_out)), out / "stamp_outlier.mcap")
+    # a few isolated messages with an unset (zero) header stamp, far from the impact
+    t_z = c.t_ns.copy()
+    t_z[rng.choice(np.flatnonzero(far), 12, replace=False)] = 0
+    _write(_with(tw, chaser=_pose(c, t_ns=t_z)), out / "sporadic_zero_stamps.mcap")
     zc = _pose(c, t_ns=np.zeros_like(c.t_ns))
     zt = _pose(tw.target, t_ns=np.zeros_like(tw.target.t_ns))
     zw = dataclasses.replace(w, t_ns=np.zeros_like(w.t_ns))
     _write(_with(tw, chaser=zc, target=zt, wrench=zw), out / "zero_header_stamps.mcap")
+
+    # -- the F/T sensor left untared (20 N bias), or mounted the other way round
+    for name, kw in (("untared_ft", {"ft_bias_n": 20.0}), ("ft_sign_flipped", {"ft_sign": 1})):
+        tw2 = _twin(**kw)
+        _write(tw2, out / f"{name}.mcap")
+        t2 = {k: v for k, v in tw2.truth.items() if k != "params"}
+        (out / f"{name}.truth.json").write_text(json.dumps(t2, indent=1, default=float))
+    # -- the Target is lost by the mocap right after the impact
+    tg = tw.target
+    keep_t = (tg.t_ns - int(tw.truth["impact_end_ns"])) < 50_000_000
+    _write(_with(tw, target=_series_take(tg, np.flatnonzero(keep_t))), out / "target_lost.mcap")
+    # -- the recording starts only 0.25 s before the impact (no free flight to fit)
+    k_c0 = np.flatnonzero((c.t_ns - t_imp0) > -250_000_000)
+    k_t0 = np.flatnonzero((tg.t_ns - t_imp0) > -250_000_000)
+    _write(
+        _with(tw, chaser=_series_take(c, k_c0), target=_series_take(tg, k_t0)),
+        out / "late_start.mcap",
+    )
 
     # -- units: positions in mm declared as m
     _write(
@@ -1003,6 +1148,17 @@ def build(folder: str | Path) -> Path:
     _edit(d / "ft.csv", lambda s: _replace_column(s, 0, lambda i, v: "1e30" if i == 17 else v))
     d = _csv_run(tw, out / "csv_pose_time_huge")
     _edit(d / "target.csv", lambda s: _replace_column(s, 0, lambda i, v: "1e300" if i == 23 else v))
+    d = _csv_run(tw, out / "csv_crlf_bom")
+    for fn in ("chaser.csv", "target.csv", "ft.csv"):
+        (d / fn).write_bytes(b"\xef\xbb\xbf" + (d / fn).read_bytes().replace(b"\n", b"\r\n"))
+    d = _csv_run(tw, out / "csv_semicolon")
+    _edit(d / "chaser.csv", lambda s: s.replace(",", ";"))
+    d = _csv_run(tw, out / "csv_same_body")
+    _edit(d / "run.toml", lambda s: s.replace('target = "target.csv"', 'target = "chaser.csv"'))
+    d = _csv_run(tw, out / "csv_path_not_string")
+    _edit(d / "run.toml", lambda s: s.replace('wrench = "ft.csv"', "wrench = 5"))
+    d = _csv_run(tw, out / "csv_etc_passwd")
+    _edit(d / "run.toml", lambda s: s.replace('chaser = "chaser.csv"', 'chaser = "/etc/passwd"'))
     d = _csv_run(tw, out / "csv_unknown_key")
     _edit(d / "run.toml", lambda s: s + "mass_of_chaser = 23.0\n")
     d = _csv_run(tw, out / "csv_bad_units")
@@ -1061,6 +1217,19 @@ def build(folder: str | Path) -> Path:
     (cdir / "header_only.csv").write_text(hdr)
     (cdir / "duplicate_case.csv").write_text(hdr + "\n".join([*rows, rows[0]]) + "\n")
     (cdir / "binary.csv").write_bytes(b"\xff\xfe\x00\x01" * 64)
+    (cdir / "crlf_bom.csv").write_bytes(
+        b"\xef\xbb\xbf" + (hdr + "\n".join(rows) + "\n").replace("\n", "\r\n").encode()
+    )
+    # restitution above 1 (u_rel_f > u_rel_0): impossible for a passive probe
+    (cdir / "restitution_above_1.csv").write_text(
+        hdr + "\n".join([rows[0], rows[1].replace("0.0219", "0.0419"), *rows[2:]]) + "\n"
+    )
+    (cdir / "zero_t_imp.csv").write_text(
+        hdr + "\n".join([rows[0], rows[1].replace("0.73", "0"), *rows[2:]]) + "\n"
+    )
+    (cdir / "huge_mass.csv").write_text(
+        hdr + "\n".join([rows[0], rows[1].replace("23,15.1", "1e300,15.1"), *rows[2:]]) + "\n"
+    )
     (cdir / "one_row.csv").write_text(hdr + rows[2] + "\n")
     hostile = [
         r.replace("A-1", "../../../tmp/dockfit_pwned_case")
