@@ -261,3 +261,25 @@ def test_report_of_a_manifest_campaign_has_run_figures(tmp_path):
     write_report(rep, tmp_path / "out", pdf=False)
     text = (tmp_path / "out" / "report.html").read_text()
     assert "<b>run 0</b>" not in text and "&lt;b&gt;run 0&lt;/b&gt;" in text
+
+
+def test_folder_is_replaced_as_a_whole(tmp_path):
+    out = tmp_path / "r"
+    _old_report(out)
+    (out / "figures").mkdir()
+    (out / "figures" / "run_stale_pose.png").write_bytes(b"\x89PNG")
+    rep = build_report(load_campaign(PAPER), figures=False, simulate=False)
+    write_report(rep, out, pdf=False)
+    assert not (out / "figures" / "run_stale_pose.png").exists()  # no stale mixture
+    assert (out / "table1.csv").read_text() != "OLD"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
+
+
+def test_folder_with_foreign_files_is_refused(tmp_path):
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    rep = build_report(load_campaign(PAPER), figures=False, simulate=False)
+    with pytest.raises(OutputError, match=r"notes\.txt"):
+        write_report(rep, out)
+    assert (out / "notes.txt").read_text() == "mine" and sorted(os.listdir(out)) == ["notes.txt"]

@@ -857,14 +857,53 @@ def _rule(result: IdentifyResult) -> str:
 # --- writing ---------------------------------------------------------------------------
 
 
+_REPORT_FILES = frozenset({"report.html", "report.pdf", "summary.json"})
+
+
+def _foreign_entries(folder: Path) -> list[str]:
+    """Entries of an existing output folder that a dockfit report would not have written."""
+    out: list[str] = []
+    for e in sorted(folder.iterdir()):
+        if e.name == "figures" and e.is_dir() and not e.is_symlink():
+            out += [
+                f"figures/{x.name}" for x in e.iterdir() if not (x.is_file() and x.suffix == ".png")
+            ]
+        elif (
+            e.is_file()
+            and not e.is_symlink()
+            and (e.suffix in (".csv", ".tex") or e.name in _REPORT_FILES)
+        ):
+            continue
+        else:
+            out.append(e.name)
+    return out
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two paths atomically (Linux ``renameat2(RENAME_EXCHANGE)``); False if unsupported."""
+    import ctypes
+
+    try:
+        fn = ctypes.CDLL(None, use_errno=True).renameat2
+    except (OSError, AttributeError):
+        return False
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    fn.restype = ctypes.c_int
+    at_fdcwd, rename_exchange = -100, 2
+    return int(fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange)) == 0
+
+
 def write_report(
     report: Report, out_dir: str | os.PathLike[str], *, pdf: bool = True
 ) -> list[Path]:
     """Write the report folder atomically: HTML, PDF, tables as CSV and LaTeX, figures as PNG.
 
-    Everything is built in a temporary folder beside ``out_dir`` and then moved in file by
-    file with :func:`os.replace`, so that an interrupted run leaves each file either old or
-    new, never partial.
+    The whole report is built in a temporary folder beside ``out_dir``, which then takes the
+    place of ``out_dir`` in one step: a rename when ``out_dir`` does not exist, an atomic
+    exchange (``renameat2``) with the previous report otherwise. An interrupted run
+    therefore leaves the old report or the new one (or none), never a mixture or a partial
+    file. An existing ``out_dir`` may only hold a previous report (no other files: they
+    would be lost).
 
     Parameters
     ----------
@@ -888,12 +927,22 @@ def write_report(
     out = Path(out_dir)
     parent = out.parent if str(out.parent) else Path()
     ensure_dir(parent)
-    if out.exists() and not out.is_dir():
+    if out.exists() and (not out.is_dir() or out.is_symlink()):
         raise OutputError(
             f"output path {str(out)!r} exists and is not a folder; choose another --out"
         )
+    if out.is_dir():
+        foreign = _foreign_entries(out)
+        if foreign:
+            raise OutputError(
+                f"output folder {str(out)!r} holds files that are not part of a dockfit report "
+                f"({', '.join(foreign[:3])}); choose an empty or new folder, or a previous report's"
+            )
     try:
         tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=parent))
+        umask = os.umask(0)
+        os.umask(umask)
+        tmp.chmod(0o777 & ~umask)
     except OSError as exc:
         raise OutputError(
             f"cannot write in {str(parent)!r}: {exc.strerror or exc}; choose a writable folder"
@@ -926,16 +975,21 @@ def write_report(
         names.append("summary.json")
         atomic_write_text(tmp / "report.html", render_html(report))
         names.append("report.html")
-        ensure_dir(out)
-        ensure_dir(out / "figures")
-        written: list[Path] = []
-        for n in names:  # report.html last: it references the rest
-            try:
-                (tmp / n).replace(out / n)
-            except OSError as exc:
-                raise OutputError(f"cannot write {str(out / n)!r}: {exc.strerror or exc}") from exc
-            written.append(out / n)
-        return written
+        try:
+            if not out.exists():
+                tmp.replace(out)  # one atomic rename
+            elif _exchange(tmp, out):
+                pass  # tmp now holds the previous report, removed below
+            else:  # no renameat2 (not Linux, or the file system refuses): two renames
+                old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=parent))
+                old.rmdir()
+                out.rename(old)
+                tmp.rename(out)
+                tmp = old
+        except OSError as exc:
+            raise OutputError(f"cannot write {str(out)!r}: {exc.strerror or exc}") from exc
+        return [out / n for n in names]
     finally:
         with contextlib.suppress(OSError):
-            shutil.rmtree(tmp)
+            if tmp.exists():
+                shutil.rmtree(tmp)
