@@ -153,6 +153,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _single_threaded_blas() -> None:
+    """Ask BLAS for one thread unless the user chose otherwise (before numpy loads).
+
+    dockfit makes many small linear-algebra calls (6x6 systems, short fits): BLAS worker
+    threads only add start-up and contention (analyze measured 2x slower with them on a
+    2-core machine). A user's own setting wins; nothing changes once numpy is loaded.
+    """
+    import os
+
+    if "numpy" in sys.modules:
+        return
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``dockfit`` command line.
 
@@ -168,6 +183,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     args_list = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args_list
+    _single_threaded_blas()
     try:
         parser = build_parser()
         try:

@@ -7,19 +7,10 @@ imports matplotlib and jinja2 to write ``DIR/<run-stem>.html``.
 from __future__ import annotations
 
 import argparse
-import os
 import re
-import sys
 from pathlib import Path
 
 from dockfit.pipeline import CommandOutput, params_from_args
-
-if "numpy" not in sys.modules:  # pragma: no branch - the CLI imports numpy only below
-    # The analysis makes many small linear-algebra calls: BLAS worker threads only add
-    # start-up and contention (analyze measured 2x slower with them on a shared 2-core
-    # machine). A user's own setting wins.
-    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(_var, "1")
 
 __all__ = ["run", "safe_stem"]
 
