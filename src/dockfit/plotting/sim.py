@@ -28,7 +28,8 @@ def plot_forces(
         One Axes: both forces on it; two: ``F_i`` on the first, ``F_c`` on the second
         (as Fig. 7). Omitted: a new figure with two stacked panels.
     title : str, optional
-        Figure title (default: mode and closing speed).
+        Title (default: mode, closing speed, tip mass and ``t_imp``); the figure's title
+        for a new figure, the first axes' title otherwise.
 
     Returns
     -------
@@ -61,5 +62,8 @@ def plot_forces(
             f"{result.mode}: u0 = {result.u0 * 1e3:.1f} mm/s, m_pt = {result.m_pt:g} kg, "
             f"t_imp = {result.t_imp:.3f} s"
         )
-    fig.suptitle(title)
+    if ax is None:
+        fig.suptitle(title)
+    else:  # the caller's figure may hold other panels: title the first axes only
+        a_i.set_title(title, fontsize="medium")
     return axes if ax is None or isinstance(ax, (list, tuple, np.ndarray)) else ax
