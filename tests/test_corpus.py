@@ -70,6 +70,9 @@ def check_answer(case: Case, corpus: Path, code: int, out: str, err: str) -> Non
     """
     errors = [ln for ln in err.splitlines() if ln.startswith("dockfit: error:")]
     assert "Traceback" not in err
+    # nothing but warning lines and (on failure) the one error line
+    other = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("dockfit: ")]
+    assert other == [], f"stray stderr lines: {other[:3]}"
     assert code in case.codes, f"exit {code}, expected {case.codes}; stderr: {err[-800:]}"
     if code != 0:
         assert len(errors) == 1, err

@@ -42,6 +42,7 @@ SELECTED = (
     "csv_binary",
     "csv_wrench_time_ns_huge",
     "manifest_malformed",
+    "newline_in_path",
     "params_unknown_key",
     "params_zero_mass",
     "params_malformed",
@@ -200,3 +201,102 @@ def test_debug_shows_traceback(tmp_path: Path) -> None:
     assert p.returncode == 4
     assert p.stderr.strip().splitlines()[-1].startswith("dockfit: error: ")
     assert "does not exist" in p.stderr
+
+
+def _design_argv(corpus: Path) -> list[str]:
+    return [
+        sys.executable,
+        "-m",
+        "dockfit",
+        "design",
+        "--params",
+        str(corpus / "params/good.toml"),
+        "--u0",
+        "0.03",
+        "--json",
+        "-",
+    ]
+
+
+@pytest.fixture(scope="module")
+def corpus_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The shared corpus folder."""
+    return cached(lambda: tmp_path_factory.mktemp("corpus"))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="BUG: an OSError writing the JSON to stdout (disk full) escapes as an internal "
+    "error instead of OutputError (exit 6) in src/dockfit/pipeline/__init__.py emit",
+)
+def test_stdout_full(corpus_dir: Path) -> None:
+    """``--json -`` to a full device: exit 6 and one clean error line."""
+    with open("/dev/full", "w") as full:
+        p = subprocess.run(
+            _design_argv(corpus_dir),
+            stdout=full,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=TIMEOUT_S,
+            check=False,
+        )
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert p.returncode == 6, lines
+    assert len(lines) == 1 and lines[0].startswith("dockfit: error: "), lines
+    assert "internal error" not in lines[0]
+
+
+def test_stdout_broken_pipe(corpus_dir: Path) -> None:
+    """``--json - | head -c 10``: no traceback, no 'Exception ignored' noise."""
+    p = subprocess.Popen(
+        _design_argv(corpus_dir), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    assert p.stdout is not None and p.stderr is not None
+    p.stdout.read(10)
+    p.stdout.close()
+    err = p.stderr.read()
+    p.wait(timeout=TIMEOUT_S)
+    assert "Traceback" not in err and "Exception ignored" not in err, err
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="BUG: with stdout closed (sys.stdout is None) the summary write raises "
+    "AttributeError, reported as an internal error, in src/dockfit/pipeline/__init__.py emit",
+)
+def test_stdout_closed(corpus_dir: Path) -> None:
+    """A closed stdout (``>&-``): a clean error line, not an internal error."""
+    p = subprocess.run(
+        _design_argv(corpus_dir),
+        stderr=subprocess.PIPE,
+        text=True,
+        timeout=TIMEOUT_S,
+        check=False,
+        preexec_fn=lambda: os.close(1),
+    )
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert "internal error" not in p.stderr, lines
+    assert len(lines) <= 1 and all(ln.startswith("dockfit: ") for ln in lines), lines
+
+
+def test_sigint_is_one_clean_line(corpus_dir: Path) -> None:
+    """Ctrl-C (SIGINT to the process group) during a parallel sweep: exit 130, one line."""
+    import signal
+
+    argv = [sys.executable, "-m", "dockfit", "sweep", "--params"]
+    argv += [str(corpus_dir / "params/good.toml"), "--u0", "0.03", "--workers", "2"]
+    argv += ["--vary", "u0=0.01:0.05:300", "--vary", "k_c=100:400:300", "--json", "-"]
+    p = subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    time.sleep(1.0)
+    if p.poll() is None:
+        os.killpg(p.pid, signal.SIGINT)
+    _out, err = p.communicate(timeout=TIMEOUT_S)
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert "Traceback" not in err, err[-1500:]
+    if p.returncode == 130:
+        assert lines == [ln for ln in lines if ln.startswith("dockfit: ")]
+        assert sum(ln.startswith("dockfit: error: ") for ln in lines) == 1
+    else:  # finished before the signal
+        assert p.returncode == 0

@@ -385,6 +385,16 @@ CASES: list[Case] = [
         truth="good",
     ),
     Case("manifest_unknown_key", _a("analyze", "{C}/csv_unknown_key/run.toml", *J), 3, "unknown"),
+    Case(
+        "newline_in_path",
+        _a("analyze", "{C}/nl\ndir/run.toml", *J),
+        3,
+        "unknown",
+        bug="BUG: a path with a newline is printed raw, so the error is two lines (messages "
+        "use str(path), not repr) in src/dockfit/params.py parse_params_mapping / "
+        "src/dockfit/io/csv.py open_csv_run; simplest fix: cli.main escapes newlines in "
+        "exc.message",
+    ),
     Case("manifest_bad_units", _a("analyze", "{C}/csv_bad_units/run.toml", *J), 3, "pose_units"),
     Case("manifest_malformed", _a("analyze", "{C}/csv_malformed_manifest/run.toml", *J), 3, "toml"),
     # --- parameter files
@@ -1160,6 +1170,9 @@ def build(folder: str | Path) -> Path:
     d = _csv_run(tw, out / "csv_etc_passwd")
     _edit(d / "run.toml", lambda s: s.replace('chaser = "chaser.csv"', 'chaser = "/etc/passwd"'))
     d = _csv_run(tw, out / "csv_unknown_key")
+    _edit(d / "run.toml", lambda s: s + "mass_of_chaser = 23.0\n")
+    # a folder name with a newline: the error must still be one line
+    d = _csv_run(tw, out / "nl\ndir")
     _edit(d / "run.toml", lambda s: s + "mass_of_chaser = 23.0\n")
     d = _csv_run(tw, out / "csv_bad_units")
     _edit(d / "run.toml", lambda s: s.replace('pose_units = "mm"', 'pose_units = "inch"'))
