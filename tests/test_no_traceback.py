@@ -279,24 +279,74 @@ def test_stdout_closed(corpus_dir: Path) -> None:
     assert len(lines) <= 1 and all(ln.startswith("dockfit: ") for ln in lines), lines
 
 
-def test_sigint_is_one_clean_line(corpus_dir: Path) -> None:
-    """Ctrl-C (SIGINT to the process group) during a parallel sweep: exit 130, one line."""
+def _sweep_sigint(corpus_dir: Path, n: int, delay_s: float) -> subprocess.Popen[str]:
     import signal
 
     argv = [sys.executable, "-m", "dockfit", "sweep", "--params"]
     argv += [str(corpus_dir / "params/good.toml"), "--u0", "0.03", "--workers", "2"]
-    argv += ["--vary", "u0=0.01:0.05:300", "--vary", "k_c=100:400:300", "--json", "-"]
+    argv += ["--vary", f"u0=0.01:0.05:{n}", "--vary", f"k_c=100:400:{n}", "--json", "-"]
     p = subprocess.Popen(
-        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+        argv,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
     )
-    time.sleep(1.0)
+    time.sleep(delay_s)
     if p.poll() is None:
-        os.killpg(p.pid, signal.SIGINT)
-    _out, err = p.communicate(timeout=TIMEOUT_S)
+        os.killpg(p.pid, signal.SIGINT)  # Ctrl-C signals the whole foreground group
+    return p
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def _reap_group(pgid: int) -> None:
+    """SIGKILL whatever is left of the sweep's process group (its pool workers)."""
+    import signal
+
+    if _group_alive(pgid):
+        os.killpg(pgid, signal.SIGKILL)
+
+
+def test_sigint_is_one_clean_line(corpus_dir: Path) -> None:
+    """Ctrl-C during a parallel sweep: exit 130 and one clean line, no worker tracebacks."""
+    p = _sweep_sigint(corpus_dir, 60, 0.8)
+    try:
+        _out, err = p.communicate(timeout=60)
+    finally:
+        _reap_group(p.pid)
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert "Traceback" not in err, err[-1500:]
+    assert lines == [ln for ln in lines if ln.startswith("dockfit: ")]
     if p.returncode == 130:
-        assert lines == [ln for ln in lines if ln.startswith("dockfit: ")]
         assert sum(ln.startswith("dockfit: error: ") for ln in lines) == 1
-    else:  # finished before the signal
-        assert p.returncode == 0
+    else:  # finished before the signal (-2: it came during interpreter exit)
+        assert p.returncode in (0, -2)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="BUG: after Ctrl-C a parallel sweep keeps computing its submitted chunks (11 s "
+    "measured for a 90,000-point grid) and then leaves its pool workers alive (orphans, "
+    "parent pid 1, forever) in src/dockfit/sim/sweep.py (on KeyboardInterrupt cancel the "
+    "futures and terminate the workers; workers should ignore SIGINT)",
+)
+def test_sigint_stops_a_sweep_promptly(corpus_dir: Path) -> None:
+    """Ctrl-C during a long parallel sweep: exit within 3 s, no worker left running."""
+    p = _sweep_sigint(corpus_dir, 300, 1.0)
+    try:
+        try:
+            p.communicate(timeout=3.0)
+        except subprocess.TimeoutExpired:
+            pytest.fail("still running 3 s after SIGINT")
+        assert p.returncode == 130
+        time.sleep(0.5)
+        assert not _group_alive(p.pid), "pool workers outlived the command"
+    finally:
+        _reap_group(p.pid)
