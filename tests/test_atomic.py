@@ -144,19 +144,46 @@ def built(corpus: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, A
 # forked writer that dies at a chosen file operation
 
 
-def _die_at(n_calls: int, target: str) -> None:
-    """Patch the writer so that the process exits abruptly at call ``n_calls``."""
+#: File operations the writers use to put a finished file or folder in place.
+_OPS = ("Path.replace", "Path.rename", "os.replace", "os.rename", "exchange", "rmtree")
+
+
+def _die_at(n_calls: int, target: str) -> dict[str, int]:
+    """Patch the writers so that the process exits abruptly before operation ``n_calls``.
+
+    ``target`` is ``"ops"`` (every rename/replace/exchange/rmtree counts) or ``"fsync"``
+    (die half-way through writing a file: garbage written, then exit before the rename).
+    """
+    import shutil
+
     count = {"n": 0}
-    if target == "replace":
-        orig = pathlib.Path.replace
 
-        def replace(self: Path, dst: Any) -> Path:
-            if count["n"] == n_calls:
-                os._exit(137)
-            count["n"] += 1
-            return orig(self, dst)
+    def tick() -> None:
+        if count["n"] == n_calls:
+            os._exit(137)
+        count["n"] += 1
 
-        pathlib.Path.replace = replace  # type: ignore[method-assign]
+    if target == "ops":
+
+        def wrap(fn: Any) -> Any:
+            def inner(*a: Any, **k: Any) -> Any:
+                tick()
+                return fn(*a, **k)
+
+            return inner
+
+        pathlib.Path.replace = wrap(pathlib.Path.replace)  # type: ignore[method-assign]
+        pathlib.Path.rename = wrap(pathlib.Path.rename)  # type: ignore[method-assign]
+        os.replace = wrap(os.replace)
+        os.rename = wrap(os.rename)
+        shutil.rmtree = wrap(shutil.rmtree)
+        try:
+            import dockfit.report.builder as b
+
+            if hasattr(b, "_exchange"):
+                b._exchange = wrap(b._exchange)
+        except ImportError:  # pragma: no cover
+            pass
     else:
         orig_fsync = os.fsync
 
@@ -168,33 +195,24 @@ def _die_at(n_calls: int, target: str) -> None:
             orig_fsync(fd)
 
         os.fsync = fsync
+    return count
 
 
-def _in_child(fn: Any, n_calls: int, target: str) -> int:
+def _in_child(fn: Any, n_calls: int, target: str, count_file: Path | None = None) -> int:
     """Run ``fn()`` in a forked child that dies at the given call; return its status."""
     pid = os.fork()
     if pid == 0:  # child: never return into pytest
+        code = 0
         try:
-            _die_at(n_calls, target)
+            count = _die_at(n_calls, target)
             fn()
+            if count_file is not None:
+                count_file.write_text(str(count["n"]))
         except BaseException:
-            os._exit(3)
-        os._exit(0)
+            code = 3
+        os._exit(code)
     _, status = os.waitpid(pid, 0)
     return os.waitstatus_to_exitcode(status)
-
-
-def _n_files(built: dict[str, Any]) -> int:
-    return len(built["ref"])
-
-
-def _kill_points(n: int) -> list[int]:
-    """Replace-call indices: during the temporary writes (0 .. n-1) and the moves (n ..)."""
-    return sorted({0, n // 2, n - 1})
-
-
-def _move_points(n: int) -> list[int]:
-    return sorted({n, n + 1, n + n // 2, 2 * n - 1})
 
 
 def _write(built: dict[str, Any], out: Path) -> Any:
@@ -203,50 +221,43 @@ def _write(built: dict[str, Any], out: Path) -> Any:
     return lambda: write_report(built["report"], out, pdf=False)
 
 
+def _n_ops(built: dict[str, Any], tmp: Path, with_old: bool) -> int:
+    """Count the file operations of one complete write (fresh folder or over an old one)."""
+    out = tmp / "count" / "report"
+    out.parent.mkdir(parents=True)
+    if with_old:
+        _write_old(out, sorted(built["ref"]))
+    cf = tmp / "count" / "n.txt"
+    assert _in_child(_write(built, out), 10**9, "ops", cf) == 0
+    return int(cf.read_text())
+
+
 @pytest.mark.parametrize("with_old", [False, True], ids=["fresh", "over-old"])
-def test_report_killed_while_writing_files(
-    built: dict[str, Any], tmp_path: Path, with_old: bool
-) -> None:
-    """Killed while the report's files are being written: the old report or none."""
-    n = _n_files(built)
-    for k in _kill_points(n):
+def test_report_killed_at_each_step(built: dict[str, Any], tmp_path: Path, with_old: bool) -> None:
+    """Killed before any rename/replace/exchange/cleanup of the report writer: the folder
+    holds the old report (or none), or the complete new one, never a mix."""
+    n = _n_ops(built, tmp_path, with_old)
+    assert n >= len(built["ref"])  # at least one operation per file
+    points = sorted({0, 1, n // 2, n - 2, n - 1, n} & set(range(n + 1)))
+    for k in points:
         out = tmp_path / f"k{k}" / "report"
         out.parent.mkdir()
         old = _write_old(out, sorted(built["ref"])) if with_old else None
-        code = _in_child(_write(built, out), k, "replace")
-        assert code == 137, f"the writer did not reach replace call {k}"
-        assert report_state(out, old, built["ref"]) == ("old" if with_old else "none"), k
-
-
-@pytest.mark.parametrize("with_old", [False, True], ids=["fresh", "over-old"])
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: write_report moves the finished files into DIR one by one, so a kill "
-    "between two moves leaves a mix of old and new files (or an incomplete report without "
-    "report.html) in src/dockfit/report/builder.py write_report",
-)
-def test_report_killed_while_moving_in(
-    built: dict[str, Any], tmp_path: Path, with_old: bool
-) -> None:
-    """Killed while the finished report is moved into DIR: still the old report or none."""
-    n = _n_files(built)
-    states = {}
-    for k in _move_points(n):
-        out = tmp_path / f"m{k}" / "report"
-        out.parent.mkdir()
-        old = _write_old(out, sorted(built["ref"])) if with_old else None
-        code = _in_child(_write(built, out), k, "replace")
-        assert code == 137, f"the writer did not reach replace call {k}"
-        states[k] = report_state(out, old, built["ref"])
-    ok = {"old", "new"} if with_old else {"none", "new"}
-    assert all(s in ok for s in states.values()), states
+        code = _in_child(_write(built, out), k, "ops")
+        assert code == 137 or (k == n and code == 0), (k, code)
+        state = report_state(out, old, built["ref"])
+        ok = {"old", "new"} if with_old else {"none", "new"}
+        assert state in ok, (k, n, state)
+        # whatever a kill leaves behind is hidden and beside the folder, not in it
+        for q in out.parent.iterdir():
+            assert q.name == "report" or q.name.startswith(".report."), q.name
 
 
 def test_report_completes_when_not_killed(built: dict[str, Any], tmp_path: Path) -> None:
     """Sanity of the harness: a child that is not killed writes the new complete report."""
     out = tmp_path / "report"
     old = _write_old(out, sorted(built["ref"]))
-    assert _in_child(_write(built, out), 10**9, "replace") == 0
+    assert _in_child(_write(built, out), 10**9, "ops") == 0
     assert report_state(out, old, built["ref"]) == "new"
 
 
@@ -260,11 +271,11 @@ def test_json_file_killed_mid_write(tmp_path: Path) -> None:
     target.write_bytes(b'{"old": true}\n')
     args = argparse.Namespace(json=str(target), quiet=True)
     out = CommandOutput(data={"rows": list(range(100000)), "warnings": []})
-    for where in ("fsync", "replace"):
+    for where in ("fsync", "ops"):
         code = _in_child(lambda: emit(out, args), 0, where)
         assert code == 137
         assert target.read_bytes() == b'{"old": true}\n', where
-    assert _in_child(lambda: emit(out, args), 10**9, "replace") == 0
+    assert _in_child(lambda: emit(out, args), 10**9, "ops") == 0
     assert json.loads(target.read_bytes())["rows"][-1] == 99999
 
 

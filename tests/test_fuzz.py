@@ -15,8 +15,6 @@ from typing import Any
 import pytest
 from fuzz.fuzz_mcap import _classify, iter_mutants, make_seeds, mutate, run_fuzz, run_one
 
-_MCAP_FAST_BUG = "BUG: {what} in src/dockfit/io/_mcap_fast.py {where}"
-
 #: Mutants ``(mutation seed, index)`` that failed in a run (the 150-mutant CI run has
 #: seed 0, the 2,000-mutant run seed 1), with the failure seen. Those fixed since are plain
 #: regression tests; the others are strict xfails naming the bug.
@@ -29,19 +27,10 @@ REGRESSIONS: dict[tuple[int, int], str] = {
     (1, 809): "IndexError in _rows (as (0, 134))",
     (1, 924): "UnicodeDecodeError on a garbled schema text",
     (1, 1576): "InvalidFieldDefinition (as (0, 66))",
+    (1, 763): "MemoryError: a garbled chunk length made _read_at allocate the declared size",
+    (1, 1140): "OSError [Errno 22] from f.seek at a garbled offset beyond 2**63",
 }
-OPEN_BUGS: dict[tuple[int, int], str] = {
-    (1, 763): _MCAP_FAST_BUG.format(
-        what="a garbled chunk length makes the loader allocate the declared size "
-        "(MemoryError escapes; the CLI says 'out of memory' instead of 'corrupt file')",
-        where="_read_at / _load_chunk (check offset + length against the file size)",
-    ),
-    (1, 1140): _MCAP_FAST_BUG.format(
-        what="a garbled chunk offset beyond 2**63 makes f.seek raise OSError "
-        "[Errno 22] (internal error)",
-        where="_read_at / _load_chunk (check offset + length against the file size)",
-    ),
-}
+OPEN_BUGS: dict[tuple[int, int], str] = {}
 
 
 @pytest.fixture(scope="module")

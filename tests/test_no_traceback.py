@@ -56,12 +56,9 @@ SELECTED = (
     "out_in_proc",
 )
 
-_SIM_BUG = (
-    "BUG: extreme parameter values overflow inside the simulator (numpy RuntimeWarnings "
-    "reach stderr; LinAlgError or an endless event scan) in src/dockfit/sim/core.py run_exact"
-)
 
-#: Extra subprocess-only cases: numbers that make the simulator overflow or loop.
+#: Extra subprocess-only cases: numbers that made the simulator overflow (numpy warnings on
+#: stderr) or loop for ever (fixed in sim/core.py during the session: range checks).
 EXTRA = (
     # finishes, but numpy's overflow warnings are printed to the user
     Case(
@@ -70,7 +67,6 @@ EXTRA = (
         3,
         "u0|speed|range",
         alt=(0, 5),
-        bug=_SIM_BUG,
     ),
     Case(
         "simulate_huge_k_c_warnings",
@@ -88,7 +84,6 @@ EXTRA = (
         3,
         "k_c|stiffness|range",
         alt=(5,),
-        bug=_SIM_BUG,
     ),
     # never returns (more than 60 s measured)
     Case(
@@ -107,7 +102,6 @@ EXTRA = (
         3,
         "k_cp|stiffness|range",
         alt=(0, 5),
-        bug=_SIM_BUG,
     ),
 )
 

@@ -497,7 +497,6 @@ CASES: list[Case] = [
         3,
         "m_c|mass|range|overflow",
         alt=(5,),
-        bug="BUG: extreme parameter values overflow inside the simulator (LinAlgError escapes as an internal error) in src/dockfit/sim/core.py run_exact",
     ),
     Case(
         "simulate_tiny_u0",
@@ -505,7 +504,6 @@ CASES: list[Case] = [
         3,
         "u0|speed|range",
         alt=(5,),
-        bug="BUG: extreme parameter values overflow inside the simulator (LinAlgError escapes as an internal error) in src/dockfit/sim/core.py run_exact",
     ),
     # --- sweeps
     Case(
@@ -564,7 +562,6 @@ CASES: list[Case] = [
         3,
         "m_c|mass|range|overflow",
         alt=(5,),
-        bug="BUG: extreme parameter values overflow inside the simulator (LinAlgError escapes as an internal error) in src/dockfit/sim/core.py run_exact",
     ),
     Case(
         "sweep_nan_bound",
