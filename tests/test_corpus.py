@@ -148,6 +148,23 @@ def test_hostile_case_labels_choose_no_path(corpus: Path, tmp_path: Path, capsys
         assert not re.search(r"a/b\\c", text), tex.name
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="BUG: per-run figure file names come from the sanitised case label, so distinct "
+    "labels 'A/1' and 'A:1' both write figures/run_A_1_*.png (one run's figures silently "
+    "overwritten) in src/dockfit/report/builder.py (figure names: add the run index or a "
+    "short hash of the label)",
+)
+def test_case_labels_that_sanitise_alike(corpus: Path, tmp_path: Path, capsys: Any) -> None:
+    """Two runs whose labels differ only in '/' vs ':' keep one figure file each."""
+    out_dir = tmp_path / "rep"
+    argv = ["report", str(corpus / "campaign/manifest_labels_collide.toml"), "--out", str(out_dir)]
+    code, _out, err = _run([*argv, "--no-pdf", "--json", "-"], capsys)
+    assert code == 0, err
+    run_figs = sorted(p.name for p in (out_dir / "figures").glob("run_*"))
+    assert len(run_figs) == 4, run_figs  # a pose and a force figure for each of the 2 runs
+
+
 def test_corpus_inputs_never_modified(corpus: Path) -> None:
     """After every case ran, each corpus file still has its checksum (and no file was added)."""
     sums = _STATE["sums"]

@@ -395,6 +395,33 @@ CASES: list[Case] = [
         "src/dockfit/io/csv.py open_csv_run; simplest fix: cli.main escapes newlines in "
         "exc.message",
     ),
+    Case(
+        "csv_offset_huge",
+        _a("analyze", "{C}/csv_offset_huge/run.toml", *J),
+        3,
+        "clock_offset_s",
+        bug="BUG: clock_offset_s = 1e300 escapes as an internal OverflowError "
+        "(round(off * 1e9) unchecked) in src/dockfit/io/csv.py open_csv_run",
+    ),
+    Case(
+        "csv_origin_huge",
+        _a("analyze", "{C}/csv_origin_huge/run.toml", *J),
+        3,
+        "time_origin_ns",
+        alt=(4,),
+        bug="BUG: time_origin_ns beyond int64 gets the misleading 'no tracked row with a "
+        "valid time; check the export' instead of naming time_origin_ns, in "
+        "src/dockfit/io/csv.py open_csv_run (range-check the manifest value)",
+    ),
+    Case(
+        "csv_ati_rate_tiny",
+        _a("analyze", "{C}/csv_ati_rate_tiny/run.toml", *J),
+        4,
+        "sample rate",
+        bug="BUG: an ATI 'RDT Sample Rate' of 1e-300 gets 'the wrench trace holds no samples; "
+        "check the topic or file' instead of naming the rate, in src/dockfit/io/csv.py "
+        "_parse_ati (check that seq / rate fits in int64 ns)",
+    ),
     Case("manifest_bad_units", _a("analyze", "{C}/csv_bad_units/run.toml", *J), 3, "pose_units"),
     Case("manifest_malformed", _a("analyze", "{C}/csv_malformed_manifest/run.toml", *J), 3, "toml"),
     # --- parameter files
@@ -1166,6 +1193,22 @@ def build(folder: str | Path) -> Path:
     _edit(d / "run.toml", lambda s: s.replace('wrench = "ft.csv"', "wrench = 5"))
     d = _csv_run(tw, out / "csv_etc_passwd")
     _edit(d / "run.toml", lambda s: s.replace('chaser = "chaser.csv"', 'chaser = "/etc/passwd"'))
+    # numbers in range for TOML/CSV but not for int64 nanoseconds
+    d = _csv_run(tw, out / "csv_offset_huge")
+    _edit(d / "run.toml", lambda s: s + "clock_offset_s = 1e300\n")
+    d = _csv_run(tw, out / "csv_origin_huge")
+    _edit(
+        d / "run.toml",
+        lambda s: (
+            "\n".join(
+                "time_origin_ns = 99999999999999999999" if ln.startswith("time_origin_ns") else ln
+                for ln in s.splitlines()
+            )
+            + "\n"
+        ),
+    )
+    d = _csv_run(tw, out / "csv_ati_rate_tiny")
+    _edit(d / "ft.csv", lambda s: s.replace("RDT Sample Rate:,1000", "RDT Sample Rate:,1e-300"))
     d = _csv_run(tw, out / "csv_unknown_key")
     _edit(d / "run.toml", lambda s: s + "mass_of_chaser = 23.0\n")
     # a folder name with a newline: the error must still be one line
@@ -1257,6 +1300,12 @@ def build(folder: str | Path) -> Path:
         '[[run]]\ncase = "bad"\nfile = "../no_impact.mcap"\n'
     )
     (cdir / "manifest_bad_run.toml").write_text(man)
+    # two distinct labels that a file-name sanitiser maps to the same name
+    (cdir / "manifest_labels_collide.toml").write_text(
+        man.split("[[run]]")[0]
+        + '[[run]]\ncase = "A/1"\nfile = "../good.mcap"\n\n'
+        + '[[run]]\ncase = "A:1"\nfile = "../untared_ft.mcap"\n'
+    )
     (cdir / "manifest_no_runs.toml").write_text("[defaults]\nm_c = 23.0\n")
     (cdir / "manifest_unknown.toml").write_text(man.replace("m_c = 23.0", "m_cc = 23.0"))
     (cdir / "manifest_missing_file.toml").write_text(
