@@ -187,9 +187,9 @@ def _die_at(n_calls: int, target: str) -> dict[str, int]:
     else:
         orig_fsync = os.fsync
 
-        def fsync(fd: int) -> None:
+        def fsync(fd: Any) -> None:
             if count["n"] == n_calls:
-                os.write(fd, b"partial garbage")
+                os.write(int(fd), b"partial garbage")
                 os._exit(137)
             count["n"] += 1
             orig_fsync(fd)

@@ -866,7 +866,7 @@ def _rewrite(
         if meta is None:
             meta = {k: repr(float(v)) for k, v in BASE_PARAMS.items()}
         w.add_metadata("dockfit.experiment", meta)
-        w.finish()
+        w.finish()  # type: ignore[no-untyped-call]
     return dst
 
 

@@ -1,0 +1,1 @@
+"""Fuzzers (issue 5): ``fuzz_mcap`` mutates MCAP recordings."""
