@@ -363,3 +363,41 @@ def test_sweep_csv_and_json_sigkill(corpus: Path, tmp_path: Path) -> None:
         # a SIGKILL cannot clean up: at most the hidden temporary file of the write
         assert all(n.startswith(".t.") and n.endswith(".part") for n in leftovers), leftovers
     assert _digest(params) == before
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="BUG: write_csv_run (simulate --record-csv DIR) writes chaser.csv, target.csv, "
+    "ft.csv, run.toml one atomic file at a time into DIR, so a kill between two of them "
+    "leaves a run folder mixing the new poses with the old wrench/manifest, in "
+    "src/dockfit/sim/twin.py write_csv_run (build the folder beside DIR and swap it in one "
+    "step, as report/builder.py write_report now does)",
+)
+def test_record_csv_killed_midway(tmp_path: Path) -> None:
+    """``simulate --record-csv DIR`` killed between files: DIR is the old run or the new."""
+    from corpus.make_corpus import _twin
+
+    from dockfit.sim.twin import write_csv_run
+
+    old_twin, new_twin = _twin(seed=1), _twin(seed=2)
+    ref_old, ref_new = tmp_path / "ref_old", tmp_path / "ref_new"
+    write_csv_run(old_twin, ref_old)
+    write_csv_run(new_twin, ref_new)
+    old, new = _files(ref_old), _files(ref_new)
+    differ = [k for k in old if old[k] != new[k]]
+    assert old.keys() == new.keys() and {"chaser.csv", "target.csv", "ft.csv"} <= set(differ)
+    states = {}
+    for k in range(1, len(new)):  # between the k-th and (k+1)-th file
+        out = tmp_path / f"k{k}"
+        write_csv_run(old_twin, out)
+        code = _in_child(lambda out=out: write_csv_run(new_twin, out), k, "ops")  # type: ignore[misc]
+        assert code == 137
+        got = _files(out)
+        states[k] = (
+            "old"
+            if all(got.get(n) == old[n] for n in differ)
+            else "new"
+            if all(got.get(n) == new[n] for n in differ)
+            else "mixed"
+        )
+    assert set(states.values()) <= {"old", "new"}, states
