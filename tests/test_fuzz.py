@@ -106,3 +106,15 @@ def test_fuzz_no_uncaught_exception(n: int, seeds: list[tuple[str, bytes]]) -> N
     assert stats.failures == [], "\n".join(
         f"{f.index} {f.kind} {f.seed_format}: {f.klass}" for f in stats.failures
     )
+
+
+def test_csv_fuzz_no_uncaught_exception() -> None:
+    """100 mutated CSV runs (cells, lines, truncation, manifest values): clean answers only."""
+    from fuzz.fuzz_csv import run_csv_fuzz
+
+    stats = run_csv_fuzz(100, seed=0, timeout_s=20.0)
+    assert stats.n == 100
+    assert stats.ok > 20 and stats.dockfit_errors > 10
+    assert stats.failures == [], "\n".join(
+        f"{f.index} {f.kind}: {f.klass}: {f.detail[:200]}" for f in stats.failures
+    )
