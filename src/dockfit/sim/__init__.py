@@ -69,16 +69,25 @@ def simulate(
     from dockfit.errors import ParameterError
     from dockfit.sim.core import resolve_model, run_exact
 
+    if method not in ("exact", "ivp"):
+        raise ParameterError(f"method {method!r} is unknown; use 'exact' or 'ivp'")
     model, resolved = resolve_model(params, u0, mode=mode, k_f=k_f, b_f=b_f, m_f=m_f)
     u0 = float(u0)
-    if method == "exact":
-        traj: Any = run_exact(model, u0)
-    elif method == "ivp":
-        from dockfit.sim.reference import run_ivp
+    try:
+        with np.errstate(over="raise", invalid="raise", divide="raise"):
+            if method == "exact":
+                traj: Any = run_exact(model, u0)
+            else:
+                from dockfit.sim.reference import run_ivp
 
-        traj = run_ivp(model, u0)
-    else:
-        raise ParameterError(f"method {method!r} is unknown; use 'exact' or 'ivp'")
+                traj = run_ivp(model, u0)
+    except (FloatingPointError, np.linalg.LinAlgError, OverflowError, ZeroDivisionError) as exc:
+        from dockfit.errors import AnalysisError
+
+        raise AnalysisError(
+            f"the simulation is numerically unstable for these parameters ({exc}); check that "
+            "masses, stiffnesses and dampings are physical and in SI units"
+        ) from None
     m = model
     y = np.asarray(traj.final_state, dtype=float)
     v_cm = (m.m_c * y[1] + m.m_pt * y[3]) / m.M_c

@@ -127,6 +127,28 @@ class Model:
 # --------------------------------------------------------------------------------------
 
 
+#: Ranges (SI) that the simulator accepts: beyond them the dynamics overflow or span more
+#: time scales than double precision resolves. Far wider than any docking experiment.
+SIM_RANGES: dict[str, tuple[float, float, str]] = {
+    "mass": (1e-9, 1e9, "kg"),
+    "stiffness": (1e-6, 1e13, "N/m"),
+    "damping": (0.0, 1e13, "N·s/m"),
+    "speed": (1e-9, 1e3, "m/s"),
+}
+
+#: Largest ratio of the fastest to the slowest time scale of a simulation.
+MAX_SCALE_RATIO = 1e13
+
+
+def _in_range(name: str, v: float, kind: str) -> None:
+    lo, hi, unit = SIM_RANGES[kind]
+    if not (lo <= v <= hi):
+        raise ParameterError(
+            f"{name} = {v:g} {unit} is outside the range the simulator handles "
+            f"({lo:g} to {hi:g} {unit}); check the value and its unit"
+        )
+
+
 def _pos(name: str, v: float | None) -> None:
     if v is not None and (not math.isfinite(v) or v <= 0):
         raise ParameterError(f"{name} = {v} must be a positive finite number")
@@ -174,10 +196,25 @@ def resolve_model(
             f"the closing speed u0 = {u0} must be a positive number in m/s; give it as --u0"
         )
     u0 = float(u0)
+    _in_range("u0", u0, "speed")
     params.validate()
     params.require("m_c", "m_t", "m_pt", what="the simulation")
     assert params.m_c is not None and params.m_t is not None and params.m_pt is not None
     m_c, m_t, m_pt = params.m_c, params.m_t, params.m_pt
+    for nm in ("m_c", "m_t", "m_pt"):
+        _in_range(nm, getattr(params, nm), "mass")
+    for nm in ("k_c", "k_cp", "k_i"):
+        if getattr(params, nm) is not None:
+            _in_range(nm, getattr(params, nm), "stiffness")
+    for nm in ("b_c", "b_i"):
+        if getattr(params, nm) is not None:
+            _in_range(nm, getattr(params, nm), "damping")
+    if m_f is not None:
+        _in_range("m_f", m_f, "mass")
+    if k_f is not None:
+        _in_range("k_f", k_f, "stiffness")
+    if b_f is not None:
+        _in_range("b_f", b_f, "damping")
     for nm, v in (("k_f", k_f), ("m_f", m_f)):
         _pos(nm, v)
     if b_f is not None and (not math.isfinite(b_f) or b_f < 0):
@@ -258,10 +295,22 @@ def resolve_model(
         raise ParameterError(f"the probe stiffness resolves to {k_p:g} N/m; it must be positive")
     if k_d < 0:
         raise ParameterError(f"the probe damping resolves to {k_d:g} N·s/m; it must be >= 0")
+    _in_range("the probe stiffness", k_p, "stiffness")
+    _in_range("the probe damping", k_d, "damping")
+    _in_range("the contact damping b_i", b_i, "damping")
     model = Model(
         m_c=m_c, m_pt=m_pt, m_t=m_t, k_p=k_p, k_d=k_d, gamma=gamma, preload=preload,
         k_i=k_i, b_i=b_i,
     )  # fmt: skip
+    with np.errstate(all="ignore"):
+        lam = np.abs(np.linalg.eigvals(_contact_matrix(model)[0]))
+    lam = lam[np.isfinite(lam) & (lam > 0)]
+    if lam.size == 0 or lam.max() / lam.min() > MAX_SCALE_RATIO:
+        raise ParameterError(
+            "these masses and stiffnesses give time scales more than "
+            f"{MAX_SCALE_RATIO:.0e} apart, which the simulator cannot resolve; check the values "
+            "and their units"
+        )
     resolved: dict[str, float | None] = {
         "m_c": m_c,
         "m_t": m_t,

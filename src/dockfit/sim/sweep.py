@@ -46,6 +46,16 @@ OUTPUT_COLUMNS: tuple[str, ...] = (
 
 _IMPEDANCE = ("k_f", "b_f", "m_f")
 
+#: Points per worker task (small enough that Ctrl-C stops a sweep within a second).
+_CHUNK_POINTS = 500
+
+
+def _worker_init() -> None:
+    """Pool workers ignore SIGINT: the parent handles Ctrl-C and terminates them."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
 
 def expand_grid(
     grid: Mapping[str, ArrayLike] | Sequence[Mapping[str, float]],
@@ -170,7 +180,11 @@ def _eval_chunk(
         u0s.append(float(u))
         pps.append(pp)
     if models:
-        b = run_batch(models, np.array(u0s))
+        try:
+            with np.errstate(over="raise", invalid="raise", divide="raise"):
+                b = run_batch(models, np.array(u0s))
+        except (FloatingPointError, np.linalg.LinAlgError):  # single runs report per point
+            b = {"ok": np.zeros(len(models), bool)}
         for j, i in enumerate(where):
             if not b["ok"][j]:
                 continue
@@ -269,13 +283,24 @@ def sweep(
     else:
         from concurrent.futures import ProcessPoolExecutor
 
-        n_chunks = workers * 4
+        n_chunks = max(workers * 4, math.ceil(len(rest) / _CHUNK_POINTS))
         size = math.ceil(len(rest) / n_chunks)
         chunks = [rest[i : i + size] for i in range(0, len(rest), size)]
-        with ProcessPoolExecutor(max_workers=workers) as ex:
+        ex = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
+        try:
             futs = [ex.submit(_eval_chunk, base_d, c, mode, u0, imp) for c in chunks]
             for f in futs:
                 results += f.result()
+        except BaseException:
+            # Ctrl-C (or any failure): drop the queued chunks and stop the workers now
+            procs = list(getattr(ex, "_processes", {}).values())
+            ex.shutdown(wait=False, cancel_futures=True)
+            for proc in procs:
+                proc.terminate()
+            for proc in procs:
+                proc.join(timeout=1.0)
+            raise
+        ex.shutdown(wait=True)
     rows = []
     for p, r in zip(points, results, strict=True):
         row: dict[str, Any] = {n: p.get(n, math.nan) for n in names}
