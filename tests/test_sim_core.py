@@ -141,8 +141,12 @@ def test_eq14_approached_as_tip_mass_vanishes_and_contact_stiffens() -> None:
     suppress_health_check=[HealthCheck.too_slow],
     phases=[Phase.explicit, Phase.reuse, Phase.generate],  # no shrinking: keeps the file fast
 )
-@example(m_c=5.0, m_t=5.0, m_pt=1.0, k_c=50.0, u0=0.0625, log_k_i=4.0, frac=0.0625, mode="pretension")
-@example(m_c=5.0, m_t=5.0, m_pt=1.0, k_c=507.0, u0=0.015625, log_k_i=7.0, frac=0.0625, mode="pretension")
+@example(
+    m_c=5.0, m_t=5.0, m_pt=1.0, k_c=50.0, u0=0.0625, log_k_i=4.0, frac=0.0625, mode="pretension"
+)
+@example(
+    m_c=5.0, m_t=5.0, m_pt=1.0, k_c=507.0, u0=0.015625, log_k_i=7.0, frac=0.0625, mode="pretension"
+)
 @given(
     m_c=st.floats(5.0, 50.0),
     m_t=st.floats(5.0, 50.0),
@@ -267,3 +271,29 @@ def test_batched_path_matches_single_runs_on_random_points() -> None:
             assert b["peak_force"][j] == pytest.approx(r.peak_force, rel=1e-9)
         else:
             assert np.isnan(b["t_imp"][j])
+
+
+@pytest.mark.parametrize(
+    ("over", "u0", "word"),
+    [
+        ({}, 1e300, "u0"),
+        ({}, 1e-300, "u0"),
+        ({"k_c": 1e300}, 0.03, "k_c"),
+        ({"m_c": 1e308}, 0.03, "m_c"),
+        ({"k_c": 1e-300}, 0.03, "k_c"),
+        ({"k_i": 1e13, "m_pt": 1e-9}, 0.03, "time scales"),
+    ],
+)
+def test_extreme_values_are_parameter_errors(over: dict, u0: float, word: str) -> None:
+    p = Params(**PAPER, k_c=147.0).merged(over)
+    with pytest.raises(ParameterError, match=word):
+        simulate(p, u0)
+
+
+def test_extreme_values_on_the_command_line(capsys: pytest.CaptureFixture[str]) -> None:
+    from dockfit.cli import main
+
+    rc = main(["simulate", "--m-c", "23", "--m-t", "15.1", "--m-pt", "0.003", "--k-cp", "1e-300",
+               "--u0", "0.03"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert rc == 3 and err.count("\n") == 1 and "k_cp" in err
