@@ -47,7 +47,10 @@ def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str,
     leaked = [
         f"{w.category.__name__}: {w.message} ({Path(w.filename).name}:{w.lineno})"
         for w in caught
-        if not issubclass(w.category, DeprecationWarning | PendingDeprecationWarning)
+        if not issubclass(
+            w.category,
+            DeprecationWarning | PendingDeprecationWarning | ImportWarning | ResourceWarning,
+        )
     ]
     # a Python/numpy warning would reach the user's terminal as stray stderr lines
     assert leaked == [], f"warnings escaped to the user: {leaked[:3]}"

@@ -300,12 +300,13 @@ def _group_alive(pgid: int) -> bool:
     return True
 
 
-def _reap_group(pgid: int) -> None:
-    """SIGKILL whatever is left of the sweep's process group (its pool workers)."""
+def _reap_group(p: subprocess.Popen[str]) -> None:
+    """SIGKILL whatever is left of the sweep's process group (its pool workers), and reap."""
     import signal
 
-    if _group_alive(pgid):
-        os.killpg(pgid, signal.SIGKILL)
+    if _group_alive(p.pid):
+        os.killpg(p.pid, signal.SIGKILL)
+    p.wait(timeout=30)
 
 
 def test_sigint_is_one_clean_line(corpus_dir: Path) -> None:
@@ -314,7 +315,7 @@ def test_sigint_is_one_clean_line(corpus_dir: Path) -> None:
     try:
         _out, err = p.communicate(timeout=60)
     finally:
-        _reap_group(p.pid)
+        _reap_group(p)
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert "Traceback" not in err, err[-1500:]
     assert lines == [ln for ln in lines if ln.startswith("dockfit: ")]
@@ -324,13 +325,6 @@ def test_sigint_is_one_clean_line(corpus_dir: Path) -> None:
         assert p.returncode in (0, -2)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: after Ctrl-C a parallel sweep keeps computing its submitted chunks (11 s "
-    "measured for a 90,000-point grid) and then leaves its pool workers alive (orphans, "
-    "parent pid 1, forever) in src/dockfit/sim/sweep.py (on KeyboardInterrupt cancel the "
-    "futures and terminate the workers; workers should ignore SIGINT)",
-)
 def test_sigint_stops_a_sweep_promptly(corpus_dir: Path) -> None:
     """Ctrl-C during a long parallel sweep: exit within 3 s, no worker left running."""
     p = _sweep_sigint(corpus_dir, 300, 1.0)
@@ -343,4 +337,4 @@ def test_sigint_stops_a_sweep_promptly(corpus_dir: Path) -> None:
         time.sleep(0.5)
         assert not _group_alive(p.pid), "pool workers outlived the command"
     finally:
-        _reap_group(p.pid)
+        _reap_group(p)

@@ -321,7 +321,9 @@ def _classify(data: bytes, target: Path, timeout_s: float) -> tuple[str, str, st
         except Exception as exc:
             tb = traceback.format_exc(limit=-4)
             return "fail", f"{type(exc).__name__} at {_where(exc)}", f"{exc}\n{tb}"
-    leaked = [w for w in caught if not issubclass(w.category, DeprecationWarning)]
+    # the categories Python hides by default never reach a user's terminal
+    hidden = (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning)
+    leaked = [w for w in caught if not issubclass(w.category, hidden)]
     if leaked:
         w = leaked[0]
         where = f"{Path(w.filename).name}:{w.lineno}"
