@@ -168,6 +168,50 @@ def test_case_labels_that_sanitise_alike(corpus: Path, tmp_path: Path, capsys: A
     assert len(run_figs) == 4, run_figs  # a pose and a force figure for each of the 2 runs
 
 
+_OVERWRITE_BUG = (
+    "BUG: an output path that is one of the inputs overwrites it (exit 0, input destroyed); "
+    "nothing checks outputs against inputs in src/dockfit/pipeline/__init__.py emit / "
+    "src/dockfit/_atomic.py atomic_path (and analyze --out in src/dockfit/pipeline/analyze.py): "
+    "refuse with OutputError when the target resolves to an input file (os.path.samefile); "
+    "report --out DIR holding the campaign as DIR/campaign.csv swaps the input away in "
+    "src/dockfit/report/builder.py write_report"
+)
+
+
+@pytest.mark.parametrize(
+    "variant",
+    [
+        pytest.param(v, marks=pytest.mark.xfail(strict=True, reason=_OVERWRITE_BUG))
+        for v in ("json_is_the_run", "csv_is_the_params", "page_is_the_run", "report_over_input")
+    ],
+)
+def test_outputs_never_overwrite_inputs(
+    variant: str, corpus: Path, tmp_path: Path, capsys: Any
+) -> None:
+    """A typo that names an input as the output is refused (exit 6); the input survives."""
+    if variant == "json_is_the_run":
+        inp = tmp_path / "run.mcap"
+        inp.write_bytes((corpus / "good.mcap").read_bytes())
+        argv = ["analyze", str(inp), "--json", str(inp)]
+    elif variant == "csv_is_the_params":
+        inp = tmp_path / "p.toml"
+        inp.write_bytes((corpus / "params/good.toml").read_bytes())
+        argv = ["sweep", "--params", str(inp), "--u0", "0.03", "--vary", "m_c=10:20:2"]
+        argv += ["--csv", str(inp), "--json", "-"]
+    elif variant == "report_over_input":  # the campaign sits in --out as campaign.csv
+        inp = tmp_path / "campaign.csv"
+        inp.write_bytes((corpus / "campaign/small.csv").read_bytes())
+        argv = ["report", str(inp), "--out", str(tmp_path), "--no-pdf", "--json", "-"]
+    else:  # an MCAP named .html analysed with --out its own folder
+        inp = tmp_path / "run.html"
+        inp.write_bytes((corpus / "good.mcap").read_bytes())
+        argv = ["analyze", str(inp), "--out", str(tmp_path), "--json", "-"]
+    before = inp.read_bytes()
+    code, _out, err = _run(argv, capsys)
+    assert inp.read_bytes() == before, "the input was overwritten"
+    assert code == 6, err
+
+
 def test_corpus_inputs_never_modified(corpus: Path) -> None:
     """After every case ran, each corpus file still has its checksum (and no file was added)."""
     sums = _STATE["sums"]
