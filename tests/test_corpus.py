@@ -212,6 +212,46 @@ def test_outputs_never_overwrite_inputs(
     assert code == 6, err
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="BUG: atomic_path renames its temporary file onto any existing target, so "
+    "'--json /dev/stdout' or '--json /dev/null' REPLACES the device node / symlink with a "
+    "regular file (as root; as a user it fails: mkstemp in /dev) and a symlinked output "
+    "loses its link, in src/dockfit/_atomic.py atomic_path (write non-regular targets "
+    "directly; resolve symlinks before choosing the temporary folder)",
+)
+@pytest.mark.parametrize("kind", ["fifo", "symlink"])
+def test_json_to_a_pipe_or_symlink(kind: str, corpus: Path, tmp_path: Path, capsys: Any) -> None:
+    """``--json PATH`` where PATH is a FIFO (like /dev/stdout) or a symlink writes through it."""
+    import os
+    import stat
+
+    target = tmp_path / "out.json"
+    real = tmp_path / "real.json"
+    fd = None
+    if kind == "fifo":
+        os.mkfifo(target)
+        fd = os.open(target, os.O_RDONLY | os.O_NONBLOCK)  # a reader, so a writer can open
+    else:
+        real.write_text("{}\n")
+        target.symlink_to(real)
+    try:
+        argv = ["design", "--params", str(corpus / "params/good.toml"), "--u0", "0.03"]
+        code, _out, err = _run([*argv, "--json", str(target), "-q"], capsys)
+        assert code == 0, err
+        mode = target.lstat().st_mode
+        if kind == "fifo":
+            assert stat.S_ISFIFO(mode), "the FIFO was replaced by a regular file"
+            assert fd is not None
+            assert "k_c" in json.loads(os.read(fd, 1 << 20))
+        else:
+            assert stat.S_ISLNK(mode), "the symlink was replaced by a regular file"
+            assert "k_c" in json.loads(real.read_text())
+    finally:
+        if fd is not None:
+            os.close(fd)
+
+
 def test_corpus_inputs_never_modified(corpus: Path) -> None:
     """After every case ran, each corpus file still has its checksum (and no file was added)."""
     sums = _STATE["sums"]
