@@ -21,8 +21,59 @@ __all__ = [
     "atomic_write_bytes",
     "atomic_write_json",
     "atomic_write_text",
+    "check_folder_holds_no_input",
     "ensure_dir",
+    "protect_inputs",
 ]
+
+
+#: Real paths of this process's input files: no output may be written onto them.
+_PROTECTED: set[str] = set()
+
+
+def protect_inputs(*paths: str | os.PathLike[str] | None) -> None:
+    """Register input files so that no output of this run can overwrite them.
+
+    Parameters
+    ----------
+    *paths : path-like or None
+        Input files (``None`` and paths that do not exist are ignored).
+    """
+    for path in paths:
+        if path is None:
+            continue
+        p = Path(path)
+        if p.is_file():
+            _PROTECTED.add(os.path.realpath(p))
+
+
+def _refuse_if_input(dst: Path) -> None:
+    if os.path.realpath(dst) in _PROTECTED:
+        raise OutputError(
+            f"refusing to write {str(dst)!r}: it is an input of this run; choose another output path"
+        )
+
+
+def check_folder_holds_no_input(folder: str | os.PathLike[str]) -> None:
+    """Refuse an output folder that will be replaced whole while it holds an input file.
+
+    Parameters
+    ----------
+    folder : path-like
+        Output folder (replaced as a whole by ``dockfit report``).
+
+    Raises
+    ------
+    OutputError
+        If a registered input lies inside ``folder``.
+    """
+    root = os.path.realpath(folder) + os.sep
+    for inp in sorted(_PROTECTED):
+        if inp.startswith(root):
+            raise OutputError(
+                f"output folder {str(folder)!r} holds the input {inp!r}, which the report "
+                "would replace; choose another --out folder"
+            )
 
 
 def ensure_dir(path: str | os.PathLike[str]) -> Path:
@@ -68,6 +119,22 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
         Temporary file to write (it does not exist yet when yielded, but its folder does).
     """
     dst = Path(target)
+    _refuse_if_input(dst)
+    if dst.is_symlink() or (dst.exists() and not dst.is_file()):
+        real = Path(os.path.realpath(dst))
+        if not real.exists() or real.is_file():
+            # a symlink to a regular file (or to nothing yet): replace its target, keep the link
+            dst = real
+            _refuse_if_input(dst)
+        else:
+            # a FIFO, a device (/dev/stdout, /dev/null), ...: there is nothing to rename onto
+            if real.is_dir():
+                raise OutputError(f"{str(target)!r} is a folder; give a file name")
+            try:
+                yield real
+            except OSError as exc:
+                raise OutputError(f"cannot write {str(target)!r}: {exc.strerror or exc}") from exc
+            return
     folder = dst.parent if str(dst.parent) else Path()
     ensure_dir(folder)
     try:
@@ -110,7 +177,8 @@ def atomic_write_bytes(target: str | os.PathLike[str], data: bytes) -> Path:
     with atomic_path(target) as tmp, tmp.open("wb") as fh:
         fh.write(data)
         fh.flush()
-        os.fsync(fh.fileno())
+        if tmp.is_file():  # not for a FIFO or a device written through
+            os.fsync(fh.fileno())
     return Path(target)
 
 

@@ -153,6 +153,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(message: str) -> str:
+    """Escape line breaks (a path may hold one) so that an error stays one line."""
+    return message.replace("\r", "\\r").replace("\n", "\\n")
+
+
 def _single_threaded_blas() -> None:
     """Ask BLAS for one thread unless the user chose otherwise (before numpy loads).
 
@@ -203,7 +208,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             import traceback
 
             traceback.print_exc()
-        print(f"dockfit: error: {exc.message}", file=sys.stderr)
+        print(f"dockfit: error: {_one_line(exc.message)}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         print(
@@ -226,7 +231,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             traceback.print_exc()
         print(
-            f"dockfit: error: internal error ({type(exc).__name__}: {exc}); "
+            f"dockfit: error: internal error ({type(exc).__name__}: {_one_line(str(exc))}); "
             "this is a bug in dockfit, please report it with the --debug output",
             file=sys.stderr,
         )

@@ -87,6 +87,13 @@ def dispatch(args: argparse.Namespace) -> CommandOutput:
     CommandOutput
         The command's result.
     """
+    from dockfit._atomic import check_folder_holds_no_input, protect_inputs
+
+    protect_inputs(
+        getattr(args, "run", None), getattr(args, "campaign", None), getattr(args, "params", None)
+    )
+    if args.command == "report" and getattr(args, "out", None):
+        check_folder_holds_no_input(args.out)
     mod = importlib.import_module(_COMMANDS[args.command])
     out: CommandOutput = mod.run(args)
     return out
@@ -108,12 +115,31 @@ def emit(out: CommandOutput, args: argparse.Namespace) -> None:
     for w in out.warnings:
         print(f"dockfit: warning: {w}", file=sys.stderr)
     if target == "-":
-        sys.stdout.write(dumps(out.data) + "\n")
-        sys.stdout.flush()
+        _write_stdout(dumps(out.data) + "\n", what="the JSON")
         return
     if target:
         from dockfit._atomic import atomic_write_json
 
         atomic_write_json(target, out.data)
-    if not getattr(args, "quiet", False) and out.text:
-        sys.stdout.write(out.text.rstrip("\n") + "\n")
+    if not getattr(args, "quiet", False) and out.text and sys.stdout is not None:
+        _write_stdout(out.text.rstrip("\n") + "\n", what="the summary")
+
+
+def _write_stdout(text: str, *, what: str) -> None:
+    """Write to stdout, turning a closed or full stdout into :class:`OutputError`."""
+    from dockfit.errors import OutputError
+
+    stream = sys.stdout
+    if stream is None:
+        raise OutputError(
+            f"standard output is closed, so {what} cannot be written; use --json PATH"
+        )
+    try:
+        stream.write(text)
+        stream.flush()
+    except BrokenPipeError:
+        raise
+    except OSError as exc:
+        raise OutputError(
+            f"cannot write {what} to standard output ({exc.strerror or exc}); use --json PATH"
+        ) from None
