@@ -390,7 +390,7 @@ def test_record_csv_killed_midway(tmp_path: Path) -> None:
     for k in range(1, len(new)):  # between the k-th and (k+1)-th file
         out = tmp_path / f"k{k}"
         write_csv_run(old_twin, out)
-        code = _in_child(lambda out=out: write_csv_run(new_twin, out), k, "ops")  # type: ignore[misc]
+        code = _in_child(lambda out=out: write_csv_run(new_twin, out), k, "ops")
         assert code == 137
         got = _files(out)
         states[k] = (

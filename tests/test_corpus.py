@@ -168,20 +168,10 @@ def test_case_labels_that_sanitise_alike(corpus: Path, tmp_path: Path, capsys: A
     assert len(run_figs) == 4, run_figs  # a pose and a force figure for each of the 2 runs
 
 
-_OVERWRITE_BUG = (
-    "BUG: an output path that is one of the inputs overwrites it (exit 0, input destroyed); "
-    "nothing checks outputs against inputs in src/dockfit/pipeline/__init__.py emit / "
-    "src/dockfit/_atomic.py atomic_path (and analyze --out in src/dockfit/pipeline/analyze.py): "
-    "refuse with OutputError when the target resolves to an input file (os.path.samefile); "
-    "report --out DIR holding the campaign as DIR/campaign.csv swaps the input away in "
-    "src/dockfit/report/builder.py write_report"
-)
-
-
 @pytest.mark.parametrize(
     "variant",
     [
-        pytest.param(v, marks=pytest.mark.xfail(strict=True, reason=_OVERWRITE_BUG))
+        pytest.param(v)
         for v in ("json_is_the_run", "csv_is_the_params", "page_is_the_run", "report_over_input")
     ],
 )
@@ -212,14 +202,6 @@ def test_outputs_never_overwrite_inputs(
     assert code == 6, err
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: atomic_path renames its temporary file onto any existing target, so "
-    "'--json /dev/stdout' or '--json /dev/null' REPLACES the device node / symlink with a "
-    "regular file (as root; as a user it fails: mkstemp in /dev) and a symlinked output "
-    "loses its link, in src/dockfit/_atomic.py atomic_path (write non-regular targets "
-    "directly; resolve symlinks before choosing the temporary folder)",
-)
 @pytest.mark.parametrize("kind", ["fifo", "symlink"])
 def test_json_to_a_pipe_or_symlink(kind: str, corpus: Path, tmp_path: Path, capsys: Any) -> None:
     """``--json PATH`` where PATH is a FIFO (like /dev/stdout) or a symlink writes through it."""

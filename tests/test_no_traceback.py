@@ -218,11 +218,6 @@ def corpus_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return cached(lambda: tmp_path_factory.mktemp("corpus"))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: an OSError writing the JSON to stdout (disk full) escapes as an internal "
-    "error instead of OutputError (exit 6) in src/dockfit/pipeline/__init__.py emit",
-)
 def test_stdout_full(corpus_dir: Path) -> None:
     """``--json -`` to a full device: exit 6 and one clean error line."""
     with open("/dev/full", "w") as full:
@@ -253,11 +248,6 @@ def test_stdout_broken_pipe(corpus_dir: Path) -> None:
     assert "Traceback" not in err and "Exception ignored" not in err, err
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: with stdout closed (sys.stdout is None) the summary write raises "
-    "AttributeError, reported as an internal error, in src/dockfit/pipeline/__init__.py emit",
-)
 def test_stdout_closed(corpus_dir: Path) -> None:
     """A closed stdout (``>&-``): a clean error line, not an internal error."""
     p = subprocess.run(

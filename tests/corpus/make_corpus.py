@@ -390,10 +390,6 @@ CASES: list[Case] = [
         _a("analyze", "{C}/nl\ndir/run.toml", *J),
         3,
         "unknown",
-        bug="BUG: a path with a newline is printed raw, so the error is two lines (messages "
-        "use str(path), not repr) in src/dockfit/params.py parse_params_mapping / "
-        "src/dockfit/io/csv.py open_csv_run; simplest fix: cli.main escapes newlines in "
-        "exc.message",
     ),
     Case(
         "csv_offset_huge",
