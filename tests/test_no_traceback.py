@@ -328,3 +328,23 @@ def test_sigint_stops_a_sweep_promptly(corpus_dir: Path) -> None:
         assert not _group_alive(p.pid), "pool workers outlived the command"
     finally:
         _reap_group(p)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="BUG: 'dockfit' without a command prints the help and exits 2 with no "
+    "'dockfit: error:' line (the spec's one line on any failure) in src/dockfit/cli.py main",
+)
+def test_no_command_is_an_error_line() -> None:
+    """``dockfit`` alone: exit 2 and, after any help, one ``dockfit: error:`` line."""
+    p = subprocess.run(
+        [sys.executable, "-m", "dockfit"],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT_S,
+        check=False,
+    )
+    assert p.returncode == 2
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert sum(ln.startswith("dockfit: error: ") for ln in lines) == 1
+    assert lines[-1].startswith("dockfit: error: ")
