@@ -326,6 +326,9 @@ CASES: list[Case] = [
         truth="good",
     ),
     Case("mm_as_m_mcap", _a("analyze", "{C}/mm_as_m.mcap", *J), 4, "mm"),
+    Case(
+        "csv_m_as_mm", _a("analyze", "{C}/csv_m_as_mm/run.toml", *J), 5, "metres|units|mm", alt=(4,)
+    ),
     Case("csv_mm_as_m", _a("analyze", "{C}/csv_mm_as_m/run.toml", *J), 4, "mm"),
     Case(
         "csv_garbage_rows",
@@ -1129,6 +1132,22 @@ def build(folder: str | Path) -> Path:
     )
     d = _csv_run(tw, out / "csv_mm_as_m")
     _edit(d / "run.toml", lambda s: s.replace('pose_units = "mm"', 'pose_units = "m"'))
+    # the converse: positions in m in a file declared as mm (the bodies barely move)
+    d = _csv_run(tw, out / "csv_m_as_mm")
+    for fn in ("chaser.csv", "target.csv"):
+        _edit(
+            d / fn,
+            lambda s: (
+                "\n".join(
+                    [s.splitlines()[0]]
+                    + [
+                        ",".join([p[0], *(f"{float(v) / 1000:.7f}" for v in p[1:4]), *p[4:]])
+                        for p in (ln.split(",") for ln in s.splitlines()[1:])
+                    ]
+                )
+                + "\n"
+            ),
+        )
     d = _csv_run(tw, out / "csv_garbage")
     junk = [
         "garbage,row",
