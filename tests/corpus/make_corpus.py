@@ -327,6 +327,17 @@ CASES: list[Case] = [
     ),
     Case("mm_as_m_mcap", _a("analyze", "{C}/mm_as_m.mcap", *J), 4, "mm"),
     Case(
+        "ft_bias_drift",
+        _a("analyze", "{C}/ft_bias_drift.mcap", *J),
+        0,
+        truth="good",
+        bug="BUG: a slow F/T bias drift (0.5 N over 8 s, 0.045 N across the contact) makes the "
+        "detector take a 44 ms blip at the start as the impact ('only 2 pose samples before "
+        "the impact'; 1 N of drift: 'no impact found') because the bias is one global level, "
+        "in src/dockfit/impact.py detect_impact (use a local baseline: robust line through "
+        "the quiet segments around each candidate, or a running-median high-pass >> t_imp)",
+    ),
+    Case(
         "csv_m_as_mm", _a("analyze", "{C}/csv_m_as_mm/run.toml", *J), 5, "metres|units|mm", alt=(4,)
     ),
     Case("csv_mm_as_m", _a("analyze", "{C}/csv_mm_as_m/run.toml", *J), 4, "mm"),
@@ -1102,6 +1113,11 @@ def build(folder: str | Path) -> Path:
         _write(tw2, out / f"{name}.mcap")
         t2 = {k: v for k, v in tw2.truth.items() if k != "params"}
         (out / f"{name}.truth.json").write_text(json.dumps(t2, indent=1, default=float))
+    # -- the F/T bias drifts slowly (thermal): +0.5 N over the 8 s run on the approach axis,
+    #    0.045 N (about the noise) across the 0.73 s contact; the pulse peaks at 1.3 N
+    f_d = w.force_n.copy()
+    f_d[:, 2] += np.linspace(0.0, 0.5, len(f_d))
+    _write(_with(tw, wrench=dataclasses.replace(w, force_n=f_d)), out / "ft_bias_drift.mcap")
     # -- the Target is lost by the mocap right after the impact
     tg = tw.target
     keep_t = (tg.t_ns - int(tw.truth["impact_end_ns"])) < 50_000_000
