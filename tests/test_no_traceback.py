@@ -330,11 +330,6 @@ def test_sigint_stops_a_sweep_promptly(corpus_dir: Path) -> None:
         _reap_group(p)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: 'dockfit' without a command prints the help and exits 2 with no "
-    "'dockfit: error:' line (the spec's one line on any failure) in src/dockfit/cli.py main",
-)
 def test_no_command_is_an_error_line() -> None:
     """``dockfit`` alone: exit 2 and, after any help, one ``dockfit: error:`` line."""
     p = subprocess.run(

@@ -1,5 +1,6 @@
 """Experiment parameters: parsing, validation, precedence."""
 
+import contextlib
 import math
 
 import pytest
@@ -35,6 +36,7 @@ def test_load_valid(tmp_path):
         ("m_c = \n", "not valid TOML"),
         ("b_i_frac = 95\n", "fraction"),
         ("m_c = nan\n", "finite"),
+        ("b_i = 10\nb_i_frac = 0.05\n", "not both"),
     ],
 )
 def test_bad_files(tmp_path, text, fragment):
@@ -85,7 +87,11 @@ def test_property_parse_never_escapes(mapping):
 def test_property_toml_text_never_escapes(tmp_path_factory, text):
     f = tmp_path_factory.mktemp("t") / "p.toml"
     f.write_text(text, encoding="utf-8")
-    try:
+    with contextlib.suppress(ParameterError, InputError):
         load_params_toml(f)
-    except (ParameterError, InputError):
-        pass
+
+
+def test_b_i_and_b_i_frac_later_source_wins():
+    base = Params(b_i_frac=0.05)
+    assert base.merged({"b_i": 12.0}).b_i_frac is None
+    assert Params(b_i=12.0).merged({"b_i_frac": 0.02}).b_i is None

@@ -90,6 +90,14 @@ def ensure_dir(path: str | os.PathLike[str]) -> Path:
         The folder as a :class:`~pathlib.Path`.
     """
     p = Path(path)
+    for parent in (p, *p.parents):
+        if parent.exists() and not parent.is_dir():
+            raise OutputError(
+                f"cannot create output folder {str(p)!r}: {str(parent)!r} is a file, not a "
+                "folder; choose another path"
+            )
+        if parent.exists():
+            break
     try:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -196,8 +196,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         except SystemExit as exc:  # --help / --version
             return int(exc.code or 0)
         if ns.command is None:
-            parser.print_help(sys.stderr)
-            return 2
+            parser.print_usage(sys.stderr)
+            raise UsageError(
+                "no command given; choose one of analyze, simulate, design, sweep, identify, "
+                "report (see 'dockfit --help')"
+            )
         from dockfit.pipeline import dispatch, emit
 
         out = dispatch(ns)

@@ -133,7 +133,15 @@ class Params:
         unknown = set(upd) - set(PARAM_KEYS)
         if unknown:
             raise ParameterError(f"unknown parameter(s) {sorted(unknown)}; known: {PARAM_KEYS}")
-        return replace(self, **{k: float(v) for k, v in upd.items()})
+        if "b_i" in upd and "b_i_frac" in upd:
+            raise ParameterError("give the contact damping as b_i or as b_i_frac, not both")
+        new = replace(self, **{k: float(v) for k, v in upd.items()})
+        # b_i and b_i_frac are two ways of giving one quantity: the later source wins
+        if "b_i" in upd:
+            new = replace(new, b_i_frac=None)
+        elif "b_i_frac" in upd:
+            new = replace(new, b_i=None)
+        return new
 
     def to_dict(self) -> dict[str, float | None]:
         """Return the parameters as a dict of all keys (``None`` where unknown).
@@ -264,6 +272,8 @@ def parse_params_mapping(
             extra[key] = raw
         else:
             unknown.append(key)
+    if "b_i" in values and "b_i_frac" in values:
+        raise ParameterError(f"{source}: give the contact damping as b_i or as b_i_frac, not both")
     if unknown:
         hint = ", ".join(sorted(set(PARAM_KEYS) | extra_allowed))
         raise ParameterError(
