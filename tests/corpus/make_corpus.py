@@ -212,10 +212,6 @@ CASES: list[Case] = [
         0,
         warning="undecodable|skipped",
         truth="good",
-        bug="BUG: garbled foxglove JSON poses ('{}', sec = 1) are decoded with made-up stamps "
-        "instead of being skipped, and the stamp cleaning then keeps only 197 of 1846 Chaser "
-        "samples (impact 'outside the pose record') in src/dockfit/io/_mcap_fast.py (JSON "
-        "decoder) and src/dockfit/io/_clean.py _order",
     ),
     Case(
         "short_wrench_messages",
@@ -263,9 +259,6 @@ CASES: list[Case] = [
         3,
         "same file|same|both",
         alt=(4, 5),
-        bug="BUG: a run manifest naming one file as both chaser and target gets the misleading "
-        "'the poses do not fit the force pulse; give clock_offset_s' in "
-        "src/dockfit/io/csv.py open_csv_run (check that chaser, target, wrench are distinct)",
     ),
     Case(
         "csv_path_not_string", _a("analyze", "{C}/csv_path_not_string/run.toml", *J), 3, "file name"
@@ -305,18 +298,15 @@ CASES: list[Case] = [
         "stamp_outlier",
         _a("analyze", "{C}/stamp_outlier.mcap", *J),
         0,
-        warning="gap|jump|stamp",
+        warning="dropped 1 of 1868 sample(s) with a stray timestamp",
         truth="good",
     ),
     Case(
         "sporadic_zero_stamps",
         _a("analyze", "{C}/sporadic_zero_stamps.mcap", *J),
         0,
-        warning="stamp",
+        warning="dropped 12 of 1868 sample(s) with a stray timestamp",
         truth="good",
-        bug="BUG: 12 isolated pose messages with a zero header stamp make the cleaning keep a "
-        "'longest continuous part' that starts at t = 0 (impact 'outside the pose record "
-        "0 .. 1.8e9 s') instead of dropping the 12 samples, in src/dockfit/io/_clean.py _order",
     ),
     Case(
         "zero_stamps",
@@ -410,8 +400,6 @@ CASES: list[Case] = [
         _a("analyze", "{C}/csv_offset_huge/run.toml", *J),
         3,
         "clock_offset_s",
-        bug="BUG: clock_offset_s = 1e300 escapes as an internal OverflowError "
-        "(round(off * 1e9) unchecked) in src/dockfit/io/csv.py open_csv_run",
     ),
     Case(
         "csv_origin_huge",
@@ -419,18 +407,12 @@ CASES: list[Case] = [
         3,
         "time_origin_ns",
         alt=(4,),
-        bug="BUG: time_origin_ns beyond int64 gets the misleading 'no tracked row with a "
-        "valid time; check the export' instead of naming time_origin_ns, in "
-        "src/dockfit/io/csv.py open_csv_run (range-check the manifest value)",
     ),
     Case(
         "csv_ati_rate_tiny",
         _a("analyze", "{C}/csv_ati_rate_tiny/run.toml", *J),
         4,
         "sample rate",
-        bug="BUG: an ATI 'RDT Sample Rate' of 1e-300 gets 'the wrench trace holds no samples; "
-        "check the topic or file' instead of naming the rate, in src/dockfit/io/csv.py "
-        "_parse_ati (check that seq / rate fits in int64 ns)",
     ),
     Case("manifest_bad_units", _a("analyze", "{C}/csv_bad_units/run.toml", *J), 3, "pose_units"),
     Case("manifest_malformed", _a("analyze", "{C}/csv_malformed_manifest/run.toml", *J), 3, "toml"),

@@ -21,12 +21,99 @@ JUMP_M = 0.02
 MAX_SPEED_MPS = 5.0
 #: Largest plausible coordinate on the testbed (m).
 MAX_COORD_M = 100.0
+#: A step between consecutive stamps above this many median steps cuts the record ...
+STRAY_STEPS = 100.0
+#: ... and above this many seconds at least.
+STRAY_MIN_S = 1.0
+#: Blocks of at most this many samples cut off that way may be stray stamps.
+STRAY_RUN = 3
+#: Stray stamps are dropped only while they are at most this fraction of the record.
+STRAY_MAX_FRAC = 0.05
+
+
+def _stray_stamps(t: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """Mark isolated samples whose stamps lie far off the bulk of the record.
+
+    The record (in message order) is cut wherever consecutive stamps differ by more than
+    :data:`STRAY_STEPS` median steps (at least :data:`STRAY_MIN_S`). A block of at most
+    :data:`STRAY_RUN` samples between two longer runs is stray when those runs continue
+    one another (the bulk goes on as if the block were not there: an unset stamp, or one
+    message stamped an hour late); a short block at either end is stray when it lies
+    farther from the rest than the rest's whole time span. Real clock jumps and gaps cut
+    the record into long runs and are left alone.
+
+    Parameters
+    ----------
+    t : ndarray of int64
+        Stamps (ns), in message order.
+
+    Returns
+    -------
+    ndarray of bool
+        True for the stray samples (none when they would exceed
+        :data:`STRAY_MAX_FRAC` of the record).
+    """
+    n = t.shape[0]
+    stray = np.zeros(n, dtype=bool)
+    if n < 4 * STRAY_RUN:
+        return stray
+    tf = t.astype(np.float64)
+    d = np.diff(tf)
+    nz = np.abs(d[d != 0])
+    med = float(np.median(nz)) if nz.size else 0.0
+    thr = max(STRAY_STEPS * med, STRAY_MIN_S * 1e9)
+    cut = np.flatnonzero(np.abs(d) > thr) + 1
+    if cut.size == 0:
+        return stray
+    starts = np.concatenate([[0], cut])
+    ends = np.concatenate([cut, [n]])
+    long_runs = np.flatnonzero(ends - starts > STRAY_RUN)
+    if long_runs.size == 0:
+        return stray
+    # short blocks between consecutive long runs
+    for a, b in zip(long_runs[:-1].tolist(), long_runs[1:].tolist(), strict=True):
+        if b == a + 1:
+            continue
+        before, after = tf[ends[a] - 1], tf[starts[b]]
+        if abs(after - before) <= thr:
+            # the samples of the block that fit in between the two runs are not stray
+            blk = tf[ends[a] : starts[b]]
+            fits = (blk >= min(before, after) - thr) & (blk <= max(before, after) + thr)
+            stray[ends[a] : starts[b]] = ~fits
+    # short blocks before the first / after the last long run
+    first, last = int(long_runs[0]), int(long_runs[-1])
+    bulk = ~stray
+    bulk[: starts[first]] = False
+    bulk[ends[last] :] = False
+    tb = tf[bulk]
+    span = float(tb.max() - tb.min())
+    far = max(thr, span)
+    if first > 0:
+        head = slice(0, int(starts[first]))
+        stray[head] = np.abs(tf[head] - tf[starts[first]]) > far
+    if last < starts.size - 1:
+        tail = slice(int(ends[last]), n)
+        stray[tail] = np.abs(tf[tail] - tf[ends[last] - 1]) > far
+    if stray.sum() > STRAY_MAX_FRAC * n:
+        stray[:] = False
+    return stray
 
 
 def _order(t: NDArray[np.int64], what: str, warnings: list[str]) -> NDArray[np.int64]:
-    """Indices that sort by stamp and drop duplicated stamps (first kept)."""
+    """Indices that drop stray stamps, sort by stamp and drop duplicated stamps."""
     n = t.shape[0]
     idx = np.arange(n)
+    stray = _stray_stamps(t)
+    if stray.any():
+        off = np.abs(t[stray].astype(np.float64) - float(np.median(t[~stray])))
+        warnings.append(
+            f"{what}: dropped {int(stray.sum())} of {n} sample(s) with a stray timestamp "
+            f"(isolated, up to {float(off.max()) / 1e9:.3g} s off the rest of the record; "
+            "an unset or corrupt stamp)"
+        )
+        idx = idx[~stray]
+        t = t[~stray]
+        n = t.shape[0]
     d = np.diff(t)
     if d.size > 10 and (d < 0).any():
         med = float(np.median(np.abs(d)))

@@ -816,11 +816,36 @@ def _g(obj: Any, name: str, default: Any = 0.0) -> Any:
     return getattr(obj, name, default)
 
 
+def _json_int(value: Any) -> int:
+    """An integer field of a JSON message (an integral number; anything else is garbled)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError("not a number")
+    if isinstance(value, float) and not value.is_integer():
+        raise ValueError("not an integer")
+    return int(value)
+
+
+def _json_vec(obj: Any, names: str) -> list[float]:
+    """A vector of a JSON message whose every component must be a number."""
+    if not isinstance(obj, dict):
+        raise ValueError("missing vector")
+    out = []
+    for n in names:
+        v = obj.get(n)
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise ValueError(f"component {n!r} is not a number")
+        out.append(float(v))
+    return out
+
+
 def _time_of(obj: Any) -> int:
+    if isinstance(obj, dict):
+        # JSON: a message without a numeric stamp cannot be placed in time (undecodable)
+        return _stamp_ns(
+            _json_int(obj.get("sec")), _json_int(obj.get("nsec", obj.get("nanosec", 0)))
+        )
     if obj is None:
         return 0
-    if isinstance(obj, dict):
-        return _stamp_ns(obj.get("sec", 0), obj.get("nsec", obj.get("nanosec", 0)))
     if hasattr(obj, "seconds"):  # google.protobuf.Timestamp
         return _stamp_ns(obj.seconds, obj.nanos)
     return _stamp_ns(_g(obj, "sec", 0), _g(obj, "nanosec", _g(obj, "nsec", 0)))
@@ -859,17 +884,25 @@ def generic_bodies(kind: str, msg: Any) -> list[tuple[str, str, int, list[float]
         for tr in items:
             out.extend(generic_bodies("transform", tr))
         return out
+    strict = isinstance(msg, dict)  # JSON: every needed field must be there, as numbers
+    vec = _json_vec if strict else _vec
     header = _g(msg, "header", None)
     if header is not None and not isinstance(header, float):
-        t = _time_of(_g(header, "stamp", None))
+        stamp = _g(header, "stamp", None)
+        if strict and not isinstance(stamp, dict):
+            raise ValueError("no header.stamp")
+        t = _time_of(stamp)
         frame = str(_g(header, "frame_id", ""))
     else:
-        t = _time_of(_g(msg, "timestamp", None))
+        stamp = _g(msg, "timestamp", None)
+        if strict and not isinstance(stamp, dict):
+            raise ValueError("no timestamp")
+        t = _time_of(stamp)
         frame = str(_g(msg, "frame_id", _g(msg, "parent_frame_id", "")))
     if kind == "wrench":
         w = _g(msg, "wrench", None)
         return [
-            ("", frame, t, _vec(_g(w, "force", None), "xyz") + _vec(_g(w, "torque", None), "xyz"))
+            ("", frame, t, vec(_g(w, "force", None), "xyz") + _vec(_g(w, "torque", None), "xyz"))
         ]
     if kind == "pose":
         pose = _g(msg, "pose", None)
@@ -878,7 +911,7 @@ def generic_bodies(kind: str, msg: Any) -> list[tuple[str, str, int, list[float]
                 "",
                 frame,
                 t,
-                _vec(_g(pose, "position", None), "xyz") + _quat(_g(pose, "orientation", None)),
+                vec(_g(pose, "position", None), "xyz") + _quat(_g(pose, "orientation", None)),
             )
         ]
     # transform: ROS TransformStamped or foxglove FrameTransform
@@ -890,7 +923,7 @@ def generic_bodies(kind: str, msg: Any) -> list[tuple[str, str, int, list[float]
                 child,
                 frame,
                 t,
-                _vec(_g(tr, "translation", None), "xyz") + _quat(_g(tr, "rotation", None)),
+                vec(_g(tr, "translation", None), "xyz") + _quat(_g(tr, "rotation", None)),
             )
         ]
     return [
@@ -898,7 +931,7 @@ def generic_bodies(kind: str, msg: Any) -> list[tuple[str, str, int, list[float]
             child,
             frame,
             t,
-            _vec(_g(msg, "translation", None), "xyz") + _quat(_g(msg, "rotation", None)),
+            vec(_g(msg, "translation", None), "xyz") + _quat(_g(msg, "rotation", None)),
         )
     ]
 

@@ -184,6 +184,11 @@ def _lines(block: str) -> list[str]:
 
 #: Largest |time| in ns accepted from a CSV (int64 holds 9.22e18; 2.9e11 s is ~9,000 years).
 _MAX_ABS_NS = 9.0e18
+#: Largest |clock_offset_s| (s) and |time_origin_ns| (ns) of a manifest: half of int64 ns
+#: (about 146 years), so that the shifted stamps still fit int64 nanoseconds.
+_MAX_SHIFT_NS = 4_600_000_000_000_000_000
+#: Plausible range of an ATI 'RDT Sample Rate' (Hz).
+_ATI_RATE_HZ = (0.1, 1.0e6)
 
 
 def _time_ok(col: str, values: NDArray[np.float64], origin_ns: int) -> NDArray[np.bool_]:
@@ -418,6 +423,11 @@ def _parse_ati(text: str, lines: list[str], hi: int, what: str, warns: list[str]
         )
 
     rate = num(("rdtsamplerate",), "RDT Sample Rate")
+    if not _ATI_RATE_HZ[0] <= rate <= _ATI_RATE_HZ[1]:
+        raise InputError(
+            f"{what}: the ATI 'RDT Sample Rate' of {rate:.4g} Hz is not a plausible rate "
+            f"({_ATI_RATE_HZ[0]:g} .. {_ATI_RATE_HZ[1]:g} Hz); check the export's preamble"
+        )
     cpf = num(("countsperunitforce", "countsperforce"), "Counts per Unit Force")
     cpt = num(("countsperunittorque", "countspertorque"), "Counts per Unit Torque")
     fu = pre.get("forceunits", "N").strip().lower().replace(" ", "")
@@ -478,6 +488,26 @@ def _resolve(base: Path, value: Any, key: str, manifest: str) -> Path:
     return p if p.is_absolute() else base / p
 
 
+def _same_file(a: Path, b: Path) -> bool:
+    """Whether two paths name one file (the same inode if both exist, else the same path)."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.abspath(a) == os.path.abspath(b)
+
+
+def _check_distinct(manifest: Path, files: dict[str, Path]) -> None:
+    """Refuse a manifest that names one file for two of chaser, target and wrench."""
+    keys = list(files)
+    for i, a in enumerate(keys):
+        for b in keys[i + 1 :]:
+            if _same_file(files[a], files[b]):
+                raise ParameterError(
+                    f"{manifest}: {a} and {b} name the same file ({files[a].name}); "
+                    "give each its own CSV file"
+                )
+
+
 def open_csv_run(path: str | os.PathLike[str]) -> Recording:
     """Load a CSV run through its manifest TOML.
 
@@ -518,14 +548,25 @@ def open_csv_run(path: str | os.PathLike[str]) -> Recording:
         isinstance(off, bool) or not isinstance(off, (int, float)) or not np.isfinite(off)
     ):
         raise ParameterError(f"{p}: clock_offset_s must be a number of seconds")
+    if off is not None and abs(float(off)) > _MAX_SHIFT_NS / 1e9:
+        raise ParameterError(
+            f"{p}: clock_offset_s = {float(off):.4g} is out of range; give the offset in "
+            f"seconds, within ±{_MAX_SHIFT_NS / 1e9:.3g} s"
+        )
     origin = extra.get("time_origin_ns", 0)
     if isinstance(origin, bool) or not isinstance(origin, int):
         raise ParameterError(f"{p}: time_origin_ns must be an integer number of ns")
+    if abs(origin) > _MAX_SHIFT_NS:
+        raise ParameterError(
+            f"{p}: time_origin_ns = {origin} does not fit int64 nanoseconds; give it "
+            f"within ±{_MAX_SHIFT_NS:.3g} ns"
+        )
     base = p.parent
     warnings: list[str] = []
     cpath = _resolve(base, extra["chaser"], "chaser", str(p))
     tpath = _resolve(base, extra["target"], "target", str(p))
     wpath = _resolve(base, extra["wrench"], "wrench", str(p))
+    _check_distinct(p, {"chaser": cpath, "target": tpath, "wrench": wpath})
     chaser = parse_pose_csv(
         _read_text(cpath, "chaser"),
         units=units,
