@@ -169,3 +169,81 @@ def test_clock_jump_back_keeps_the_longest_part():
     c = clean_pose(raw, "chaser", w)
     np.testing.assert_array_equal(c.t_ns, s.t_ns[600:])
     assert any("jump back" in x for x in w)
+
+
+def _with_stamps(s, t):
+    return PoseSeries(t_ns=t, position_m=s.position_m, quat_wxyz=s.quat_wxyz, log_ns=s.log_ns)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_isolated_zero_and_late_stamps_are_dropped(seed):
+    """Unset (0) or hour-late stamps of a few isolated messages are dropped, nothing else."""
+    s = _series(seed=seed)
+    rng = np.random.default_rng(seed)
+    bad = np.sort(rng.choice(np.arange(len(s)), 12, replace=False))
+    t = s.t_ns.copy()
+    t[bad[:8]] = 0
+    t[bad[8:]] += 3600 * 10**9
+    w: list[str] = []
+    c = clean_pose(_with_stamps(s, t), "chaser", w)
+    keep = np.ones(len(s), bool)
+    keep[bad] = False
+    np.testing.assert_array_equal(c.t_ns, s.t_ns[keep])
+    np.testing.assert_array_equal(c.position_m, s.position_m[keep])
+    assert any(f"dropped 12 of {len(s)} sample(s) with a stray timestamp" in x for x in w), w
+    assert not any("jump back" in x or "longest continuous" in x for x in w), w
+
+
+def test_stray_stamps_at_the_ends_and_adjacent():
+    """Strays at the very first / last message, and two in a row, are dropped too."""
+    s = _series()
+    t = s.t_ns.copy()
+    t[[0, 500, 501, len(s) - 1]] = [0, 0, 7 * 10**18, 2 * 10**18]
+    w: list[str] = []
+    c = clean_pose(_with_stamps(s, t), "chaser", w)
+    assert len(c) == len(s) - 4
+    assert np.all(np.diff(c.t_ns) > 0)
+    assert c.t_ns[0] == s.t_ns[1] and c.t_ns[-1] == s.t_ns[-2]
+
+
+def test_real_gaps_and_clock_jumps_are_not_strays():
+    """A long gap or a clock jump back splits the record into long runs: none is dropped."""
+    s = _series()
+    t = s.t_ns.copy()
+    t[1000:] += 30 * 10**9  # a 30 s pause of the recorder
+    w: list[str] = []
+    c = clean_pose(_with_stamps(s, t), "chaser", w)
+    assert len(c) == len(s)
+    assert not any("stray" in x for x in w)
+    assert any("gap" in x and "30" in x for x in w)
+    t = s.t_ns.copy()
+    t[1500:] -= 100 * 10**9  # the clock jumped back: keep the longest part, as before
+    w = []
+    c = clean_pose(_with_stamps(s, t), "chaser", w)
+    assert len(c) == 1500
+    assert not any("stray" in x for x in w)
+    assert any("jump back" in x for x in w)
+
+
+def test_many_far_stamps_are_not_silently_dropped():
+    """More far-off stamps than a small fraction are not 'stray': no silent mass drop."""
+    s = _series()
+    t = s.t_ns.copy()
+    t[::10] = 0  # 10 % of the stamps unset
+    w: list[str] = []
+    clean_pose(_with_stamps(s, t), "chaser", w)
+    assert not any("stray" in x for x in w)
+
+
+def test_wrench_stray_stamp_is_dropped():
+    n = 8000
+    t = np.arange(n, dtype=np.int64) * 1_000_000 + 10**18
+    f = np.column_stack([np.sin(np.arange(n) / 50.0), np.zeros(n), np.zeros(n)])
+    t2 = t.copy()
+    t2[4321] = 0
+    w: list[str] = []
+    c = clean_wrench(WrenchSeries(t_ns=t2, force_n=f), "wrench", w)
+    keep = np.arange(n) != 4321
+    np.testing.assert_array_equal(c.t_ns, t[keep])
+    np.testing.assert_array_equal(c.force_n, f[keep])
+    assert any("stray" in x for x in w)

@@ -236,3 +236,53 @@ def test_mutated_csv_runs_give_only_dockfit_errors(twin, tmp_path):
                 open_csv_run(run / "run.toml")
             except DockfitError as exc:
                 assert "\n" not in str(exc)
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (lambda s: s.replace('target = "target.csv"', 'target = "chaser.csv"'), "same file"),
+        (lambda s: s.replace('wrench = "ft.csv"', 'wrench = "./chaser.csv"'), "same file"),
+        (lambda s: s.replace('target = "target.csv"', 'target = "sub/../chaser.csv"'), "same"),
+        (lambda s: s + "clock_offset_s = 1e300\n", "clock_offset_s"),
+        (lambda s: s + "clock_offset_s = -5e9\n", "clock_offset_s"),
+        (lambda s: s + "time_origin_ns = 99999999999999999999\n", "time_origin_ns"),
+        (lambda s: s + "time_origin_ns = -9223372036854775808\n", "time_origin_ns"),
+    ],
+)
+def test_manifest_values_out_of_range_or_repeated(twin, tmp_path, edit, match):
+    """One file for two bodies, or shifts beyond int64 ns: a ParameterError naming it."""
+    m = write_csv_run(twin, tmp_path)
+    (tmp_path / "sub").mkdir()
+    text = "\n".join(ln for ln in m.read_text().splitlines() if not ln.startswith("time_origin_ns"))
+    m.write_text(edit(text + "\n"))
+    with pytest.raises(ParameterError, match=match):
+        open_csv_run(m)
+
+
+def test_manifest_large_but_valid_offset_is_applied(twin, tmp_path):
+    """An epoch-sized known offset (pose clock UNIX time, ATI clock from 0) still works."""
+    m = write_csv_run(twin, tmp_path, wrench_format="plain")
+    base = open_csv_run(m)
+    text = m.read_text()
+    m.write_text(text + "clock_offset_s = 2.0e9\n")
+    rec = open_csv_run(m)
+    assert rec.clock_offset_ns == 2_000_000_000_000_000_000
+    np.testing.assert_array_equal(
+        rec.wrench.t_ns - 2_000_000_000_000_000_000, base.wrench.t_ns - (base.clock_offset_ns or 0)
+    )
+
+
+@pytest.mark.parametrize("rate", ["1e-300", "0", "-1000", "1e-3", "1e12", "inf", "nan"])
+def test_ati_sample_rate_must_be_plausible(rate):
+    """A sample rate of 1e-300 Hz (or 0, negative, absurdly high) is named, not overflowed."""
+    pre = (
+        f"RDT Sample Rate:,{rate}\nForce Units:,N\nCounts per Unit Force:,1000\n"
+        "Torque Units:,N-m\nCounts per Unit Torque:,1000\n"
+        "Status (hex),RDT Sequence,F/T Sequence,Fx,Fy,Fz,Tx,Ty,Tz,Time\n"
+    )
+    rows = "".join(f"0x00000000,{k},{k},{k},0,0,0,0,0,x\n" for k in range(1, 20))
+    with pytest.raises(InputError, match="RDT Sample Rate"):
+        parse_wrench_csv(pre + rows)
+    ws, _ = parse_wrench_csv(pre.replace(f"Rate:,{rate}", "Rate:,7000") + rows)
+    assert len(ws) == 19

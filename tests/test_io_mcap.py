@@ -595,3 +595,39 @@ def test_garbled_summary_values(pose_file, folder, field):
     except DockfitError:
         return
     assert len(rec.wrench) > 0
+
+
+@pytest.mark.parametrize(
+    "msg",
+    [
+        {},
+        {"timestamp": {"sec": 1, "nsec": 0}, "pose": {"position": None}},
+        {"timestamp": {"sec": "x"}, "pose": {"position": {"x": 1, "y": 0, "z": 0}}},
+        {"timestamp": {"sec": 1.5, "nsec": 0}, "pose": {"position": {"x": 1, "y": 0, "z": 0}}},
+        {"pose": {"position": {"x": 1.0, "y": 2.0, "z": 3.0}}},
+        {"timestamp": {"sec": 5, "nsec": 0}, "pose": {"position": {"x": 1.0, "y": 2.0}}},
+        {"timestamp": {"sec": 5, "nsec": 0}, "pose": {"position": {"x": "1", "y": 0, "z": 0}}},
+        {"timestamp": {"sec": True, "nsec": 0}, "pose": {"position": {"x": 1, "y": 0, "z": 0}}},
+        {"header": {"frame_id": "w"}, "pose": {"position": {"x": 1, "y": 0, "z": 0}}},
+    ],
+)
+def test_json_pose_without_stamp_or_position_is_undecodable(msg):
+    """A garbled JSON pose gets no made-up stamp or position: the decoder rejects it."""
+    with pytest.raises(ValueError):
+        fast.generic_bodies("pose", msg)
+
+
+def test_json_pose_complete_decodes():
+    msg = {
+        "timestamp": {"sec": 1796083204, "nsec": 5},
+        "frame_id": "world",
+        "pose": {
+            "position": {"x": 1.0, "y": 2, "z": -3.5},
+            "orientation": {"x": 0, "y": 0, "z": 0, "w": 1},
+        },
+    }
+    ((child, frame, t, vals),) = fast.generic_bodies("pose", msg)
+    assert (child, frame, t) == ("", "world", 1796083204_000_000_005)
+    assert vals == [1.0, 2.0, -3.5, 0.0, 0.0, 0.0, 1.0]
+    ros = {"header": {"stamp": {"sec": 3, "nanosec": 7}, "frame_id": "w"}, "pose": msg["pose"]}
+    assert fast.generic_bodies("pose", ros)[0][2] == 3_000_000_007

@@ -491,9 +491,13 @@ def _resolve(base: Path, value: Any, key: str, manifest: str) -> Path:
 def _same_file(a: Path, b: Path) -> bool:
     """Whether two paths name one file (the same inode if both exist, else the same path)."""
     try:
-        return os.path.samefile(a, b)
-    except OSError:
-        return os.path.abspath(a) == os.path.abspath(b)
+        return a.samefile(b)
+    except (OSError, ValueError):
+        pass
+    try:
+        return a.resolve() == b.resolve()
+    except (OSError, ValueError, RuntimeError):
+        return a == b
 
 
 def _check_distinct(manifest: Path, files: dict[str, Path]) -> None:
