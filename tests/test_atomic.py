@@ -365,14 +365,6 @@ def test_sweep_csv_and_json_sigkill(corpus: Path, tmp_path: Path) -> None:
     assert _digest(params) == before
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: write_csv_run (simulate --record-csv DIR) writes chaser.csv, target.csv, "
-    "ft.csv, run.toml one atomic file at a time into DIR, so a kill between two of them "
-    "leaves a run folder mixing the new poses with the old wrench/manifest, in "
-    "src/dockfit/sim/twin.py write_csv_run (build the folder beside DIR and swap it in one "
-    "step, as report/builder.py write_report now does)",
-)
 def test_record_csv_killed_midway(tmp_path: Path) -> None:
     """``simulate --record-csv DIR`` killed between files: DIR is the old run or the new."""
     from corpus.make_corpus import _twin

@@ -151,13 +151,6 @@ def test_hostile_case_labels_choose_no_path(corpus: Path, tmp_path: Path, capsys
         assert not re.search(r"a/b\\c", text), tex.name
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: per-run figure file names come from the sanitised case label, so distinct "
-    "labels 'A/1' and 'A:1' both write figures/run_A_1_*.png (one run's figures silently "
-    "overwritten) in src/dockfit/report/builder.py (figure names: add the run index or a "
-    "short hash of the label)",
-)
 def test_case_labels_that_sanitise_alike(corpus: Path, tmp_path: Path, capsys: Any) -> None:
     """Two runs whose labels differ only in '/' vs ':' keep one figure file each."""
     out_dir = tmp_path / "rep"

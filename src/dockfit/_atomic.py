@@ -9,14 +9,16 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 from dockfit.errors import OutputError
 
 __all__ = [
+    "atomic_folder",
     "atomic_path",
     "atomic_write_bytes",
     "atomic_write_json",
@@ -226,3 +228,99 @@ def atomic_write_json(target: str | os.PathLike[str], obj: Any) -> Path:
     from dockfit._jsonutil import dumps
 
     return atomic_write_text(target, dumps(obj) + "\n")
+
+
+def exchange_paths(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
+    """Swap two paths atomically (Linux ``renameat2(RENAME_EXCHANGE)``).
+
+    Parameters
+    ----------
+    a, b : path-like
+        Two existing paths on one file system.
+
+    Returns
+    -------
+    bool
+        True when swapped; False when the call is unsupported or refused (nothing changed).
+    """
+    import ctypes
+
+    try:
+        fn = ctypes.CDLL(None, use_errno=True).renameat2
+    except (OSError, AttributeError):
+        return False
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    fn.restype = ctypes.c_int
+    at_fdcwd, rename_exchange = -100, 2
+    return int(fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange)) == 0
+
+
+@contextlib.contextmanager
+def atomic_folder(
+    target: str | os.PathLike[str],
+    *,
+    exchange: Callable[[Path, Path], bool] | None = None,
+) -> Iterator[Path]:
+    """Yield a new empty folder beside ``target``; on success it takes ``target``'s place.
+
+    The swap is one step: a rename when ``target`` does not exist, an atomic exchange
+    (``renameat2``) with the previous folder otherwise (then the previous folder is
+    removed); without ``renameat2`` two renames (the previous folder is moved aside first).
+    An interrupted run therefore leaves the old folder or the new one (or, in the fallback
+    only, none), never a mixture. On an exception inside the block the new folder is
+    removed and ``target`` is untouched. The caller checks what an existing ``target`` may
+    hold: all of it is replaced.
+
+    Parameters
+    ----------
+    target : path-like
+        The final folder (its parent is created if needed).
+    exchange : callable, optional
+        ``exchange(a, b) -> bool`` swapping two paths (default :func:`exchange_paths`).
+
+    Yields
+    ------
+    Path
+        The temporary folder to fill (mode ``0777 & ~umask``, as ``mkdir`` would give).
+
+    Raises
+    ------
+    OutputError
+        When ``target`` exists and is not a folder, or a folder cannot be written.
+    """
+    swap = exchange if exchange is not None else exchange_paths
+    out = Path(target)
+    parent = out.parent if str(out.parent) else Path()
+    ensure_dir(parent)
+    if out.exists() and (not out.is_dir() or out.is_symlink()):
+        raise OutputError(
+            f"output path {str(out)!r} exists and is not a folder; choose another output folder"
+        )
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=parent))
+        umask = os.umask(0)
+        os.umask(umask)
+        tmp.chmod(0o777 & ~umask)
+    except OSError as exc:
+        raise OutputError(
+            f"cannot write in {str(parent)!r}: {exc.strerror or exc}; choose a writable folder"
+        ) from exc
+    try:
+        yield tmp
+        try:
+            if not out.exists():
+                tmp.replace(out)  # one atomic rename
+            elif swap(tmp, out):
+                pass  # tmp now holds the previous folder, removed below
+            else:  # no renameat2 (not Linux, or the file system refuses): two renames
+                old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=parent))
+                old.rmdir()
+                out.rename(old)
+                tmp.rename(out)
+                tmp = old
+        except OSError as exc:
+            raise OutputError(f"cannot write {str(out)!r}: {exc.strerror or exc}") from exc
+    finally:
+        with contextlib.suppress(OSError):
+            if tmp.exists():
+                shutil.rmtree(tmp)

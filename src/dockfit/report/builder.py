@@ -8,13 +8,10 @@ atomically (built in a temporary folder beside it, then moved in file by file).
 
 from __future__ import annotations
 
-import contextlib
 import datetime as _dt
 import io
 import math
 import os
-import shutil
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -807,7 +804,9 @@ def _figures(
             )
         else:
             warnings.append("design map skipped: it needs d_dc and t_d")
+    stems = _run_stems(list(campaign.runs))
     for case, ana in campaign.runs.items():
+        stem = stems[case]
         for kind, fn, lab in (
             ("pose", "plot_pose", "Fig. 5: Chaser/Target pose"),
             ("force", "plot_force", "Fig. 6: F/T force"),
@@ -815,8 +814,46 @@ def _figures(
             meth = getattr(ana, fn, None)
             if meth is None:
                 continue
-            add(f"run_{_safe(case)}_{kind}", f"{lab}, run {case}", meth)
+            add(f"{stem}_{kind}", f"{lab}, run {case}", meth)
     return figs
+
+
+def _run_stems(cases: list[str]) -> dict[str, str]:
+    """Unique figure-name stems ``run_<label>`` of the runs, one per (distinct) label.
+
+    A label is sanitised to letters, digits, ``-`` and ``_``; labels that sanitise alike
+    ('A/1', 'A:1') get a short hash of the label appended (then the run index, should even
+    that collide), so no run's figures overwrite another's.
+
+    Parameters
+    ----------
+    cases : list of str
+        The run labels, in campaign order (distinct).
+
+    Returns
+    -------
+    dict
+        Label -> stem.
+    """
+    import hashlib
+
+    safe = {c: f"run_{_safe(c)}" for c in cases}
+    count: dict[str, int] = {}
+    for v in safe.values():
+        count[v] = count.get(v, 0) + 1
+    used: set[str] = set()
+    out: dict[str, str] = {}
+    for i, c in enumerate(cases, start=1):
+        stem = safe[c]
+        if count[stem] > 1:
+            stem += "_" + hashlib.sha1(c.encode("utf-8")).hexdigest()[:8]
+        base, k = stem, i
+        while stem in used:
+            stem = f"{base}_{k}"
+            k += 1
+        used.add(stem)
+        out[c] = stem
+    return out
 
 
 def _safe(s: str) -> str:
@@ -881,16 +918,9 @@ def _foreign_entries(folder: Path) -> list[str]:
 
 def _exchange(a: Path, b: Path) -> bool:
     """Swap two paths atomically (Linux ``renameat2(RENAME_EXCHANGE)``); False if unsupported."""
-    import ctypes
+    from dockfit._atomic import exchange_paths
 
-    try:
-        fn = ctypes.CDLL(None, use_errno=True).renameat2
-    except (OSError, AttributeError):
-        return False
-    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
-    fn.restype = ctypes.c_int
-    at_fdcwd, rename_exchange = -100, 2
-    return int(fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange)) == 0
+    return exchange_paths(a, b)
 
 
 def write_report(
@@ -920,35 +950,21 @@ def write_report(
     list of Path
         The files written (final paths).
     """
-    from dockfit._atomic import atomic_write_bytes, atomic_write_text, ensure_dir
+    from dockfit._atomic import atomic_folder, atomic_write_bytes, atomic_write_text
     from dockfit.report.html import render_html
     from dockfit.report.latex import table_to_latex
 
     out = Path(out_dir)
-    parent = out.parent if str(out.parent) else Path()
-    ensure_dir(parent)
-    if out.exists() and (not out.is_dir() or out.is_symlink()):
-        raise OutputError(
-            f"output path {str(out)!r} exists and is not a folder; choose another --out"
-        )
-    if out.is_dir():
+    if out.is_dir() and not out.is_symlink():
         foreign = _foreign_entries(out)
         if foreign:
             raise OutputError(
                 f"output folder {str(out)!r} holds files that are not part of a dockfit report "
                 f"({', '.join(foreign[:3])}); choose an empty or new folder, or a previous report's"
             )
-    try:
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=parent))
-        umask = os.umask(0)
-        os.umask(umask)
-        tmp.chmod(0o777 & ~umask)
-    except OSError as exc:
-        raise OutputError(
-            f"cannot write in {str(parent)!r}: {exc.strerror or exc}; choose a writable folder"
-        ) from exc
-    try:
-        names: list[str] = []
+    names: list[str] = []
+    # late lookup of _exchange: the crash tests patch it to count the swap as a step
+    with atomic_folder(out, exchange=_exchange) as tmp:
         for t in report.tables:
             atomic_write_text(
                 tmp / f"{t.name}.csv", t.frame.to_csv(index=False, float_format="%.6g")
@@ -975,21 +991,4 @@ def write_report(
         names.append("summary.json")
         atomic_write_text(tmp / "report.html", render_html(report))
         names.append("report.html")
-        try:
-            if not out.exists():
-                tmp.replace(out)  # one atomic rename
-            elif _exchange(tmp, out):
-                pass  # tmp now holds the previous report, removed below
-            else:  # no renameat2 (not Linux, or the file system refuses): two renames
-                old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=parent))
-                old.rmdir()
-                out.rename(old)
-                tmp.rename(out)
-                tmp = old
-        except OSError as exc:
-            raise OutputError(f"cannot write {str(out)!r}: {exc.strerror or exc}") from exc
-        return [out / n for n in names]
-    finally:
-        with contextlib.suppress(OSError):
-            if tmp.exists():
-                shutil.rmtree(tmp)
+    return [out / n for n in names]

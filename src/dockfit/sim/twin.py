@@ -29,8 +29,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dockfit._atomic import atomic_path, atomic_write_json, atomic_write_text, ensure_dir
-from dockfit.errors import ParameterError
+from dockfit._atomic import (
+    atomic_folder,
+    atomic_path,
+    atomic_write_json,
+    atomic_write_text,
+    check_folder_holds_no_input,
+)
+from dockfit.errors import OutputError, ParameterError
 from dockfit.io.recording import PoseSeries, WrenchSeries
 from dockfit.params import Params
 
@@ -180,6 +186,7 @@ def make_twin(
     mocap_noise_m: float = 0.5e-3,
     ft_noise_n: float = 0.05,
     ft_bias_n: float | None = None,
+    ft_bias_drift_n_per_s: float = 0.0,
     ft_coupling: float = 0.03,
     ft_sign: int = -1,
     target_drift_mps: float = 0.0,
@@ -224,6 +231,10 @@ def make_twin(
         Standard deviation of each force channel, N (torques: 0.05 of it, N·m).
     ft_bias_n : float, optional
         Bias scale of the force channels, N (default: random 0.1-1 N).
+    ft_bias_drift_n_per_s : float, optional
+        Slow linear drift of the bias of the sensor's approach (z) channel, N/s, from 0 at
+        the start of the recording (an untared sensor warming up); 0 (the default) leaves
+        the trace unchanged.
     ft_coupling : float, optional
         Largest cross-axis coupling fraction.
     ft_sign : {-1, 1}, optional
@@ -271,6 +282,10 @@ def make_twin(
 
     if not (u0 > 0 and math.isfinite(u0)):
         raise ParameterError(f"u0 = {u0} must be a positive closing speed in m/s")
+    if not math.isfinite(ft_bias_drift_n_per_s):
+        raise ParameterError(
+            f"ft_bias_drift_n_per_s = {ft_bias_drift_n_per_s} must be a finite drift in N/s"
+        )
     if mocap_hz <= 0 or ft_hz <= 0 or duration_s <= 2:
         raise ParameterError("mocap_hz and ft_hz must be positive and duration_s > 2 s")
     params.require("m_c", "m_t", "m_pt", what="the testbed twin")
@@ -405,6 +420,8 @@ def make_twin(
     bias = rng.normal(0.0, bias_scale, 3)
     force = np.column_stack([coup[0] * Fc, coup[1] * Fc, ft_sign * Fc]) + bias
     force += rng.normal(0.0, ft_noise_n, force.shape)
+    if ft_bias_drift_n_per_s != 0.0:
+        force[:, 2] += ft_bias_drift_n_per_s * tf_true
     lever = rng.normal(0.0, 0.01, 3)
     torque = np.cross(lever, np.column_stack([np.zeros(n_f), np.zeros(n_f), ft_sign * Fc]))
     torque += rng.normal(0.0, 0.02, 3) + rng.normal(0.0, 0.05 * ft_noise_n, torque.shape)
@@ -488,6 +505,8 @@ def make_twin(
         "seed": seed,
         "clock_offset_ns": 0,
     }
+    if ft_bias_drift_n_per_s != 0.0:
+        truth["ft_bias_drift_n_per_s"] = ft_bias_drift_n_per_s
     return TwinRun(
         chaser=chaser,
         target=target,
@@ -872,6 +891,10 @@ def _fmt_cols(cols: list[NDArray[Any]], fmts: list[str]) -> str:
     return buf.getvalue()
 
 
+#: The files of a CSV run folder written by :func:`write_csv_run`.
+CSV_RUN_FILES = ("chaser.csv", "target.csv", "ft.csv", "run.toml", "run.truth.json")
+
+
 def write_csv_run(
     twin: TwinRun,
     folder: str | os.PathLike[str],
@@ -886,6 +909,11 @@ def write_csv_run(
     write_truth: bool = True,
 ) -> Path:
     """Write a twin run as PhaseSpace/ATI CSV files and a run manifest (atomically).
+
+    The folder is built beside ``folder`` and takes its place in one step
+    (:func:`dockfit._atomic.atomic_folder`): an interrupted run leaves the previous run or
+    the new one, never a mixture. An existing ``folder`` may only hold a previous run's
+    files (``chaser.csv``, ``target.csv``, ``ft.csv``, ``run.toml``, ``run.truth.json``).
 
     Parameters
     ----------
@@ -919,6 +947,11 @@ def write_csv_run(
     -------
     Path
         The manifest ``run.toml``.
+
+    Raises
+    ------
+    OutputError
+        When ``folder`` holds other files, or is a file, or cannot be written.
     """
     import tomli_w
 
@@ -926,7 +959,7 @@ def write_csv_run(
         raise ParameterError("wrench_format must be 'ati' or 'plain'")
     if time_column not in ("time", "time_us", "time_ns"):
         raise ParameterError("time_column must be time, time_us or time_ns")
-    out = ensure_dir(folder)
+    files: dict[str, str] = {}
     origin = EPOCH_NS  # the mocap clock's origin
     for s, cond, fname in (
         (twin.chaser, twin.chaser_cond, "chaser.csv"),
@@ -964,7 +997,7 @@ def write_csv_run(
                 f"{int(r)}{ln[ln.index(',') :]}\n"
                 for r, ln in zip(rel.tolist(), lines, strict=True)
             )
-        atomic_write_text(out / fname, header + body)
+        files[fname] = header + body
     w = twin.wrench
     off_s = float(clock_offset_s) if clock_offset_s is not None else 0.0
     tq = w.torque_nm if w.torque_nm is not None else np.zeros_like(w.force_n)
@@ -976,7 +1009,7 @@ def write_csv_run(
             [t_ft, w.force_n[:, 0], w.force_n[:, 1], w.force_n[:, 2], tq[:, 0], tq[:, 1], tq[:, 2]],
             ["%.9f"] + ["%.6f"] * 6,
         )
-        atomic_write_text(out / "ft.csv", "time,fx,fy,fz,tx,ty,tz\n" + body)
+        files["ft.csv"] = "time,fx,fy,fz,tx,ty,tz\n" + body
         sync = clock_offset_s is None
         truth["clock_offset_ns"] = round(off_s * 1e9)
     else:
@@ -1019,7 +1052,7 @@ def write_csv_run(
                 status, nums, hh.tolist(), mm.tolist(), ss.tolist(), strict=True
             )
         ]
-        atomic_write_text(out / "ft.csv", pre + "".join(rows))
+        files["ft.csv"] = pre + "".join(rows)
         sync = False
     manifest["pose_units"] = "mm"
     manifest["time_origin_ns"] = int(origin)
@@ -1028,10 +1061,27 @@ def write_csv_run(
     )
     if embed_params:
         manifest.update(twin.params.known())
-    atomic_write_text(out / "run.toml", tomli_w.dumps(manifest))
-    if write_truth:
-        atomic_write_json(out / "run.truth.json", truth)
-    return out / "run.toml"
+    files["run.toml"] = tomli_w.dumps(manifest)
+    out = Path(folder)
+    if out.is_symlink() and out.is_dir():
+        out = Path(os.path.realpath(out))  # replace the folder the link points to, keep the link
+    if out.is_dir():
+        foreign = sorted(e.name for e in out.iterdir() if e.name not in CSV_RUN_FILES)
+        if foreign:
+            raise OutputError(
+                f"output folder {str(folder)!r} holds files that are not part of a CSV run "
+                f"({', '.join(foreign[:3])}), which writing the run would delete; choose an "
+                "empty or new folder, or a previous run's"
+            )
+    check_folder_holds_no_input(out)
+    # the run is built in a folder beside ``out`` and swapped in at once: a kill leaves the
+    # old run or the new one, never a mixture
+    with atomic_folder(out) as tmp:
+        for name, text in files.items():
+            atomic_write_text(tmp / name, text)
+        if write_truth:
+            atomic_write_json(tmp / "run.truth.json", truth)
+    return Path(folder) / "run.toml"
 
 
 def record_twin(
