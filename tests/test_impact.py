@@ -195,3 +195,60 @@ def test_small_pretension_is_recognised():
         assert r.model is not None and r.model.kind == "pedestal"
         assert abs(r.t_imp - d) < 0.01 * d
         assert abs((r.start_ns - T0_NS) * 1e-9 - t0) < 0.003
+
+
+@pytest.mark.parametrize(
+    ("k_c", "k_cp", "u0", "drift", "seed", "ft_hz"),
+    [
+        (None, 130.0, 0.038, 0.5 / 8.0, 11, 1000.0),  # the corpus case: 0.5 N over 8 s
+        (None, 130.0, 0.038, 1.0 / 8.0, 3, 1000.0),  # 1 N over 8 s ('no impact found' once)
+        (None, 220.0, 0.025, -0.25, 5, 2000.0),
+        (350.0, None, 0.030, 0.3, 7, 1000.0),  # linear spring, 2.4 N over the run
+        (350.0, None, 0.020, -0.1, 9, 3000.0),
+    ],
+)
+def test_drifting_bias_twin(k_c, k_cp, u0, drift, seed, ft_hz):
+    """A slow F/T bias drift (an untared sensor warming up) leaves the timing at the truth,
+    and the same run without the drift gets the same answer."""
+    from dockfit.params import Params
+    from dockfit.sim.twin import make_twin
+
+    if k_c is None:
+        prm = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=k_cp, p=0.002, d_dc=0.0103, t_d=1.5)
+    else:
+        prm = Params(m_c=19.2, m_t=17.15, m_pt=0.003, k_c=k_c, d_dc=0.0103, t_d=1.5)
+    kw = {"seed": seed, "duration_s": 8.0, "t_contact_s": 4.0, "mocap_hz": 240.0, "ft_hz": ft_hz}
+    runs = {}
+    for d in (0.0, drift):
+        tw = make_twin(prm, u0, ft_bias_drift_n_per_s=d, **kw)
+        w = tw.wrench
+        runs[d] = (detect_impact(w.t_ns, w.force_n), tw.truth)
+    r, tr = runs[drift]
+    r0, _ = runs[0.0]
+    assert abs(r.t_imp - tr["t_imp"]) < 0.02 * tr["t_imp"], (r.t_imp, tr["t_imp"])
+    assert abs(r.start_ns - tr["impact_start_ns"]) < 10_000_000, r.warnings
+    assert r.model is not None and r.n_pulses == 1, r.warnings
+    assert abs(r.t_imp - r0.t_imp) < 0.005
+    # the bias reported is the drifted one at the impact (about drift x 4 s on sensor z)
+    t_hit = (r.start_ns - int(tw.wrench.t_ns[0])) * 1e-9
+    assert r.bias_n[2] - r0.bias_n[2] == pytest.approx(drift * t_hit, abs=0.02)
+
+
+@pytest.mark.parametrize("shape", ["warm_up", "wander"])
+def test_nonlinear_drift_synthetic(shape):
+    """A curved drift (exponential warm-up, or a slow wander) of about a newton over the
+    trace, larger than the pulse: the pulse is still found and timed to 2 %."""
+    rng = np.random.default_rng(5 if shape == "warm_up" else 6)
+    for fs, k, u, P in ((2000, 147, 0.038, 0.0), (1000, 270, 0.029, 0.54)):
+        t_ns, F, t0, d, axis, _bias = make_trace(rng, fs=fs, k=k, u=u, P=P, dur_s=12.0, t0=6.0)
+        t = (t_ns - t_ns[0]) * 1e-9
+        if shape == "warm_up":
+            drift = 3.0 * (1.0 - np.exp(-t / 20.0))  # 1.4 N over the trace
+        else:
+            drift = 0.8 * np.sin(2 * math.pi * t / 30.0 + 0.3)
+        F = F + drift[:, None] * rng.normal(size=3)[None, :]
+        r = detect_impact(t_ns, F)
+        start = (r.start_ns - T0_NS) * 1e-9
+        assert abs(r.t_imp - d) < 0.02 * d, (r.t_imp, d, r.warnings)
+        assert abs(start - t0) < 0.01, (start, t0)
+        assert abs(abs(float(r.axis @ axis)) - 1.0) < 1e-3

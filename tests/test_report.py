@@ -283,3 +283,17 @@ def test_folder_with_foreign_files_is_refused(tmp_path):
     with pytest.raises(OutputError, match=r"notes\.txt"):
         write_report(rep, out)
     assert (out / "notes.txt").read_text() == "mine" and sorted(os.listdir(out)) == ["notes.txt"]
+
+
+def test_run_figure_stems_are_unique():
+    """Labels that sanitise alike get distinct figure names; the others keep theirs."""
+    from dockfit.report.builder import _run_stems
+
+    labels = ["A/1", "A:1", "A 1", "B", "run", "x" * 70, "x" * 70 + "y", "A_1_"]
+    stems = _run_stems(labels)
+    assert len(set(stems.values())) == len(labels)
+    assert stems["B"] == "run_B" and stems["run"] == "run_run" and stems["A_1_"] == "run_A_1_"
+    for lab in ("A/1", "A:1", "A 1"):
+        assert stems[lab].startswith("run_A_1_") and len(stems[lab]) == len("run_A_1_") + 8
+    assert all(ch.isalnum() or ch in "-_" for v in stems.values() for ch in v)
+    assert _run_stems(labels) == stems  # stable from run to run

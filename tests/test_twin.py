@@ -144,3 +144,51 @@ def test_untracked_dropped_in_mcap(tmp_path):
     assert not any("NaN" in w for w in rec.warnings)
     ok = np.isfinite(tw.chaser.position_m).all(axis=1)
     np.testing.assert_array_equal(rec.chaser.t_ns, tw.chaser.t_ns[ok])
+
+
+def test_ft_bias_drift_option():
+    """The drift is a ramp on the sensor's z channel only, from 0 at the start; the default
+    (0) leaves the run unchanged."""
+    kw = {"seed": 4, "duration_s": 6.0, "mocap_hz": 240, "ft_hz": 1000}
+    base = make_twin(A3, 0.03, **kw)
+    same = make_twin(A3, 0.03, ft_bias_drift_n_per_s=0.0, **kw)
+    np.testing.assert_array_equal(base.wrench.force_n, same.wrench.force_n)
+    assert "ft_bias_drift_n_per_s" not in same.truth
+    tw = make_twin(A3, 0.03, ft_bias_drift_n_per_s=0.2, **kw)
+    d = tw.wrench.force_n - base.wrench.force_n
+    np.testing.assert_array_equal(d[:, :2], 0.0)
+    t = np.arange(len(d)) / 1000.0
+    np.testing.assert_allclose(d[:, 2], 0.2 * t, atol=2**-10)  # forces are quantised to 1 mN
+    assert tw.truth["ft_bias_drift_n_per_s"] == 0.2
+    np.testing.assert_array_equal(tw.chaser.position_m, base.chaser.position_m)
+    with pytest.raises(ParameterError, match="ft_bias_drift_n_per_s"):
+        make_twin(A3, 0.03, ft_bias_drift_n_per_s=float("nan"), **kw)
+
+
+def test_csv_run_replaces_the_folder_whole(tmp_path):
+    """write_csv_run over a previous run swaps the whole folder (no stale files, nothing
+    left beside it) and refuses a folder holding other files."""
+    from dockfit.errors import OutputError
+    from dockfit.sim.twin import write_csv_run
+
+    kw = {"duration_s": 6.0, "mocap_hz": 240, "ft_hz": 1000}
+    old, new = make_twin(A3, 0.03, seed=1, **kw), make_twin(A3, 0.03, seed=2, **kw)
+    out = tmp_path / "run"
+    write_csv_run(old, out, wrench_format="plain")
+    ref = tmp_path / "ref"
+    write_csv_run(new, ref, write_truth=False)
+    manifest = write_csv_run(new, out, write_truth=False)
+    assert manifest == out / "run.toml"
+    # run.truth.json of the old run is gone: the folder is the new run, not a mixture
+    assert sorted(p.name for p in out.iterdir()) == sorted(p.name for p in ref.iterdir())
+    for p in ref.iterdir():
+        assert (out / p.name).read_bytes() == p.read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ref", "run"]
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(OutputError, match=r"notes\.txt"):
+        write_csv_run(old, out)
+    assert (out / "notes.txt").read_text() == "mine"
+    assert (out / "ft.csv").read_bytes() == (ref / "ft.csv").read_bytes()
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(OutputError, match="not a folder"):
+        write_csv_run(old, tmp_path / "file")

@@ -64,6 +64,11 @@ MAX_GAP_S = 0.01
 #: edge jumps at least this many noise sigmas (two free edges search the noise).
 PEDESTAL_BIC_MARGIN = 20.0
 PEDESTAL_MIN_JUMP = 1.5
+#: Window of the running-median high-pass that removes a slow sensor drift before the
+#: coarse pulse search, s (much longer than any impact: the paper's t_imp are 0.5-0.8 s).
+DRIFT_WINDOW_S = 5.0
+#: Block length of the robust statistics of the slow baseline, s.
+BASELINE_BLOCK_S = 0.02
 
 
 @dataclass(frozen=True)
@@ -443,6 +448,91 @@ def _all_pulses(
     return fine + [c for c in coarse if c[0] > last]
 
 
+def _robust_line(x: FloatArray, y: FloatArray, floor: float) -> tuple[float, float]:
+    """Line ``y = a + b x`` through points with outliers (a force pulse) rejected.
+
+    Starts from the line through the medians of the two halves (robust to anything that
+    covers less than half of each), then refits by least squares on the points within
+    4 robust sigmas (at least ``floor``) of the line, a few times.
+    """
+    m = x.size
+    if m < 4 or float(x[-1] - x[0]) <= 0:
+        return float(np.median(y)) if m else 0.0, 0.0
+    h = m // 2
+    x1, x2 = float(np.median(x[:h])), float(np.median(x[h:]))
+    y1, y2 = float(np.median(y[:h])), float(np.median(y[h:]))
+    b = (y2 - y1) / (x2 - x1) if x2 > x1 else 0.0
+    a = y1 - b * x1
+    for _ in range(4):
+        r = y - (a + b * x)
+        s = max(_mad(r), floor)
+        keep = np.abs(r - np.median(r)) <= 4.0 * s
+        if int(keep.sum()) < 4:
+            break
+        xk, yk = x[keep], y[keep]
+        xm = float(xk.mean())
+        sxx = float(((xk - xm) ** 2).sum())
+        b = float(((xk - xm) * (yk - yk.mean())).sum()) / sxx if sxx > 0 else 0.0
+        a = float(yk.mean()) - b * xm
+    return a, b
+
+
+def _slow_baseline(t: FloatArray, F: FloatArray, dt: float, sig_c: FloatArray) -> FloatArray:
+    """Slow sensor baseline of each force channel (bias and its drift), N, at every sample.
+
+    A robust line over the whole trace plus a running median (``DRIFT_WINDOW_S``) of what
+    remains, on block means: it follows a drifting or wandering bias but not an impact
+    pulse (a few tenths of the window at most).
+    """
+    n = t.size
+    nbk = max(1, min(round(BASELINE_BLOCK_S / dt), n // 20))
+    nb = n // nbk
+    tb = t[: nb * nbk].reshape(nb, nbk).mean(axis=1)
+    Fb = F[: nb * nbk].reshape(nb, nbk, 3).mean(axis=1)
+    hw = max(1, round(0.5 * DRIFT_WINDOW_S / max(float(tb[1] - tb[0]) if nb > 1 else dt, dt)))
+    stride = max(1, hw // 10)
+    centres = np.arange(0, nb, stride)
+    if centres[-1] != nb - 1:
+        centres = np.append(centres, nb - 1)
+    out = np.empty((n, 3))
+    for k in range(3):
+        a, b = _robust_line(tb, Fb[:, k], float(sig_c[k]) / math.sqrt(nbk))
+        r = Fb[:, k] - (a + b * tb)
+        rm = np.array([float(np.median(r[max(0, i - hw) : i + hw + 1])) for i in centres])
+        # within half a window of the ends the median window is one-sided, biased by any
+        # remaining trend: a robust line through the end window instead
+        w = min(2 * hw + 1, nb)
+        floor = float(sig_c[k]) / math.sqrt(nbk)
+        for sl, sel in ((slice(0, w), centres < hw), (slice(nb - w, nb), centres > nb - 1 - hw)):
+            if sel.any():
+                a2, b2 = _robust_line(tb[sl], r[sl], floor)
+                rm[sel] = a2 + b2 * tb[centres[sel]]
+        out[:, k] = a + b * t + np.interp(t, tb[centres], rm)
+    return out
+
+
+def _quiet_line(t: FloatArray, F: FloatArray, mask: NDArray[np.bool_], dt: float) -> FloatArray:
+    """Local baseline: a robust line per channel through the quiet samples ``mask``.
+
+    Returns the line's intercept and slope per channel, shape (2, 3), in N and N/s at
+    ``t = 0``. Chunk medians of about 50 ms keep it robust to glitches.
+    """
+    idx = np.flatnonzero(mask)
+    m = max(5, round(0.05 / dt))
+    nch = idx.size // m
+    coef = np.zeros((2, 3))
+    if nch < 4:
+        coef[0] = np.median(F[idx], axis=0)
+        return coef
+    ii = idx[: nch * m].reshape(nch, m)
+    tc = np.median(t[ii], axis=1)
+    for k in range(3):
+        yc = np.median(F[ii, k], axis=1)
+        a, b = _robust_line(tc, yc, 1e-12)
+        coef[:, k] = (a, b)
+    return coef
+
+
 def _ns(t_ref_ns: int, t: float) -> int:
     return int(t_ref_ns + round(t * 1e9))
 
@@ -514,11 +604,11 @@ def detect_impact(
         raise AnalysisError("the F/T stamps do not increase; check the wrench topic")
     nsm = max(1, round(SMOOTH_S / dt))
 
-    # 1. coarse location: global median bias, smoothed deviation magnitude
+    # 1. coarse location: slow baseline removed, smoothed deviation magnitude
     sub = max(1, n // 50000)  # robust statistics on a subsample: enough, and fast
-    b0 = np.median(F[::sub], axis=0)
-    dev = F - b0
-    sig_c = np.array([_mad(np.diff(dev[:, k])[::sub]) / math.sqrt(2.0) for k in range(3)])
+    sig_c = np.array([_mad(np.diff(F[:, k])[::sub]) / math.sqrt(2.0) for k in range(3)])
+    # the slow baseline (bias, and its drift: real untared sensors drift) is removed first
+    dev = F - _slow_baseline(t, F, dt, sig_c)
     sig_tot = float(np.sqrt((sig_c**2).sum()))
     if sig_tot <= 0:
         sig_tot = max(1e-9, 1e-6 * float(np.abs(dev).max()))
@@ -576,15 +666,27 @@ def detect_impact(
         warnings.append(
             "no quiet F/T segment before the impact; the sensor bias was taken after it"
         )
-    bias = np.median(F[q], axis=0)
+        qb = q
+    else:
+        # local baseline: a line through the quiet segments before and after the pulse
+        # follows a slow drift of the sensor bias across the contact
+        after = coarse[1][0] if len(coarse) > 1 else n
+        qa = int(np.searchsorted(t, t[cb] + guard))
+        qe = min(after - 1, int(np.searchsorted(t, t[cb] + guard + quiet_s)))
+        qb = q.copy()
+        if qe - qa >= 20:
+            qb[qa:qe] = True
+    coef = _quiet_line(t, F, qb, dt)
+    base = coef[0] + t[:, None] * coef[1]
+    bias = coef[0] + t[ca] * coef[1]
 
     # 3. dominant axis: PCA (uncentred) of the bias-removed force over the pulse
-    P = F[ca : cb + 1] - bias
+    P = F[ca : cb + 1] - base[ca : cb + 1]
     _, _, vt = np.linalg.svd(P, full_matrices=False)
     axis = np.asarray(vt[0], dtype=float)
     if float((P @ axis).sum()) < 0:
         axis = -axis
-    f = (F - bias) @ axis
+    f = (F - base) @ axis
     noise = _mad(f[q])
     if noise <= 0:
         noise = max(1e-9, 1e-6 * float(np.abs(f).max()))

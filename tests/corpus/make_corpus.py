@@ -321,11 +321,6 @@ CASES: list[Case] = [
         _a("analyze", "{C}/ft_bias_drift.mcap", *J),
         0,
         truth="good",
-        bug="BUG: a slow F/T bias drift (0.5 N over 8 s, 0.045 N across the contact) makes the "
-        "detector take a 44 ms blip at the start as the impact ('only 2 pose samples before "
-        "the impact'; 1 N of drift: 'no impact found') because the bias is one global level, "
-        "in src/dockfit/impact.py detect_impact (use a local baseline: robust line through "
-        "the quiet segments around each candidate, or a running-median high-pass >> t_imp)",
     ),
     Case(
         "csv_m_as_mm", _a("analyze", "{C}/csv_m_as_mm/run.toml", *J), 5, "metres|units|mm", alt=(4,)
