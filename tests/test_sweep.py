@@ -14,7 +14,7 @@ from dockfit.errors import ParameterError, UsageError
 from dockfit.params import Params
 from dockfit.pipeline.sweep import parse_vary
 from dockfit.sim import simulate, sweep
-from dockfit.sim.sweep import expand_grid
+from dockfit.sim.grid import expand_grid
 
 BASE = Params(m_c=23.0, m_t=15.1, m_pt=0.003, d_dc=0.0103, t_d=1.5)
 

@@ -37,7 +37,7 @@ def parse_vary(specs: list[str]) -> dict[str, np.ndarray]:
     ParameterError
         On an unknown name.
     """
-    from dockfit.sim.sweep import SWEEP_NAMES
+    from dockfit.sim.grid import SWEEP_NAMES
 
     axes: dict[str, np.ndarray] = {}
     for spec in specs:
@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
         JSON ``{"rows": [...]}`` and a summary.
     """
     from dockfit._atomic import atomic_write_text
-    from dockfit.sim.sweep import sweep
+    from dockfit.sim.grid import sweep
 
     params = params_from_args(args)
     axes = parse_vary(list(getattr(args, "vary", []) or []))

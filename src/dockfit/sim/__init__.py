@@ -147,18 +147,18 @@ def _dense_grid(t_imp: float, events: list[tuple[float, str]]) -> np.ndarray:
 
 
 def sweep(*args: Any, **kwargs: Any) -> pd.DataFrame:
-    """Evaluate a grid of simulations; see :func:`dockfit.sim.sweep.sweep`.
+    """Evaluate a grid of simulations; see :func:`dockfit.sim.grid.sweep`.
 
     Parameters
     ----------
     *args, **kwargs
-        As :func:`dockfit.sim.sweep.sweep`.
+        As :func:`dockfit.sim.grid.sweep`.
 
     Returns
     -------
     pandas.DataFrame
         One row per point.
     """
-    from dockfit.sim.sweep import sweep as _sweep
+    from dockfit.sim.grid import sweep as _sweep
 
     return _sweep(*args, **kwargs)
