@@ -5,7 +5,9 @@ design for on-orbit docking using an analytical and experimental approach". Equa
 numbers in docstrings are the paper's.
 
 The top-level names are imported lazily so that ``import dockfit`` (and the CLI's
-start-up) stays light; see :data:`__all__`.
+start-up) stays light; see :data:`__all__`. The submodules ``dockfit.design`` and
+``dockfit.identify`` are modules (``from dockfit.design import design``): no top-level
+function shares a submodule's name, so import order can never change what a name means.
 """
 
 from __future__ import annotations
@@ -26,9 +28,8 @@ _LAZY = {
     "SimResult": "dockfit.sim",
     "analyze": "dockfit.analysis",
     "RunAnalysis": "dockfit.analysis",
-    "design": "dockfit.design",
     "load_campaign": "dockfit.campaign",
-    "identify": "dockfit.identify",
+    "identify_campaign": "dockfit.identify",
 }
 
 __all__ = ["__version__", *sorted(_LAZY)]
@@ -41,8 +42,6 @@ def __getattr__(name: str) -> Any:
     if name == "theory":
         return importlib.import_module(mod)
     module = importlib.import_module(mod)
-    if name == "identify" and mod == "dockfit.identify":
-        return module.identify_campaign
     return getattr(module, name)
 
 
