@@ -252,3 +252,23 @@ def test_nonlinear_drift_synthetic(shape):
         assert abs(r.t_imp - d) < 0.02 * d, (r.t_imp, d, r.warnings)
         assert abs(start - t0) < 0.01, (start, t0)
         assert abs(abs(float(r.axis @ axis)) - 1.0) < 1e-3
+
+
+def test_bias_step_is_not_an_impact():
+    """A step of the sensor bias (no contact) is refused, not timed as a long impact; a
+    step well after a real impact leaves that impact's timing alone."""
+    from dockfit.errors import AnalysisError
+
+    rng = np.random.default_rng(8)
+    t_ns, F, _t0, d, _axis, bias = make_trace(
+        rng, fs=1000, k=147, u=0.038, P=0.0, dur_s=20.0, t0=4.0
+    )
+    t = (t_ns - t_ns[0]) * 1e-9
+    step = rng.normal(size=3)
+    step *= 2.0 / np.linalg.norm(step)
+    later = F + np.where(t > 10.0, 1.0, 0.0)[:, None] * step
+    r = detect_impact(t_ns, later)
+    assert abs(r.t_imp - d) < 0.01 * d
+    flat = bias + rng.normal(scale=0.05, size=F.shape)
+    with pytest.raises(AnalysisError, match="bias step"):
+        detect_impact(t_ns, flat + np.where(t > 10.0, 1.0, 0.0)[:, None] * step)

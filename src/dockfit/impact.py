@@ -415,6 +415,11 @@ def _boxcar(x: FloatArray, n: int) -> FloatArray:
     return np.asarray((c[n:] - c[:-n]) / n)
 
 
+def _boxcar_cols(x: FloatArray, n: int) -> FloatArray:
+    """:func:`_boxcar` of each column of ``x``."""
+    return np.stack([_boxcar(x[:, k], n) for k in range(x.shape[1])], axis=1)
+
+
 def _segments(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
     """Inclusive index ranges of the True runs of ``mask``."""
     if not mask.any():
@@ -676,6 +681,22 @@ def detect_impact(
         qb = q.copy()
         if qe - qa >= 20:
             qb[qa:qe] = True
+            # a drift continues the line of the quiet segment before the pulse; a bias step
+            # (or a force that stays on) does not: the level after is off that line
+            qp = np.zeros(n, dtype=bool)
+            qp[qa:qe] = True
+            c_pre = _quiet_line(t, F, q, dt)
+            t_post = float(np.median(t[qa:qe]))
+            off = np.median(F[qp], axis=0) - (c_pre[0] + t_post * c_pre[1])
+            dev_c = F[ca : cb + 1] - (c_pre[0] + t[ca : cb + 1, None] * c_pre[1])
+            pk = float(np.sqrt((_boxcar_cols(dev_c, ncs) ** 2).sum(axis=1)).max())
+            jump = float(np.linalg.norm(off))
+            if jump > 0.5 * pk and jump > 10.0 * sig_tot / math.sqrt(max(qe - qa, 1)) + 0.05:
+                raise AnalysisError(
+                    f"the F/T force after the pulse at {t[ca]:.2f} s stays {jump:.3g} N off "
+                    "its level before it: a bias step of the sensor or a lasting load, not "
+                    "an impact; check the F/T data"
+                )
     coef = _quiet_line(t, F, qb, dt)
     base = coef[0] + t[:, None] * coef[1]
     bias = coef[0] + t[ca] * coef[1]
