@@ -7,9 +7,46 @@ folder atomically. (The per-run page of ``dockfit analyze --out`` is
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-__all__ = ["Report", "ReportFigure", "ReportTable", "build_report", "format_cell", "write_report"]
+if TYPE_CHECKING:  # pragma: no cover
+    import jinja2
+
+__all__ = [
+    "Report",
+    "ReportFigure",
+    "ReportTable",
+    "build_report",
+    "format_cell",
+    "template",
+    "write_report",
+]
+
+
+def template(name: str) -> jinja2.Template:
+    """Load a report template from the package, with autoescaping always on.
+
+    The one place where dockfit makes its jinja2 environment, so that no case label,
+    topic name or metadata string can ever inject markup into a page.
+
+    Parameters
+    ----------
+    name : str
+        Template file name in ``dockfit/report/templates``.
+
+    Returns
+    -------
+    jinja2.Template
+        The compiled template (undefined variables are errors).
+    """
+    import jinja2
+
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("dockfit.report", "templates"),
+        autoescape=True,
+        undefined=jinja2.StrictUndefined,
+    )
+    return env.get_template(name)
 
 
 def format_cell(v: Any) -> str:

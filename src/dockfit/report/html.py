@@ -33,16 +33,9 @@ def render_html(report: Report) -> str:
     str
         The HTML document.
     """
-    import jinja2
+    from dockfit.report import format_cell, template
 
-    from dockfit.report import format_cell
-
-    env = jinja2.Environment(
-        loader=jinja2.PackageLoader("dockfit.report", "templates"),
-        autoescape=True,
-        undefined=jinja2.StrictUndefined,
-    )
-    tpl = env.get_template("report.html.j2")
+    tpl = template("report.html.j2")
     tables = [
         {
             "name": t.name,

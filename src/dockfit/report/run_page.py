@@ -63,13 +63,8 @@ def render_run_page(res: RunAnalysis, *, run_label: str = "") -> str:
     str
         The HTML document.
     """
-    import jinja2
+    from dockfit.report import template
 
-    env = jinja2.Environment(
-        loader=jinja2.PackageLoader("dockfit", "report/templates"),
-        autoescape=True,
-        undefined=jinja2.StrictUndefined,
-    )
     rec = res.recording
     topics = []
     if rec is not None:
@@ -81,7 +76,7 @@ def render_run_page(res: RunAnalysis, *, run_label: str = "") -> str:
         for k, v in res.theory.items()
         if k != "missing" and isinstance(v, (int, float)) and not isinstance(v, bool)
     ]
-    return env.get_template(_TEMPLATE).render(
+    return template(_TEMPLATE).render(
         run_label=run_label,
         rows=res.table_rows(),
         verdict=res.verdict(),
