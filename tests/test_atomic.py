@@ -128,13 +128,19 @@ def corpus(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return cached(lambda: tmp_path_factory.mktemp("corpus"))
 
 
+#: A fixed creation time, so that reports built at different moments compare equal.
+_EPOCH = "1800000000"
+
+
 @pytest.fixture(scope="module")
 def built(corpus: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     """One report built in-process, and its complete reference folder (without PDF)."""
     from dockfit.campaign import load_campaign
     from dockfit.report.builder import build_report, write_report
 
-    rep = build_report(load_campaign(corpus / "campaign/small.csv"))
+    with pytest.MonkeyPatch.context() as mp:  # the report stamps its creation time
+        mp.setenv("SOURCE_DATE_EPOCH", _EPOCH)
+        rep = build_report(load_campaign(corpus / "campaign/small.csv"))
     ref = tmp_path_factory.mktemp("ref") / "report"
     write_report(rep, ref, pdf=False)
     return {"report": rep, "ref": _files(ref)}
@@ -284,7 +290,7 @@ def test_json_file_killed_mid_write(tmp_path: Path) -> None:
 
 
 def _spawn(argv: list[str], cwd: Path) -> subprocess.Popen[bytes]:
-    env = {**os.environ, "MPLBACKEND": "Agg"}
+    env = {**os.environ, "MPLBACKEND": "Agg", "SOURCE_DATE_EPOCH": _EPOCH}
     return subprocess.Popen(
         [sys.executable, "-m", "dockfit", *argv],
         cwd=cwd,

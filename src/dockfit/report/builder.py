@@ -8,6 +8,7 @@ atomically (built in a temporary folder beside it, then moved in file by file).
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import io
 import math
@@ -270,7 +271,7 @@ def build_report(
     rep = Report(
         title=f"dockfit campaign report: {source}",
         source=source,
-        created=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        created=_created_stamp(),
     )
     cvrows = {r["case"]: r for r in (result.cv or {}).get("cases", [])}
     d_dc_id = result.d_dc
@@ -992,3 +993,15 @@ def write_report(
         atomic_write_text(tmp / "report.html", render_html(report))
         names.append("report.html")
     return [out / n for n in names]
+
+
+def _created_stamp() -> str:
+    """The report's creation time, UTC; ``SOURCE_DATE_EPOCH`` (reproducible builds) wins."""
+    import os
+
+    epoch = os.environ.get("SOURCE_DATE_EPOCH", "").strip()
+    when = _dt.datetime.now(_dt.UTC)
+    if epoch:
+        with contextlib.suppress(ValueError, OverflowError, OSError):
+            when = _dt.datetime.fromtimestamp(int(epoch), _dt.UTC)
+    return when.strftime("%Y-%m-%d %H:%M UTC")
