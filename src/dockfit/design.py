@@ -131,7 +131,7 @@ def k_c_max_search(
     note : str or None
         Why there is no answer.
     """
-    from scipy.optimize import brentq
+    from dockfit._roots import brent_root
 
     ks = np.geomspace(k_lo, k_hi, n)
     tt = np.array([t_tot_of_k(float(k)) for k in ks])
@@ -148,7 +148,7 @@ def k_c_max_search(
         v = t_tot_of_k(math.exp(lk))
         return v - t_d if math.isfinite(v) else -1.0
 
-    lk = brentq(f, math.log(ks[j]), math.log(ks[j + 1]), xtol=rtol, rtol=1e-14)
+    lk = brent_root(f, math.log(ks[j]), math.log(ks[j + 1]), xtol=rtol, rtol=1e-14)
     return float(math.exp(lk)), monotone, None
 
 

@@ -708,7 +708,7 @@ class _Grid:
 
 
 def _refine(ph: Phase, fn: _EvFn, a: float, b: float) -> float:
-    from scipy.optimize import brentq
+    from dockfit._roots import brent_root
 
     def g(t: float) -> float:
         ta = np.array([t])
@@ -722,7 +722,7 @@ def _refine(ph: Phase, fn: _EvFn, a: float, b: float) -> float:
     gb = g(b)
     if gb < 0:  # round-off at a grazing root: take the bracket end
         return b
-    return float(brentq(g, a, b, xtol=1e-14, rtol=1e-15, maxiter=200))
+    return brent_root(g, a, b, xtol=1e-14, rtol=1e-15, maxiter=200)
 
 
 def _hermite_suspect(ga: float, gb: float, da: float, db: float, h: float) -> bool:
@@ -1026,7 +1026,7 @@ def run_exact(model: Model, u0: float) -> Trajectory:
 
 
 def _refine_peak(ph: Phase, tau: FArr, k: int, tau_end: float) -> tuple[float, float]:
-    from scipy.optimize import minimize_scalar
+    from dockfit._roots import golden_minimize
 
     lo = tau[k - 1] if k > 0 else 0.0
     hi = min(tau[k + 1] if k + 1 < tau.size else tau[k], tau_end)
@@ -1037,8 +1037,7 @@ def _refine_peak(ph: Phase, tau: FArr, k: int, tau_end: float) -> tuple[float, f
 
     if hi <= lo:
         return float(tau[k]), -negF(float(tau[k]))
-    r = minimize_scalar(negF, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
-    x = float(r.x)
+    x = golden_minimize(negF, lo, hi, xatol=1e-12)
     fx = -negF(x)
     fk = -negF(float(tau[k]))
     return (x, fx) if fx >= fk else (float(tau[k]), fk)
