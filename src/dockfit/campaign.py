@@ -35,7 +35,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from dockfit.errors import CampaignError, DockfitError, InputError
+from dockfit._files import read_input_bytes
+from dockfit.errors import CampaignError, DockfitError
 from dockfit.params import PARAM_KEYS, PARAM_UNITS, Params, parse_params_mapping, read_toml
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -286,18 +287,11 @@ def read_campaign_csv(path: str | Path) -> Campaign:
         a missing required column or a duplicate case label.
     """
     p = Path(path)
+    raw = read_input_bytes(p, "campaign file", folder_hint="; give a campaign CSV or manifest TOML")
     try:
-        text = p.read_bytes().decode("utf-8-sig")
-    except FileNotFoundError:
-        raise InputError(f"campaign file {str(p)!r} does not exist; check the path") from None
-    except IsADirectoryError:
-        raise InputError(
-            f"campaign {str(p)!r} is a folder; give a campaign CSV or manifest TOML"
-        ) from None
+        text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise CampaignError(f"campaign {str(p)!r} is not UTF-8 text; is it a CSV file?") from None
-    except OSError as exc:
-        raise InputError(f"cannot read campaign {str(p)!r}: {exc.strerror or exc}") from None
     lines = [ln for ln in text.splitlines() if not ln.lstrip().startswith("#")]
     reader = csv.reader(io.StringIO("\n".join(lines)))
     try:

@@ -15,7 +15,7 @@ from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-from dockfit.errors import InputError, ParameterError
+from dockfit.errors import ParameterError
 
 __all__ = [
     "DEFAULT_B_I_FRAC",
@@ -298,14 +298,9 @@ def read_toml(path: str | Path, what: str = "parameter file") -> dict[str, Any]:
         The parsed document.
     """
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise InputError(f"{what} {str(p)!r} does not exist; check the path") from None
-    except IsADirectoryError:
-        raise InputError(f"{what} {str(p)!r} is a folder, not a TOML file") from None
-    except OSError as exc:
-        raise InputError(f"cannot read {what} {str(p)!r}: {exc.strerror or exc}") from None
+    from dockfit._files import read_input_bytes
+
+    raw = read_input_bytes(p, what, folder_hint=", not a TOML file")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:

@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dockfit._files import read_input_bytes
 from dockfit.errors import InputError, ParameterError
 from dockfit.io._clean import clean_pose, clean_wrench
 from dockfit.io.recording import PoseSeries, Recording, WrenchSeries
@@ -94,14 +95,9 @@ def _norm(name: str) -> str:
 
 
 def _read_text(path: Path, what: str) -> str:
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError(f"{what} file {str(path)!r} does not exist; check the manifest") from None
-    except IsADirectoryError:
-        raise InputError(f"{what} file {str(path)!r} is a folder, not a CSV file") from None
-    except OSError as exc:
-        raise InputError(f"cannot read {what} file {str(path)!r}: {exc.strerror or exc}") from None
+    raw = read_input_bytes(
+        path, f"{what} file", missing_hint="check the manifest", folder_hint=", not a CSV file"
+    )
     if b"\x00" in raw[:4096]:
         raise InputError(f"{what} file {str(path)!r} is binary, not a CSV text file")
     return raw.decode("utf-8", errors="replace").lstrip("\ufeff")
