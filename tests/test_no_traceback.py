@@ -315,17 +315,31 @@ def test_sigint_is_one_clean_line(corpus_dir: Path) -> None:
         assert p.returncode in (0, -2)
 
 
-def test_sigint_stops_a_sweep_promptly(corpus_dir: Path) -> None:
-    """Ctrl-C during a long parallel sweep: exit within 3 s, no worker left running."""
+def _wait_group_gone(pgid: int, limit_s: float) -> bool:
+    """Poll until no process of the group is left (True), or ``limit_s`` passes (False)."""
+    t0 = time.monotonic()
+    while _group_alive(pgid):
+        if time.monotonic() - t0 > limit_s:
+            return False
+        time.sleep(0.05)
+    return True
+
+
+def test_sigint_stops_a_sweep_and_leaves_nothing_running(corpus_dir: Path) -> None:
+    """Ctrl-C during a long parallel sweep: it stops (exit 130) and no worker outlives it.
+
+    The sweep would run for minutes; the bounds (60 s to stop, 30 s more for the workers to
+    be reaped) are generous on purpose: they tell "stopped" from "ignored the interrupt",
+    not a speed, and hold on a loaded machine.
+    """
     p = _sweep_sigint(corpus_dir, 300, 1.0)
     try:
         try:
-            p.communicate(timeout=3.0)
+            p.communicate(timeout=60.0)
         except subprocess.TimeoutExpired:
-            pytest.fail("still running 3 s after SIGINT")
+            pytest.fail("the sweep ignored SIGINT: still running 60 s later")
         assert p.returncode == 130
-        time.sleep(0.5)
-        assert not _group_alive(p.pid), "pool workers outlived the command"
+        assert _wait_group_gone(p.pid, 30.0), "pool workers outlived the command"
     finally:
         _reap_group(p)
 

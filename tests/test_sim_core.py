@@ -14,6 +14,7 @@ from dockfit.errors import ParameterError
 from dockfit.params import Params
 from dockfit.sim import simulate
 from dockfit.sim.core import resolve_model, run_exact
+from dockfit.sim.reference import IvpTrajectory, run_ivp
 
 PAPER = dict(m_c=23.0, m_t=15.1, m_pt=0.003)
 
@@ -135,6 +136,30 @@ def test_eq14_approached_as_tip_mass_vanishes_and_contact_stiffens() -> None:
     assert gaps[0] > 0.5
 
 
+def _reference_steps(ref: IvpTrajectory) -> np.ndarray:
+    """Every time at which the solve_ivp reference evaluated its event functions, s."""
+    return np.unique(np.concatenate([np.asarray(s.sol.ts, dtype=float) for s in ref.segments]))
+
+
+def _unresolvable_gaps(events: list[tuple[float, str]], steps: np.ndarray) -> set[int]:
+    """Indices of exact contact gaps (contact_end -> contact_start) that no reference step enters.
+
+    The reference finds a switch only where an event function changes sign between two of
+    its steps. A gap whose ``contact_end`` and ``contact_start`` both fall between the same
+    two reference steps leaves the event function positive at every step the reference took,
+    so the reference cannot see it, however right it is.
+    """
+    out: set[int] = set()
+    for i in range(len(events) - 1):
+        (a, ka), (b, kb) = events[i], events[i + 1]
+        if ka == "contact_end" and kb == "contact_start":
+            j = np.searchsorted(steps, a, side="right")
+            if j >= len(steps) or steps[j] >= b:
+                out.update((i, i + 1))
+    return out
+
+
+# Every example hypothesis has found stays here as a regression.
 @settings(
     max_examples=30,
     deadline=None,
@@ -146,6 +171,16 @@ def test_eq14_approached_as_tip_mass_vanishes_and_contact_stiffens() -> None:
 )
 @example(
     m_c=5.0, m_t=5.0, m_pt=1.0, k_c=507.0, u0=0.015625, log_k_i=7.0, frac=0.0625, mode="pretension"
+)
+@example(  # issue 12: a 31 us near-grazing release that the reference steps over
+    m_c=6.540090175665092,
+    m_t=32.48167898156518,
+    m_pt=0.99999,
+    k_c=64.18588990980709,
+    u0=0.019,
+    log_k_i=5.982213148708659,
+    frac=0.030828852933234605,
+    mode="passive",
 )
 @given(
     m_c=st.floats(5.0, 50.0),
@@ -167,12 +202,24 @@ def test_properties_across_the_parameter_range(
     frac: float,
     mode: str,
 ) -> None:
+    """Physics invariants, and agreement with the independent solve_ivp reference.
+
+    The event sequences are compared after dropping, from the exact solver's sequence, the
+    contact gaps that lie between two consecutive steps of the reference (see
+    :func:`_unresolvable_gaps`): near grazing, the Kelvin-Voigt force can turn tensile for a
+    few microseconds while the penetration stays positive, the exact solver (which roots the
+    exact solution) then reports a release and a new contact, and the reference, which only
+    sees the sign of its event functions at its own steps, cannot. Such a gap is real (the
+    contact force is exactly zero in it: :func:`test_near_grazing_release_is_real`) and
+    changes t_imp and u_rel_f by round-off only, which the comparison below still checks to
+    1e-6. A gap that the reference did straddle with a step must be found by both.
+    """
+    sim_mode = "passive" if mode == "pretension" else mode
     if mode == "pretension":
         p = Params(m_c=m_c, m_t=m_t, m_pt=m_pt, k_cp=k_c, p=0.002, k_i=10**log_k_i, b_i_frac=frac)
-        r = simulate(p, u0, mode="passive", dense=False)
     else:
         p = Params(m_c=m_c, m_t=m_t, m_pt=m_pt, k_c=k_c, k_i=10**log_k_i, b_i_frac=frac)
-        r = simulate(p, u0, mode=mode, dense=False)
+    r = simulate(p, u0, mode=sim_mode, dense=False)
     assert r.t_imp > 0
     assert 0 < r.restitution <= 1.0 + 1e-12
     ci = r.contact_intervals
@@ -184,13 +231,68 @@ def test_properties_across_the_parameter_range(
     # no impact outlasts three rigid-contact slow half-periods of the probe spring
     t14 = theory.impact_time_from_params(r.k_p, r.b_c, np.inf, np.inf, m_c, m_t)
     assert r.t_imp < 3.0 * t14
-    # and the independent solve_ivp reference agrees on the whole event sequence
-    ref = simulate(
-        p, u0, mode="passive" if mode == "pretension" else mode, method="ivp", dense=False
+    # and the independent solve_ivp reference agrees on every event it can resolve
+    model, _ = resolve_model(p, u0, mode=sim_mode)
+    ref = run_ivp(model, u0)
+    hidden = _unresolvable_gaps(r.events, _reference_steps(ref))
+    exact_kinds = [k for i, (_, k) in enumerate(r.events) if i not in hidden]
+    assert [k for _, k in ref.events] == exact_kinds
+    ref_ci = ref.contact_intervals
+    assert r.t_imp == pytest.approx(ref_ci[-1, 1] - ref_ci[0, 0], rel=1e-6)
+    v_cm = (model.m_c * ref.final_state[1] + model.m_pt * ref.final_state[3]) / model.M_c
+    assert r.u_rel_f == pytest.approx(ref.final_state[5] - v_cm, rel=1e-6)
+
+
+def test_near_grazing_release_is_real() -> None:
+    """Issue 12's example: the 31 us gap of the exact solver is a true zero-force interval.
+
+    Inside it the penetration stays positive while the Kelvin-Voigt force ``k_i delta + b_i
+    delta'`` would be tensile, so the unilateral contact force is exactly zero (a release).
+    An independent integration of the in-contact equations with solve_ivp at a step far
+    below the gap's length, started from the exact state before it, finds the same tensile
+    interval, with ends that agree to a fraction of the gap.
+    """
+    from scipy.integrate import solve_ivp
+
+    p = Params(
+        m_c=6.540090175665092,
+        m_t=32.48167898156518,
+        m_pt=0.99999,
+        k_c=64.18588990980709,
+        k_i=10**5.982213148708659,
+        b_i_frac=0.030828852933234605,
     )
-    assert [k for _, k in ref.events] == [k for _, k in r.events]
-    assert r.t_imp == pytest.approx(ref.t_imp, rel=1e-6)
-    assert r.u_rel_f == pytest.approx(ref.u_rel_f, rel=1e-6)
+    r = simulate(p, 0.019, mode="passive", dense=False)
+    ends = [t for t, k in r.events if k == "contact_end"]
+    starts = [t for t, k in r.events if k == "contact_start"]
+    gaps = [(a, b) for a, b in zip(ends[:-1], starts[1:], strict=True)]
+    a, b = min(gaps, key=lambda g: g[1] - g[0])
+    assert 10e-6 < b - a < 100e-6
+    tt = np.linspace(a, b, 201)[1:-1]
+    ev = r.evaluate(tt)
+    delta = ev["x_pt"] - ev["x_t"]
+    kv = r.k_i * delta + r.b_i * (ev["v_pt"] - ev["v_t"])
+    assert np.all(delta > 0)
+    assert np.all(kv < 0)
+    assert np.all(ev["F_i"] == 0.0)
+    # independent integration of the bilateral (always-in-contact) equations through the gap
+    m = resolve_model(p, 0.019, mode="passive")[0]
+    t0 = a - 5 * (b - a)
+    y0 = np.array([r.evaluate(np.array([t0]))[k][0] for k in ("x_c", "v_c", "x_pt", "v_pt", "x_t", "v_t")])
+
+    def rhs(_t: float, y: np.ndarray) -> np.ndarray:
+        Fi = m.k_i * (y[2] - y[4]) + m.b_i * (y[3] - y[5])
+        Fc = m.k_p * (y[0] - y[2]) + m.k_d * (y[1] - y[3])
+        return np.array([y[1], -Fc / m.m_c, y[3], (Fc - Fi) / m.m_pt, y[5], Fi / m.m_t])
+
+    grid = np.linspace(t0, b + 5 * (b - a), 4001)
+    sol = solve_ivp(rhs, (t0, grid[-1]), y0, method="Radau", t_eval=grid, rtol=1e-12,
+                    atol=1e-16, max_step=(b - a) / 50)  # fmt: skip
+    kv_ref = m.k_i * (sol.y[2] - sol.y[4]) + m.b_i * (sol.y[3] - sol.y[5])
+    neg = grid[kv_ref < 0]
+    assert neg.size > 0
+    assert neg.min() == pytest.approx(a, abs=0.05 * (b - a))
+    assert neg.max() == pytest.approx(b, abs=0.05 * (b - a))
 
 
 def test_bad_inputs_raise_parameter_errors() -> None:

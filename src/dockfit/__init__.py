@@ -12,8 +12,11 @@ function shares a submodule's name, so import order can never change what a name
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+# Nothing is imported at module level: this file runs before the command line can install
+# its Ctrl-C handler (see dockfit._interrupt), so it must take microseconds.
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    from typing import Any
 
 __version__ = "0.1.0"
 
@@ -39,6 +42,8 @@ def __getattr__(name: str) -> Any:
     mod = _LAZY.get(name)
     if mod is None:
         raise AttributeError(f"module 'dockfit' has no attribute {name!r}")
+    import importlib
+
     if name == "theory":
         return importlib.import_module(mod)
     module = importlib.import_module(mod)

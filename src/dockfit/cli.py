@@ -9,11 +9,15 @@ inside the pipeline modules that use them, so start-up stays light.
 
 from __future__ import annotations
 
-import argparse
-import sys
-from collections.abc import Sequence
+from dockfit import _interrupt
 
-from dockfit.errors import DockfitError, UsageError
+_interrupt.install_early()  # first: Ctrl-C during the imports below is one clean line
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+from collections.abc import Sequence  # noqa: E402
+
+from dockfit.errors import DockfitError, UsageError  # noqa: E402
 
 __all__ = ["build_parser", "main"]
 
@@ -184,9 +188,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        Exit status (see :mod:`dockfit.errors`).
+        Exit status (see :mod:`dockfit.errors`); 130 when interrupted (Ctrl-C).
     """
-    args_list = list(sys.argv[1:] if argv is None else argv)
+    try:
+        return _main(list(sys.argv[1:] if argv is None else argv))
+    except KeyboardInterrupt:
+        _interrupt.ignore_from_now()
+        _print_line(_interrupt.MESSAGE)
+        return 130
+
+
+def _print_line(line: str) -> None:
+    """Print one line on stderr; a closed stderr is not an error worth a traceback."""
+    if sys.stderr is None:
+        return
+    try:  # noqa: SIM105
+        print(line, file=sys.stderr)
+    except (OSError, ValueError):
+        pass
+
+
+def _main(args_list: list[str]) -> int:
     debug = "--debug" in args_list
     _single_threaded_blas()
     try:
@@ -194,6 +216,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             ns = parser.parse_args(args_list)
         except SystemExit as exc:  # --help / --version
+            _interrupt.ignore_from_now()
             return int(exc.code or 0)
         if ns.command is None:
             parser.print_usage(sys.stderr)
@@ -205,38 +228,32 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         out = dispatch(ns)
         emit(out, ns)
+        _interrupt.ignore_from_now()
         return 0
     except DockfitError as exc:
+        _interrupt.ignore_from_now()
         if debug:
             import traceback
 
             traceback.print_exc()
-        print(f"dockfit: error: {_one_line(exc.message)}", file=sys.stderr)
+        _print_line(f"dockfit: error: {_one_line(exc.message)}")
         return exc.exit_code
-    except KeyboardInterrupt:
-        print(
-            "dockfit: error: interrupted; outputs already written are complete, "
-            "nothing partial was left",
-            file=sys.stderr,
-        )
-        return 130
     except MemoryError:
-        print(
-            "dockfit: error: out of memory; the input is too large for this machine",
-            file=sys.stderr,
-        )
+        _interrupt.ignore_from_now()
+        _print_line("dockfit: error: out of memory; the input is too large for this machine")
         return 1
     except BrokenPipeError:
+        _interrupt.ignore_from_now()
         return 0
     except Exception as exc:
+        _interrupt.ignore_from_now()
         if debug:
             import traceback
 
             traceback.print_exc()
-        print(
+        _print_line(
             f"dockfit: error: internal error ({type(exc).__name__}: {_one_line(str(exc))}); "
-            "this is a bug in dockfit, please report it with the --debug output",
-            file=sys.stderr,
+            "this is a bug in dockfit, please report it with the --debug output"
         )
         return 1
 

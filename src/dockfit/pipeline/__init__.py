@@ -95,6 +95,9 @@ def dispatch(args: argparse.Namespace) -> CommandOutput:
     if args.command == "report" and getattr(args, "out", None):
         check_folder_holds_no_input(args.out)
     mod = importlib.import_module(_COMMANDS[args.command])
+    from dockfit import _interrupt
+
+    _interrupt.raise_on_interrupt()  # from here on Ctrl-C unwinds: cleanup runs
     out: CommandOutput = mod.run(args)
     return out
 
@@ -109,20 +112,23 @@ def emit(out: CommandOutput, args: argparse.Namespace) -> None:
     args : argparse.Namespace
         Parsed arguments (``json``, ``quiet``).
     """
+    from dockfit import _interrupt
     from dockfit._jsonutil import dumps
 
     target = getattr(args, "json", None)
-    for w in out.warnings:
-        print(f"dockfit: warning: {w}", file=sys.stderr)
     if target == "-":
         _write_stdout(dumps(out.data) + "\n", what="the JSON")
-        return
-    if target:
+    elif target:
         from dockfit._atomic import atomic_write_json
 
         atomic_write_json(target, out.data)
-    if not getattr(args, "quiet", False) and out.text and sys.stdout is not None:
+    if target != "-" and not getattr(args, "quiet", False) and out.text and sys.stdout is not None:
         _write_stdout(out.text.rstrip("\n") + "\n", what="the summary")
+    # Every output is complete: a Ctrl-C from here on changes nothing, so it is ignored and
+    # the warnings are printed whole (an interrupted run prints only the one error line).
+    _interrupt.ignore_from_now()
+    for w in out.warnings:
+        print(f"dockfit: warning: {w}", file=sys.stderr)
 
 
 def _write_stdout(text: str, *, what: str) -> None:
