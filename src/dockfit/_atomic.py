@@ -15,6 +15,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+from dockfit._interrupt import deferred
 from dockfit.errors import OutputError
 
 __all__ = [
@@ -147,26 +148,32 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
             return
     folder = dst.parent if str(dst.parent) else Path()
     ensure_dir(folder)
+    tmp: Path | None = None
     try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=".part", dir=folder)
-    except OSError as exc:
-        raise OutputError(
-            f"cannot write in {str(folder)!r}: {exc.strerror or exc}; choose a writable folder"
-        ) from exc
-    # mkstemp creates 0600; give the file the mode a plain open() would (0666 & ~umask)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.fchmod(fd, 0o666 & ~umask)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
+        with deferred():  # a Ctrl-C cannot fall between creating tmp and owning its removal
+            try:
+                fd, tmp_name = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=".part", dir=folder)
+            except OSError as exc:
+                raise OutputError(
+                    f"cannot write in {str(folder)!r}: {exc.strerror or exc}; "
+                    "choose a writable folder"
+                ) from exc
+            tmp = Path(tmp_name)
+        # mkstemp creates 0600; give the file the mode a plain open() would (0666 & ~umask)
+        umask = os.umask(0)
+        os.umask(umask)
+        try:
+            os.fchmod(fd, 0o666 & ~umask)
+        finally:
+            os.close(fd)
         yield tmp
         tmp.replace(dst)
     except OSError as exc:
         raise OutputError(f"cannot write {str(dst)!r}: {exc.strerror or exc}") from exc
     finally:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
+        with deferred(), contextlib.suppress(FileNotFoundError):
+            if tmp is not None:
+                tmp.unlink()
 
 
 def atomic_write_bytes(target: str | os.PathLike[str], data: bytes) -> Path:
@@ -296,31 +303,42 @@ def atomic_folder(
         raise OutputError(
             f"output path {str(out)!r} exists and is not a folder; choose another output folder"
         )
+    tmp: Path | None = None
     try:
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=parent))
-        umask = os.umask(0)
-        os.umask(umask)
-        tmp.chmod(0o777 & ~umask)
-    except OSError as exc:
-        raise OutputError(
-            f"cannot write in {str(parent)!r}: {exc.strerror or exc}; choose a writable folder"
-        ) from exc
-    try:
+        with deferred():  # a Ctrl-C cannot fall between creating tmp and owning its removal
+            try:
+                tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=parent))
+            except OSError as exc:
+                raise OutputError(
+                    f"cannot write in {str(parent)!r}: {exc.strerror or exc}; "
+                    "choose a writable folder"
+                ) from exc
+        try:
+            umask = os.umask(0)
+            os.umask(umask)
+            tmp.chmod(0o777 & ~umask)
+        except OSError as exc:
+            raise OutputError(
+                f"cannot write in {str(parent)!r}: {exc.strerror or exc}; choose a writable folder"
+            ) from exc
         yield tmp
         try:
-            if not out.exists():
-                tmp.replace(out)  # one atomic rename
-            elif swap(tmp, out):
-                pass  # tmp now holds the previous folder, removed below
-            else:  # no renameat2 (not Linux, or the file system refuses): two renames
-                old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=parent))
-                old.rmdir()
-                out.rename(old)
-                tmp.rename(out)
-                tmp = old
+            with deferred():  # the swap and the bookkeeping of what tmp now holds
+                if not out.exists():
+                    tmp.replace(out)  # one atomic rename
+                elif swap(tmp, out):
+                    pass  # tmp now holds the previous folder, removed below
+                else:  # no renameat2 (not Linux, or the file system refuses): two renames
+                    old = Path(
+                        tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=parent)
+                    )
+                    old.rmdir()
+                    out.rename(old)
+                    tmp.rename(out)
+                    tmp = old
         except OSError as exc:
             raise OutputError(f"cannot write {str(out)!r}: {exc.strerror or exc}") from exc
     finally:
-        with contextlib.suppress(OSError):
-            if tmp.exists():
+        with deferred(), contextlib.suppress(OSError):
+            if tmp is not None and tmp.exists():
                 shutil.rmtree(tmp)

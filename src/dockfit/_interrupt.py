@@ -2,7 +2,8 @@
 
 The command line goes through three phases, each with its own SIGINT handler:
 
-1. **Start-up** (:func:`install_early`, the first statement of :mod:`dockfit.cli`): while
+1. **Start-up** (installed by ``dockfit/__init__.py`` itself, before any other import,
+   when the process is the command line; :func:`install_early` confirms it): while
    modules are imported and arguments parsed, nothing has been written and no process has
    been started, so an interrupt prints the line and leaves at once (``os._exit(130)``).
    An interrupt in the middle of an import would otherwise print the import machinery's
@@ -33,6 +34,8 @@ from __future__ import annotations
 import os
 import sys
 
+import dockfit
+
 TYPE_CHECKING = False
 
 if TYPE_CHECKING:
@@ -40,52 +43,77 @@ if TYPE_CHECKING:
 else:
     import _signal
 
-__all__ = ["MESSAGE", "ignore_from_now", "install_early", "raise_on_interrupt"]
+__all__ = [
+    "MESSAGE",
+    "deferred",
+    "ignore_from_now",
+    "install_early",
+    "is_command_line",
+    "leave_interrupted",
+    "raise_on_interrupt",
+    "was_interrupted",
+]
 
 #: The one line an interrupted command prints.
-MESSAGE = (
-    "dockfit: error: interrupted; outputs already written are complete, nothing partial was left"
-)
-
-_PID = os.getpid()
-_state = {"raised": False}
+MESSAGE = dockfit._INTERRUPTED
+_state = {"raised": False, "depth": 0, "pending": False}
 
 
-def _leave_now(signum: int, frame: object) -> None:
-    if os.getpid() != _PID:
-        return
-    try:
-        os.write(2, (MESSAGE + "\n").encode())
-    finally:
-        os._exit(130)
+def is_command_line() -> bool:
+    """Tell whether this process is the ``dockfit`` command (the script or ``-m dockfit``).
+
+    Only then are signal handlers installed: a program or notebook that imports dockfit, or
+    calls :func:`dockfit.cli.main` itself, keeps its own Ctrl-C handling.
+
+    Returns
+    -------
+    bool
+        True for ``dockfit ...`` and ``python -m dockfit ...``.
+    """
+    return dockfit._is_command_line()
+
+
+def _active() -> bool:
+    return dockfit._CLI_PID > 0
+
+
+def _mine() -> bool:
+    return os.getpid() == dockfit._CLI_PID
 
 
 def _raise_once(signum: int, frame: object) -> None:
-    if os.getpid() != _PID:
+    if not _mine():
         return
     if _state["raised"]:
-        _leave_now(signum, frame)
+        dockfit._leave_on_interrupt(signum, frame)
+    if _state["depth"]:
+        _state["pending"] = True  # raised when the deferred block ends
+        return
     _state["raised"] = True
     raise KeyboardInterrupt
 
 
 def install_early() -> None:
-    """Start-up phase: an interrupt prints :data:`MESSAGE` and exits 130 at once."""
-    global _PID
-    _PID = os.getpid()
-    _state["raised"] = False
-    if _signal.getsignal(_signal.SIGINT) is not _signal.SIG_IGN:
-        _signal.signal(_signal.SIGINT, _leave_now)
+    """Start-up phase: an interrupt prints :data:`MESSAGE` and exits 130 at once.
+
+    ``dockfit/__init__.py`` installs this handler itself, first thing, when the process is
+    the command line (:func:`is_command_line`); this function only confirms it. Outside the
+    command line it does nothing, and the later phases do nothing either.
+    """
+    if _active() and _signal.getsignal(_signal.SIGINT) is not _signal.SIG_IGN:
+        _signal.signal(_signal.SIGINT, dockfit._leave_on_interrupt)
 
 
 def raise_on_interrupt() -> None:
     """Work phase: the first interrupt raises KeyboardInterrupt, a second exits at once."""
-    if _signal.getsignal(_signal.SIGINT) is not _signal.SIG_IGN:
+    if _active() and _signal.getsignal(_signal.SIGINT) is not _signal.SIG_IGN:
         _signal.signal(_signal.SIGINT, _raise_once)
 
 
 def ignore_from_now() -> None:
     """Shut-down phase: ignore interrupts (the outputs and the message are complete)."""
+    if not _active():
+        return
     if _signal.getsignal(_signal.SIGINT) is not _signal.SIG_IGN:
         _signal.signal(_signal.SIGINT, _signal.SIG_IGN)
     if sys.stderr is not None:
@@ -93,3 +121,70 @@ def ignore_from_now() -> None:
             sys.stderr.flush()
         except (OSError, ValueError):
             pass
+
+
+def was_interrupted() -> bool:
+    """Tell whether a Ctrl-C has been raised (or is pending) in this command.
+
+    An interrupt that lands inside a C extension's import comes back as that extension's
+    ``ImportError("initialization failed")``, and one inside a library can come back wrapped
+    in another exception; the command line asks this before reporting any failure, so that
+    an interrupted run always ends as interrupted.
+
+    Returns
+    -------
+    bool
+        True once an interrupt was raised or deferred.
+    """
+    return bool(_state["raised"] or _state["pending"])
+
+
+def leave_interrupted() -> int:
+    """End an interrupted command: exit 130 now, skipping the interpreter's teardown.
+
+    By the time this runs the ``finally`` blocks have removed every temporary output and
+    stopped every worker, and :data:`MESSAGE` is printed. What is left of the teardown can
+    only go wrong after an interrupt: a C extension whose import was cut short can crash in
+    its finaliser, and exit handlers can wait for threads that will never finish. So the
+    standard streams are flushed and the process leaves with ``os._exit(130)``. Outside the
+    command line (a program calling :func:`dockfit.cli.main`) it just returns 130.
+
+    Returns
+    -------
+    int
+        130, when the process does not exit.
+    """
+    if not _active() or not _mine():
+        return 130
+    for stream in (sys.stdout, sys.stderr):
+        if stream is not None:
+            try:  # noqa: SIM105
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+    os._exit(130)
+
+
+class deferred:  # noqa: N801 (used as a context manager, like contextlib's)
+    """Hold Ctrl-C back while a block runs (``with deferred(): ...``); raise it after.
+
+    For the few statements that must not be cut in two: creating a temporary output and
+    entering the ``try`` that removes it, that removal itself, and starting worker processes
+    (a fork runs the at-fork hooks of other modules, such as logging's lock release, where an
+    exception is printed and swallowed instead of raised). An interrupt during the block is
+    remembered and raised as :class:`KeyboardInterrupt` when the outermost block ends; a
+    second interrupt still leaves at once. Blocks nest. The deferral is a flag read by the
+    handler (which Python always runs in the main thread), so it holds whatever thread the
+    operating system delivers the signal to. Outside the command line it does nothing.
+    """
+
+    def __enter__(self) -> deferred:
+        _state["depth"] += 1
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        _state["depth"] -= 1
+        if _state["depth"] == 0 and _state["pending"]:
+            _state["pending"] = False
+            _state["raised"] = True
+            raise KeyboardInterrupt

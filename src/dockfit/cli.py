@@ -195,7 +195,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         _interrupt.ignore_from_now()
         _print_line(_interrupt.MESSAGE)
-        return 130
+        return _interrupt.leave_interrupted()
 
 
 def _print_line(line: str) -> None:
@@ -231,6 +231,8 @@ def _main(args_list: list[str]) -> int:
         _interrupt.ignore_from_now()
         return 0
     except DockfitError as exc:
+        if _interrupt.was_interrupted():
+            raise KeyboardInterrupt from None
         _interrupt.ignore_from_now()
         if debug:
             import traceback
@@ -239,6 +241,8 @@ def _main(args_list: list[str]) -> int:
         _print_line(f"dockfit: error: {_one_line(exc.message)}")
         return exc.exit_code
     except MemoryError:
+        if _interrupt.was_interrupted():
+            raise KeyboardInterrupt from None
         _interrupt.ignore_from_now()
         _print_line("dockfit: error: out of memory; the input is too large for this machine")
         return 1
@@ -246,6 +250,8 @@ def _main(args_list: list[str]) -> int:
         _interrupt.ignore_from_now()
         return 0
     except Exception as exc:
+        if _interrupt.was_interrupted():  # e.g. ImportError("initialization failed")
+            raise KeyboardInterrupt from None
         _interrupt.ignore_from_now()
         if debug:
             import traceback

@@ -286,9 +286,12 @@ def sweep(
         n_chunks = max(workers * 4, math.ceil(len(rest) / _CHUNK_POINTS))
         size = math.ceil(len(rest) / n_chunks)
         chunks = [rest[i : i + size] for i in range(0, len(rest), size)]
+        from dockfit._interrupt import deferred
+
         ex = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
         try:
-            futs = [ex.submit(_eval_chunk, base_d, c, mode, u0, imp) for c in chunks]
+            with deferred():  # the workers are forked here: no Ctrl-C inside at-fork hooks
+                futs = [ex.submit(_eval_chunk, base_d, c, mode, u0, imp) for c in chunks]
             for f in futs:
                 results += f.result()
         except BaseException:

@@ -1,0 +1,166 @@
+"""Ctrl-C at any moment, for every command: one line, exit 130, nothing left running or partial.
+
+Each command is started as the installed ``dockfit`` script in a session of its own and sent
+SIGINT (to its whole process group, as a terminal's Ctrl-C is) after a delay from 10 ms on,
+through start-up, imports, work and output. Every run must end with
+
+* exit 130 and exactly the one ``dockfit: error: interrupted ...`` line on stderr, or exit 0
+  (it finished first) with every output complete and only ``dockfit: warning:`` lines;
+* no traceback and no "Exception ignored" noise;
+* no process of its group left (pool workers included), no temporary file beside the outputs,
+  and any output either absent or complete.
+
+One window is outside dockfit's reach: the interpreter's own start-up (``site`` and the import
+of the ``dockfit`` package), the first milliseconds of a run, before the first line of dockfit
+runs and can install a handler (see :mod:`dockfit._interrupt`). An interrupt there gets Python's
+own traceback, which names no dockfit source file; such runs are counted and reported, and
+allowed. An interrupt at any later moment must be clean.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+import dockfit
+from dockfit._interrupt import MESSAGE
+
+pytestmark = pytest.mark.slow
+
+ROOT = Path(__file__).resolve().parents[1]
+PKG_DIR = str(Path(dockfit.__file__).resolve().parent)
+DELAYS_S = (0.01, 0.02, 0.035, 0.06, 0.1, 0.17, 0.3, 0.5, 0.9, 1.6)
+
+
+def _launcher() -> list[str]:
+    script = Path(sys.executable).with_name("dockfit")
+    return [str(script)] if script.exists() else [sys.executable, "-m", "dockfit"]
+
+
+def _commands(out: Path) -> dict[str, list[str]]:
+    run = str(ROOT / "data/runs/A3_passive.mcap")
+    spring = str(ROOT / "data/paper/spring_A.toml")
+    campaign = str(ROOT / "data/paper/campaign.csv")
+    return {
+        "analyze": ["analyze", run, "--json", str(out / "a.json"), "--out", str(out / "page")],
+        "simulate": [
+            "simulate", "--params", spring, "--u0", "0.03", "--mode", "passive",
+            "--record", str(out / "rec.mcap"), "--json", str(out / "s.json"),
+        ],
+        "design": ["design", "--params", spring, "--u0", "0.038", "--json", str(out / "d.json")],
+        "sweep": [
+            "sweep", "--params", spring, "--u0", "0.03", "--workers", "2",
+            "--vary", "u0=0.01:0.05:40", "--vary", "k_c=100:400:40",
+            "--csv", str(out / "w.csv"), "--json", str(out / "w.json"),
+        ],
+        "identify": ["identify", campaign, "--json", str(out / "i.json")],
+        "report": ["report", campaign, "--out", str(out / "report"), "--json", str(out / "r.json")],
+    }  # fmt: skip
+
+
+@dataclass
+class Outcome:
+    command: str
+    delay_s: float
+    code: int | None
+    stderr: str
+    startup: bool = False  # interrupted inside the interpreter's own start-up
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def _interrupt(command: str, argv: list[str], delay_s: float) -> Outcome:
+    p = subprocess.Popen(
+        _launcher() + argv,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+    )
+    try:
+        time.sleep(delay_s)
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGINT)
+        _out, err = p.communicate(timeout=120)
+        t0 = time.monotonic()
+        while _group_alive(p.pid) and time.monotonic() - t0 < 30:
+            time.sleep(0.05)
+        assert not _group_alive(p.pid), f"{command} at {delay_s} s: a process outlived it"
+    finally:
+        if _group_alive(p.pid):
+            os.killpg(p.pid, signal.SIGKILL)
+        p.wait(timeout=30)
+    return Outcome(command, delay_s, p.returncode, err, _in_python_startup(err, p.returncode))
+
+
+def _in_python_startup(err: str, code: int | None) -> bool:
+    """Python's own handling of an interrupt from before dockfit's first line ran.
+
+    The interpreter's start-up (site, the import of the package, its import-lock callbacks)
+    answers a Ctrl-C itself: a traceback, a "Fatal Python error: init_import_site", an
+    "Exception ignored" or "Failed checking if argv[0] is an import path entry" note (after
+    which CPython goes on and the command completes). What marks them all: a
+    KeyboardInterrupt whose every frame is the interpreter's (``<frozen ...>``) or the
+    launcher script's or a ``.pth`` line's (``<string>``), and none a dockfit source file's.
+    """
+    frames = [ln.strip() for ln in err.splitlines() if ln.strip().startswith('File "')]
+    launcher = f'File "{_launcher()[0]}"'
+    return (
+        code in (0, 1, -signal.SIGINT)
+        and "KeyboardInterrupt" in err
+        and PKG_DIR not in err
+        and all(f.startswith(('File "<frozen', 'File "<string>"', launcher)) for f in frames)
+    )
+
+
+def _check(o: Outcome, out: Path) -> None:
+    where = f"{o.command} interrupted at {o.delay_s * 1e3:.0f} ms (exit {o.code})"
+    if o.startup:
+        return
+    lines = [ln for ln in o.stderr.splitlines() if ln.strip()]
+    assert "Traceback" not in o.stderr and "Exception ignored" not in o.stderr, (
+        where + ":\n" + o.stderr[-2000:]
+    )
+    if o.code in (130, -signal.SIGINT):
+        assert lines == [MESSAGE] if o.code == 130 else not lines, (where, lines)
+    else:
+        assert o.code == 0, (where, lines)
+        assert all(ln.startswith("dockfit: warning: ") for ln in lines), (where, lines)
+    leftovers = [p.name for p in out.rglob(".*") if p.name.endswith((".part", ".tmp", ".old"))]
+    assert not leftovers, (where, leftovers)
+    for js in out.glob("*.json"):
+        json.loads(js.read_text())  # present means complete
+
+
+def test_ctrl_c_at_any_moment_is_one_clean_line(tmp_path: Path) -> None:
+    jobs = []
+    for command in _commands(tmp_path):
+        for i, d in enumerate(DELAYS_S):
+            out = tmp_path / f"{command}-{i}"
+            out.mkdir()
+            jobs.append((command, _commands(out)[command], d, out))
+    with ThreadPoolExecutor(2) as ex:
+        outcomes = list(ex.map(lambda j: (_interrupt(j[0], j[1], j[2]), j[3]), jobs))
+    for o, out in outcomes:
+        _check(o, out)
+    interrupted = {o.command for o, _ in outcomes if o.code == 130}
+    assert interrupted == set(_commands(tmp_path)), "some command was never interrupted"
+    startup = [f"{o.command}@{o.delay_s * 1e3:.0f}ms" for o, _ in outcomes if o.startup]
+    print(f"{len(outcomes)} runs; interrupted inside Python's own start-up: {startup or 'none'}")
