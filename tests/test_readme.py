@@ -1,0 +1,51 @@
+"""The README's manifest examples are what the readers accept (documentation that cannot rot)."""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from dockfit.campaign import read_campaign_manifest
+from dockfit.io import open_recording
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _toml_blocks() -> list[str]:
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = text[text.index("## Manifests") : text.index("## Design")]
+    return re.findall(r"```toml\n(.*?)```", section, flags=re.S)
+
+
+def test_the_csv_run_manifest_example_is_the_bundled_one() -> None:
+    example = tomllib.loads(_toml_blocks()[0])
+    bundled_path = ROOT / "data/runs/A3_passive_csv/run.toml"
+    assert example == tomllib.loads(bundled_path.read_text(encoding="utf-8"))
+    rec = open_recording(str(bundled_path))
+    assert rec.params.k_cp == example["k_cp"] and rec.params.p == example["p"]
+
+
+class _FakeAnalysis:
+    def __init__(self, params: Any) -> None:
+        self.params = params
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"u_rel_0": 0.02, "u_rel_f": 0.018, "t_imp": 0.75, "t_tot": 2.0, "stderr": {}}
+
+
+def test_the_campaign_manifest_example_is_accepted(tmp_path: Path) -> None:
+    manifest = tmp_path / "campaign.toml"
+    manifest.write_text(_toml_blocks()[1], encoding="utf-8")
+    seen: list[tuple[Path, Any, dict[str, Any]]] = []
+
+    def fake(f: Path, prm: Any, opts: Any) -> _FakeAnalysis:
+        seen.append((f, prm, dict(opts)))
+        return _FakeAnalysis(prm)
+
+    camp = read_campaign_manifest(manifest, progress=False, analyze_run=fake)
+    assert camp.cases == ["A-1", "A-2"]
+    assert [f for f, _, _ in seen] == [tmp_path / "runs/a1.mcap", tmp_path / "runs/a2_csv/run.toml"]
+    assert seen[0][1].m_c == 22.8 and seen[1][1].m_c == 23.0  # per-run keys override [defaults]
+    assert seen[1][2] == {"chaser_topic": "/mocap/chaser/pose"}
