@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit.errors import AnalysisError, NoImpactError
+from dockfit.warn import collect, warn
 
 __all__ = ["ImpactResult", "PulseModel", "detect_impact", "levenberg_marquardt"]
 
@@ -171,7 +172,12 @@ class ImpactResult:
     fit_rms_n : float
         RMS residual of the model fit, N.
     warnings : list of str
-        What was unusual.
+        What was unusual (collected from :func:`dockfit.warn.warn` by
+        :func:`detect_impact`).
+    bias_slope_n_per_s : ndarray, shape (3,)
+        Slope of the local sensor baseline (a slow bias drift across the contact), N/s.
+    bias_ref_ns : int
+        Stamp at which the baseline equals ``bias_n`` (the start of the coarse pulse), ns.
     """
 
     t_ref_ns: int
@@ -195,21 +201,44 @@ class ImpactResult:
     fit_window_ns: tuple[int, int]
     fit_rms_n: float
     warnings: list[str] = field(default_factory=list)
+    bias_slope_n_per_s: FloatArray = field(default_factory=lambda: np.zeros(3))
+    bias_ref_ns: int = 0
 
-    def projected(self, force_n: FloatArray) -> FloatArray:
+    def baseline_n(self, t_ns: IntArray) -> FloatArray:
+        """The local sensor baseline (bias and its drift) at stamps ``t_ns``.
+
+        Parameters
+        ----------
+        t_ns : ndarray of int64, shape (n,)
+            Stamps, ns.
+
+        Returns
+        -------
+        ndarray, shape (n, 3)
+            Baseline force, N (sensor frame).
+        """
+        dt = (np.asarray(t_ns, dtype=np.int64) - self.bias_ref_ns) * 1e-9
+        return np.asarray(self.bias_n + dt[:, None] * self.bias_slope_n_per_s)
+
+    def projected(self, force_n: FloatArray, t_ns: IntArray | None = None) -> FloatArray:
         """Bias-removed force along the dominant axis.
 
         Parameters
         ----------
         force_n : ndarray, shape (n, 3)
             Raw sensor force, N.
+        t_ns : ndarray of int64, shape (n,), optional
+            The samples' stamps, ns: the drifting baseline (:meth:`baseline_n`) is removed
+            instead of the constant ``bias_n``.
 
         Returns
         -------
         ndarray, shape (n,)
             Projected force, N.
         """
-        return np.asarray((np.asarray(force_n, dtype=float) - self.bias_n) @ self.axis)
+        F = np.asarray(force_n, dtype=float)
+        base = self.bias_n if t_ns is None else self.baseline_n(t_ns)
+        return np.asarray((F - base) @ self.axis)
 
     def model_force(self, t_ns: IntArray) -> FloatArray:
         """The fitted pulse at stamps ``t_ns`` (zeros when no model).
@@ -542,6 +571,381 @@ def _ns(t_ref_ns: int, t: float) -> int:
     return int(t_ref_ns + round(t * 1e9))
 
 
+# --- the steps of detect_impact ----------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Trace:
+    """A cleaned F/T trace: sorted unique stamps, float times and the raw force.
+
+    ``t`` is in s from ``t_ref_ns`` (the first stamp of the cleaned, uncropped trace);
+    ``dt`` is the median sample interval of the uncropped trace.
+    """
+
+    t_ns: IntArray
+    t: FloatArray
+    F: FloatArray
+    t_ref_ns: int
+    dt: float
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return int(self.t.size)
+
+    def cropped(self, r0: int, r1: int) -> _Trace:
+        """The samples ``r0 .. r1 - 1`` (same reference and sample interval)."""
+        return _Trace(self.t_ns[r0:r1], self.t[r0:r1], self.F[r0:r1], self.t_ref_ns, self.dt)
+
+
+@dataclass(frozen=True)
+class _Coarse:
+    """Force pulses found on the slow-baseline-removed, block-averaged trace.
+
+    ``pulses`` are inclusive index ranges of the trace they were found on, ``pulses_ns``
+    their stamps; ``sig_tot`` is the combined per-sample noise of the three channels (N)
+    and ``ncs`` the block length (samples).
+    """
+
+    pulses: list[tuple[int, int]]
+    pulses_ns: list[tuple[int, int]]
+    sig_tot: float
+    ncs: int
+
+
+@dataclass(frozen=True)
+class _Baseline:
+    """Local sensor baseline around the first pulse.
+
+    ``quiet`` marks the quiet samples of the noise estimate, ``coef`` the baseline line
+    (intercept N, slope N/s per channel at ``t = 0``), ``bias`` its value at the pulse
+    start, N.
+    """
+
+    quiet: NDArray[np.bool_]
+    coef: FloatArray
+    bias: FloatArray
+    bias_t: float
+
+    def at(self, t: FloatArray) -> FloatArray:
+        """Baseline force at times ``t`` (s), N, shape (n, 3)."""
+        return np.asarray(self.coef[0] + np.asarray(t)[:, None] * self.coef[1])
+
+
+@dataclass(frozen=True)
+class _Threshold:
+    """The paper's threshold method on the smoothed projected trace."""
+
+    pulses: list[tuple[int, int]]
+    ia: int
+    ib: int
+    start: float
+    end: float
+    peak: float
+    stderr: float
+    start_stderr: float
+
+
+@dataclass(frozen=True)
+class _Timing:
+    """The best contact interval (model fit, or the threshold fallback), s and N."""
+
+    model: PulseModel | None
+    start: float
+    end: float
+    start_stderr: float
+    end_stderr: float
+    t_imp_stderr: float
+    fit_rms: float
+
+
+def _clean_trace(t_ns: IntArray, force_n: FloatArray) -> _Trace:
+    """Finite samples in stamp order (duplicates dropped), each repair with a warning."""
+    t_ns = np.asarray(t_ns, dtype=np.int64)
+    F = np.asarray(force_n, dtype=float)
+    if F.ndim != 2 or F.shape[1] != 3 or F.shape[0] != t_ns.shape[0]:
+        raise AnalysisError("the wrench trace must be n x 3 forces with n stamps")
+    ok = np.all(np.isfinite(F), axis=1)
+    if not ok.all():
+        warn(f"{int((~ok).sum())} non-finite F/T samples ignored")
+        F = F[ok]
+        t_ns = t_ns[ok]
+    if t_ns.size > 1 and bool(np.any(np.diff(t_ns) <= 0)):
+        order = np.argsort(t_ns, kind="stable")
+        t_ns, F = t_ns[order], F[order]
+        keep = np.concatenate([[True], np.diff(t_ns) > 0])
+        warn(f"F/T stamps out of order: sorted, {int((~keep).sum())} duplicated stamp(s) dropped")
+        t_ns, F = t_ns[keep], F[keep]
+    n = t_ns.size
+    if n < 50:
+        raise AnalysisError(
+            f"the F/T trace has only {n} samples; record the whole contact at 1 kHz or more"
+        )
+    t_ref_ns = int(t_ns[0])
+    t = np.asarray((t_ns - t_ref_ns) * 1e-9, dtype=float)
+    dt = float(np.median(np.diff(t)))
+    if not dt > 0:
+        raise AnalysisError("the F/T stamps do not increase; check the wrench topic")
+    return _Trace(t_ns, t, F, t_ref_ns, dt)
+
+
+def _coarse_pulses(tr: _Trace) -> _Coarse:
+    """Locate the force pulses: slow baseline removed, smoothed deviation magnitude.
+
+    The slow baseline (bias, and its drift: real untared sensors drift) is removed first;
+    the pulse lasts >= 0.1 s, so 20 ms block means keep it, cut the noise, and are fast.
+    """
+    t, F, dt, n = tr.t, tr.F, tr.dt, tr.n
+    sub = max(1, n // 50000)  # robust statistics on a subsample: enough, and fast
+    sig_c = np.array([_mad(np.diff(F[:, k])[::sub]) / math.sqrt(2.0) for k in range(3)])
+    dev = F - _slow_baseline(t, F, dt, sig_c)
+    sig_tot = float(np.sqrt((sig_c**2).sum()))
+    if sig_tot <= 0:
+        sig_tot = max(1e-9, 1e-6 * float(np.abs(dev).max()))
+    ncs = max(1, round(COARSE_SMOOTH_S / dt))
+    nblk = n // ncs
+    coarse_thr = 8.0 * sig_tot / math.sqrt(ncs)
+    if nblk >= 20:
+        Fb = dev[: nblk * ncs].reshape(nblk, ncs, 3).mean(axis=1)
+        tb = t[: nblk * ncs].reshape(nblk, ncs).mean(axis=1)
+        mag = np.sqrt((Fb**2).sum(axis=1))
+        cblk = _hysteresis_pulses(tb, mag, 0.5 * coarse_thr, coarse_thr, min_duration=0.0)
+        coarse = [(a * ncs, min((b + 1) * ncs - 1, n - 1)) for a, b in cblk]
+    else:
+        devs = np.stack([_boxcar(dev[:, k], ncs) for k in range(3)], axis=1)
+        mag = np.sqrt((devs**2).sum(axis=1))
+        coarse = _hysteresis_pulses(t, mag, 0.5 * coarse_thr, coarse_thr)
+    if not coarse:
+        raise NoImpactError(
+            f"no impact found: no force pulse stands above the F/T noise "
+            f"({sig_tot:.3g} N); check the wrench topic and that the run contains a contact"
+        )
+    ca, cb = coarse[0]
+    if t[cb] - t[ca] > MAX_PULSE_S:
+        raise AnalysisError(
+            f"the F/T force stays off its baseline for {t[cb] - t[ca]:.1f} s, far longer than "
+            "an impact: a bias step or drift of the sensor, not a contact; check the F/T data"
+        )
+    pulses_ns = [(int(tr.t_ns[a]), int(tr.t_ns[b])) for a, b in coarse]
+    return _Coarse(coarse, pulses_ns, sig_tot, ncs)
+
+
+def _crop_to_first(
+    tr: _Trace, coarse: _Coarse, quiet_s: float
+) -> tuple[_Trace, list[tuple[int, int]]]:
+    """The region of the first impact (quiet segment before, room after) and its pulses."""
+    t = tr.t
+    ca, cb = coarse.pulses[0]
+    dur = t[cb] - t[ca]
+    r0 = int(np.searchsorted(t, t[ca] - max(0.05, 0.2 * dur) - quiet_s - 0.2))
+    r1 = int(np.searchsorted(t, t[cb] + max(1.0, 2.0 * dur)))
+    if r0 <= 0 and r1 >= tr.n:
+        return tr, list(coarse.pulses)
+    near = [(a - r0, b - r0) for a, b in coarse.pulses if a >= r0 and b < r1]
+    return tr.cropped(r0, r1), near or [(ca - r0, cb - r0)]
+
+
+def _check_bias_step(
+    tr: _Trace,
+    pulse: tuple[int, int],
+    quiet_pre: NDArray[np.bool_],
+    post: tuple[int, int],
+    ncs: int,
+    sig_tot: float,
+) -> None:
+    """Refuse a bias step (or a lasting load) as an impact.
+
+    A drift continues the line of the quiet segment before the pulse; a bias step (or a
+    force that stays on) does not: the level after is off that line.
+    """
+    t, F = tr.t, tr.F
+    ca, cb = pulse
+    qa, qe = post
+    qp = np.zeros(tr.n, dtype=bool)
+    qp[qa:qe] = True
+    c_pre = _quiet_line(t, F, quiet_pre, tr.dt)
+    t_post = float(np.median(t[qa:qe]))
+    off = np.median(F[qp], axis=0) - (c_pre[0] + t_post * c_pre[1])
+    dev_c = F[ca : cb + 1] - (c_pre[0] + t[ca : cb + 1, None] * c_pre[1])
+    pk = float(np.sqrt((_boxcar_cols(dev_c, ncs) ** 2).sum(axis=1)).max())
+    jump = float(np.linalg.norm(off))
+    if jump > 0.5 * pk and jump > 10.0 * sig_tot / math.sqrt(max(qe - qa, 1)) + 0.05:
+        raise AnalysisError(
+            f"the F/T force after the pulse at {t[ca]:.2f} s stays {jump:.3g} N off "
+            "its level before it: a bias step of the sensor or a lasting load, not "
+            "an impact; check the F/T data"
+        )
+
+
+def _baseline(
+    tr: _Trace, near: list[tuple[int, int]], quiet_s: float, ncs: int, sig_tot: float
+) -> _Baseline:
+    """Sensor bias and its local drift from the quiet segments around the first pulse.
+
+    The noise comes from the quiet segment before the pulse (after it when the trace
+    starts too late). A line through the quiet segments before and after the pulse
+    follows a slow drift of the bias across the contact.
+    """
+    t, n = tr.t, tr.n
+    ca, cb = near[0]
+    guard = max(0.05, 0.2 * (t[cb] - t[ca]))
+    after = near[1][0] if len(near) > 1 else n
+    q = (t < t[ca] - guard) & (t >= t[ca] - guard - quiet_s)
+    if q.sum() < 20:
+        q = np.zeros(n, dtype=bool)
+        qa = np.searchsorted(t, t[cb] + guard)
+        q[qa : min(after, qa + max(20, round(quiet_s / tr.dt)))] = True
+        if q.sum() < 20:
+            raise AnalysisError(
+                "the F/T trace has no quiet segment before or after the impact to "
+                "estimate the sensor bias; record at least 0.1 s before the contact"
+            )
+        warn("no quiet F/T segment before the impact; the sensor bias was taken after it")
+        qb = q
+    else:
+        qa = int(np.searchsorted(t, t[cb] + guard))
+        qe = min(after - 1, int(np.searchsorted(t, t[cb] + guard + quiet_s)))
+        qb = q.copy()
+        if qe - qa >= 20:
+            qb[qa:qe] = True
+            _check_bias_step(tr, (ca, cb), q, (qa, qe), ncs, sig_tot)
+    coef = _quiet_line(t, tr.F, qb, tr.dt)
+    return _Baseline(q, coef, coef[0] + t[ca] * coef[1], float(t[ca]))
+
+
+def _dominant_axis(
+    tr: _Trace, pulse: tuple[int, int], bl: _Baseline
+) -> tuple[FloatArray, FloatArray, float]:
+    """Dominant force axis (uncentred PCA over the pulse, pulse positive along it).
+
+    Returns the axis, the bias-removed force projected on it (N) and its robust noise (N).
+    """
+    ca, cb = pulse
+    base = bl.at(tr.t)
+    P = tr.F[ca : cb + 1] - base[ca : cb + 1]
+    _, _, vt = np.linalg.svd(P, full_matrices=False)
+    axis = np.asarray(vt[0], dtype=float)
+    if float((P @ axis).sum()) < 0:
+        axis = -axis
+    f = np.asarray((tr.F - base) @ axis)
+    noise = _mad(f[bl.quiet])
+    if noise <= 0:
+        noise = max(1e-9, 1e-6 * float(np.abs(f).max()))
+    return axis, f, noise
+
+
+def _threshold_method(
+    tr: _Trace,
+    f: FloatArray,
+    quiet: NDArray[np.bool_],
+    noise: float,
+    coarse_start: int,
+    n_coarse: int,
+) -> _Threshold:
+    """Hysteresis thresholds on the lightly smoothed projected trace (the paper's method)."""
+    t, n, dt = tr.t, tr.n, tr.dt
+    nsm = max(1, round(SMOOTH_S / dt))
+    fs = _boxcar(f, nsm)
+    noise_s = _mad(fs[quiet])
+    if noise_s <= 0:
+        noise_s = noise / math.sqrt(nsm)
+    low, high = RELEASE_SIGMA * noise_s, TRIGGER_SIGMA * noise_s
+    pulses = _hysteresis_pulses(t, fs, low, high)
+    pulses = [(a, b) for a, b in pulses if b >= coarse_start - 5 * nsm] or pulses
+    if not pulses:
+        raise NoImpactError(
+            "no impact found: the force along its dominant axis never exceeds "
+            f"{high:.3g} N for {MIN_DURATION_S * 1e3:g} ms; check the wrench topic"
+        )
+    ia, ib = pulses[0]
+    if len(pulses) > 1:
+        nxt = ", ".join(f"{t[a] - t[ia]:+.3f} s" for a, _ in pulses[1:4])
+        warn(
+            f"{len(pulses)} separate force pulses (rebound or second impact?) at {nxt} "
+            "after the first; the first one is analysed"
+        )
+    elif n_coarse > 1:
+        warn(f"{n_coarse} separate force pulses (a later impact?); the first one is analysed")
+
+    def edge_jitter(i: int) -> float:
+        j0, j1 = max(i - nsm, 0), min(i + nsm, n - 1)
+        slope = abs(float(fs[j1] - fs[j0]) / max(t[j1] - t[j0], dt))
+        jit = noise_s / slope if slope > 0 else dt
+        return dt * dt / 12.0 + min(jit, 0.05) ** 2
+
+    return _Threshold(
+        pulses=pulses,
+        ia=ia,
+        ib=ib,
+        start=float(t[ia]),
+        end=float(t[ib]),
+        peak=float(f[ia : ib + 1].max()),
+        stderr=math.sqrt(edge_jitter(ia) + edge_jitter(ib)),
+        start_stderr=math.sqrt(edge_jitter(ia)),
+    )
+
+
+def _model_window(tr: _Trace, thr: _Threshold) -> tuple[float, float]:
+    """Time window of the model fit around the threshold pulse, s.
+
+    A hole in the trace around the contact (lost or corrupt data) makes any timing wrong
+    and is an error; a few short gaps are used with a warning.
+    """
+    t, n, dt = tr.t, tr.n, tr.dt
+    t_thr = thr.end - thr.start
+    pad = max(0.3 * t_thr, 0.04)
+    lo = thr.start - pad
+    hi = thr.end + pad
+    if len(thr.pulses) > 1:
+        hi = min(hi, 0.5 * (thr.end + float(t[thr.pulses[1][0]])))
+    i_lo, i_hi = int(np.searchsorted(t, lo)), int(np.searchsorted(t, hi))
+    seg = t[max(i_lo - 1, 0) : min(i_hi + 1, n)]
+    if seg.size > 1:
+        gaps = np.diff(seg)
+        big = float(gaps.max())
+        if big > max(MAX_GAP_SAMPLES * dt, MAX_GAP_S):
+            j = int(np.argmax(gaps))
+            raise AnalysisError(
+                f"the F/T trace has a gap of {big * 1e3:.0f} ms at the impact "
+                f"({seg[j] - thr.start:+.3f} s from its start): data are missing or were "
+                "lost, so the contact cannot be timed"
+            )
+        n_small = int((gaps > 3.0 * dt).sum())
+        if n_small:
+            warn(
+                f"{n_small} short gap(s) in the F/T trace during the impact (longest "
+                f"{big * 1e3:.1f} ms); the fit uses the samples present"
+            )
+    return lo, hi
+
+
+def _model_timing(
+    tr: _Trace,
+    f: FloatArray,
+    window: tuple[float, float],
+    thr: _Threshold,
+    noise: float,
+    zeta_prior: tuple[float, float] | None,
+) -> _Timing:
+    """The model-based contact interval; the threshold interval when the fit fails."""
+    lo, hi = window
+    win = (tr.t >= lo) & (tr.t <= hi)
+    t_thr = thr.end - thr.start
+    try:
+        model, cov_info = _fit_pulse(
+            tr.t[win], f[win], tr.dt, thr.start, thr.end, thr.peak, noise, zeta_prior
+        )
+        start, end, se_start, se_end, se_timp, fit_rms = cov_info
+        if not (lo <= start < end <= hi) or not (0.3 * t_thr <= end - start <= 3.0 * t_thr + 0.1):
+            raise AnalysisError("model fit out of range")
+    except (AnalysisError, np.linalg.LinAlgError, FloatingPointError, ValueError):
+        warn("the model fit of the force pulse failed; t_imp is the threshold estimate")
+        return _Timing(
+            None, thr.start, thr.end, thr.start_stderr, thr.start_stderr, thr.stderr, math.nan
+        )
+    return _Timing(model, start, end, se_start, se_end, se_timp, fit_rms)
+
+
 # --- main entry -----------------------------------------------------------------------
 
 
@@ -553,6 +957,12 @@ def detect_impact(
     zeta_prior: tuple[float, float] | None = None,
 ) -> ImpactResult:
     """Find the first impact in an F/T trace and time it.
+
+    The steps: clean the trace (:func:`_clean_trace`), locate the pulses on the
+    slow-baseline-removed trace (:func:`_coarse_pulses`), crop to the first one, estimate
+    the sensor bias and its drift from the quiet segments around it (:func:`_baseline`),
+    project on the dominant axis (:func:`_dominant_axis`), apply the threshold method
+    (:func:`_threshold_method`) and fit the pulse models (:func:`_model_timing`).
 
     Parameters
     ----------
@@ -569,7 +979,8 @@ def detect_impact(
     Returns
     -------
     ImpactResult
-        Threshold and model-based contact intervals with standard errors.
+        Threshold and model-based contact intervals with standard errors; its
+        ``warnings`` hold what :func:`dockfit.warn.warn` reported on the way.
 
     Raises
     ------
@@ -578,243 +989,42 @@ def detect_impact(
     AnalysisError
         When the trace is too short or not finite.
     """
-    warnings: list[str] = []
-    t_ns = np.asarray(t_ns, dtype=np.int64)
-    F = np.asarray(force_n, dtype=float)
-    if F.ndim != 2 or F.shape[1] != 3 or F.shape[0] != t_ns.shape[0]:
-        raise AnalysisError("the wrench trace must be n x 3 forces with n stamps")
-    ok = np.all(np.isfinite(F), axis=1)
-    if not ok.all():
-        warnings.append(f"{int((~ok).sum())} non-finite F/T samples ignored")
-        F = F[ok]
-        t_ns = t_ns[ok]
-    if t_ns.size > 1 and bool(np.any(np.diff(t_ns) <= 0)):
-        order = np.argsort(t_ns, kind="stable")
-        t_ns, F = t_ns[order], F[order]
-        keep = np.concatenate([[True], np.diff(t_ns) > 0])
-        warnings.append(
-            f"F/T stamps out of order: sorted, {int((~keep).sum())} duplicated stamp(s) dropped"
-        )
-        t_ns, F = t_ns[keep], F[keep]
-    n = t_ns.size
-    if n < 50:
-        raise AnalysisError(
-            f"the F/T trace has only {n} samples; record the whole contact at 1 kHz or more"
-        )
-    t_ref_ns = int(t_ns[0])
-    t = np.asarray((t_ns - t_ref_ns) * 1e-9, dtype=float)
-    dts = np.diff(t)
-    dt = float(np.median(dts))
-    if not dt > 0:
-        raise AnalysisError("the F/T stamps do not increase; check the wrench topic")
-    nsm = max(1, round(SMOOTH_S / dt))
-
-    # 1. coarse location: slow baseline removed, smoothed deviation magnitude
-    sub = max(1, n // 50000)  # robust statistics on a subsample: enough, and fast
-    sig_c = np.array([_mad(np.diff(F[:, k])[::sub]) / math.sqrt(2.0) for k in range(3)])
-    # the slow baseline (bias, and its drift: real untared sensors drift) is removed first
-    dev = F - _slow_baseline(t, F, dt, sig_c)
-    sig_tot = float(np.sqrt((sig_c**2).sum()))
-    if sig_tot <= 0:
-        sig_tot = max(1e-9, 1e-6 * float(np.abs(dev).max()))
-    # (the pulse lasts >= 0.1 s: 20 ms block means keep it, cut the noise, and are fast)
-    ncs = max(1, round(COARSE_SMOOTH_S / dt))
-    nblk = n // ncs
-    if nblk >= 20:
-        Fb = dev[: nblk * ncs].reshape(nblk, ncs, 3).mean(axis=1)
-        tb = t[: nblk * ncs].reshape(nblk, ncs).mean(axis=1)
-        mag = np.sqrt((Fb**2).sum(axis=1))
-        coarse_thr = 8.0 * sig_tot / math.sqrt(ncs)
-        cblk = _hysteresis_pulses(tb, mag, 0.5 * coarse_thr, coarse_thr, min_duration=0.0)
-        coarse = [(a * ncs, min((b + 1) * ncs - 1, n - 1)) for a, b in cblk]
-    else:
-        devs = np.stack([_boxcar(dev[:, k], ncs) for k in range(3)], axis=1)
-        mag = np.sqrt((devs**2).sum(axis=1))
-        coarse_thr = 8.0 * sig_tot / math.sqrt(ncs)
-        coarse = _hysteresis_pulses(t, mag, 0.5 * coarse_thr, coarse_thr)
-    if not coarse:
-        raise NoImpactError(
-            f"no impact found: no force pulse stands above the F/T noise "
-            f"({sig_tot:.3g} N); check the wrench topic and that the run contains a contact"
-        )
-    ca, cb = coarse[0]
-    if t[cb] - t[ca] > MAX_PULSE_S:
-        raise AnalysisError(
-            f"the F/T force stays off its baseline for {t[cb] - t[ca]:.1f} s, far longer than "
-            "an impact: a bias step or drift of the sensor, not a contact; check the F/T data"
-        )
-    n_coarse = len(coarse)
-    coarse_ns = [(int(t_ns[a]), int(t_ns[b])) for a, b in coarse]
-    # crop to the region of the first impact (quiet segment before, room after)
-    dur = t[cb] - t[ca]
-    r0 = int(np.searchsorted(t, t[ca] - max(0.05, 0.2 * dur) - quiet_s - 0.2))
-    r1 = int(np.searchsorted(t, t[cb] + max(1.0, 2.0 * dur)))
-    if r0 > 0 or r1 < n:
-        coarse = [(a - r0, b - r0) for a, b in coarse if a >= r0 and b < r1] or [(ca - r0, cb - r0)]
-        t, F, t_ns = t[r0:r1], F[r0:r1], t_ns[r0:r1]
-        ca, cb = ca - r0, cb - r0
-        n = t.size
-
-    # 2. quiet segment before the pulse: bias and noise
-    guard = max(0.05, 0.2 * (t[cb] - t[ca]))
-    q = (t < t[ca] - guard) & (t >= t[ca] - guard - quiet_s)
-    if q.sum() < 20:
-        after = coarse[1][0] if len(coarse) > 1 else n
-        q = np.zeros(n, dtype=bool)
-        qa = np.searchsorted(t, t[cb] + guard)
-        q[qa : min(after, qa + max(20, round(quiet_s / dt)))] = True
-        if q.sum() < 20:
-            raise AnalysisError(
-                "the F/T trace has no quiet segment before or after the impact to "
-                "estimate the sensor bias; record at least 0.1 s before the contact"
-            )
-        warnings.append(
-            "no quiet F/T segment before the impact; the sensor bias was taken after it"
-        )
-        qb = q
-    else:
-        # local baseline: a line through the quiet segments before and after the pulse
-        # follows a slow drift of the sensor bias across the contact
-        after = coarse[1][0] if len(coarse) > 1 else n
-        qa = int(np.searchsorted(t, t[cb] + guard))
-        qe = min(after - 1, int(np.searchsorted(t, t[cb] + guard + quiet_s)))
-        qb = q.copy()
-        if qe - qa >= 20:
-            qb[qa:qe] = True
-            # a drift continues the line of the quiet segment before the pulse; a bias step
-            # (or a force that stays on) does not: the level after is off that line
-            qp = np.zeros(n, dtype=bool)
-            qp[qa:qe] = True
-            c_pre = _quiet_line(t, F, q, dt)
-            t_post = float(np.median(t[qa:qe]))
-            off = np.median(F[qp], axis=0) - (c_pre[0] + t_post * c_pre[1])
-            dev_c = F[ca : cb + 1] - (c_pre[0] + t[ca : cb + 1, None] * c_pre[1])
-            pk = float(np.sqrt((_boxcar_cols(dev_c, ncs) ** 2).sum(axis=1)).max())
-            jump = float(np.linalg.norm(off))
-            if jump > 0.5 * pk and jump > 10.0 * sig_tot / math.sqrt(max(qe - qa, 1)) + 0.05:
-                raise AnalysisError(
-                    f"the F/T force after the pulse at {t[ca]:.2f} s stays {jump:.3g} N off "
-                    "its level before it: a bias step of the sensor or a lasting load, not "
-                    "an impact; check the F/T data"
-                )
-    coef = _quiet_line(t, F, qb, dt)
-    base = coef[0] + t[:, None] * coef[1]
-    bias = coef[0] + t[ca] * coef[1]
-
-    # 3. dominant axis: PCA (uncentred) of the bias-removed force over the pulse
-    P = F[ca : cb + 1] - base[ca : cb + 1]
-    _, _, vt = np.linalg.svd(P, full_matrices=False)
-    axis = np.asarray(vt[0], dtype=float)
-    if float((P @ axis).sum()) < 0:
-        axis = -axis
-    f = (F - base) @ axis
-    noise = _mad(f[q])
-    if noise <= 0:
-        noise = max(1e-9, 1e-6 * float(np.abs(f).max()))
-
-    # 4. threshold method with hysteresis on the smoothed projected trace
-    fs = _boxcar(f, nsm)
-    noise_s = _mad(fs[q])
-    if noise_s <= 0:
-        noise_s = noise / math.sqrt(nsm)
-    low, high = RELEASE_SIGMA * noise_s, TRIGGER_SIGMA * noise_s
-    pulses = _hysteresis_pulses(t, fs, low, high)
-    pulses = [(a, b) for a, b in pulses if b >= ca - 5 * nsm] or pulses
-    if not pulses:
-        raise NoImpactError(
-            "no impact found: the force along its dominant axis never exceeds "
-            f"{high:.3g} N for {MIN_DURATION_S * 1e3:g} ms; check the wrench topic"
-        )
-    ia, ib = pulses[0]
-    if len(pulses) > 1:
-        nxt = ", ".join(f"{t[a] - t[ia]:+.3f} s" for a, _ in pulses[1:4])
-        warnings.append(
-            f"{len(pulses)} separate force pulses (rebound or second impact?) at {nxt} "
-            "after the first; the first one is analysed"
-        )
-    elif n_coarse > 1:
-        warnings.append(
-            f"{n_coarse} separate force pulses (a later impact?); the first one is analysed"
-        )
-    thr_start, thr_end = float(t[ia]), float(t[ib])
-    t_thr = thr_end - thr_start
-    peak = float(f[ia : ib + 1].max())
-
-    def edge_jitter(i: int, rising: bool) -> float:
-        j0, j1 = max(i - nsm, 0), min(i + nsm, n - 1)
-        slope = abs(float(fs[j1] - fs[j0]) / max(t[j1] - t[j0], dt))
-        jit = noise_s / slope if slope > 0 else dt
-        return dt * dt / 12.0 + min(jit, 0.05) ** 2
-
-    thr_se = math.sqrt(edge_jitter(ia, True) + edge_jitter(ib, False))
-
-    # 5. model-based fit
-    pad = max(0.3 * t_thr, 0.04)
-    lo = thr_start - pad
-    hi = thr_end + pad
-    if len(pulses) > 1:
-        hi = min(hi, 0.5 * (thr_end + float(t[pulses[1][0]])))
-    win = (t >= lo) & (t <= hi)
-    tw = t[win]
-    yw = f[win]
-    # a hole in the trace around the contact (lost or corrupt data) makes any timing wrong
-    i_lo, i_hi = int(np.searchsorted(t, lo)), int(np.searchsorted(t, hi))
-    seg = t[max(i_lo - 1, 0) : min(i_hi + 1, n)]
-    if seg.size > 1:
-        gaps = np.diff(seg)
-        big = float(gaps.max())
-        if big > max(MAX_GAP_SAMPLES * dt, MAX_GAP_S):
-            j = int(np.argmax(gaps))
-            raise AnalysisError(
-                f"the F/T trace has a gap of {big * 1e3:.0f} ms at the impact "
-                f"({seg[j] - thr_start:+.3f} s from its start): data are missing or were "
-                "lost, so the contact cannot be timed"
-            )
-        n_small = int((gaps > 3.0 * dt).sum())
-        if n_small:
-            warnings.append(
-                f"{n_small} short gap(s) in the F/T trace during the impact (longest "
-                f"{big * 1e3:.1f} ms); the fit uses the samples present"
-            )
-    model: PulseModel | None = None
-    fit_rms = float("nan")
-    start, end = thr_start, thr_end
-    se_start = se_end = math.sqrt(edge_jitter(ia, True))
-    se_timp = thr_se
-    try:
-        model, cov_info = _fit_pulse(tw, yw, dt, thr_start, thr_end, peak, noise, zeta_prior)
-        start, end, se_start, se_end, se_timp, fit_rms = cov_info
-        if not (lo <= start < end <= hi) or not (0.3 * t_thr <= end - start <= 3.0 * t_thr + 0.1):
-            raise AnalysisError("model fit out of range")
-    except (AnalysisError, np.linalg.LinAlgError, FloatingPointError, ValueError):
-        model = None
-        start, end = thr_start, thr_end
-        se_start = se_end = math.sqrt(edge_jitter(ia, True))
-        se_timp = thr_se
-        warnings.append("the model fit of the force pulse failed; t_imp is the threshold estimate")
-
+    with collect() as msgs:
+        full = _clean_trace(t_ns, force_n)
+        coarse = _coarse_pulses(full)
+        tr, near = _crop_to_first(full, coarse, quiet_s)
+        bl = _baseline(tr, near, quiet_s, coarse.ncs, coarse.sig_tot)
+        axis, f, noise = _dominant_axis(tr, near[0], bl)
+        thr = _threshold_method(tr, f, bl.quiet, noise, near[0][0], len(coarse.pulses))
+        window = _model_window(tr, thr)
+        tim = _model_timing(tr, f, window, thr, noise, zeta_prior)
+    t_ref_ns = tr.t_ref_ns
     return ImpactResult(
         t_ref_ns=t_ref_ns,
-        start_ns=_ns(t_ref_ns, start),
-        end_ns=_ns(t_ref_ns, end),
-        t_imp=end - start,
-        t_imp_stderr=se_timp,
-        start_stderr_s=se_start,
-        end_stderr_s=se_end,
-        threshold_start_ns=int(t_ns[ia]),
-        threshold_end_ns=int(t_ns[ib]),
-        t_imp_threshold=t_thr,
-        t_imp_threshold_stderr=thr_se,
+        start_ns=_ns(t_ref_ns, tim.start),
+        end_ns=_ns(t_ref_ns, tim.end),
+        t_imp=tim.end - tim.start,
+        t_imp_stderr=tim.t_imp_stderr,
+        start_stderr_s=tim.start_stderr,
+        end_stderr_s=tim.end_stderr,
+        threshold_start_ns=int(tr.t_ns[thr.ia]),
+        threshold_end_ns=int(tr.t_ns[thr.ib]),
+        t_imp_threshold=thr.end - thr.start,
+        t_imp_threshold_stderr=thr.stderr,
         axis=axis,
-        bias_n=np.asarray(bias, dtype=float),
+        bias_n=np.asarray(bl.bias, dtype=float),
         noise_n=noise,
-        peak_force_n=peak,
-        model=model,
-        n_pulses=max(len(pulses), n_coarse),
-        pulses_ns=_all_pulses([(int(t_ns[a]), int(t_ns[b])) for a, b in pulses], coarse_ns),
-        fit_window_ns=(_ns(t_ref_ns, lo), _ns(t_ref_ns, hi)),
-        fit_rms_n=fit_rms,
-        warnings=warnings,
+        peak_force_n=thr.peak,
+        model=tim.model,
+        n_pulses=max(len(thr.pulses), len(coarse.pulses)),
+        pulses_ns=_all_pulses(
+            [(int(tr.t_ns[a]), int(tr.t_ns[b])) for a, b in thr.pulses], coarse.pulses_ns
+        ),
+        fit_window_ns=(_ns(t_ref_ns, window[0]), _ns(t_ref_ns, window[1])),
+        fit_rms_n=tim.fit_rms,
+        warnings=msgs,
+        bias_slope_n_per_s=np.asarray(bl.coef[1], dtype=float),
+        bias_ref_ns=_ns(t_ref_ns, bl.bias_t),
     )
 
 
