@@ -163,10 +163,12 @@ def test_analysis_object_api(twin_runs):
     text = res.fit_report()
     assert "t_imp" in text and "window" in text
     s = res.summary()
-    assert s["quantities"]["u_rel_0"]["value"] == res.values["u_rel_0"]
+    assert s["quantities"]["u_rel_0"]["value"] == res.measured.u_rel_0
     html = res._repr_html_()
     assert "<table>" in html
-    assert res["t_imp"] == res.values["t_imp"]
+    assert res.to_dict()["t_imp"] == res.measured.t_imp
+    with pytest.raises(TypeError):
+        res["t_imp"]  # no access by string key: the fields are typed
 
 
 def _rec_from(res):
@@ -201,7 +203,7 @@ def test_no_impact_is_an_error(twin_runs):
 def test_too_few_samples_is_an_error(twin_runs):
     _, _, res, _ = twin_runs[4]
     rec = _rec_from(res)
-    start = res.values["impact_start_ns"]
+    start = res.measured.impact_start_ns
     m = rec.chaser.t_ns > start - int(0.03e9)  # nothing before the impact
     short = Recording(
         PoseSeries(rec.chaser.t_ns[m], rec.chaser.position_m[m]), rec.target, rec.wrench
@@ -218,7 +220,7 @@ def test_without_d_dc_times_are_null(twin_runs):
     assert d["t_en"] is None and d["t_ex"] is None and d["t_tot"] is None
     assert d["docked"] is None
     assert d["theory"]["t_imp"] is None and "missing" in d["theory"]
-    assert d["u_rel_0"] == pytest.approx(res.values["u_rel_0"])
+    assert d["u_rel_0"] == pytest.approx(res.measured.u_rel_0)
 
 
 @pytest.fixture(scope="session")
@@ -428,11 +430,17 @@ def test_plots_draw(twin_runs):
     import matplotlib
 
     matplotlib.use("Agg")
+    import matplotlib.figure
     import matplotlib.pyplot as plt
 
     _, _, res, _ = twin_runs[11]
-    for fn in (res.plot_pose, res.plot_cross_axis, res.plot_force):
-        ax = fn()
+    for fn in (res.plot_pose, res.plot_cross_axis, res.plot_force, res.plot_force_deflection):
+        fig = fn()
+        assert isinstance(fig, matplotlib.figure.Figure)
+        assert fig.axes[0].has_data()
+        plt.close(fig)
+        _, ax = plt.subplots()
+        assert fn(ax=ax) is ax.figure  # draws into the given axes
         assert ax.has_data()
         plt.close(ax.figure)
     # without orientations (PhaseSpace CSV without quaternions) the panel still draws
@@ -443,6 +451,6 @@ def test_plots_draw(twin_runs):
         rec.wrench,
         params=rec.params,
     )
-    ax = analyze(bare).plot_cross_axis()
-    assert ax.has_data()
-    plt.close(ax.figure)
+    fig = analyze(bare).plot_cross_axis()
+    assert fig.axes[0].has_data()
+    plt.close(fig)

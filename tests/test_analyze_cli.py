@@ -99,9 +99,19 @@ def test_out_dir_html_page(run_file, tmp_path):
     assert rc == 0
     page = tmp_path / "rep" / "case_B-2.html"  # stem sanitised by our code
     html = page.read_text()
-    assert html.count("data:image/png;base64,") == 3  # Fig. 5 (two panels) and Fig. 6 inline
-    assert "Fig. 5" in html and "Fig. 6" in html
+    # Fig. 5 (two panels), Fig. 6 and the force-deflection figure, inline
+    assert html.count("data:image/png;base64,") == 4
+    assert "Fig. 5" in html and "Fig. 6" in html and "Force against deflection" in html
     assert "DOCKED" in html and "±" in html
+    # the contact in s from the recording start beside the header-clock ns
+    rc = main(["analyze", str(path), "--json", str(tmp_path / "a.json"), "-q"])
+    d = json.loads((tmp_path / "a.json").read_text())
+    t0, t1 = (
+        (d[k] - d["recording_start_ns"]) * 1e-9 for k in ("impact_start_ns", "impact_end_ns")
+    )
+    assert 0 < t0 < t1
+    assert f"{t0:.4f} .. {t1:.4f} s from the recording start" in html
+    assert f"{d['impact_start_ns']} .. {d['impact_end_ns']} ns" in html
     assert not re.search(r'src="(https?:)?//', html)  # self-contained
     assert not list((tmp_path / "rep").glob(".*part"))  # atomic, no leftovers
 

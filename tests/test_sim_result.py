@@ -69,10 +69,10 @@ def test_plot_fig7(res: SimResult) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    axes = res.plot()
-    assert len(axes) == 2
-    assert axes[0].get_lines()[0].get_ydata().max() == pytest.approx(res.F_i.max())
+    fig = res.plot()
+    assert len(fig.axes) == 2
+    assert fig.axes[0].get_lines()[0].get_ydata().max() == pytest.approx(res.F_i.max())
     _fig, ax = plt.subplots()
-    assert res.plot(ax=ax) is ax
+    assert res.plot(ax=ax) is ax.figure
     assert len(ax.get_lines()) == 2
     plt.close("all")

@@ -18,6 +18,7 @@ import numpy as np
 
 from dockfit.errors import ParameterError
 from dockfit.params import DEFAULT_B_I_FRAC, DEFAULT_K_I, Params
+from dockfit.warn import collect, warn
 
 __all__ = ["DesignResult", "design", "k_c_max_search"]
 
@@ -55,7 +56,8 @@ class DesignResult:
     t_tot_monotone : bool or None
         Whether the theory ``t_tot(k_c)`` was found monotone over the search range.
     warnings : list of str
-        Notes (no solution, non-monotone ``t_tot``, ...).
+        Notes (no solution, non-monotone ``t_tot``, ...), collected from
+        :func:`dockfit.warn.warn` by :func:`design`.
     """
 
     mu_c_ef: float
@@ -152,58 +154,36 @@ def k_c_max_search(
     return float(math.exp(lk)), monotone, None
 
 
-def design(params: Params, *, u0: float | None = None, m_f: float | None = None) -> DesignResult:
-    """Impedance design and, with ``u0``, ``d_dc`` and ``t_d``, the largest admissible ``k_c``.
-
-    Parameters
-    ----------
-    params : Params
-        ``m_c, m_pt`` and ``k_c`` (or ``k_cp``, ``p``, ``m_t`` and ``u0`` for eq. 13);
-        optional ``b_c`` (else eq. 20), ``k_i``, ``b_i``/``b_i_frac``, ``d_dc``, ``t_d``.
-    u0 : float, optional
-        Closing speed, m/s.
-    m_f : float, optional
-        Impedance mass, kg (default ``m_pt``).
-
-    Returns
-    -------
-    DesignResult
-        Gains, impedance parameters and the design answer.
-
-    Raises
-    ------
-    ParameterError
-        When the parameters do not determine the design.
-    """
+def _probe_stiffness(params: Params, u0: float | None) -> tuple[float, str]:
+    """``k_c``: given, eq. 13 from ``k_cp`` and ``p`` (self-consistent amplitude), or ``k_cp``."""
     from dockfit import theory
 
-    params.validate()
-    params.require("m_c", "m_pt", what="the impedance design")
+    if params.k_c is not None:
+        return float(params.k_c), "given"
+    if params.k_cp is None:
+        raise ParameterError("the design needs k_c, or k_cp (with p) for eq. 13; give --k-c")
+    p = params.p or 0.0
+    if p <= 0:
+        return params.k_cp, "k_cp (no pretension)"
+    if u0 is None or params.m_t is None:
+        raise ParameterError(
+            "k_c from eq. 13 needs the closing speed and the Target mass; give --u0 "
+            "and --m-t (or give --k-c)"
+        )
+    assert params.m_c is not None
+    mu = float(theory.two_body_mass(params.m_c, params.m_t))
+    k_c = float(theory.equivalent_stiffness_self_consistent(params.k_cp, p, u0, mu))
+    return k_c, "eq. 13 (self-consistent amplitude)"
+
+
+def _gains(params: Params, u0: float | None, m_f: float | None) -> DesignResult:
+    """Eqs. 9, 12, 20, 25: the gains and impedance parameters of the probe."""
+    from dockfit import theory
+
     assert params.m_c is not None and params.m_pt is not None
-    if u0 is not None and (not math.isfinite(u0) or u0 <= 0):
-        raise ParameterError(f"--u0 {u0} must be a positive closing speed in m/s")
-    if m_f is not None and (not math.isfinite(m_f) or m_f <= 0):
-        raise ParameterError(f"--m-f {m_f} must be a positive mass in kg")
     m_c, m_pt = params.m_c, params.m_pt
     mf = m_f if m_f is not None else m_pt
-    warnings: list[str] = []
-    if params.k_c is not None:
-        k_c, k_src = float(params.k_c), "given"
-    elif params.k_cp is not None:
-        p = params.p or 0.0
-        if p > 0:
-            if u0 is None or params.m_t is None:
-                raise ParameterError(
-                    "k_c from eq. 13 needs the closing speed and the Target mass; give --u0 "
-                    "and --m-t (or give --k-c)"
-                )
-            mu = float(theory.two_body_mass(m_c, params.m_t))
-            k_c = float(theory.equivalent_stiffness_self_consistent(params.k_cp, p, u0, mu))
-            k_src = "eq. 13 (self-consistent amplitude)"
-        else:
-            k_c, k_src = params.k_cp, "k_cp (no pretension)"
-    else:
-        raise ParameterError("the design needs k_c, or k_cp (with p) for eq. 13; give --k-c")
+    k_c, k_src = _probe_stiffness(params, u0)
     if params.b_c is not None:
         b_c, b_src = float(params.b_c), "given"
     else:
@@ -211,32 +191,43 @@ def design(params: Params, *, u0: float | None = None, m_f: float | None = None)
     mu_c = float(theory.chaser_effective_mass(m_pt, m_c))
     k_p, k_d = (float(x) for x in theory.passive_equivalent(k_c, b_c))
     k_f, b_f = (float(x) for x in theory.impedance_parameters(k_p, k_d, mf, m_pt, m_c))
-    res = DesignResult(
+    return DesignResult(
         mu_c_ef=mu_c, k_c=k_c, b_c=b_c, k_c_source=k_src, b_c_source=b_src, k_p=k_p,
-        k_d=k_d, m_f=mf, k_f=k_f, b_f=b_f, u0=u0, warnings=warnings,
+        k_d=k_d, m_f=mf, k_f=k_f, b_f=b_f, u0=u0,
     )  # fmt: skip
-    if u0 is None or params.d_dc is None or params.t_d is None or params.m_t is None:
-        missing = [
-            n
-            for n, v in (
-                ("u0", u0),
-                ("d_dc", params.d_dc),
-                ("t_d", params.t_d),
-                ("m_t", params.m_t),
-            )
-            if v is None
-        ]
-        if any(v is not None for v in (u0, params.d_dc, params.t_d)):
-            warnings.append(f"no k_c_max: the design question needs {', '.join(missing)} as well")
-        return res
-    m_t, d_dc, t_d = params.m_t, params.d_dc, params.t_d
+
+
+def _question_inputs_missing(params: Params, u0: float | None) -> list[str]:
+    """What the design question (``k_c_max``) lacks of ``u0, d_dc, t_d, m_t``."""
+    have = (("u0", u0), ("d_dc", params.d_dc), ("t_d", params.t_d), ("m_t", params.m_t))
+    return [n for n, v in have if v is None]
+
+
+def _contact_damping(params: Params, mu: float, k_i: float) -> float:
+    """``b_i``: given, or ``b_i_frac`` (default) of eq. 21's critical value."""
+    from dockfit import theory
+
+    if params.b_i is not None:
+        return params.b_i
+    frac = params.b_i_frac if params.b_i_frac is not None else DEFAULT_B_I_FRAC
+    return frac * float(theory.contact_critical_damping(mu, k_i))
+
+
+def _answer_question(params: Params, res: DesignResult, u0: float) -> None:
+    """The largest ``k_c`` with ``t_tot >= t_d``, by the theory and by the simulator.
+
+    Fills ``t_tot, docked, t_tot_monotone, k_c_max*`` and ``k_c_max_sim*`` of ``res``.
+    """
+    from dockfit import theory
+    from dockfit.sim import simulate
+
+    assert params.m_c is not None and params.m_pt is not None and params.m_t is not None
+    assert params.d_dc is not None and params.t_d is not None
+    m_c, m_pt, m_t, d_dc, t_d = params.m_c, params.m_pt, params.m_t, params.d_dc, params.t_d
+    mf, b_c = res.m_f, res.b_c
     mu = float(theory.two_body_mass(m_c, m_t))
     k_i = params.k_i if params.k_i is not None else DEFAULT_K_I
-    if params.b_i is not None:
-        b_i = params.b_i
-    else:
-        frac = params.b_i_frac if params.b_i_frac is not None else DEFAULT_B_I_FRAC
-        b_i = frac * float(theory.contact_critical_damping(mu, k_i))
+    b_i = _contact_damping(params, mu, k_i)
 
     def bc_of(k: float) -> float:
         return b_c if params.b_c is not None else float(theory.tip_critical_damping(m_pt, k))
@@ -248,16 +239,16 @@ def design(params: Params, *, u0: float | None = None, m_f: float | None = None)
         )  # fmt: skip
         return float(pr.t_tot) if pr.t_tot is not None else math.nan
 
-    res.t_tot = t_tot_theory(k_c)
+    res.t_tot = t_tot_theory(res.k_c)
     res.docked = bool(res.t_tot >= t_d) if math.isfinite(res.t_tot) else False
     k_lo, k_hi = K_C_SEARCH_RANGE
     k_hi = min(k_hi, k_i)
     kmax, mono, note = k_c_max_search(t_tot_theory, t_d, k_lo, k_hi)
     res.t_tot_monotone = mono
     if not mono:
-        warnings.append("t_tot(k_c) is not monotone; k_c_max is the largest crossing")
+        warn("t_tot(k_c) is not monotone; k_c_max is the largest crossing")
     if note:
-        warnings.append(f"no theory k_c_max: {note}")
+        warn(f"no theory k_c_max: {note}")
     bc_rule = "given b_c" if params.b_c is not None else "b_c from eq. 20 at each k_c"
     res.k_c_max_model = (
         "theory: t_tot = d_dc/u0 + t_imp (eq. 14, series k and b of eqs. 18-19) + "
@@ -269,8 +260,6 @@ def design(params: Params, *, u0: float | None = None, m_f: float | None = None)
         res.k_c_max_k_f, res.k_c_max_b_f = (
             float(x) for x in theory.impedance_parameters(kmax, bc_of(kmax), mf, m_pt, m_c)
         )
-
-    from dockfit.sim import simulate
 
     def t_tot_sim(k: float) -> float:
         base = Params(
@@ -289,12 +278,53 @@ def design(params: Params, *, u0: float | None = None, m_f: float | None = None)
     if note_s and kmax is not None:  # widen once to the whole range
         ksim, mono_s, note_s = k_c_max_search(t_tot_sim, t_d, k_lo, k_hi, n=41, rtol=1e-9)
     if not mono_s:
-        warnings.append("simulated t_tot(k_c) is not monotone; k_c_max_sim is the largest crossing")
+        warn("simulated t_tot(k_c) is not monotone; k_c_max_sim is the largest crossing")
     if note_s:
-        warnings.append(f"no simulated k_c_max: {note_s}")
+        warn(f"no simulated k_c_max: {note_s}")
     if ksim is not None:
         res.k_c_max_sim = ksim
         res.k_c_max_sim_k_f, res.k_c_max_sim_b_f = (
             float(x) for x in theory.impedance_parameters(ksim, bc_of(ksim), mf, m_pt, m_c)
         )
+
+
+def design(params: Params, *, u0: float | None = None, m_f: float | None = None) -> DesignResult:
+    """Impedance design and, with ``u0``, ``d_dc`` and ``t_d``, the largest admissible ``k_c``.
+
+    Parameters
+    ----------
+    params : Params
+        ``m_c, m_pt`` and ``k_c`` (or ``k_cp``, ``p``, ``m_t`` and ``u0`` for eq. 13);
+        optional ``b_c`` (else eq. 20), ``k_i``, ``b_i``/``b_i_frac``, ``d_dc``, ``t_d``.
+    u0 : float, optional
+        Closing speed, m/s.
+    m_f : float, optional
+        Impedance mass, kg (default ``m_pt``).
+
+    Returns
+    -------
+    DesignResult
+        Gains, impedance parameters and the design answer; its ``warnings`` hold what
+        :func:`dockfit.warn.warn` reported on the way.
+
+    Raises
+    ------
+    ParameterError
+        When the parameters do not determine the design.
+    """
+    params.validate()
+    params.require("m_c", "m_pt", what="the impedance design")
+    if u0 is not None and (not math.isfinite(u0) or u0 <= 0):
+        raise ParameterError(f"--u0 {u0} must be a positive closing speed in m/s")
+    if m_f is not None and (not math.isfinite(m_f) or m_f <= 0):
+        raise ParameterError(f"--m-f {m_f} must be a positive mass in kg")
+    with collect() as messages:
+        res = _gains(params, u0, m_f)
+        missing = _question_inputs_missing(params, u0)
+        if not missing:
+            assert u0 is not None
+            _answer_question(params, res, u0)
+        elif any(v is not None for v in (u0, params.d_dc, params.t_d)):
+            warn(f"no k_c_max: the design question needs {', '.join(missing)} as well")
+    res.warnings = messages
     return res

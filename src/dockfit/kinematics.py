@@ -20,13 +20,16 @@ relative to a reference instant, positions metres, velocities m/s.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from dockfit.errors import AnalysisError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from dockfit.io.recording import PoseSeries
 
 __all__ = [
     "BodyKinematics",
@@ -37,6 +40,7 @@ __all__ = [
     "fit_line",
     "point_at",
     "select_window",
+    "usable_pose_mask",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -133,16 +137,33 @@ class BodyKinematics:
     s_t : ndarray
         Sample times, s (relative to the analysis reference).
     s_m : ndarray
-        Positions projected on the approach axis, m.
-    warnings : list of str
-        What was unusual.
+        Positions projected on the approach axis (minus their mean), m.
     """
 
     pre: Window
     post: Window
     s_t: FloatArray
     s_m: FloatArray
-    warnings: list[str] = field(default_factory=list)
+
+
+def usable_pose_mask(s: PoseSeries) -> NDArray[np.bool_]:
+    """Samples of a pose series the analysis uses: finite positions, increasing stamps.
+
+    Parameters
+    ----------
+    s : PoseSeries
+        Poses (untracked samples are NaN).
+
+    Returns
+    -------
+    ndarray of bool
+        True for a finite position whose stamp is later than the previous sample's.
+    """
+    t = np.asarray(s.t_ns, dtype=np.int64)
+    ok = np.all(np.isfinite(np.asarray(s.position_m, dtype=float)), axis=1)
+    if t.size > 1:
+        ok[1:] &= np.diff(t) > 0
+    return np.asarray(ok, dtype=bool)
 
 
 def _mad_sigma(x: FloatArray) -> float:

@@ -1,5 +1,10 @@
-"""Per-run figures: the paper's Fig. 5 (pose history with fitted lines) and Fig. 6
-(F/T trace with the detected contact). matplotlib is imported inside the functions."""
+"""Per-run figures: the paper's Fig. 5 (pose history with fitted lines), Fig. 6 (F/T trace
+with the detected contact) and the force-deflection curve through the contact.
+
+Every function returns a :class:`matplotlib.figure.Figure`: it draws into ``ax`` when one is
+given (and returns ``ax.figure``), otherwise into a new figure. Times are s from the
+recording start. matplotlib is imported inside the functions.
+"""
 
 from __future__ import annotations
 
@@ -7,10 +12,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from dockfit.analysis import RunAnalysis
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.figure import Figure
 
-__all__ = ["plot_cross_axis", "plot_force", "plot_pose"]
+    from dockfit.analysis_result import RunAnalysis
+    from dockfit.force_deflection import ForceDeflectionFit
+
+__all__ = ["plot_cross_axis", "plot_force", "plot_force_deflection", "plot_pose"]
+
+_TIME_LABEL = "time from the recording start (s)"
 
 
 def _axes(ax: Any) -> Any:
@@ -22,7 +32,11 @@ def _axes(ax: Any) -> Any:
     return ax
 
 
-def plot_pose(res: RunAnalysis, ax: Any = None) -> Any:
+def _contact_s(res: RunAnalysis) -> tuple[float, float]:
+    return res.contact_s
+
+
+def plot_pose(res: RunAnalysis, ax: Any = None) -> Figure:
     """Fig. 5: positions of both bodies along the approach axis with the fitted lines.
 
     Parameters
@@ -30,20 +44,20 @@ def plot_pose(res: RunAnalysis, ax: Any = None) -> Any:
     res : RunAnalysis
         The analysis.
     ax : matplotlib Axes, optional
-        Where to draw.
+        Where to draw; a new figure if omitted.
 
     Returns
     -------
-    matplotlib Axes
-        The axes.
+    matplotlib.figure.Figure
+        The figure drawn on.
     """
     ax = _axes(ax)
-    t_start = (res.impact.start_ns - res.t_ref_ns) * 1e-9
-    t_end = (res.impact.end_ns - res.t_ref_ns) * 1e-9
+    off = res.time_offset_s
+    t_start, t_end = _contact_s(res)
     for name, bk, col in (("Chaser", res.chaser, "C0"), ("Target", res.target, "C1")):
         step = max(1, bk.s_t.size // 4000)
         ax.plot(
-            bk.s_t[::step],
+            bk.s_t[::step] + off,
             bk.s_m[::step] * 1e3,
             ".",
             ms=1.5,
@@ -53,31 +67,32 @@ def plot_pose(res: RunAnalysis, ax: Any = None) -> Any:
         )
         for w, ls in ((bk.pre, "-"), (bk.post, "--")):
             tt = np.array([w.t_start, w.t_end])
-            ax.plot(tt, w.fit(tt) * 1e3, ls, color="k", lw=1.2)
+            ax.plot(tt + off, w.fit(tt) * 1e3, ls, color="k", lw=1.2)
     ax.axvspan(t_start, t_end, color="0.85", label="contact")
     ax.plot([], [], "k-", lw=1.2, label="line fits (pre: solid, post: dashed)")
-    ax.set_xlabel("time (s)")
+    ax.set_xlabel(_TIME_LABEL)
     ax.set_ylabel("position along approach axis (mm)")
     ax.set_title("Pose history with fitted lines (cf. paper Fig. 5)")
     ax.legend(loc="best", fontsize=8)
-    return ax
+    return ax.figure  # type: ignore[no-any-return]
 
 
-def plot_force(res: RunAnalysis, ax: Any = None) -> Any:
+def plot_force(res: RunAnalysis, ax: Any = None) -> Figure:
     """Fig. 6: the F/T trace (bias removed, three sensor axes and the dominant axis) with the
     detected contact (threshold and model fit).
 
     Parameters
     ----------
     res : RunAnalysis
-        The analysis (needs ``res.recording``).
+        The analysis (the trace needs ``res.recording``; without it only the contact
+        marks are drawn).
     ax : matplotlib Axes, optional
-        Where to draw.
+        Where to draw; a new figure if omitted.
 
     Returns
     -------
-    matplotlib Axes
-        The axes.
+    matplotlib.figure.Figure
+        The figure drawn on.
     """
     ax = _axes(ax)
     im = res.impact
@@ -87,7 +102,7 @@ def plot_force(res: RunAnalysis, ax: Any = None) -> Any:
     if rec is not None:
         w = rec.wrench
         m = (w.t_ns >= lo) & (w.t_ns <= hi)
-        t = (w.t_ns[m] - res.t_ref_ns) * 1e-9
+        t = res.seconds_from_start(w.t_ns[m])
         fb = w.force_n[m] - im.bias_n
         for k, lab in enumerate(("Fx", "Fy", "Fz")):
             ax.plot(t, fb[:, k], lw=0.5, alpha=0.6, label=f"{lab} (sensor, bias removed)")
@@ -98,16 +113,28 @@ def plot_force(res: RunAnalysis, ax: Any = None) -> Any:
         (im.start_ns, im.end_ns, "C3", "model"),
     ):
         for x in (s_ns, e_ns):
-            ax.axvline((x - res.t_ref_ns) * 1e-9, color=col, ls=":", lw=1)
+            ax.axvline(res.seconds_from_start(x), color=col, ls=":", lw=1)
         ax.plot([], [], color=col, ls=":", label=f"contact ({lab})")
-    ax.set_xlabel("time (s)")
+    ax.set_xlabel(_TIME_LABEL)
     ax.set_ylabel("force (N)")
     ax.set_title(f"Probe F/T reading, t_imp = {im.t_imp:.3f} s (cf. paper Fig. 6)")
     ax.legend(loc="best", fontsize=7)
-    return ax
+    return ax.figure  # type: ignore[no-any-return]
 
 
-def plot_cross_axis(res: RunAnalysis, ax: Any = None) -> Any:
+def _yaw_deg(q: Any, normal: Any) -> tuple[Any, Any]:
+    """Rotation about the table normal since the first sample, deg (and the finite mask)."""
+    qq = np.asarray(q, dtype=float)
+    ok = np.all(np.isfinite(qq), axis=1)
+    qq = qq[ok] / np.linalg.norm(qq[ok], axis=1, keepdims=True)
+    w0, v0 = qq[0, 0], qq[0, 1:]
+    rv = -qq[:, :1] * v0 + w0 * qq[:, 1:] - np.cross(qq[:, 1:], v0)
+    rw = qq[:, 0] * w0 + qq[:, 1:] @ v0
+    yaw = np.degrees(2.0 * np.arctan2(rv @ np.asarray(normal, dtype=float), rw))
+    return (yaw + 180.0) % 360.0 - 180.0, ok
+
+
+def plot_cross_axis(res: RunAnalysis, ax: Any = None) -> Figure:
     """Companion of Fig. 5: motion across the approach axis and the Chaser's yaw.
 
     The paper notes that the Chaser's y motion and rotation change little across the
@@ -117,32 +144,24 @@ def plot_cross_axis(res: RunAnalysis, ax: Any = None) -> Any:
     Parameters
     ----------
     res : RunAnalysis
-        The analysis (needs ``res.recording``).
+        The analysis (the series need ``res.recording``).
     ax : matplotlib Axes, optional
-        Where to draw.
+        Where to draw; a new figure if omitted.
 
     Returns
     -------
-    matplotlib Axes
-        The axes.
+    matplotlib.figure.Figure
+        The figure drawn on.
     """
     ax = _axes(ax)
     rec = res.recording
-    axis = np.asarray(res.extras["axis"], dtype=float)
-    normal = res.extras.get("plane_normal")
-    if normal is not None:
-        lat = np.cross(np.asarray(normal, dtype=float), axis)
-    else:  # a horizontal perpendicular as well as we can tell
-        lat = np.cross(np.array([0.0, 0.0, 1.0]), axis)
-        if np.linalg.norm(lat) < 1e-6:
-            lat = np.cross(np.array([0.0, 1.0, 0.0]), axis)
-    lat = lat / np.linalg.norm(lat)
-    t_start = (res.impact.start_ns - res.t_ref_ns) * 1e-9
-    t_end = (res.impact.end_ns - res.t_ref_ns) * 1e-9
+    lat = res.approach.lateral
+    normal = res.approach.plane_normal
+    t_start, t_end = _contact_s(res)
     if rec is not None:
         for name, s, col in (("Chaser", rec.chaser, "C0"), ("Target", rec.target, "C1")):
             ok = np.all(np.isfinite(s.position_m), axis=1)
-            t = (s.t_ns[ok] - res.t_ref_ns) * 1e-9
+            t = res.seconds_from_start(s.t_ns[ok])
             y = (s.position_m[ok] - s.position_m[ok].mean(axis=0)) @ lat
             step = max(1, t.size // 4000)
             ax.plot(
@@ -156,22 +175,62 @@ def plot_cross_axis(res: RunAnalysis, ax: Any = None) -> Any:
             )
         q = rec.chaser.quat_wxyz
         if q is not None and normal is not None:
-            qq = np.asarray(q, dtype=float)
-            ok = np.all(np.isfinite(qq), axis=1)
-            qq = qq[ok] / np.linalg.norm(qq[ok], axis=1, keepdims=True)
-            w0, v0 = qq[0, 0], qq[0, 1:]
-            rv = -qq[:, :1] * v0 + w0 * qq[:, 1:] - np.cross(qq[:, 1:], v0)
-            rw = qq[:, 0] * w0 + qq[:, 1:] @ v0
-            yaw = np.degrees(2.0 * np.arctan2(rv @ np.asarray(normal, dtype=float), rw))
-            yaw = (yaw + 180.0) % 360.0 - 180.0
-            t = (rec.chaser.t_ns[ok] - res.t_ref_ns) * 1e-9
+            yaw, ok = _yaw_deg(q, normal)
+            t = res.seconds_from_start(rec.chaser.t_ns[ok])
             ax2 = ax.twinx()
             step = max(1, t.size // 4000)
             ax2.plot(t[::step], yaw[::step], "-", lw=0.8, color="C2", label="Chaser yaw")
             ax2.set_ylabel("Chaser yaw change (deg)", color="C2")
     ax.axvspan(t_start, t_end, color="0.85")
-    ax.set_xlabel("time (s)")
+    ax.set_xlabel(_TIME_LABEL)
     ax.set_ylabel("position across the axis (mm)")
     ax.set_title("Cross-axis motion and Chaser yaw (cf. paper Fig. 5, y and rotation)")
     ax.legend(loc="upper left", fontsize=8)
-    return ax
+    return ax.figure  # type: ignore[no-any-return]
+
+
+def plot_force_deflection(fit: ForceDeflectionFit, ax: Any = None) -> Figure:
+    """Probe force against deflection through the contact, with the fitted model.
+
+    The F/T samples (force along the impact axis, bias removed) against the deflection
+    ``y`` (mm) interpolated onto their stamps; samples in the edge guards (not fitted) in
+    grey. Over them: the fitted ``F = P + k y + b y'`` along the contact (its loop is the
+    damping) and the spring line ``P + k y`` (dashed), ``P`` marked at ``y = 0``.
+
+    Parameters
+    ----------
+    fit : ForceDeflectionFit
+        The fit (:attr:`RunAnalysis.force_deflection`).
+    ax : matplotlib Axes, optional
+        Where to draw; a new figure if omitted.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on.
+    """
+    ax = _axes(ax)
+    y_mm = fit.y * 1e3
+    step = max(1, fit.y.size // 5000)
+    u = fit.used
+    ax.plot(y_mm[~u], fit.force[~u], ".", ms=2, color="0.6", label="F/T samples in the guards")
+    ax.plot(
+        y_mm[u][::step], fit.force[u][::step], ".", ms=1.5, color="C0", alpha=0.5,
+        label=f"F/T samples fitted ({fit.n_force})",
+    )  # fmt: skip
+    ax.plot(y_mm[u], fit.model(fit.y[u], fit.ydot[u]), "-", color="C3", lw=1.5,
+            label="F = P + k y + b y'")  # fmt: skip
+    yy = np.array([0.0, float(np.max(fit.y))])
+    ax.plot(yy * 1e3, fit.preload + fit.stiffness * yy, "--", color="k", lw=1.0,
+            label="spring line P + k y")  # fmt: skip
+    ax.plot([0.0], [fit.preload], "o", color="k", ms=4)
+    ax.set_xlabel("deflection y (mm): closing of the CoM distance since the contact start")
+    ax.set_ylabel("probe force along the impact axis (N)")
+    ax.set_title(
+        f"Force-deflection: P = {fit.preload:.3f} ± {fit.preload_stderr:.3f} N, "
+        f"k = {fit.stiffness:.1f} ± {fit.stiffness_stderr:.1f} N/m, "
+        f"b = {fit.damping:.2f} ± {fit.damping_stderr:.2f} N·s/m",
+        fontsize="medium",
+    )
+    ax.legend(loc="best", fontsize=7)
+    return ax.figure  # type: ignore[no-any-return]

@@ -7,6 +7,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.figure import Figure
+
     from dockfit.sim.result import SimResult
 
 __all__ = ["plot_forces"]
@@ -17,7 +19,7 @@ def plot_forces(
     ax: Any = None,
     *,
     title: str | None = None,
-) -> Any:
+) -> Figure:
     """Plot the contact force ``F_i`` and the controller force ``F_c`` against time.
 
     Parameters
@@ -33,8 +35,9 @@ def plot_forces(
 
     Returns
     -------
-    matplotlib Axes or ndarray of Axes
-        The axes drawn on.
+    matplotlib.figure.Figure
+        The figure drawn on (the given axes' figure, or the new one; its ``axes`` are
+        the panels).
     """
     import matplotlib.pyplot as plt
 
@@ -66,4 +69,4 @@ def plot_forces(
         fig.suptitle(title)
     else:  # the caller's figure may hold other panels: title the first axes only
         a_i.set_title(title, fontsize="medium")
-    return axes if ax is None or isinstance(ax, (list, tuple, np.ndarray)) else ax
+    return fig

@@ -9,11 +9,14 @@ from __future__ import annotations
 
 import base64
 import io
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from dockfit.analysis import RunAnalysis
+    from matplotlib.figure import Figure
+
+    from dockfit.analysis_result import RunAnalysis
 
 __all__ = ["render_run_page", "write_run_page"]
 
@@ -27,21 +30,24 @@ def _png(fig: Any) -> str:
 
 
 def _figures(res: RunAnalysis) -> dict[str, str]:
+    """The page's figures as base64 PNG (the force-deflection one when the run has it)."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    from dockfit.plotting.run import plot_cross_axis
-
-    def cross(ax: Any = None) -> Any:
-        return plot_cross_axis(res, ax=ax)
-
+    makers: list[tuple[str, Callable[..., Figure]]] = [
+        ("pose", res.plot_pose),
+        ("cross", res.plot_cross_axis),
+        ("force", res.plot_force),
+    ]
+    if res.force_deflection is not None:
+        makers.append(("force_deflection", res.plot_force_deflection))
     out = {}
-    for key, fn in (("pose", res.plot_pose), ("cross", cross), ("force", res.plot_force)):
-        fig, ax = plt.subplots(figsize=(8, 4.2))
+    for key, fn in makers:
+        _, ax = plt.subplots(figsize=(8, 4.2))
+        fig = fn(ax=ax)
         try:
-            fn(ax=ax)
             out[key] = _png(fig)
         finally:
             plt.close(fig)
@@ -73,24 +79,30 @@ def render_run_page(res: RunAnalysis, *, run_label: str = "") -> str:
     params = [(k, v) for k, v in res.params.to_dict().items() if v is not None]
     theo = [
         (k, v)
-        for k, v in res.theory.items()
+        for k, v in res.theory.to_dict().items()
         if k != "missing" and isinstance(v, (int, float)) and not isinstance(v, bool)
     ]
+    contact_start_s, contact_end_s = res.contact_s
+    fd = res.force_deflection
     return template(_TEMPLATE).render(
         run_label=run_label,
         rows=res.table_rows(),
         verdict=res.verdict(),
-        docked=res.values.get("docked"),
+        docked=res.measured.docked,
         warnings=res.warnings,
         figures=_figures(res),
         topics=topics,
         params=params,
         theory=theo,
-        theory_missing=res.theory.get("missing"),
+        theory_missing=None if res.theory.missing is None else list(res.theory.missing),
         fit_report=res.fit_report(),
-        impact_start_ns=res.values.get("impact_start_ns"),
-        impact_end_ns=res.values.get("impact_end_ns"),
-        clock_offset_ns=res.extras.get("clock_offset_ns"),
+        impact_start_ns=res.measured.impact_start_ns,
+        impact_end_ns=res.measured.impact_end_ns,
+        contact_start_s=contact_start_s,
+        contact_end_s=contact_end_s,
+        clock_offset_ns=res.clock_offset_ns,
+        force_deflection=None if fd is None else fd.summary(),
+        force_deflection_error=res.force_deflection_error,
     )
 
 

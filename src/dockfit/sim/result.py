@@ -236,8 +236,8 @@ class SimResult:
 
         Returns
         -------
-        object
-            The matplotlib axes used.
+        matplotlib.figure.Figure
+            The figure drawn on.
         """
         from dockfit.plotting.sim import plot_forces
 
