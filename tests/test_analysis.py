@@ -454,3 +454,20 @@ def test_plots_draw(twin_runs):
     fig = analyze(bare).plot_cross_axis()
     assert fig.axes[0].has_data()
     plt.close(fig)
+
+
+def test_typed_fields_are_the_spec_keys(twin_runs):
+    """The typed records carry exactly the spec's keys, and the JSON is built from them."""
+    from dataclasses import fields
+
+    from dockfit.analysis import Measurements, StandardErrors
+
+    assert tuple(f.name for f in fields(Measurements)) == SPEC_KEYS
+    assert tuple(f.name for f in fields(StandardErrors)) == SPEC_KEYS
+    _, d, res, _ = twin_runs[0]
+    assert {k: d[k] for k in SPEC_KEYS} == res.measured.to_dict()
+    assert d["stderr"] == res.stderr.to_dict()
+    assert d["theory"] == res.theory.to_dict() and res.theory.computed
+    assert d["axis"] == list(res.approach.axis)
+    assert d["momentum"] == res.momentum.to_dict()
+    assert [w.key for w in res.windows] == list(d["windows_ns"])
