@@ -106,9 +106,7 @@ def test_out_dir_html_page(run_file, tmp_path):
     # the contact in s from the recording start beside the header-clock ns
     rc = main(["analyze", str(path), "--json", str(tmp_path / "a.json"), "-q"])
     d = json.loads((tmp_path / "a.json").read_text())
-    t0, t1 = (
-        (d[k] - d["recording_start_ns"]) * 1e-9 for k in ("impact_start_ns", "impact_end_ns")
-    )
+    t0, t1 = ((d[k] - d["recording_start_ns"]) * 1e-9 for k in ("impact_start_ns", "impact_end_ns"))
     assert 0 < t0 < t1
     assert f"{t0:.4f} .. {t1:.4f} s from the recording start" in html
     assert f"{d['impact_start_ns']} .. {d['impact_end_ns']} ns" in html
