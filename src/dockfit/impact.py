@@ -1181,48 +1181,67 @@ def _pedestal_derived(x: FloatArray) -> FloatArray:
     return np.array([float(x[4]), float(x[5]), float(x[5] - x[4])])
 
 
-def _fit_pulse(
+@dataclass(frozen=True)
+class _Candidate:
+    """One fitted pulse model: its parameters, Jacobian, cost, samples kept and BIC."""
+
+    kind: str
+    th: FloatArray
+    J: FloatArray
+    cost: float
+    keep: NDArray[np.bool_]
+    bic: float
+
+
+def _fit_candidate(
+    kind: str,
     tw: FloatArray,
     yw: FloatArray,
     dt: float,
-    thr_start: float,
-    thr_end: float,
-    peak: float,
+    thr: tuple[float, float, float],
     noise: float,
-    zeta_prior: tuple[float, float] | None = None,
-) -> tuple[PulseModel, tuple[float, float, float, float, float, float]]:
-    """Fit both pulse models; return the BIC-best with (start, end, se's, rms)."""
-    n = tw.size
-    if n < 20:
-        raise AnalysisError("too few F/T samples around the pulse for the model fit")
-    results = []
-    for kind in ("linear", "pedestal"):
-        fitter = _fit_linear if kind == "linear" else _fit_pedestal
-        mfun = _model_linear if kind == "linear" else _model_pedestal
-        keep = np.ones(n, dtype=bool)
-        kw: dict[str, Any] = {"zeta_prior": zeta_prior, "noise": noise} if kind == "linear" else {}
+    zeta_prior: tuple[float, float] | None,
+) -> _Candidate:
+    """Fit one pulse model (``"linear"`` or ``"pedestal"``), robustly, and score it by BIC.
+
+    ``thr`` is the threshold start, end and peak. The robust pass drops gross outliers
+    (contact spikes, glitches) and refits. A pretension shows as a positive jump at both
+    edges; without it the free edges only carve noise (look-elsewhere), so the pedestal
+    model must show both jumps and a clear gain over the linear one.
+    """
+    thr_start, thr_end, peak = thr
+    fitter = _fit_linear if kind == "linear" else _fit_pedestal
+    mfun = _model_linear if kind == "linear" else _model_pedestal
+    keep = np.ones(tw.size, dtype=bool)
+    kw: dict[str, Any] = {"zeta_prior": zeta_prior, "noise": noise} if kind == "linear" else {}
+    th, J, cost = fitter(tw, yw, keep, dt, thr_start, thr_end, peak, **kw)
+    r_all = yw - mfun(tw, th, dt)
+    keep2 = np.abs(r_all) <= 6.0 * max(_mad(r_all), noise)
+    if (~keep2).any() and keep2.sum() > 20:
+        keep = keep2
         th, J, cost = fitter(tw, yw, keep, dt, thr_start, thr_end, peak, **kw)
-        # robust pass: drop gross outliers (contact spikes, glitches) and refit
-        r_all = yw - mfun(tw, th, dt)
-        keep2 = np.abs(r_all) <= 6.0 * max(_mad(r_all), noise)
-        if (~keep2).any() and keep2.sum() > 20:
-            keep = keep2
-            th, J, cost = fitter(tw, yw, keep, dt, thr_start, thr_end, peak, **kw)
-        m = int(keep.sum())
-        k = J.shape[1]
-        bic = m * math.log(max(cost, 1e-300) / m) + k * math.log(m)
-        if kind == "pedestal":
-            # a pretension shows as a positive jump at both edges; without it the free
-            # edges only carve noise (look-elsewhere), so demand both jumps and a clear
-            # gain over the linear model
-            g = _shape(np.array([th[5], th[6]]) - th[0], abs(th[1]), th[2], th[3], th[4])
-            if float(g.min()) < PEDESTAL_MIN_JUMP * noise:
-                bic = math.inf
-            else:
-                bic += PEDESTAL_BIC_MARGIN
-        results.append((bic, kind, th, J, cost, keep))
-    results.sort(key=lambda r: r[0])
-    _bic, kind, th, J, cost, keep = results[0]
+    m = int(keep.sum())
+    k = J.shape[1]
+    bic = m * math.log(max(cost, 1e-300) / m) + k * math.log(m)
+    if kind == "pedestal":
+        g = _shape(np.array([th[5], th[6]]) - th[0], abs(th[1]), th[2], th[3], th[4])
+        if float(g.min()) < PEDESTAL_MIN_JUMP * noise:
+            bic = math.inf
+        else:
+            bic += PEDESTAL_BIC_MARGIN
+    return _Candidate(kind, th, J, cost, keep, bic)
+
+
+def _edge_variances(
+    c: _Candidate, tw: FloatArray, yw: FloatArray, dt: float, noise: float
+) -> tuple[FloatArray, FloatArray]:
+    """Start, end and duration of the fitted pulse and their variances (s, s²).
+
+    The parameter covariance comes from the Jacobian and the residual scatter (at least
+    the noise), inflated for serially correlated residuals; the sampling quantisation of
+    a jump edge is added.
+    """
+    kind, th, J, cost, keep = c.kind, c.th, c.J, c.cost, c.keep
     mfun = _model_linear if kind == "linear" else _model_pedestal
     m = int(keep.sum())
     k = J.shape[1]
@@ -1269,14 +1288,19 @@ def _fit_pulse(
     v_start = float(C[0, 0]) + quant
     v_end = float(C[1, 1]) + (quant if ped else 0.0)
     v_timp = float(C[2, 2]) + quant + (quant if ped else 0.0)
-    if kind == "linear":
-        t0, om, sg, R = (float(v) for v in th)
+    return g0, np.array([v_start, v_end, v_timp])
+
+
+def _pulse_model(c: _Candidate, start: float, end: float, dt: float) -> PulseModel:
+    """The :class:`PulseModel` of a fitted candidate."""
+    if c.kind == "linear":
+        t0, om, sg, R = (float(v) for v in c.th)
         om = abs(om)
         phi = _linear_phase(om, sg)
-        model = PulseModel(
-            kind=kind,
-            start=float(g0[0]),
-            end=float(g0[1]),
+        return PulseModel(
+            kind=c.kind,
+            start=start,
+            end=end,
             t_anchor=t0,
             omega=om,
             sigma=sg,
@@ -1284,25 +1308,30 @@ def _fit_pulse(
             c2=R * math.cos(phi),
             dt=max(dt, LINEAR_EDGE_S),
         )
-    else:
-        tc, om, sg, c1, c2, ts, te = (float(v) for v in th)
-        model = PulseModel(
-            kind=kind,
-            start=ts,
-            end=te,
-            t_anchor=tc,
-            omega=abs(om),
-            sigma=sg,
-            c1=c1,
-            c2=c2,
-            dt=dt,
-        )
-    rms = math.sqrt(cost / max(m, 1))
-    return model, (
-        float(g0[0]),
-        float(g0[1]),
-        math.sqrt(max(v_start, 0.0)),
-        math.sqrt(max(v_end, 0.0)),
-        math.sqrt(max(v_timp, 0.0)),
-        rms,
+    tc, om, sg, c1, c2, ts, te = (float(v) for v in c.th)
+    return PulseModel(
+        kind=c.kind, start=ts, end=te, t_anchor=tc, omega=abs(om), sigma=sg, c1=c1, c2=c2, dt=dt
     )
+
+
+def _fit_pulse(
+    tw: FloatArray,
+    yw: FloatArray,
+    dt: float,
+    thr_start: float,
+    thr_end: float,
+    peak: float,
+    noise: float,
+    zeta_prior: tuple[float, float] | None = None,
+) -> tuple[PulseModel, tuple[float, float, float, float, float, float]]:
+    """Fit both pulse models; return the BIC-best with (start, end, se's, rms)."""
+    if tw.size < 20:
+        raise AnalysisError("too few F/T samples around the pulse for the model fit")
+    thr = (thr_start, thr_end, peak)
+    cands = [_fit_candidate(k, tw, yw, dt, thr, noise, zeta_prior) for k in ("linear", "pedestal")]
+    best = sorted(cands, key=lambda c: c.bic)[0]
+    g0, var = _edge_variances(best, tw, yw, dt, noise)
+    model = _pulse_model(best, float(g0[0]), float(g0[1]), dt)
+    rms = math.sqrt(best.cost / max(int(best.keep.sum()), 1))
+    se = np.sqrt(np.maximum(var, 0.0))
+    return model, (float(g0[0]), float(g0[1]), float(se[0]), float(se[1]), float(se[2]), rms)
