@@ -533,9 +533,11 @@ def _force_deflection(
 ) -> tuple[ForceDeflectionFit | None, str | None]:
     """The force-deflection fit through the contact, or why the run does not allow it."""
     w = inp.wrench
+    t_all = np.asarray(w.t_ns, dtype=np.int64)
     F = np.asarray(w.force_n, dtype=float)
-    ok = np.all(np.isfinite(F), axis=1)
-    t_ns = np.asarray(w.t_ns, dtype=np.int64)[ok]
+    ok = (t_all >= imp.start_ns) & (t_all <= imp.end_ns)  # the fit needs the contact only
+    ok &= np.all(np.isfinite(F), axis=1)
+    t_ns = t_all[ok]
     try:
         fit = fit_force_deflection(
             _rel_s(t_ns, t_ref_ns),

@@ -247,9 +247,9 @@ class _Series:
         if order == 0:
             return np.asarray(C.chebvander(x, self.degree))
         scale = (2.0 / (self.b - self.a)) ** order
-        eye = np.eye(self.degree + 1)
-        cols = [C.chebval(x, C.chebder(eye[j], order)) * scale for j in range(self.degree + 1)]
-        return np.stack(cols, axis=1)
+        return np.asarray(
+            C.chebvander(x, self.degree - order) @ _cheb_der_matrix(self.degree, order) * scale
+        )
 
     def __call__(self, t: FloatArray, order: int = 0) -> FloatArray:
         return np.asarray(self.basis(t, order) @ self.coef)
@@ -348,10 +348,15 @@ def _axial_series(
     return _Series(a, b, best[1], np.asarray(best[2], dtype=float), n)
 
 
+def _cheb_der_matrix(d: int, order: int) -> FloatArray:
+    """Matrix taking the coefficients of a degree-``d`` Chebyshev series to those of its
+    ``order``-th derivative (column j: the derivative of T_j), shape (d + 1 - order, d + 1)."""
+    return np.asarray(C.chebder(np.eye(d + 1), order, axis=0), dtype=float)
+
+
 def _dcheb(x: float, d: int) -> FloatArray:
     """Derivatives d/dx of the Chebyshev polynomials T_0 .. T_d at ``x``."""
-    eye = np.eye(d + 1)
-    return np.array([float(C.chebval(x, C.chebder(eye[j]))) for j in range(d + 1)])
+    return np.asarray(C.chebvander(np.array([x]), d - 1)[0] @ _cheb_der_matrix(d, 1))
 
 
 def fit_force_deflection(
