@@ -534,10 +534,10 @@ def _force_deflection(
     """The force-deflection fit through the contact, or why the run does not allow it."""
     w = inp.wrench
     t_all = np.asarray(w.t_ns, dtype=np.int64)
-    F = np.asarray(w.force_n, dtype=float)
-    ok = (t_all >= imp.start_ns) & (t_all <= imp.end_ns)  # the fit needs the contact only
-    ok &= np.all(np.isfinite(F), axis=1)
-    t_ns = t_all[ok]
+    idx = np.flatnonzero((t_all >= imp.start_ns) & (t_all <= imp.end_ns))  # the contact only
+    F = np.asarray(w.force_n, dtype=float)[idx]
+    ok = np.all(np.isfinite(F), axis=1)
+    t_ns = t_all[idx][ok]
     try:
         fit = fit_force_deflection(
             _rel_s(t_ns, t_ref_ns),

@@ -51,6 +51,7 @@ from the analysis reference stamp, positions m, forces N.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -348,10 +349,13 @@ def _axial_series(
     return _Series(a, b, best[1], np.asarray(best[2], dtype=float), n)
 
 
+@functools.lru_cache(maxsize=64)
 def _cheb_der_matrix(d: int, order: int) -> FloatArray:
     """Matrix taking the coefficients of a degree-``d`` Chebyshev series to those of its
     ``order``-th derivative (column j: the derivative of T_j), shape (d + 1 - order, d + 1)."""
-    return np.asarray(C.chebder(np.eye(d + 1), order, axis=0), dtype=float)
+    m = np.asarray(C.chebder(np.eye(d + 1), order, axis=0), dtype=float)
+    m.setflags(write=False)  # cached: shared by every caller
+    return m
 
 
 def _dcheb(x: float, d: int) -> FloatArray:
