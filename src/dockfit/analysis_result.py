@@ -726,6 +726,10 @@ class RunAnalysis:
             f"t_imp = {im.t_imp:.4f} ± {im.t_imp_stderr:.4f} s (model), "
             f"{im.t_imp_threshold:.4f} s (threshold)"
         )
+        if self.force_deflection is not None:
+            lines.append(f"force-deflection: {self.force_deflection.summary()}")
+        else:
+            lines.append(f"force-deflection: none ({self.force_deflection_error})")
         lines.append("")
         lines.append(format_table(self))
         lines.append(self.verdict())

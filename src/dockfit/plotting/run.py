@@ -103,7 +103,7 @@ def plot_force(res: RunAnalysis, ax: Any = None) -> Figure:
         w = rec.wrench
         m = (w.t_ns >= lo) & (w.t_ns <= hi)
         t = res.seconds_from_start(w.t_ns[m])
-        fb = w.force_n[m] - im.bias_n
+        fb = w.force_n[m] - im.baseline_n(w.t_ns[m])  # bias and its local drift
         for k, lab in enumerate(("Fx", "Fy", "Fz")):
             ax.plot(t, fb[:, k], lw=0.5, alpha=0.6, label=f"{lab} (sensor, bias removed)")
         ax.plot(t, fb @ im.axis, lw=0.8, color="k", label="dominant axis")
