@@ -95,7 +95,8 @@ def test_terminal_summary_and_flags_override(run_file, capsys):
 
 def test_out_dir_html_page(run_file, tmp_path):
     path, _ = run_file
-    rc = main(["analyze", str(path), "--out", str(tmp_path / "rep"), "-q"])
+    out_json = tmp_path / "a.json"
+    rc = main(["analyze", str(path), "--out", str(tmp_path / "rep"), "--json", str(out_json), "-q"])
     assert rc == 0
     page = tmp_path / "rep" / "case_B-2.html"  # stem sanitised by our code
     html = page.read_text()
@@ -104,8 +105,8 @@ def test_out_dir_html_page(run_file, tmp_path):
     assert "Fig. 5" in html and "Fig. 6" in html and "Force against deflection" in html
     assert "DOCKED" in html and "±" in html
     # the contact in s from the recording start beside the header-clock ns
-    rc = main(["analyze", str(path), "--json", str(tmp_path / "a.json"), "-q"])
-    d = json.loads((tmp_path / "a.json").read_text())
+    d = json.loads(out_json.read_text())
+    assert d["report_html"] == str(page)
     t0, t1 = ((d[k] - d["recording_start_ns"]) * 1e-9 for k in ("impact_start_ns", "impact_end_ns"))
     assert 0 < t0 < t1
     assert f"{t0:.4f} .. {t1:.4f} s from the recording start" in html

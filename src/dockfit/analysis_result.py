@@ -814,6 +814,18 @@ class RunAnalysis:
     def plot_force_deflection(self, ax: Any = None) -> Figure:
         """Probe force against deflection through the contact, with ``F = P + k y + b y'``.
 
+        The force is the F/T reading along the impact axis (bias and its drift removed),
+        on the F/T clock. The deflection ``y`` is the change of the Chaser-CoM-minus-
+        Target-CoM distance along the approach axis since the contact start. The mocap
+        (120-960 Hz, 0.2-0.5 mm noise: 5-10 % of the deflection, and far more than the
+        closing speed once differentiated) is not interpolated sample by sample: each
+        body's axial position over the contact is a least-squares Chebyshev series pinned
+        to its free-flight lines at the contact edges, evaluated with its derivative at the
+        F/T stamps. The first and last ``guard_s`` (at least 15 ms) of the contact are not
+        fitted: the tip rings and the contact's ``b_i u0`` jump at the start, a
+        pretensioned tip lands on its stop at the end. Details in
+        :mod:`dockfit.force_deflection`.
+
         Parameters
         ----------
         ax : matplotlib Axes, optional
