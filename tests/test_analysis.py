@@ -163,10 +163,12 @@ def test_analysis_object_api(twin_runs):
     text = res.fit_report()
     assert "t_imp" in text and "window" in text
     s = res.summary()
-    assert s["quantities"]["u_rel_0"]["value"] == res.values["u_rel_0"]
+    assert s["quantities"]["u_rel_0"]["value"] == res.measured.u_rel_0
     html = res._repr_html_()
     assert "<table>" in html
-    assert res["t_imp"] == res.values["t_imp"]
+    assert res.to_dict()["t_imp"] == res.measured.t_imp
+    with pytest.raises(TypeError):
+        res["t_imp"]  # no access by string key: the fields are typed
 
 
 def _rec_from(res):
@@ -201,7 +203,7 @@ def test_no_impact_is_an_error(twin_runs):
 def test_too_few_samples_is_an_error(twin_runs):
     _, _, res, _ = twin_runs[4]
     rec = _rec_from(res)
-    start = res.values["impact_start_ns"]
+    start = res.measured.impact_start_ns
     m = rec.chaser.t_ns > start - int(0.03e9)  # nothing before the impact
     short = Recording(
         PoseSeries(rec.chaser.t_ns[m], rec.chaser.position_m[m]), rec.target, rec.wrench
@@ -218,7 +220,7 @@ def test_without_d_dc_times_are_null(twin_runs):
     assert d["t_en"] is None and d["t_ex"] is None and d["t_tot"] is None
     assert d["docked"] is None
     assert d["theory"]["t_imp"] is None and "missing" in d["theory"]
-    assert d["u_rel_0"] == pytest.approx(res.values["u_rel_0"])
+    assert d["u_rel_0"] == pytest.approx(res.measured.u_rel_0)
 
 
 @pytest.fixture(scope="session")
@@ -428,11 +430,17 @@ def test_plots_draw(twin_runs):
     import matplotlib
 
     matplotlib.use("Agg")
+    import matplotlib.figure
     import matplotlib.pyplot as plt
 
     _, _, res, _ = twin_runs[11]
-    for fn in (res.plot_pose, res.plot_cross_axis, res.plot_force):
-        ax = fn()
+    for fn in (res.plot_pose, res.plot_cross_axis, res.plot_force, res.plot_force_deflection):
+        fig = fn()
+        assert isinstance(fig, matplotlib.figure.Figure)
+        assert fig.axes[0].has_data()
+        plt.close(fig)
+        _, ax = plt.subplots()
+        assert fn(ax=ax) is ax.figure  # draws into the given axes
         assert ax.has_data()
         plt.close(ax.figure)
     # without orientations (PhaseSpace CSV without quaternions) the panel still draws
@@ -443,6 +451,23 @@ def test_plots_draw(twin_runs):
         rec.wrench,
         params=rec.params,
     )
-    ax = analyze(bare).plot_cross_axis()
-    assert ax.has_data()
-    plt.close(ax.figure)
+    fig = analyze(bare).plot_cross_axis()
+    assert fig.axes[0].has_data()
+    plt.close(fig)
+
+
+def test_typed_fields_are_the_spec_keys(twin_runs):
+    """The typed records carry exactly the spec's keys, and the JSON is built from them."""
+    from dataclasses import fields
+
+    from dockfit.analysis import Measurements, StandardErrors
+
+    assert tuple(f.name for f in fields(Measurements)) == SPEC_KEYS
+    assert tuple(f.name for f in fields(StandardErrors)) == SPEC_KEYS
+    _, d, res, _ = twin_runs[0]
+    assert {k: d[k] for k in SPEC_KEYS} == res.measured.to_dict()
+    assert d["stderr"] == res.stderr.to_dict()
+    assert d["theory"] == res.theory.to_dict() and res.theory.computed
+    assert d["axis"] == list(res.approach.axis)
+    assert d["momentum"] == res.momentum.to_dict()
+    assert [w.key for w in res.windows] == list(d["windows_ns"])
