@@ -46,6 +46,7 @@ __all__ = [
     "Trajectory",
     "resolve_model",
     "run_exact",
+    "run_exact_checked",
 ]
 
 FArr = NDArray[np.float64]
@@ -1023,6 +1024,37 @@ def run_exact(model: Model, u0: float) -> Trajectory:
                 "increase the contact damping b_i_frac or check the parameters"
             )
     return Trajectory(m, u0, phases, events, peak, peak_t)
+
+
+def run_exact_checked(model: Model, u0: float) -> Trajectory:
+    """:func:`run_exact` with floating-point trouble turned into an :class:`AnalysisError`.
+
+    Parameters
+    ----------
+    model : Model
+        The linear model.
+    u0 : float
+        Closing speed at first contact, m/s.
+
+    Returns
+    -------
+    Trajectory
+        As :func:`run_exact`.
+
+    Raises
+    ------
+    AnalysisError
+        When the solution overflows or the linear algebra fails (non-physical parameters),
+        or the exact solver cannot finish (endless chatter, a contact that never ends).
+    """
+    try:
+        with np.errstate(over="raise", invalid="raise", divide="raise"):
+            return run_exact(model, u0)
+    except (FloatingPointError, np.linalg.LinAlgError, OverflowError, ZeroDivisionError) as exc:
+        raise AnalysisError(
+            f"the simulation is numerically unstable for these parameters ({exc}); check that "
+            "masses, stiffnesses and dampings are physical and in SI units"
+        ) from None
 
 
 def _refine_peak(ph: Phase, tau: FArr, k: int, tau_end: float) -> tuple[float, float]:
