@@ -241,38 +241,6 @@ def test_trajectory_phases_cover_time_and_last_is_free() -> None:
     assert not tr.phases[-1].contact
 
 
-def test_batched_path_matches_single_runs_on_random_points() -> None:
-    from dockfit.sim.core import run_batch
-
-    rng = np.random.default_rng(7)
-    pts = []
-    for _ in range(60):
-        p = Params(
-            m_c=float(rng.uniform(5, 50)), m_t=float(rng.uniform(5, 50)),
-            m_pt=float(10 ** rng.uniform(-3, 0)), k_c=float(10 ** rng.uniform(1.5, 3.5)),
-            k_i=float(10 ** rng.uniform(4, 7)), b_i_frac=float(rng.uniform(0.01, 0.1)),
-        )  # fmt: skip
-        mode = str(rng.choice(["impedance", "passive"]))
-        kw = (
-            {"m_f": float(rng.uniform(0.5, 2)) * p.m_pt}
-            if mode == "impedance" and rng.random() < 0.3
-            else {}
-        )
-        pts.append((p, float(rng.uniform(0.005, 0.1)), mode, kw))
-    models = [resolve_model(p, u, mode=mode, **kw)[0] for p, u, mode, kw in pts]
-    b = run_batch(models, np.array([u for _, u, _, _ in pts]))
-    assert b["ok"].sum() > 20
-    for j, (p, u, mode, kw) in enumerate(pts):
-        r = simulate(p, u, mode=mode, dense=False, **kw)
-        if b["ok"][j]:
-            assert len(r.contact_intervals) == 1
-            assert b["t_imp"][j] == pytest.approx(r.t_imp, rel=1e-11)
-            assert b["u_rel_f"][j] == pytest.approx(r.u_rel_f, rel=1e-9)
-            assert b["peak_force"][j] == pytest.approx(r.peak_force, rel=1e-9)
-        else:
-            assert np.isnan(b["t_imp"][j])
-
-
 @pytest.mark.parametrize(
     ("over", "u0", "word"),
     [

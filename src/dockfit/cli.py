@@ -77,6 +77,21 @@ def _add_sim_flags(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_scale(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="local worker processes (default: the machine's cores)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on a Dask distributed scheduler, tcp://HOST:PORT (pip install 'dockfit[dask]')",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the ``dockfit`` argument parser.
 
@@ -137,7 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="grid axis (repeatable); NAME a parameter key or u0",
     )
     w.add_argument("--csv", metavar="PATH", help="write the table as CSV")
-    w.add_argument("--workers", type=int, default=1, metavar="N", help="local worker processes")
+    _add_scale(w)
     _add_common(w)
 
     i = sub.add_parser("identify", help="identify model parameters from a campaign")

@@ -73,6 +73,10 @@ class CampaignError(InputError):
     """A campaign CSV or manifest is malformed."""
 
 
+class SchedulerError(InputError):
+    """A Dask scheduler named with ``--scheduler`` cannot be reached (exit 4)."""
+
+
 class AnalysisError(DockfitError):
     """The data cannot answer the question (no impact found, a fit that cannot converge)."""
 

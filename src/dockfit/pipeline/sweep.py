@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
     ----------
     args : argparse.Namespace
         Parsed arguments (parameter flags, ``vary``, ``u0``, ``mode``, ``k_f/b_f/m_f``,
-        ``csv``, ``workers``).
+        ``csv``, ``workers``, ``scheduler``).
 
     Returns
     -------
@@ -93,7 +93,8 @@ def run(args: argparse.Namespace) -> CommandOutput:
         axes,
         mode=args.mode,
         u0=getattr(args, "u0", None),
-        workers=int(getattr(args, "workers", 1) or 1),
+        workers=getattr(args, "workers", None),
+        scheduler=getattr(args, "scheduler", None),
         k_f=getattr(args, "k_f", None),
         b_f=getattr(args, "b_f", None),
         m_f=getattr(args, "m_f", None),

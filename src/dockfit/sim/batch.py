@@ -746,13 +746,14 @@ def _peak_refine(grp: _Group, rows: IArr, lo: FArr, hi: FArr) -> FArr:
         a, b = lo[br].copy(), hi[br].copy()
         rr = rows[br]
         for _ in range(100):
-            if np.all(b - a <= 1e-14 * np.maximum(1.0, b)):
+            live = np.flatnonzero(b - a > 1e-14 * np.maximum(1.0, b))  # per row: no row
+            if not live.size:  # iterates longer because of another
                 break
-            m = 0.5 * (a + b)
-            _, dm = grp.force_d(m, rr)
+            m = 0.5 * (a[live] + b[live])
+            _, dm = grp.force_d(m, rr[live])
             up = dm > 0
-            a = np.where(up, m, a)
-            b = np.where(up, b, m)
+            a[live] = np.where(up, m, a[live])
+            b[live] = np.where(up, b[live], m)
         Fm, _ = grp.force_d(0.5 * (a + b), rr)
         best[br] = np.maximum(best[br], Fm)
     return best

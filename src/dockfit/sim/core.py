@@ -33,11 +33,13 @@ import bisect
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-from dockfit.errors import AnalysisError, ParameterError
+from dockfit.errors import AnalysisError
+from dockfit.sim.model import Model, _contact_matrix, resolve_model
 
 __all__ = [
     "STATE_NAMES",
@@ -45,11 +47,13 @@ __all__ = [
     "Phase",
     "Trajectory",
     "resolve_model",
+    "run_checked",
     "run_exact",
     "run_exact_checked",
 ]
 
 FArr = NDArray[np.float64]
+_T = TypeVar("_T")
 
 #: Order of the physical state vector.
 STATE_NAMES: tuple[str, ...] = ("x_c", "v_c", "x_pt", "v_pt", "x_t", "v_t")
@@ -60,280 +64,6 @@ _HFRAC = math.pi / 4.0  # scan step <= (pi/4) / |lambda| of every significant mo
 _CHUNK = 96
 _MAX_EVENTS = 20000
 _COND_MAX = 1e8
-
-
-@dataclass(frozen=True)
-class Model:
-    """Resolved linear model of one simulation (SI).
-
-    The probe force on the tip (from the Chaser base) is
-    ``F_c = k_p s + k_d s' + gamma F_i + preload`` while the tip is free of its stop
-    (``preload = k_cp p`` only for the pretensioned passive spring), and the contact force is
-    ``F_i = k_i delta + b_i delta'`` while in contact.
-
-    Attributes
-    ----------
-    m_c, m_pt, m_t : float
-        Chaser base, probe-tip and Target masses, kg.
-    k_p, k_d : float
-        Probe stiffness (N/m) and damping (N·s/m) (controller gains of eq. 10-11, or the
-        passive spring-damper).
-    gamma : float
-        Contact-force feed-through of eq. 8, ``mu_c_ef (m_f/m_pt - 1)/m_f`` (0 when
-        ``m_f = m_pt`` or passive), 1.
-    preload : float
-        Spring preload ``k_cp p``, N (0: no pretension stop).
-    k_i, b_i : float
-        Kelvin–Voigt contact stiffness (N/m) and damping (N·s/m).
-    """
-
-    m_c: float
-    m_pt: float
-    m_t: float
-    k_p: float
-    k_d: float
-    gamma: float
-    preload: float
-    k_i: float
-    b_i: float
-
-    @property
-    def M_c(self) -> float:
-        """Chaser base plus tip mass, kg."""
-        return self.m_c + self.m_pt
-
-    @property
-    def M(self) -> float:
-        """Total mass, kg."""
-        return self.m_c + self.m_pt + self.m_t
-
-    @property
-    def mu_c(self) -> float:
-        """Reduced mass of base and tip (eq. 9), kg."""
-        return self.m_c * self.m_pt / self.M_c
-
-    @property
-    def mu_2(self) -> float:
-        """Reduced mass of (base + tip) and Target, kg."""
-        return self.M_c * self.m_t / self.M
-
-    @property
-    def pretension(self) -> bool:
-        """True when the tip can rest on a pretension stop."""
-        return self.preload > 0.0
-
-
-# --------------------------------------------------------------------------------------
-# parameter resolution
-# --------------------------------------------------------------------------------------
-
-
-#: Ranges (SI) that the simulator accepts: beyond them the dynamics overflow or span more
-#: time scales than double precision resolves. Far wider than any docking experiment.
-SIM_RANGES: dict[str, tuple[float, float, str]] = {
-    "mass": (1e-9, 1e9, "kg"),
-    "stiffness": (1e-6, 1e13, "N/m"),
-    "damping": (0.0, 1e13, "N·s/m"),
-    "speed": (1e-9, 1e3, "m/s"),
-}
-
-#: Largest ratio of the fastest to the slowest time scale of a simulation.
-MAX_SCALE_RATIO = 1e13
-
-
-def _in_range(name: str, v: float, kind: str) -> None:
-    lo, hi, unit = SIM_RANGES[kind]
-    if not (lo <= v <= hi):
-        raise ParameterError(
-            f"{name} = {v:g} {unit} is outside the range the simulator handles "
-            f"({lo:g} to {hi:g} {unit}); check the value and its unit"
-        )
-
-
-def _pos(name: str, v: float | None) -> None:
-    if v is not None and (not math.isfinite(v) or v <= 0):
-        raise ParameterError(f"{name} = {v} must be a positive finite number")
-
-
-def resolve_model(
-    params: object,
-    u0: float,
-    *,
-    mode: str = "impedance",
-    k_f: float | None = None,
-    b_f: float | None = None,
-    m_f: float | None = None,
-) -> tuple[Model, dict[str, float | None]]:
-    """Resolve the parameters of one simulation (the rules of the paper and the spec).
-
-    Parameters
-    ----------
-    params : dockfit.params.Params
-        Experiment parameters (``m_c, m_t, m_pt`` required).
-    u0 : float
-        Closing speed at first contact, m/s (> 0).
-    mode : {"impedance", "passive"}
-        Probe model.
-    k_f, b_f, m_f : float, optional
-        Impedance stiffness (N/m), damping (N·s/m) and mass (kg), impedance mode only.
-
-    Returns
-    -------
-    model : Model
-        The linear model.
-    resolved : dict
-        The resolved parameters (``k_c, b_c, k_p, k_d, k_f, b_f, m_f, k_i, b_i, b_i_frac,
-        k_cp, p, preload, gamma`` and the masses), ``None`` where not applicable.
-    """
-    from dockfit import theory
-    from dockfit.params import DEFAULT_B_I_FRAC, DEFAULT_K_I, Params
-
-    if not isinstance(params, Params):
-        raise ParameterError("simulate needs a dockfit.params.Params object as parameters")
-    if mode not in ("impedance", "passive"):
-        raise ParameterError(f"mode {mode!r} is unknown; use 'impedance' or 'passive'")
-    if u0 is None or not math.isfinite(float(u0)) or float(u0) <= 0:
-        raise ParameterError(
-            f"the closing speed u0 = {u0} must be a positive number in m/s; give it as --u0"
-        )
-    u0 = float(u0)
-    _in_range("u0", u0, "speed")
-    params.validate()
-    params.require("m_c", "m_t", "m_pt", what="the simulation")
-    assert params.m_c is not None and params.m_t is not None and params.m_pt is not None
-    m_c, m_t, m_pt = params.m_c, params.m_t, params.m_pt
-    for nm in ("m_c", "m_t", "m_pt"):
-        _in_range(nm, getattr(params, nm), "mass")
-    for nm in ("k_c", "k_cp", "k_i"):
-        if getattr(params, nm) is not None:
-            _in_range(nm, getattr(params, nm), "stiffness")
-    for nm in ("b_c", "b_i"):
-        if getattr(params, nm) is not None:
-            _in_range(nm, getattr(params, nm), "damping")
-    if m_f is not None:
-        _in_range("m_f", m_f, "mass")
-    if k_f is not None:
-        _in_range("k_f", k_f, "stiffness")
-    if b_f is not None:
-        _in_range("b_f", b_f, "damping")
-    for nm, v in (("k_f", k_f), ("m_f", m_f)):
-        _pos(nm, v)
-    if b_f is not None and (not math.isfinite(b_f) or b_f < 0):
-        raise ParameterError(f"b_f = {b_f} must be a non-negative finite number")
-    mu = float(theory.two_body_mass(m_c, m_t))
-    k_i = params.k_i if params.k_i is not None else DEFAULT_K_I
-    b_i_frac: float | None
-    if params.b_i is not None:
-        b_i = params.b_i
-        b_i_frac = b_i / float(theory.contact_critical_damping(mu, k_i))
-    else:
-        b_i_frac = params.b_i_frac if params.b_i_frac is not None else DEFAULT_B_I_FRAC
-        b_i = b_i_frac * float(theory.contact_critical_damping(mu, k_i))
-    mu_c = float(theory.chaser_effective_mass(m_pt, m_c))
-    p = params.p if params.p is not None else 0.0
-    gamma = 0.0
-    preload = 0.0
-    k_c: float | None
-    b_c: float | None
-    if mode == "impedance":
-        mf = m_f if m_f is not None else m_pt
-        if k_f is not None and b_f is not None:
-            k_p, k_d = (float(x) for x in theory.controller_gains(k_f, b_f, mf, m_pt, m_c))
-            k_c, b_c = k_p, k_d
-        else:
-            if params.k_c is not None:
-                k_c = params.k_c
-            elif params.k_cp is not None:
-                k_c = float(theory.equivalent_stiffness_self_consistent(params.k_cp, p, u0, mu))
-            elif k_f is not None:
-                k_c = float(theory.controller_gains(k_f, 0.0, mf, m_pt, m_c)[0])
-            else:
-                raise ParameterError(
-                    "impedance mode needs k_c (or k_cp and p for eq. 13, or --k-f and --b-f); "
-                    "give --k-c"
-                )
-            b_c = (
-                params.b_c
-                if params.b_c is not None
-                else float(theory.tip_critical_damping(m_pt, k_c))
-            )
-            kf_c, bf_c = (float(x) for x in theory.impedance_parameters(k_c, b_c, mf, m_pt, m_c))
-            kf = k_f if k_f is not None else kf_c
-            bf = b_f if b_f is not None else bf_c
-            k_p, k_d = (float(x) for x in theory.controller_gains(kf, bf, mf, m_pt, m_c))
-            k_c, b_c = k_p, k_d
-        kf_r, bf_r = theory.impedance_parameters(k_p, k_d, mf, m_pt, m_c)
-        k_f_r: float | None = float(kf_r)
-        b_f_r: float | None = float(bf_r)
-        gamma = mu_c * (mf / m_pt - 1.0) / mf
-        m_f_r: float | None = mf
-    else:
-        if k_f is not None or b_f is not None or m_f is not None:
-            raise ParameterError(
-                "--k-f, --b-f and --m-f apply to --mode impedance only; drop them for passive"
-            )
-        if p > 0:
-            if params.k_cp is None:
-                raise ParameterError(
-                    "passive mode with a pretension p > 0 needs the spring stiffness k_cp; "
-                    "give --k-cp"
-                )
-            k_p = params.k_cp
-            preload = params.k_cp * p
-        elif params.k_c is not None:
-            k_p = params.k_c
-        elif params.k_cp is not None:
-            k_p = params.k_cp
-        else:
-            raise ParameterError("passive mode needs k_c or k_cp; give --k-c or --k-cp")
-        k_d = (
-            params.b_c if params.b_c is not None else float(theory.tip_critical_damping(m_pt, k_p))
-        )
-        k_c, b_c = k_p, k_d
-        k_f_r = b_f_r = None
-        m_f_r = None
-    if k_p <= 0:
-        raise ParameterError(f"the probe stiffness resolves to {k_p:g} N/m; it must be positive")
-    if k_d < 0:
-        raise ParameterError(f"the probe damping resolves to {k_d:g} N·s/m; it must be >= 0")
-    _in_range("the probe stiffness", k_p, "stiffness")
-    _in_range("the probe damping", k_d, "damping")
-    _in_range("the contact damping b_i", b_i, "damping")
-    model = Model(
-        m_c=m_c, m_pt=m_pt, m_t=m_t, k_p=k_p, k_d=k_d, gamma=gamma, preload=preload,
-        k_i=k_i, b_i=b_i,
-    )  # fmt: skip
-    with np.errstate(all="ignore"):
-        lam = np.abs(np.linalg.eigvals(_contact_matrix(model)[0]))
-    lam = lam[np.isfinite(lam) & (lam > 0)]
-    if lam.size == 0 or lam.max() / lam.min() > MAX_SCALE_RATIO:
-        raise ParameterError(
-            "these masses and stiffnesses give time scales more than "
-            f"{MAX_SCALE_RATIO:.0e} apart, which the simulator cannot resolve; check the values "
-            "and their units"
-        )
-    resolved: dict[str, float | None] = {
-        "m_c": m_c,
-        "m_t": m_t,
-        "m_pt": m_pt,
-        "k_c": k_c,
-        "b_c": b_c,
-        "k_p": k_p,
-        "k_d": k_d,
-        "k_f": k_f_r,
-        "b_f": b_f_r,
-        "m_f": m_f_r,
-        "gamma": gamma,
-        "k_cp": params.k_cp,
-        "p": p,
-        "preload": preload,
-        "k_i": k_i,
-        "b_i": b_i,
-        "b_i_frac": b_i_frac,
-        "mu": mu,
-        "mu_c_ef": mu_c,
-    }
-    return model, resolved
 
 
 # --------------------------------------------------------------------------------------
@@ -570,19 +300,6 @@ class Phase:
         xp = xt + d
         vp = vt + dd
         return np.vstack([xp + s, vp + sd, xp, vp, xt, vt])
-
-
-def _contact_matrix(m: Model) -> tuple[FArr, FArr]:
-    """4x4 matrix and affine term of ``(s, delta, s', delta')`` in contact (tip free)."""
-    Fi = np.array([0.0, m.k_i, 0.0, m.b_i])
-    Fc = np.array([m.k_p, 0.0, m.k_d, 0.0]) + m.gamma * Fi
-    A = np.zeros((4, 4))
-    A[0, 2] = 1.0
-    A[1, 3] = 1.0
-    A[2] = -Fc / m.mu_c + Fi / m.m_pt
-    A[3] = Fc / m.m_pt - Fi * (1.0 / m.m_pt + 1.0 / m.m_t)
-    f = np.array([0.0, 0.0, -m.preload / m.mu_c, m.preload / m.m_pt])
-    return A, f
 
 
 # --------------------------------------------------------------------------------------
@@ -1026,8 +743,40 @@ def run_exact(model: Model, u0: float) -> Trajectory:
     return Trajectory(m, u0, phases, events, peak, peak_t)
 
 
+def run_checked(run: Callable[[Model, float], _T], model: Model, u0: float) -> _T:
+    """Call a solver with floating-point trouble turned into an :class:`AnalysisError`.
+
+    Parameters
+    ----------
+    run : callable
+        ``run(model, u0)``, e.g. :func:`run_exact`.
+    model : Model
+        The linear model.
+    u0 : float
+        Closing speed at first contact, m/s.
+
+    Returns
+    -------
+    object
+        What ``run`` returns.
+
+    Raises
+    ------
+    AnalysisError
+        When the solution overflows or the linear algebra fails (non-physical parameters).
+    """
+    try:
+        with np.errstate(over="raise", invalid="raise", divide="raise"):
+            return run(model, u0)
+    except (FloatingPointError, np.linalg.LinAlgError, OverflowError, ZeroDivisionError) as exc:
+        raise AnalysisError(
+            f"the simulation is numerically unstable for these parameters ({exc}); check that "
+            "masses, stiffnesses and dampings are physical and in SI units"
+        ) from None
+
+
 def run_exact_checked(model: Model, u0: float) -> Trajectory:
-    """:func:`run_exact` with floating-point trouble turned into an :class:`AnalysisError`.
+    """:func:`run_exact` through :func:`run_checked`.
 
     Parameters
     ----------
@@ -1040,21 +789,8 @@ def run_exact_checked(model: Model, u0: float) -> Trajectory:
     -------
     Trajectory
         As :func:`run_exact`.
-
-    Raises
-    ------
-    AnalysisError
-        When the solution overflows or the linear algebra fails (non-physical parameters),
-        or the exact solver cannot finish (endless chatter, a contact that never ends).
     """
-    try:
-        with np.errstate(over="raise", invalid="raise", divide="raise"):
-            return run_exact(model, u0)
-    except (FloatingPointError, np.linalg.LinAlgError, OverflowError, ZeroDivisionError) as exc:
-        raise AnalysisError(
-            f"the simulation is numerically unstable for these parameters ({exc}); check that "
-            "masses, stiffnesses and dampings are physical and in SI units"
-        ) from None
+    return run_checked(run_exact, model, u0)
 
 
 def _refine_peak(ph: Phase, tau: FArr, k: int, tau_end: float) -> tuple[float, float]:
@@ -1073,304 +809,3 @@ def _refine_peak(ph: Phase, tau: FArr, k: int, tau_end: float) -> tuple[float, f
     fx = -negF(x)
     fk = -negF(float(tau[k]))
     return (x, fx) if fx >= fk else (float(tau[k]), fk)
-
-
-# --------------------------------------------------------------------------------------
-# batched fast path (sweeps): the common single-contact history, vectorised over points
-# --------------------------------------------------------------------------------------
-
-
-def _grid_steps(t: FArr, mags: FArr, rates: FArr, h_min: FArr, n: int) -> FArr:
-    """``n`` further scan-grid times for each row (the step rule of :class:`_Grid`)."""
-    with np.errstate(divide="ignore"):
-        hm = np.where(mags > 0, _HFRAC / np.where(mags > 0, mags, 1.0), np.inf)
-    out = np.empty((t.size, n))
-    for i in range(n):
-        sig = rates * t[:, None] < _EFOLDS
-        h_sig = np.min(np.where(sig, hm, np.inf), axis=1)
-        h = np.minimum(np.maximum(_GROWTH * t, h_min), h_sig)
-        t = t + h
-        out[:, i] = t
-    return out
-
-
-def _bisect_batch(
-    g: Callable[[FArr, NDArray[np.intp]], FArr], a: FArr, b: FArr, iters: int = 60
-) -> FArr:
-    """Vectorised bisection of ``g(tau, rows) >= 0`` on brackets with g(a) < 0 <= g(b)."""
-    rows = np.arange(a.size)
-    for _ in range(iters):
-        mid = 0.5 * (a + b)
-        gm = g(mid, rows)
-        up = gm >= 0
-        b = np.where(up, mid, b)
-        a = np.where(up, a, mid)
-        if np.all(b - a <= 1e-14 * np.maximum(1.0, b)):
-            break
-    return b
-
-
-def _first_up(G: FArr, prev: FArr) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
-    """Index of the first column with ``G >= 0`` per row (and whether there is one)."""
-    hit = G >= 0
-    has: NDArray[np.bool_] = np.asarray(hit.any(axis=1))
-    idx: NDArray[np.intp] = np.asarray(np.argmax(hit, axis=1))
-    return idx, has
-
-
-def _hermite_rows(g: FArr, gd: FArr, tau: FArr, lim: NDArray[np.intp]) -> NDArray[np.bool_]:
-    """Rows where a cubic Hermite interpolant between two negative samples reaches zero."""
-    ga, gb, da, db = g[:, :-1], g[:, 1:], gd[:, :-1], gd[:, 1:]
-    h = np.diff(tau, axis=1)
-    cand = (da > 0) & (db < 0) & (ga < 0) & (gb < 0)
-    cols = np.arange(ga.shape[1])[None, :]
-    cand &= cols < lim[:, None]
-    if not cand.any():
-        return np.zeros(g.shape[0], bool)
-    ri, ci = np.nonzero(cand)
-    x = np.linspace(0.0, 1.0, 17)[None, :]
-    h00 = 2 * x**3 - 3 * x**2 + 1
-    h10 = x**3 - 2 * x**2 + x
-    h01 = -2 * x**3 + 3 * x**2
-    h11 = x**3 - x**2
-    A_, B_ = ga[ri, ci][:, None], gb[ri, ci][:, None]
-    H = h[ri, ci][:, None]
-    c = h00 * A_ + h10 * H * da[ri, ci][:, None] + h01 * B_ + h11 * H * db[ri, ci][:, None]
-    bad_c = c.max(axis=1) >= 0.1 * np.maximum(A_, B_)[:, 0]
-    out = np.zeros(g.shape[0], bool)
-    out[ri[bad_c]] = True
-    return out
-
-
-def run_batch(models: Sequence[Model], u0: FArr) -> dict[str, FArr]:
-    """Vectorised exact solution for many points whose impact is a single contact.
-
-    For models without a pretension stop, the first contact phase (4x4, batched
-    eigen-decomposition) and the following free flight (2x2 closed form) are scanned and
-    refined for all points at once, with the same step rule, Hermite guard and
-    final-separation proof as :func:`run_exact`. Points that need anything else (a
-    re-contact, an ill-conditioned eigenbasis, a suspected grazing, a pretension stop) are
-    flagged ``ok = False`` for the caller to run with :func:`run_exact`.
-
-    Parameters
-    ----------
-    models : sequence of Model
-        One model per point.
-    u0 : ndarray
-        Closing speeds, m/s.
-
-    Returns
-    -------
-    dict of ndarray
-        ``ok`` (bool), ``t_imp`` (s), ``u_rel_f`` (m/s), ``peak_force`` (N) per point
-        (NaN where not ok).
-    """
-    N = len(models)
-    u0 = np.asarray(u0, dtype=float)
-    f = {k: np.array([getattr(m, k) for m in models], dtype=float) for k in
-         ("m_c", "m_pt", "m_t", "k_p", "k_d", "gamma", "preload", "k_i", "b_i")}  # fmt: skip
-    out = {
-        "ok": np.zeros(N, bool),
-        "t_imp": np.full(N, np.nan),
-        "u_rel_f": np.full(N, np.nan),
-        "peak_force": np.full(N, np.nan),
-    }
-    if N == 0:
-        return out
-    m_c, m_pt, m_t = f["m_c"], f["m_pt"], f["m_t"]
-    k_p, k_d, gam, k_i, b_i = f["k_p"], f["k_d"], f["gamma"], f["k_i"], f["b_i"]
-    M_c = m_c + m_pt
-    mu_c = m_c * m_pt / M_c
-    r = m_c / M_c
-    # -- contact phase: w = (s, delta, s', delta'), w0 = (0, 0, 0, u0) -------------------
-    Fi = np.zeros((N, 4))
-    Fi[:, 1], Fi[:, 3] = k_i, b_i
-    Fc = np.zeros((N, 4))
-    Fc[:, 0], Fc[:, 2] = k_p, k_d
-    Fc += gam[:, None] * Fi
-    A = np.zeros((N, 4, 4))
-    A[:, 0, 2] = 1.0
-    A[:, 1, 3] = 1.0
-    A[:, 2] = -Fc / mu_c[:, None] + Fi / m_pt[:, None]
-    A[:, 3] = Fc / m_pt[:, None] - Fi * (1.0 / m_pt + 1.0 / m_t)[:, None]
-    lam, V = np.linalg.eig(A)
-    with np.errstate(all="ignore"):
-        Vinv = np.linalg.inv(V)
-        cond = np.linalg.norm(V, axis=(1, 2)) * np.linalg.norm(Vinv, axis=(1, 2))
-    good = (f["preload"] == 0) & np.isfinite(cond) & (cond < _COND_MAX)
-    c = Vinv[:, :, 3] * u0[:, None]  # V^-1 w0
-    Vc = V * c[:, None, :]  # (N, 4 state, 4 modes)
-    ell = Fi.astype(complex)  # F_i = ell . w
-    aF = np.einsum("ns,nsm->nm", ell, Vc)  # modal amplitudes of F_i
-
-    def F_at(tau: FArr, rows: NDArray[np.intp]) -> FArr:
-        E = np.exp(lam[rows] * tau[:, None])
-        return np.asarray(np.einsum("nm,nm->n", aF[rows], E).real)
-
-    def Fd_at(tau: FArr, rows: NDArray[np.intp]) -> FArr:
-        E = np.exp(lam[rows] * tau[:, None])
-        return np.asarray(np.einsum("nm,nm->n", aF[rows] * lam[rows], E).real)
-
-    mags = np.abs(lam)
-    rates = np.abs(lam.real)
-    h_min = 0.05 / mags.max(axis=1)
-    t_end = np.full(N, np.nan)
-    lo = np.zeros(N)
-    hi = np.zeros(N)
-    peak = b_i * u0  # F at first contact (Kelvin-Voigt jump)
-    peak_lo = np.full(N, np.nan)
-    peak_hi = np.full(N, np.nan)
-    peak_val = np.full(N, -np.inf)
-    active = np.flatnonzero(good)
-    t_cur = np.zeros(N)
-    g_prev = np.full(N, -1.0)
-    d_prev = np.zeros(N)
-    first = np.ones(N, bool)
-    horizon = 1e3 * 2 * np.pi / np.min(np.where(mags > 0, mags, np.inf), axis=1)
-    while active.size:
-        tau = _grid_steps(t_cur[active], mags[active], rates[active], h_min[active], _CHUNK)
-        E = np.exp(lam[active][:, None, :] * tau[:, :, None])
-        Fg = np.einsum("nm,nkm->nk", aF[active], E).real
-        Fdg = np.einsum("nm,nkm->nk", aF[active] * lam[active], E).real
-        G = -Fg
-        Gd = -Fdg
-        k, has = _first_up(G, g_prev[active])
-        # an event at the very first grid point of the phase: leave it to run_exact
-        bad = has & (k == 0) & first[active]
-        allt = np.concatenate([t_cur[active][:, None], tau], axis=1)
-        allg = np.concatenate([g_prev[active][:, None], G], axis=1)
-        alld = np.concatenate([d_prev[active][:, None], Gd], axis=1)
-        lim = np.where(has, k + 1, G.shape[1] + 1)
-        bad |= _hermite_rows(allg, alld, allt, lim)
-        # peak force on the samples before the contact end
-        cols = np.arange(G.shape[1])[None, :]
-        Fm = np.where(cols < np.where(has, k, G.shape[1])[:, None], Fg, -np.inf)
-        j = np.argmax(Fm, axis=1)
-        fj = Fm[np.arange(j.size), j]
-        better = fj > peak_val[active]
-        rows_b = active[better]
-        peak_val[rows_b] = fj[better]
-        jb = j[better]
-        prev_t = allt[better, jb]  # the sample before (allt is shifted by one)
-        here_t = tau[better, jb]
-        nxt = np.minimum(jb + 2, allt.shape[1] - 1)
-        next_t = np.where(jb + 2 < allt.shape[1], allt[better, nxt], here_t + 2 * (here_t - prev_t))
-        peak_lo[rows_b] = prev_t
-        peak_hi[rows_b] = next_t
-        done = has & ~bad
-        rows_d = active[done]
-        kd = k[done]
-        lo[rows_d] = allt[done, kd]
-        hi[rows_d] = tau[done, kd]
-        good[active[bad]] = False
-        t_cur[active] = tau[:, -1]
-        g_prev[active] = G[:, -1]
-        d_prev[active] = Gd[:, -1]
-        first[active] = False
-        over = tau[:, -1] > horizon[active]
-        good[active[over & ~done]] = False
-        active = active[~has & ~bad & ~over]
-    rows = np.flatnonzero(good)
-    if rows.size == 0:
-        return out
-    t_end[rows] = _bisect_batch(lambda t, rr: -F_at(t, rows[rr]), lo[rows], hi[rows])
-    # refine interior force maxima (root of F' between the neighbours of the best sample)
-    pk = rows[np.isfinite(peak_lo[rows]) & (peak_val[rows] > peak[rows])]
-    if pk.size:
-        a_ = peak_lo[pk]
-        b_ = np.minimum(peak_hi[pk], t_end[pk])
-        da = Fd_at(a_, pk)
-        db = Fd_at(b_, pk)
-        brk = (da > 0) & (db < 0)
-        pb = pk[brk]
-        if pb.size:
-            tp = _bisect_batch(lambda t, rr: -Fd_at(t, pb[rr]), a_[brk], b_[brk])
-            peak_val[pb] = np.maximum(peak_val[pb], F_at(tp, pb))
-    peak = np.maximum(peak, np.where(np.isfinite(peak_val), peak_val, -np.inf))
-    # state at the contact end
-    Ee = np.exp(lam[rows] * t_end[rows][:, None])
-    w = np.einsum("nsm,nm->ns", Vc[rows], Ee).real
-    s, d, sd, dd = w[:, 0], w[:, 1], w[:, 2], w[:, 3]
-    gap = d + r[rows] * s
-    gd = dd + r[rows] * sd
-    # -- free flight: (s, s') 2x2 closed form, gap linear ----------------------------------
-    kp, kd_, muc, rr_, ki, bi = k_p[rows], k_d[rows], mu_c[rows], r[rows], k_i[rows], b_i[rows]
-    a2 = -kd_ / (2 * muc)
-    det = kp / muc
-    dsc = a2 * a2 - det
-    q = np.sqrt(np.abs(dsc))
-    u_s, u_sd = s, sd
-    v_s = -a2 * u_s + u_sd  # (A - aI) u with A = [[0, 1], [-det, 2a]]
-    v_sd = -det * u_s + a2 * u_sd
-    real2 = dsc[:, None] >= 0
-    lam_re = np.stack([a2 + q, a2 - q], 1)
-    mags2 = np.where(real2, np.abs(lam_re), np.sqrt(a2 * a2 + q * q)[:, None])
-    rates2 = np.where(real2, np.abs(lam_re), np.abs(a2)[:, None])
-    h_min2 = 0.05 / np.maximum(mags2.max(axis=1), 1e-300)
-
-    def free(tau: FArr, rr: NDArray[np.intp]) -> tuple[FArr, FArr, FArr, FArr]:
-        A_, Q, D = a2[rr][:, None], q[rr][:, None], dsc[rr][:, None]
-        with np.errstate(all="ignore"):
-            ep = np.exp((A_ + Q) * tau)
-            em = np.exp((A_ - Q) * tau)
-            ea = np.exp(A_ * tau)
-            Qs = np.where(Q > 0, Q, 1.0)
-            E1 = np.where(D > 0, 0.5 * (ep + em), np.where(D < 0, ea * np.cos(Q * tau), ea))
-            E2 = np.where(
-                D > 0,
-                ep * (-np.expm1(-2.0 * Q * tau)) / (2.0 * Qs),
-                np.where(D < 0, ea * tau * np.sinc(Q * tau / np.pi), ea * tau),
-            )
-        ss = u_s[rr][:, None] * E1 + v_s[rr][:, None] * E2
-        ssd = u_sd[rr][:, None] * E1 + v_sd[rr][:, None] * E2
-        dl = gap[rr][:, None] + gd[rr][:, None] * tau - rr_[rr][:, None] * ss
-        dld = gd[rr][:, None] - rr_[rr][:, None] * ssd
-        return ss, ssd, dl, dld
-
-    n2 = rows.size
-    ok2 = (gd <= 0) & (q == q)
-    act = np.flatnonzero(ok2)
-    t2 = np.zeros(n2)
-    first2 = np.ones(n2, bool)
-    fin = np.zeros(n2, bool)
-    g2p = np.full(n2, -1.0)
-    d2p = np.zeros(n2)
-    it = 0
-    while act.size and it < 200:
-        it += 1
-        tau = _grid_steps(t2[act], mags2[act], rates2[act], h_min2[act], _CHUNK)
-        ss, ssd, dl, dld = free(tau, act)
-        sdd = -(kp[act][:, None] * ss + kd_[act][:, None] * ssd) / muc[act][:, None]
-        dldd = -rr_[act][:, None] * sdd
-        g1, g1d = ki[act][:, None] * dl, ki[act][:, None] * dld
-        g2 = ki[act][:, None] * dl + bi[act][:, None] * dld
-        g2d = ki[act][:, None] * dld + bi[act][:, None] * dldd
-        use1 = g1 <= g2
-        G = np.where(use1, g1, g2)
-        Gd = np.where(use1, g1d, g2d)
-        k, has = _first_up(G, g2p[act])
-        E = 0.5 * muc[act][:, None] * ssd**2 + 0.5 * kp[act][:, None] * ss**2
-        bound = dl + rr_[act][:, None] * ss + rr_[act][:, None] * np.sqrt(2 * E / kp[act][:, None])
-        pf = bound < 0
-        kf = np.argmax(pf, axis=1)
-        hasf = pf.any(axis=1)
-        allt = np.concatenate([t2[act][:, None], tau], axis=1)
-        allg = np.concatenate([g2p[act][:, None], G], axis=1)
-        alld = np.concatenate([d2p[act][:, None], Gd], axis=1)
-        lim = np.where(hasf, kf + 1, G.shape[1] + 1)
-        sus = _hermite_rows(allg, alld, allt, lim)
-        ev_first = has & (~hasf | (k <= kf))
-        done_final = hasf & ~ev_first & ~sus
-        fin[act[done_final]] = True
-        dead = ev_first | (sus & ~done_final)
-        t2[act] = tau[:, -1]
-        g2p[act] = G[:, -1]
-        d2p[act] = Gd[:, -1]
-        first2[act] = False
-        act = act[~done_final & ~dead]
-    okrows = rows[fin]
-    out["ok"][okrows] = True
-    out["t_imp"][okrows] = t_end[okrows]
-    out["u_rel_f"][okrows] = -gd[fin]
-    out["peak_force"][okrows] = peak[okrows]
-    return out

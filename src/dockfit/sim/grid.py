@@ -1,10 +1,12 @@
 """Parameter sweeps: many simulations, one table row each.
 
-Points whose impact is a single contact without a pretension stop (the common case) are
-solved together by the vectorised exact path :func:`dockfit.sim.core.run_batch` (batched
-eigen-decompositions, scans and bisections; about 0.2 ms per point); every other point is
-one exact :func:`dockfit.sim.simulate` run (1-3 ms). With ``workers > 1`` the points are
-split into chunks evaluated by local worker processes.
+The points are resolved together (:func:`dockfit.sim.model.resolve_batch`) and simulated
+together by the vectorised exact solver (:func:`dockfit.sim.batch.run_batch_exact`, every
+mode: impedance, pretension stop, chatter); the few points it cannot prove run one by one
+with :func:`dockfit.sim.core.run_exact`. The grid goes out in fixed chunks of
+:data:`CHUNK_POINTS` points through :func:`dockfit.parallel.run_tasks` (this process,
+local processes, or a Dask scheduler), and the rows are put back in grid order, so the
+table is the same for any number of workers.
 """
 
 from __future__ import annotations
@@ -15,17 +17,25 @@ from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
-from dockfit.errors import DockfitError, ParameterError
+from dockfit.errors import ParameterError
 from dockfit.params import PARAM_KEYS, Params
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
-    from dockfit.sim.core import Model
+__all__ = [
+    "CHUNK_POINTS",
+    "OUTPUT_COLUMNS",
+    "SWEEP_NAMES",
+    "evaluate_points",
+    "expand_grid",
+    "point_columns",
+    "sweep",
+]
 
-__all__ = ["OUTPUT_COLUMNS", "SWEEP_NAMES", "expand_grid", "sweep"]
+FArr = NDArray[np.float64]
 
 #: Names that a sweep may vary: every parameter key, the closing speed and the impedance
 #: parameters.
@@ -46,15 +56,8 @@ OUTPUT_COLUMNS: tuple[str, ...] = (
 
 _IMPEDANCE = ("k_f", "b_f", "m_f")
 
-#: Points per worker task (small enough that Ctrl-C stops a sweep within a second).
-_CHUNK_POINTS = 500
-
-
-def _worker_init() -> None:
-    """Pool workers ignore SIGINT: the parent handles Ctrl-C and terminates them."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+#: Points per task (fixed: the table never depends on the worker count).
+CHUNK_POINTS = 1024
 
 
 def expand_grid(
@@ -104,116 +107,120 @@ def expand_grid(
     return names, points
 
 
-def _eval_point(
-    base: Params,
-    point: Mapping[str, float],
-    mode: str,
-    u0: float | None,
-    imp: Mapping[str, float | None],
-) -> dict[str, Any]:
-    from dockfit.sim import simulate
+def point_columns(
+    base: Mapping[str, float | None],
+    values: Mapping[str, ArrayLike],
+    n: int,
+) -> dict[str, FArr]:
+    """Columns of :func:`~dockfit.sim.model.resolve_batch` for ``n`` points over a base.
 
-    pvals = {k: v for k, v in point.items() if k in PARAM_KEYS}
-    params = base.merged(pvals)
-    u = point.get("u0", u0)
-    if u is None:
-        raise ParameterError("the sweep needs a closing speed: give --u0 or vary u0")
-    kw = {k: point.get(k, imp.get(k)) for k in _IMPEDANCE}
-    r = simulate(params, u, mode=mode, dense=False, k_f=kw["k_f"], b_f=kw["b_f"], m_f=kw["m_f"])
+    A name in ``values`` overrides the base (NaN entries keep the base value). As in
+    :meth:`Params.merged`, ``b_i`` and ``b_i_frac`` are one quantity: where a point gives
+    one, the other (from the base) is dropped.
+
+    Parameters
+    ----------
+    base : mapping
+        Base values of :data:`SWEEP_NAMES` (``None`` = not given).
+    values : mapping of name to array_like
+        Per-point values (arrays of length ``n``, or scalars).
+    n : int
+        Number of points.
+
+    Returns
+    -------
+    dict of ndarray
+        One float array (NaN = not given) per name of :data:`SWEEP_NAMES`.
+    """
+    cols: dict[str, FArr] = {}
+    for k in SWEEP_NAMES:
+        b = base.get(k)
+        col = np.full(n, np.nan if b is None else float(b))
+        if k in values:
+            v = np.broadcast_to(np.asarray(values[k], dtype=float), (n,))
+            col = np.where(np.isnan(v), col, v)
+        cols[k] = col
+    for a, other in (("b_i", "b_i_frac"), ("b_i_frac", "b_i")):
+        if a in values:
+            v = np.broadcast_to(np.asarray(values[a], dtype=float), (n,))
+            cols[other] = np.where(np.isnan(v), cols[other], np.nan)
+    return cols
+
+
+def evaluate_points(cols: Mapping[str, FArr], mode: str, *, peak: bool = True) -> dict[str, Any]:
+    """Simulate parameter sets given as columns (resolution, batch run, eq. 1-3, 24).
+
+    Parameters
+    ----------
+    cols : mapping of name to ndarray
+        Columns of :data:`SWEEP_NAMES` (see :func:`point_columns`), NaN = not given.
+    mode : {"impedance", "passive"}
+        Probe model.
+    peak : bool, optional
+        Locate the peak contact force.
+
+    Returns
+    -------
+    dict
+        Arrays ``t_imp, u_rel_f, restitution, peak_force, t_en, t_ex, t_tot`` (s, m/s,
+        1, N; NaN where failed or without ``d_dc``), ``n_contacts`` (int), ``docked``
+        (float: 1, 0, or NaN without ``d_dc``/``t_d`` or failed), ``ok`` (bool),
+        ``error`` (list of str or None) and ``n_fallback``.
+    """
+    from dockfit.sim.batch import ModelBatch, run_batch_exact
+    from dockfit.sim.model import resolve_batch
+
+    rb = resolve_batch(cols, mode)
+    n = rb.ok.size
+    ok = rb.ok.copy()
+    error = list(rb.error)
+    t_imp = np.full(n, np.nan)
+    u_rel_f = np.full(n, np.nan)
+    pk = np.full(n, np.nan)
+    n_c = np.zeros(n, np.int64)
+    n_fb = 0
+    rows = np.flatnonzero(ok)
+    if rows.size:
+        mb = ModelBatch(**{k: v[rows] for k, v in rb.model_arrays().items()})
+        res = run_batch_exact(mb, rb.values["u0"][rows], peak=peak)
+        n_fb = res.n_fallback
+        t_imp[rows] = res.t_imp
+        u_rel_f[rows] = res.u_rel_f
+        pk[rows] = res.peak_force
+        n_c[rows] = res.n_contacts
+        for j, i in enumerate(rows):
+            if not res.ok[j]:
+                ok[i] = False
+                error[int(i)] = res.error[j]
+    u0 = rb.values["u0"]
+    d_dc, t_d = rb.values["d_dc"], rb.values["t_d"]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_en = np.where(ok, d_dc / u0, np.nan)
+        t_ex = np.where(ok & ~np.isnan(d_dc), np.where(u_rel_f > 0, d_dc / u_rel_f, np.inf), np.nan)
+        t_tot = t_en + t_imp + t_ex
+        docked = np.where(np.isnan(t_tot) | np.isnan(t_d), np.nan, (t_tot >= t_d).astype(float))
+        restitution = u_rel_f / u0
     return {
-        "t_imp": r.t_imp,
-        "u_rel_f": r.u_rel_f,
-        "restitution": r.restitution,
-        "peak_force": r.peak_force,
-        "n_contacts": len(r.contact_intervals),
-        "t_en": r.t_en,
-        "t_ex": r.t_ex,
-        "t_tot": r.t_tot,
-        "docked": r.docked,
+        "t_imp": t_imp,
+        "u_rel_f": u_rel_f,
+        "restitution": np.where(ok, restitution, np.nan),
+        "peak_force": pk,
+        "n_contacts": n_c,
+        "t_en": t_en,
+        "t_ex": t_ex,
+        "t_tot": t_tot,
+        "docked": docked,
+        "ok": ok,
+        "error": error,
+        "n_fallback": n_fb,
     }
 
 
-def _eval_chunk(
-    base: dict[str, float | None],
-    points: list[dict[str, float]],
-    mode: str,
-    u0: float | None,
-    imp: dict[str, float | None],
-) -> list[dict[str, Any]]:
-    """Evaluate points: the batched exact path where it applies, single runs otherwise."""
-    from dockfit import theory
-    from dockfit.sim.core import resolve_model, run_batch
-
-    params = Params(**base)
-    out: list[dict[str, Any] | None] = [None] * len(points)
-    models, where, u0s, pps = [], [], [], []
-    cache: dict[tuple[Any, ...], tuple[Params, Model]] = {}
-    for i, pt in enumerate(points):
-        try:
-            pv = tuple((k, v) for k, v in pt.items() if k in PARAM_KEYS)
-            u = pt.get("u0", u0)
-            if u is None:
-                raise ParameterError("the sweep needs a closing speed: give --u0 or vary u0")
-            if not (math.isfinite(u) and u > 0):
-                raise ParameterError(f"the closing speed u0 = {u} must be a positive number in m/s")
-            kw = {k: pt.get(k, imp.get(k)) for k in _IMPEDANCE}
-            # the model depends on u0 only through eq. 13 (impedance mode without k_c)
-            key = (pv, tuple(kw.values()), u)
-            key_nou = (pv, tuple(kw.values()), None)
-            hit = cache.get(key_nou) or cache.get(key)
-            if hit is None:
-                pp = params.merged(dict(pv))
-                m, _ = resolve_model(pp, u, mode=mode, **kw)
-                eq13 = (
-                    mode == "impedance"
-                    and pp.k_c is None
-                    and (kw["k_f"] is None or kw["b_f"] is None)
-                )
-                cache[key if eq13 else key_nou] = (pp, m)
-            else:
-                pp, m = hit
-        except DockfitError as exc:
-            out[i] = {"error": exc.message}
-            continue
-        models.append(m)
-        where.append(i)
-        u0s.append(float(u))
-        pps.append(pp)
-    if models:
-        try:
-            with np.errstate(over="raise", invalid="raise", divide="raise"):
-                b = run_batch(models, np.array(u0s))
-        except (FloatingPointError, np.linalg.LinAlgError):  # single runs report per point
-            b = {"ok": np.zeros(len(models), bool)}
-        for j, i in enumerate(where):
-            if not b["ok"][j]:
-                continue
-            pp, u = pps[j], u0s[j]
-            row: dict[str, Any] = {
-                "t_imp": float(b["t_imp"][j]),
-                "u_rel_f": float(b["u_rel_f"][j]),
-                "restitution": float(b["u_rel_f"][j]) / u,
-                "peak_force": float(b["peak_force"][j]),
-                "n_contacts": 1,
-                "t_en": None,
-                "t_ex": None,
-                "t_tot": None,
-                "docked": None,
-            }
-            if pp.d_dc is not None:
-                row["t_en"] = float(theory.entering_time(pp.d_dc, u))
-                row["t_ex"] = float(theory.exiting_time(pp.d_dc, row["u_rel_f"]))
-                row["t_tot"] = row["t_en"] + row["t_imp"] + row["t_ex"]
-                if pp.t_d is not None:
-                    row["docked"] = bool(row["t_tot"] >= pp.t_d)
-            out[i] = row
-    for i, pt in enumerate(points):
-        if out[i] is None:
-            try:
-                out[i] = _eval_point(params, pt, mode, u0, imp)
-            except DockfitError as exc:
-                out[i] = {"error": exc.message}
-    return [o if o is not None else {"error": "not evaluated"} for o in out]
+def _eval_task(task: tuple[Any, ...]) -> dict[str, Any]:
+    """One chunk of a sweep (runs in a worker)."""
+    base, names, values, mode = task
+    cols = point_columns(base, dict(zip(names, values, strict=True)), values.shape[1])
+    return evaluate_points(cols, mode)
 
 
 def sweep(
@@ -222,10 +229,12 @@ def sweep(
     *,
     mode: str = "impedance",
     u0: float | None = None,
-    workers: int = 1,
+    workers: int | None = 1,
+    scheduler: str | None = None,
     k_f: float | None = None,
     b_f: float | None = None,
     m_f: float | None = None,
+    progress: bool | None = None,
 ) -> pd.DataFrame:
     """Simulate every point of a grid (exact solver) and tabulate the results.
 
@@ -241,9 +250,13 @@ def sweep(
     u0 : float, optional
         Closing speed (m/s) when ``u0`` is not varied.
     workers : int, optional
-        Local worker processes (1: in this process).
+        Local worker processes (1: in this process; None: the machine's cores).
+    scheduler : str, optional
+        A running Dask scheduler, ``tcp://HOST:PORT`` (needs ``dockfit[dask]``).
     k_f, b_f, m_f : float, optional
         Impedance parameters when not varied.
+    progress : bool, optional
+        Progress bar on stderr (default: when it is a terminal).
 
     Returns
     -------
@@ -259,59 +272,51 @@ def sweep(
     """
     import pandas as pd
 
+    from dockfit.parallel import run_tasks
+    from dockfit.sim.model import resolve_model
+
     names, points = expand_grid(grid)
     if not points:
         raise ParameterError("the sweep grid is empty; give at least one point")
-    if workers < 1:
+    if workers is not None and workers < 1:
         raise ParameterError(f"--workers {workers} must be at least 1")
     imp = {"k_f": k_f, "b_f": b_f, "m_f": m_f}
     # the first point raises its error at once (missing parameters are common to all points)
-    from dockfit.sim.core import resolve_model
-
     p0 = points[0]
+    u_first = p0.get("u0", u0)
+    if u_first is None:
+        raise ParameterError("the sweep needs a closing speed: give --u0 or vary u0")
     resolve_model(
         base.merged({k: v for k, v in p0.items() if k in PARAM_KEYS}),
-        p0.get("u0", u0),  # type: ignore[arg-type]
+        u_first,
         mode=mode,
         **{k: p0.get(k, imp.get(k)) for k in _IMPEDANCE},
     )
-    rest = points
-    results: list[dict[str, Any]] = []
-    base_d = base.to_dict()
-    if workers == 1 or len(rest) < 2 * workers:
-        results += _eval_chunk(base_d, rest, mode, u0, imp)
-    else:
-        from concurrent.futures import ProcessPoolExecutor
-
-        n_chunks = max(workers * 4, math.ceil(len(rest) / _CHUNK_POINTS))
-        size = math.ceil(len(rest) / n_chunks)
-        chunks = [rest[i : i + size] for i in range(0, len(rest), size)]
-        ex = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
-        try:
-            futs = [ex.submit(_eval_chunk, base_d, c, mode, u0, imp) for c in chunks]
-            for f in futs:
-                results += f.result()
-        except BaseException:
-            # Ctrl-C (or any failure): drop the queued chunks and stop the workers now
-            procs = list(getattr(ex, "_processes", {}).values())
-            ex.shutdown(wait=False, cancel_futures=True)
-            for proc in procs:
-                proc.terminate()
-            for proc in procs:
-                proc.join(timeout=1.0)
-            raise
-        ex.shutdown(wait=True)
-    rows = []
-    for p, r in zip(points, results, strict=True):
-        row: dict[str, Any] = {n: p.get(n, math.nan) for n in names}
-        for c in OUTPUT_COLUMNS:
-            row[c] = r.get(c)
-        if "error" in r:
-            row["error"] = r["error"]
-        rows.append(row)
-    df = pd.DataFrame(rows)
-    for c in ("t_imp", "u_rel_f", "restitution", "peak_force", "t_en", "t_ex", "t_tot"):
-        df[c] = pd.to_numeric(df[c], errors="coerce").astype(float)
-    if "error" in df.columns:
-        df["error"] = df["error"].fillna("")
+    base_d: dict[str, float | None] = {**base.to_dict(), "u0": u0, **imp}
+    vals = np.array([[p.get(n, math.nan) for p in points] for n in names], dtype=float)
+    vals = vals.reshape(len(names), len(points))
+    tasks = [
+        (base_d, names, vals[:, i : i + CHUNK_POINTS], mode)
+        for i in range(0, len(points), CHUNK_POINTS)
+    ]
+    parts: list[dict[str, Any] | None] = [None] * len(tasks)
+    for i, part in run_tasks(
+        _eval_task, tasks, workers=workers, scheduler=scheduler, progress=progress,
+        label="sweep",
+    ):  # fmt: skip
+        parts[i] = part
+    done = [p for p in parts if p is not None]
+    out: dict[str, Any] = {k: np.concatenate([p[k] for p in done]) for k in (*OUTPUT_COLUMNS, "ok")}
+    errors = [e for p in done for e in p["error"]]
+    data: dict[str, Any] = {n: vals[j] for j, n in enumerate(names)}
+    for c in OUTPUT_COLUMNS:
+        data[c] = out[c]
+    df = pd.DataFrame(data)
+    dk = out["docked"]
+    df["docked"] = pd.Series([None if np.isnan(v) else bool(v) for v in dk], dtype=object)
+    df["n_contacts"] = np.where(out["ok"], out["n_contacts"], 0).astype(np.int64)
+    if not all(out["ok"]):
+        df["n_contacts"] = df["n_contacts"].where(out["ok"], None)
+    if any(e for e in errors):
+        df["error"] = [e or "" for e in errors]
     return df
