@@ -30,6 +30,8 @@ _LAZY = {
     "RunAnalysis": "dockfit.analysis",
     "load_campaign": "dockfit.campaign",
     "identify_campaign": "dockfit.identify",
+    "montecarlo": "dockfit.uncertainty",
+    "MonteCarloResult": "dockfit.uncertainty",
 }
 
 __all__ = ["__version__", *sorted(_LAZY)]

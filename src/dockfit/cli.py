@@ -155,6 +155,46 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scale(w)
     _add_common(w)
 
+    mc = sub.add_parser("montecarlo", help="P(docked) under uncertainty (sampled parameters)")
+    _add_params(mc)
+    _add_sim_flags(mc)
+    mc.set_defaults(mode=None)
+    mc.add_argument(
+        "--dist",
+        action="append",
+        default=[],
+        metavar="NAME=KIND:ARGS",
+        help="uncertain parameter (repeatable): normal:MEAN:SD, uniform:LO:HI, "
+        "lognormal:MEDIAN:SIGMA, truncnormal:MEAN:SD:LO:HI",
+    )
+    mc.add_argument(
+        "--identified",
+        metavar="FILE",
+        help="sample the spring --k-cp K of this 'identify --json' output (p, damping, d_dc)",
+    )
+    mc.add_argument("--samples", type=int, default=2000, metavar="N", help="draws per point")
+    mc.add_argument("--seed", type=int, default=0, help="random seed (results depend on it only)")
+    mc.add_argument(
+        "--vary",
+        action="append",
+        default=[],
+        metavar="NAME=START:STOP:N",
+        help="design grid axis (repeatable); every point uses the same draws",
+    )
+    mc.add_argument(
+        "--target", type=float, metavar="P", help="name the points with lower 95 %% bound >= P"
+    )
+    mc.add_argument("--csv", metavar="PATH", help="write one row per grid point as CSV")
+    mc.add_argument("--out", metavar="DIR", help="write an HTML page (map or t_tot distribution)")
+    mc.add_argument(
+        "--samples-out",
+        dest="samples_out",
+        metavar="FILE",
+        help="keep every draw: FILE.parquet (needs pyarrow) or FILE.csv",
+    )
+    _add_scale(mc)
+    _add_common(mc)
+
     i = sub.add_parser("identify", help="identify model parameters from a campaign")
     i.add_argument("campaign", metavar="CAMPAIGN", help="campaign CSV or campaign manifest TOML")
     i.add_argument("--free-k-cp", action="store_true", help="fit k_cp too (eq. 13)")
@@ -213,8 +253,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if ns.command is None:
             parser.print_usage(sys.stderr)
             raise UsageError(
-                "no command given; choose one of analyze, simulate, design, sweep, identify, "
-                "report (see 'dockfit --help')"
+                "no command given; choose one of analyze, simulate, design, sweep, montecarlo, "
+                "identify, report (see 'dockfit --help')"
             )
         from dockfit.pipeline import dispatch, emit
 

@@ -164,6 +164,7 @@ def run_tasks(
     progress: bool | None = None,
     label: str = "",
     window: int | None = None,
+    ordered: bool = False,
 ) -> Iterator[tuple[int, R]]:
     """Evaluate ``fn(task)`` for every task; yield ``(index, result)`` as results arrive.
 
@@ -184,6 +185,9 @@ def run_tasks(
         Text of the progress bar.
     window : int, optional
         Most tasks in flight at once (default: 4 per worker, at least 8).
+    ordered : bool, optional
+        Yield in task order (results that arrive early wait in a buffer of at most
+        ``window`` results; no task beyond the window is started).
 
     Yields
     ------
@@ -202,7 +206,7 @@ def run_tasks(
     n = len(tasks)
     if scheduler is not None:
         addr = check_scheduler_address(scheduler)
-        yield from _run_dask(fn, tasks, addr, _show_progress(progress), label, window)
+        yield from _run_dask(fn, tasks, addr, _show_progress(progress), label, window, ordered)
         return
     w = default_workers() if workers is None else int(workers)
     if w < 1:
@@ -216,7 +220,29 @@ def run_tasks(
         finally:
             bar.close()
         return
-    yield from _run_local(fn, tasks, min(w, n), _show_progress(progress), label, window)
+    yield from _run_local(fn, tasks, min(w, n), _show_progress(progress), label, window, ordered)
+
+
+class _Order:
+    """Deliver results as they come, or in task order with a bounded buffer."""
+
+    def __init__(self, ordered: bool, win: int) -> None:
+        self.ordered = ordered
+        self.win = win
+        self.next = 0  # next index to deliver (ordered)
+        self.buf: dict[int, Any] = {}
+
+    def may_submit(self, i: int) -> bool:
+        return not self.ordered or i < self.next + self.win
+
+    def deliver(self, i: int, res: Any) -> Iterator[tuple[int, Any]]:
+        if not self.ordered:
+            yield i, res
+            return
+        self.buf[i] = res
+        while self.next in self.buf:
+            yield self.next, self.buf.pop(self.next)
+            self.next += 1
 
 
 def _run_local(
@@ -226,64 +252,61 @@ def _run_local(
     show: bool,
     label: str,
     window: int | None,
+    ordered: bool,
 ) -> Iterator[tuple[int, R]]:
+    import bisect
     from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
     n = len(tasks)
     win = window or max(8, 4 * workers)
-    todo = list(range(n - 1, -1, -1))  # a stack: pop() gives the next task index
+    order = _Order(ordered, win)
+    todo = list(range(n))  # sorted: the next task is todo[0]
     tries = [0] * n
     bar: _Bar | None = None
     ex: Any = None
 
     def stop(pool: Any) -> None:
-        procs_obj = list((getattr(pool, "_processes", None) or {}).values())
+        procs = list((getattr(pool, "_processes", None) or {}).values())
         pool.shutdown(wait=False, cancel_futures=True)
-        for proc in procs_obj:
+        for proc in procs:
             proc.terminate()
-        for proc in procs_obj:
+        for proc in procs:
             proc.join(timeout=2.0)
 
     try:
-        while todo:
-            ex = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
-            running: dict[Future[Any], int] = {}
-            broken = False
-            # the pool's processes start at the first submit, before the progress thread
-            while todo and len(running) < win:
-                i = todo.pop()
+        running: dict[Future[Any], int] = {}
+        while todo or running:
+            if ex is None:
+                ex = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
+            while todo and len(running) < win and order.may_submit(todo[0]):
+                i = todo.pop(0)
                 running[ex.submit(_call, fn, tasks[i])] = i
-            if bar is None:
+            if bar is None:  # after the first submit: the processes fork before this thread
                 bar = _Bar(show, n, label)
-            while running:
-                done, _ = wait(list(running), return_when=FIRST_COMPLETED)
-                for f in done:
-                    i = running.pop(f)
-                    try:
-                        res = f.result()
-                    except BrokenProcessPool:
-                        broken = True
-                        tries[i] += 1
-                        if tries[i] > MAX_RETRIES:
-                            raise
-                        todo.append(i)
-                        continue
-                    yield i, res
+            done, _ = wait(list(running), return_when=FIRST_COMPLETED)
+            broken = False
+            for f in done:
+                i = running.pop(f)
+                try:
+                    res = f.result()
+                except BrokenProcessPool:
+                    broken = True
+                    tries[i] += 1
+                    if tries[i] > MAX_RETRIES:
+                        raise
+                    bisect.insort(todo, i)
+                    continue
+                for item in order.deliver(i, res):
+                    yield item
                     bar.advance()
-                if broken:
-                    for f, i in running.items():
-                        f.cancel()
-                        todo.append(i)
-                    running.clear()
-                    break
-                while todo and len(running) < win:
-                    i = todo.pop()
-                    running[ex.submit(_call, fn, tasks[i])] = i
-            if broken:
+            if broken:  # a worker died: its pool is gone; resubmit what was in flight
+                for i in running.values():
+                    bisect.insort(todo, i)
+                running.clear()
                 stop(ex)
-                todo.sort(reverse=True)
-                continue
+                ex = None
+        if ex is not None:
             ex.shutdown(wait=True)
             ex = None
     except BaseException:
@@ -331,6 +354,7 @@ def _run_dask(
     show: bool,
     label: str,
     window: int | None,
+    ordered: bool,
 ) -> Iterator[tuple[int, R]]:
     import uuid
 
@@ -342,31 +366,33 @@ def _run_dask(
     except Exception:  # pragma: no cover - an old or odd scheduler
         n_workers = 1
     win = window or max(8, 4 * n_workers)
+    order = _Order(ordered, win)
     tag = uuid.uuid4().hex[:12]
     futures: dict[Any, int] = {}
-    nxt = 0
     bar = _Bar(show, n, label)
+    nxt = 0
+    ac = as_completed()
 
-    def submit(i: int) -> Any:
-        f = client.submit(
-            _call, fn, tasks[i], key=f"dockfit-{label or 'task'}-{tag}-{i}", pure=False
-        )
-        futures[f] = i
-        return f
+    def fill() -> None:
+        nonlocal nxt
+        while nxt < n and len(futures) < win and order.may_submit(nxt):
+            key = f"dockfit-{label or 'task'}-{tag}-{nxt}"
+            f = client.submit(_call, fn, tasks[nxt], key=key, pure=False)
+            futures[f] = nxt
+            ac.add(f)
+            nxt += 1
 
     try:
-        first = [submit(i) for i in range(min(win, n))]
-        nxt = len(first)
-        ac = as_completed(first)
-        for f in ac:
+        fill()
+        while futures:
+            f = next(ac)
             i = futures.pop(f)
             res = f.result()
             f.release()
-            yield i, res
-            bar.advance()
-            if nxt < n:
-                ac.add(submit(nxt))
-                nxt += 1
+            for item in order.deliver(i, res):
+                yield item
+                bar.advance()
+            fill()
     except BaseException:
         # Ctrl-C (or a failed task): cancel everything still queued or running
         with contextlib.suppress(Exception):  # the scheduler may be gone already

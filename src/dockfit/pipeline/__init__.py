@@ -25,6 +25,7 @@ _COMMANDS = {
     "sweep": "dockfit.pipeline.sweep",
     "identify": "dockfit.pipeline.identify",
     "report": "dockfit.pipeline.report",
+    "montecarlo": "dockfit.pipeline.montecarlo",
 }
 
 

@@ -1,0 +1,328 @@
+"""Identified parameters as a distribution: one spring of ``dockfit identify --json``.
+
+The identify output has a ``springs`` list, one object per distinct ``k_cp``. Each spring
+gives, for each identified simulate parameter ``NAME`` (``p``, the damping ``b_c``), the
+value ``NAME``, its one-sigma ``NAME_stderr`` and ``NAME_status`` (``"identified"``,
+``"bound"`` with ``NAME_bound``, or ``"not identifiable"``), and
+``"covariance": {"names": [...], "matrix": [[...]]}`` over the identified names (SI). The
+campaign's ``d_dc`` and ``d_dc_stderr`` are top-level keys (and ``d_dc`` may appear in a
+spring's covariance). ``p_eq13`` is not a simulate parameter and is ignored.
+
+:func:`load_identified` picks the spring with the requested ``k_cp`` and returns an
+:class:`IdentifiedDistribution`: the multivariate normal of those names, truncated to the
+physical range (``p >= 0``, dampings ``>= 0``, ``d_dc > 0``) by rejection: normal vectors
+are drawn in blocks and those outside the range discarded, in order, until the chunk has
+its samples (refused when fewer than 1 in 1000 would be kept). ``--dist`` flags override
+single names: such a name is dropped from the normal, whose other names keep their
+marginal distribution.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dockfit.errors import InputError, ParameterError
+
+__all__ = ["IdentifiedDistribution", "load_identified"]
+
+FArr = NDArray[np.float64]
+
+_MIN_ACCEPT = 1e-3
+
+
+@dataclass(frozen=True)
+class IdentifiedDistribution:
+    """A truncated multivariate normal over identified parameters.
+
+    Attributes
+    ----------
+    names : tuple of str
+        The sampled parameter keys.
+    mean : ndarray
+        Identified values (SI), shape (k,).
+    cov : ndarray
+        Covariance (SI), shape (k, k).
+    k_cp : float
+        The spring, N/m.
+    source : str
+        Where it came from (file and spring), for messages.
+    fixed : dict
+        Identified values without uncertainty information that the simulation still uses.
+    """
+
+    names: tuple[str, ...]
+    mean: FArr
+    cov: FArr
+    k_cp: float
+    source: str
+    fixed: Mapping[str, float]
+
+    def without(self, drop: Sequence[str]) -> IdentifiedDistribution:
+        """The marginal over the names not in ``drop``.
+
+        Parameters
+        ----------
+        drop : sequence of str
+            Names sampled otherwise (``--dist``).
+
+        Returns
+        -------
+        IdentifiedDistribution
+            The marginal distribution.
+        """
+        keep = [i for i, n in enumerate(self.names) if n not in drop]
+        return IdentifiedDistribution(
+            names=tuple(self.names[i] for i in keep),
+            mean=self.mean[keep],
+            cov=self.cov[np.ix_(keep, keep)],
+            k_cp=self.k_cp,
+            source=self.source,
+            fixed={k: v for k, v in self.fixed.items() if k not in drop},
+        )
+
+    @property
+    def label(self) -> str:
+        """A short description."""
+        parts = [
+            f"{n}={m:.4g}±{math.sqrt(max(self.cov[i, i], 0.0)):.2g}"
+            for i, (n, m) in enumerate(zip(self.names, self.mean, strict=True))
+        ]
+        return f"identified k_cp = {self.k_cp:g} N/m: " + ", ".join(parts)
+
+    def _chol(self) -> FArr:
+        k = len(self.names)
+        if k == 0:
+            return np.zeros((0, 0))
+        try:
+            L: FArr = np.linalg.cholesky(self.cov).astype(float)
+            return L
+        except np.linalg.LinAlgError:
+            w, V = np.linalg.eigh(self.cov)
+            out: FArr = np.asarray(V * np.sqrt(np.clip(w, 0.0, None))[None, :], dtype=float)
+            return out
+
+    def sample(self, rng: np.random.Generator, n: int) -> dict[str, FArr]:
+        """``n`` draws inside the physical range (rejection).
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The stream.
+        n : int
+            Number of draws.
+
+        Returns
+        -------
+        dict of ndarray
+            One array per name.
+
+        Raises
+        ------
+        ParameterError
+            When fewer than 1 in 1000 draws fall in the physical range.
+        """
+        from dockfit.uncertainty.dists import lower_bound
+
+        k = len(self.names)
+        if k == 0 or n == 0:
+            return {nm: np.zeros(n) for nm in self.names}
+        L = self._chol()
+        got: list[FArr] = []
+        have = 0
+        tried = 0
+        while have < n:
+            m = max(64, int(1.25 * (n - have)) + 16)
+            z = rng.standard_normal((m, k))
+            x = self.mean[None, :] + z @ L.T
+            ok = np.ones(m, bool)
+            for j, nm in enumerate(self.names):
+                lo, strict = lower_bound(nm)
+                ok &= (x[:, j] > lo) if strict else (x[:, j] >= lo)
+            tried += m
+            got.append(x[ok])
+            have += int(ok.sum())
+            if tried >= 4096 and have < _MIN_ACCEPT * tried:
+                raise ParameterError(
+                    f"{self.source}: fewer than 1 in {1 / _MIN_ACCEPT:.0f} draws of the identified "
+                    f"{', '.join(self.names)} are physical (>= 0); give them with --dist instead"
+                )
+        xs = np.concatenate(got)[:n]
+        return {nm: np.ascontiguousarray(xs[:, j]) for j, nm in enumerate(self.names)}
+
+    def center(self) -> dict[str, float]:
+        """Identified values, clipped into the physical range.
+
+        Returns
+        -------
+        dict of float
+            One value per name.
+        """
+        return {n: max(float(v), 1e-12) for n, v in zip(self.names, self.mean, strict=True)}
+
+
+def _num(v: Any) -> float | None:
+    if isinstance(v, bool) or v is None:
+        return None
+    if isinstance(v, (int, float)) and math.isfinite(float(v)):
+        return float(v)
+    return None
+
+
+def load_identified(
+    path: str | Path,
+    k_cp: float | None,
+    *,
+    needed_from_elsewhere: Sequence[str] = (),
+) -> IdentifiedDistribution:
+    """Read one spring of an ``identify --json`` file as a distribution.
+
+    Parameters
+    ----------
+    path : str or Path
+        The JSON file.
+    k_cp : float
+        Which spring (its ``k_cp``, N/m; matched to 1e-6 relative).
+    needed_from_elsewhere : sequence of str
+        Names the user gives otherwise (``--dist``, ``--params``, flags): they need not be
+        identified.
+
+    Returns
+    -------
+    IdentifiedDistribution
+        The truncated normal of the spring's identified names (and the campaign's
+        ``d_dc``).
+
+    Raises
+    ------
+    InputError
+        When the file is unreadable, not JSON, or not of the identify shape (exit 4).
+    ParameterError
+        When no spring has that ``k_cp`` (exit 3), or a needed parameter (``p``, the
+        damping, ``d_dc``) is not identified and not given otherwise.
+    """
+    from dockfit._files import read_input_bytes
+    from dockfit.params import PARAM_KEYS
+
+    p = Path(path)
+    raw = read_input_bytes(
+        p,
+        "--identified file",
+        missing_hint="give the file 'dockfit identify CAMPAIGN --json FILE' wrote",
+        folder_hint="give the JSON file 'dockfit identify --json FILE' wrote",
+    )
+    try:
+        doc = json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(
+            f"--identified {str(p)!r} is not JSON ({exc}); give the file 'dockfit identify "
+            "CAMPAIGN --json FILE' wrote"
+        ) from None
+    springs = doc.get("springs") if isinstance(doc, dict) else None
+    if not isinstance(springs, list) or not all(isinstance(s, dict) for s in springs):
+        raise InputError(
+            f"--identified {str(p)!r} has no 'springs' list; give the file 'dockfit identify "
+            "CAMPAIGN --json FILE' wrote"
+        )
+    have = [_num(s.get("k_cp")) for s in springs]
+    listed = ", ".join(f"{k:g}" for k in have if k is not None) or "none"
+    if k_cp is None:
+        raise ParameterError(
+            f"--identified needs --k-cp K to choose the spring (in {p.name}: k_cp = {listed} N/m)"
+        )
+    match = [
+        s
+        for s, k in zip(springs, have, strict=True)
+        if k is not None and abs(k - k_cp) <= 1e-6 * abs(k_cp)
+    ]
+    if not match:
+        raise ParameterError(
+            f"{p.name} has no spring with k_cp = {k_cp:g} N/m (its springs: k_cp = {listed} N/m); "
+            "give one of those to --k-cp"
+        )
+    spring = match[0]
+    source = f"{p.name}, spring k_cp = {k_cp:g} N/m"
+    cov_obj = spring.get("covariance")
+    names: list[str] = []
+    C = np.zeros((0, 0))
+    if cov_obj is not None:
+        try:
+            names = [str(n) for n in cov_obj["names"]]
+            C = np.asarray(cov_obj["matrix"], dtype=float).reshape(len(names), len(names))
+        except (KeyError, TypeError, ValueError):
+            raise InputError(
+                f"{source}: 'covariance' must be {{'names': [...], 'matrix': [[...]]}}"
+            ) from None
+    # names that are simulate parameters only (p_eq13 and the like are ignored)
+    keep = [i for i, n in enumerate(names) if n in PARAM_KEYS]
+    names = [names[i] for i in keep]
+    C = C[np.ix_(keep, keep)] if keep else np.zeros((0, 0))
+    mean = []
+    for n in names:
+        v = _num(spring.get(n)) if n != "d_dc" or n in spring else _num(doc.get(n))
+        if v is None and n == "d_dc":
+            v = _num(doc.get("d_dc"))
+        if v is None:
+            raise InputError(f"{source}: {n} is in the covariance but has no value")
+        mean.append(v)
+    # identified names with a standard error but no covariance entry: independent
+    cand = [k[: -len("_status")] for k in spring if k.endswith("_status")]
+    for n in cand:
+        if n in PARAM_KEYS and n not in names and spring.get(f"{n}_status") == "identified":
+            v, se = _num(spring.get(n)), _num(spring.get(f"{n}_stderr"))
+            if v is not None and se is not None:
+                names.append(n)
+                mean.append(v)
+                C = _grow(C, se * se)
+    if "d_dc" not in names:
+        v, se = _num(doc.get("d_dc")), _num(doc.get("d_dc_stderr"))
+        if v is not None and se is not None:
+            names.append("d_dc")
+            mean.append(v)
+            C = _grow(C, se * se)
+    if not np.all(np.isfinite(C)) or not np.allclose(C, C.T, rtol=1e-8, atol=0.0):
+        raise InputError(f"{source}: the covariance matrix must be finite and symmetric")
+    if names and np.min(np.linalg.eigvalsh(C)) < -1e-9 * max(
+        float(np.max(np.abs(np.diag(C)))), 1e-300
+    ):
+        raise InputError(f"{source}: the covariance matrix is not positive semi-definite")
+    # what the simulation needs: p, the damping(s) the spring reports, the campaign's d_dc
+    needed = ["p", *[n for n in cand if n in PARAM_KEYS and n != "p"], "d_dc"]
+    fixed: dict[str, float] = {}
+    for n in dict.fromkeys(needed):
+        if n in names or n in needed_from_elsewhere:
+            continue
+        status = spring.get(f"{n}_status") if n != "d_dc" else None
+        if n == "d_dc" and _num(doc.get("d_dc")) is not None:
+            fixed[n] = float(doc["d_dc"])  # identified without a standard error
+            continue
+        if status is None and n != "d_dc" and _num(spring.get(n)) is not None:
+            fixed[n] = float(spring[n])
+            continue
+        what = {"bound": f"only bounded ({n} <= {spring.get(f'{n}_bound')})"}.get(
+            str(status), "not identifiable" if status else "not identified"
+        )
+        flag = "--" + n.replace("_", "-")
+        raise ParameterError(
+            f"{source}: {n} is {what} by the campaign; give it with {flag} (or --params) or "
+            f"--dist {n}=..."
+        )
+    return IdentifiedDistribution(
+        names=tuple(names), mean=np.asarray(mean, dtype=float), cov=C, k_cp=float(k_cp),
+        source=source, fixed=fixed,
+    )  # fmt: skip
+
+
+def _grow(C: FArr, var: float) -> FArr:
+    k = C.shape[0]
+    out = np.zeros((k + 1, k + 1))
+    out[:k, :k] = C
+    out[k, k] = var
+    return out

@@ -1,0 +1,269 @@
+"""The result of a Monte Carlo docking study: :class:`MonteCarloResult`."""
+
+from __future__ import annotations
+
+import html
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dockfit.uncertainty.sketch import ALPHA, LogSketch
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+__all__ = ["MonteCarloResult"]
+
+FArr = NDArray[np.float64]
+IArr = NDArray[np.int64]
+
+#: Per-point keys of the spec's JSON.
+POINT_KEYS: tuple[str, ...] = (
+    "p_docked",
+    "p_docked_lo",
+    "p_docked_hi",
+    "t_tot_q05",
+    "t_tot_q50",
+    "t_tot_q95",
+)
+
+
+def _f(v: float) -> float | None:
+    return None if math.isnan(v) else float(v)
+
+
+@dataclass
+class MonteCarloResult:
+    """P(docked) under uncertainty, per design point (eq. 2 over sampled parameters).
+
+    Attributes
+    ----------
+    samples : int
+        Draws per point (every point uses the same draws).
+    seed : int
+        The seed; the result depends only on the inputs and the seed.
+    mode : str
+        ``"impedance"`` or ``"passive"``.
+    grid_names : list of str
+        The varied names (empty without a grid).
+    grid : ndarray
+        Grid points, shape (n_points, len(grid_names)) (SI).
+    axes : dict of ndarray
+        Each varied name's axis values (for maps).
+    p_docked, p_docked_lo, p_docked_hi : ndarray
+        P(t_tot >= t_d) among the simulated draws and its 95 % Wilson interval, per point.
+    t_tot_q05, t_tot_q50, t_tot_q95 : ndarray
+        Quantiles of t_tot (s; within relative accuracy :data:`~dockfit.uncertainty.sketch.ALPHA`;
+        ``inf`` when the probe never leaves the drogue).
+    n_valid, n_docked, n_failed : ndarray of int
+        Simulated draws, docked draws, draws that could not be simulated, per point.
+    target : float or None
+        The ``--target`` probability.
+    target_met : list of int or None
+        Points whose lower 95 % bound is at least ``target``.
+    t_d : float or None
+        The required docking time (when it is not sampled), s.
+    uncertain : list of str
+        The distributions sampled (``--dist`` labels, identified parameters).
+    n_fallback : int
+        Simulations the vectorised solver handed to the one-by-one exact solver.
+    sketches : list of LogSketch
+        The t_tot sketch of every point (kept for small grids; for plots).
+    warnings : list of str
+        Warnings.
+    """
+
+    samples: int
+    seed: int
+    mode: str
+    grid_names: list[str]
+    grid: FArr
+    axes: dict[str, FArr]
+    p_docked: FArr
+    p_docked_lo: FArr
+    p_docked_hi: FArr
+    t_tot_q05: FArr
+    t_tot_q50: FArr
+    t_tot_q95: FArr
+    n_valid: IArr
+    n_docked: IArr
+    n_failed: IArr
+    target: float | None = None
+    target_met: list[int] | None = None
+    t_d: float | None = None
+    uncertain: list[str] = field(default_factory=list)
+    n_fallback: int = 0
+    sketches: list[LogSketch] = field(default_factory=list, repr=False)
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def n_points(self) -> int:
+        """Number of design points (1 without a grid)."""
+        return int(self.p_docked.size)
+
+    def point(self, i: int) -> dict[str, Any]:
+        """The spec's keys of point ``i`` (with its grid inputs).
+
+        Parameters
+        ----------
+        i : int
+            Point index.
+
+        Returns
+        -------
+        dict
+            Grid inputs, ``p_docked, p_docked_lo, p_docked_hi, t_tot_q05, t_tot_q50,
+            t_tot_q95``, and ``n_valid, n_docked, n_failed``.
+        """
+        d: dict[str, Any] = {n: float(self.grid[i, j]) for j, n in enumerate(self.grid_names)}
+        for k in POINT_KEYS:
+            d[k] = _f(float(getattr(self, k)[i]))
+        d["n_valid"] = int(self.n_valid[i])
+        d["n_docked"] = int(self.n_docked[i])
+        d["n_failed"] = int(self.n_failed[i])
+        return d
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the JSON object of ``dockfit montecarlo``.
+
+        Returns
+        -------
+        dict
+            Without a grid: ``samples, seed, p_docked, p_docked_lo, p_docked_hi,
+            t_tot_q05, t_tot_q50, t_tot_q95`` (and ``n_valid, n_docked, n_failed``); with a
+            grid: ``samples, seed, rows`` (one object per point) and, with a target,
+            ``target, target_met``. Also ``mode, uncertain, varied, t_tot_accuracy,
+            n_fallback, warnings``.
+        """
+        d: dict[str, Any] = {"samples": self.samples, "seed": self.seed}
+        if self.grid_names:
+            d["rows"] = [self.point(i) for i in range(self.n_points)]
+            d["varied"] = list(self.grid_names)
+        else:
+            d.update(self.point(0))
+        if self.target is not None:
+            d["target"] = self.target
+            d["target_met"] = list(self.target_met or [])
+        d["mode"] = self.mode
+        d["uncertain"] = list(self.uncertain)
+        d["t_tot_accuracy"] = ALPHA
+        d["n_fallback"] = self.n_fallback
+        d["warnings"] = list(self.warnings)
+        return d
+
+    def to_pandas(self) -> pd.DataFrame:
+        """One row per design point.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Grid inputs, P(docked) with its interval, t_tot quantiles, counts and, with a
+            target, ``target_met`` (bool).
+        """
+        import pandas as pd
+
+        df = pd.DataFrame([self.point(i) for i in range(self.n_points)])
+        for k in POINT_KEYS:
+            df[k] = pd.to_numeric(df[k], errors="coerce").astype(float)
+        if self.target is not None:
+            met = set(self.target_met or [])
+            df["target_met"] = [i in met for i in range(self.n_points)]
+        return df
+
+    def summary(self) -> str:
+        """A few lines for the terminal.
+
+        Returns
+        -------
+        str
+            The summary.
+        """
+        lines = [
+            f"dockfit montecarlo ({self.mode} mode): {self.samples} draws per point, "
+            f"seed {self.seed}, {self.n_points} point(s)"
+        ]
+        for u in self.uncertain:
+            lines.append(f"  uncertain: {u}")
+        if not self.grid_names:
+            lines.append(
+                f"  P(docked) = {self.p_docked[0]:.4f}  (95 % Wilson interval "
+                f"{self.p_docked_lo[0]:.4f} .. {self.p_docked_hi[0]:.4f})"
+            )
+            lines.append(
+                f"  t_tot     q05 {self.t_tot_q05[0]:.4g} s, q50 {self.t_tot_q50[0]:.4g} s, "
+                f"q95 {self.t_tot_q95[0]:.4g} s" + (f"  (t_d = {self.t_d:g} s)" if self.t_d else "")
+            )
+        else:
+            i = int(np.nanargmax(self.p_docked_lo)) if np.any(~np.isnan(self.p_docked_lo)) else 0
+            lines.append(
+                f"  P(docked) {np.nanmin(self.p_docked):.4f} .. {np.nanmax(self.p_docked):.4f}; "
+                "best lower bound at "
+                + ", ".join(f"{n} = {self.grid[i, j]:.6g}" for j, n in enumerate(self.grid_names))
+                + f": {self.p_docked_lo[i]:.4f}"
+            )
+        if self.target is not None:
+            lines.append(
+                f"  target P >= {self.target:g} (lower 95 % bound): met at "
+                f"{len(self.target_met or [])} of {self.n_points} point(s)"
+            )
+        nf = int(self.n_failed.sum())
+        if nf:
+            lines.append(f"  {nf} draw(s) could not be simulated (see the warnings)")
+        return "\n".join(lines)
+
+    def fit_report(self) -> str:
+        """Same as :meth:`summary` (the lmfit-style name).
+
+        Returns
+        -------
+        str
+            The summary.
+        """
+        return self.summary()
+
+    def plot(self, ax: Any = None, **kwargs: Any) -> Any:
+        """Plot the P(docked) map with the target contour, or the t_tot distribution.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Where to draw (a new figure when omitted).
+        **kwargs
+            Passed to :func:`dockfit.plotting.montecarlo.plot_montecarlo`.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure drawn into.
+        """
+        from dockfit.plotting.montecarlo import plot_montecarlo
+
+        return plot_montecarlo(self, ax=ax, **kwargs)
+
+    def _repr_html_(self) -> str:
+        head = (
+            f"<p><b>MonteCarloResult</b> ({html.escape(self.mode)}), {self.samples} draws per "
+            f"point, seed {self.seed}, {self.n_points} point(s)</p>"
+        )
+        cols = [*self.grid_names, *POINT_KEYS, "n_failed"]
+        rows = []
+        for i in range(min(self.n_points, 50)):
+            p = self.point(i)
+            cells = "".join(
+                f"<td>{'—' if p[c] is None else (f'{p[c]:.6g}' if isinstance(p[c], float) else p[c])}</td>"
+                for c in cols
+            )
+            rows.append(f"<tr>{cells}</tr>")
+        more = f"<p>… {self.n_points - 50} more points</p>" if self.n_points > 50 else ""
+        th = "".join(f"<th>{html.escape(c)}</th>" for c in cols)
+        return head + f"<table><tr>{th}</tr>{''.join(rows)}</table>" + more
+
+    def __repr__(self) -> str:
+        return (
+            f"MonteCarloResult(mode={self.mode!r}, samples={self.samples}, seed={self.seed}, "
+            f"points={self.n_points}, p_docked={np.round(self.p_docked[:4], 4).tolist()}"
+            f"{'...' if self.n_points > 4 else ''})"
+        )
