@@ -79,9 +79,9 @@ def bucket_keys(x: FArr) -> IArr:
     """
     x = np.asarray(x, dtype=float)
     fin = np.isfinite(x)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        k = np.ceil(np.log(np.where(fin, x, 1.0)) / _LOG_GAMMA)
-    return np.where(fin, k, _INF_KEY).astype(np.int64)
+    out = np.full(x.shape, _INF_KEY, dtype=np.int64)
+    out[fin] = np.ceil(np.log(x[fin]) / _LOG_GAMMA).astype(np.int64)
+    return out
 
 
 @dataclass
