@@ -69,10 +69,12 @@ def test_plot_fig7(res: SimResult) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    axes = res.plot()
+    fig = res.plot()
+    assert isinstance(fig, matplotlib.figure.Figure)
+    axes = fig.axes
     assert len(axes) == 2
     assert axes[0].get_lines()[0].get_ydata().max() == pytest.approx(res.F_i.max())
-    _fig, ax = plt.subplots()
-    assert res.plot(ax=ax) is ax
+    fig2, ax = plt.subplots()
+    assert res.plot(ax=ax) is fig2
     assert len(ax.get_lines()) == 2
     plt.close("all")

@@ -346,8 +346,10 @@ def read_campaign_manifest(
     *,
     progress: bool | None = None,
     analyze_run: Callable[[Path, Params, Mapping[str, Any]], Any] | None = None,
+    workers: int | None = 1,
+    scheduler: str | None = None,
 ) -> Campaign:
-    """Read a campaign manifest TOML and analyse its runs one by one.
+    """Read a campaign manifest TOML and analyse its runs (in parallel with ``workers``).
 
     Parameters
     ----------
@@ -358,6 +360,12 @@ def read_campaign_manifest(
     analyze_run : callable, optional
         ``analyze_run(file, params, options) -> RunAnalysis``; default opens the file with
         :func:`dockfit.io.open_recording` and calls :func:`dockfit.analysis.analyze`.
+        With more than one worker it must be picklable (a module-level function).
+    workers : int, optional
+        Local worker processes analysing runs at once (1: in this process; None: the
+        machine's cores). The campaign is the same for any number.
+    scheduler : str, optional
+        A running Dask scheduler, ``tcp://HOST:PORT``, to analyse the runs on.
 
     Returns
     -------
@@ -410,11 +418,7 @@ def read_campaign_manifest(
             f = p.parent / f
         specs.append((case, f, defaults.merged(pr), extra))
 
-    def _one(case: str, f: Path, prm: Params, opts: dict[str, Any]) -> None:
-        try:
-            ana = analyze_run(f, prm, opts)
-        except DockfitError as exc:
-            raise type(exc)(f"campaign run {case!r} ({f.name}): {exc.message}") from exc
+    def _one(case: str, f: Path, prm: Params, opts: dict[str, Any], ana: Any) -> None:
         runs[case] = ana
         d = ana.to_dict()
         se = d.get("stderr") or {}
@@ -428,23 +432,30 @@ def read_campaign_manifest(
             warnings.append(f"{case}: {w}")
         rows.append(row)
 
-    if show:
-        from rich.console import Console
-        from rich.progress import Progress
+    from dockfit.parallel import run_tasks
 
-        with Progress(console=Console(stderr=True), transient=True) as bar:
-            task = bar.add_task("analysing runs", total=len(specs))
-            for s in specs:
-                bar.update(task, description=f"analysing {s[0]}")
-                _one(*s)
-                bar.advance(task)
-    else:
-        for s in specs:
-            _one(*s)
+    tasks = [(analyze_run, *s) for s in specs]
+    done: list[Any] = [None] * len(specs)
+    for i, ana in run_tasks(
+        _analyze_task, tasks, workers=workers, scheduler=scheduler, progress=show,
+        label="analysing runs",
+    ):  # fmt: skip
+        done[i] = ana
+    for s, ana in zip(specs, done, strict=True):
+        _one(*s, ana)
     camp = campaign_from_rows(rows, source=f"campaign manifest {p.name}", warnings=warnings)
     camp.source = p
     camp.runs = runs
     return camp
+
+
+def _analyze_task(task: tuple[Any, ...]) -> Any:
+    """One run of a manifest (in this process or a worker): its analysis, errors labelled."""
+    analyze_run, case, f, prm, opts = task
+    try:
+        return analyze_run(f, prm, opts)
+    except DockfitError as exc:
+        raise type(exc)(f"campaign run {case!r} ({f.name}): {exc.message}") from exc
 
 
 def _analyze_file(f: Path, prm: Params, opts: Mapping[str, Any]) -> Any:
@@ -458,7 +469,13 @@ def _analyze_file(f: Path, prm: Params, opts: Mapping[str, Any]) -> Any:
     return analyze(rec, merged)
 
 
-def load_campaign(path: str | Path, *, progress: bool | None = None) -> Campaign:
+def load_campaign(
+    path: str | Path,
+    *,
+    progress: bool | None = None,
+    workers: int | None = 1,
+    scheduler: str | None = None,
+) -> Campaign:
     """Load a campaign CSV or a campaign manifest TOML (by extension ``.toml``).
 
     Parameters
@@ -467,6 +484,8 @@ def load_campaign(path: str | Path, *, progress: bool | None = None) -> Campaign
         The campaign file.
     progress : bool, optional
         Progress bar for manifests (default: when stderr is a terminal).
+    workers, scheduler : optional
+        Where a manifest's runs are analysed (see :func:`read_campaign_manifest`).
 
     Returns
     -------
@@ -475,5 +494,5 @@ def load_campaign(path: str | Path, *, progress: bool | None = None) -> Campaign
     """
     p = Path(path)
     if p.suffix.lower() == ".toml":
-        return read_campaign_manifest(p, progress=progress)
+        return read_campaign_manifest(p, progress=progress, workers=workers, scheduler=scheduler)
     return read_campaign_csv(p)

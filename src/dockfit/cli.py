@@ -198,12 +198,14 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser("identify", help="identify model parameters from a campaign")
     i.add_argument("campaign", metavar="CAMPAIGN", help="campaign CSV or campaign manifest TOML")
     i.add_argument("--free-k-cp", action="store_true", help="fit k_cp too (eq. 13)")
+    _add_scale(i)
     _add_common(i)
 
     r = sub.add_parser("report", help="campaign report: HTML, PDF, tables as CSV and LaTeX")
     r.add_argument("campaign", metavar="CAMPAIGN", help="campaign CSV or campaign manifest TOML")
     r.add_argument("--out", metavar="DIR", required=True, help="output folder")
     r.add_argument("--no-pdf", action="store_true", help="skip the PDF")
+    _add_scale(r)
     _add_common(r)
     return parser
 

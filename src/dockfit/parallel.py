@@ -371,7 +371,7 @@ def _run_dask(
     futures: dict[Any, int] = {}
     bar = _Bar(show, n, label)
     nxt = 0
-    ac = as_completed()
+    ac = as_completed(loop=client.loop)  # this client's loop: never a default client
 
     def fill() -> None:
         nonlocal nxt

@@ -76,7 +76,11 @@ def run(args: argparse.Namespace) -> CommandOutput:
     from dockfit.campaign import load_campaign
     from dockfit.identify import identify_campaign
 
-    camp = load_campaign(args.campaign)
+    camp = load_campaign(
+        args.campaign,
+        workers=getattr(args, "workers", None),
+        scheduler=getattr(args, "scheduler", None),
+    )
     res = identify_campaign(camp, free_k_cp=bool(getattr(args, "free_k_cp", False)))
     data = res.summary()
     return CommandOutput(data=data, text=format_summary(data), warnings=list(res.warnings))

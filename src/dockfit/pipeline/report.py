@@ -29,7 +29,11 @@ def run(args: argparse.Namespace) -> CommandOutput:
     from dockfit.campaign import load_campaign
     from dockfit.report.builder import build_report, write_report
 
-    camp = load_campaign(args.campaign)
+    camp = load_campaign(
+        args.campaign,
+        workers=getattr(args, "workers", None),
+        scheduler=getattr(args, "scheduler", None),
+    )
     rep = build_report(camp)
     files = write_report(rep, args.out, pdf=not getattr(args, "no_pdf", False))
     data = {

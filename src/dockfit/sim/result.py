@@ -236,12 +236,16 @@ class SimResult:
 
         Returns
         -------
-        object
-            The matplotlib axes used.
+        matplotlib.figure.Figure
+            The figure drawn into (that of ``ax`` when given).
         """
         from dockfit.plotting.sim import plot_forces
 
-        return plot_forces(self, ax=ax, **kwargs)
+        out = plot_forces(self, ax=ax, **kwargs)
+        if hasattr(out, "savefig"):  # already a figure
+            return out
+        first = np.asarray(out, dtype=object).ravel()[0]
+        return first.figure
 
     def _repr_html_(self) -> str:
         rows = []
