@@ -41,12 +41,15 @@ K_STOP = 1e6
 TARGET = 1000.0
 
 
-def baseline_point(k: float, u0: float, mode: str) -> tuple[float, float]:
+def baseline_point(
+    k: float, u0: float, mode: str, *, p: float = P, b_c: float | None = None
+) -> tuple[float, float]:
     """One plain LSODA run; returns (t_imp s, u_rel_f m/s)."""
     from scipy.integrate import solve_ivp
 
     mu = M_C * M_T / (M_C + M_T)
-    b_c = 2.0 * math.sqrt(M_PT * k)
+    if b_c is None:
+        b_c = 2.0 * math.sqrt(M_PT * k)
     b_i = B_I_FRAC * 2.0 * math.sqrt(mu * K_I)
     b_stop = 2.0 * math.sqrt(M_PT * K_STOP)
     pre = mode == "passive"
@@ -58,7 +61,7 @@ def baseline_point(k: float, u0: float, mode: str) -> tuple[float, float]:
         s, sd = xc - xp, vc - vp
         if pre:
             # preloaded spring; the stop pushes back when the tip would pass it (s < 0)
-            Fc = k * (s + P) + b_c * sd
+            Fc = k * (s + p) + b_c * sd
             if s < 0:
                 Fc += K_STOP * s + b_stop * sd
         else:
@@ -68,7 +71,7 @@ def baseline_point(k: float, u0: float, mode: str) -> tuple[float, float]:
     T = 1.5 * math.pi * math.sqrt(mu / k)
     y0 = [0.0, u0, 0.0, u0, 0.0, 0.0]
     if pre:  # at rest on the stop: the preload compresses it by k p / K_STOP
-        y0[0] = -k * P / (K_STOP + k)
+        y0[0] = -k * p / (K_STOP + k)
     sol = solve_ivp(rhs, (0.0, T), y0, method="LSODA", max_step=1e-4, rtol=1e-6, atol=1e-10)
     y = sol.y
     d = y[2] - y[4]
