@@ -273,9 +273,15 @@ def load_identified(
             raise InputError(f"{source}: {n} is in the covariance but has no value")
         mean.append(v)
     # identified names with a standard error but no covariance entry: independent
-    cand = [k[: -len("_status")] for k in spring if k.endswith("_status")]
+    cand = list(
+        dict.fromkeys(
+            k.rsplit("_", 1)[0]
+            for k in spring
+            if k.endswith(("_status", "_stderr")) and k.rsplit("_", 1)[0] in PARAM_KEYS
+        )
+    )
     for n in cand:
-        if n in PARAM_KEYS and n not in names and spring.get(f"{n}_status") == "identified":
+        if n not in names and spring.get(f"{n}_status", "identified") == "identified":
             v, se = _num(spring.get(n)), _num(spring.get(f"{n}_stderr"))
             if v is not None and se is not None:
                 names.append(n)
@@ -294,7 +300,7 @@ def load_identified(
     ):
         raise InputError(f"{source}: the covariance matrix is not positive semi-definite")
     # what the simulation needs: p, the damping(s) the spring reports, the campaign's d_dc
-    needed = ["p", *[n for n in cand if n in PARAM_KEYS and n != "p"], "d_dc"]
+    needed = ["p", *[n for n in cand if n not in ("p", "k_cp", "d_dc")], "d_dc"]
     fixed: dict[str, float] = {}
     for n in dict.fromkeys(needed):
         if n in names or n in needed_from_elsewhere:
