@@ -126,3 +126,21 @@ def test_bad_point_gets_an_error_row() -> None:
     df = sweep(BASE.merged({"k_c": 150.0}), [{"u0": 0.02}, {"u0": -0.01}])
     assert df.loc[0, "error"] == "" and "u0" in df.loc[1, "error"]
     assert np.isnan(df.loc[1, "t_imp"])
+
+
+def test_pretension_and_heavy_tip_grid_equals_single_simulations() -> None:
+    """The vectorised path covers the pretension stop and chatter: every row equals simulate()."""
+    base = BASE.merged({"p": 0.002, "k_i": 3e4})
+    grid = {"k_cp": [130.0, 270.0], "m_pt": [0.003, 0.5, 3.0], "u0": [0.012, 0.03, 0.05]}
+    df = sweep(base, grid, mode="passive")
+    assert (df["n_contacts"] > 1).any()
+    for row in df.itertuples():
+        r = simulate(
+            base.merged({"k_cp": row.k_cp, "m_pt": row.m_pt}), row.u0, mode="passive", dense=False
+        )
+        assert row.n_contacts == len(r.contact_intervals)
+        assert row.t_imp == pytest.approx(r.t_imp, rel=1e-9)
+        assert row.u_rel_f == pytest.approx(r.u_rel_f, rel=1e-9)
+        assert row.peak_force == pytest.approx(r.peak_force, rel=1e-9)
+        assert row.t_tot == pytest.approx(r.t_tot, rel=1e-9)
+        assert row.docked == r.docked

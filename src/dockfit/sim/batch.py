@@ -55,7 +55,8 @@ _EFOLDS = 40.0
 _GROWTH = 0.15
 _HFRAC = math.pi / 4.0
 _COND_MAX = 1e8
-_K = 96  # grid points per scan chunk (as run_exact)
+_K = 64  # grid points per later scan chunk (the first: k_first of the phase type)
+_LOG_TINY = math.log(1e-17)
 
 #: Switches after which a sample leaves the batch for :func:`run_exact` (chatter).
 MAX_BATCH_EVENTS = 400
@@ -475,7 +476,7 @@ class _GroupC(_Group):
 
     kinds = (EV_END, EV_HIT)
     contact = True
-    k_first = 64
+    k_first = 96
 
     def __init__(self, pre: _Pre, idx: IArr, w0: FArr) -> None:
         super().__init__(pre, idx, w0)
@@ -507,16 +508,36 @@ class _GroupC(_Group):
         self.cA = [wt * a.real for a in funcs]
         self.cB = [wt * a.imag for a in funcs]
         self.F_eq = self.k_i * weq[:, 1] + self.b_i * weq[:, 3]
+        # a slot's share of each functional's magnitude: on the scan grid a slot decayed
+        # below 1e-17 of it (far under the sum's own rounding) is left out
+        consts = [np.abs(self.F_eq), np.zeros(self.n), np.abs(weq[:, 0]), np.zeros(self.n)]
+        rel = np.zeros((self.n, 4))
+        for A, B, c0 in zip(self.cA, self.cB, consts, strict=False):
+            amp = np.abs(A) + np.abs(B)
+            tot = amp.sum(axis=1) + c0
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rel = np.maximum(rel, np.where(tot[:, None] > 0, amp / tot[:, None], 0.0))
+        with np.errstate(divide="ignore"):
+            self.log_rel = np.log(rel)
         self.grid_setup()
 
-    def _funcs(self, tau: FArr, rows: IArr, which: Sequence[int]) -> list[FArr]:
-        """Functionals ``which`` (0: F_i, 1: F_i', 2: s, 3: s') minus their constant part."""
+    def _funcs(
+        self, tau: FArr, rows: IArr, which: Sequence[int], *, scan: bool = False
+    ) -> list[FArr]:
+        """Functionals ``which`` (0: F_i, 1: F_i', 2: s, 3: s') minus their constant part.
+
+        With ``scan`` (grid values, used only to bracket roots) a slot whose contribution
+        is below 1e-17 of the functional's magnitude from the chunk start on is skipped.
+        """
         out = [np.zeros(tau.shape) for _ in which]
         sl = self.slots[rows]
         for m in range(self.max_slots):
-            sub = None if m < 2 else np.flatnonzero(sl > m)
-            if sub is not None and not sub.size:
+            need = sl > m
+            if scan:
+                need &= self.log_rel[rows, m] + self.sig[rows, m] * tau[:, 0] >= _LOG_TINY
+            if not need.any():
                 continue
+            sub = None if need.all() else np.flatnonzero(need)
             rr = rows if sub is None else rows[sub]
             tt = tau if sub is None else tau[sub]
             e = np.exp(self.sig[rr, m][:, None] * tt)
@@ -538,7 +559,7 @@ class _GroupC(_Group):
         return out
 
     def switching(self, tau: FArr, rows: IArr) -> tuple[FArr, FArr, FArr | None, FArr | None]:
-        fs = self._funcs(tau, rows, (0, 1, 2, 3) if self.pret_any else (0, 1))
+        fs = self._funcs(tau, rows, (0, 1, 2, 3) if self.pret_any else (0, 1), scan=True)
         F = fs[0] + self.F_eq[rows][:, None]
         G = np.empty((2, *tau.shape))
         Gd = np.empty_like(G)
