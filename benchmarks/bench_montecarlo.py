@@ -51,13 +51,22 @@ def _params():  # type: ignore[no-untyped-def]
     return Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, t_d=1.5)
 
 
-def _run(samples: int, workers: int, out: Path | None = None) -> tuple[float, object]:
+def _cpu() -> float:
+    import resource
+
+    a = resource.getrusage(resource.RUSAGE_SELF)
+    b = resource.getrusage(resource.RUSAGE_CHILDREN)  # pool workers, once joined
+    return a.ru_utime + a.ru_stime + b.ru_utime + b.ru_stime
+
+
+def _run(samples: int, workers: int, out: Path | None = None) -> tuple[float, object, float]:
     from dockfit.uncertainty import montecarlo
 
+    c0 = _cpu()
     t0 = time.perf_counter()
     r = montecarlo(_params(), DISTS, samples=samples, seed=0, mode="passive", workers=workers,
                    samples_out=out, progress=False)  # fmt: skip
-    return time.perf_counter() - t0, r
+    return time.perf_counter() - t0, r, _cpu() - c0
 
 
 def _tree_rss(pid: int) -> int:
@@ -102,8 +111,8 @@ def main() -> int:
     a = ap.parse_args()
 
     _run(500, 1)  # warm-up (imports)
-    t1, r1 = _run(a.samples, 1)
-    t2, r2 = _run(a.samples, 2)
+    t1, r1, c1 = _run(a.samples, 1)
+    t2, r2, c2 = _run(a.samples, 2)
     assert np.array_equal(r1.n_docked, r2.n_docked)  # type: ignore[attr-defined]
     sps1 = a.samples / t1
     sps2 = a.samples / t2
@@ -111,9 +120,14 @@ def main() -> int:
           f"(every draw a distinct model); P(docked) = {r1.p_docked[0]:.4f} "  # type: ignore[attr-defined]
           f"[{r1.p_docked_lo[0]:.4f}, {r1.p_docked_hi[0]:.4f}], "  # type: ignore[attr-defined]
           f"{r1.n_fallback} draws via the one-by-one solver")  # type: ignore[attr-defined]  # fmt: skip
-    print(f"1 worker (this process): {a.samples} draws in {t1:.2f} s = {sps1:,.0f} samples/s")
-    print(f"2 worker processes:      {a.samples} draws in {t2:.2f} s = {sps2:,.0f} samples/s "
+    print(
+        f"1 worker (this process): {a.samples} draws in {t1:.2f} s = {sps1:,.0f} samples/s; "
+        f"{c1:.2f} CPU-s ({a.samples / c1:,.0f} samples per CPU-second, {c1 / t1:.2f} cores busy)"
+    )
+    print(f"2 worker processes:      {a.samples} draws in {t2:.2f} s = {sps2:,.0f} samples/s; "
+          f"{c2:.2f} CPU-s ({a.samples / c2:,.0f} samples per CPU-second, {c2 / t2:.2f} cores busy) "
           f"-> speed-up {t1 / t2:.2f}x (identical result)")  # fmt: skip
+    print("  (cores busy < workers means other jobs held the cores: the speed-up is bounded by it)")
 
     # the baseline on draws of the same distributions
     with tempfile.TemporaryDirectory() as td:
