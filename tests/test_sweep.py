@@ -65,11 +65,16 @@ def test_batched_path_and_single_runs_agree_with_chatter_points() -> None:
         assert row.peak_force == pytest.approx(r.peak_force, rel=1e-9)
 
 
-def test_workers_give_the_same_table() -> None:
+def test_workers_give_the_same_table(monkeypatch: pytest.MonkeyPatch) -> None:
+    import dockfit.sim.grid as grid_mod
+
+    monkeypatch.setattr(grid_mod, "CHUNK_POINTS", 5)  # three tasks on two processes
     grid = {"k_c": np.linspace(130, 400, 4), "u0": np.linspace(0.015, 0.04, 3)}
     a = sweep(BASE, grid, workers=1)
     b = sweep(BASE, grid, workers=2)
     pd.testing.assert_frame_equal(a, b)
+    monkeypatch.setattr(grid_mod, "CHUNK_POINTS", 1024)
+    pd.testing.assert_frame_equal(a, sweep(BASE, grid, workers=1))  # chunking does not matter
 
 
 def test_missing_u0_is_a_parameter_error() -> None:
