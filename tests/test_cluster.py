@@ -153,7 +153,7 @@ def test_manifest_runs_analysed_in_parallel_give_the_same_campaign(tmp_path: Pat
     m = _twin_manifest(tmp_path)
     one = load_campaign(m, progress=False, workers=1)
     two = load_campaign(m, progress=False, workers=2)
-    pd.testing.assert_frame_equal(one.table, two.table)
+    pd.testing.assert_frame_equal(one.table, two.table, check_exact=True)
     assert list(two.runs) == list(one.runs) == ["A-0", "A-1", "A-2"]
 
 
@@ -279,7 +279,9 @@ def test_montecarlo_and_sweep_on_dask_equal_one_process(
     assert all(v > 0 for v in ran.values()), ran  # both workers took part
     assert parallel.tasks_run_here() == 0  # nothing ran in this process
     grid = {"k_c": np.linspace(130, 400, 9), "u0": np.linspace(0.015, 0.04, 5)}
-    pd.testing.assert_frame_equal(sweep(BASE, grid), sweep(BASE, grid, scheduler=cluster.address))
+    pd.testing.assert_frame_equal(
+        sweep(BASE, grid), sweep(BASE, grid, scheduler=cluster.address), check_exact=True
+    )
 
 
 @pytest.mark.slow
@@ -377,7 +379,7 @@ def test_local_cluster_with_processes(tmp_path: Path) -> None:
         base = BASE.merged({"p": 0.002})
         a = sweep(base, grid, mode="passive")
         b = sweep(base, grid, mode="passive", scheduler=lc.scheduler_address)
-        pd.testing.assert_frame_equal(a, b)
+        pd.testing.assert_frame_equal(a, b, check_exact=True)
 
 
 @pytest.mark.slow

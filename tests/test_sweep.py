@@ -72,9 +72,10 @@ def test_workers_give_the_same_table(monkeypatch: pytest.MonkeyPatch) -> None:
     grid = {"k_c": np.linspace(130, 400, 4), "u0": np.linspace(0.015, 0.04, 3)}
     a = sweep(BASE, grid, workers=1)
     b = sweep(BASE, grid, workers=2)
-    pd.testing.assert_frame_equal(a, b)
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
     monkeypatch.setattr(grid_mod, "CHUNK_POINTS", 1024)
-    pd.testing.assert_frame_equal(a, sweep(BASE, grid, workers=1))  # chunking does not matter
+    c = sweep(BASE, grid, workers=1)
+    pd.testing.assert_frame_equal(a, c, check_exact=True)  # chunking does not matter
 
 
 def test_missing_u0_is_a_parameter_error() -> None:
