@@ -70,9 +70,11 @@ def test_plot_fig7(res: SimResult) -> None:
     import matplotlib.pyplot as plt
 
     fig = res.plot()
-    assert len(fig.axes) == 2
-    assert fig.axes[0].get_lines()[0].get_ydata().max() == pytest.approx(res.F_i.max())
-    _fig, ax = plt.subplots()
-    assert res.plot(ax=ax) is ax.figure
+    assert isinstance(fig, matplotlib.figure.Figure)
+    axes = fig.axes
+    assert len(axes) == 2
+    assert axes[0].get_lines()[0].get_ydata().max() == pytest.approx(res.F_i.max())
+    fig2, ax = plt.subplots()
+    assert res.plot(ax=ax) is fig2
     assert len(ax.get_lines()) == 2
     plt.close("all")

@@ -65,11 +65,17 @@ def test_batched_path_and_single_runs_agree_with_chatter_points() -> None:
         assert row.peak_force == pytest.approx(r.peak_force, rel=1e-9)
 
 
-def test_workers_give_the_same_table() -> None:
+def test_workers_give_the_same_table(monkeypatch: pytest.MonkeyPatch) -> None:
+    import dockfit.sim.grid as grid_mod
+
+    monkeypatch.setattr(grid_mod, "CHUNK_POINTS", 5)  # three tasks on two processes
     grid = {"k_c": np.linspace(130, 400, 4), "u0": np.linspace(0.015, 0.04, 3)}
     a = sweep(BASE, grid, workers=1)
     b = sweep(BASE, grid, workers=2)
-    pd.testing.assert_frame_equal(a, b)
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+    monkeypatch.setattr(grid_mod, "CHUNK_POINTS", 1024)
+    c = sweep(BASE, grid, workers=1)
+    pd.testing.assert_frame_equal(a, c, check_exact=True)  # chunking does not matter
 
 
 def test_missing_u0_is_a_parameter_error() -> None:
@@ -126,3 +132,21 @@ def test_bad_point_gets_an_error_row() -> None:
     df = sweep(BASE.merged({"k_c": 150.0}), [{"u0": 0.02}, {"u0": -0.01}])
     assert df.loc[0, "error"] == "" and "u0" in df.loc[1, "error"]
     assert np.isnan(df.loc[1, "t_imp"])
+
+
+def test_pretension_and_heavy_tip_grid_equals_single_simulations() -> None:
+    """The vectorised path covers the pretension stop and chatter: every row equals simulate()."""
+    base = BASE.merged({"p": 0.002, "k_i": 3e4})
+    grid = {"k_cp": [130.0, 270.0], "m_pt": [0.003, 0.5, 3.0], "u0": [0.012, 0.03, 0.05]}
+    df = sweep(base, grid, mode="passive")
+    assert (df["n_contacts"] > 1).any()
+    for row in df.itertuples():
+        r = simulate(
+            base.merged({"k_cp": row.k_cp, "m_pt": row.m_pt}), row.u0, mode="passive", dense=False
+        )
+        assert row.n_contacts == len(r.contact_intervals)
+        assert row.t_imp == pytest.approx(r.t_imp, rel=1e-9)
+        assert row.u_rel_f == pytest.approx(r.u_rel_f, rel=1e-9)
+        assert row.peak_force == pytest.approx(r.peak_force, rel=1e-9)
+        assert row.t_tot == pytest.approx(r.t_tot, rel=1e-9)
+        assert row.docked == r.docked
