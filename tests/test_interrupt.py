@@ -62,6 +62,11 @@ def _commands(out: Path) -> dict[str, list[str]]:
             "--vary", "u0=0.01:0.05:40", "--vary", "k_c=100:400:40",
             "--csv", str(out / "w.csv"), "--json", str(out / "w.json"),
         ],
+        "montecarlo": [
+            "montecarlo", "--params", spring, "--t-d", "1.5", "--workers", "2",
+            "--dist", "u0=truncnormal:0.025:0.005:0.005:inf", "--vary", "k_c=60:300:12",
+            "--samples", "4000", "--csv", str(out / "m.csv"), "--json", str(out / "m.json"),
+        ],
         "identify": ["identify", campaign, "--json", str(out / "i.json")],
         "report": ["report", campaign, "--out", str(out / "report"), "--json", str(out / "r.json")],
     }  # fmt: skip
@@ -117,7 +122,8 @@ def _in_python_startup(err: str, code: int | None) -> bool:
     answers a Ctrl-C itself: a traceback, a "Fatal Python error: init_import_site", an
     "Exception ignored" or "Failed checking if argv[0] is an import path entry" note (after
     which CPython goes on and the command completes). What marks them all: a
-    KeyboardInterrupt whose every frame is the interpreter's (``<frozen ...>``) or the
+    KeyboardInterrupt in ``site`` (whatever its ``.pth`` files run), or one whose every frame
+    is the interpreter's (``<frozen ...>``) or the
     launcher script's or a ``.pth`` line's (``<string>``), and none a dockfit source file's.
     """
     frames = [ln.strip() for ln in err.splitlines() if ln.strip().startswith('File "')]
@@ -126,7 +132,10 @@ def _in_python_startup(err: str, code: int | None) -> bool:
         code in (0, 1, -signal.SIGINT)
         and "KeyboardInterrupt" in err
         and PKG_DIR not in err
-        and all(f.startswith(('File "<frozen', 'File "<string>"', launcher)) for f in frames)
+        and (
+            "Fatal Python error: init_import_site" in err  # anything run by site's .pth files
+            or all(f.startswith(('File "<frozen', 'File "<string>"', launcher)) for f in frames)
+        )
     )
 
 
