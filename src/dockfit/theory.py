@@ -11,21 +11,27 @@ they compute (:func:`kelvin_voigt_restitution`, :func:`equivalent_stiffness_self
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "PassiveImpact",
     "Prediction",
+    "cavity_length_from_times",
     "chaser_effective_mass",
     "chatter_amplitude",
     "contact_critical_damping",
+    "contact_damping_from_series",
+    "contact_phase",
     "controller_force_pd",
     "controller_gains",
     "damped_frequency",
     "damping_ratio",
+    "damping_ratio_from_restitution",
     "describing_function_stiffness",
+    "describing_function_times",
     "docking_success",
     "entering_time",
     "equivalent_stiffness_self_consistent",
@@ -38,16 +44,23 @@ __all__ = [
     "natural_frequency",
     "passive_equivalent",
     "predict",
+    "pretension_from_impact_time",
     "pretension_from_stiffness",
+    "pretensioned_impact_time_undamped",
+    "pretensioned_spring_impact",
     "relative_speeds",
     "series_damping",
     "series_stiffness",
+    "slow_mode_mass",
+    "stiffness_from_impact_time",
     "tip_critical_damping",
     "total_time",
     "two_body_mass",
 ]
 
 FloatOrArray = float | NDArray[np.float64]
+
+_ZETA_MAX = 0.999
 
 
 def _out(x: Any) -> FloatOrArray:
@@ -648,6 +661,394 @@ def kelvin_voigt_restitution(zeta: ArrayLike) -> FloatOrArray:
         phase = np.pi - 2.0 * np.arctan2(z, s)
         e = np.where(z < 1, np.exp(-z * phase / np.where(s > 0, s, 1.0)), 0.0)
     return _out(e)
+
+
+# --- inversions of the paper's model (identification) -----------------------------------
+
+
+def contact_phase(zeta: ArrayLike) -> FloatOrArray:
+    """Phase of the damped slow mode at which a Kelvin-Voigt contact force returns to zero.
+
+    ``pi - 2 atan(zeta / sqrt(1 - zeta^2))``: the contact ends before eq. 14's half period
+    because the damper force cancels the spring force first; ``t_imp = phase / omega_d``
+    (:func:`kelvin_voigt_restitution` uses the same end). For ``zeta -> 0`` this is eq. 14's
+    ``pi``.
+
+    Parameters
+    ----------
+    zeta : float or array_like
+        Damping ratio, 1 (clipped to ``[0, 0.999]``).
+
+    Returns
+    -------
+    float or ndarray
+        The phase, rad.
+    """
+    z = np.clip(_a(zeta), 0.0, _ZETA_MAX)
+    return _out(np.pi - 2.0 * np.arctan2(z, np.sqrt(1.0 - z * z)))
+
+
+def damping_ratio_from_restitution(e: float) -> float:
+    """Invert :func:`kelvin_voigt_restitution`: the damping ratio that gives a restitution.
+
+    Parameters
+    ----------
+    e : float
+        Restitution ``u_rel_f / u_rel_0``, 1.
+
+    Returns
+    -------
+    float
+        ``zeta`` (0 for ``e >= 1``; NaN when ``e`` is not finite, ``<= 0`` or below what
+        ``zeta < 0.999`` gives).
+    """
+    from dockfit._roots import brent_root
+
+    if not np.isfinite(e) or e <= 0:
+        return float("nan")
+    if e >= 1:
+        return 0.0
+    lo = float(kelvin_voigt_restitution(_ZETA_MAX))
+    if e <= lo:
+        return float("nan")
+    return brent_root(lambda z: float(kelvin_voigt_restitution(z)) - e, 0.0, _ZETA_MAX)
+
+
+def stiffness_from_impact_time(
+    t_imp: float, mu: float, zeta: float = 0.0, k_i: float = float("inf")
+) -> float:
+    """Invert eqs. 14-16 and 18: the probe stiffness ``k_c`` that an impact time implies.
+
+    ``omega_d = pi / t_imp`` (eq. 14), ``k = mu (omega_d / sqrt(1 - zeta^2))^2``
+    (eqs. 15-16) and eq. 18 solved for ``k_c = k k_i / (k_i - k)``.
+
+    Parameters
+    ----------
+    t_imp : float
+        Impact time, s.
+    mu : float
+        Two-body mass (eq. 22), kg.
+    zeta : float, optional
+        Damping ratio of the slow mode (eq. 17), 1.
+    k_i : float, optional
+        Contact stiffness, N/m (``inf`` = rigid).
+
+    Returns
+    -------
+    float
+        ``k_c``, N/m (NaN if the inputs cannot give one, e.g. ``k >= k_i``).
+    """
+    if not (np.isfinite(t_imp) and t_imp > 0 and np.isfinite(zeta) and 0 <= zeta < 1):
+        return float("nan")
+    k = mu * (np.pi / t_imp) ** 2 / (1.0 - zeta * zeta)
+    if np.isinf(k_i):
+        return float(k)
+    if k >= k_i:
+        return float("nan")
+    return float(k * k_i / (k_i - k))
+
+
+def contact_damping_from_series(b: float, b_c: float) -> float:
+    """Invert eq. 19 for the contact damping: ``b_i = b b_c / (b_c - b)``.
+
+    Parameters
+    ----------
+    b : float
+        Series (effective) damping of eq. 19, N·s/m.
+    b_c : float
+        Probe damping, N·s/m.
+
+    Returns
+    -------
+    float
+        ``b_i``, N·s/m; NaN where ``b >= b_c`` (eq. 19 only gives ``b < b_c``: the losses
+        exceed what dampers in series allow).
+    """
+    if not (np.isfinite(b) and np.isfinite(b_c)) or b < 0 or b >= b_c:
+        return float("nan")
+    return float(b * b_c / (b_c - b))
+
+
+def cavity_length_from_times(
+    t_tot: ArrayLike, t_imp: ArrayLike, u_rel_0: ArrayLike, u_rel_f: ArrayLike
+) -> FloatOrArray:
+    """Solve eqs. 1, 3 and 24 for the cavity length: ``d_dc = (t_tot - t_imp)/(1/u0 + 1/u_f)``.
+
+    Parameters
+    ----------
+    t_tot, t_imp : float or array_like
+        Total and impact times, s.
+    u_rel_0, u_rel_f : float or array_like
+        Closing and separation speeds, m/s.
+
+    Returns
+    -------
+    float or ndarray
+        ``d_dc``, m (NaN where an input is missing or a speed is not positive).
+    """
+    tt, ti, u0, uf = (_a(x) for x in (t_tot, t_imp, u_rel_0, u_rel_f))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ok = (u0 > 0) & (uf > 0)
+        x = 1.0 / np.where(ok, u0, 1.0) + 1.0 / np.where(ok, uf, 1.0)
+        d = np.where(ok, (tt - ti) / x, np.nan)
+    return _out(d)
+
+
+def describing_function_times(
+    *,
+    k_cp: ArrayLike,
+    p: ArrayLike,
+    b: ArrayLike,
+    u_rel_0: ArrayLike,
+    mu: ArrayLike,
+    k_i: ArrayLike = np.inf,
+) -> tuple[FloatOrArray, FloatOrArray, FloatOrArray, FloatOrArray]:
+    """The paper's describing-function model of the pretensioned spring, composed.
+
+    ``k_c`` from eq. 13 (self-consistent amplitude, :func:`equivalent_stiffness_self_consistent`),
+    ``k`` eq. 18, ``zeta`` eq. 17 with the effective damping ``b``, the impact time
+    ``contact_phase(zeta) / omega_d`` (eqs. 14-16 with the force-zero end of the contact) and
+    the Kelvin-Voigt restitution. This is eq. 13's *equivalent linear spring*, not the
+    pretensioned spring itself (see :func:`pretensioned_spring_impact`).
+
+    Parameters
+    ----------
+    k_cp : float or array_like
+        Spring stiffness, N/m.
+    p : float or array_like
+        Pretension, m.
+    b : float or array_like
+        Effective damping of the slow mode (eq. 19's ``b``), N·s/m.
+    u_rel_0 : float or array_like
+        Closing speeds, m/s.
+    mu : float or array_like
+        Two-body masses, kg.
+    k_i : float or array_like, optional
+        Contact stiffness, N/m.
+
+    Returns
+    -------
+    k_c, zeta, t_imp, u_rel_f : float or ndarray
+        N/m, 1, s, m/s.
+    """
+    k_c = _a(equivalent_stiffness_self_consistent(k_cp, p, u_rel_0, mu))
+    k = _a(series_stiffness(k_c, k_i))
+    zeta = _a(damping_ratio(b, k, mu))
+    zc = np.clip(zeta, 0.0, _ZETA_MAX)
+    w_d = np.sqrt(k / _a(mu)) * np.sqrt(1.0 - zc * zc)
+    t_imp = _a(contact_phase(zc)) / w_d
+    u_f = _a(kelvin_voigt_restitution(zc)) * _a(u_rel_0)
+    return _out(k_c), _out(zeta), _out(t_imp), _out(u_f)
+
+
+# --- the pretensioned spring itself (section IV, exact) ---------------------------------
+
+
+def slow_mode_mass(m_c: ArrayLike, m_t: ArrayLike, m_pt: ArrayLike) -> FloatOrArray:
+    """Two-body mass of the slow impact mode, the probe tip riding with the Target.
+
+    While the tip is pressed against the drogue it moves with the Target, so the probe spring
+    couples the Chaser base ``m_c`` with ``m_t + m_pt``:
+    ``mu = m_c (m_t + m_pt) / (m_c + m_t + m_pt)``. Eq. 22 is its ``m_pt -> 0`` limit.
+
+    Parameters
+    ----------
+    m_c, m_t, m_pt : float or array_like
+        Chaser base, Target and probe-tip masses, kg.
+
+    Returns
+    -------
+    float or ndarray
+        ``mu``, kg.
+    """
+    a, b = _a(m_c), _a(m_t) + _a(m_pt)
+    return _out(a * b / (a + b))
+
+
+def pretensioned_impact_time_undamped(
+    k_cp: ArrayLike, p: ArrayLike, u_rel_0: ArrayLike, mu: ArrayLike
+) -> FloatOrArray:
+    """Exact impact time of the undamped pretensioned spring against its stop.
+
+    With a massless tip and a rigid contact, the spring deflection ``y`` obeys
+    ``mu y'' + k_cp y = -k_cp p`` from ``y = 0, y' = u_rel_0``; the contact ends when the tip
+    is back on its stop (``y = 0``) at ``t_imp = (2 / omega) atan(u_rel_0 sqrt(k_cp mu) / (k_cp p))``,
+    ``omega = sqrt(k_cp / mu)``; ``p = 0`` gives eq. 14's ``pi / omega``. For ``p`` much smaller
+    than the amplitude, ``t_imp ~ pi / omega - 2 p / u_rel_0``, where eq. 13 gives
+    ``pi / omega - p / u_rel_0``: eq. 13's pretension is twice the physical one.
+
+    Parameters
+    ----------
+    k_cp : float or array_like
+        Spring stiffness, N/m.
+    p : float or array_like
+        Pretension (preload length), m.
+    u_rel_0 : float or array_like
+        Closing speed, m/s.
+    mu : float or array_like
+        Slow-mode mass (:func:`slow_mode_mass`), kg.
+
+    Returns
+    -------
+    float or ndarray
+        ``t_imp``, s.
+    """
+    k, m = _a(k_cp), _a(mu)
+    w = np.sqrt(k / m)
+    return _out(2.0 / w * np.arctan2(_a(u_rel_0) * np.sqrt(k * m), k * _a(p)))
+
+
+def pretension_from_impact_time(
+    t_imp: ArrayLike, k_cp: ArrayLike, u_rel_0: ArrayLike, mu: ArrayLike
+) -> FloatOrArray:
+    """Invert :func:`pretensioned_impact_time_undamped`: the pretension one impact implies.
+
+    ``p = u_rel_0 / (omega tan(omega t_imp / 2))``; one speed determines ``p`` when ``k_cp``
+    is known.
+
+    Parameters
+    ----------
+    t_imp : float or array_like
+        Impact time, s.
+    k_cp : float or array_like
+        Spring stiffness, N/m.
+    u_rel_0 : float or array_like
+        Closing speed, m/s.
+    mu : float or array_like
+        Slow-mode mass, kg.
+
+    Returns
+    -------
+    float or ndarray
+        ``p``, m; negative where ``t_imp`` exceeds the half period ``pi / omega`` (the data
+        imply less than no pretension), NaN where ``t_imp <= 0``.
+    """
+    w = np.sqrt(_a(k_cp) / _a(mu))
+    t = _a(t_imp)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p = np.where(t > 0, _a(u_rel_0) / (w * np.tan(0.5 * w * t)), np.nan)
+    return _out(p)
+
+
+class PassiveImpact(NamedTuple):
+    """Outcome of :func:`pretensioned_spring_impact` (arrays of the broadcast shape).
+
+    Attributes
+    ----------
+    t_imp : float or ndarray
+        Impact time, s.
+    u_rel_f : float or ndarray
+        Separation speed, m/s.
+    on_stop : bool or ndarray
+        True where the contact ended with the tip back on its stop (``y = 0``), False where
+        the contact force vanished first.
+    """
+
+    t_imp: FloatOrArray
+    u_rel_f: FloatOrArray
+    on_stop: bool | NDArray[np.bool_]
+
+
+def pretensioned_spring_impact(
+    k_cp: ArrayLike, p: ArrayLike, b_c: ArrayLike, u_rel_0: ArrayLike, mu: ArrayLike
+) -> PassiveImpact:
+    """Exact impact of the passive pretensioned spring-damper in the slow-mode limit.
+
+    Section IV's probe, solved without eq. 13's describing function: the tip rests on a stop
+    with the preload ``P = k_cp p`` and lifts at first contact; with a massless tip and a
+    rigid contact the spring deflection ``y`` obeys
+    ``mu y'' + b_c y' + k_cp y = -P``, ``y(0) = 0``, ``y'(0) = u_rel_0``. The contact ends at the
+    first ``t > 0`` where the tip is back on its stop (``y = 0``) or the contact force
+    ``P + k_cp y + b_c y'`` vanishes, and ``u_rel_f = -y'(t_imp)``. The force zero has the closed
+    form ``omega_d t = pi/2 + atan2(B, A)``; the stop is found by a safeguarded Newton
+    iteration on the monotone branch after the peak deflection. ``p = 0`` gives the
+    Kelvin-Voigt contact of :func:`kelvin_voigt_restitution` and :func:`contact_phase`;
+    ``b_c = 0`` gives :func:`pretensioned_impact_time_undamped` and ``u_rel_f = u_rel_0``.
+    This is what ``dockfit simulate --mode passive --p`` solves in the limit ``m_pt -> 0``,
+    ``k_i -> inf``.
+
+    Parameters
+    ----------
+    k_cp : float or array_like
+        Spring stiffness, N/m.
+    p : float or array_like
+        Pretension (preload length), m (>= 0).
+    b_c : float or array_like
+        Probe damping in parallel with the spring, N·s/m (>= 0).
+    u_rel_0 : float or array_like
+        Closing speed, m/s.
+    mu : float or array_like
+        Slow-mode mass (:func:`slow_mode_mass`), kg.
+
+    Returns
+    -------
+    PassiveImpact
+        ``t_imp`` (s), ``u_rel_f`` (m/s) and ``on_stop``; NaN where the slow mode is not
+        underdamped (``b_c >= 2 sqrt(k_cp mu)``).
+    """
+    arrs = np.broadcast_arrays(*(_a(x) for x in (k_cp, p, b_c, u_rel_0, mu)))
+    shape = arrs[0].shape
+    k, a, b, u0, m = (np.array(x, dtype=float).reshape(-1) for x in arrs)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        sig = b / (2.0 * m)
+        w0s = k / m
+        wd = np.sqrt(np.where(w0s > sig * sig, w0s - sig * sig, np.nan))
+        lam = sig / wd
+        c = (u0 + sig * a) / wd
+        d = (sig * u0 + w0s * a) / wd
+        th_f = 0.5 * np.pi + np.arctan2(k * c - b * d, k * a + b * u0)
+        on_stop = (a > 0) & (_stop_gap(th_f, a, c, lam) < 0)
+        th = th_f.copy()
+        if np.any(on_stop):
+            th[on_stop] = _stop_phase(
+                a[on_stop], c[on_stop], d[on_stop], u0[on_stop], lam[on_stop], th_f[on_stop]
+            )
+        t = th / wd
+        uf = -np.exp(-lam * th) * (u0 * np.cos(th) - d * np.sin(th))
+    ok = np.isfinite(wd)
+    return PassiveImpact(
+        _out(np.where(ok, t, np.nan).reshape(shape)),
+        _out(np.where(ok, uf, np.nan).reshape(shape)),
+        _bool_out((on_stop & ok).reshape(shape)),
+    )
+
+
+def _bool_out(x: NDArray[np.bool_]) -> bool | NDArray[np.bool_]:
+    return bool(x) if x.ndim == 0 else x
+
+
+def _stop_gap(th: NDArray[np.float64], a: Any, c: Any, lam: Any) -> NDArray[np.float64]:
+    """``y`` (up to a positive factor) at phase ``th``: ``e^{-lam th}(a cos + c sin) - a``."""
+    return np.asarray(np.exp(-lam * th) * (a * np.cos(th) + c * np.sin(th)) - a, dtype=float)
+
+
+def _stop_phase(
+    a: NDArray[np.float64],
+    c: NDArray[np.float64],
+    d: NDArray[np.float64],
+    u0: NDArray[np.float64],
+    lam: NDArray[np.float64],
+    th_f: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Phase of ``y = 0`` on the falling branch ``(theta_peak, theta_force_zero)``."""
+    lo = np.arctan2(u0, d)  # y' = 0: the peak deflection
+    hi = th_f.copy()
+    th = np.clip(2.0 * np.arctan2(c, a), lo, hi)  # the undamped root
+    for _ in range(100):
+        e = np.exp(-lam * th)
+        cs, sn = np.cos(th), np.sin(th)
+        g = e * (a * cs + c * sn) - a
+        gp = e * ((c - lam * a) * cs - (lam * c + a) * sn)
+        pos = g > 0
+        lo = np.where(pos, th, lo)
+        hi = np.where(pos, hi, th)
+        new = th - g / np.where(gp != 0, gp, -1.0)
+        new = np.where((new >= lo) & (new <= hi), new, 0.5 * (lo + hi))
+        step = np.abs(new - th)
+        th = new
+        if float(np.max(step)) <= 1e-13:
+            break
+    return th
 
 
 # --- composed predictions --------------------------------------------------------------

@@ -3,25 +3,23 @@
 from __future__ import annotations
 
 import argparse
-import math
-from typing import Any
+from typing import TYPE_CHECKING
 
 from dockfit.pipeline import CommandOutput
+
+if TYPE_CHECKING:  # pragma: no cover
+    from dockfit.identify import IdentifyResult
 
 __all__ = ["format_summary", "run"]
 
 
-def _mm(v: Any) -> str:
-    return "unknown" if v is None or not math.isfinite(v) else f"{1e3 * v:.3g} mm"
-
-
-def format_summary(data: dict[str, Any]) -> str:
-    """Human-readable summary of an ``identify`` result.
+def format_summary(res: IdentifyResult) -> str:
+    """Human-readable summary of an identification.
 
     Parameters
     ----------
-    data : dict
-        :meth:`dockfit.identify.IdentifyResult.summary` output.
+    res : IdentifyResult
+        The result.
 
     Returns
     -------
@@ -29,34 +27,36 @@ def format_summary(data: dict[str, Any]) -> str:
         Text for the terminal.
     """
     lines = []
-    for s in data["springs"]:
-        pse = f" ± {_mm(s['p_stderr'])}" if s.get("p_stderr") is not None else ""
-        b = s.get("b")
-        bse = s.get("b_stderr")
-        btxt = "unknown" if b is None else f"{b:.3g}" + (f" ± {bse:.2g}" if bse is not None else "")
-        out = f"; outliers {', '.join(s['outliers'])}" if s["outliers"] else ""
+    for s in res.springs:
+        out = f"; outliers {', '.join(s.outliers)}" if s.outliers else ""
+        eq13 = s.p.text(1e3, "mm")
+        p13 = "unknown" if s.p_eq13 is None else f"{1e3 * s.p_eq13:.3g} mm"
         lines.append(
-            f"spring k_cp = {s['k_cp']:g} N/m ({', '.join(s['cases'])}): p = {_mm(s['p'])}{pse}, "
-            f"b = {btxt} N s/m{out}"
+            f"spring k_cp = {s.k_cp.value:g} N/m ({', '.join(s.cases)}): p = {eq13}, "
+            f"b_c = {s.b_c.text(1.0, 'N s/m')}; eq. 13's p_eq13 = {p13} "
+            f"(from {s.p_eq13_source or 'nothing'}){out}"
         )
-    dd = data.get("d_dc")
-    dse = data.get("d_dc_stderr")
-    lines.append(f"d_dc = {_mm(dd)}" + (f" ± {_mm(dse)}" if dse is not None else ""))
-    cv = data.get("cv")
-    if cv:
+    if res.d_dc_status == "identified" and res.d_dc is not None:
+        se = f" ± {1e3 * res.d_dc_stderr:.2g} mm" if res.d_dc_stderr is not None else ""
+        lines.append(f"d_dc = {1e3 * res.d_dc:.4g} mm{se}")
+    else:
+        lines.append("d_dc not identifiable (no case with t_tot)")
+    rt = "; ".join(
+        f"{q} {r.n_within_2_sigma} of {r.n} within 2 sigma" for q, r in res.round_trip.items()
+    )
+    lines.append(f"round trip (simulate with the identified parameters): {rt}")
+    if res.cv is not None:
         lines.append(
-            "leave-one-out mean |error| (%): model      theory  sim  identified  (paper printed)"
+            "leave-one-out mean |error| (%):   theory    sim  identified  (paper printed)"
         )
-        for q, e in cv["errors"].items():
+        for q, per in res.cv.errors.items():
+            vals = []
+            for m in ("theory", "sim", "identified"):
+                v = per[m].mean_abs_pct
+                vals.append("     -" if v is None else f"{v:6.2f}")
+            from dockfit.identify import PAPER_MEAN_ERRORS
 
-            def f(m: str, e: dict[str, Any] = e) -> str:
-                v = e[m]["mean_abs_pct"]
-                return "   -  " if v is None else f"{v:6.2f}"
-
-            lines.append(
-                f"  {q:8s}                         {f('theory')} {f('sim')} {f('identified')}"
-                f"      ({e['paper_printed_mean_pct']:.1f})"
-            )
+            lines.append(f"  {q:8s}                        {'  '.join(vals)}      ({PAPER_MEAN_ERRORS[q]:.1f})")
     return "\n".join(lines)
 
 
@@ -78,5 +78,4 @@ def run(args: argparse.Namespace) -> CommandOutput:
 
     camp = load_campaign(args.campaign)
     res = identify_campaign(camp, free_k_cp=bool(getattr(args, "free_k_cp", False)))
-    data = res.summary()
-    return CommandOutput(data=data, text=format_summary(data), warnings=list(res.warnings))
+    return CommandOutput(data=res.to_dict(), text=format_summary(res), warnings=list(res.warnings))

@@ -1,0 +1,50 @@
+"""Identification of the model parameters that a campaign determines.
+
+The model is the passive pretensioned spring that ``dockfit simulate --mode passive`` solves
+(:mod:`dockfit.identify.model`): per spring the physical pretension ``p`` (the preload
+length ``simulate`` takes), the probe damping ``b_c`` and, with ``free_k_cp``, ``k_cp``; across
+the campaign the cavity length ``d_dc``. Beside them, the paper's describing-function
+pretension ``p_eq13`` (:mod:`dockfit.identify.eq13`) and the paper's eq. 19 reading of the
+losses, each under its own name.
+
+Modules: :mod:`~dockfit.identify.data` (the campaign as arrays), :mod:`~dockfit.identify.model`
+(closed form + simulator defect), :mod:`~dockfit.identify.fit` (the per-spring fit, noise
+model, outliers, bounds), :mod:`~dockfit.identify.cavity` (``d_dc``),
+:mod:`~dockfit.identify.eq13`, :mod:`~dockfit.identify.crossval`,
+:mod:`~dockfit.identify.result` (typed results), :mod:`~dockfit.identify.run` (the entry point).
+"""
+
+from __future__ import annotations
+
+from dockfit.identify.fit import OUTLIER_SIGMA
+from dockfit.identify.result import (
+    PAPER_MEAN_ERRORS,
+    CaseFit,
+    CrossValidation,
+    CVCase,
+    ErrorSummary,
+    IdentifyFrames,
+    IdentifyResult,
+    NoiseModel,
+    ParameterEstimate,
+    RoundTrip,
+    SpringFit,
+)
+from dockfit.identify.run import cross_validate, identify_campaign
+
+__all__ = [
+    "OUTLIER_SIGMA",
+    "PAPER_MEAN_ERRORS",
+    "CVCase",
+    "CaseFit",
+    "CrossValidation",
+    "ErrorSummary",
+    "IdentifyFrames",
+    "IdentifyResult",
+    "NoiseModel",
+    "ParameterEstimate",
+    "RoundTrip",
+    "SpringFit",
+    "cross_validate",
+    "identify_campaign",
+]

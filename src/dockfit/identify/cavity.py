@@ -1,0 +1,206 @@
+"""The drogue cavity length ``d_dc`` from the measured times (eqs. 1, 3, 24).
+
+Each case with ``t_tot``, ``t_imp``, ``u_rel_0`` and ``u_rel_f`` implies
+``d_i = (t_tot - t_imp) / (1/u_rel_0 + 1/u_rel_f)``; ``d_dc`` is their weighted mean across
+the campaign. Errors: propagated from the campaign's standard errors where all are given
+(scaled up by the PDG factor when the cases scatter more), else from the scatter of
+``t_tot - t_imp`` about ``d_dc x_i`` (one absolute error common to the campaign). Outliers:
+beyond 3 sigma (or the Student-t quantile of the same tail with an estimated scale) of a
+robust (weighted-median) centre, left out of the mean.
+
+The correlation of ``d_dc`` with each spring's ``p`` and ``b_c`` (both use the same measured
+``t_imp`` and ``u_rel_f``) is propagated linearly, assuming the errors of the measured
+``t_tot`` independent of those of ``t_imp`` and ``u_rel_f``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dockfit import theory as T  # noqa: N812
+from dockfit.identify._stats import norm_cdf, student_t_ppf
+from dockfit.identify.data import CampaignArrays
+from dockfit.identify.fit import OUTLIER_SIGMA, PassiveFit
+from dockfit.warn import warn
+
+__all__ = ["CavityFit", "fit_cavity"]
+
+FArr = NDArray[np.float64]
+
+
+@dataclass
+class CavityFit:
+    """The identified cavity length.
+
+    Attributes
+    ----------
+    d_dc : float
+        m (NaN when no case has the four measured quantities).
+    stderr : float
+        m (NaN when it cannot be estimated).
+    per_case : ndarray
+        ``d_i`` of each case, m (NaN where not available).
+    sigma : ndarray
+        Error of each ``d_i``, m.
+    outliers : list of int
+        Cases left out.
+    source : str
+        ``"stderr"``, ``"scatter"`` or ``"unknown"``.
+    factor : float
+        Scale factor applied to the propagated errors.
+    cross : dict of int to ndarray
+        Per spring, the covariance of ``d_dc`` with that spring's parameters (p, b_c, k_cp).
+    """
+
+    d_dc: float
+    stderr: float
+    per_case: FArr
+    sigma: FArr
+    outliers: list[int] = field(default_factory=list)
+    source: str = "unknown"
+    factor: float = 1.0
+    cross: dict[int, FArr] = field(default_factory=dict)
+
+    @property
+    def identifiable(self) -> bool:
+        """Whether the campaign determines ``d_dc``.
+
+        Returns
+        -------
+        bool
+            False without any usable case.
+        """
+        return math.isfinite(self.d_dc)
+
+
+def _weighted_median(x: FArr, w: FArr) -> float:
+    o = np.argsort(x)
+    cw = np.cumsum(w[o])
+    return float(x[o][np.searchsorted(cw, 0.5 * cw[-1])])
+
+
+def fit_cavity(d: CampaignArrays, pf: PassiveFit | None = None) -> CavityFit:
+    """Identify ``d_dc`` across the campaign.
+
+    Parameters
+    ----------
+    d : CampaignArrays
+        The campaign.
+    pf : PassiveFit, optional
+        The spring fit, for the covariance of ``d_dc`` with the spring parameters.
+
+    Returns
+    -------
+    CavityFit
+        The estimate (``d_dc`` NaN, "not identifiable", when no case has ``t_tot``,
+        ``t_imp``, ``u_rel_0`` and ``u_rel_f``).
+    """
+    di = np.asarray(T.cavity_length_from_times(d.t_tot, d.t_imp, d.u0, d.uf), dtype=float)
+    have = np.isfinite(di)
+    n = len(d)
+    if not have.any():
+        warn("no case has t_tot, t_imp, u_rel_0 and u_rel_f together; d_dc is not identifiable")
+        return CavityFit(math.nan, math.nan, di, np.full(n, np.nan))
+    x = 1.0 / d.u0 + 1.0 / d.uf
+    se_given = np.isfinite(d.se_t_tot) & np.isfinite(d.se_t_imp)
+    if se_given[have].all():
+        var = (d.se_t_tot**2 + d.se_t_imp**2) / x**2
+        var += (di / x) ** 2 * (
+            np.where(np.isfinite(d.se_u0), d.se_u0 / d.u0**2, 0.0) ** 2
+            + np.where(np.isfinite(d.se_uf), d.se_uf / d.uf**2, 0.0) ** 2
+        )
+        sig = np.sqrt(var)
+        source = "stderr"
+        dof = float(have.sum() - 1)
+    else:
+        source = "scatter"
+        dof = float(have.sum() - 1)
+        med = float(np.median(di[have]))
+        yres = ((di - med) * x)[have]
+        s0 = 1.4826 * float(np.median(np.abs(yres - np.median(yres))))
+        keep = yres[np.abs(yres) <= 4.0 * s0] if s0 > 0 else yres
+        sy = math.sqrt(float(np.sum(keep**2)) / max(keep.size - 1, 1)) if keep.size >= 2 else math.nan
+        if not math.isfinite(sy) or sy <= 0:
+            warn(
+                "d_dc: too few cases with t_tot to estimate its scatter; its standard error is "
+                "unknown"
+            )
+            m = float(np.mean(di[have]))
+            return CavityFit(m, math.nan, di, np.full(n, np.nan), [], "unknown")
+        sig = sy / x
+    thr = OUTLIER_SIGMA if source == "stderr" or dof < 1 else student_t_ppf(norm_cdf(OUTLIER_SIGMA), dof)
+    w = np.where(have, 1.0 / sig**2, 0.0)
+    ok = have.copy()
+    for _ in range(3):
+        centre = _weighted_median(di[ok], w[ok]) if ok.sum() else math.nan
+        out = have & (np.abs(di - centre) / sig > thr) if have.sum() >= 3 else np.zeros(n, bool)
+        if out.sum() > (have.sum() - 1) // 2:
+            out = np.zeros(n, dtype=bool)
+        new = have & ~out
+        if np.array_equal(new, ok):
+            break
+        ok = new
+    wk = np.where(ok, w, 0.0)
+    mean = float(np.sum(wk * np.where(ok, di, 0.0)) / np.sum(wk))
+    se = math.sqrt(1.0 / float(np.sum(wk)))
+    factor = 1.0
+    n_ok = int(ok.sum())
+    if source == "stderr" and n_ok >= 2:
+        chi2 = float(np.sum(wk * (np.where(ok, di, 0.0) - mean) ** 2))
+        factor = max(1.0, math.sqrt(chi2 / (n_ok - 1)))
+    elif source == "scatter":
+        # re-estimate the common error from the inliers
+        resid = ((di - mean) * x)[ok]
+        if n_ok >= 2:
+            sy = math.sqrt(float(np.sum(resid**2)) / (n_ok - 1))
+            sig = sy / x
+            wk = np.where(ok, 1.0 / sig**2, 0.0)
+            se = math.sqrt(1.0 / float(np.sum(wk)))
+    se *= factor
+    spread = (float(np.nanmin(di)), float(np.nanmax(di)))
+    if spread[1] - spread[0] > 0.2 * abs(mean):
+        warn(
+            f"the cases imply cavity lengths from {1e3 * spread[0]:.2f} to {1e3 * spread[1]:.2f} mm "
+            "(eqs. 1, 3, 24); one d_dc does not explain every t_tot"
+        )
+    res = CavityFit(
+        mean, se, di, sig * factor, [int(i) for i in np.flatnonzero(have & ~ok)], source, factor
+    )
+    if pf is not None:
+        res.cross = _cross_covariance(d, pf, di, x, wk)
+    return res
+
+
+def _cross_covariance(
+    d: CampaignArrays, pf: PassiveFit, di: FArr, x: FArr, wk: FArr
+) -> dict[int, FArr]:
+    """Covariance of ``d_dc`` with each spring's parameters, by linear propagation."""
+    W = float(np.sum(wk))
+    if W <= 0:
+        return {}
+    m = pf.meas
+    sel = np.flatnonzero(pf.inlier)
+    grp = m.spring[sel]
+    out: dict[int, FArr] = {}
+    # d d_i / d y: t_imp -> -1/x, u_rel_f -> d_i / (x u_f^2)
+    dd = np.zeros(sel.size)
+    for r, j in enumerate(sel):
+        i = int(m.case[j])
+        if wk[i] <= 0:
+            continue
+        g = -1.0 / x[i] if m.kind[j] == 0 else di[i] / (x[i] * d.uf[i] ** 2)
+        dd[r] = wk[i] / W * g
+    sig = pf.sigma[sel]
+    for s in range(len(pf.k_cp_nominal)):
+        rows = grp == s
+        if not rows.any():
+            continue
+        cov = np.nan_to_num(pf.lsq.cov[s])
+        # d theta / d y_m = -cov J_m^T / sigma_m ;  Var(y_m) = sigma_m^2
+        dtheta = -(cov @ pf.lsq.jac[rows].T) / sig[rows]
+        out[s] = dtheta @ (dd[rows] * sig[rows] ** 2)
+    return out

@@ -1,0 +1,236 @@
+"""The model that identification fits: the passive pretensioned spring that ``simulate`` solves.
+
+Per case, the spring's pretension ``p``, probe damping ``b_c`` and stiffness ``k_cp`` give the
+impact time and separation speed. The fast model is the exact slow-mode closed form
+(:func:`dockfit.theory.pretensioned_spring_impact`: massless tip, rigid contact); its small
+bias against the full simulator (tip mass, Kelvin-Voigt contact ``k_i``, ``b_i``, the lift at
+contact start) is removed by a defect correction: at the current estimate each case is
+simulated once with :func:`dockfit.sim.simulate` (``mode="passive"``) and the difference
+simulator minus closed form is added to the closed form as a fixed offset; the fit is
+repeated until the estimate no longer moves (two or three rounds). At convergence the fitted
+model *is* the simulator at the identified parameters.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dockfit import theory as T  # noqa: N812
+from dockfit.identify.data import CampaignArrays
+from dockfit.warn import warn
+
+__all__ = ["IDX_B_C", "IDX_K_CP", "IDX_P", "PARAM_NAMES", "Defect", "PassiveModel"]
+
+FArr = NDArray[np.float64]
+IArr = NDArray[np.intp]
+
+#: Columns of the per-spring parameter matrix.
+PARAM_NAMES: tuple[str, str, str] = ("p", "b_c", "k_cp")
+IDX_P, IDX_B_C, IDX_K_CP = 0, 1, 2
+
+
+@dataclass
+class Defect:
+    """Simulator minus closed form, per case.
+
+    Attributes
+    ----------
+    t_imp : ndarray
+        Impact-time offset, s.
+    u_rel_f : ndarray
+        Separation-speed offset, m/s.
+    """
+
+    t_imp: FArr
+    u_rel_f: FArr
+
+    @classmethod
+    def zero(cls, n: int) -> Defect:
+        """No correction.
+
+        Parameters
+        ----------
+        n : int
+            Number of cases.
+
+        Returns
+        -------
+        Defect
+            Zeros.
+        """
+        return cls(np.zeros(n), np.zeros(n))
+
+    def subset(self, idx: IArr | list[int]) -> Defect:
+        """The offsets of the rows ``idx``.
+
+        Parameters
+        ----------
+        idx : array of int
+            Rows.
+
+        Returns
+        -------
+        Defect
+            A new object.
+        """
+        ix = np.asarray(idx, dtype=int)
+        return Defect(self.t_imp[ix].copy(), self.u_rel_f[ix].copy())
+
+
+@dataclass
+class PassiveModel:
+    """Closed form and simulator of every case, for per-spring parameters.
+
+    Attributes
+    ----------
+    d : CampaignArrays
+        The campaign.
+    spring : ndarray of int
+        Spring (row of the parameter matrix) of each case.
+    """
+
+    d: CampaignArrays
+    spring: IArr
+
+    def closed_form(self, X: FArr, u0: FArr | None = None) -> tuple[FArr, FArr]:
+        """Impact time and separation speed of every case by the slow-mode closed form.
+
+        Parameters
+        ----------
+        X : ndarray (n_springs, 3)
+            ``p`` (m), ``b_c`` (N·s/m), ``k_cp`` (N/m) per spring.
+        u0 : ndarray, optional
+            Closing speeds (default the campaign's), m/s.
+
+        Returns
+        -------
+        t_imp, u_rel_f : ndarray
+            Per case, s and m/s.
+        """
+        x = X[self.spring]
+        r = T.pretensioned_spring_impact(
+            x[:, IDX_K_CP],
+            x[:, IDX_P],
+            x[:, IDX_B_C],
+            self.d.u0 if u0 is None else u0,
+            self.d.mu_slow,
+        )
+        return np.asarray(r.t_imp, dtype=float), np.asarray(r.u_rel_f, dtype=float)
+
+    def simulate(
+        self, X: FArr, *, on_case: Callable[[], None] | None = None
+    ) -> tuple[FArr, FArr]:
+        """Impact time and separation speed of every case by :func:`dockfit.sim.simulate`.
+
+        Parameters
+        ----------
+        X : ndarray (n_springs, 3)
+            Parameters per spring.
+        on_case : callable, optional
+            Called after each simulation (progress).
+
+        Returns
+        -------
+        t_imp, u_rel_f : ndarray
+            Per case, s and m/s (NaN where the simulation failed, with a warning).
+        """
+        from dockfit.errors import DockfitError
+        from dockfit.sim import simulate
+
+        n = len(self.d)
+        t = np.full(n, np.nan)
+        u = np.full(n, np.nan)
+        for i in range(n):
+            x = X[self.spring[i]]
+            try:
+                r = simulate(self.params(i, x), float(self.d.u0[i]), mode="passive", dense=False)
+                t[i], u[i] = float(r.t_imp), float(r.u_rel_f)
+            except DockfitError as exc:
+                warn(f"{self.d.case[i]}: the simulation at the current estimate failed ({exc})")
+            if on_case is not None:
+                on_case()
+        return t, u
+
+    def params(self, i: int, x: FArr) -> object:
+        """The ``simulate`` parameters of case ``i`` for one spring's ``(p, b_c, k_cp)``.
+
+        Parameters
+        ----------
+        i : int
+            Case.
+        x : ndarray (3,)
+            ``p``, ``b_c``, ``k_cp``.
+
+        Returns
+        -------
+        dockfit.params.Params
+            Masses, ``k_cp, p, b_c`` and the campaign's contact parameters where given.
+        """
+        from dockfit.params import Params
+
+        d = self.d
+        extra: dict[str, float] = {}
+        for name in ("k_i", "b_i", "b_i_frac"):
+            v = d.value(name, i)
+            if v is not None:
+                extra[name] = v
+        if "b_i" in extra:
+            extra.pop("b_i_frac", None)
+        return Params(
+            m_c=float(d.m_c[i]),
+            m_t=float(d.m_t[i]),
+            m_pt=float(d.m_pt[i]),
+            k_cp=float(x[IDX_K_CP]),
+            p=float(max(x[IDX_P], 0.0)),
+            b_c=float(max(x[IDX_B_C], 0.0)),
+            **extra,
+        )
+
+    def defect(
+        self, X: FArr, *, on_case: Callable[[], None] | None = None
+    ) -> tuple[Defect, FArr, FArr]:
+        """The defect (simulator minus closed form) at ``X``, and the simulated values.
+
+        Parameters
+        ----------
+        X : ndarray (n_springs, 3)
+            Parameters per spring.
+        on_case : callable, optional
+            Progress callback.
+
+        Returns
+        -------
+        defect : Defect
+            The offsets (0 where a simulation failed).
+        t_sim, u_sim : ndarray
+            Simulated impact times and separation speeds.
+        """
+        t_s, u_s = self.simulate(X, on_case=on_case)
+        t_c, u_c = self.closed_form(X)
+        dt = np.where(np.isfinite(t_s) & np.isfinite(t_c), t_s - t_c, 0.0)
+        du = np.where(np.isfinite(u_s) & np.isfinite(u_c), u_s - u_c, 0.0)
+        return Defect(dt, du), t_s, u_s
+
+
+def damping_limit(k_cp: float, mu: FArr) -> float:
+    """Largest probe damping the fit allows: 90 % of the slow mode's critical damping.
+
+    Parameters
+    ----------
+    k_cp : float
+        Spring stiffness, N/m.
+    mu : ndarray
+        Slow-mode masses of the spring's cases, kg.
+
+    Returns
+    -------
+    float
+        N·s/m.
+    """
+    m = float(np.min(mu)) if mu.size else math.nan
+    return 0.9 * 2.0 * math.sqrt(k_cp * m)
