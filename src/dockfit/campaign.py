@@ -48,6 +48,7 @@ __all__ = [
     "REQUIRED",
     "Campaign",
     "campaign_from_rows",
+    "column_unit",
     "load_campaign",
     "read_campaign_csv",
 ]
@@ -154,9 +155,42 @@ class Campaign:
     def __len__(self) -> int:
         return len(self.table)
 
+    def to_pandas(self) -> pd.DataFrame:
+        """The campaign as a DataFrame indexed by ``case`` (a copy; SI units).
+
+        Columns are named as the campaign CSV's (:data:`COLUMNS` without ``case``): inputs,
+        measured ``u_rel_f, t_imp, t_tot`` and their ``*_stderr``, the parameter keys; NaN
+        where unknown. ``attrs["units"]`` maps every column to its SI unit.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per experiment.
+        """
+        df = self.table.set_index("case").copy()
+        df.attrs["units"] = {c: column_unit(c) for c in df.columns}
+        return df
+
     def _repr_html_(self) -> str:
         html: str = self.table.to_html(index=False, na_rep="", float_format=lambda v: f"{v:.6g}")
         return html
+
+
+def column_unit(name: str) -> str:
+    """The SI unit of a campaign column (``"1"`` for dimensionless ones).
+
+    Parameters
+    ----------
+    name : str
+        Column name (a ``*_stderr`` column has its quantity's unit).
+
+    Returns
+    -------
+    str
+        The unit.
+    """
+    base = name[: -len("_stderr")] if name.endswith("_stderr") else name
+    return _UNITS.get(base, "1") or "1"
 
 
 def _finite(v: Any) -> bool:

@@ -173,7 +173,7 @@ def solve_groups(
     nfev = 1
     cost = _cost(r, group, n_groups)
     lam = np.full(n_groups, 1e-3)
-    done = ~vary.any(axis=1)
+    done: BArr = np.asarray(~vary.any(axis=1), dtype=bool)
     for _ in range(max_iter):
         if bool(done.all()):
             break
@@ -200,7 +200,9 @@ def solve_groups(
         r = np.where(keep, r_new, r)
         cost = np.where(better, cost_new, cost)
         lam = np.where(better, np.maximum(lam / 3.0, 1e-12), np.minimum(lam * 4.0, 1e12))
-        done |= (better & (small_step | small_gain)) | (~better & (lam >= 1e12)) | (~free.any(axis=1))
+        done |= (
+            (better & (small_step | small_gain)) | (~better & (lam >= 1e12)) | (~free.any(axis=1))
+        )
         done |= ~better & small_step
     step = 1e-6 * np.maximum(np.abs(x), scale)
     jac = _central_jacobian(fun, x, group, vary, step)
@@ -242,14 +244,14 @@ def _central_jacobian(fun: Residuals, x: FArr, group: IArr, vary: BArr, step: FA
 
 
 def _covariance(a: FArr, free: BArr) -> tuple[FArr, BArr]:
-    n_groups, n_par, _ = a.shape
+    n_groups = a.shape[0]
     cov = np.zeros_like(a)
     singular = np.zeros(n_groups, dtype=bool)
     for gi in range(n_groups):
         idx = np.flatnonzero(free[gi])
         if idx.size == 0:
             continue
-        blk = a[np.ix_([gi], idx, idx)][0]
+        blk = a[gi][np.ix_(idx, idx)]
         d = np.sqrt(np.clip(np.diag(blk), 0.0, None))
         if np.any(d <= 0) or not np.all(np.isfinite(blk)):
             singular[gi] = True

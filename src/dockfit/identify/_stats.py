@@ -1,8 +1,7 @@
 """The few distribution functions identification needs, in plain Python.
 
 ``scipy.stats`` costs 0.7 s to import; identification needs the normal and Student-t
-quantiles (outlier thresholds) and a chi-square quantile (significance of a scatter), no
-more. The Student-t distribution is computed from the regularised incomplete beta function
+quantiles (outlier thresholds), no more. The Student-t distribution is computed from the regularised incomplete beta function
 (continued fraction, Numerical Recipes section 6.4); quantiles by Brent's method.
 Checked against scipy in ``tests/test_identify_stats.py``.
 """
@@ -13,7 +12,7 @@ import math
 
 from dockfit._roots import brent_root
 
-__all__ = ["chi2_ppf", "norm_cdf", "norm_ppf", "student_t_cdf", "student_t_ppf"]
+__all__ = ["norm_cdf", "norm_ppf", "student_t_cdf", "student_t_ppf"]
 
 
 def norm_cdf(x: float) -> float:
@@ -135,26 +134,3 @@ def student_t_ppf(q: float, dof: float) -> float:
     while student_t_cdf(lo, dof) > q:
         lo *= 10.0
     return brent_root(lambda x: student_t_cdf(x, dof) - q, lo, hi, xtol=1e-12)
-
-
-def chi2_ppf(q: float, dof: float) -> float:
-    """Chi-square quantile by the Wilson-Hilferty cube-root approximation.
-
-    Accurate to about 1 % for ``dof >= 2`` (enough to judge whether a scatter is
-    significant).
-
-    Parameters
-    ----------
-    q : float
-        Probability in (0, 1).
-    dof : float
-        Degrees of freedom (> 0).
-
-    Returns
-    -------
-    float
-        The quantile.
-    """
-    z = norm_ppf(q)
-    c = 2.0 / (9.0 * dof)
-    return float(dof * max(1.0 - c + z * math.sqrt(c), 0.0) ** 3)

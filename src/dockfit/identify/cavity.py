@@ -123,7 +123,11 @@ def fit_cavity(d: CampaignArrays, pf: PassiveFit | None = None) -> CavityFit:
         yres = ((di - med) * x)[have]
         s0 = 1.4826 * float(np.median(np.abs(yres - np.median(yres))))
         keep = yres[np.abs(yres) <= 4.0 * s0] if s0 > 0 else yres
-        sy = math.sqrt(float(np.sum(keep**2)) / max(keep.size - 1, 1)) if keep.size >= 2 else math.nan
+        sy = (
+            math.sqrt(float(np.sum(keep**2)) / max(keep.size - 1, 1))
+            if keep.size >= 2
+            else math.nan
+        )
         if not math.isfinite(sy) or sy <= 0:
             warn(
                 "d_dc: too few cases with t_tot to estimate its scatter; its standard error is "
@@ -132,7 +136,11 @@ def fit_cavity(d: CampaignArrays, pf: PassiveFit | None = None) -> CavityFit:
             m = float(np.mean(di[have]))
             return CavityFit(m, math.nan, di, np.full(n, np.nan), [], "unknown")
         sig = sy / x
-    thr = OUTLIER_SIGMA if source == "stderr" or dof < 1 else student_t_ppf(norm_cdf(OUTLIER_SIGMA), dof)
+    thr = (
+        OUTLIER_SIGMA
+        if source == "stderr" or dof < 1
+        else student_t_ppf(norm_cdf(OUTLIER_SIGMA), dof)
+    )
     w = np.where(have, 1.0 / sig**2, 0.0)
     ok = have.copy()
     for _ in range(3):

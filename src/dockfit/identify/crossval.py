@@ -66,7 +66,9 @@ def _paper_kwargs(d: CampaignArrays, i: int) -> dict[str, Any] | None:
     }
 
 
-def paper_prediction(d: CampaignArrays, i: int, *, simulate: bool) -> tuple[float, float, float, float]:
+def paper_prediction(
+    d: CampaignArrays, i: int, *, simulate: bool
+) -> tuple[float, float, float, float]:
     """The paper's model for case ``i``: eq. 14 / eq. 20 theory, and the simulator with it.
 
     Parameters
@@ -95,7 +97,9 @@ def paper_prediction(d: CampaignArrays, i: int, *, simulate: bool) -> tuple[floa
 
         k_c = kw["k_c"]
         if k_c is None:
-            k_c = float(T.equivalent_stiffness_self_consistent(kw["k_cp"], kw["p"], kw["u_rel_0"], d.mu[i]))
+            k_c = float(
+                T.equivalent_stiffness_self_consistent(kw["k_cp"], kw["p"], kw["u_rel_0"], d.mu[i])
+            )
         prm = Params(
             m_c=kw["m_c"], m_t=kw["m_t"], m_pt=kw["m_pt"], k_cp=kw["k_cp"], k_c=k_c,
             b_c=kw["b_c"], b_i=kw["b_i"],
@@ -121,7 +125,10 @@ def _fold_parameters(pf: PassiveFit, k_cp: float) -> FArr:
     zs = []
     for s, idx in enumerate(pf.cases):
         if pf.vary[s, IDX_B_C]:
-            zs.append(pf.x[s, IDX_B_C] / (2.0 * math.sqrt(pf.x[s, IDX_K_CP] * float(np.median(pf.model.d.mu_slow[idx])))))
+            zs.append(
+                pf.x[s, IDX_B_C]
+                / (2.0 * math.sqrt(pf.x[s, IDX_K_CP] * float(np.median(pf.model.d.mu_slow[idx]))))
+            )
     if k_cp in pf.k_cp_nominal:
         s = pf.k_cp_nominal.index(k_cp)
         x[IDX_K_CP] = pf.x[s, IDX_K_CP]
@@ -132,7 +139,15 @@ def _fold_parameters(pf: PassiveFit, k_cp: float) -> FArr:
     if not math.isfinite(x[IDX_P]):
         x[IDX_P] = float(np.median(ps)) if ps else 0.0
     if not math.isfinite(x[IDX_B_C]):
-        x[IDX_B_C] = (2.0 * float(np.median(zs)) * math.sqrt(x[IDX_K_CP] * float(np.median(pf.model.d.mu_slow)))) if zs else math.nan
+        x[IDX_B_C] = (
+            (
+                2.0
+                * float(np.median(zs))
+                * math.sqrt(x[IDX_K_CP] * float(np.median(pf.model.d.mu_slow)))
+            )
+            if zs
+            else math.nan
+        )
     return x
 
 

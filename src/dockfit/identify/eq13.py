@@ -227,7 +227,11 @@ def fit_eq13_k_c(d: CampaignArrays, springs: list[tuple[float, list[int]]]) -> E
             med = float(np.median(pc[ok]))
             mad = float(np.median(np.abs(pc[ok] - med)))
             sc = max(1.4826 * mad, 0.1 * abs(med), 1e-6)
-            out = [i for i, v in zip(idx, pc, strict=True) if math.isfinite(v) and abs(v - med) > _OUTLIER * sc]
+            out = [
+                i
+                for i, v in zip(idx, pc, strict=True)
+                if math.isfinite(v) and abs(v - med) > _OUTLIER * sc
+            ]
         outliers.append(out)
         use[out] = False
     val, se_unit, cost = _fit(d, springs, use, d.k_c, np.ones(len(d)), "k_c")

@@ -29,7 +29,7 @@ from dockfit import theory as T  # noqa: N812
 from dockfit.identify._lsq import GroupFit, solve_groups
 from dockfit.identify._stats import norm_cdf, student_t_ppf
 from dockfit.identify.data import CampaignArrays, spring_groups
-from dockfit.identify.model import IDX_B_C, IDX_K_CP, IDX_P, Defect, PassiveModel, damping_limit
+from dockfit.identify.model import IDX_B_C, Defect, PassiveModel, damping_limit
 from dockfit.warn import warn
 
 __all__ = [

@@ -22,9 +22,18 @@ from numpy.typing import NDArray
 
 from dockfit import theory as T  # noqa: N812
 from dockfit.identify.data import CampaignArrays
+from dockfit.params import Params
 from dockfit.warn import warn
 
-__all__ = ["IDX_B_C", "IDX_K_CP", "IDX_P", "PARAM_NAMES", "Defect", "PassiveModel"]
+__all__ = [
+    "IDX_B_C",
+    "IDX_K_CP",
+    "IDX_P",
+    "PARAM_NAMES",
+    "Defect",
+    "PassiveModel",
+    "damping_limit",
+]
 
 FArr = NDArray[np.float64]
 IArr = NDArray[np.intp]
@@ -122,9 +131,7 @@ class PassiveModel:
         )
         return np.asarray(r.t_imp, dtype=float), np.asarray(r.u_rel_f, dtype=float)
 
-    def simulate(
-        self, X: FArr, *, on_case: Callable[[], None] | None = None
-    ) -> tuple[FArr, FArr]:
+    def simulate(self, X: FArr, *, on_case: Callable[[], None] | None = None) -> tuple[FArr, FArr]:
         """Impact time and separation speed of every case by :func:`dockfit.sim.simulate`.
 
         Parameters
@@ -156,7 +163,7 @@ class PassiveModel:
                 on_case()
         return t, u
 
-    def params(self, i: int, x: FArr) -> object:
+    def params(self, i: int, x: FArr) -> Params:
         """The ``simulate`` parameters of case ``i`` for one spring's ``(p, b_c, k_cp)``.
 
         Parameters
@@ -171,8 +178,6 @@ class PassiveModel:
         dockfit.params.Params
             Masses, ``k_cp, p, b_c`` and the campaign's contact parameters where given.
         """
-        from dockfit.params import Params
-
         d = self.d
         extra: dict[str, float] = {}
         for name in ("k_i", "b_i", "b_i_frac"):

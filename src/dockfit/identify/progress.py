@@ -37,7 +37,9 @@ class Progress:
         Label.
     """
 
-    def __init__(self, total: int, *, enabled: bool | None = None, description: str = "identifying") -> None:
+    def __init__(
+        self, total: int, *, enabled: bool | None = None, description: str = "identifying"
+    ) -> None:
         self.total = max(int(total), 1)
         self.enabled = _is_tty() if enabled is None else enabled
         self.description = description

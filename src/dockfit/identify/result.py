@@ -170,12 +170,37 @@ class ParameterEstimate:
         u = self.unit if unit is None else unit
         if self.status == "bound" and self.bound is not None:
             op = "<=" if self.bound_side == "upper" else ">="
-            return f"{op} {self.bound * scale:.3g} {u} (bound; estimate {_fmt(self.value, scale, u)})"
+            lim = _fmt(self.value, scale, u)
+            return (
+                f"{op} {self.bound * scale:.3g} {u} (one-sided 95 %; the fit is at its limit {lim})"
+            )
         if self.status == "not identifiable":
             return "not identifiable" + (
                 f" (used {_fmt(self.value, scale, u)})" if self.value is not None else ""
             )
         return _fmt(self.value, scale, u, self.stderr)
+
+    def labelled(self, scale: float = 1.0, unit: str | None = None) -> str:
+        """The estimate with its name: ``p = 1.02 ± 0.03 mm`` or ``p <= 0.12 mm (...)``.
+
+        Parameters
+        ----------
+        scale : float, optional
+            Multiplier for display.
+        unit : str, optional
+            Display unit.
+
+        Returns
+        -------
+        str
+            One line.
+        """
+        t = self.text(scale, unit)
+        if self.status == "bound" and self.bound is not None:
+            return f"{self.name} {t}"
+        if self.status == "not identifiable":
+            return f"{self.name} {t}"
+        return f"{self.name} = {t}"
 
 
 @dataclass
@@ -320,7 +345,10 @@ class SpringFit:
         c = self.covariance
         n = len(c)
         return [
-            [c[i][j] / math.sqrt(c[i][i] * c[j][j]) if c[i][i] > 0 and c[j][j] > 0 else math.nan for j in range(n)]
+            [
+                c[i][j] / math.sqrt(c[i][i] * c[j][j]) if c[i][i] > 0 and c[j][j] > 0 else math.nan
+                for j in range(n)
+            ]
             for i in range(n)
         ]
 
@@ -361,7 +389,11 @@ class SpringFit:
         rows = "".join(
             f"<tr><td>{_html.escape(e.name)}</td><td>{_html.escape(e.text(*sc))}</td>"
             f"<td>{_html.escape(e.status)}</td></tr>"
-            for e, sc in ((self.p, (1e3, "mm")), (self.b_c, (1.0, "N s/m")), (self.k_cp, (1.0, "N/m")))
+            for e, sc in (
+                (self.p, (1e3, "mm")),
+                (self.b_c, (1.0, "N s/m")),
+                (self.k_cp, (1.0, "N/m")),
+            )
         )
         return (
             f"<h4>Spring k_cp = {self.k_cp_nominal:g} N/m ({_html.escape(', '.join(self.cases))})</h4>"
@@ -614,7 +646,11 @@ class CrossValidation:
         rows = [c.to_dict() for c in self.cases]
         df = pd.DataFrame(rows).set_index("case")
         df.attrs["units"] = {
-            c: ("%" if c.endswith("_pct") else ("m/s" if c.startswith("u_rel") else "m" if c.startswith("d_dc") else "s"))
+            c: (
+                "%"
+                if c.endswith("_pct")
+                else ("m/s" if c.startswith("u_rel") else "m" if c.startswith("d_dc") else "s")
+            )
             for c in df.columns
         }
         return df
@@ -832,7 +868,9 @@ class IdentifyResult:
             lines.append(f"    {q}: {n.source}{sig}, scale factor {n.factor:.3g}, dof {n.dof:.3g}")
         lines.append("[[Round trip]] (the simulator at the identified parameters)")
         for q, r in self.round_trip.items():
-            lines.append(f"    {q}: {r.n_within_2_sigma} of {r.n} within 2 sigma, max |z| = {_fmt(r.max_abs_z, 1.0, '')}".rstrip())
+            lines.append(
+                f"    {q}: {r.n_within_2_sigma} of {r.n} within 2 sigma, max |z| = {_fmt(r.max_abs_z, 1.0, '')}".rstrip()
+            )
         lines += [f"warning: {w}" for w in self.warnings]
         return "\n".join(lines)
 
@@ -857,7 +895,9 @@ class IdentifyResult:
             d["p_eq13_k_c_outliers"] = ", ".join(d["p_eq13_k_c_outliers"])
             srows.append(d)
         springs = pd.DataFrame(srows).set_index("k_cp_nominal")
-        springs.attrs["units"] = {c: u for c, u in _UNITS_SPRING.items() if c in springs.columns or c == "k_cp_nominal"}
+        springs.attrs["units"] = {
+            c: u for c, u in _UNITS_SPRING.items() if c in springs.columns or c == "k_cp_nominal"
+        }
         crows = []
         for c in self.cases:
             d = c.to_dict()
@@ -877,9 +917,14 @@ class IdentifyResult:
             else "not identifiable"
         )
         parts.append(f"<p>d_dc = {_html.escape(d_txt)}</p>")
-        parts += ["<h4>Cases</h4>", frames.cases.to_html(na_rep="", float_format=lambda v: f"{v:.4g}")]
+        parts += [
+            "<h4>Cases</h4>",
+            frames.cases.to_html(na_rep="", float_format=lambda v: f"{v:.4g}"),
+        ]
         if self.warnings:
-            parts.append("<ul>" + "".join(f"<li>{_html.escape(w)}</li>" for w in self.warnings) + "</ul>")
+            parts.append(
+                "<ul>" + "".join(f"<li>{_html.escape(w)}</li>" for w in self.warnings) + "</ul>"
+            )
         return "\n".join(parts)
 
     def plot_stiffness(self, ax: Any = None) -> Any:

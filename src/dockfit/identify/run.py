@@ -86,10 +86,11 @@ def _estimate(pf: PassiveFit, s: int, j: int, free_k_cp: bool) -> ParameterEstim
             IDX_B_C: "the measured restitution is at or above what an undamped probe gives",
             IDX_K_CP: "k_cp at the lower limit of the fit",
         }[j]
+        sc, u_txt = (1e3, "mm") if j == IDX_P else (1.0, unit)
         warn(
-            f"spring k_cp = {k:g} N/m: {name} is at its lower limit {pf.lower[s, j]:g} ({why}); "
-            "only a one-sided 95 % upper bound is given"
-            + (f" ({name} <= {bound:.3g} {unit})" if bound is not None else "")
+            f"spring k_cp = {k:g} N/m: {name} is at its lower limit {pf.lower[s, j] * sc:g} {u_txt} "
+            f"({why}); only a one-sided 95 % upper bound is given"
+            + (f": {name} <= {bound * sc:.3g} {u_txt}" if bound is not None else "")
         )
         return ParameterEstimate(
             name, float(pf.lower[s, j]), None, "bound", unit, bound, "upper", why
@@ -118,7 +119,9 @@ def _estimate(pf: PassiveFit, s: int, j: int, free_k_cp: bool) -> ParameterEstim
 def _covariance(
     pf: PassiveFit, s: int, ests: list[ParameterEstimate], cav: CavityFit
 ) -> tuple[list[str], list[list[float]]]:
-    idx = [j for j, e in zip((IDX_P, IDX_B_C, IDX_K_CP), ests, strict=True) if e.status == "identified"]
+    idx = [
+        j for j, e in zip((IDX_P, IDX_B_C, IDX_K_CP), ests, strict=True) if e.status == "identified"
+    ]
     names = [PARAM_NAMES[j] for j in idx]
     cov = np.asarray(pf.lsq.cov[s], dtype=float)[np.ix_(idx, idx)]
     d_ok = cav.identifiable and math.isfinite(cav.stderr)
@@ -129,7 +132,9 @@ def _covariance(
         full[-1, -1] = cav.stderr**2
         full[: len(idx), -1] = full[-1, : len(idx)] = c
         for _ in range(30):  # keep it a covariance (the cross terms are propagated)
-            if len(full) < 2 or float(np.min(np.linalg.eigvalsh(full))) >= -1e-15 * float(np.max(np.diag(full))):
+            if len(full) < 2 or float(np.min(np.linalg.eigvalsh(full))) >= -1e-15 * float(
+                np.max(np.diag(full))
+            ):
                 break
             full[: len(idx), -1] *= 0.7
             full[-1, : len(idx)] *= 0.7
@@ -183,8 +188,16 @@ def _paper_damping(d: CampaignArrays, i: int, k_c: float, e: float) -> dict[str,
     """Eq. 19's reading of the measured restitution (the paper's model, not ``simulate``'s)."""
     zeta = T.damping_ratio_from_restitution(e) if math.isfinite(e) else math.nan
     k_i = d.value("k_i", i)
-    k_ser = float(T.series_stiffness(k_c, k_i if k_i is not None else np.inf)) if math.isfinite(k_c) else math.nan
-    b = 2.0 * zeta * math.sqrt(k_ser * float(d.mu[i])) if math.isfinite(zeta) and math.isfinite(k_ser) else math.nan
+    k_ser = (
+        float(T.series_stiffness(k_c, k_i if k_i is not None else np.inf))
+        if math.isfinite(k_c)
+        else math.nan
+    )
+    b = (
+        2.0 * zeta * math.sqrt(k_ser * float(d.mu[i]))
+        if math.isfinite(zeta) and math.isfinite(k_ser)
+        else math.nan
+    )
     b_c = d.value("b_c", i)
     if b_c is None and math.isfinite(k_c):
         b_c = float(T.tip_critical_damping(d.m_pt[i], k_c))
@@ -197,7 +210,14 @@ def _paper_damping(d: CampaignArrays, i: int, k_c: float, e: float) -> dict[str,
             f"eq. 20's probe damper b_c = {b_c:.3g} N s/m; eq. 19's series contact damper (b < b_c) "
             "cannot explain these losses (the identified b_c of the pretensioned spring can)"
         )
-    return {"zeta": _f(zeta), "b_eq19": _f(b), "b_c_eq20": _f(b_c), "b_i_eq19": _f(b_i), "explained": explained, "note": note}
+    return {
+        "zeta": _f(zeta),
+        "b_eq19": _f(b),
+        "b_c_eq20": _f(b_c),
+        "b_i_eq19": _f(b_i),
+        "explained": explained,
+        "note": note,
+    }
 
 
 def _cases(
@@ -219,6 +239,7 @@ def _cases(
             mu_slow=float(d.mu_slow[i]),
         )
         reasons: list[str] = []
+        c.t_imp_sim, c.u_rel_f_sim = _f(t_fit[i]), _f(u_fit[i])
         for k, q in enumerate(QUANTITIES):
             j = np.flatnonzero((m.case == i) & (m.kind == k))
             if j.size == 0:
@@ -230,24 +251,38 @@ def _cases(
             known = pf.noise[q].known
             setattr(c, q, y)
             setattr(c, f"{q}_sigma", sig if known else None)
-            setattr(c, f"{q}_sim", _f(pred))
             setattr(c, f"z_{q}", _f(z) if known else None)
             if not pf.inlier[jj]:
-                reasons.append(f"{q} deletion residual {pf.z_deletion[jj]:+.1f} sigma off the spring's fit")
+                reasons.append(
+                    f"{q} deletion residual {pf.z_deletion[jj]:+.1f} sigma off the spring's fit"
+                )
         k_c = implied_stiffness(d, i)
         c.k_c = _f(k_c)
         if c.k_c is not None and c.t_imp_sigma is not None and c.t_imp:
             c.k_c_stderr = 2.0 * k_c * c.t_imp_sigma / c.t_imp
         c.k_c_given = d.value("k_c", i)
         if sp.p_eq13 is not None:
-            c.k_c_eq13 = float(T.equivalent_stiffness_self_consistent(d.k_cp[i], sp.p_eq13, d.u0[i], d.mu[i]))
+            c.k_c_eq13 = float(
+                T.equivalent_stiffness_self_consistent(d.k_cp[i], sp.p_eq13, d.u0[i], d.mu[i])
+            )
         e = float(d.uf[i] / d.u0[i]) if math.isfinite(d.uf[i]) else math.nan
         c.restitution = _f(e)
         if math.isfinite(e) and e >= 1:
-            warn(f"{d.case[i]}: u_rel_f >= u_rel_0 (restitution {e:.3f} >= 1); no damping can be inferred from it")
-        k_for_b = k_c if math.isfinite(k_c) else (c.k_c_eq13 if c.k_c_eq13 is not None else float(d.k_cp[i]))
+            warn(
+                f"{d.case[i]}: u_rel_f >= u_rel_0 (restitution {e:.3f} >= 1); no damping can be inferred from it"
+            )
+        k_for_b = (
+            k_c
+            if math.isfinite(k_c)
+            else (c.k_c_eq13 if c.k_c_eq13 is not None else float(d.k_cp[i]))
+        )
         pdmp = _paper_damping(d, i, k_for_b, e)
-        c.zeta, c.b_eq19, c.b_c_eq20, c.b_i_eq19 = pdmp["zeta"], pdmp["b_eq19"], pdmp["b_c_eq20"], pdmp["b_i_eq19"]
+        c.zeta, c.b_eq19, c.b_c_eq20, c.b_i_eq19 = (
+            pdmp["zeta"],
+            pdmp["b_eq19"],
+            pdmp["b_c_eq20"],
+            pdmp["b_i_eq19"],
+        )
         c.b_i_eq19_explained, c.damping_note = pdmp["explained"], pdmp["note"]
         if pdmp["explained"] is False:
             unexplained.append(d.case[i])
@@ -333,7 +368,9 @@ def _identify(
     noise = {
         q: NoiseModel(q, nz.source, _f(nz.scale), nz.factor, nz.dof) for q, nz in pf.noise.items()
     }
-    noise["d_dc"] = NoiseModel("d_dc", cav.source, None, cav.factor, float(max(np.isfinite(cav.per_case).sum() - 1, 0)))
+    noise["d_dc"] = NoiseModel(
+        "d_dc", cav.source, None, cav.factor, float(max(np.isfinite(cav.per_case).sum() - 1, 0))
+    )
     for q, nz in pf.noise.items():
         if nz.factor > 2.0:
             warn(

@@ -29,11 +29,10 @@ def format_summary(res: IdentifyResult) -> str:
     lines = []
     for s in res.springs:
         out = f"; outliers {', '.join(s.outliers)}" if s.outliers else ""
-        eq13 = s.p.text(1e3, "mm")
         p13 = "unknown" if s.p_eq13 is None else f"{1e3 * s.p_eq13:.3g} mm"
         lines.append(
-            f"spring k_cp = {s.k_cp.value:g} N/m ({', '.join(s.cases)}): p = {eq13}, "
-            f"b_c = {s.b_c.text(1.0, 'N s/m')}; eq. 13's p_eq13 = {p13} "
+            f"spring k_cp = {s.k_cp.value:g} N/m ({', '.join(s.cases)}): {s.p.labelled(1e3, 'mm')}, "
+            f"{s.b_c.labelled(1.0, 'N s/m')}; eq. 13's p_eq13 = {p13} "
             f"(from {s.p_eq13_source or 'nothing'}){out}"
         )
     if res.d_dc_status == "identified" and res.d_dc is not None:
@@ -46,9 +45,7 @@ def format_summary(res: IdentifyResult) -> str:
     )
     lines.append(f"round trip (simulate with the identified parameters): {rt}")
     if res.cv is not None:
-        lines.append(
-            "leave-one-out mean |error| (%):   theory    sim  identified  (paper printed)"
-        )
+        lines.append("leave-one-out mean |error| (%):   theory    sim  identified  (paper printed)")
         for q, per in res.cv.errors.items():
             vals = []
             for m in ("theory", "sim", "identified"):
@@ -56,7 +53,9 @@ def format_summary(res: IdentifyResult) -> str:
                 vals.append("     -" if v is None else f"{v:6.2f}")
             from dockfit.identify import PAPER_MEAN_ERRORS
 
-            lines.append(f"  {q:8s}                        {'  '.join(vals)}      ({PAPER_MEAN_ERRORS[q]:.1f})")
+            lines.append(
+                f"  {q:8s}                        {'  '.join(vals)}      ({PAPER_MEAN_ERRORS[q]:.1f})"
+            )
     return "\n".join(lines)
 
 

@@ -41,5 +41,5 @@ def run(args: argparse.Namespace) -> CommandOutput:
     text = f"wrote {len(files)} files to {args.out} (report.html" + (
         ", report.pdf)" if any(f.name == "report.pdf" for f in files) else ")"
     )
-    text += "\n" + "\n".join(rep.notes[:2])
+    text += "\n" + "\n".join(rep.notes[i] for i in (0, 2, 3) if i < len(rep.notes))
     return CommandOutput(data=data, text=text, warnings=list(rep.warnings))

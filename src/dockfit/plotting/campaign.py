@@ -1,4 +1,4 @@
-"""Campaign figures: mass effect (Fig. 3), predicted vs measured, design map, eq. 13 fits.
+"""Campaign figures: mass effect (Fig. 3), predicted vs measured, design map, identified model.
 
 Every function draws on a new figure (or the given axes) and returns the matplotlib
 Figure; nothing is shown or saved here.
@@ -8,17 +8,21 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from dockfit import theory as T  # noqa: N812
+
+if TYPE_CHECKING:  # pragma: no cover
+    from dockfit.identify.result import CrossValidation, IdentifyResult
 
 __all__ = [
     "plot_design_map",
     "plot_identified_stiffness",
     "plot_mass_effect",
     "plot_predicted_vs_measured",
+    "plot_round_trip",
 ]
 
 
@@ -82,13 +86,13 @@ def plot_mass_effect(
     return fig
 
 
-def plot_predicted_vs_measured(cv: dict[str, Any], *, axes: Any = None) -> Any:
+def plot_predicted_vs_measured(cv: CrossValidation, *, axes: Any = None) -> Any:
     """Leave-one-out predictions against measured values for t_imp, u_rel_f and t_tot.
 
     Parameters
     ----------
-    cv : dict
-        :func:`dockfit.identify.cross_validate` output (``cases`` rows).
+    cv : CrossValidation
+        :func:`dockfit.identify.cross_validate` output (or ``IdentifyResult.cv``).
     axes : sequence of three matplotlib Axes, optional
         Where to draw.
 
@@ -109,14 +113,13 @@ def plot_predicted_vs_measured(cv: dict[str, Any], *, axes: Any = None) -> Any:
         "sim": ("^", "tab:orange", "paper model: simulation"),
         "identified": ("o", "tab:green", "identified (leave-one-out)"),
     }
-    rows = cv.get("cases", [])
     for ax, (q, unit, sc) in zip(axes, spec, strict=True):
         lo, hi = math.inf, -math.inf
         for m, (mk, col, lab) in style.items():
             xs, ys = [], []
-            for r in rows:
-                a, b = r.get(q), r.get(f"{q}_{m}")
-                if a is not None and b is not None and math.isfinite(a) and math.isfinite(b):
+            for r in cv.cases:
+                a, b = r.value(q), r.value(q, m)
+                if a is not None and b is not None:
                     xs.append(a * sc)
                     ys.append(b * sc)
             if xs:
@@ -181,15 +184,13 @@ def plot_design_map(
     matplotlib.figure.Figure
         The figure.
     """
-    from dockfit.identify import model_times
-
     fig, ax = _fig_ax(ax)
     kc = np.linspace(k_c[0], k_c[1], n)
     uu = np.linspace(u0[0], u0[1], n)
     K, U = np.meshgrid(kc, uu)
     mu = float(T.two_body_mass(m_c, m_t))
     bb = np.asarray(T.tip_critical_damping(m_pt, K)) if b is None else np.full_like(K, b)
-    _, _, t_imp, uf = model_times(k_cp=K, p=0.0, b=bb, u_rel_0=U, mu=np.full_like(K, mu))
+    _, _, t_imp, uf = T.describing_function_times(k_cp=K, p=0.0, b=bb, u_rel_0=U, mu=mu)
     ttot = np.asarray(T.total_time(T.entering_time(d_dc, U), t_imp, T.exiting_time(d_dc, uf)))
     cs = ax.contourf(K, U * 1e3, ttot, levels=16, cmap="magma")
     fig.colorbar(cs, ax=ax, label="$t_{tot}$ (s)")
@@ -215,8 +216,11 @@ def plot_design_map(
     return fig
 
 
-def plot_identified_stiffness(result: Any, ax: Any = None) -> Any:
-    """Per-case k_c implied by the measured t_imp against u_rel_0, with each spring's eq. 13 fit.
+def plot_identified_stiffness(result: IdentifyResult, ax: Any = None) -> Any:
+    """Per-case ``k_c`` implied by the measured ``t_imp`` (eq. 14) with each spring's eq. 13 fit.
+
+    The paper's describing-function view: the curves are eq. 13 with each spring's
+    ``p_eq13`` (self-consistent amplitude); open squares the campaign's own ``k_c`` column.
 
     Parameters
     ----------
@@ -232,43 +236,99 @@ def plot_identified_stiffness(result: Any, ax: Any = None) -> Any:
     """
     fig, ax = _fig_ax(ax)
     colors = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown"]
-    cases = {c["case"]: c for c in result.cases}
+    cases = {c.case: c for c in result.cases}
     for j, s in enumerate(result.springs):
         col = colors[j % len(colors)]
-        cs = [cases[n] for n in s["cases"]]
+        cs = [cases[n] for n in s.cases]
         for c in cs:
-            if c["k_c"] is not None:
-                mk = "x" if c["outlier"] else "o"
-                ax.errorbar(
-                    c["u_rel_0"] * 1e3, c["k_c"], yerr=c["k_c_stderr"] or 0, fmt=mk, color=col
-                )
+            if c.k_c is not None:
+                mk = "x" if c.outlier else "o"
+                ax.errorbar(c.u_rel_0 * 1e3, c.k_c, yerr=c.k_c_stderr or 0, fmt=mk, color=col)
                 ax.annotate(
-                    c["case"],
-                    (c["u_rel_0"] * 1e3, c["k_c"]),
-                    textcoords="offset points",
-                    xytext=(4, 3),
+                    c.case, (c.u_rel_0 * 1e3, c.k_c), textcoords="offset points", xytext=(4, 3),
                     fontsize=7,
-                )
-            if c["k_c_given"] is not None:
-                ax.plot(c["u_rel_0"] * 1e3, c["k_c_given"], "s", mfc="none", color=col, alpha=0.6)
-        if s["p"] is not None and cs:
-            mus = sorted({c["mu"] for c in cs})
+                )  # fmt: skip
+            if c.k_c_given is not None:
+                ax.plot(c.u_rel_0 * 1e3, c.k_c_given, "s", mfc="none", color=col, alpha=0.6)
+        if s.p_eq13 is not None and cs:
+            mus = sorted({c.mu for c in cs})
             uu = np.linspace(0.01, 0.045, 100)
             for mu in mus:
-                k = T.equivalent_stiffness_self_consistent(s["k_cp"], s["p"], uu, mu)
-                ax.plot(
-                    uu * 1e3,
-                    k,
-                    "-",
-                    color=col,
-                    lw=1,
-                    label=f"k_cp={s['k_cp']:g} N/m, p={1e3 * s['p']:.2f} mm"
+                k = T.equivalent_stiffness_self_consistent(s.k_cp_nominal, s.p_eq13, uu, mu)
+                lab = (
+                    f"k_cp={s.k_cp_nominal:g} N/m, p_eq13={1e3 * s.p_eq13:.2f} mm"
                     if mu == mus[0]
-                    else None,
+                    else None
                 )
+                ax.plot(uu * 1e3, k, "-", color=col, lw=1, label=lab)
     ax.plot([], [], "ks", mfc="none", label="campaign's k_c column")
     ax.set_xlabel("closing speed $u_{rel,0}$ (mm/s)")
     ax.set_ylabel("$k_c$ (N/m)")
-    ax.set_title("Stiffness implied by the measured $t_{imp}$ and eq. 13 fits")
+    ax.set_title("Eq. 13 view: stiffness implied by the measured $t_{imp}$ (eq. 14)")
     ax.legend(fontsize=7)
+    return fig
+
+
+def plot_round_trip(result: IdentifyResult, axes: Any = None) -> Any:
+    """The identified pretensioned spring against the measurements.
+
+    Left: ``t_imp`` against ``u_rel_0``; right: the restitution ``u_rel_f / u_rel_0``. Points:
+    measured with one-sigma bars (crosses: outliers); lines: the slow-mode closed form with
+    each spring's identified ``p`` and ``b_c`` (first case's masses); small dots: the
+    simulator at the identified parameters (the round trip).
+
+    Parameters
+    ----------
+    result : IdentifyResult
+        Identification result.
+    axes : sequence of two matplotlib Axes, optional
+        Where to draw.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
+    import matplotlib.pyplot as plt
+
+    if axes is None:
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), layout="constrained")
+    else:
+        fig = axes[0].figure
+    colors = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown"]
+    cases = {c.case: c for c in result.cases}
+    for j, s in enumerate(result.springs):
+        col = colors[j % len(colors)]
+        cs = [cases[n] for n in s.cases]
+        for c in cs:
+            mk = "x" if c.outlier else "o"
+            u = c.u_rel_0 * 1e3
+            if c.t_imp is not None:
+                axes[0].errorbar(u, c.t_imp, yerr=c.t_imp_sigma or 0, fmt=mk, color=col)
+            if c.t_imp_sim is not None:
+                axes[0].plot(u, c.t_imp_sim, ".", color="k", ms=4)
+            if c.u_rel_f is not None:
+                e_sig = (c.u_rel_f_sigma or 0) / c.u_rel_0
+                axes[1].errorbar(u, c.u_rel_f / c.u_rel_0, yerr=e_sig, fmt=mk, color=col)
+            if c.u_rel_f_sim is not None:
+                axes[1].plot(u, c.u_rel_f_sim / c.u_rel_0, ".", color="k", ms=4)
+        p = s.p.value if s.p.value is not None else 0.0
+        b = s.b_c.value
+        k = s.k_cp.value if s.k_cp.value is not None else s.k_cp_nominal
+        if cs and b is not None:
+            c0 = cs[0]
+            uu = np.linspace(0.008, 0.052, 120)
+            imp = T.pretensioned_spring_impact(k, p, b, uu, c0.mu_slow)
+            lab = f"k_cp={k:g} N/m: p={1e3 * p:.3g} mm, b_c={b:.3g} N s/m"
+            axes[0].plot(uu * 1e3, imp.t_imp, "-", color=col, lw=1, label=lab)
+            axes[1].plot(uu * 1e3, np.asarray(imp.u_rel_f) / uu, "-", color=col, lw=1)
+    axes[0].plot([], [], "k.", label="simulated at the identified parameters")
+    axes[0].set_ylabel("$t_{imp}$ (s)")
+    axes[1].set_ylabel("restitution $u_{rel,f}/u_{rel,0}$")
+    for ax in axes:
+        ax.set_xlabel("closing speed $u_{rel,0}$ (mm/s)")
+    axes[0].legend(fontsize=7)
+    fig.suptitle(
+        "Identified pretensioned spring (simulate --mode passive) against the measurements"
+    )
     return fig

@@ -273,7 +273,7 @@ def build_report(
         source=source,
         created=_created_stamp(),
     )
-    cvrows = {r["case"]: r for r in (result.cv or {}).get("cases", [])}
+    cvrows = {r.case: r for r in (result.cv.cases if result.cv is not None else [])}
     d_dc_id = result.d_dc
     # --- per-case model values (ours) -----------------------------------------------
     sim_ok = simulate
@@ -287,12 +287,12 @@ def build_report(
     for rec in tab.to_dict("records"):
         row = {str(k): v for k, v in rec.items()}
         c = str(row["case"])
-        cv = cvrows.get(c, {})
+        cv = cvrows.get(c)
         d_case = _v(row.get("d_dc"))
         d_use = d_case if math.isfinite(d_case) else (d_dc_id if d_dc_id is not None else None)
         o = {
-            "t_imp_theory": _v(cv.get("t_imp_theory")),
-            "u_rel_f_theory": _v(cv.get("u_rel_f_theory")),
+            "t_imp_theory": _v(cv.t_imp_theory if cv is not None else None),
+            "u_rel_f_theory": _v(cv.u_rel_f_theory if cv is not None else None),
             "t_imp_sim": math.nan,
             "u_rel_f_sim": math.nan,
             "t_tot_sim": math.nan,
@@ -487,85 +487,24 @@ def build_report(
         )
     )
     # --- identification ------------------------------------------------------------------
-    sp = pd.DataFrame(
-        [
-            {
-                "k_cp (N/m)": s["k_cp"],
-                "k_cp stderr (N/m)": s["k_cp_stderr"],
-                "cases": ", ".join(s["cases"]),
-                "p (mm)": _mm(s["p"]),
-                "p stderr (mm)": _mm(s["p_stderr"]),
-                "b (N s/m)": s["b"],
-                "b stderr (N s/m)": s["b_stderr"],
-                "outliers": ", ".join(s["outliers"]),
-                "p from campaign k_c (mm)": _mm(s["p_given_k_c"]),
-                "outliers of that": ", ".join(s["outliers_given_k_c"]),
-            }
-            for s in result.springs
-        ]
-    )
-    if not result.free_k_cp:
-        sp = sp.drop(columns=["k_cp stderr (N/m)"])
-    rep.tables.append(
-        ReportTable(
-            "identified_springs",
-            "Identified parameters per spring",
-            sp,
-            "p: eq. 13 pretension fitted to the measured t_imp; b: effective damping fitted to the measured "
-            "u_rel_f; 'p from campaign k_c': eq. 13 inverted from the campaign's own k_c column. "
-            f"d_dc = {_fmt_mm(result.d_dc, result.d_dc_stderr)}. {_rule(result)}",
-        )
-    )
-    cs = pd.DataFrame(
-        [
-            {
-                "case": c["case"],
-                "k_c from t_imp (N/m)": c["k_c"],
-                "stderr (N/m)": c["k_c_stderr"],
-                "k_c eq. 13 fit (N/m)": c["k_c_model"],
-                "k_c campaign (N/m)": c["k_c_given"],
-                "zeta": c["zeta"],
-                "b (N s/m)": c["b"],
-                "b_c (N s/m)": c["b_c"],
-                "b_i (N s/m)": c["b_i"],
-                "d_dc (mm)": _mm(c["d_dc"]),
-                "outlier": _yn(c["outlier"]) + ("*" if c["outlier_given_k_c"] else ""),
-                "why": "; ".join(
-                    c["outlier_reasons"]
-                    + (["campaign k_c off its spring's eq. 13"] if c["outlier_given_k_c"] else [])
-                ),
-            }
-            for c in result.cases
-        ]
-    )
-    rep.tables.append(
-        ReportTable(
-            "identified_cases",
-            "Per-case identification",
-            cs,
-            "k_c from t_imp: eqs. 14-18 inverted (force-zero contact end); zeta from the measured restitution; "
-            "b_i from eq. 19 where b < b_c (empty: the losses exceed what the probe damper allows). "
-            "outlier '*' = the campaign's k_c is an outlier of its spring's eq. 13 fit.",
-        )
-    )
+    _identification_tables(rep, result)
     # --- cross-validation ------------------------------------------------------------------
-    cvs = (result.cv or {}).get("errors", {})
+    cvs = result.cv.errors if result.cv is not None else {}
     names = {"u_rel_f": "u_rel_f (Table 1)", "t_imp": "t_imp (Table 2)", "t_tot": "t_tot (Table 3)"}
+
+    def _cv(q: str, m: str, attr: str) -> Any:
+        e = cvs.get(q, {}).get(m)
+        return getattr(e, attr) if e is not None else None
+
     cvt = pd.DataFrame(
         [
             {
                 "quantity": names[q],
                 "paper printed mean (%)": PAPER_MEAN_ERRORS[q],
-                "paper model, eq. 14/20 (%)": (cvs.get(q, {}).get("theory") or {}).get(
-                    "mean_abs_pct"
-                ),
-                "paper model, simulation (%)": (cvs.get(q, {}).get("sim") or {}).get(
-                    "mean_abs_pct"
-                ),
-                "identified, leave-one-out (%)": (cvs.get(q, {}).get("identified") or {}).get(
-                    "mean_abs_pct"
-                ),
-                "n": (cvs.get(q, {}).get("identified") or {}).get("n"),
+                "paper model, eq. 14/20 (%)": _cv(q, "theory", "mean_abs_pct"),
+                "paper model, simulation (%)": _cv(q, "sim", "mean_abs_pct"),
+                "identified, leave-one-out (%)": _cv(q, "identified", "mean_abs_pct"),
+                "n": _cv(q, "identified", "n"),
             }
             for q in ("u_rel_f", "t_imp", "t_tot")
         ]
@@ -575,21 +514,21 @@ def build_report(
             "cv_errors",
             "Cross-validated prediction errors (mean |pred - meas| / meas)",
             cvt,
-            (result.cv or {}).get("method", "no cross-validation"),
+            result.cv.method if result.cv is not None else "no cross-validation",
         )
     )
     if cvrows:
         cvc = pd.DataFrame(
             [
                 {
-                    "case": r["case"],
-                    "t_imp exp (s)": r["t_imp"],
-                    "t_imp LOO (s)": r["t_imp_identified"],
-                    "u_rel_f exp (mm/s)": _scale(r["u_rel_f"], 1e3),
-                    "u_rel_f LOO (mm/s)": _scale(r["u_rel_f_identified"], 1e3),
-                    "t_tot exp (s)": r["t_tot"],
-                    "t_tot LOO (s)": r["t_tot_identified"],
-                    "d_dc train (mm)": _mm(r["d_dc_train"]),
+                    "case": r.case,
+                    "t_imp exp (s)": r.t_imp,
+                    "t_imp LOO (s)": r.t_imp_identified,
+                    "u_rel_f exp (mm/s)": _scale(r.u_rel_f, 1e3),
+                    "u_rel_f LOO (mm/s)": _scale(r.u_rel_f_identified, 1e3),
+                    "t_tot exp (s)": r.t_tot,
+                    "t_tot LOO (s)": r.t_tot_identified,
+                    "d_dc train (mm)": _mm(r.d_dc_train),
                 }
                 for r in cvrows.values()
             ]
@@ -599,7 +538,7 @@ def build_report(
                 "cv_cases",
                 "Leave-one-out predictions per case",
                 cvc,
-                "Each case predicted from the parameters identified on the other cases.",
+                "Each case simulated (passive mode) with the parameters identified on the other cases.",
             )
         )
     # --- ours vs printed -----------------------------------------------------------------
@@ -678,21 +617,37 @@ def build_report(
         f"Campaign {source}: {len(cases)} cases over {len(result.springs)} springs. Identified cavity length "
         f"d_dc = {_fmt_mm(result.d_dc, result.d_dc_stderr)}.",
     )
+    rep.notes.insert(1, _pretension_note(result))
+    rep.notes.insert(2, _round_trip_note(result))
     cvline = []
     for q in ("u_rel_f", "t_imp", "t_tot"):
-        e = cvs.get(q, {})
         cvline.append(
-            f"{q}: identified {_pc((e.get('identified') or {}).get('mean_abs_pct'))}, paper model "
-            f"{_pc((e.get('theory') or {}).get('mean_abs_pct'))} (eq. 14/20) / "
-            f"{_pc((e.get('sim') or {}).get('mean_abs_pct'))} (sim), paper printed {PAPER_MEAN_ERRORS[q]:g} %"
+            f"{q}: identified {_pc(_cv(q, 'identified', 'mean_abs_pct'))}, paper model "
+            f"{_pc(_cv(q, 'theory', 'mean_abs_pct'))} (eq. 14/20) / "
+            f"{_pc(_cv(q, 'sim', 'mean_abs_pct'))} (sim), paper printed {PAPER_MEAN_ERRORS[q]:g} %"
         )
-    rep.notes.insert(1, "Leave-one-out mean errors: " + "; ".join(cvline) + ".")
+    rep.notes.insert(3, "Leave-one-out mean errors: " + "; ".join(cvline) + ".")
     rep.warnings = list(dict.fromkeys(warnings))
     rep.summary = {
         "source": source,
         "d_dc": result.d_dc,
         "d_dc_stderr": result.d_dc_stderr,
-        "cv_errors": cvs,
+        "cv_errors": (result.cv.to_dict()["errors"] if result.cv is not None else {}),
+        "springs": [
+            {
+                "k_cp": sp.k_cp_nominal,
+                "p": sp.p.value,
+                "p_stderr": sp.p.stderr,
+                "p_status": sp.p.status,
+                "p_bound": sp.p.bound,
+                "p_eq13": sp.p_eq13,
+                "p_eq13_source": sp.p_eq13_source,
+                "b_c": sp.b_c.value,
+                "b_c_stderr": sp.b_c.stderr,
+            }
+            for sp in result.springs
+        ],
+        "round_trip": {q: r.to_dict() for q, r in result.round_trip.items()},
         "paper_mean_errors": PAPER_MEAN_ERRORS,
         "tables": [t.name for t in rep.tables],
     }
@@ -700,6 +655,164 @@ def build_report(
         rep.figures = _figures(campaign, result, sims, ours, sim_ok, rep.warnings)
         rep.summary["figures"] = [f.name for f in rep.figures]
     return rep
+
+
+def _identification_tables(rep: Report, result: IdentifyResult) -> None:
+    """The identified springs, the per-case inversions and the round trip."""
+    import pandas as pd
+
+    sp = pd.DataFrame(
+        [
+            {
+                "k_cp (N/m)": s.k_cp.value,
+                "k_cp stderr (N/m)": s.k_cp.stderr,
+                "cases": ", ".join(s.cases),
+                "p (mm)": _mm(s.p.value),
+                "p stderr (mm)": _mm(s.p.stderr),
+                "p status": s.p.status,
+                "p bound (mm)": _mm(s.p.bound),
+                "b_c (N s/m)": s.b_c.value,
+                "b_c stderr (N s/m)": s.b_c.stderr,
+                "b_c status": s.b_c.status,
+                "p_eq13 (mm)": _mm(s.p_eq13),
+                "p_eq13 stderr (mm)": _mm(s.p_eq13_stderr),
+                "p_eq13 source": s.p_eq13_source or "",
+                "p_eq13 from t_imp (mm)": _mm(s.p_eq13_t_imp),
+                "outliers": ", ".join(s.outliers),
+                "k_c outliers of eq. 13": ", ".join(s.p_eq13_k_c_outliers),
+            }
+            for s in result.springs
+        ]
+    )
+    if not result.free_k_cp:
+        sp = sp.drop(columns=["k_cp stderr (N/m)"])
+    rep.tables.append(
+        ReportTable(
+            "identified_springs",
+            "Identified parameters per spring",
+            sp,
+            "p: the physical pretension (the preload length that simulate --mode passive --p takes), "
+            "b_c: the probe damping (simulate's --b-c), fitted jointly to the measured t_imp and u_rel_f "
+            "with the exact model of the pretensioned spring (bound: only the one-sided 95 % bound is "
+            "known). p_eq13: the paper's describing-function value (eq. 13, the spec's amplitude), fitted "
+            "to the campaign's k_c column where given, else to the measured t_imp; 'p_eq13 from t_imp' "
+            f"always from the measured t_imp. d_dc = {_fmt_mm(result.d_dc, result.d_dc_stderr)}. "
+            f"Outliers: {_rule(result)}.",
+        )
+    )
+    cs = pd.DataFrame(
+        [
+            {
+                "case": c.case,
+                "k_c from t_imp (N/m)": c.k_c,
+                "stderr (N/m)": c.k_c_stderr,
+                "k_c eq. 13 at p_eq13 (N/m)": c.k_c_eq13,
+                "k_c campaign (N/m)": c.k_c_given,
+                "zeta": c.zeta,
+                "b needed, eq. 19 (N s/m)": c.b_eq19,
+                "b_c eq. 20 (N s/m)": c.b_c_eq20,
+                "b_i eq. 19 (N s/m)": c.b_i_eq19,
+                "d_dc (mm)": _mm(c.d_dc),
+                "outlier": _yn(c.outlier) + ("*" if c.outlier_k_c else ""),
+                "why": "; ".join(
+                    c.outlier_reasons
+                    + (["campaign k_c off its spring's eq. 13"] if c.outlier_k_c else [])
+                ),
+            }
+            for c in result.cases
+        ]
+    )
+    rep.tables.append(
+        ReportTable(
+            "identified_cases",
+            "Per-case inversions of the paper's model",
+            cs,
+            "k_c from t_imp: eq. 14 inverted (eqs. 15-20 damping); zeta from the measured restitution "
+            "(Kelvin-Voigt); b_i from eq. 19 where the needed b is below eq. 20's b_c (empty: eq. 19's "
+            "dampers in series cannot produce the losses). outlier '*' = the campaign's k_c is an outlier "
+            "of its spring's eq. 13 fit.",
+        )
+    )
+    rt = pd.DataFrame(
+        [
+            {
+                "case": c.case,
+                "t_imp exp (s)": c.t_imp,
+                "t_imp sim (s)": c.t_imp_sim,
+                "sigma t_imp (s)": c.t_imp_sigma,
+                "z t_imp": c.z_t_imp,
+                "u_rel_f exp (mm/s)": _scale(c.u_rel_f, 1e3),
+                "u_rel_f sim (mm/s)": _scale(c.u_rel_f_sim, 1e3),
+                "sigma u_rel_f (mm/s)": _scale(c.u_rel_f_sigma, 1e3),
+                "z u_rel_f": c.z_u_rel_f,
+                "outlier": _yn(c.outlier),
+            }
+            for c in result.cases
+        ]
+    )
+    what = "simulated" if result.simulated else "computed with the slow-mode closed form"
+    rep.tables.append(
+        ReportTable(
+            "round_trip",
+            "Round trip: the identified parameters simulated against the measurements",
+            rt,
+            f"Each case {what} (simulate --mode passive with its spring's identified p, b_c and k_cp, and "
+            "the campaign's masses and contact parameters); z = (measured - simulated) / sigma, sigma the "
+            "measurement error the identification used. "
+            + "; ".join(
+                f"{q}: {r.n_within_2_sigma} of {r.n} inliers within 2 sigma"
+                for q, r in result.round_trip.items()
+            )
+            + ".",
+        )
+    )
+
+
+def _pretension_note(result: IdentifyResult) -> str:
+    """The paragraph that explains p beside p_eq13."""
+    parts = []
+    ratios = []
+    for s in result.springs:
+        txt = f"k_cp = {s.k_cp_nominal:g} N/m: {s.p.labelled(1e3, 'mm')}"
+        if s.p_eq13 is not None:
+            txt += f", p_eq13 = {1e3 * s.p_eq13:.3g} mm (from {s.p_eq13_source})"
+        if s.p_eq13_t_imp is not None and s.p_eq13_source != "t_imp":
+            txt += f", {1e3 * s.p_eq13_t_imp:.3g} mm from the measured t_imp"
+        parts.append(txt)
+        if s.p.status == "identified" and s.p.value and s.p_eq13_t_imp is not None:
+            ratios.append(s.p_eq13_t_imp / s.p.value)
+    ratio = (
+        f" On this campaign the eq. 13 value fitted to the same measured t_imp is "
+        f"{', '.join(f'{r:.2g}' for r in ratios)} times the physical one."
+        if ratios
+        else ""
+    )
+    return (
+        "Pretension. p is the physical pretension: the preload length that simulate --mode passive "
+        "--p takes, identified with the exact model of the preloaded spring against its stop, so that "
+        "simulating it reproduces the measurements (the round-trip table). p_eq13 is the paper's "
+        "describing-function value: eq. 13 replaces the preloaded spring by an equivalent linear "
+        "spring k_c = k_cp + 4 k_cp p / (pi A) with the amplitude A = 2 u_rel_0 sqrt(mu/k_c), and it "
+        "reproduces the paper's k_c column. The two are different quantities: for a preload small "
+        "against the amplitude, the exact impact time is pi/omega - 2 p / u_rel_0 while eq. 13's is "
+        "pi/omega - p / u_rel_0, so eq. 13 needs about twice the pretension to shorten the impact "
+        f"equally. Use p (never p_eq13) with simulate, design and montecarlo.{ratio} "
+        + "; ".join(parts)
+        + "."
+    )
+
+
+def _round_trip_note(result: IdentifyResult) -> str:
+    """One sentence: does simulating the identified parameters reproduce the measurements."""
+    rt = "; ".join(
+        f"{q}: {r.n_within_2_sigma} of {r.n} within 2 sigma"
+        + (f" (largest |z| {r.max_abs_z:.2g})" if r.max_abs_z is not None else "")
+        for q, r in result.round_trip.items()
+    )
+    how = "simulated" if result.simulated else "computed with the closed form"
+    return (
+        f"Round trip: each case {how} with the identified parameters against its measurement: {rt}."
+    )
 
 
 def _figures(
@@ -753,58 +866,30 @@ def _figures(
             lambda: _sim_case(row0, d_use_o, m_pt=3.0).plot(),
             "A heavy probe tip: contact and controller forces differ.",
         )
-    if result.cv:
+    cv = result.cv
+    if cv is not None:
         add(
             "predicted_vs_measured",
             "Predicted against measured",
-            lambda: P.plot_predicted_vs_measured(result.cv or {}),
+            lambda: P.plot_predicted_vs_measured(cv),
             "Leave-one-out predictions of the identified model beside the paper's model.",
         )
     add(
+        "identified_model",
+        "The identified pretensioned spring against the measurements",
+        lambda: P.plot_round_trip(result),
+        "t_imp and restitution against u_rel_0: measured (1 sigma), the slow-mode closed form with the "
+        "identified p and b_c (lines) and the simulator at them (black dots, the round trip).",
+    )
+    add(
         "identified_stiffness",
-        "Stiffness implied by the measured impact times",
+        "Eq. 13 view: stiffness implied by the measured impact times",
         lambda: P.plot_identified_stiffness(result),
+        "k_c from the measured t_imp by eq. 14 against u_rel_0, with eq. 13 at each spring's p_eq13; "
+        "open squares: the campaign's k_c column.",
     )
     if len(tab):
-        r0 = tab.iloc[0].to_dict()
-        d_dc = result.d_dc
-        dcol = tab["d_dc"].to_numpy(dtype=float)
-        if np.isfinite(dcol).any():
-            d_dc = float(np.nanmedian(dcol))
-        tdc = tab["t_d"].to_numpy(dtype=float)
-        t_d = float(np.nanmedian(tdc)) if np.isfinite(tdc).any() else None
-        if d_dc is not None and t_d is not None:
-            sel = tab[(tab["m_c"] == r0["m_c"]) & (tab["m_t"] == r0["m_t"])]
-            kc_pts = []
-            for r in sel.to_dict("records"):
-                kc_r = _v(r.get("k_c"))
-                if not math.isfinite(kc_r):
-                    continue
-                tt = _v(r.get("t_tot"))
-                kc_pts.append(
-                    (
-                        str(r["case"]),
-                        kc_r,
-                        float(r["u_rel_0"]),
-                        (tt >= t_d) if math.isfinite(tt) else None,
-                    )
-                )
-            add(
-                "design_map",
-                "Design map: t_tot over k_c and u_rel_0",
-                lambda: P.plot_design_map(
-                    m_c=float(r0["m_c"]),
-                    m_t=float(r0["m_t"]),
-                    m_pt=float(r0["m_pt"]),
-                    d_dc=float(d_dc),
-                    t_d=t_d,
-                    points=kc_pts,
-                ),
-                f"Closed-form t_tot (eqs. 1, 3, 14-20, 24) with d_dc = {1e3 * float(d_dc):.3g} mm; the cyan line is "
-                f"t_tot = t_d; cases of these masses marked at their campaign k_c (filled: docked in the experiment).",
-            )
-        else:
-            warnings.append("design map skipped: it needs d_dc and t_d")
+        _design_map(add, tab, result, warnings)
     stems = _run_stems(list(campaign.runs))
     for case, ana in campaign.runs.items():
         stem = stems[case]
@@ -817,6 +902,79 @@ def _figures(
                 continue
             add(f"{stem}_{kind}", f"{lab}, run {case}", meth)
     return figs
+
+
+def _design_map_inputs(
+    tab: pd.DataFrame, result: IdentifyResult
+) -> tuple[float | None, str, float | None]:
+    """The design map's d_dc (and where it comes from) and t_d.
+
+    The campaign's ``d_dc`` column where given, else the ``d_dc`` that identification found;
+    ``t_d`` from the campaign.
+    """
+    dcol = tab["d_dc"].to_numpy(dtype=float)
+    if np.isfinite(dcol).any():
+        d_dc: float | None = float(np.nanmedian(dcol))
+        src = "the campaign's d_dc"
+    elif result.d_dc_status == "identified" and result.d_dc is not None:
+        d_dc = result.d_dc
+        src = (
+            f"d_dc identified from the measured t_tot ({_fmt_mm(result.d_dc, result.d_dc_stderr)})"
+        )
+    else:
+        d_dc, src = None, ""
+    tdc = tab["t_d"].to_numpy(dtype=float)
+    t_d = float(np.nanmedian(tdc)) if np.isfinite(tdc).any() else None
+    return d_dc, src, t_d
+
+
+def _design_map(
+    add: Callable[..., None], tab: pd.DataFrame, result: IdentifyResult, warnings: list[str]
+) -> None:
+    from dockfit.plotting import campaign as P  # noqa: N812
+
+    d_dc, src, t_d = _design_map_inputs(tab, result)
+    if d_dc is None or t_d is None:
+        missing = [
+            *(
+                ["d_dc (the campaign gives none and no case has t_tot to identify it)"]
+                if d_dc is None
+                else []
+            ),
+            *(["t_d (the campaign has no t_d column)"] if t_d is None else []),
+        ]
+        warnings.append(f"design map skipped: it needs {' and '.join(missing)}")
+        return
+    r0 = tab.iloc[0].to_dict()
+    implied = {c.case: c.k_c for c in result.cases}
+    sel = tab[(tab["m_c"] == r0["m_c"]) & (tab["m_t"] == r0["m_t"])]
+    kc_pts = []
+    for r in sel.to_dict("records"):
+        kc_r = _v(r.get("k_c"))
+        if not math.isfinite(kc_r):
+            kc_r = _v(implied.get(str(r["case"])))
+        if not math.isfinite(kc_r):
+            continue
+        tt = _v(r.get("t_tot"))
+        kc_pts.append(
+            (str(r["case"]), kc_r, float(r["u_rel_0"]), (tt >= t_d) if math.isfinite(tt) else None)
+        )
+    dd = float(d_dc)
+    add(
+        "design_map",
+        "Design map: t_tot over k_c and u_rel_0",
+        lambda: P.plot_design_map(
+            m_c=float(r0["m_c"]),
+            m_t=float(r0["m_t"]),
+            m_pt=float(r0["m_pt"]),
+            d_dc=dd,
+            t_d=t_d,
+            points=kc_pts,
+        ),
+        f"Closed-form t_tot (eqs. 1, 3, 14-20, 24) with {src}, d_dc = {1e3 * dd:.3g} mm; the cyan line "
+        f"is t_tot = t_d = {t_d:g} s; cases of these masses marked at their campaign k_c (else the k_c "
+        "their t_imp implies; filled: docked in the experiment).",
+    )
 
 
 def _run_stems(cases: list[str]) -> dict[str, str]:
@@ -889,7 +1047,7 @@ def _fmt_mm(v: Any, se: Any) -> str:
 
 
 def _rule(result: IdentifyResult) -> str:
-    return str(result.summary().get("outlier_rule", ""))
+    return result.outlier_rule
 
 
 # --- writing ---------------------------------------------------------------------------
