@@ -169,3 +169,21 @@ def test_manifest_of_twin_recordings(tmp_path):
         for k in ("u_rel_0", "u_rel_f", "t_imp"):
             assert abs(row[k] - tr[k]) < max(5 * row[f"{k}_stderr"], 0.02 * tr[k]), k
     assert np.isfinite(c.table["t_tot"]).all()
+
+
+def test_campaign_to_pandas_round_trips_the_table():
+    c = load_campaign(PAPER)
+    df = c.to_pandas()
+    assert df.index.name == "case" and list(df.index) == c.cases
+    assert "case" not in df.columns and list(df.columns) == list(c.table.columns[1:])
+    units = df.attrs["units"]
+    assert units["u_rel_0"] == "m/s" and units["t_imp"] == "s" and units["m_c"] == "kg"
+    assert units["t_imp_stderr"] == "s" and units["k_cp"] == "N/m" and units["p"] == "m"
+    assert set(units) == set(df.columns)
+    for case in c.cases:
+        row = c.row(case)
+        for col in df.columns:
+            a, b = df.loc[case, col], row[col]
+            assert (math.isnan(a) and math.isnan(b)) or a == b
+    df.loc["A-1", "t_imp"] = 9.0  # a copy: the campaign is untouched
+    assert c.row("A-1")["t_imp"] == 0.77

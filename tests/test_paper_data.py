@@ -120,3 +120,23 @@ def test_committed_paper_report_is_reproduced(tmp_path):
                 ), name
     for f in ("report.html", "report.pdf"):
         assert (REPORT / f).is_file()
+
+
+def test_committed_report_has_the_round_trip_and_p_eq13():
+    """The paper's report: measured, re-simulated, z per case; p_eq13 gives Table 1's k_c."""
+    with (REPORT / "round_trip.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["case"] for r in rows] == list(pd.read_csv(DATA / "campaign.csv")["case"])
+    assert {"t_imp exp (s)", "t_imp sim (s)", "z t_imp", "u_rel_f exp (mm/s)"} <= set(rows[0])
+    zs = [abs(float(r["z u_rel_f"])) for r in rows]
+    assert max(zs) < 3
+    with (REPORT / "identified_cases.csv").open() as fh:
+        cases = {r["case"]: r for r in csv.DictReader(fh)}
+    for c, k_c in (("A-1", 168.0), ("A-2", 157.0), ("A-3", 147.0)):
+        assert abs(float(cases[c]["k_c eq. 13 at p_eq13 (N/m)"]) - k_c) < 1.0
+        assert float(cases[c]["k_c campaign (N/m)"]) == k_c
+    with (REPORT / "identified_springs.csv").open() as fh:
+        springs = list(csv.DictReader(fh))
+    assert [float(s["k_cp (N/m)"]) for s in springs] == [130.0, 220.0, 270.0]
+    a = springs[0]
+    assert a["p status"] == "identified" and float(a["p (mm)"]) < float(a["p_eq13 (mm)"])

@@ -10,9 +10,9 @@ import pytest
 from dockfit.campaign import campaign_from_rows, load_campaign
 from dockfit.cli import main
 from dockfit.errors import FeatureUnavailableError, OutputError
-from dockfit.identify import make_twin_campaign
 from dockfit.report.builder import build_report, write_report
 from dockfit.report.latex import latex_escape
+from dockfit.sim.twin_campaign import make_twin_campaign
 
 PAPER = Path(__file__).resolve().parents[1] / "data" / "paper" / "campaign.csv"
 TABLES = (
@@ -23,6 +23,7 @@ TABLES = (
     "docking",
     "identified_springs",
     "identified_cases",
+    "round_trip",
     "cv_errors",
     "cv_cases",
 )
@@ -31,6 +32,7 @@ FIGS = (
     "fig7_forces",
     "fig7_forces_mpt3",
     "predicted_vs_measured",
+    "identified_model",
     "identified_stiffness",
     "design_map",
 )
@@ -85,6 +87,8 @@ def test_html_self_contained_and_complete(paper_report):
         "Table 3",
         "Docking success",
         "Identified parameters",
+        "Round trip",
+        "p_eq13",
         "Cross-validated",
         "12.5",
         "8.7",
@@ -112,7 +116,7 @@ def test_tables_content(paper_report):
 def _evil_campaign():
     c = make_twin_campaign(
         p={130.0: 0.002, 220.0: 0.001},
-        b={130.0: 3.0, 220.0: 5.0},
+        b_c={130.0: 3.0, 220.0: 5.0},
         d_dc=0.0103,
         seed=1,
         design=[
@@ -235,7 +239,7 @@ def test_identify_cli_json(capsys):
     assert main(["identify", str(PAPER), "--json", "-"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert {"springs", "cases", "d_dc", "d_dc_stderr", "warnings", "cv"} <= set(d)
-    assert all({"k_cp", "p", "p_stderr", "cases"} <= set(s) for s in d["springs"])
+    assert all({"k_cp", "p", "p_stderr", "cases", "p_eq13", "p_eq13_stderr"} <= set(s) for s in d["springs"])
     assert all({"case", "k_c", "zeta", "outlier"} <= set(c) for c in d["cases"])
 
 
@@ -297,3 +301,47 @@ def test_run_figure_stems_are_unique():
         assert stems[lab].startswith("run_A_1_") and len(stems[lab]) == len("run_A_1_") + 8
     assert all(ch.isalnum() or ch in "-_" for v in stems.values() for ch in v)
     assert _run_stems(labels) == stems  # stable from run to run
+
+
+def test_round_trip_table_and_pretension_note(paper_report):
+    with (paper_report / "round_trip.csv").open() as fh:
+        rows = {r["case"]: r for r in csv.DictReader(fh)}
+    assert list(rows) == ["A-1", "A-2", "A-3", "B-1", "B-2", "B-3", "C-1", "C-2", "C-3", "D", "E"]
+    for r in rows.values():  # measured, re-simulated, z; C-3 has no measured t_imp
+        assert float(r["u_rel_f sim (mm/s)"]) > 0
+        z = (float(r["u_rel_f exp (mm/s)"]) - float(r["u_rel_f sim (mm/s)"])) / float(
+            r["sigma u_rel_f (mm/s)"]
+        )
+        assert z == pytest.approx(float(r["z u_rel_f"]), rel=1e-4, abs=1e-4)
+        assert abs(z) < 3
+    assert rows["C-3"]["t_imp exp (s)"] == "" and float(rows["C-3"]["t_imp sim (s)"]) > 0
+    with (paper_report / "identified_springs.csv").open() as fh:
+        sp = list(csv.DictReader(fh))
+    assert [r["p_eq13 source"] for r in sp] == ["campaign k_c"] * 3
+    assert float(sp[0]["p_eq13 (mm)"]) == pytest.approx(2.0, abs=0.05)
+    assert sp[1]["p status"] == "bound" and float(sp[1]["p bound (mm)"]) > 0
+    text = (paper_report / "report.html").read_text()
+    assert "Pretension. p is the physical pretension" in text and "twice the pretension" in text
+
+
+def test_design_map_uses_the_identified_d_dc():
+    """No d_dc column, t_tot measured and t_d given: the map is drawn with identify's d_dc."""
+    c = make_twin_campaign(p={130.0: 0.002}, b_c={130.0: 2.0}, d_dc=0.0103, seed=1,
+                           design=[("a", 23, 15.1, 130.0, 0.02), ("b", 23, 15.1, 130.0, 0.03),
+                                   ("c", 23, 15.1, 130.0, 0.04)])  # fmt: skip
+    assert c.table["d_dc"].isna().all() and c.table["t_d"].notna().all()
+    rep = build_report(c, simulate=False)
+    assert "design_map" in [f.name for f in rep.figures]
+    fig = next(f for f in rep.figures if f.name == "design_map")
+    assert "identified from the measured t_tot" in fig.caption
+    assert not any("design map skipped" in w for w in rep.warnings)
+    from dockfit.identify import identify_campaign
+    from dockfit.report.builder import _design_map
+
+    t = c.table.copy()
+    t["t_tot"] = float("nan")
+    c2 = campaign_from_rows(t.to_dict("records"))
+    drawn, warnings = [], []
+    res = identify_campaign(c2, cv=False, simulate=False)
+    _design_map(lambda *a, **k: drawn.append(a[0]), c2.table, res, warnings)
+    assert drawn == [] and any("design map skipped: it needs d_dc" in w for w in warnings)
