@@ -239,7 +239,10 @@ def test_identify_cli_json(capsys):
     assert main(["identify", str(PAPER), "--json", "-"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert {"springs", "cases", "d_dc", "d_dc_stderr", "warnings", "cv"} <= set(d)
-    assert all({"k_cp", "p", "p_stderr", "cases", "p_eq13", "p_eq13_stderr"} <= set(s) for s in d["springs"])
+    assert all(
+        {"k_cp", "p", "p_stderr", "cases", "p_eq13", "p_eq13_stderr"} <= set(s)
+        for s in d["springs"]
+    )
     assert all({"case", "k_c", "zeta", "outlier"} <= set(c) for c in d["cases"])
 
 
