@@ -1,50 +1,159 @@
 """Coverage of dockfit's identification on twin campaigns with known truth.
 
-Run from the repository root (takes a few minutes):
+Run from the repository root:
 
-    python reports/coverage/identify_coverage.py [N_SEEDS]
+    python reports/coverage/identify_coverage.py [N_CAMPAIGNS] [--csv-seeds N]
 
-Writes ``reports/coverage/coverage.json``: for each scenario the fraction of estimates within
-2 (and 1) reported standard errors of the truth, the planted-outlier detection rate and the
-false-flag rate on clean campaigns. Truth: the paper's 11-case design, p = 2 / 1 / 1.2 mm and
-b = 3 / 6 / 5 N s/m for springs k_cp = 130 / 220 / 270 N/m, d_dc = 10.3 mm; noise
-sigma(t_imp) = 10 ms, sigma(u_rel_f) = 0.5 mm/s, sigma(t_tot) = 20 ms.
+Writes ``reports/coverage/coverage.json``.
+
+Main study (``mcap``): N campaigns recorded through MCAP the way ``dockfit simulate --mode passive
+--record`` writes them (``dockfit.sim.twin_campaign.record_twin_campaign``: the testbed twin with
+mocap and F/T noise, dropouts, clock jitter), analysed run by run (``analyze``) through a campaign
+manifest and identified (``identify_campaign``). Each campaign: 2 springs x 3 closing speeds, the
+truth drawn uniformly (``random_design``): k_cp 100-400 N/m, p 0-3 mm (15 % of springs without
+pretension), u0 10-50 mm/s, b_c 0.5-6 N s/m; m_c 23 kg, m_t 15.1 kg, m_pt 3 g, d_dc 10.3 mm.
+Reported: the fraction of springs whose p is within 0.2 mm of the truth, and within 2 reported
+standard errors (or, at a bound, on the right side of the one-sided 95 % bound), the same for
+b_c and d_dc, split by the size of p; and analyze's own t_imp / u_rel_f errors against the
+twin's truth (what the identification receives).
+
+CSV-level scenarios (``csv_*``): the paper's 11-case design with the simulator's values plus
+Gaussian noise (10 ms on t_imp, 0.5 mm/s on u_rel_f, 20 ms on t_tot), with and without the
+stderr columns, and planted t_imp outliers.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
+import math
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
 from dockfit._atomic import atomic_write_text
-from dockfit.identify import identify_campaign, make_twin_campaign
+from dockfit.campaign import load_campaign
+from dockfit.identify import identify_campaign
+from dockfit.sim.twin_campaign import make_twin_campaign, random_design, record_twin_campaign
 
 P = {130.0: 0.002, 220.0: 0.001, 270.0: 0.0012}
 B = {130.0: 3.0, 220.0: 6.0, 270.0: 5.0}
 D = 0.0103
 
 
-def scenario(n: int, **kw: object) -> dict[str, object]:
-    z: dict[str, list[float]] = {"p": [], "b": [], "d_dc": []}
+def covered(est, truth: float, k: float = 2.0) -> bool:
+    if est.status == "identified":
+        return abs(est.value - truth) < k * est.stderr
+    if est.status == "bound" and est.bound is not None:
+        return truth <= est.bound if est.bound_side == "upper" else truth >= est.bound
+    return False
+
+
+def frac(xs: list[bool]) -> float | None:
+    return float(np.mean(xs)) if xs else None
+
+
+def mcap_study(n: int, duration_s: float) -> dict[str, object]:
+    rows = []
+    meas = {"t_imp": [], "u_rel_f": []}
+    d_cov = []
+    t_total = 0.0
+    with tempfile.TemporaryDirectory() as tmp:
+        for seed in range(n):
+            rng = np.random.default_rng(seed)
+            design, p_true, b_true = random_design(rng)
+            t0 = time.perf_counter()
+            tc = record_twin_campaign(
+                Path(tmp) / f"c{seed}", design=design, p=p_true, b_c=b_true, d_dc=D,
+                seed=1000 * seed, duration_s=duration_s,
+            )  # fmt: skip
+            camp = load_campaign(tc.manifest, progress=False)
+            t1 = time.perf_counter()
+            res = identify_campaign(camp, cv=False)
+            t_total += time.perf_counter() - t1
+            for c in res.cases:
+                tr = tc.truth[c.case]
+                row = camp.row(c.case)
+                for q in meas:
+                    se = row[f"{q}_stderr"]
+                    meas[q].append((row[q] - tr[q]) / se if se and math.isfinite(se) else math.nan)
+            for s in res.springs:
+                k = s.k_cp_nominal
+                rows.append(
+                    {
+                        "seed": seed,
+                        "k_cp": k,
+                        "p_true": p_true[k],
+                        "b_c_true": b_true[k],
+                        "p": s.p.value,
+                        "p_stderr": s.p.stderr,
+                        "p_status": s.p.status,
+                        "p_bound": s.p.bound,
+                        "p_covered": covered(s.p, p_true[k]),
+                        "p_within_0.2mm": s.p.value is not None
+                        and abs(s.p.value - p_true[k]) < 2e-4,
+                        "b_c": s.b_c.value,
+                        "b_c_stderr": s.b_c.stderr,
+                        "b_c_status": s.b_c.status,
+                        "b_c_covered": covered(s.b_c, b_true[k]),
+                        "speeds_mm_s": [round(u * 1e3, 2) for _, _, _, kk, u in design if kk == k],
+                    }
+                )
+            d_cov.append(
+                res.d_dc is not None
+                and res.d_dc_stderr is not None
+                and abs(res.d_dc - D) < 2 * res.d_dc_stderr
+            )
+            print(f"campaign {seed + 1}/{n}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+
+    def summary(sel: list[dict[str, object]]) -> dict[str, object]:
+        return {
+            "springs": len(sel),
+            "p_within_0.2mm": frac([bool(r["p_within_0.2mm"]) for r in sel]),
+            "p_within_2_sigma_or_bound": frac([bool(r["p_covered"]) for r in sel]),
+            "p_status_bound": sum(r["p_status"] == "bound" for r in sel),
+            "b_c_within_2_sigma_or_bound": frac([bool(r["b_c_covered"]) for r in sel]),
+        }
+
+    zt = np.abs(np.asarray(meas["t_imp"], dtype=float))
+    zu = np.abs(np.asarray(meas["u_rel_f"], dtype=float))
+    return {
+        "campaigns": n,
+        "design": "2 springs x 3 speeds; k_cp 100-400 N/m, p 0-3 mm (15 % none), u0 10-50 mm/s, "
+        "b_c 0.5-6 N s/m; recorded through MCAP (testbed twin), analysed, identified",
+        "all": summary(rows),
+        "p_below_0.3mm": summary([r for r in rows if r["p_true"] < 3e-4]),
+        "p_from_0.3mm": summary([r for r in rows if r["p_true"] >= 3e-4]),
+        "d_dc_within_2_sigma": frac(d_cov),
+        "analyze_vs_truth": {
+            "t_imp_within_2_stderr": float(np.mean(zt[np.isfinite(zt)] < 2)),
+            "u_rel_f_within_2_stderr": float(np.mean(zu[np.isfinite(zu)] < 2)),
+            "cases": int(np.isfinite(zt).sum()),
+        },
+        "identify_seconds_per_campaign": t_total / max(n, 1),
+        "springs": rows,
+    }
+
+
+def csv_scenario(n: int, **kw: object) -> dict[str, object]:
+    hit: dict[str, list[bool]] = {"p": [], "b_c": [], "d_dc": []}
     flags = cases = 0
     for seed in range(n):
-        c = make_twin_campaign(p=P, b=B, d_dc=D, seed=seed, **kw)  # type: ignore[arg-type]
+        c = make_twin_campaign(p=P, b_c=B, d_dc=D, seed=seed, **kw)  # type: ignore[arg-type]
         r = identify_campaign(c, cv=False)
         for s in r.springs:
-            k = s["k_cp_nominal"]
-            z["p"].append(abs(s["p"] - P[k]) / s["p_stderr"] if s["p_stderr"] else np.inf)
-            z["b"].append(abs(s["b"] - B[k]) / s["b_stderr"] if s["b_stderr"] else np.inf)
-        z["d_dc"].append(abs(r.d_dc - D) / r.d_dc_stderr if r.d_dc_stderr else np.inf)
-        flags += sum(x["outlier"] for x in r.cases)
+            k = s.k_cp_nominal
+            hit["p"].append(covered(s.p, P[k]))
+            hit["b_c"].append(covered(s.b_c, B[k]))
+        hit["d_dc"].append(abs(r.d_dc - D) < 2 * r.d_dc_stderr)
+        flags += sum(x.outlier for x in r.cases)
         cases += len(r.cases)
     out: dict[str, object] = {"seeds": n}
-    for k, v in z.items():
-        a = np.asarray(v)
-        out[k] = {"within_2_sigma": float(np.mean(a < 2)), "within_1_sigma": float(np.mean(a < 1)), "n": int(a.size)}
+    for k, v in hit.items():
+        out[k] = {"within_2_sigma": frac(v), "n": len(v)}
     out["false_flag_rate"] = flags / cases
     return out
 
@@ -55,26 +164,36 @@ def outliers(n: int) -> dict[str, object]:
         for ws in (True, False):
             hit = 0
             for seed in range(n):
-                c = make_twin_campaign(p=P, b=B, d_dc=D, seed=1000 + seed, outliers={case: f}, with_stderr=ws)
+                c = make_twin_campaign(
+                    p=P, b_c=B, d_dc=D, seed=1000 + seed, outliers={case: f}, with_stderr=ws
+                )
                 r = identify_campaign(c, cv=False)
-                hit += any(x["case"] == case and x["outlier"] for x in r.cases)
+                hit += any(x.case == case and x.outlier for x in r.cases)
             res[f"{case} t_imp x{f} ({'stderr' if ws else 'scatter'})"] = hit / n
     return res
 
 
 def main() -> None:
-    n = int(sys.argv[1]) if len(sys.argv) > 1 else 150
+    ap = argparse.ArgumentParser()
+    ap.add_argument("campaigns", nargs="?", type=int, default=100)
+    ap.add_argument("--csv-seeds", type=int, default=100)
+    ap.add_argument("--duration", type=float, default=12.0, help="length of each recording, s")
+    args = ap.parse_args()
     t0 = time.time()
-    out = {
-        "closed_form_with_stderr": scenario(n, with_stderr=True),
-        "closed_form_scale_from_scatter": scenario(n, with_stderr=False),
-        "exact_simulator_with_stderr": scenario(max(n // 4, 10), with_stderr=True, simulator=True),
-        "planted_outlier_detection_rate": outliers(max(n // 5, 10)),
+    out: dict[str, object] = {
+        "mcap": mcap_study(args.campaigns, args.duration),
+        "csv_simulator_with_stderr": csv_scenario(args.csv_seeds, with_stderr=True),
+        "csv_simulator_scale_from_scatter": csv_scenario(args.csv_seeds, with_stderr=False),
+        "csv_planted_outlier_detection_rate": outliers(max(args.csv_seeds // 5, 10)),
     }
     out["seconds"] = round(time.time() - t0, 1)
     path = Path(__file__).with_name("coverage.json")
-    atomic_write_text(path, json.dumps(out, indent=2) + "\n")
-    print(json.dumps(out, indent=2))
+    atomic_write_text(path, json.dumps(out, indent=1) + "\n")
+    short = {
+        k: (v if k != "mcap" else {kk: vv for kk, vv in v.items() if kk != "springs"})
+        for k, v in out.items()
+    }  # type: ignore[union-attr]
+    print(json.dumps(short, indent=1))
 
 
 if __name__ == "__main__":
