@@ -137,7 +137,7 @@ def solve_groups(
     scale: FArr,
     max_iter: int = 60,
     xtol: float = 1e-10,
-    ftol: float = 1e-14,
+    ftol: float = 1e-12,
 ) -> GroupFit:
     """Minimise each group's sum of squared residuals within bounds.
 
@@ -159,7 +159,8 @@ def solve_groups(
     max_iter : int, optional
         Iteration limit.
     xtol, ftol : float, optional
-        Convergence on the step (relative to ``scale``) and on the relative cost change.
+        Convergence on the step (relative to ``scale``), and on the relative cost reduction
+        (achieved, or predicted by the Gauss-Newton model).
 
     Returns
     -------
@@ -188,6 +189,10 @@ def solve_groups(
         aa = a + np.einsum("gi,ij->gij", damp, np.eye(x.shape[1]))
         d = _solve_free(aa, -g, free)
         x_new = np.clip(x + d, lower, upper)
+        # the Gauss-Newton model's reduction of the cost: nothing left to gain -> converged
+        dd = x_new - x
+        pred = -(2.0 * np.einsum("gi,gi->g", g, dd) + np.einsum("gi,gij,gj->g", dd, a, dd))
+        done |= pred <= ftol * np.maximum(cost, 1e-300)
         r_new = fun(x_new)
         nfev += 1
         cost_new = _cost(r_new, group, n_groups)

@@ -164,6 +164,7 @@ def cross_validate_arrays(
     defect: Defect | None = None,
     simulate: bool = True,
     on_fold: Callable[[], None] | None = None,
+    start: dict[float, FArr] | None = None,
 ) -> CrossValidation:
     """Leave-one-out cross-validation of a campaign.
 
@@ -180,6 +181,8 @@ def cross_validate_arrays(
         Simulate the held-out case and the paper's model.
     on_fold : callable, optional
         Called after each fold.
+    start : dict, optional
+        ``{k_cp: (p, b_c, k_cp)}`` of the full fit: where the folds start their fits.
 
     Returns
     -------
@@ -200,6 +203,7 @@ def cross_validate_arrays(
                     free_k_cp=free_k_cp,
                     defect=defect.subset(others) if defect is not None else None,
                     simulate=simulate and defect is None,
+                    start=start,
                 )
                 cav = fit_cavity(train)
             d_train = _f(cav.d_dc)

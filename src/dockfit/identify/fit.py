@@ -51,7 +51,7 @@ OUTLIER_SIGMA: float = 3.0
 QUANTITIES: tuple[str, str] = ("t_imp", "u_rel_f")
 _P_MAX = 0.1  # m
 _DEFECT_ROUNDS = 6
-_DEFECT_TOL = 1e-3  # parameter change (in standard errors) that ends the defect rounds
+_DEFECT_TOL = 1e-2  # parameter change (in standard errors) that ends the defect rounds
 
 
 @dataclass
@@ -264,7 +264,10 @@ def _initial(d: CampaignArrays, idx: list[int], k_cp: float) -> tuple[float, flo
         if ps.size:
             p0 = float(np.clip(np.median(ps), 0.0, 0.05))
     e = d.uf[idx] / d.u0[idx]
-    zs = np.array([T.damping_ratio_from_restitution(float(v)) for v in e if math.isfinite(v)])
+    e = e[np.isfinite(e) & (e > 0)]
+    # the logarithmic decrement of a half cycle: a start good enough for the fit
+    le = np.log(np.clip(e, 1e-6, 1.0))
+    zs = -le / np.sqrt(np.pi**2 + le**2)
     mu = d.mu_slow[idx]
     b_lim = damping_limit(k_cp, mu)
     b0 = float(np.median(T.tip_critical_damping(d.m_pt[idx], k_cp)))
@@ -412,8 +415,10 @@ class _Fitter:
         defect: Defect | None,
         simulate: bool,
         on_sim: Callable[[], None] | None,
+        start: dict[float, FArr] | None = None,
     ) -> None:
         self.d = d
+        self.start = start or {}
         self.free_k_cp = free_k_cp
         self.simulate = simulate
         self.on_sim = on_sim
@@ -455,6 +460,8 @@ class _Fitter:
             if not has_u:
                 b0 = float(np.median(T.tip_critical_damping(d.m_pt[idx], k)))
             x0[s] = (p0 if has_t else 0.0, min(b0, b_lim), k)
+            if k in self.start:
+                x0[s] = np.clip(self.start[k], (0.0, 0.0, k_lo), (_P_MAX, b_lim, 3.0 * k if free_k else k))
             lo[s] = (0.0, 0.0, k_lo)
             hi[s] = (_P_MAX, b_lim, 3.0 * k if free_k else k)
             vary[s] = (has_t, has_u, free_k)
@@ -507,12 +514,14 @@ class _Fitter:
         prob = self.problem(use, x)
         return prob, prob.solve()
 
-    def defect_rounds(self, use: BArr, x: FArr) -> tuple[_Problem, GroupFit]:
+    def defect_rounds(
+        self, use: BArr, x: FArr, rounds: int = _DEFECT_ROUNDS
+    ) -> tuple[_Problem, GroupFit]:
         """Refit with the simulator's defect until the estimate stops moving."""
         prob, fit = self.solve(use, x)
         if not self.simulate:
             return prob, fit
-        for _ in range(_DEFECT_ROUNDS):
+        for _ in range(rounds):
             self.defect, self.t_sim, self.u_sim = self.model.defect(fit.x, on_case=self.on_sim)
             self.x_sim = fit.x.copy()
             new_prob, new_fit = self.solve(use, fit.x)
@@ -609,7 +618,8 @@ class _Fitter:
         self.t_sim = np.full(len(self.d), np.nan)
         self.u_sim = np.full(len(self.d), np.nan)
         self.x_sim = self.x0.copy()
-        prob, fit = self.defect_rounds(use, self.x0)
+        # two rounds suffice for the noise model and the outliers; the final fit converges
+        prob, fit = self.defect_rounds(use, self.x0, rounds=2)
         self._estimate_scale(prob, fit, robust=True)
         x = fit.x
         for _ in range(4):
@@ -656,6 +666,7 @@ def fit_passive(
     defect: Defect | None = None,
     simulate: bool = True,
     on_sim: Callable[[], None] | None = None,
+    start: dict[float, FArr] | None = None,
 ) -> PassiveFit:
     """Identify ``p``, ``b_c`` (and ``k_cp``) of every spring of a campaign.
 
@@ -672,13 +683,18 @@ def fit_passive(
         Correct the closed form by the simulator (default True).
     on_sim : callable, optional
         Called after each simulation (progress).
+    start : dict, optional
+        ``{k_cp: (p, b_c, k_cp)}``: where to start the fit of a spring (cross-validation folds
+        start from the full fit; the optimum does not depend on it).
 
     Returns
     -------
     PassiveFit
         The solution with its noise model, outliers and round trip.
     """
-    return _Fitter(d, free_k_cp=free_k_cp, defect=defect, simulate=simulate, on_sim=on_sim).run()
+    return _Fitter(
+        d, free_k_cp=free_k_cp, defect=defect, simulate=simulate, on_sim=on_sim, start=start
+    ).run()
 
 
 #: chi-square rise of a one-sided 95 % bound (1.645 ** 2).

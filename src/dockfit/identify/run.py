@@ -364,6 +364,7 @@ def _identify(
                 defect=pf.defect if simulate else None,
                 simulate=simulate,
                 on_fold=lambda: bar.advance(2),
+                start={k: pf.x[s] for s, k in enumerate(pf.k_cp_nominal)},
             )
     noise = {
         q: NoiseModel(q, nz.source, _f(nz.scale), nz.factor, nz.dof) for q, nz in pf.noise.items()

@@ -1,0 +1,166 @@
+"""Benchmark: ``dockfit identify`` against a plain lmfit loop over the same model.
+
+Campaigns: the paper's 11 cases (``data/paper/campaign.csv``), and a 200-case twin campaign
+CSV (20 springs x 10 closing speeds, the simulator's passive pretensioned spring plus noise,
+stderr columns given), written to a temporary file.
+
+``dockfit identify`` is timed end to end as a user runs it (``dockfit identify FILE --json
+/dev/null``, a fresh process: start-up, reading, identification with the simulator's defect
+correction, outliers, one-sided bounds, d_dc, eq. 13, the leave-one-out cross-validation).
+
+The baseline is what one would write with lmfit for the *same model* and the same work: per
+spring an ``lmfit.minimize`` (``least_squares``) of p and b_c on the slow-mode closed form
+plus the simulator's defect, refitted after each defect round (the same rounds as dockfit);
+then for every case a leave-one-out refit of its spring with lmfit (defect fixed) and one
+simulation of the held-out case. No noise estimation, outlier screening or bounds profile
+(dockfit does those too, so the ratio understates the speed-up). It runs in this process
+after its imports (lmfit, scipy), so its start-up is not counted. The two estimates of p are
+compared.
+
+Run: ``python benchmarks/bench_identify.py [--cases 200] [--repeat 3]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "data" / "paper" / "campaign.csv"
+
+
+def cli_seconds(path: Path, repeat: int) -> list[float]:
+    exe = Path(sys.executable).with_name("dockfit")
+    cmd = [str(exe), "identify", str(path), "--json", "/dev/null", "--quiet"]
+    out = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True)
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def big_campaign(n_springs: int, speeds: int, path: Path) -> None:
+    from dockfit.sim.twin_campaign import make_twin_campaign
+
+    rng = np.random.default_rng(0)
+    design, p, b = [], {}, {}
+    for s in range(n_springs):
+        k = round(100.0 + 15.0 * s, 1)
+        p[k] = float(rng.uniform(0.0, 0.003))
+        b[k] = float(rng.uniform(0.5, 6.0))
+        for j, u in enumerate(np.linspace(0.010, 0.050, speeds)):
+            design.append((f"S{s:02d}-{j}", 23.0, 15.1, k, float(u)))
+    c = make_twin_campaign(p=p, b_c=b, d_dc=0.0103, design=design, seed=1,
+                           sigma_t_imp=0.002, sigma_u_rel_f=2e-4)  # fmt: skip
+    c.table.to_csv(path, index=False)
+
+
+def lmfit_loop(path: Path) -> tuple[float, dict[float, float]]:
+    """The plain lmfit identification of p, b_c per spring, with LOO, on the same model."""
+    import lmfit
+
+    from dockfit import theory as T
+    from dockfit.campaign import load_campaign
+    from dockfit.identify.data import CampaignArrays, spring_groups
+    from dockfit.identify.model import PassiveModel
+
+    t0 = time.perf_counter()
+    d = CampaignArrays.from_table(load_campaign(path).table)
+    groups = spring_groups(d)
+    spring = np.zeros(len(d), dtype=np.intp)
+    for s, (_, idx) in enumerate(groups):
+        spring[idx] = s
+    model = PassiveModel(d, spring)
+    se_t = np.where(np.isfinite(d.se_t_imp), d.se_t_imp, 0.01)
+    se_u = np.where(np.isfinite(d.se_uf), d.se_uf, 5e-4)
+
+    def fit(k: float, idx: list[int], dt: np.ndarray, du: np.ndarray, x0: tuple[float, float]):
+        ix = np.asarray(idx)
+        pars = lmfit.Parameters()
+        pars.add("p", value=x0[0], min=0.0, max=0.1)
+        pars.add("b_c", value=x0[1], min=0.0, max=0.9 * 2 * math.sqrt(k * d.mu_slow[ix].min()))
+
+        def resid(pp):
+            r = T.pretensioned_spring_impact(
+                k, pp["p"].value, pp["b_c"].value, d.u0[ix], d.mu_slow[ix]
+            )
+            rt = (d.t_imp[ix] - (np.asarray(r.t_imp) + dt[ix])) / se_t[ix]
+            ru = (d.uf[ix] - (np.asarray(r.u_rel_f) + du[ix])) / se_u[ix]
+            r_all = np.concatenate([rt, ru])
+            return r_all[np.isfinite(r_all)]
+
+        res = lmfit.minimize(resid, pars, method="least_squares")
+        return res.params["p"].value, res.params["b_c"].value, res
+
+    X = np.column_stack(
+        [np.full(len(groups), 1e-3), np.full(len(groups), 2.0), [k for k, _ in groups]]
+    )
+    dt = np.zeros(len(d))
+    du = np.zeros(len(d))
+    for s, (k, idx) in enumerate(groups):
+        X[s, 0], X[s, 1], _ = fit(k, idx, dt, du, (1e-3, 2.0))
+    for _ in range(4):  # defect rounds, as dockfit
+        ts, us = model.simulate(X)
+        tc, uc = model.closed_form(X)
+        dt, du = ts - tc, us - uc
+        for s, (k, idx) in enumerate(groups):
+            X[s, 0], X[s, 1], _ = fit(k, idx, dt, du, (X[s, 0], X[s, 1]))
+    p_full = {k: float(X[s, 0]) for s, (k, _) in enumerate(groups)}
+    for i in range(len(d)):  # leave-one-out
+        s = int(spring[i])
+        k, idx = groups[s]
+        rest = [j for j in idx if j != i]
+        if not rest:
+            continue
+        pi, bi, _ = fit(k, rest, dt, du, (X[s, 0], X[s, 1]))
+        x = X.copy()
+        x[s, 0], x[s, 1] = pi, bi
+        sub = PassiveModel(d.subset([i]), np.zeros(1, dtype=np.intp))
+        sub.simulate(x[[s]])
+    return time.perf_counter() - t0, p_full
+
+
+def ours_p(path: Path) -> dict[float, float]:
+    from dockfit.campaign import load_campaign
+    from dockfit.identify import identify_campaign
+
+    r = identify_campaign(load_campaign(path), progress=False)
+    return {s.k_cp_nominal: (s.p.value if s.p.value is not None else math.nan) for s in r.springs}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument(
+        "--cases", type=int, default=200, help="size of the large campaign (x10 speeds)"
+    )
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    import lmfit  # noqa: F401  (the baseline's import is not timed)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        big = Path(tmp) / "twin200.csv"
+        big_campaign(max(args.cases // 10, 1), 10, big)
+        for name, path in (("paper (11 cases)", PAPER), (f"twin ({args.cases} cases)", big)):
+            ours = cli_seconds(path, args.repeat)
+            base, p_base = lmfit_loop(path)
+            p_ours = ours_p(path)
+            dp = max(abs(p_ours[k] - p_base[k]) for k in p_base if math.isfinite(p_ours[k]))
+            med = statistics.median(ours)
+            print(
+                f"{name}: dockfit identify {med:.2f} s (median of {args.repeat}, min {min(ours):.2f} s, "
+                f"whole CLI run) | plain lmfit loop, same model {base:.2f} s (in process, no start-up) | "
+                f"ratio {base / med:.1f}x | max |p_dockfit - p_lmfit| = {1e3 * dp:.2g} mm"
+            )
+
+
+if __name__ == "__main__":
+    main()
