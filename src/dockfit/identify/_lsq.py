@@ -249,23 +249,23 @@ def _central_jacobian(fun: Residuals, x: FArr, group: IArr, vary: BArr, step: FA
 
 
 def _covariance(a: FArr, free: BArr) -> tuple[FArr, BArr]:
-    n_groups = a.shape[0]
-    cov = np.zeros_like(a)
-    singular = np.zeros(n_groups, dtype=bool)
-    for gi in range(n_groups):
-        idx = np.flatnonzero(free[gi])
-        if idx.size == 0:
-            continue
-        blk = a[gi][np.ix_(idx, idx)]
-        d = np.sqrt(np.clip(np.diag(blk), 0.0, None))
-        if np.any(d <= 0) or not np.all(np.isfinite(blk)):
-            singular[gi] = True
-            cov[gi][np.ix_(idx, idx)] = np.nan
-            continue
-        corr = blk / np.outer(d, d)
-        if np.linalg.cond(corr) > 1e12:
-            singular[gi] = True
-            cov[gi][np.ix_(idx, idx)] = np.nan
-            continue
-        cov[gi][np.ix_(idx, idx)] = np.linalg.inv(corr) / np.outer(d, d)
+    """``(J^T J)^-1`` on each group's free block (equilibrated), NaN where singular."""
+    n_par = a.shape[1]
+    eye = np.eye(n_par)
+    fm = free[:, :, None] & free[:, None, :]
+    d = np.sqrt(np.clip(np.einsum("gii->gi", a), 0.0, None))
+    bad = np.any(free & ~(d > 0), axis=1) | ~np.all(np.isfinite(a), axis=(1, 2))
+    dd = np.where(free & (d > 0), d, 1.0)
+    corr = np.where(fm, a / (dd[:, :, None] * dd[:, None, :]), 0.0) + np.where(
+        free[:, :, None], 0.0, eye
+    )
+    corr = np.where(np.isfinite(corr), corr, 0.0) + np.where(bad[:, None, None], eye, 0.0)
+    cond = np.linalg.cond(corr)
+    singular = bad | ~(cond < 1e12)
+    safe = np.where(singular[:, None, None], eye, corr)
+    inv = np.linalg.inv(safe) / (dd[:, :, None] * dd[:, None, :])
+    cov = np.where(fm, inv, 0.0)
+    cov = np.where(singular[:, None, None] & fm, np.nan, cov)
+    none = ~free.any(axis=1)
+    singular &= ~none
     return cov, singular

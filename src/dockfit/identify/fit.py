@@ -29,7 +29,7 @@ from dockfit import theory as T  # noqa: N812
 from dockfit.identify._lsq import GroupFit, solve_groups
 from dockfit.identify._stats import norm_cdf, student_t_ppf
 from dockfit.identify.data import CampaignArrays, spring_groups
-from dockfit.identify.model import IDX_B_C, Defect, PassiveModel, damping_limit
+from dockfit.identify.model import IDX_B_C, IDX_P, Defect, PassiveModel, damping_limit
 from dockfit.warn import warn
 
 __all__ = [
@@ -445,7 +445,10 @@ class _Fitter:
         vary = np.zeros((n_s, 3), dtype=bool)
         scale = np.zeros((n_s, 3))
         for s, (k, idx) in enumerate(zip(self.k_nom, self.cases, strict=True)):
-            p0, b0 = _initial(d, idx, k)
+            if k in self.start:
+                p0, b0 = float(self.start[k][IDX_P]), float(self.start[k][IDX_B_C])
+            else:
+                p0, b0 = _initial(d, idx, k)
             has_t = bool(np.any((m.spring == s) & (m.kind == 0)))
             has_u = bool(np.any((m.spring == s) & (m.kind == 1)))
             speeds = {round(float(d.u0[i]), 9) for i in idx if math.isfinite(d.t_imp[i])}

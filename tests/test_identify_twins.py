@@ -1,0 +1,47 @@
+"""End to end: twin campaigns recorded through MCAP, analysed run by run, identified.
+
+The testbed twin writes what ``dockfit simulate --mode passive --record`` writes (mocap and F/T
+noise, dropouts, clock jitter); the recordings carry only what a lab knows (masses, k_cp, d_dc,
+t_d), not p or b_c. The coverage over 100 such campaigns is measured by
+``reports/coverage/identify_coverage.py`` (``reports/coverage/coverage.json``).
+"""
+
+import pytest
+
+from dockfit.campaign import load_campaign
+from dockfit.identify import identify_campaign
+from dockfit.io import open_recording
+from dockfit.sim.twin_campaign import record_twin_campaign
+
+DESIGN = [
+    ("A-1", 23.0, 15.1, 150.0, 0.015),
+    ("A-2", 23.0, 15.1, 150.0, 0.025),
+    ("A-3", 23.0, 15.1, 150.0, 0.040),
+    ("B-1", 23.0, 15.1, 320.0, 0.012),
+    ("B-2", 23.0, 15.1, 320.0, 0.022),
+    ("B-3", 23.0, 15.1, 320.0, 0.035),
+]
+P = {150.0: 0.0021, 320.0: 0.0009}
+B = {150.0: 1.8, 320.0: 3.5}
+
+
+@pytest.mark.slow
+def test_twin_campaign_through_mcap_end_to_end(tmp_path):
+    tc = record_twin_campaign(tmp_path, design=DESIGN, p=P, b_c=B, seed=7, duration_s=12.0)
+    embedded = open_recording(str(tmp_path / "run_000.mcap")).params
+    assert embedded.p is None and embedded.b_c is None and embedded.k_cp == 150.0
+    res = identify_campaign(load_campaign(tc.manifest, progress=False))
+    for s in res.springs:
+        k = s.k_cp_nominal
+        assert s.p.status == "identified"
+        assert abs(s.p.value - P[k]) < 2e-4  # within 0.2 mm
+        assert abs(s.p.value - P[k]) < 3 * s.p.stderr
+        assert abs(s.b_c.value - B[k]) < max(3 * s.b_c.stderr, 0.05 * B[k])
+        assert s.covariance_names == ["p", "b_c", "d_dc"]
+    # analyze's t_tot uses the embedded d_dc: the cavity comes back (conservative error)
+    assert res.d_dc == pytest.approx(0.0103, rel=1e-3)
+    # the round trip: simulate with the identified parameters reproduces the measurements
+    for q in ("t_imp", "u_rel_f"):
+        rt = res.round_trip[q]
+        assert rt.n_within_2_sigma >= rt.n - 1, (q, rt)
+    assert res.cv.error("t_imp", "identified") < 1.0
