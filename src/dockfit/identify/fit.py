@@ -464,7 +464,9 @@ class _Fitter:
                 b0 = float(np.median(T.tip_critical_damping(d.m_pt[idx], k)))
             x0[s] = (p0 if has_t else 0.0, min(b0, b_lim), k)
             if k in self.start:
-                x0[s] = np.clip(self.start[k], (0.0, 0.0, k_lo), (_P_MAX, b_lim, 3.0 * k if free_k else k))
+                x0[s] = np.clip(
+                    self.start[k], (0.0, 0.0, k_lo), (_P_MAX, b_lim, 3.0 * k if free_k else k)
+                )
             lo[s] = (0.0, 0.0, k_lo)
             hi[s] = (_P_MAX, b_lim, 3.0 * k if free_k else k)
             vary[s] = (has_t, has_u, free_k)
