@@ -288,3 +288,34 @@ def test_progress_bar_appears_only_after_two_seconds(monkeypatch):
     clock[0] = 10.0
     quiet.advance()
     assert not quiet.shown
+
+
+def test_one_speed_per_spring():
+    """With k_cp known, one speed determines p (the atan relation); the stderr says how well."""
+    design = [("A", 23.0, 15.1, 150.0, 0.02), ("B", 23.0, 15.1, 250.0, 0.03),
+              ("C", 23.0, 15.1, 350.0, 0.025)]  # fmt: skip
+    p = {150.0: 0.002, 250.0: 0.001, 350.0: 0.0015}
+    b = {150.0: 2.0, 250.0: 3.0, 350.0: 4.0}
+    c = make_twin_campaign(p=p, b_c=b, d_dc=D_TRUE, design=design, seed=2,
+                           sigma_t_imp=0.003, sigma_u_rel_f=2e-4)  # fmt: skip
+    r = identify_campaign(c, cv=False)
+    for s in r.springs:
+        assert s.p.status == "identified" and s.p.stderr < 2e-4
+        assert abs(s.p.value - p[s.k_cp_nominal]) < 3 * s.p.stderr
+        assert s.dof == 0  # two measurements, two parameters
+    # without standard errors there is no scatter to learn them from: no small sigma
+    t = c.table.drop(columns=["t_imp_stderr", "u_rel_f_stderr", "t_tot_stderr"])
+    r = identify_campaign(campaign_from_rows(t.to_dict("records")), cv=False)
+    for s in r.springs:
+        assert s.p.status == "not identifiable" and s.p.stderr is None and s.p.value is not None
+        assert s.covariance_names in ([], ["d_dc"])
+
+
+def test_a_parameter_on_its_bound_is_never_identified():
+    """The paper with --free-k-cp: spring B's p ends on 0; it must be a bound, not 0 +- sigma."""
+    r = identify_campaign(load_campaign(PAPER), cv=False, free_k_cp=True)
+    for s in r.springs:
+        for e in (s.p, s.b_c):
+            if e.value == 0.0:
+                assert e.status == "bound" and e.stderr is None and e.bound > 0
+    assert r.spring(220.0).p.status == "bound"

@@ -213,7 +213,10 @@ def solve_groups(
     jac = _central_jacobian(fun, x, group, vary, step)
     nfev += 2 * int(vary.any(axis=0).sum())
     a, g = _normal(jac, r, group, n_groups)
-    at_lo, at_hi = _active(x, lower, upper, g, vary)
+    # converged on a bound: held there (any inward gradient left is below the tolerance)
+    span = np.maximum(np.abs(x), 1.0) * 1e-12
+    at_lo = vary & (x <= lower + span)
+    at_hi = vary & (x >= upper - span) & ~at_lo
     free = vary & ~at_lo & ~at_hi
     cov, singular = _covariance(a, free)
     return GroupFit(
