@@ -8,8 +8,10 @@ pretension ``p_eq13`` (:mod:`dockfit.identify.eq13`) and the paper's eq. 19 read
 losses, each under its own name.
 
 Modules: :mod:`~dockfit.identify.data` (the campaign as arrays), :mod:`~dockfit.identify.model`
-(closed form + simulator defect), :mod:`~dockfit.identify.fit` (the per-spring fit, noise
-model, outliers, bounds), :mod:`~dockfit.identify.cavity` (``d_dc``),
+(closed form + simulator defect), :mod:`~dockfit.identify.noise` (the measurement-error
+model), :mod:`~dockfit.identify.problem` (one least-squares problem, deletion residuals),
+:mod:`~dockfit.identify.fit` (outlier screening and the per-spring fit),
+:mod:`~dockfit.identify.bounds` (one-sided bounds), :mod:`~dockfit.identify.cavity` (``d_dc``),
 :mod:`~dockfit.identify.eq13`, :mod:`~dockfit.identify.crossval`,
 :mod:`~dockfit.identify.result` (typed results), :mod:`~dockfit.identify.run` (the entry point).
 """

@@ -26,10 +26,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit import theory as T  # noqa: N812
-from dockfit.identify._lsq import GroupFit, solve_groups
-from dockfit.identify._stats import norm_cdf, student_t_ppf
+from dockfit.identify._lsq import GroupFit
 from dockfit.identify.data import CampaignArrays, spring_groups
 from dockfit.identify.model import IDX_B_C, IDX_P, Defect, PassiveModel, damping_limit
+from dockfit.identify.noise import (
+    OUTLIER_SIGMA,
+    QUANTITIES,
+    Measurements,
+    NoiseEstimate,
+    effective_sigma,
+    outlier_threshold,
+    robust_scale,
+)
+from dockfit.identify.problem import Problem, deletion_residuals
 from dockfit.warn import warn
 
 __all__ = [
@@ -45,112 +54,9 @@ FArr = NDArray[np.float64]
 BArr = NDArray[np.bool_]
 IArr = NDArray[np.intp]
 
-#: Residual (in sigma) beyond which a measurement is an outlier (known errors).
-OUTLIER_SIGMA: float = 3.0
-#: The measured quantities the spring fit uses (kind 0 and 1 of :class:`Measurements`).
-QUANTITIES: tuple[str, str] = ("t_imp", "u_rel_f")
 _P_MAX = 0.1  # m
 _DEFECT_ROUNDS = 6
 _DEFECT_TOL = 1e-2  # parameter change (in standard errors) that ends the defect rounds
-
-
-@dataclass
-class Measurements:
-    """The measured values a spring fit uses, one row per (case, quantity).
-
-    Attributes
-    ----------
-    case : ndarray of int
-        Case of each measurement.
-    kind : ndarray of int
-        0 = ``t_imp``, 1 = ``u_rel_f``.
-    y : ndarray
-        Measured values (s, m/s).
-    se : ndarray
-        Given standard errors (NaN where not given).
-    spring : ndarray of int
-        Spring of each measurement.
-    """
-
-    case: IArr
-    kind: IArr
-    y: FArr
-    se: FArr
-    spring: IArr
-
-    @classmethod
-    def of(cls, d: CampaignArrays, spring_of_case: IArr) -> Measurements:
-        """Collect the finite ``t_imp`` and ``u_rel_f`` of a campaign.
-
-        Parameters
-        ----------
-        d : CampaignArrays
-            The campaign.
-        spring_of_case : ndarray of int
-            Spring of each case.
-
-        Returns
-        -------
-        Measurements
-            Ordered by case, ``t_imp`` before ``u_rel_f``.
-        """
-        case, kind, y, se = [], [], [], []
-        for i in range(len(d)):
-            for k, (v, s) in enumerate(((d.t_imp[i], d.se_t_imp[i]), (d.uf[i], d.se_uf[i]))):
-                if math.isfinite(float(v)):
-                    case.append(i)
-                    kind.append(k)
-                    y.append(float(v))
-                    se.append(float(s) if math.isfinite(float(s)) and s > 0 else math.nan)
-        c = np.asarray(case, dtype=np.intp)
-        return cls(
-            case=c,
-            kind=np.asarray(kind, dtype=np.intp),
-            y=np.asarray(y, dtype=float),
-            se=np.asarray(se, dtype=float),
-            spring=np.asarray(spring_of_case, dtype=np.intp)[c] if c.size else c,
-        )
-
-    def __len__(self) -> int:
-        return int(self.case.size)
-
-
-@dataclass
-class NoiseEstimate:
-    """The measurement-error model of one quantity.
-
-    Attributes
-    ----------
-    source : str
-        ``"stderr"`` (the campaign's columns), ``"scatter"`` (estimated from the residuals),
-        ``"stderr + scatter"`` (both), or ``"unknown"`` (too few degrees of freedom).
-    scale : float
-        The common absolute error where estimated (s or m/s), NaN otherwise.
-    factor : float
-        The scale factor applied to the given standard errors (1 when they explain the
-        scatter).
-    dof : float
-        Degrees of freedom of the scatter, ``sum(1 - h)`` over the inliers.
-    chi2 : float
-        Sum of squared whitened residuals of the inliers.
-    """
-
-    source: str
-    scale: float = math.nan
-    factor: float = 1.0
-    dof: float = 0.0
-    chi2: float = math.nan
-
-    @property
-    def known(self) -> bool:
-        """Whether the errors of this quantity are known (given or estimable).
-
-        Returns
-        -------
-        bool
-            False for ``"unknown"``.
-        """
-        return self.source != "unknown"
 
 
 @dataclass
@@ -211,7 +117,7 @@ class PassiveFit:
     model: PassiveModel
     simulated: bool
     fitted_prediction: tuple[FArr, FArr]
-    problem: _Problem = field(repr=False)
+    problem: Problem = field(repr=False)
 
     @property
     def lsq_groups(self) -> IArr:
@@ -275,130 +181,6 @@ def _initial(d: CampaignArrays, idx: list[int], k_cp: float) -> tuple[float, flo
     if zs.size:
         b0 = float(np.median(2.0 * zs * np.sqrt(k_cp * float(np.median(mu)))))
     return p0, float(np.clip(b0, 0.0, 0.5 * b_lim))
-
-
-@dataclass
-class _Problem:
-    """Everything fixed during one least-squares solve."""
-
-    model: PassiveModel
-    meas: Measurements
-    use: BArr
-    sigma: FArr
-    defect_m: FArr
-    x0: FArr
-    lower: FArr
-    upper: FArr
-    vary: BArr
-    scale: FArr
-
-    def predict(self, X: FArr) -> FArr:
-        t, u = self.model.closed_form(X)
-        m = self.meas
-        return np.where(m.kind == 0, t[m.case], u[m.case]) + self.defect_m
-
-    def solve(self, x0: FArr | None = None) -> GroupFit:
-        m = self.meas
-        sel = np.flatnonzero(self.use)
-        y, sig, grp = m.y[sel], self.sigma[sel], m.spring[sel]
-        has = np.zeros(self.x0.shape[0], dtype=bool)
-        has[grp] = True
-        vary = self.vary & has[:, None]
-
-        def fun(X: FArr) -> FArr:
-            return np.asarray((y - self.predict(X)[sel]) / sig, dtype=float)
-
-        return solve_groups(
-            fun,
-            self.x0 if x0 is None else x0,
-            group=grp,
-            lower=self.lower,
-            upper=self.upper,
-            vary=vary,
-            scale=self.scale,
-        )
-
-
-def _hat(fit: GroupFit, grp: IArr) -> FArr:
-    """Leverage of each residual of a fit: ``h = J_m C J_m^T`` (whitened)."""
-    cov = np.where(np.isfinite(fit.cov), fit.cov, 0.0)
-    h = np.einsum("mi,mij,mj->m", fit.jac, cov[grp], fit.jac)
-    return np.asarray(np.clip(h, 0.0, 1.0), dtype=float)
-
-
-def _deletion_z(prob: _Problem, fit: GroupFit) -> tuple[FArr, FArr]:
-    """Deletion residuals and leverages of every measurement (NaN where undefined).
-
-    For a measurement outside the fit (an outlier) the residual is against the fit without
-    it, and its variance includes the prediction's: ``z = r / sqrt(1 + J C J^T)``.
-    """
-    m = prob.meas
-    r_all = (m.y - prob.predict(fit.x)) / prob.sigma
-    sel = np.flatnonzero(prob.use)
-    h_in = _hat(fit, m.spring[sel])
-    z = np.full(len(m), np.nan)
-    h = np.full(len(m), np.nan)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        z[sel] = np.where(h_in < 1 - 1e-9, r_all[sel] / np.sqrt(1.0 - h_in), np.nan)
-    h[sel] = h_in
-    out = np.flatnonzero(~prob.use)
-    if out.size:
-        # Jacobian of the left-out predictions
-        jac = _jac_of(prob, fit.x, out)
-        cov = np.where(np.isfinite(fit.cov), fit.cov, 0.0)
-        v = np.einsum("mi,mij,mj->m", jac, cov[m.spring[out]], jac)
-        z[out] = r_all[out] / np.sqrt(1.0 + np.clip(v, 0.0, None))
-    return z, h
-
-
-def _jac_of(prob: _Problem, X: FArr, rows: IArr) -> FArr:
-    """Whitened Jacobian of the predictions ``rows`` (finite differences)."""
-    base = prob.predict(X)[rows]
-    jac = np.zeros((rows.size, X.shape[1]))
-    for j in range(X.shape[1]):
-        h = 1e-6 * np.maximum(np.abs(X[:, j]), prob.scale[:, j])
-        xp = X.copy()
-        xp[:, j] += np.where(prob.vary[:, j], h, 0.0)
-        hm = np.where(prob.vary[:, j], h, np.inf)[prob.meas.spring[rows]]
-        jac[:, j] = (prob.predict(xp)[rows] - base) / hm
-    return -jac / prob.sigma[rows, None]
-
-
-def _effective_sigma(
-    model: PassiveModel, meas: Measurements, base: FArr, X: FArr, defect_m: FArr
-) -> FArr:
-    """Add the propagated error of the measured ``u_rel_0`` to each measurement's error."""
-    d = model.d
-    se0 = d.se_u0[meas.case]
-    if not np.isfinite(se0).any():
-        return base
-    h = 1e-6 * d.u0
-    tp, up = model.closed_form(X, d.u0 + h)
-    tm, um = model.closed_form(X, d.u0 - h)
-    dt, du = (tp - tm) / (2 * h), (up - um) / (2 * h)
-    g = np.where(meas.kind == 0, dt[meas.case], du[meas.case])
-    extra = np.where(np.isfinite(se0) & np.isfinite(g), g * se0, 0.0)
-    return np.asarray(np.sqrt(base**2 + extra**2), dtype=float)
-
-
-def _robust_scale(z: FArr, groups: list[FArr]) -> float | None:
-    """1.4826 median |z| of the deletion residuals, each group without its worst when >= 3."""
-    vals: list[float] = []
-    for g in groups:
-        g = g[np.isfinite(g)]
-        if g.size >= 3:
-            g = g[np.argsort(np.abs(g))][:-1]
-        vals += [float(v) for v in g]
-    if len(vals) < 2:
-        return None
-    return max(1.4826 * float(np.median(np.abs(vals))), 1e-12)
-
-
-def _threshold(nz: NoiseEstimate) -> float:
-    """Outlier threshold in sigma: 3 for known errors, the Student-t quantile otherwise."""
-    if nz.source == "stderr" or nz.dof < 1:
-        return OUTLIER_SIGMA
-    return student_t_ppf(norm_cdf(OUTLIER_SIGMA), nz.dof)
 
 
 # --- the fit --------------------------------------------------------------------------------
@@ -507,21 +289,21 @@ class _Fitter:
 
     # -- solving --------------------------------------------------------------------------
 
-    def problem(self, use: BArr, x: FArr) -> _Problem:
+    def problem(self, use: BArr, x: FArr) -> Problem:
         m = self.meas
         defect_m = np.where(m.kind == 0, self.defect.t_imp[m.case], self.defect.u_rel_f[m.case])
-        sigma = _effective_sigma(self.model, m, self.sig_base, x, defect_m)
-        return _Problem(
+        sigma = effective_sigma(self.model, m, self.sig_base, x, defect_m)
+        return Problem(
             self.model, m, use, sigma, defect_m, x, self.lower, self.upper, self.vary, self.scale
         )
 
-    def solve(self, use: BArr, x: FArr) -> tuple[_Problem, GroupFit]:
+    def solve(self, use: BArr, x: FArr) -> tuple[Problem, GroupFit]:
         prob = self.problem(use, x)
         return prob, prob.solve()
 
     def defect_rounds(
         self, use: BArr, x: FArr, rounds: int = _DEFECT_ROUNDS
-    ) -> tuple[_Problem, GroupFit]:
+    ) -> tuple[Problem, GroupFit]:
         """Refit with the simulator's defect until the estimate stops moving."""
         prob, fit = self.solve(use, x)
         if not self.simulate:
@@ -539,9 +321,9 @@ class _Fitter:
 
     # -- noise and outliers ---------------------------------------------------------------
 
-    def _estimate_scale(self, prob: _Problem, fit: GroupFit, *, robust: bool) -> None:
+    def _estimate_scale(self, prob: Problem, fit: GroupFit, *, robust: bool) -> None:
         m = self.meas
-        z, h = _deletion_z(prob, fit)
+        z, h = deletion_residuals(prob, fit)
         r = (m.y - prob.predict(fit.x)) / prob.sigma
         for k, q in enumerate(QUANTITIES):
             nz = self.noise[q]
@@ -555,7 +337,7 @@ class _Fitter:
             if nz.source == "stderr":
                 if robust:
                     groups = [z[sel & (m.spring == s)] for s in range(len(self.k_nom))]
-                    rho = _robust_scale(z[sel], groups)
+                    rho = robust_scale(z[sel], groups)
                     f = rho if rho is not None else 1.0
                 else:
                     f = math.sqrt(chi2 / dof) if dof >= 1 else 1.0
@@ -565,7 +347,7 @@ class _Fitter:
             dof_e = float(np.sum(1.0 - h[est])) if est.any() else 0.0
             if robust:
                 groups = [z[est & (m.spring == s)] for s in range(len(self.k_nom))]
-                rho = _robust_scale(z[est], groups) if dof_e >= 1 else None
+                rho = robust_scale(z[est], groups) if dof_e >= 1 else None
             else:
                 rho = math.sqrt(float(np.sum(r[est] ** 2)) / dof_e) if dof_e >= 1 else None
             if rho is None:
@@ -588,15 +370,15 @@ class _Fitter:
             nz.dof = dof_e
         self._apply_noise()
 
-    def _screen(self, use: BArr, x: FArr) -> tuple[BArr, _Problem, GroupFit]:
+    def _screen(self, use: BArr, x: FArr) -> tuple[BArr, Problem, GroupFit]:
         """Flag outliers one at a time per spring and quantity; return the inliers."""
         m = self.meas
         use = use.copy()
         prob, fit = self.solve(use, x)
         n_par = {0: 1 + int(self.free_k_cp), 1: 1}
-        thr = {k: _threshold(self.noise[q]) for k, q in enumerate(QUANTITIES)}
+        thr = {k: outlier_threshold(self.noise[q]) for k, q in enumerate(QUANTITIES)}
         for _ in range(len(m)):
-            z, _h = _deletion_z(prob, fit)
+            z, _h = deletion_residuals(prob, fit)
             new = False
             for s in range(len(self.k_nom)):
                 for k in (0, 1):
@@ -639,7 +421,7 @@ class _Fitter:
             # the round trip: the simulator at exactly the reported parameters
             self.defect, self.t_sim, self.u_sim = self.model.defect(fit.x, on_case=self.on_sim)
             prob = self.problem(use, fit.x)
-        z, _ = _deletion_z(prob, fit)
+        z, _ = deletion_residuals(prob, fit)
         t_c, u_c = self.model.closed_form(fit.x)
         return PassiveFit(
             k_cp_nominal=self.k_nom,
@@ -700,62 +482,3 @@ def fit_passive(
     return _Fitter(
         d, free_k_cp=free_k_cp, defect=defect, simulate=simulate, on_sim=on_sim, start=start
     ).run()
-
-
-#: chi-square rise of a one-sided 95 % bound (1.645 ** 2).
-ONE_SIDED_95 = 1.6448536269514722**2
-
-
-def profile_bound(pf: PassiveFit, s: int, j: int) -> float:
-    """One-sided 95 % bound of a parameter that ended on its lower bound.
-
-    The value above the bound where the profile chi-square (the other parameters of the
-    spring re-fitted) rises by ``1.645**2`` above its minimum on the bound: an upper bound that
-    the data set on the parameter.
-
-    Parameters
-    ----------
-    pf : PassiveFit
-        The fit.
-    s : int
-        Spring.
-    j : int
-        Parameter column.
-
-    Returns
-    -------
-    float
-        The bound (NaN if the chi-square never rises that much within the allowed range).
-    """
-    from dockfit._roots import brent_root
-
-    prob = pf.problem
-    c0 = float(pf.lsq.cost[s])
-    lo, hi = float(pf.lower[s, j]), float(pf.upper[s, j])
-    vary = np.zeros_like(prob.vary)
-    vary[s] = prob.vary[s]
-    vary[s, j] = False
-    sub = _Problem(
-        prob.model, prob.meas, prob.use, prob.sigma, prob.defect_m, pf.x, prob.lower,
-        prob.upper, vary, prob.scale,
-    )  # fmt: skip
-
-    def rise(v: float) -> float:
-        x = pf.x.copy()
-        x[s, j] = v
-        fit = sub.solve(x)
-        return float(fit.cost[s]) - c0 - ONE_SIDED_95
-
-    jac = pf.lsq.jac[pf.lsq_groups == s, j] if pf.lsq_groups.size else np.zeros(0)
-    a = float(np.sum(jac**2))
-    step = 1.0 / math.sqrt(a) if a > 0 else float(prob.scale[s, j])
-    v = lo + min(step, hi - lo)
-    for _ in range(60):
-        if rise(v) > 0:
-            break
-        if v >= hi:
-            return math.nan
-        v = min(lo + 2.0 * (v - lo), hi)
-    else:
-        return math.nan
-    return brent_root(rise, lo, v, xtol=1e-3 * max(step, 1e-12), rtol=1e-4)

@@ -10,11 +10,12 @@ from numpy.typing import NDArray
 
 from dockfit import theory as T  # noqa: N812
 from dockfit.errors import AnalysisError
+from dockfit.identify.bounds import profile_bound
 from dockfit.identify.cavity import CavityFit, fit_cavity
 from dockfit.identify.crossval import cross_validate_arrays
 from dockfit.identify.data import CampaignArrays, spring_groups
 from dockfit.identify.eq13 import Eq13Fit, fit_eq13_k_c, fit_eq13_t_imp, implied_stiffness
-from dockfit.identify.fit import OUTLIER_SIGMA, QUANTITIES, PassiveFit, fit_passive, profile_bound
+from dockfit.identify.fit import OUTLIER_SIGMA, QUANTITIES, PassiveFit, fit_passive
 from dockfit.identify.model import IDX_B_C, IDX_K_CP, IDX_P, PARAM_NAMES
 from dockfit.identify.progress import Progress
 from dockfit.identify.result import (

@@ -1,0 +1,222 @@
+"""The measurement-error model of identification, per measured quantity.
+
+The campaign's ``*_stderr`` column where given, scaled up by the campaign's scale factor
+``S = max(1, sqrt(chi2 / nu))`` when the scatter about the model exceeds it (the Particle Data
+Group's rule); where not given, one absolute error common to the campaign, estimated from the
+scatter of the residuals (``nu = sum(1 - h)``, ``h`` the leverages; robustly first, by the
+median of the deletion residuals). A given ``u_rel_0_stderr`` is propagated into each residual
+(effective variance). The outlier threshold: 3 sigma with known errors, the Student-t
+quantile of the same tail probability when the scale is estimated.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dockfit.identify._stats import norm_cdf, student_t_ppf
+from dockfit.identify.data import CampaignArrays
+from dockfit.identify.model import PassiveModel
+
+__all__ = [
+    "OUTLIER_SIGMA",
+    "QUANTITIES",
+    "Measurements",
+    "NoiseEstimate",
+    "effective_sigma",
+    "outlier_threshold",
+    "robust_scale",
+]
+
+FArr = NDArray[np.float64]
+IArr = NDArray[np.intp]
+
+#: Residual (in sigma) beyond which a measurement is an outlier (known errors).
+OUTLIER_SIGMA: float = 3.0
+#: The measured quantities the spring fit uses (kind 0 and 1 of :class:`Measurements`).
+QUANTITIES: tuple[str, str] = ("t_imp", "u_rel_f")
+
+
+@dataclass
+class Measurements:
+    """The measured values a spring fit uses, one row per (case, quantity).
+
+    Attributes
+    ----------
+    case : ndarray of int
+        Case of each measurement.
+    kind : ndarray of int
+        0 = ``t_imp``, 1 = ``u_rel_f``.
+    y : ndarray
+        Measured values (s, m/s).
+    se : ndarray
+        Given standard errors (NaN where not given).
+    spring : ndarray of int
+        Spring of each measurement.
+    """
+
+    case: IArr
+    kind: IArr
+    y: FArr
+    se: FArr
+    spring: IArr
+
+    @classmethod
+    def of(cls, d: CampaignArrays, spring_of_case: IArr) -> Measurements:
+        """Collect the finite ``t_imp`` and ``u_rel_f`` of a campaign.
+
+        Parameters
+        ----------
+        d : CampaignArrays
+            The campaign.
+        spring_of_case : ndarray of int
+            Spring of each case.
+
+        Returns
+        -------
+        Measurements
+            Ordered by case, ``t_imp`` before ``u_rel_f``.
+        """
+        case, kind, y, se = [], [], [], []
+        for i in range(len(d)):
+            for k, (v, s) in enumerate(((d.t_imp[i], d.se_t_imp[i]), (d.uf[i], d.se_uf[i]))):
+                if math.isfinite(float(v)):
+                    case.append(i)
+                    kind.append(k)
+                    y.append(float(v))
+                    se.append(float(s) if math.isfinite(float(s)) and s > 0 else math.nan)
+        c = np.asarray(case, dtype=np.intp)
+        return cls(
+            case=c,
+            kind=np.asarray(kind, dtype=np.intp),
+            y=np.asarray(y, dtype=float),
+            se=np.asarray(se, dtype=float),
+            spring=np.asarray(spring_of_case, dtype=np.intp)[c] if c.size else c,
+        )
+
+    def __len__(self) -> int:
+        return int(self.case.size)
+
+
+@dataclass
+class NoiseEstimate:
+    """The measurement-error model of one quantity.
+
+    Attributes
+    ----------
+    source : str
+        ``"stderr"`` (the campaign's columns), ``"scatter"`` (estimated from the residuals),
+        ``"stderr + scatter"`` (both), or ``"unknown"`` (too few degrees of freedom).
+    scale : float
+        The common absolute error where estimated (s or m/s), NaN otherwise.
+    factor : float
+        The scale factor applied to the given standard errors (1 when they explain the
+        scatter).
+    dof : float
+        Degrees of freedom of the scatter, ``sum(1 - h)`` over the inliers.
+    chi2 : float
+        Sum of squared whitened residuals of the inliers.
+    """
+
+    source: str
+    scale: float = math.nan
+    factor: float = 1.0
+    dof: float = 0.0
+    chi2: float = math.nan
+
+    @property
+    def known(self) -> bool:
+        """Whether the errors of this quantity are known (given or estimable).
+
+        Returns
+        -------
+        bool
+            False for ``"unknown"``.
+        """
+        return self.source != "unknown"
+
+
+def effective_sigma(
+    model: PassiveModel, meas: Measurements, base: FArr, X: FArr, defect_m: FArr
+) -> FArr:
+    """Add the propagated error of the measured ``u_rel_0`` to each measurement's error.
+
+    Parameters
+    ----------
+    model : PassiveModel
+        The model (its closed form gives the sensitivity to ``u_rel_0``).
+    meas : Measurements
+        The measurements.
+    base : ndarray
+        Their errors without it.
+    X : ndarray
+        Parameters per spring.
+    defect_m : ndarray
+        The simulator's defect per measurement (unused: a constant offset).
+
+    Returns
+    -------
+    ndarray
+        ``sqrt(base**2 + (d pred / d u_rel_0 * u_rel_0_stderr)**2)``.
+    """
+    del defect_m
+    d = model.d
+    se0 = d.se_u0[meas.case]
+    if not np.isfinite(se0).any():
+        return base
+    h = 1e-6 * d.u0
+    tp, up = model.closed_form(X, d.u0 + h)
+    tm, um = model.closed_form(X, d.u0 - h)
+    dt, du = (tp - tm) / (2 * h), (up - um) / (2 * h)
+    g = np.where(meas.kind == 0, dt[meas.case], du[meas.case])
+    extra = np.where(np.isfinite(se0) & np.isfinite(g), g * se0, 0.0)
+    return np.asarray(np.sqrt(base**2 + extra**2), dtype=float)
+
+
+def robust_scale(z: FArr, groups: list[FArr]) -> float | None:
+    """1.4826 median ``|z|`` of deletion residuals, each group without its worst when >= 3.
+
+    The scale must not be inflated by the outlier it is meant to find.
+
+    Parameters
+    ----------
+    z : ndarray
+        All deletion residuals (unused beyond ``groups``; kept for the call sites).
+    groups : list of ndarray
+        The residuals per spring.
+
+    Returns
+    -------
+    float or None
+        The scale, None with fewer than two residuals.
+    """
+    vals: list[float] = []
+    for g in groups:
+        g = g[np.isfinite(g)]
+        if g.size >= 3:
+            g = g[np.argsort(np.abs(g))][:-1]
+        vals += [float(v) for v in g]
+    if len(vals) < 2:
+        return None
+    return max(1.4826 * float(np.median(np.abs(vals))), 1e-12)
+
+
+def outlier_threshold(nz: NoiseEstimate) -> float:
+    """Outlier threshold in sigma: 3 for known errors, the Student-t quantile otherwise.
+
+    Parameters
+    ----------
+    nz : NoiseEstimate
+        The quantity's error model.
+
+    Returns
+    -------
+    float
+        The threshold.
+    """
+    if nz.source == "stderr" or nz.dof < 1:
+        return OUTLIER_SIGMA
+    return student_t_ppf(norm_cdf(OUTLIER_SIGMA), nz.dof)

@@ -1,0 +1,178 @@
+"""One least-squares problem of the spring fit, and the deletion residuals of its solution."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dockfit.identify._lsq import GroupFit, solve_groups
+from dockfit.identify.model import PassiveModel
+from dockfit.identify.noise import Measurements
+
+__all__ = ["Problem", "deletion_residuals", "leverages"]
+
+FArr = NDArray[np.float64]
+BArr = NDArray[np.bool_]
+IArr = NDArray[np.intp]
+
+
+@dataclass
+class Problem:
+    """Everything fixed during one least-squares solve of the spring fit.
+
+    Attributes
+    ----------
+    model : PassiveModel
+        The model.
+    meas : Measurements
+        All measurements.
+    use : ndarray of bool
+        The measurements in the fit (False: outliers).
+    sigma : ndarray
+        Their errors.
+    defect_m : ndarray
+        The simulator's defect per measurement.
+    x0 : ndarray
+        Start.
+    lower, upper : ndarray
+        Bounds.
+    vary : ndarray of bool
+        Parameters fitted.
+    scale : ndarray
+        Typical sizes.
+    """
+
+    model: PassiveModel
+    meas: Measurements
+    use: BArr
+    sigma: FArr
+    defect_m: FArr
+    x0: FArr
+    lower: FArr
+    upper: FArr
+    vary: BArr
+    scale: FArr
+
+    def predict(self, X: FArr) -> FArr:
+        """The model's value of every measurement.
+
+        Parameters
+        ----------
+        X : ndarray
+            Parameters per spring.
+
+        Returns
+        -------
+        ndarray
+            Closed form plus defect.
+        """
+        t, u = self.model.closed_form(X)
+        m = self.meas
+        return np.where(m.kind == 0, t[m.case], u[m.case]) + self.defect_m
+
+    def solve(self, x0: FArr | None = None) -> GroupFit:
+        """Solve it.
+
+        Parameters
+        ----------
+        x0 : ndarray, optional
+            Start (default :attr:`x0`).
+
+        Returns
+        -------
+        GroupFit
+            The solution.
+        """
+        m = self.meas
+        sel = np.flatnonzero(self.use)
+        y, sig, grp = m.y[sel], self.sigma[sel], m.spring[sel]
+        has = np.zeros(self.x0.shape[0], dtype=bool)
+        has[grp] = True
+        vary = self.vary & has[:, None]
+
+        def fun(X: FArr) -> FArr:
+            return np.asarray((y - self.predict(X)[sel]) / sig, dtype=float)
+
+        return solve_groups(
+            fun,
+            self.x0 if x0 is None else x0,
+            group=grp,
+            lower=self.lower,
+            upper=self.upper,
+            vary=vary,
+            scale=self.scale,
+        )
+
+
+def leverages(fit: GroupFit, grp: IArr) -> FArr:
+    """Leverage of each residual of a fit: ``h = J_m C J_m^T`` (whitened).
+
+    Parameters
+    ----------
+    fit : GroupFit
+        The solution.
+    grp : ndarray of int
+        Group of each residual.
+
+    Returns
+    -------
+    ndarray
+        ``h`` in [0, 1].
+    """
+    cov = np.where(np.isfinite(fit.cov), fit.cov, 0.0)
+    h = np.einsum("mi,mij,mj->m", fit.jac, cov[grp], fit.jac)
+    return np.asarray(np.clip(h, 0.0, 1.0), dtype=float)
+
+
+def deletion_residuals(prob: Problem, fit: GroupFit) -> tuple[FArr, FArr]:
+    """Deletion residuals and leverages of every measurement (NaN where undefined).
+
+    ``z = r / sqrt(1 - h)``: the residual a measurement would have against the fit without it,
+    in its standard deviations (exact for a linear model). For a measurement outside the fit
+    (an outlier) the residual is against the fit without it, and its variance includes the
+    prediction's: ``z = r / sqrt(1 + J C J^T)``.
+
+    Parameters
+    ----------
+    prob : Problem
+        The problem.
+    fit : GroupFit
+        Its solution.
+
+    Returns
+    -------
+    z, h : ndarray
+        Per measurement.
+    """
+    m = prob.meas
+    r_all = (m.y - prob.predict(fit.x)) / prob.sigma
+    sel = np.flatnonzero(prob.use)
+    h_in = leverages(fit, m.spring[sel])
+    z = np.full(len(m), np.nan)
+    h = np.full(len(m), np.nan)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        z[sel] = np.where(h_in < 1 - 1e-9, r_all[sel] / np.sqrt(1.0 - h_in), np.nan)
+    h[sel] = h_in
+    out = np.flatnonzero(~prob.use)
+    if out.size:
+        # Jacobian of the left-out predictions
+        jac = _jac_of(prob, fit.x, out)
+        cov = np.where(np.isfinite(fit.cov), fit.cov, 0.0)
+        v = np.einsum("mi,mij,mj->m", jac, cov[m.spring[out]], jac)
+        z[out] = r_all[out] / np.sqrt(1.0 + np.clip(v, 0.0, None))
+    return z, h
+
+
+def _jac_of(prob: Problem, X: FArr, rows: IArr) -> FArr:
+    """Whitened Jacobian of the predictions ``rows`` (finite differences)."""
+    base = prob.predict(X)[rows]
+    jac = np.zeros((rows.size, X.shape[1]))
+    for j in range(X.shape[1]):
+        h = 1e-6 * np.maximum(np.abs(X[:, j]), prob.scale[:, j])
+        xp = X.copy()
+        xp[:, j] += np.where(prob.vary[:, j], h, 0.0)
+        hm = np.where(prob.vary[:, j], h, np.inf)[prob.meas.spring[rows]]
+        jac[:, j] = (prob.predict(xp)[rows] - base) / hm
+    return -jac / prob.sigma[rows, None]
