@@ -107,7 +107,11 @@ def mcap_study(n: int, duration_s: float) -> dict[str, object]:
                 and res.d_dc_stderr is not None
                 and abs(res.d_dc - D) < 2 * res.d_dc_stderr
             )
-            print(f"campaign {seed + 1}/{n}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+            print(
+                f"campaign {seed + 1}/{n}: {time.perf_counter() - t0:.1f} s "
+                + json.dumps(rows[-len(res.springs) :]),
+                file=sys.stderr,
+            )
 
     def summary(sel: list[dict[str, object]]) -> dict[str, object]:
         return {
