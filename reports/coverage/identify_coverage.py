@@ -14,8 +14,9 @@ truth drawn uniformly (``random_design``): k_cp 100-400 N/m, p 0-3 mm (15 % of s
 pretension), u0 10-50 mm/s, b_c 0.5-6 N s/m; m_c 23 kg, m_t 15.1 kg, m_pt 3 g, d_dc 10.3 mm.
 Reported: the fraction of springs whose p is within 0.2 mm of the truth, and within 2 reported
 standard errors (or, at a bound, on the right side of the one-sided 95 % bound), the same for
-b_c and d_dc, split by the size of p; and analyze's own t_imp / u_rel_f errors against the
-twin's truth (what the identification receives).
+b_c and d_dc, split by the size of p; analyze's own t_imp / u_rel_f errors against the twin's
+truth (what the identification receives); and a control: the same campaigns with analyze's
+t_imp replaced by the truth plus Gaussian noise of analyze's stated standard error.
 
 CSV-level scenarios (``csv_*``): the paper's 11-case design with the simulator's values plus
 Gaussian noise (10 ms on t_imp, 0.5 mm/s on u_rel_f, 20 ms on t_tot), with and without the
@@ -56,8 +57,20 @@ def frac(xs: list[bool]) -> float | None:
     return float(np.mean(xs)) if xs else None
 
 
+def _with_true_t_imp(camp, truth: dict[str, dict[str, object]], rng: np.random.Generator):
+    """The same campaign with analyze's t_imp replaced by the truth plus N(0, its stderr)."""
+    from dockfit.campaign import campaign_from_rows
+
+    t = camp.table.copy()
+    for i, case in enumerate(t["case"]):
+        se = float(t.loc[i, "t_imp_stderr"])
+        t.loc[i, "t_imp"] = float(truth[case]["t_imp"]) + rng.normal(0.0, se)
+    return campaign_from_rows(t.to_dict("records"))
+
+
 def mcap_study(n: int, duration_s: float) -> dict[str, object]:
     rows = []
+    control = []
     meas = {"t_imp": [], "u_rel_f": []}
     d_cov = []
     t_total = 0.0
@@ -102,6 +115,21 @@ def mcap_study(n: int, duration_s: float) -> dict[str, object]:
                         "speeds_mm_s": [round(u * 1e3, 2) for _, _, _, kk, u in design if kk == k],
                     }
                 )
+            ctl = identify_campaign(
+                _with_true_t_imp(camp, tc.truth, np.random.default_rng(seed)), cv=False
+            )
+            for s in ctl.springs:
+                k = s.k_cp_nominal
+                control.append(
+                    {
+                        "p_true": p_true[k],
+                        "p_covered": covered(s.p, p_true[k]),
+                        "p_within_0.2mm": s.p.value is not None
+                        and abs(s.p.value - p_true[k]) < 2e-4,
+                        "b_c_covered": covered(s.b_c, b_true[k]),
+                        "p_status": s.p.status,
+                    }
+                )
             d_cov.append(
                 res.d_dc is not None
                 and res.d_dc_stderr is not None
@@ -131,6 +159,13 @@ def mcap_study(n: int, duration_s: float) -> dict[str, object]:
         "all": summary(rows),
         "p_below_0.3mm": summary([r for r in rows if r["p_true"] < 3e-4]),
         "p_from_0.3mm": summary([r for r in rows if r["p_true"] >= 3e-4]),
+        "control_true_t_imp": {
+            "what": "the same campaigns, analyze's t_imp replaced by the twin's truth plus "
+            "Gaussian noise of analyze's stated stderr (u_rel_0, u_rel_f as analysed)",
+            "all": summary(control),
+            "p_below_0.3mm": summary([r for r in control if r["p_true"] < 3e-4]),
+            "p_from_0.3mm": summary([r for r in control if r["p_true"] >= 3e-4]),
+        },
         "d_dc_within_2_sigma": frac(d_cov),
         "analyze_vs_truth": {
             "t_imp_within_2_stderr": float(np.mean(zt[np.isfinite(zt)] < 2)),
