@@ -4,18 +4,20 @@ Campaigns: the paper's 11 cases (``data/paper/campaign.csv``), and a 200-case tw
 CSV (20 springs x 10 closing speeds, the simulator's passive pretensioned spring plus noise,
 stderr columns given), written to a temporary file.
 
-``dockfit identify`` is timed end to end as a user runs it (``dockfit identify FILE --json
-/dev/null``, a fresh process: start-up, reading, identification with the simulator's defect
-correction, outliers, one-sided bounds, d_dc, eq. 13, the leave-one-out cross-validation).
+Both are timed the way a user runs them, as a fresh process (start-up and imports included):
 
-The baseline is what one would write with lmfit for the *same model* and the same work: per
-spring an ``lmfit.minimize`` (``least_squares``) of p and b_c on the slow-mode closed form
-plus the simulator's defect, refitted after each defect round (the same rounds as dockfit);
-then for every case a leave-one-out refit of its spring with lmfit (defect fixed) and one
-simulation of the held-out case. No noise estimation, outlier screening or bounds profile
-(dockfit does those too, so the ratio understates the speed-up). It runs in this process
-after its imports (lmfit, scipy), so its start-up is not counted. The two estimates of p are
-compared.
+* ``dockfit identify FILE --json /dev/null``: reading, the fit with the simulator's defect
+  correction, noise model, outliers, one-sided bounds, d_dc, eq. 13, and the leave-one-out
+  cross-validation with the paper's model beside it;
+* the baseline, ``python bench_identify.py --baseline FILE``: what one would write with lmfit
+  for the *same model*: per spring an ``lmfit.minimize`` (``least_squares``) of p and b_c on the
+  slow-mode closed form plus the simulator's defect, refitted after each defect round (the
+  same rounds as dockfit); then for every case a leave-one-out refit of its spring with lmfit
+  (defect fixed) and one simulation of the held-out case. No noise estimation, outlier
+  screening, bounds, d_dc, eq. 13 or paper-model columns (less work than dockfit does).
+
+Also printed: the two in-process times (no start-up), and the largest difference of the two
+estimates of p.
 
 Run: ``python benchmarks/bench_identify.py [--cases 200] [--repeat 3]``
 """
@@ -37,15 +39,22 @@ ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "data" / "paper" / "campaign.csv"
 
 
-def cli_seconds(path: Path, repeat: int) -> list[float]:
-    exe = Path(sys.executable).with_name("dockfit")
-    cmd = [str(exe), "identify", str(path), "--json", "/dev/null", "--quiet"]
+def wall_seconds(cmd: list[str], repeat: int) -> list[float]:
     out = []
     for _ in range(repeat):
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True, capture_output=True)
         out.append(time.perf_counter() - t0)
     return out
+
+
+def cli_seconds(path: Path, repeat: int) -> list[float]:
+    exe = Path(sys.executable).with_name("dockfit")
+    return wall_seconds([str(exe), "identify", str(path), "--json", "/dev/null", "--quiet"], repeat)
+
+
+def baseline_seconds(path: Path, repeat: int) -> list[float]:
+    return wall_seconds([sys.executable, __file__, "--baseline", str(path)], repeat)
 
 
 def big_campaign(n_springs: int, speeds: int, path: Path) -> None:
@@ -129,12 +138,16 @@ def lmfit_loop(path: Path) -> tuple[float, dict[float, float]]:
     return time.perf_counter() - t0, p_full
 
 
-def ours_p(path: Path) -> dict[float, float]:
+def ours(path: Path) -> tuple[float, dict[float, float]]:
     from dockfit.campaign import load_campaign
     from dockfit.identify import identify_campaign
 
+    t0 = time.perf_counter()
     r = identify_campaign(load_campaign(path), progress=False)
-    return {s.k_cp_nominal: (s.p.value if s.p.value is not None else math.nan) for s in r.springs}
+    dt = time.perf_counter() - t0
+    return dt, {
+        s.k_cp_nominal: (s.p.value if s.p.value is not None else math.nan) for s in r.springs
+    }
 
 
 def main() -> None:
@@ -143,22 +156,26 @@ def main() -> None:
         "--cases", type=int, default=200, help="size of the large campaign (x10 speeds)"
     )
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--baseline", metavar="FILE", help="run the lmfit baseline on FILE and exit")
     args = ap.parse_args()
-    import lmfit  # noqa: F401  (the baseline's import is not timed)
-
+    if args.baseline:
+        lmfit_loop(Path(args.baseline))
+        return
     with tempfile.TemporaryDirectory() as tmp:
         big = Path(tmp) / "twin200.csv"
         big_campaign(max(args.cases // 10, 1), 10, big)
         for name, path in (("paper (11 cases)", PAPER), (f"twin ({args.cases} cases)", big)):
-            ours = cli_seconds(path, args.repeat)
-            base, p_base = lmfit_loop(path)
-            p_ours = ours_p(path)
+            cli = statistics.median(cli_seconds(path, args.repeat))
+            base = statistics.median(baseline_seconds(path, args.repeat))
+            t_ours, p_ours = ours(path)
+            t_base, p_base = lmfit_loop(path)
             dp = max(abs(p_ours[k] - p_base[k]) for k in p_base if math.isfinite(p_ours[k]))
-            med = statistics.median(ours)
             print(
-                f"{name}: dockfit identify {med:.2f} s (median of {args.repeat}, min {min(ours):.2f} s, "
-                f"whole CLI run) | plain lmfit loop, same model {base:.2f} s (in process, no start-up) | "
-                f"ratio {base / med:.1f}x | max |p_dockfit - p_lmfit| = {1e3 * dp:.2g} mm"
+                f"{name}: whole run (fresh process, median of {args.repeat}): dockfit identify "
+                f"{cli:.2f} s, plain lmfit loop {base:.2f} s, ratio {base / cli:.2f}x | in process "
+                f"(no start-up): dockfit {t_ours:.2f} s (does more: noise model, outliers, bounds, "
+                f"d_dc, eq. 13, paper columns), lmfit loop {t_base:.2f} s, ratio {t_base / t_ours:.2f}x "
+                f"| max |p_dockfit - p_lmfit| = {1e3 * dp:.2g} mm"
             )
 
 

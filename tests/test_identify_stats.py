@@ -36,8 +36,9 @@ def _problem(seed):
     tt = np.tile(t, 3)
     y = truth[group, 0] * np.exp(-truth[group, 1] * tt) + rng.normal(0, 0.02, tt.size)
 
-    def fun(X):
-        return (y - X[group, 0] * np.exp(-X[group, 1] * tt)) / 0.02
+    def fun(X, rows=None):
+        r = (y - X[group, 0] * np.exp(-X[group, 1] * tt)) / 0.02
+        return r if rows is None else r[rows]
 
     return fun, group, tt, y
 

@@ -26,8 +26,9 @@ FArr = NDArray[np.float64]
 BArr = NDArray[np.bool_]
 IArr = NDArray[np.intp]
 
-#: ``fun(X) -> r``: whitened residuals (M,) for the parameters X (G, P).
-Residuals = Callable[[FArr], FArr]
+#: ``fun(X, rows) -> r``: whitened residuals for the parameters X (G, P): all M of them when
+#: ``rows`` is None, else only the residuals ``rows`` (an index array into the M).
+Residuals = Callable[[FArr, IArr | None], FArr]
 
 
 @dataclass
@@ -75,9 +76,9 @@ def _cost(r: FArr, group: IArr, n_groups: int) -> FArr:
 
 
 def _jacobian(
-    fun: Residuals, x: FArr, r0: FArr, group: IArr, vary: BArr, step: FArr
+    fun: Residuals, x: FArr, r0: FArr, group: IArr, vary: BArr, step: FArr, rows: IArr
 ) -> tuple[FArr, int]:
-    """Forward differences, one evaluation per parameter kind for all groups."""
+    """Forward differences, one evaluation per parameter kind for all groups (rows only)."""
     n_par = x.shape[1]
     jac = np.zeros((r0.size, n_par))
     nfev = 0
@@ -87,11 +88,11 @@ def _jacobian(
         h = np.where(vary[:, j], step[:, j], 0.0)
         xp = x.copy()
         xp[:, j] += h
-        rp = fun(xp)
+        rp = fun(xp, rows)
         nfev += 1
-        hm = h[group]
+        hm = h[group[rows]]
         with np.errstate(divide="ignore", invalid="ignore"):
-            jac[:, j] = np.where(hm != 0, (rp - r0) / np.where(hm != 0, hm, 1.0), 0.0)
+            jac[rows, j] = np.where(hm != 0, (rp - r0[rows]) / np.where(hm != 0, hm, 1.0), 0.0)
     return np.where(np.isfinite(jac), jac, 0.0), nfev
 
 
@@ -144,8 +145,10 @@ def solve_groups(
     Parameters
     ----------
     fun : callable
-        ``fun(X) -> r``: the whitened residuals (M,) for parameters ``X`` (G, P). Residual
-        ``m`` may depend on the parameters of group ``group[m]`` only.
+        ``fun(X, rows) -> r``: the whitened residuals for parameters ``X`` (G, P), all ``M``
+        for ``rows=None``, else those of the index array ``rows``. Residual ``m`` may depend
+        on the parameters of group ``group[m]`` only (groups already solved are not
+        evaluated again).
     x0 : ndarray (G, P)
         Start (clipped into the bounds).
     group : ndarray of int (M,)
@@ -170,7 +173,7 @@ def solve_groups(
     x = np.clip(np.asarray(x0, dtype=float), lower, upper)
     n_groups = x.shape[0]
     step = 1e-7 * np.maximum(np.abs(x), scale)
-    r = fun(x)
+    r = fun(x, None)
     nfev = 1
     cost = _cost(r, group, n_groups)
     lam = np.full(n_groups, 1e-3)
@@ -179,7 +182,8 @@ def solve_groups(
         if bool(done.all()):
             break
         step = 1e-7 * np.maximum(np.abs(x), scale)
-        jac, n = _jacobian(fun, x, r, group, vary & ~done[:, None], step)
+        rows = np.flatnonzero(~done[group])  # only the groups still being solved
+        jac, n = _jacobian(fun, x, r, group, vary & ~done[:, None], step, rows)
         nfev += n
         a, g = _normal(jac, r, group, n_groups)
         at_lo, at_hi = _active(x, lower, upper, g, vary)
@@ -193,7 +197,9 @@ def solve_groups(
         dd = x_new - x
         pred = -(2.0 * np.einsum("gi,gi->g", g, dd) + np.einsum("gi,gij,gj->g", dd, a, dd))
         done |= pred <= ftol * np.maximum(cost, 1e-300)
-        r_new = fun(x_new)
+        rows = np.flatnonzero(~done[group])
+        r_new = r.copy()
+        r_new[rows] = fun(x_new, rows)
         nfev += 1
         cost_new = _cost(r_new, group, n_groups)
         better = (cost_new <= cost) & ~done & np.isfinite(cost_new)
@@ -234,6 +240,7 @@ def solve_groups(
 
 
 def _central_jacobian(fun: Residuals, x: FArr, group: IArr, vary: BArr, step: FArr) -> FArr:
+    """Central differences, all residuals."""
     n_par = x.shape[1]
     jac = np.zeros((group.size, n_par))
     for j in range(n_par):
@@ -243,7 +250,7 @@ def _central_jacobian(fun: Residuals, x: FArr, group: IArr, vary: BArr, step: FA
         xp, xm = x.copy(), x.copy()
         xp[:, j] += h
         xm[:, j] -= h
-        rp, rm = fun(xp), fun(xm)
+        rp, rm = fun(xp, None), fun(xm, None)
         hm = h[group]
         with np.errstate(divide="ignore", invalid="ignore"):
             col = np.where(hm != 0, (rp - rm) / (2.0 * np.where(hm != 0, hm, 1.0)), 0.0)

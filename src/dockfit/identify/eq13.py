@@ -173,14 +173,15 @@ def _fit(
     vary = np.zeros((n_s, 1), dtype=bool)
     vary[np.unique(grp[rows]), 0] = True
 
-    def fun(X: FArr) -> FArr:
-        p = X[grp[rows], 0]
+    def fun(X: FArr, sub: NDArray[np.intp] | None) -> FArr:
+        r = rows if sub is None else rows[sub]
+        p = X[grp[r], 0]
         k_c = np.asarray(
-            T.equivalent_stiffness_self_consistent(k_cp[grp[rows]], p, d.u0[rows], d.mu[rows]),
+            T.equivalent_stiffness_self_consistent(k_cp[grp[r]], p, d.u0[r], d.mu[r]),
             dtype=float,
         )
-        pred = k_c if model == "k_c" else paper_impact_time(d, rows, k_c)
-        return np.asarray((target[rows] - pred) / sigma[rows], dtype=float)
+        pred = k_c if model == "k_c" else paper_impact_time(d, r, k_c)
+        return np.asarray((target[r] - pred) / sigma[r], dtype=float)
 
     fit = solve_groups(
         fun,

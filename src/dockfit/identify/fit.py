@@ -405,8 +405,8 @@ class _Fitter:
         self.t_sim = np.full(len(self.d), np.nan)
         self.u_sim = np.full(len(self.d), np.nan)
         self.x_sim = self.x0.copy()
-        # two rounds suffice for the noise model and the outliers; the final fit converges
-        prob, fit = self.defect_rounds(use, self.x0, rounds=2)
+        # one round suffices for the noise model and the outliers; the final fit converges
+        prob, fit = self.defect_rounds(use, self.x0, rounds=1)
         self._estimate_scale(prob, fit, robust=True)
         x = fit.x
         for _ in range(4):

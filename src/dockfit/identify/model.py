@@ -106,7 +106,9 @@ class PassiveModel:
     d: CampaignArrays
     spring: IArr
 
-    def closed_form(self, X: FArr, u0: FArr | None = None) -> tuple[FArr, FArr]:
+    def closed_form(
+        self, X: FArr, u0: FArr | None = None, cases: IArr | None = None
+    ) -> tuple[FArr, FArr]:
         """Impact time and separation speed of every case by the slow-mode closed form.
 
         Parameters
@@ -114,20 +116,24 @@ class PassiveModel:
         X : ndarray (n_springs, 3)
             ``p`` (m), ``b_c`` (N·s/m), ``k_cp`` (N/m) per spring.
         u0 : ndarray, optional
-            Closing speeds (default the campaign's), m/s.
+            Closing speeds (default the campaign's), m/s (all cases).
+        cases : ndarray of int, optional
+            Only these cases (default all).
 
         Returns
         -------
         t_imp, u_rel_f : ndarray
             Per case, s and m/s.
         """
-        x = X[self.spring]
+        ix = np.arange(len(self.d)) if cases is None else np.asarray(cases, dtype=np.intp)
+        x = X[self.spring[ix]]
+        uu = self.d.u0 if u0 is None else u0
         r = T.pretensioned_spring_impact(
             x[:, IDX_K_CP],
             x[:, IDX_P],
             x[:, IDX_B_C],
-            self.d.u0 if u0 is None else u0,
-            self.d.mu_slow,
+            uu[ix],
+            self.d.mu_slow[ix],
         )
         return np.asarray(r.t_imp, dtype=float), np.asarray(r.u_rel_f, dtype=float)
 

@@ -72,6 +72,26 @@ class Problem:
         m = self.meas
         return np.where(m.kind == 0, t[m.case], u[m.case]) + self.defect_m
 
+    def predict_rows(self, X: FArr, rows: IArr) -> FArr:
+        """The model's value of the measurements ``rows`` only.
+
+        Parameters
+        ----------
+        X : ndarray
+            Parameters per spring.
+        rows : ndarray of int
+            Measurement indices.
+
+        Returns
+        -------
+        ndarray
+            Closed form plus defect, one per row.
+        """
+        m = self.meas
+        cases, inv = np.unique(m.case[rows], return_inverse=True)
+        t, u = self.model.closed_form(X, cases=cases)
+        return np.where(m.kind[rows] == 0, t[inv], u[inv]) + self.defect_m[rows]
+
     def solve(self, x0: FArr | None = None) -> GroupFit:
         """Solve it.
 
@@ -92,8 +112,10 @@ class Problem:
         has[grp] = True
         vary = self.vary & has[:, None]
 
-        def fun(X: FArr) -> FArr:
-            return np.asarray((y - self.predict(X)[sel]) / sig, dtype=float)
+        def fun(X: FArr, rows: IArr | None) -> FArr:
+            if rows is None:
+                return np.asarray((y - self.predict(X)[sel]) / sig, dtype=float)
+            return np.asarray((y[rows] - self.predict_rows(X, sel[rows])) / sig[rows], dtype=float)
 
         return solve_groups(
             fun,
