@@ -301,13 +301,12 @@ def _cases(
             "damping than b_c; b_i_eq19 is undefined there. The identified b_c (the probe damper of "
             "simulate) reproduces them (see round_trip)"
         )
-    for s, (_, idx) in enumerate(spring_groups(d)):
-        for i in eq_k.outliers[s]:
+    for flagged in eq_k.outliers:
+        for i in flagged:
             warn(
                 f"{d.case[i]}: the campaign's k_c = {d.k_c[i]:g} N/m needs p_eq13 = "
                 f"{1e3 * eq_k.per_case[i]:.2f} mm by eq. 13, an outlier of spring k_cp = {d.k_cp[i]:g} N/m"
             )
-        del idx
     return out
 
 
