@@ -1,0 +1,484 @@
+"""Fit the passive pretensioned spring per spring: ``p``, ``b_c`` (and ``k_cp``) with errors.
+
+Per spring (one distinct nominal ``k_cp``) the parameters ``p`` and ``b_c`` (and ``k_cp`` with
+``free_k_cp``) are fitted jointly to the spring's measured ``t_imp`` and ``u_rel_f`` with the
+model of :mod:`dockfit.identify.model`; all springs are solved in lockstep
+(:func:`dockfit.identify._lsq.solve_groups`).
+
+Noise model, per measured quantity (``t_imp``, ``u_rel_f``): the campaign's ``*_stderr`` column
+where given, scaled up by the campaign's scale factor ``S = max(1, sqrt(chi2 / nu))`` when the
+scatter about the model exceeds it (the Particle Data Group's rule); where not given, one
+absolute error common to the campaign, estimated from the scatter of the residuals
+(``nu = sum(1 - h)``, ``h`` the leverages). A given ``u_rel_0_stderr`` is propagated into each
+residual (effective variance). Outliers: deletion residuals ``r / sqrt(1 - h)`` beyond 3 sigma
+(known errors) or the Student-t quantile of the same tail probability (scale from the
+scatter), flagged one at a time per spring and quantity, a minority at most; flagged
+measurements are left out of the final fit.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dockfit import theory as T  # noqa: N812
+from dockfit.identify._lsq import GroupFit
+from dockfit.identify.data import CampaignArrays, spring_groups
+from dockfit.identify.model import IDX_B_C, IDX_P, Defect, PassiveModel, damping_limit
+from dockfit.identify.noise import (
+    OUTLIER_SIGMA,
+    QUANTITIES,
+    Measurements,
+    NoiseEstimate,
+    effective_sigma,
+    outlier_threshold,
+    robust_scale,
+)
+from dockfit.identify.problem import Problem, deletion_residuals
+from dockfit.warn import warn
+
+__all__ = [
+    "OUTLIER_SIGMA",
+    "QUANTITIES",
+    "Measurements",
+    "NoiseEstimate",
+    "PassiveFit",
+    "fit_passive",
+]
+
+FArr = NDArray[np.float64]
+BArr = NDArray[np.bool_]
+IArr = NDArray[np.intp]
+
+_P_MAX = 0.1  # m
+_DEFECT_ROUNDS = 6
+_DEFECT_TOL = 1e-2  # parameter change (in standard errors) that ends the defect rounds
+
+
+@dataclass
+class PassiveFit:
+    """Result of :func:`fit_passive`.
+
+    Attributes
+    ----------
+    k_cp_nominal : list of float
+        Nominal ``k_cp`` of each spring (row of ``x``).
+    cases : list of list of int
+        Cases of each spring.
+    x : ndarray (n_springs, 3)
+        ``p``, ``b_c``, ``k_cp``.
+    vary : ndarray of bool (n_springs, 3)
+        Parameters that the data could determine (fitted).
+    lower, upper : ndarray (n_springs, 3)
+        Bounds.
+    lsq : GroupFit
+        The final least-squares solution (residuals, Jacobian, covariance).
+    meas : Measurements
+        The measurements.
+    sigma : ndarray
+        One-sigma error of each measurement used in the final fit (effective variance).
+    inlier : ndarray of bool
+        Measurements used in the final fit (False: flagged outliers).
+    z_deletion : ndarray
+        Deletion residuals (sigma) of every measurement against the final fit (outliers:
+        against the fit without them).
+    noise : dict of str to NoiseEstimate
+        Per quantity.
+    defect : Defect
+        Simulator minus closed form at ``x``.
+    t_sim, u_sim : ndarray
+        The simulator's impact time and separation speed of every case at ``x`` (the round
+        trip); NaN without simulation.
+    model : PassiveModel
+        The model.
+    simulated : bool
+        Whether the simulator corrected the closed form.
+    """
+
+    k_cp_nominal: list[float]
+    cases: list[list[int]]
+    x: FArr
+    vary: BArr
+    lower: FArr
+    upper: FArr
+    lsq: GroupFit
+    meas: Measurements
+    sigma: FArr
+    inlier: BArr
+    z_deletion: FArr
+    noise: dict[str, NoiseEstimate]
+    defect: Defect
+    t_sim: FArr
+    u_sim: FArr
+    model: PassiveModel
+    simulated: bool
+    fitted_prediction: tuple[FArr, FArr]
+    problem: Problem = field(repr=False)
+
+    @property
+    def lsq_groups(self) -> IArr:
+        """Spring of each residual of :attr:`lsq` (the inlier measurements).
+
+        Returns
+        -------
+        ndarray of int
+            One entry per row of ``lsq.jac``.
+        """
+        return np.asarray(self.meas.spring[self.inlier], dtype=np.intp)
+
+    def stderr(self, s: int, j: int) -> float:
+        """Standard error of parameter ``j`` of spring ``s`` (NaN where not free or unknown).
+
+        Parameters
+        ----------
+        s : int
+            Spring.
+        j : int
+            Parameter column.
+
+        Returns
+        -------
+        float
+            The standard error.
+        """
+        if not self.lsq.free[s, j] or self.lsq.singular[s]:
+            return math.nan
+        q = "u_rel_f" if j == IDX_B_C else "t_imp"
+        if not self.noise[q].known:
+            return math.nan
+        v = float(self.lsq.cov[s, j, j])
+        return math.sqrt(v) if math.isfinite(v) and v > 0 else math.nan
+
+
+# --- helpers --------------------------------------------------------------------------------
+
+
+def _initial(d: CampaignArrays, idx: list[int], k_cp: float) -> tuple[float, float]:
+    t = d.t_imp[idx]
+    ok = np.isfinite(t)
+    p0 = 1e-3
+    if ok.any():
+        ps = np.asarray(
+            T.pretension_from_impact_time(t[ok], k_cp, d.u0[idx][ok], d.mu_slow[idx][ok]),
+            dtype=float,
+        )
+        ps = ps[np.isfinite(ps)]
+        if ps.size:
+            p0 = float(np.clip(np.median(ps), 0.0, 0.05))
+    e = d.uf[idx] / d.u0[idx]
+    e = e[np.isfinite(e) & (e > 0)]
+    # the logarithmic decrement of a half cycle: a start good enough for the fit
+    le = np.log(np.clip(e, 1e-6, 1.0))
+    zs = -le / np.sqrt(np.pi**2 + le**2)
+    mu = d.mu_slow[idx]
+    b_lim = damping_limit(k_cp, mu)
+    b0 = float(np.median(T.tip_critical_damping(d.m_pt[idx], k_cp)))
+    zs = zs[np.isfinite(zs)]
+    if zs.size:
+        b0 = float(np.median(2.0 * zs * np.sqrt(k_cp * float(np.median(mu)))))
+    return p0, float(np.clip(b0, 0.0, 0.5 * b_lim))
+
+
+# --- the fit --------------------------------------------------------------------------------
+
+
+class _Fitter:
+    """One identification of the passive spring (all springs), with its noise model."""
+
+    def __init__(
+        self,
+        d: CampaignArrays,
+        *,
+        free_k_cp: bool,
+        defect: Defect | None,
+        simulate: bool,
+        on_sim: Callable[[], None] | None,
+        start: dict[float, FArr] | None = None,
+    ) -> None:
+        self.d = d
+        self.start = start or {}
+        self.free_k_cp = free_k_cp
+        self.simulate = simulate
+        self.on_sim = on_sim
+        groups = spring_groups(d)
+        self.k_nom = [k for k, _ in groups]
+        self.cases = [idx for _, idx in groups]
+        spring = np.zeros(len(d), dtype=np.intp)
+        for s, idx in enumerate(self.cases):
+            spring[idx] = s
+        self.model = PassiveModel(d, spring)
+        self.meas = Measurements.of(d, spring)
+        self.defect = defect if defect is not None else Defect.zero(len(d))
+        self._setup_parameters()
+        self._setup_noise()
+
+    # -- set-up ---------------------------------------------------------------------------
+
+    def _setup_parameters(self) -> None:
+        n_s = len(self.k_nom)
+        d, m = self.d, self.meas
+        x0 = np.zeros((n_s, 3))
+        lo = np.zeros((n_s, 3))
+        hi = np.zeros((n_s, 3))
+        vary = np.zeros((n_s, 3), dtype=bool)
+        scale = np.zeros((n_s, 3))
+        for s, (k, idx) in enumerate(zip(self.k_nom, self.cases, strict=True)):
+            if k in self.start:
+                p0, b0 = float(self.start[k][IDX_P]), float(self.start[k][IDX_B_C])
+            else:
+                p0, b0 = _initial(d, idx, k)
+            has_t = bool(np.any((m.spring == s) & (m.kind == 0)))
+            has_u = bool(np.any((m.spring == s) & (m.kind == 1)))
+            speeds = {round(float(d.u0[i]), 9) for i in idx if math.isfinite(d.t_imp[i])}
+            free_k = self.free_k_cp and has_t and len(speeds) >= 2
+            if self.free_k_cp and not free_k:
+                warn(
+                    f"spring k_cp = {k:g} N/m: k_cp and p need t_imp at two or more speeds; "
+                    "k_cp kept at its nominal value"
+                )
+            k_lo = k / 3.0 if free_k else k
+            b_lim = damping_limit(k_lo, d.mu_slow[idx])
+            if not has_u:
+                b0 = float(np.median(T.tip_critical_damping(d.m_pt[idx], k)))
+            x0[s] = (p0 if has_t else 0.0, min(b0, b_lim), k)
+            if k in self.start:
+                x0[s] = np.clip(
+                    self.start[k], (0.0, 0.0, k_lo), (_P_MAX, b_lim, 3.0 * k if free_k else k)
+                )
+            lo[s] = (0.0, 0.0, k_lo)
+            hi[s] = (_P_MAX, b_lim, 3.0 * k if free_k else k)
+            vary[s] = (has_t, has_u, free_k)
+            scale[s] = (1e-3, max(1.0, b0), k)
+        self.x0, self.lower, self.upper, self.vary, self.scale = x0, lo, hi, vary, scale
+
+    def _setup_noise(self) -> None:
+        m = self.meas
+        self.noise: dict[str, NoiseEstimate] = {}
+        self.sig_base = np.zeros(len(m))
+        for k, q in enumerate(QUANTITIES):
+            sel = m.kind == k
+            given = sel & np.isfinite(m.se)
+            if not sel.any():
+                self.noise[q] = NoiseEstimate("unknown")
+                continue
+            if given[sel].all():
+                src = "stderr"
+            elif given.any():
+                src = "stderr + scatter"
+            else:
+                src = "scatter"
+            guess = 0.02 * float(np.median(np.abs(m.y[sel])))
+            self.noise[q] = NoiseEstimate(src, scale=guess if src != "stderr" else math.nan)
+        self._apply_noise()
+
+    def _apply_noise(self) -> None:
+        m = self.meas
+        sig = np.ones(len(m))
+        for k, q in enumerate(QUANTITIES):
+            nz = self.noise[q]
+            sel = m.kind == k
+            given = sel & np.isfinite(m.se)
+            sig = np.where(given, m.se * nz.factor, sig)
+            fill = nz.scale if math.isfinite(nz.scale) else 1.0
+            sig = np.where(sel & ~given, fill, sig)
+        self.sig_base = sig
+
+    # -- solving --------------------------------------------------------------------------
+
+    def problem(self, use: BArr, x: FArr) -> Problem:
+        m = self.meas
+        defect_m = np.where(m.kind == 0, self.defect.t_imp[m.case], self.defect.u_rel_f[m.case])
+        sigma = effective_sigma(self.model, m, self.sig_base, x, defect_m)
+        return Problem(
+            self.model, m, use, sigma, defect_m, x, self.lower, self.upper, self.vary, self.scale
+        )
+
+    def solve(self, use: BArr, x: FArr) -> tuple[Problem, GroupFit]:
+        prob = self.problem(use, x)
+        return prob, prob.solve()
+
+    def defect_rounds(
+        self, use: BArr, x: FArr, rounds: int = _DEFECT_ROUNDS
+    ) -> tuple[Problem, GroupFit]:
+        """Refit with the simulator's defect until the estimate stops moving."""
+        prob, fit = self.solve(use, x)
+        if not self.simulate:
+            return prob, fit
+        for _ in range(rounds):
+            self.defect, self.t_sim, self.u_sim = self.model.defect(fit.x, on_case=self.on_sim)
+            self.x_sim = fit.x.copy()
+            new_prob, new_fit = self.solve(use, fit.x)
+            se = np.sqrt(np.clip(np.einsum("gii->gi", np.nan_to_num(new_fit.cov)), 0.0, None))
+            move = np.abs(new_fit.x - fit.x) / np.where(se > 0, se, self.scale)
+            prob, fit = new_prob, new_fit
+            if float(np.max(move, initial=0.0)) < _DEFECT_TOL:
+                break
+        return prob, fit
+
+    # -- noise and outliers ---------------------------------------------------------------
+
+    def _estimate_scale(self, prob: Problem, fit: GroupFit, *, robust: bool) -> None:
+        m = self.meas
+        z, h = deletion_residuals(prob, fit)
+        r = (m.y - prob.predict(fit.x)) / prob.sigma
+        for k, q in enumerate(QUANTITIES):
+            nz = self.noise[q]
+            if nz.source == "unknown":
+                continue
+            sel = (m.kind == k) & prob.use
+            given = np.isfinite(m.se)
+            dof = float(np.sum(1.0 - h[sel])) if sel.any() else 0.0
+            chi2 = float(np.sum(r[sel] ** 2))
+            nz.dof, nz.chi2 = dof, chi2
+            if nz.source == "stderr":
+                if robust:
+                    groups = [z[sel & (m.spring == s)] for s in range(len(self.k_nom))]
+                    rho = robust_scale(z[sel], groups)
+                    f = rho if rho is not None else 1.0
+                else:
+                    f = math.sqrt(chi2 / dof) if dof >= 1 else 1.0
+                nz.factor = max(1.0, nz.factor * f)
+                continue
+            est = sel & ~given
+            dof_e = float(np.sum(1.0 - h[est])) if est.any() else 0.0
+            if robust:
+                groups = [z[est & (m.spring == s)] for s in range(len(self.k_nom))]
+                rho = robust_scale(z[est], groups) if dof_e >= 1 else None
+            else:
+                rho = math.sqrt(float(np.sum(r[est] ** 2)) / dof_e) if dof_e >= 1 else None
+            if rho is None:
+                if nz.source == "stderr + scatter":
+                    nz.scale = float(np.median(m.se[(m.kind == k) & given]))
+                    warn(
+                        f"too few measurements of {q} without a standard error to estimate their "
+                        f"scatter; the median given standard error ({nz.scale:.3g}) was assumed"
+                    )
+                else:
+                    nz.source = "unknown"
+                    nz.scale = math.nan
+                    warn(
+                        f"{q}: no standard errors given and too few measurements to estimate their "
+                        "scatter; the parameters that rest on it have no standard error "
+                        "(not identifiable)"
+                    )
+                continue
+            nz.scale = nz.scale * rho
+            nz.dof = dof_e
+        self._apply_noise()
+
+    def _screen(self, use: BArr, x: FArr) -> tuple[BArr, Problem, GroupFit]:
+        """Flag outliers one at a time per spring and quantity; return the inliers."""
+        m = self.meas
+        use = use.copy()
+        prob, fit = self.solve(use, x)
+        n_par = {0: 1 + int(self.free_k_cp), 1: 1}
+        thr = {k: outlier_threshold(self.noise[q]) for k, q in enumerate(QUANTITIES)}
+        for _ in range(len(m)):
+            z, _h = deletion_residuals(prob, fit)
+            new = False
+            for s in range(len(self.k_nom)):
+                for k in (0, 1):
+                    grp = (m.spring == s) & (m.kind == k)
+                    n_all = int(grp.sum())
+                    n_out = int((grp & ~use).sum())
+                    if n_all - n_out < max(3, n_par[k] + 2) or n_out >= (n_all - 1) // 2:
+                        continue
+                    cand = np.flatnonzero(grp & use & np.isfinite(z))
+                    if cand.size == 0:
+                        continue
+                    worst = cand[np.argmax(np.abs(z[cand]))]
+                    if abs(z[worst]) > thr[k]:
+                        use[worst] = False
+                        new = True
+            if not new:
+                break
+            prob, fit = self.solve(use, fit.x)
+        return use, prob, fit
+
+    def run(self) -> PassiveFit:
+        m = self.meas
+        use = np.ones(len(m), dtype=bool)
+        self.t_sim = np.full(len(self.d), np.nan)
+        self.u_sim = np.full(len(self.d), np.nan)
+        self.x_sim = self.x0.copy()
+        # one round suffices for the noise model and the outliers; the final fit converges
+        prob, fit = self.defect_rounds(use, self.x0, rounds=1)
+        self._estimate_scale(prob, fit, robust=True)
+        x = fit.x
+        for _ in range(4):
+            new_use, prob, fit = self._screen(np.ones(len(m), dtype=bool), x)
+            self._estimate_scale(prob, fit, robust=False)
+            settled = bool(np.array_equal(new_use, use))
+            use, x = new_use, fit.x
+            if settled:
+                break
+        prob, fit = self.defect_rounds(use, x)
+        if self.simulate and not np.array_equal(self.x_sim, fit.x):
+            # the round trip: the simulator at exactly the reported parameters
+            self.defect, self.t_sim, self.u_sim = self.model.defect(fit.x, on_case=self.on_sim)
+            prob = self.problem(use, fit.x)
+        z, _ = deletion_residuals(prob, fit)
+        t_c, u_c = self.model.closed_form(fit.x)
+        return PassiveFit(
+            k_cp_nominal=self.k_nom,
+            cases=self.cases,
+            x=fit.x,
+            vary=prob.vary,
+            lower=self.lower,
+            upper=self.upper,
+            lsq=fit,
+            meas=m,
+            sigma=prob.sigma,
+            inlier=use,
+            z_deletion=z,
+            noise=self.noise,
+            defect=self.defect,
+            t_sim=self.t_sim,
+            u_sim=self.u_sim,
+            model=self.model,
+            simulated=self.simulate,
+            fitted_prediction=(t_c + self.defect.t_imp, u_c + self.defect.u_rel_f),
+            problem=prob,
+        )
+
+
+def fit_passive(
+    d: CampaignArrays,
+    *,
+    free_k_cp: bool = False,
+    defect: Defect | None = None,
+    simulate: bool = True,
+    on_sim: Callable[[], None] | None = None,
+    start: dict[float, FArr] | None = None,
+) -> PassiveFit:
+    """Identify ``p``, ``b_c`` (and ``k_cp``) of every spring of a campaign.
+
+    Parameters
+    ----------
+    d : CampaignArrays
+        The campaign.
+    free_k_cp : bool, optional
+        Fit ``k_cp`` too (springs with ``t_imp`` at two or more speeds).
+    defect : Defect, optional
+        A fixed simulator correction (cross-validation folds reuse the full fit's); default
+        none, computed by simulation when ``simulate``.
+    simulate : bool, optional
+        Correct the closed form by the simulator (default True).
+    on_sim : callable, optional
+        Called after each simulation (progress).
+    start : dict, optional
+        ``{k_cp: (p, b_c, k_cp)}``: where to start the fit of a spring (cross-validation folds
+        start from the full fit; the optimum does not depend on it).
+
+    Returns
+    -------
+    PassiveFit
+        The solution with its noise model, outliers and round trip.
+    """
+    return _Fitter(
+        d, free_k_cp=free_k_cp, defect=defect, simulate=simulate, on_sim=on_sim, start=start
+    ).run()
