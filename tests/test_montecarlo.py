@@ -234,29 +234,45 @@ D_TRUE = 0.0103
 
 @pytest.fixture(scope="module")
 def identified_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """An ``identify --json`` file of the agreed shape, from a twin campaign's identification."""
-    from dockfit.identify import identify_campaign, make_twin_campaign
+    """What ``dockfit identify --json`` writes for a twin campaign with known truth.
 
-    camp = make_twin_campaign(p=P_TRUE, b=B_TRUE, d_dc=D_TRUE, seed=1)
-    d = identify_campaign(camp, cv=False).summary()
-    springs = []
-    for s in d["springs"]:
-        sp: dict[str, object] = {"k_cp": s["k_cp"], "p": s["p"], "p_stderr": s["p_stderr"],
-                                 "p_status": "identified", "b_c": s["b"],
-                                 "b_c_stderr": s["b_stderr"], "b_c_status": "identified",
-                                 "p_eq13": s.get("p_given_k_c"), "p_eq13_stderr": None}  # fmt: skip
-        names = ["p", "b_c", "d_dc"]
-        se = [s["p_stderr"], s["b_stderr"], d["d_dc_stderr"]]
-        sp["covariance"] = {"names": names, "matrix": np.diag(np.square(se)).tolist()}
-        springs.append(sp)
-    # a spring whose damping the campaign cannot determine
+    A fourth spring, whose damping the campaign could not determine, is appended by hand
+    (the shape identify gives a "not identifiable" parameter) to test that refusal.
+    """
+    from dockfit._jsonutil import to_jsonable
+    from dockfit.identify import identify_campaign
+    from dockfit.sim.twin_campaign import make_twin_campaign
+
+    camp = make_twin_campaign(p=P_TRUE, b_c=B_TRUE, d_dc=D_TRUE, seed=1)
+    d = to_jsonable(identify_campaign(camp, cv=False).to_dict())
+    springs = list(d["springs"])
     springs.append({"k_cp": 500.0, "p": 0.002, "p_stderr": 0.0002, "p_status": "identified",
                     "b_c": None, "b_c_stderr": None, "b_c_status": "not identifiable",
                     "covariance": {"names": ["p"], "matrix": [[4e-8]]}})  # fmt: skip
     out = tmp_path_factory.mktemp("ident") / "identified.json"
-    out.write_text(json.dumps({"springs": springs, "d_dc": d["d_dc"],
-                               "d_dc_stderr": d["d_dc_stderr"], "warnings": []}))  # fmt: skip
+    out.write_text(json.dumps({**d, "springs": springs}))
     return out
+
+
+def test_bounded_parameter_is_sampled_over_its_bound(tmp_path: Path) -> None:
+    """A p the campaign only bounds (p <= bound) is drawn over [0, bound], never from --params."""
+    doc = {
+        "springs": [{"k_cp": 220.0, "p": 0.0, "p_stderr": None, "p_status": "bound",
+                     "p_bound": 1.5e-4, "p_bound_side": "upper", "b_c": 2.0, "b_c_stderr": 0.2,
+                     "b_c_status": "identified",
+                     "covariance": {"names": ["b_c", "d_dc"], "matrix": [[0.04, 0.0], [0.0, 1e-8]]}}],
+        "d_dc": 0.0103, "d_dc_stderr": 1e-4,
+    }  # fmt: skip
+    f = tmp_path / "bound.json"
+    f.write_text(json.dumps(doc))
+    base = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=220.0, p=0.002, t_d=1.2)  # p of another spring
+    out = tmp_path / "draws.csv"
+    r = montecarlo(base, ["u0=truncnormal:0.025:0.004:0.005:inf"], identified=f, samples=3000,
+                   seed=0, samples_out=out)  # fmt: skip
+    df = pd.read_csv(out)
+    assert df["p"].min() >= 0.0 and df["p"].max() <= 1.5e-4
+    assert abs(df["p"].mean() - 0.75e-4) < 0.05e-4  # uniform over the bound
+    assert "p in [0, 0.00015] (bound)" in r.uncertain[0]
 
 
 def test_identified_spring_is_sampled_with_its_covariance(

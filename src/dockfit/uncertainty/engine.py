@@ -72,7 +72,7 @@ def _chunk_draws(spec: _Spec, c: int) -> dict[str, FArr]:
 
     n = min(CHUNK_SAMPLES, spec.samples - c * CHUNK_SAMPLES)
     out: dict[str, FArr] = {}
-    if spec.ident is not None and spec.ident.names:
+    if spec.ident is not None and spec.ident.sampled:
         rng = Generator(PCG64(SeedSequence([spec.seed, c, _IDENT_STREAM])))
         out.update(spec.ident.sample(rng, n))
     for d in spec.dists:
@@ -356,9 +356,11 @@ def montecarlo(
                     "--identified samples a passive spring's parameters; use --mode passive"
                 )
             given = {k for k, v in params.to_dict().items() if v is not None}
-            ident = load_identified(identified, params.k_cp, needed_from_elsewhere=[*dd, *given])
+            ident = load_identified(
+                identified, params.k_cp, needed_from_elsewhere=[*dd, *given], dist_names=list(dd)
+            )
             ident = ident.without(list(dd))
-            clash = [n for n in names if n in ident.names]
+            clash = [n for n in names if n in ident.sampled]
             if clash:
                 raise UsageError(
                     f"{', '.join(clash)} is both varied (--vary) and sampled from --identified; "
@@ -432,7 +434,7 @@ def montecarlo(
         if target is not None:
             met = [int(i) for i in np.flatnonzero(lo >= float(target))]
         uncertain = [d.label for d in spec.dists]
-        if ident is not None and ident.names:
+        if ident is not None and ident.sampled:
             uncertain.insert(0, ident.label)
         t_d = params.t_d if "t_d" not in dd and "t_d" not in names else None
         res = MonteCarloResult(

@@ -19,6 +19,7 @@ marginal distribution.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -56,6 +57,9 @@ class IdentifiedDistribution:
         Where it came from (file and spring), for messages.
     fixed : dict
         Identified values without uncertainty information that the simulation still uses.
+    bounded : dict
+        Names the campaign only bounds (``NAME_status`` ``"bound"``): ``name -> (lo, hi)``,
+        sampled uniformly over that interval, independently of the normal.
     """
 
     names: tuple[str, ...]
@@ -64,6 +68,7 @@ class IdentifiedDistribution:
     k_cp: float
     source: str
     fixed: Mapping[str, float]
+    bounded: Mapping[str, tuple[float, float]] = dataclasses.field(default_factory=dict)
 
     def without(self, drop: Sequence[str]) -> IdentifiedDistribution:
         """The marginal over the names not in ``drop``.
@@ -86,7 +91,13 @@ class IdentifiedDistribution:
             k_cp=self.k_cp,
             source=self.source,
             fixed={k: v for k, v in self.fixed.items() if k not in drop},
+            bounded={k: v for k, v in self.bounded.items() if k not in drop},
         )
+
+    @property
+    def sampled(self) -> tuple[str, ...]:
+        """Every name drawn: the normal's, then the bounded ones."""
+        return (*self.names, *self.bounded)
 
     @property
     def label(self) -> str:
@@ -95,6 +106,7 @@ class IdentifiedDistribution:
             f"{n}={m:.4g}±{math.sqrt(max(self.cov[i, i], 0.0)):.2g}"
             for i, (n, m) in enumerate(zip(self.names, self.mean, strict=True))
         ]
+        parts += [f"{n} in [{lo:.4g}, {hi:.4g}] (bound)" for n, (lo, hi) in self.bounded.items()]
         return f"identified k_cp = {self.k_cp:g} N/m: " + ", ".join(parts)
 
     def _chol(self) -> FArr:
@@ -131,6 +143,12 @@ class IdentifiedDistribution:
         """
         from dockfit.uncertainty.dists import lower_bound
 
+        out = self._sample_normal(rng, n, lower_bound)
+        for nm, (lo, hi) in self.bounded.items():
+            out[nm] = rng.uniform(lo, hi, n)
+        return out
+
+    def _sample_normal(self, rng: np.random.Generator, n: int, lower_bound: Any) -> dict[str, FArr]:
         k = len(self.names)
         if k == 0 or n == 0:
             return {nm: np.zeros(n) for nm in self.names}
@@ -158,14 +176,16 @@ class IdentifiedDistribution:
         return {nm: np.ascontiguousarray(xs[:, j]) for j, nm in enumerate(self.names)}
 
     def center(self) -> dict[str, float]:
-        """Identified values, clipped into the physical range.
+        """Identified values, clipped into the physical range (a bounded name: its middle).
 
         Returns
         -------
         dict of float
             One value per name.
         """
-        return {n: max(float(v), 1e-12) for n, v in zip(self.names, self.mean, strict=True)}
+        out = {n: max(float(v), 1e-12) for n, v in zip(self.names, self.mean, strict=True)}
+        out.update({n: 0.5 * (lo + hi) for n, (lo, hi) in self.bounded.items()})
+        return out
 
 
 def _num(v: Any) -> float | None:
@@ -181,6 +201,7 @@ def load_identified(
     k_cp: float | None,
     *,
     needed_from_elsewhere: Sequence[str] = (),
+    dist_names: Sequence[str] = (),
 ) -> IdentifiedDistribution:
     """Read one spring of an ``identify --json`` file as a distribution.
 
@@ -193,6 +214,10 @@ def load_identified(
     needed_from_elsewhere : sequence of str
         Names the user gives otherwise (``--dist``, ``--params``, flags): they need not be
         identified.
+    dist_names : sequence of str
+        Names sampled by ``--dist``. A name the campaign only bounds is sampled uniformly
+        over its bound unless it is here: a value from ``--params`` does not replace what
+        the campaign says of that spring.
 
     Returns
     -------
@@ -231,7 +256,8 @@ def load_identified(
             f"--identified {str(p)!r} has no 'springs' list; give the file 'dockfit identify "
             "CAMPAIGN --json FILE' wrote"
         )
-    have = [_num(s.get("k_cp")) for s in springs]
+    # the spring is named by the k_cp the campaign gave (identify --free-k-cp fits k_cp too)
+    have = [_num(s.get("k_cp_nominal", s.get("k_cp"))) for s in springs]
     listed = ", ".join(f"{k:g}" for k in have if k is not None) or "none"
     if k_cp is None:
         raise ParameterError(
@@ -302,8 +328,15 @@ def load_identified(
     # what the simulation needs: p, the damping(s) the spring reports, the campaign's d_dc
     needed = ["p", *[n for n in cand if n not in ("p", "k_cp", "d_dc")], "d_dc"]
     fixed: dict[str, float] = {}
+    bounded: dict[str, tuple[float, float]] = {}
     for n in dict.fromkeys(needed):
-        if n in names or n in needed_from_elsewhere:
+        if n in names or n in dist_names:
+            continue
+        interval = _bound_interval(spring, n)
+        if interval is not None:
+            bounded[n] = interval
+            continue
+        if n in needed_from_elsewhere:
             continue
         status = spring.get(f"{n}_status") if n != "d_dc" else None
         if n == "d_dc" and _num(doc.get("d_dc")) is not None:
@@ -322,8 +355,19 @@ def load_identified(
         )
     return IdentifiedDistribution(
         names=tuple(names), mean=np.asarray(mean, dtype=float), cov=C, k_cp=float(k_cp),
-        source=source, fixed=fixed,
+        source=source, fixed=fixed, bounded=bounded,
     )  # fmt: skip
+
+
+def _bound_interval(spring: Mapping[str, Any], n: str) -> tuple[float, float] | None:
+    """The interval a one-sided bound leaves for ``n`` (lower limit: the physical 0)."""
+    if spring.get(f"{n}_status") != "bound":
+        return None
+    bound = _num(spring.get(f"{n}_bound"))
+    side = spring.get(f"{n}_bound_side", "upper")
+    if bound is None or side != "upper" or bound <= 0:
+        return None
+    return (0.0, bound)
 
 
 def _grow(C: FArr, var: float) -> FArr:
