@@ -8,6 +8,22 @@ import pytest
 from dockfit.errors import InputError
 from dockfit.io._clean import clean_pose, clean_wrench
 from dockfit.io.recording import PoseSeries, WrenchSeries
+from dockfit.warn import collect
+
+
+def _cpose(raw, what, sink):
+    with collect() as got:
+        out = clean_pose(raw, what)
+    sink.extend(got)
+    return out
+
+
+def _cwrench(raw, what, sink):
+    with collect() as got:
+        out = clean_wrench(raw, what)
+    sink.extend(got)
+    return out
+
 
 
 def _series(n=2000, hz=480.0, v=0.03, seed=0):
@@ -32,7 +48,7 @@ def test_unsorted_and_duplicated_stamps():
         log_ns=s.log_ns[dup],
     )
     w: list[str] = []
-    c = clean_pose(raw, "chaser", w)
+    c = _cpose(raw, "chaser", w)
     np.testing.assert_array_equal(c.t_ns, s.t_ns)
     np.testing.assert_array_equal(c.position_m, s.position_m)
     np.testing.assert_array_equal(c.log_ns, s.log_ns)
@@ -49,7 +65,7 @@ def test_nan_gap_and_glitch():
     keep[1000:1200] = False  # 0.4 s dropout
     raw = PoseSeries(t_ns=s.t_ns[keep], position_m=p[keep], quat_wxyz=s.quat_wxyz[keep])
     w: list[str] = []
-    c = clean_pose(raw, "target", w)
+    c = _cpose(raw, "target", w)
     assert len(c) == keep.sum() - 2
     assert np.isfinite(c.position_m).all()
     assert np.abs(c.position_m[:, 0] - 0.03 * (c.t_ns - c.t_ns[0]) / 1e9).max() < 0.005
@@ -61,23 +77,23 @@ def test_nan_gap_and_glitch():
 def test_mm_declared_as_m_is_caught():
     s = _series()
     with pytest.raises(InputError, match="mm"):
-        clean_pose(PoseSeries(t_ns=s.t_ns, position_m=s.position_m * 1000 + 1500), "chaser", [])
+        _cpose(PoseSeries(t_ns=s.t_ns, position_m=s.position_m * 1000 + 1500), "chaser", [])
     # small coordinates but impossible speeds (mm values near the origin)
     p = s.position_m[:400] * 1000
     p[:, 2] = 0.3
     fast = PoseSeries(t_ns=s.t_ns[:400], position_m=p)
     with pytest.raises(InputError, match="speed"):
-        clean_pose(fast, "chaser", [])
+        _cpose(fast, "chaser", [])
 
 
 def test_all_nan_and_empty():
     s = _series(n=10)
     with pytest.raises(InputError):
-        clean_pose(PoseSeries(t_ns=s.t_ns, position_m=np.full((10, 3), np.nan)), "chaser", [])
+        _cpose(PoseSeries(t_ns=s.t_ns, position_m=np.full((10, 3), np.nan)), "chaser", [])
     with pytest.raises(InputError):
-        clean_pose(PoseSeries(t_ns=s.t_ns[:0], position_m=s.position_m[:0]), "chaser", [])
+        _cpose(PoseSeries(t_ns=s.t_ns[:0], position_m=s.position_m[:0]), "chaser", [])
     with pytest.raises(InputError):
-        clean_wrench(WrenchSeries(t_ns=s.t_ns, force_n=np.full((10, 3), np.nan)), "wrench", [])
+        _cwrench(WrenchSeries(t_ns=s.t_ns, force_n=np.full((10, 3), np.nan)), "wrench", [])
 
 
 def test_wrench_cleaning():
@@ -88,7 +104,7 @@ def test_wrench_cleaning():
     order = np.concatenate([np.arange(n), [3, 4]])
     order[200:205] = order[200:205][::-1]
     w: list[str] = []
-    c = clean_wrench(WrenchSeries(t_ns=t[order], force_n=f[order]), "wrench", w)
+    c = _cwrench(WrenchSeries(t_ns=t[order], force_n=f[order]), "wrench", w)
     assert len(c) == n - 1
     assert np.all(np.diff(c.t_ns) > 0)
     assert len(w) == 3
@@ -166,7 +182,7 @@ def test_clock_jump_back_keeps_the_longest_part():
     order = np.concatenate([np.arange(600, len(s)), np.arange(0, 600)])  # restarted clock
     raw = PoseSeries(t_ns=s.t_ns[order], position_m=s.position_m[order])
     w: list[str] = []
-    c = clean_pose(raw, "chaser", w)
+    c = _cpose(raw, "chaser", w)
     np.testing.assert_array_equal(c.t_ns, s.t_ns[600:])
     assert any("jump back" in x for x in w)
 
@@ -185,7 +201,7 @@ def test_isolated_zero_and_late_stamps_are_dropped(seed):
     t[bad[:8]] = 0
     t[bad[8:]] += 3600 * 10**9
     w: list[str] = []
-    c = clean_pose(_with_stamps(s, t), "chaser", w)
+    c = _cpose(_with_stamps(s, t), "chaser", w)
     keep = np.ones(len(s), bool)
     keep[bad] = False
     np.testing.assert_array_equal(c.t_ns, s.t_ns[keep])
@@ -200,7 +216,7 @@ def test_stray_stamps_at_the_ends_and_adjacent():
     t = s.t_ns.copy()
     t[[0, 500, 501, len(s) - 1]] = [0, 0, 7 * 10**18, 2 * 10**18]
     w: list[str] = []
-    c = clean_pose(_with_stamps(s, t), "chaser", w)
+    c = _cpose(_with_stamps(s, t), "chaser", w)
     assert len(c) == len(s) - 4
     assert np.all(np.diff(c.t_ns) > 0)
     assert c.t_ns[0] == s.t_ns[1] and c.t_ns[-1] == s.t_ns[-2]
@@ -212,14 +228,14 @@ def test_real_gaps_and_clock_jumps_are_not_strays():
     t = s.t_ns.copy()
     t[1000:] += 30 * 10**9  # a 30 s pause of the recorder
     w: list[str] = []
-    c = clean_pose(_with_stamps(s, t), "chaser", w)
+    c = _cpose(_with_stamps(s, t), "chaser", w)
     assert len(c) == len(s)
     assert not any("stray" in x for x in w)
     assert any("gap" in x and "30" in x for x in w)
     t = s.t_ns.copy()
     t[1500:] -= 100 * 10**9  # the clock jumped back: keep the longest part, as before
     w = []
-    c = clean_pose(_with_stamps(s, t), "chaser", w)
+    c = _cpose(_with_stamps(s, t), "chaser", w)
     assert len(c) == 1500
     assert not any("stray" in x for x in w)
     assert any("jump back" in x for x in w)
@@ -231,7 +247,7 @@ def test_many_far_stamps_are_not_silently_dropped():
     t = s.t_ns.copy()
     t[::10] = 0  # 10 % of the stamps unset
     w: list[str] = []
-    clean_pose(_with_stamps(s, t), "chaser", w)
+    _cpose(_with_stamps(s, t), "chaser", w)
     assert not any("stray" in x for x in w)
 
 
@@ -242,7 +258,7 @@ def test_wrench_stray_stamp_is_dropped():
     t2 = t.copy()
     t2[4321] = 0
     w: list[str] = []
-    c = clean_wrench(WrenchSeries(t_ns=t2, force_n=f), "wrench", w)
+    c = _cwrench(WrenchSeries(t_ns=t2, force_n=f), "wrench", w)
     keep = np.arange(n) != 4321
     np.testing.assert_array_equal(c.t_ns, t[keep])
     np.testing.assert_array_equal(c.force_n, f[keep])

@@ -11,6 +11,7 @@ from dockfit.io.csv import open_csv_run, parse_pose_csv, parse_wrench_csv
 from dockfit.io.mcap import open_mcap
 from dockfit.params import Params
 from dockfit.sim.twin import make_twin, write_csv_run, write_mcap
+from dockfit.warn import collect
 
 PARAMS = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=220.0, p=0.002, d_dc=0.0103, t_d=1.5)
 
@@ -72,8 +73,8 @@ def test_pose_units_m_and_mm_declared_as_m(twin, tmp_path):
 
 def test_pose_csv_variants():
     text = "Time , X, Y, Z, cond, extra\n0.0,1000,2000,300,5,x\n0.01,1001,2000,300,-1,y\n0.02,1002,2000,300,3,z\n"
-    w: list[str] = []
-    s = parse_pose_csv(text, warnings=w)
+    with collect() as w:
+        s = parse_pose_csv(text)
     np.testing.assert_array_equal(s.t_ns, [0, 20_000_000])
     np.testing.assert_allclose(s.position_m[:, 0], [1.0, 1.002])
     assert s.quat_wxyz is None
@@ -85,8 +86,8 @@ def test_garbage_rows_are_skipped_with_counts():
     rows[10] = "garbage,,,"
     rows[20] = "1,2"
     rows[30] = "#comment line"
-    w: list[str] = []
-    s = parse_pose_csv("\n".join(rows), warnings=w)
+    with collect() as w:
+        s = parse_pose_csv("\n".join(rows))
     assert len(s) == 97
     assert any("skipped 3 row" in x for x in w)
     with pytest.raises(InputError, match="no valid data row"):
@@ -108,8 +109,8 @@ def test_ati_parser_units_and_status():
     ]
     rows[4] = rows[4].replace("0x00000000", "0x80010000")
     rows[6] = "0x00000000,oops"
-    w: list[str] = []
-    ws, kind = parse_wrench_csv(pre + "\n".join(rows) + "\n", warnings=w)
+    with collect() as w:
+        ws, kind = parse_wrench_csv(pre + "\n".join(rows) + "\n")
     assert kind == "ati"
     assert len(ws) == 8
     np.testing.assert_array_equal(ws.t_ns[:3], [2_000_000, 4_000_000, 6_000_000])
@@ -188,13 +189,11 @@ def test_out_of_range_times_are_dropped_without_numpy_warnings(tcol):
     rows[10] = "1e30,1,0,0"
     rows[20] = "-9.3e18,1,0,0"
     rows[30] = "inf,1,0,0"
-    w: list[str] = []
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), collect() as w:
         warnings.simplefilter("error")
-        s = parse_pose_csv("\n".join(rows), warnings=w)
+        s = parse_pose_csv("\n".join(rows))
         ws, _ = parse_wrench_csv(
             "\n".join([f"{tcol},fx,fy,fz"] + [r.split(",", 1)[0] + ",1,2,3" for r in rows[1:]]),
-            warnings=w,
         )
     assert len(s) == 47 and len(ws) == 47
     assert sum("out of range" in x for x in w) == 2

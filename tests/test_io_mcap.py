@@ -12,7 +12,7 @@ import pytest
 
 from dockfit.errors import FormatError, ParameterError, TopicError
 from dockfit.io import _mcap_fast as fast
-from dockfit.io import open_recording
+from dockfit.io import messages, open_recording
 from dockfit.io.mcap import list_sources, open_mcap
 from dockfit.params import Params
 from dockfit.sim.twin import POSE_FORMATS, make_twin, write_mcap
@@ -487,7 +487,7 @@ def test_mixed_layouts_in_one_channel(twin, folder, n_frames):
     np.testing.assert_array_equal(b.chaser.position_m, p)
     assert not any("monotonic" in x for x in a.warnings)
     dec = a.meta["decoded"]["/chaser"]
-    if n_frames <= fast.MAX_LAYOUTS:
+    if n_frames <= messages.MAX_LAYOUTS:
         assert dec["general"] == 0
     else:
         assert dec["fast"] > 0 and dec["general"] > 0
@@ -523,12 +523,12 @@ def test_memory_is_bounded_by_the_output_arrays(folder):
 def test_garbled_schema_is_a_clean_error_and_prints_nothing(capfd):
     from dockfit.errors import FormatError as FE
 
-    ch = fast.ChannelInfo(1, "/tf", "cdr", 1)
-    ch.schema = fast.SchemaInfo(
+    ch = messages.ChannelInfo(1, "/tf", "cdr", 1)
+    ch.schema = messages.SchemaInfo(
         1, "tf2_msgs/msg/TFMessage", "ros2msg", b"===== 5= garbage\nfoo bar baz\n"
     )
     with pytest.raises(FE, match="cannot be parsed"):
-        fast._generic_decoder(ch)
+        messages.generic_decoder(ch)
     out, err = capfd.readouterr()
     assert out == "" and err == ""
 
@@ -614,7 +614,7 @@ def test_garbled_summary_values(pose_file, folder, field):
 def test_json_pose_without_stamp_or_position_is_undecodable(msg):
     """A garbled JSON pose gets no made-up stamp or position: the decoder rejects it."""
     with pytest.raises(ValueError):
-        fast.generic_bodies("pose", msg)
+        messages.generic_bodies("pose", msg)
 
 
 def test_json_pose_complete_decodes():
@@ -626,8 +626,8 @@ def test_json_pose_complete_decodes():
             "orientation": {"x": 0, "y": 0, "z": 0, "w": 1},
         },
     }
-    ((child, frame, t, vals),) = fast.generic_bodies("pose", msg)
+    ((child, frame, t, vals),) = messages.generic_bodies("pose", msg)
     assert (child, frame, t) == ("", "world", 1796083204_000_000_005)
     assert vals == [1.0, 2.0, -3.5, 0.0, 0.0, 0.0, 1.0]
     ros = {"header": {"stamp": {"sec": 3, "nanosec": 7}, "frame_id": "w"}, "pose": msg["pose"]}
-    assert fast.generic_bodies("pose", ros)[0][2] == 3_000_000_007
+    assert messages.generic_bodies("pose", ros)[0][2] == 3_000_000_007

@@ -1,9 +1,15 @@
-"""Loaders: one backend module per format behind :func:`open_recording`.
+"""Loaders: one backend module per container behind :func:`open_recording`.
 
-- :mod:`dockfit.io.mcap` -- MCAP (ROS 2 CDR, foxglove JSON/protobuf).
+- :mod:`dockfit.io.mcap` -- MCAP (ROS 2 and ROS 1 profiles, foxglove JSON/protobuf).
+- :mod:`dockfit.io.rosbag2` -- rosbag2 bags: folder, ``metadata.yaml``, ``.db3`` / ``.mcap``
+  files, split and compressed bags.
+- :mod:`dockfit.io.rosbag1` -- ROS 1 ``.bag`` files.
 - :mod:`dockfit.io.csv` -- PhaseSpace / ATI Net F/T CSV exports through a run manifest TOML.
 
-Every backend returns a :class:`~dockfit.io.recording.Recording`.
+:mod:`dockfit.io.registry` picks the backend (each says whether it can open a path);
+:mod:`dockfit.io.messages` decodes messages for every container and
+:mod:`dockfit.io.sources` finds the topics. Every backend returns a
+:class:`~dockfit.io.recording.Recording`.
 """
 
 from __future__ import annotations
@@ -20,14 +26,15 @@ def open_recording(
     target_topic: str | None = None,
     wrench_topic: str | None = None,
 ) -> Recording:
-    """Open a docking run: an MCAP file or a CSV run manifest (``.toml``).
+    """Open a docking run: MCAP, rosbag2 bag, ROS 1 bag, or a CSV run manifest (``.toml``).
 
     Parameters
     ----------
     path : str
-        The run file.
+        The run: a file, or a rosbag2 bag folder.
     chaser_topic, target_topic, wrench_topic : str, optional
-        Topics to use instead of auto-detection (MCAP only).
+        Topics to use instead of auto-detection (``TOPIC:NAME`` selects a body in a
+        multi-body topic); not used for CSV runs.
 
     Returns
     -------
@@ -37,23 +44,27 @@ def open_recording(
     Raises
     ------
     dockfit.errors.InputError
-        When the file cannot be read or lacks what is needed.
+        When the path cannot be read or lacks what is needed.
     """
     from pathlib import Path
 
     from dockfit.errors import InputError
+    from dockfit.io.registry import BACKENDS, backend_for
 
     p = Path(path)
     if not p.exists():
         raise InputError(f"run file {path!r} does not exist; check the path")
-    if p.is_dir():
-        raise InputError(f"{path!r} is a folder; give an MCAP file or a run manifest TOML")
-    if p.suffix.lower() == ".toml":
-        from dockfit.io.csv import open_csv_run
-
-        return open_csv_run(p)
-    from dockfit.io.mcap import open_mcap
-
-    return open_mcap(
+    b = backend_for(p)
+    if b is None:
+        if p.is_dir():
+            raise InputError(
+                f"{path!r} is a folder but not a rosbag2 bag (no metadata.yaml, .db3 or .mcap "
+                "file in it); give a bag folder, an MCAP, .db3 or .bag file, or a run "
+                "manifest TOML"
+            )
+        b = BACKENDS[-1]  # MCAP says what it expected
+    if b.name == "csv":
+        return b.load().open_path(p)  # type: ignore[no-any-return]
+    return b.load().open_path(  # type: ignore[no-any-return]
         p, chaser_topic=chaser_topic, target_topic=target_topic, wrench_topic=wrench_topic
     )

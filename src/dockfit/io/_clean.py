@@ -1,7 +1,7 @@
 """Cleaning shared by every loader: NaN/untracked samples, order, duplicates, gaps, jumps.
 
-Each function returns a new series and appends one warning string per kind of problem
-(with counts) to the list it is given. Hard impossibilities (no samples left, positions
+Each function returns a new series and issues one warning (:func:`dockfit.warn.warn`) per
+kind of problem, with counts. Hard impossibilities (no samples left, positions
 that cannot be in metres) raise :class:`~dockfit.errors.InputError`.
 """
 
@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 
 from dockfit.errors import InputError
 from dockfit.io.recording import PoseSeries, WrenchSeries
+from dockfit.warn import warn
 
 __all__ = ["clean_pose", "clean_wrench"]
 
@@ -99,14 +100,14 @@ def _stray_stamps(t: NDArray[np.int64]) -> NDArray[np.bool_]:
     return stray
 
 
-def _order(t: NDArray[np.int64], what: str, warnings: list[str]) -> NDArray[np.int64]:
+def _order(t: NDArray[np.int64], what: str) -> NDArray[np.int64]:
     """Indices that drop stray stamps, sort by stamp and drop duplicated stamps."""
     n = t.shape[0]
     idx = np.arange(n)
     stray = _stray_stamps(t)
     if stray.any():
         off = np.abs(t[stray].astype(np.float64) - float(np.median(t[~stray])))
-        warnings.append(
+        warn(
             f"{what}: dropped {int(stray.sum())} of {n} sample(s) with a stray timestamp "
             f"(isolated, up to {float(off.max()) / 1e9:.3g} s off the rest of the record; "
             "an unset or corrupt stamp)"
@@ -123,7 +124,7 @@ def _order(t: NDArray[np.int64], what: str, warnings: list[str]) -> NDArray[np.i
             cuts = np.concatenate([[0], big + 1, [n]])
             k = int(np.argmax(np.diff(cuts)))
             a, b = int(cuts[k]), int(cuts[k + 1])
-            warnings.append(
+            warn(
                 f"{what}: the timestamps jump back by up to {-float(d[big].min()) / 1e9:.3g} s "
                 f"({big.size} time(s)); kept the longest continuous part ({b - a} of {n} samples)"
             )
@@ -133,7 +134,7 @@ def _order(t: NDArray[np.int64], what: str, warnings: list[str]) -> NDArray[np.i
     if (d < 0).any():
         back = int((d < 0).sum())
         idx = idx[np.argsort(t, kind="stable")]
-        warnings.append(
+        warn(
             f"{what}: timestamps are not monotonic ({back} step(s) back); sorted the samples"
         )
         t = np.sort(t, kind="stable")
@@ -141,7 +142,7 @@ def _order(t: NDArray[np.int64], what: str, warnings: list[str]) -> NDArray[np.i
     dup = d == 0
     if dup.any():
         keep = np.concatenate([[True], ~dup])
-        warnings.append(f"{what}: dropped {int(dup.sum())} sample(s) with duplicated timestamps")
+        warn(f"{what}: dropped {int(dup.sum())} sample(s) with duplicated timestamps")
         idx = idx[keep]
         t = t[keep]
         d = np.diff(t)
@@ -149,14 +150,14 @@ def _order(t: NDArray[np.int64], what: str, warnings: list[str]) -> NDArray[np.i
         med = float(np.median(d))
         gaps = d > max(20.0 * med, 20e6)
         if gaps.any():
-            warnings.append(
+            warn(
                 f"{what}: {int(gaps.sum())} gap(s) in the timestamps, the longest "
                 f"{float(d.max()) / 1e9:.3g} s (median step {med / 1e6:.3g} ms)"
             )
     return idx
 
 
-def clean_pose(s: PoseSeries, what: str, warnings: list[str]) -> PoseSeries:
+def clean_pose(s: PoseSeries, what: str) -> PoseSeries:
     """Drop NaN/untracked samples, sort, drop duplicates and glitches; check the units.
 
     Parameters
@@ -165,8 +166,6 @@ def clean_pose(s: PoseSeries, what: str, warnings: list[str]) -> PoseSeries:
         Raw series (positions in m).
     what : str
         Name for messages (``"chaser"``).
-    warnings : list of str
-        Warnings are appended here.
 
     Returns
     -------
@@ -186,7 +185,7 @@ def clean_pose(s: PoseSeries, what: str, warnings: list[str]) -> PoseSeries:
     if s.quat_wxyz is not None:
         ok &= np.isfinite(s.quat_wxyz).all(axis=1)
     if not ok.all():
-        warnings.append(
+        warn(
             f"{what}: dropped {int((~ok).sum())} of {n0} untracked or NaN pose sample(s)"
         )
     if not ok.any():
@@ -195,7 +194,7 @@ def clean_pose(s: PoseSeries, what: str, warnings: list[str]) -> PoseSeries:
     pos = pos[ok]
     quat = s.quat_wxyz[ok] if s.quat_wxyz is not None else None
     log = s.log_ns[ok] if s.log_ns is not None else None
-    idx = _order(t, what, warnings)
+    idx = _order(t, what)
     if idx.shape[0] != t.shape[0] or (idx != np.arange(t.shape[0])).any():
         t, pos = t[idx], pos[idx]
         quat = quat[idx] if quat is not None else None
@@ -221,7 +220,7 @@ def clean_pose(s: PoseSeries, what: str, warnings: list[str]) -> PoseSeries:
         bad = np.zeros(n, dtype=bool)
         bad[cand] = np.linalg.norm(pos[cand] - med, axis=1) > JUMP_M
         if bad.any() and bad.sum() < 0.05 * n:
-            warnings.append(
+            warn(
                 f"{what}: dropped {int(bad.sum())} pose sample(s) that jump more than "
                 f"{JUMP_M * 1e3:.0f} mm away from their neighbours"
             )
@@ -255,7 +254,7 @@ def clean_pose(s: PoseSeries, what: str, warnings: list[str]) -> PoseSeries:
     )
 
 
-def clean_wrench(s: WrenchSeries, what: str, warnings: list[str]) -> WrenchSeries:
+def clean_wrench(s: WrenchSeries, what: str) -> WrenchSeries:
     """Drop NaN samples, sort and drop duplicated stamps of a wrench trace.
 
     Parameters
@@ -264,8 +263,6 @@ def clean_wrench(s: WrenchSeries, what: str, warnings: list[str]) -> WrenchSerie
         Raw trace (N, N·m).
     what : str
         Name for messages.
-    warnings : list of str
-        Warnings are appended here.
 
     Returns
     -------
@@ -286,13 +283,13 @@ def clean_wrench(s: WrenchSeries, what: str, warnings: list[str]) -> WrenchSerie
     t, f = s.t_ns, s.force_n
     tq, log = s.torque_nm, s.log_ns
     if not ok.all():
-        warnings.append(f"{what}: dropped {int((~ok).sum())} of {n0} NaN wrench sample(s)")
+        warn(f"{what}: dropped {int((~ok).sum())} of {n0} NaN wrench sample(s)")
         if not ok.any():
             raise InputError(f"{what}: every wrench sample is NaN; nothing to analyse")
         t, f = t[ok], f[ok]
         tq = tq[ok] if tq is not None else None
         log = log[ok] if log is not None else None
-    idx = _order(t, what, warnings)
+    idx = _order(t, what)
     if idx.shape[0] != t.shape[0] or (idx != np.arange(t.shape[0])).any():
         t, f = t[idx], f[idx]
         tq = tq[idx] if tq is not None else None

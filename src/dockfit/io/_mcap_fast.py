@@ -7,21 +7,19 @@ message of a channel inside the decompressed bytes, and fixed-layout CDR message
 then decoded with numpy gathers (``np.frombuffer`` + fancy indexing). Channels that are not
 requested are never decoded; chunks that hold none of them are never decompressed.
 
-Anything the fast path cannot do (variable layouts, protobuf, JSON, a chunk without
-message indexes) goes through the general decoders, message by message.
+The messages themselves are decoded by :mod:`dockfit.io.messages` (shared with the other
+containers); a chunk without message indexes is walked record by record.
 
 Damaged files: without a usable summary the top-level records are scanned linearly;
 a truncated file yields its complete chunks; a chunk with a bad CRC or undecodable
-compression is skipped. Every such event appends a warning.
+compression is skipped. Every such event is reported with :func:`dockfit.warn.warn`.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import struct
 import zlib
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import IO, Any
 
@@ -29,7 +27,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit.errors import FormatError
-from dockfit.io import _cdr
+from dockfit.io.messages import ChannelInfo, SchemaInfo, _rows
+from dockfit.warn import warn
 
 MAGIC = b"\x89MCAP0\r\n"
 
@@ -48,24 +47,9 @@ OP_DATA_END = 0x0F
 
 _KNOWN_OPS = frozenset(range(0x01, 0x10))
 
-#: Stamps beyond this (ns) do not fit int64 arithmetic: such messages are undecodable.
-_MAX_STAMP_NS = 9_000_000_000_000_000_000
-
-#: Distinct fixed layouts per channel decoded in bulk; further ones go the general way.
-MAX_LAYOUTS = 8
-
 #: Message record prefix: opcode(1) length(8) channel(2) sequence(4) log(8) publish(8).
 MSG_PREFIX = 31
 
-POSE_KINDS = {
-    _cdr.POSE_STAMPED: "pose",
-    _cdr.TRANSFORM_STAMPED: "transform",
-    _cdr.TF_MESSAGE: "tf",
-    "foxglove.PoseInFrame": "pose",
-    "foxglove.FrameTransform": "transform",
-    "foxglove.FrameTransforms": "tf",
-}
-WRENCH_KINDS = {_cdr.WRENCH_STAMPED: "wrench"}
 
 
 class _Buf:
@@ -121,37 +105,6 @@ class _Buf:
 
 
 @dataclass
-class SchemaInfo:
-    """A schema record (id, name, encoding, data)."""
-
-    id: int
-    name: str
-    encoding: str
-    data: bytes
-
-
-@dataclass
-class ChannelInfo:
-    """A channel record and its schema."""
-
-    id: int
-    topic: str
-    message_encoding: str
-    schema_id: int
-    metadata: dict[str, str] = field(default_factory=dict)
-    schema: SchemaInfo | None = None
-
-    @property
-    def type_name(self) -> str:
-        """Message type, normalised (``pkg/msg/Type`` for ROS 2)."""
-        if self.schema is None:
-            return ""
-        if self.schema.encoding in ("ros2msg", "ros2idl"):
-            return _cdr.normalize_type(self.schema.name)
-        return self.schema.name
-
-
-@dataclass
 class ChunkRef:
     """Where a chunk and its message indexes are in the file."""
 
@@ -180,7 +133,6 @@ class Catalog:
     #: messages outside chunks: channel -> [(log_ns, file offset of the data, length)]
     loose: dict[int, list[tuple[int, int, int]]] = field(default_factory=dict)
     indexed: bool = False
-    warnings: list[str] = field(default_factory=list)
     skipped_chunks: int = 0
 
 
@@ -239,7 +191,7 @@ def read_catalog(f: IO[bytes], size: int, name: str) -> Catalog:
     Returns
     -------
     Catalog
-        The catalog; ``warnings`` says what was damaged.
+        The catalog; what was damaged is said with :func:`dockfit.warn.warn`.
 
     Raises
     ------
@@ -283,7 +235,7 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
     if summary_start == 0:
         return False
     if not 8 <= summary_start <= footer_pos:
-        cat.warnings.append(f"{name}: the summary offset is invalid; scanned the file instead")
+        warn(f"{name}: the summary offset is invalid; scanned the file instead")
         return False
     end = (
         summary_offset_start if summary_start <= summary_offset_start <= footer_pos else footer_pos
@@ -346,7 +298,7 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
         cat.channels.clear()
         cat.chunks.clear()
         cat.message_counts.clear()
-        cat.warnings.append(f"{name}: the summary section is corrupt; scanned the file instead")
+        warn(f"{name}: the summary section is corrupt; scanned the file instead")
         return False
     if not cat.chunks and not cat.channels:
         return False
@@ -356,7 +308,7 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
             try:
                 cat.metadata.append(_parse_metadata(_Buf(memoryview(rec)[9:])))
             except (ValueError, struct.error):
-                cat.warnings.append(f"{name}: a metadata record is corrupt and was ignored")
+                warn(f"{name}: a metadata record is corrupt and was ignored")
     hdr = _read_at(f, 8, 9)
     if len(hdr) == 9 and hdr[0] == OP_HEADER:
         (hl,) = struct.unpack_from("<Q", hdr, 1)
@@ -425,7 +377,7 @@ def _linear_scan(f: IO[bytes], cat: Catalog, name: str, *, quiet: bool = False) 
                     cat.profile = b.string()
                     cat.library = b.string()
             except (ValueError, struct.error):
-                cat.warnings.append(f"{name}: a corrupt record at byte {pos} was ignored")
+                warn(f"{name}: a corrupt record at byte {pos} was ignored")
             last_chunk = None
         elif op == OP_FOOTER:
             clean_end = True
@@ -440,14 +392,14 @@ def _linear_scan(f: IO[bytes], cat: Catalog, name: str, *, quiet: bool = False) 
     if truncated_at is not None:
         if cat.chunks:
             cat.chunks[-1].walk = True  # its message indexes may be cut
-        cat.warnings.append(
+        warn(
             f"{name}: the file is truncated or damaged at byte {truncated_at} of {size}; "
             f"used the {len(cat.chunks)} chunk(s) before it"
         )
     elif not clean_end:
-        cat.warnings.append(f"{name}: the file has no footer; scanned it linearly")
+        warn(f"{name}: the file has no footer; scanned it linearly")
     elif not quiet:
-        cat.warnings.append(f"{name}: the file has no summary; scanned it linearly")
+        warn(f"{name}: the file has no summary; scanned it linearly")
     _channels_from_chunks(f, cat, name)
 
 
@@ -472,7 +424,7 @@ def _channels_from_chunks(f: IO[bytes], cat: Catalog, name: str) -> None:
                     ch = _parse_channel(b)
                     cat.channels.setdefault(ch.id, ch)
             except (ValueError, struct.error):
-                cat.warnings.append(f"{name}: a corrupt record inside a chunk was ignored")
+                warn(f"{name}: a corrupt record inside a chunk was ignored")
 
 
 def _gap_records(
@@ -537,18 +489,6 @@ def _gather_u16(arr: NDArray[np.uint8], offs: NDArray[np.int64]) -> NDArray[np.u
     return _rows(arr, offs, 2).view("<u2").reshape(-1)
 
 
-def _rows(arr: NDArray[np.uint8], offs: NDArray[np.int64], width: int) -> NDArray[np.uint8]:
-    """Copy ``width`` bytes at each offset into an ``(n, width)`` array (row gather).
-
-    Indexing a sliding-window view copies whole rows (one memcpy each), several times
-    faster than gathering single bytes with an ``(n, width)`` index array.
-    """
-    if arr.shape[0] < width:
-        return np.zeros((0, width), dtype=np.uint8)
-    win = np.lib.stride_tricks.sliding_window_view(arr, width)
-    return win[offs]
-
-
 def _gather_words(
     arr: NDArray[np.uint8], offs: NDArray[np.int64], count: int, dtype: str
 ) -> NDArray[Any]:
@@ -610,7 +550,7 @@ def _load_chunk(
     except Exception as exc:  # zstd/lz4 raise their own error types on garbage
         if count_skip:
             cat.skipped_chunks += 1
-            cat.warnings.append(
+            warn(
                 f"{name}: skipped a corrupt chunk at byte {c.offset} ({exc}); its messages are lost"
             )
         return None
@@ -684,526 +624,56 @@ def _index_by_walking(
     }
 
 
-# ---------------------------------------------------------------------------
-# per-body accumulation
 
 
-class BodyArrays:
-    """Growable arrays of one body's samples: stamps, log times and value groups.
-
-    Parameters
-    ----------
-    n_values : int
-        Values per message (7 for a pose: x y z qx qy qz qw; 6 for a wrench).
-    capacity : int
-        Initial number of rows.
-
-    Notes
-    -----
-    Values are stored straight into their final arrays (groups): for a pose the
-    position ``(n, 3)`` and the quaternion reordered to ``(w, x, y, z)``; for a wrench
-    force and torque. No second copy is made when the series is assembled.
-    """
-
-    def __init__(self, n_values: int, capacity: int) -> None:
-        cap = max(int(capacity), 16)
-        self.n = 0
-        self.t_ns = np.empty(cap, dtype=np.int64)
-        self.log_ns = np.empty(cap, dtype=np.int64)
-        self.cols: list[list[int]] = (
-            [[0, 1, 2], [6, 3, 4, 5]] if n_values == 7 else [[0, 1, 2], [3, 4, 5]]
-        )
-        self.groups = [np.empty((cap, len(c)), dtype=np.float64) for c in self.cols]
-        self.frame_id = ""
-
-    def _reserve(self, extra: int) -> None:
-        need = self.n + extra
-        cap = self.t_ns.shape[0]
-        if need <= cap:
-            return
-        new = max(need, int(cap * 1.5) + 16)
-        self.t_ns = np.resize(self.t_ns, new)
-        self.log_ns = np.resize(self.log_ns, new)
-        grown = []
-        for g in self.groups:
-            v = np.empty((new, g.shape[1]), dtype=np.float64)
-            v[: self.n] = g[: self.n]
-            grown.append(v)
-        self.groups = grown
-
-    def add(self, t: NDArray[np.int64], log: NDArray[np.int64], vals: NDArray[np.float64]) -> None:
-        """Append rows.
-
-        Parameters
-        ----------
-        t, log : ndarray of int64
-            Header stamps and log times, ns.
-        vals : ndarray, shape (k, n_values)
-            Values in message order.
-        """
-        k = int(t.shape[0])
-        self._reserve(k)
-        self.t_ns[self.n : self.n + k] = t
-        self.log_ns[self.n : self.n + k] = log
-        for g, c in zip(self.groups, self.cols, strict=True):
-            g[self.n : self.n + k] = vals[:, c]
-        self.n += k
-
-    def trimmed(self) -> tuple[NDArray[np.int64], NDArray[np.int64], list[NDArray[np.float64]]]:
-        """Return the filled part of the arrays.
-
-        Returns
-        -------
-        tuple
-            ``t_ns, log_ns, [group arrays]`` (the arrays themselves when full, else copies).
-        """
-        if self.n == self.t_ns.shape[0]:
-            return self.t_ns, self.log_ns, self.groups
-        n = self.n
-        return self.t_ns[:n].copy(), self.log_ns[:n].copy(), [g[:n].copy() for g in self.groups]
-
-
-# ---------------------------------------------------------------------------
-# general (per-message) decoders
-
-
-def _stamp_ns(sec: Any, nsec: Any) -> int:
-    return int(sec) * 1_000_000_000 + int(nsec)
-
-
-def _generic_decoder(ch: ChannelInfo) -> Callable[[bytes], Any]:
-    from mcap.records import Schema
-
-    sch = ch.schema
-    if sch is None:
-        raise FormatError(f"channel {ch.topic!r} has no schema; cannot decode it")
-    rec = Schema(id=sch.id, name=sch.name, encoding=sch.encoding, data=sch.data)
-    enc = ch.message_encoding
-    if enc == "json":
-        return json.loads
-    import contextlib
-    import io
-
-    dec = None
-    # the decoder libraries may print parse errors; keep stdout (--json -) and stderr clean
-    sink = io.StringIO()
-    try:
-        with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
-            if enc == "cdr":
-                from mcap_ros2.decoder import DecoderFactory as Ros2Factory
-
-                dec = Ros2Factory().decoder_for(enc, rec)
-            elif enc == "protobuf":
-                from mcap_protobuf.decoder import DecoderFactory as PbFactory
-
-                dec = PbFactory().decoder_for(enc, rec)
-    except Exception as exc:  # a garbled schema: any parser error
-        raise FormatError(
-            f"topic {ch.topic!r}: its schema {sch.name!r} cannot be parsed "
-            f"({type(exc).__name__}); the recording is damaged"
-        ) from None
-    if dec is None:
-        raise FormatError(
-            f"topic {ch.topic!r}: message encoding {enc!r} with schema encoding "
-            f"{sch.encoding!r} is not supported"
-        )
-    return dec
-
-
-def _g(obj: Any, name: str, default: Any = 0.0) -> Any:
-    if isinstance(obj, dict):
-        return obj.get(name, default)
-    return getattr(obj, name, default)
-
-
-def _json_int(value: Any) -> int:
-    """An integer field of a JSON message (an integral number; anything else is garbled)."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ValueError("not a number")
-    if isinstance(value, float) and not value.is_integer():
-        raise ValueError("not an integer")
-    return int(value)
-
-
-def _json_vec(obj: Any, names: str) -> list[float]:
-    """A vector of a JSON message whose every component must be a number."""
-    if not isinstance(obj, dict):
-        raise ValueError("missing vector")
-    out = []
-    for n in names:
-        v = obj.get(n)
-        if isinstance(v, bool) or not isinstance(v, int | float):
-            raise ValueError(f"component {n!r} is not a number")
-        out.append(float(v))
-    return out
-
-
-def _time_of(obj: Any) -> int:
-    if isinstance(obj, dict):
-        # JSON: a message without a numeric stamp cannot be placed in time (undecodable)
-        return _stamp_ns(
-            _json_int(obj.get("sec")), _json_int(obj.get("nsec", obj.get("nanosec", 0)))
-        )
-    if obj is None:
-        return 0
-    if hasattr(obj, "seconds"):  # google.protobuf.Timestamp
-        return _stamp_ns(obj.seconds, obj.nanos)
-    return _stamp_ns(_g(obj, "sec", 0), _g(obj, "nanosec", _g(obj, "nsec", 0)))
-
-
-def _vec(obj: Any, names: str) -> list[float]:
-    return [float(_g(obj, n, 0.0)) for n in names]
-
-
-def _quat(obj: Any) -> list[float]:
-    if obj is None:
-        return [0.0, 0.0, 0.0, 1.0]
-    if isinstance(obj, dict):
-        return [float(obj.get(k, 1.0 if k == "w" else 0.0)) for k in "xyzw"]
-    return _vec(obj, "xyzw")
-
-
-def generic_bodies(kind: str, msg: Any) -> list[tuple[str, str, int, list[float]]]:
-    """Extract ``(child_frame_id, frame_id, stamp_ns, values)`` from a decoded message.
+def record_spans(
+    buf: bytes,
+    cid: int,
+    log_ns: NDArray[np.int64],
+    offs: NDArray[np.int64],
+    *,
+    strict: bool,
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | None:
+    """Check message record offsets of one channel and return where their data are.
 
     Parameters
     ----------
-    kind : str
-        ``"pose"``, ``"transform"``, ``"tf"`` or ``"wrench"``.
-    msg : object
-        A decoded ROS 2 object, protobuf message or JSON dict.
+    buf : bytes
+        Decompressed chunk records.
+    cid : int
+        The channel.
+    log_ns, offs : ndarray of int64
+        Log times and record offsets (message index).
+    strict : bool
+        If any offset does not start one of this channel's messages, return None (the
+        caller then walks the chunk); otherwise mark such entries undecodable
+        (data start -1).
 
     Returns
     -------
-    list of tuple
-        One entry per body; values are x y z qx qy qz qw (pose) or fx fy fz tx ty tz.
+    tuple or None
+        ``(log_ns, data start, data length)``.
     """
-    if kind == "tf":
-        items = _g(msg, "transforms", []) or []
-        out: list[tuple[str, str, int, list[float]]] = []
-        for tr in items:
-            out.extend(generic_bodies("transform", tr))
-        return out
-    strict = isinstance(msg, dict)  # JSON: every needed field must be there, as numbers
-    vec = _json_vec if strict else _vec
-    header = _g(msg, "header", None)
-    if header is not None and not isinstance(header, float):
-        stamp = _g(header, "stamp", None)
-        if strict and not isinstance(stamp, dict):
-            raise ValueError("no header.stamp")
-        t = _time_of(stamp)
-        frame = str(_g(header, "frame_id", ""))
-    else:
-        stamp = _g(msg, "timestamp", None)
-        if strict and not isinstance(stamp, dict):
-            raise ValueError("no timestamp")
-        t = _time_of(stamp)
-        frame = str(_g(msg, "frame_id", _g(msg, "parent_frame_id", "")))
-    if kind == "wrench":
-        w = _g(msg, "wrench", None)
-        return [
-            ("", frame, t, vec(_g(w, "force", None), "xyz") + _vec(_g(w, "torque", None), "xyz"))
-        ]
-    if kind == "pose":
-        pose = _g(msg, "pose", None)
-        return [
-            (
-                "",
-                frame,
-                t,
-                vec(_g(pose, "position", None), "xyz") + _quat(_g(pose, "orientation", None)),
-            )
-        ]
-    # transform: ROS TransformStamped or foxglove FrameTransform
-    child = str(_g(msg, "child_frame_id", ""))
-    tr = _g(msg, "transform", None)
-    if tr is not None and not isinstance(tr, float):
-        return [
-            (
-                child,
-                frame,
-                t,
-                vec(_g(tr, "translation", None), "xyz") + _quat(_g(tr, "rotation", None)),
-            )
-        ]
-    return [
-        (
-            child,
-            frame,
-            t,
-            vec(_g(msg, "translation", None), "xyz") + _quat(_g(msg, "rotation", None)),
-        )
-    ]
+    arr = np.frombuffer(buf, dtype=np.uint8)
+    ok = (offs >= 0) & (offs + MSG_PREFIX <= arr.shape[0])
+    if not ok.all() and strict:
+        return None
+    safe = np.where(ok, offs, 0)
+    prefix = _rows(arr, safe, 11)
+    rl = prefix[:, 1:9].copy().view("<u8").reshape(-1)
+    ch = prefix[:, 9:11].copy().view("<u2").reshape(-1)
+    good = ok & (prefix[:, 0] == OP_MESSAGE) & (ch == cid) & (rl >= 22)
+    good &= rl <= np.uint64(arr.shape[0])
+    rl_i = np.where(good, rl, 22).astype(np.int64)
+    good &= safe + 9 + rl_i <= arr.shape[0]
+    if not good.all() and strict:
+        return None
+    data0 = np.where(good, safe + MSG_PREFIX, -1)
+    return log_ns, data0, rl_i - 22
 
 
-# ---------------------------------------------------------------------------
-# channel decoding
-
-
-class ChannelDecoder:
-    """Decode one channel's messages, chunk by chunk, into per-body arrays.
-
-    Parameters
-    ----------
-    ch : ChannelInfo
-        The channel.
-    kind : str
-        ``"pose"``, ``"transform"``, ``"tf"`` or ``"wrench"``.
-    children : set of str or None
-        For child-bearing kinds, the ``child_frame_id`` values wanted (``None``: all).
-    capacity : int
-        Expected number of messages.
-    fast : bool
-        Use the bulk path where possible (``False`` forces the general decoder).
-    """
-
-    def __init__(
-        self,
-        ch: ChannelInfo,
-        kind: str,
-        children: set[str] | None,
-        capacity: int,
-        fast: bool = True,
-    ) -> None:
-        self.ch = ch
-        self.kind = kind
-        self.children = children
-        self.capacity = capacity
-        self.fast = fast and ch.message_encoding == "cdr" and ch.type_name in _cdr.ROS2_MSGDEFS
-        self.n_values = 6 if kind == "wrench" else 7
-        self.bodies: dict[str, BodyArrays] = {}
-        #: fixed layouts seen on this channel: (layout, structure byte offsets, their bytes)
-        self.layouts: list[tuple[_cdr.CdrLayout, NDArray[np.int64], NDArray[np.uint8]]] = []
-        self._generic: Callable[[bytes], Any] | None = None
-        #: why the general decoder is unavailable (garbled schema), if it is
-        self.generic_error: str | None = None
-        self.n_fast = 0
-        self.n_generic = 0
-        self.n_bad = 0
-
-    def _body(self, child: str) -> BodyArrays:
-        b = self.bodies.get(child)
-        if b is None:
-            b = BodyArrays(self.n_values, self.capacity)
-            self.bodies[child] = b
-        return b
-
-    def _wanted(self, child: str) -> bool:
-        return self.children is None or child in self.children
-
-    def add_chunk(
-        self,
-        buf: bytes,
-        log_ns: NDArray[np.int64],
-        offs: NDArray[np.int64],
-        *,
-        strict: bool = False,
-    ) -> bool:
-        """Decode this channel's messages of one decompressed chunk.
-
-        Parameters
-        ----------
-        buf : bytes
-            Decompressed chunk records.
-        log_ns, offs : ndarray of int64
-            Log times and record offsets of the channel's messages (message index).
-        strict : bool, optional
-            If any offset does not start one of this channel's messages, add nothing and
-            return False (the caller then walks the chunk); otherwise skip such entries.
-
-        Returns
-        -------
-        bool
-            False only when ``strict`` rejected the offsets.
-        """
-        arr = np.frombuffer(buf, dtype=np.uint8)
-        ok = (offs >= 0) & (offs + MSG_PREFIX <= arr.shape[0])
-        if not ok.all():
-            if strict:
-                return False
-            self.n_bad += int((~ok).sum())
-            offs, log_ns = offs[ok], log_ns[ok]
-        if offs.size == 0:
-            return True
-        prefix = _rows(arr, offs, 11)
-        rl = prefix[:, 1:9].copy().view("<u8").reshape(-1).astype(np.int64)
-        cid = prefix[:, 9:11].copy().view("<u2").reshape(-1)
-        good = (prefix[:, 0] == OP_MESSAGE) & (cid == self.ch.id)
-        good &= (rl >= 22) & (offs + 9 + rl <= arr.shape[0])
-        if not good.all():
-            if strict:
-                return False
-            self.n_bad += int((~good).sum())
-            offs, log_ns, rl = offs[good], log_ns[good], rl[good]
-            if offs.size == 0:
-                return True
-        dlen = rl - 22
-        data0 = offs + MSG_PREFIX
-        self._decode(buf, arr, log_ns, data0, dlen)
-        return True
-
-    def _decode(
-        self,
-        buf: bytes,
-        arr: NDArray[np.uint8],
-        log_ns: NDArray[np.int64],
-        data0: NDArray[np.int64],
-        dlen: NDArray[np.int64],
-    ) -> None:
-        """Decode messages (fast per layout group, general for the rest), in message order."""
-        n = int(data0.shape[0])
-        parts: dict[
-            str, list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]]
-        ] = {}
-        frames: dict[str, str] = {}
-        left = np.ones(n, dtype=bool)
-        if self.fast:
-            self._fast_groups(arr, data0, dlen, left, parts, frames)
-            self.n_fast += n - int(left.sum())
-        if left.any():
-            rest = np.flatnonzero(left)
-            self._generic_rows(buf, rest, data0[rest], dlen[rest], parts, frames)
-            self.n_generic += int(rest.size)
-        for child, plist in parts.items():
-            if len(plist) == 1:
-                idx, t, vals = plist[0]
-            else:
-                idx = np.concatenate([p[0] for p in plist])
-                order = np.argsort(idx, kind="stable")
-                idx = idx[order]
-                t = np.concatenate([p[1] for p in plist])[order]
-                vals = np.concatenate([p[2] for p in plist])[order]
-            body = self._body(child)
-            body.frame_id = frames[child]
-            body.add(t, log_ns[idx], vals)
-
-    def _fast_groups(
-        self,
-        arr: NDArray[np.uint8],
-        data0: NDArray[np.int64],
-        dlen: NDArray[np.int64],
-        left: NDArray[np.bool_],
-        parts: dict[str, list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]]],
-        frames: dict[str, str],
-    ) -> None:
-        """Bulk-decode every group of messages sharing a known (or new) fixed layout."""
-        li = 0
-        while left.any():
-            if li == len(self.layouts):
-                if len(self.layouts) >= MAX_LAYOUTS:
-                    return
-                j = int(np.flatnonzero(left)[0])
-                first = bytes(arr[data0[j] : data0[j] + dlen[j]])
-                try:
-                    lay = _cdr.walk_layout(self.ch.type_name, first)
-                except _cdr.LayoutError:
-                    return
-                sidx = lay.structure_index()
-                self.layouts.append((lay, sidx, np.frombuffer(first, dtype=np.uint8)[sidx].copy()))
-            lay, sidx, tmpl = self.layouts[li]
-            li += 1
-            cand = np.flatnonzero(left & (dlen == lay.size))
-            if cand.size == 0:
-                continue
-            rows = _rows(arr, data0[cand], lay.size)
-            match = (rows[:, sidx] == tmpl[None, :]).all(axis=1)
-            if not match.any():
-                continue
-            sel = cand[match]
-            if not match.all():
-                rows = rows[match]
-            left[sel] = False
-            m = int(sel.size)
-            e = "<" if lay.little_endian else ">"
-            for k, (so, vo) in enumerate(zip(lay.stamps, lay.values, strict=True)):
-                child = lay.child_frame_ids[k]
-                if not self._wanted(child):
-                    continue
-                word = rows[:, so : so + 8].copy().view(e + "u8").reshape(m)
-                if lay.little_endian:
-                    sec = (word & np.uint64(0xFFFFFFFF)).astype(np.uint32).view(np.int32)
-                    nsec = (word >> np.uint64(32)).astype(np.int64)
-                else:
-                    sec = (word >> np.uint64(32)).astype(np.uint32).view(np.int32)
-                    nsec = (word & np.uint64(0xFFFFFFFF)).astype(np.int64)
-                t = sec.astype(np.int64) * 1_000_000_000 + nsec
-                raw = rows[:, vo : vo + 8 * lay.n_values].copy().view(e + "f8")
-                vals = raw.astype(np.float64, copy=False).reshape(m, lay.n_values)
-                parts.setdefault(child, []).append((sel, t, vals))
-                frames.setdefault(child, lay.frame_ids[k])
-
-    def _generic_rows(
-        self,
-        buf: bytes,
-        msg_idx: NDArray[np.int64],
-        data0: NDArray[np.int64],
-        dlen: NDArray[np.int64],
-        parts: dict[str, list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]]],
-        frames: dict[str, str],
-    ) -> None:
-        """Decode messages one by one with the general decoder (per-message Python)."""
-        if self._generic is None:
-            if self.generic_error is not None:
-                self.n_bad += int(msg_idx.size)
-                return
-            try:
-                self._generic = _generic_decoder(self.ch)
-            except FormatError as exc:
-                self.generic_error = str(exc)
-                self.n_bad += int(msg_idx.size)
-                return
-        dec = self._generic
-        rows: dict[str, tuple[list[int], list[int], list[list[float]], str]] = {}
-        mv = memoryview(buf)
-        for i, a, ln in zip(msg_idx.tolist(), data0.tolist(), dlen.tolist(), strict=True):
-            try:
-                msg = dec(bytes(mv[a : a + ln]))
-                items = generic_bodies(self.kind, msg)
-            except Exception:  # any decoder failure on one message: count it, go on
-                self.n_bad += 1
-                continue
-            for child, frame, t, vals in items:
-                if not self._wanted(child) or len(vals) != self.n_values:
-                    continue
-                if not -_MAX_STAMP_NS < t < _MAX_STAMP_NS:
-                    self.n_bad += 1
-                    continue
-                r = rows.setdefault(child, ([], [], [], frame))
-                r[0].append(i)
-                r[1].append(t)
-                r[2].append(vals)
-        for child, (ii, ts, vs, frame) in rows.items():
-            parts.setdefault(child, []).append(
-                (
-                    np.array(ii, dtype=np.int64),
-                    np.array(ts, dtype=np.int64),
-                    np.array(vs, dtype=np.float64).reshape(-1, self.n_values),
-                )
-            )
-            frames.setdefault(child, frame)
-
-    def add_loose(self, msgs: list[tuple[int, bytes]]) -> None:
-        """Decode messages that were stored outside chunks (unchunked files).
-
-        Parameters
-        ----------
-        msgs : list of (int, bytes)
-            ``(log_ns, data)`` pairs.
-        """
-        if not msgs:
-            return
-        blob = b"".join(d for _, d in msgs)
-        lens = np.array([len(d) for _, d in msgs], dtype=np.int64)
-        starts = np.concatenate([[0], np.cumsum(lens)[:-1]]).astype(np.int64)
-        logs = np.array([lg for lg, _ in msgs], dtype=np.int64)
-        arr = np.frombuffer(blob, dtype=np.uint8)
-        self._decode(blob, arr, logs, starts, lens)
-
-
-def decode_channels(
-    f: IO[bytes], cat: Catalog, name: str, decoders: dict[int, ChannelDecoder]
-) -> None:
-    """Run every chunk holding a requested channel through its decoder.
+def batches(f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int]) -> Any:
+    """Yield every wanted channel's messages, chunk by chunk, then the unchunked ones.
 
     Parameters
     ----------
@@ -1213,42 +683,49 @@ def decode_channels(
         Its catalog.
     name : str
         File name for messages.
-    decoders : dict
-        Channel id to :class:`ChannelDecoder`.
+    channel_ids : set of int
+        Channels wanted.
+
+    Yields
+    ------
+    tuple
+        ``(buf, {channel: (log_ns, data start, data length)})``.
     """
-    wanted = set(decoders)
-    for buf, sel, indexed, offset in iter_chunks(f, cat, name, wanted):
-        redo = [
-            cid
-            for cid, (log_ns, offs) in sel.items()
-            if not decoders[cid].add_chunk(buf, log_ns, offs, strict=indexed)
-        ]
+    for buf, sel, indexed, offset in iter_chunks(f, cat, name, channel_ids):
+        out = {}
+        redo = []
+        for cid, (log_ns, offs) in sel.items():
+            spans = record_spans(buf, cid, log_ns, offs, strict=indexed)
+            if spans is None:
+                redo.append(cid)
+            else:
+                out[cid] = spans
         if redo:
             # the file's message index does not match the chunk: walk the records instead
-            cat.warnings.append(
+            warn(
                 f"{name}: the message index of the chunk at byte {offset} is inconsistent; "
                 "read that chunk record by record instead"
             )
             walked = _index_by_walking(buf, set(redo))
             for cid in redo:
                 if cid in walked:
-                    decoders[cid].add_chunk(buf, walked[cid][0], walked[cid][1])
-    for cid, dec in decoders.items():
+                    spans = record_spans(buf, cid, *walked[cid], strict=False)
+                    assert spans is not None
+                    out[cid] = spans
+        yield buf, out
+    for cid in sorted(channel_ids):
         loose = cat.loose.get(cid)
         if loose:
-            dec.add_loose([(lg, _read_at(f, off, ln)) for lg, off, ln in loose])
+            datas = [_read_at(f, off, ln) for _lg, off, ln in loose]
+            blob = b"".join(datas)
+            lens = np.array([len(d) for d in datas], dtype=np.int64)
+            starts = np.concatenate([[0], np.cumsum(lens)[:-1]]).astype(np.int64)
+            logs = np.array([lg for lg, _o, _l in loose], dtype=np.int64)
+            yield blob, {cid: (logs, starts, lens)}
 
 
-def peek_children(
-    f: IO[bytes],
-    cat: Catalog,
-    name: str,
-    ch: ChannelInfo,
-    kind: str,
-    limit: int = 256,
-    chunks: int = 4,
-) -> list[str]:
-    """List the ``child_frame_id`` values in the first messages of a channel.
+def peek(f: IO[bytes], cat: Catalog, name: str, cid: int, limit: int) -> list[bytes]:
+    """The first messages of a channel (unchunked ones first, then chunk by chunk).
 
     Parameters
     ----------
@@ -1258,49 +735,28 @@ def peek_children(
         Its catalog.
     name : str
         File name for messages.
-    ch : ChannelInfo
-        A transform-like channel.
-    kind : str
-        ``"transform"`` or ``"tf"``.
-    limit : int, optional
-        Messages to look at per chunk.
-    chunks : int, optional
-        Chunks to look into until two child frames are seen.
+    cid : int
+        The channel.
+    limit : int
+        Largest number of messages returned.
 
     Returns
     -------
-    list of str
-        Child frames, in order of first appearance.
+    list of bytes
+        Message data.
     """
-    seen: dict[str, None] = {}
-    try:
-        dec = _generic_decoder(ch)
-    except FormatError:
-        return []
-
-    def visit(data: bytes) -> None:
-        try:
-            for child, _fr, _t, _v in generic_bodies(kind, dec(data)):
-                seen.setdefault(child, None)
-        except Exception:  # undecodable message: ignore while peeking
-            return
-
-    for _lg, off, ln in cat.loose.get(ch.id, [])[:limit]:
-        visit(_read_at(f, off, ln))
-    if len(seen) < 2:
-        # the first messages of up to `chunks` chunks (bodies may appear a bit later)
-        n_chunks = 0
-        for buf, sel, _indexed, _off in iter_chunks(f, cat, name, {ch.id}):
-            arr = np.frombuffer(buf, dtype=np.uint8)
-            _lg, offs = sel[ch.id]
-            for o in offs[:limit].tolist():
-                if o < 0 or o + MSG_PREFIX > len(buf) or buf[o] != OP_MESSAGE:
-                    continue
-                rl = int(_gather_u64(arr, np.array([o + 1], dtype=np.int64))[0])
-                if rl < 22 or o + 9 + rl > len(buf):
-                    continue
-                visit(bytes(buf[o + MSG_PREFIX : o + 9 + rl]))
-            n_chunks += 1
-            if len(seen) >= 2 or n_chunks >= chunks:
-                break
-    return list(seen)
+    out = [_read_at(f, off, ln) for _lg, off, ln in cat.loose.get(cid, [])[:limit]]
+    if len(out) >= limit:
+        return out
+    skipped = cat.skipped_chunks
+    for buf, sel in batches(f, cat, name, {cid}):
+        if cid not in sel:
+            continue
+        _lg, data0, dlen = sel[cid]
+        for a, n in zip(data0.tolist(), dlen.tolist(), strict=True):
+            if a >= 0:
+                out.append(bytes(buf[a : a + n]))
+        if len(out) >= limit:
+            break
+    cat.skipped_chunks = skipped  # counted again when the messages are decoded
+    return out[:limit]

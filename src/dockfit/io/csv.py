@@ -56,6 +56,7 @@ from dockfit.errors import InputError, ParameterError
 from dockfit.io._clean import clean_pose, clean_wrench
 from dockfit.io.recording import PoseSeries, Recording, WrenchSeries
 from dockfit.params import parse_params_mapping, read_toml
+from dockfit.warn import collect, warn
 
 __all__ = [
     "MANIFEST_KEYS",
@@ -104,7 +105,7 @@ def _read_text(path: Path, what: str) -> str:
 
 
 def _parse_rows(
-    lines: list[str], ncols: int, usecols: list[int], what: str, warnings: list[str]
+    lines: list[str], ncols: int, usecols: list[int], what: str
 ) -> tuple[NDArray[np.float64], list[list[str]]]:
     """Parse numeric columns of data rows; skip (and count) rows that do not parse.
 
@@ -129,10 +130,42 @@ def _parse_rows(
         kept.append(parts)
         vals.append(row)
     if bad:
-        warnings.append(f"{what}: skipped {bad} row(s) that do not parse")
+        warn(f"{what}: skipped {bad} row(s) that do not parse")
     if not vals:
         raise InputError(f"{what}: no valid data row; check that it is the right file")
     return np.asarray(vals, dtype=np.float64), kept
+
+
+def guess_can_open(path: Path) -> bool:
+    """Whether ``path`` is a CSV run manifest (a ``.toml`` file).
+
+    Parameters
+    ----------
+    path : Path
+        A file.
+
+    Returns
+    -------
+    bool
+        True for ``.toml``.
+    """
+    return path.suffix.lower() == ".toml"
+
+
+def open_path(path: Path) -> Recording:
+    """Open a CSV run (the registry's entry point); see :func:`open_csv_run`.
+
+    Parameters
+    ----------
+    path : Path
+        The run manifest.
+
+    Returns
+    -------
+    Recording
+        The run.
+    """
+    return open_csv_run(path)
 
 
 def _fast_rows(block: str, usecols: list[int]) -> NDArray[np.float64] | None:
@@ -213,7 +246,6 @@ def parse_pose_csv(
     *,
     units: str = "mm",
     what: str = "pose CSV",
-    warnings: list[str] | None = None,
     time_origin_ns: int = 0,
 ) -> PoseSeries:
     """Parse a PhaseSpace-style rigid-body CSV export.
@@ -226,8 +258,6 @@ def parse_pose_csv(
         Unit of ``x, y, z``.
     what : str, optional
         Name for messages.
-    warnings : list of str, optional
-        Warnings are appended here.
     time_origin_ns : int, optional
         Added to the time column (ns).
 
@@ -242,7 +272,6 @@ def parse_pose_csv(
     InputError
         If the header lacks a time column or ``x, y, z``, or no row parses.
     """
-    warns = warnings if warnings is not None else []
     if units not in ("mm", "m"):
         raise ParameterError(f'pose_units = {units!r} is unknown; use "mm" or "m"')
     text = _newlines(text)
@@ -270,21 +299,21 @@ def parse_pose_csv(
     arr = _fast_rows(block, cols)
     raw_t: list[str] | None = None
     if arr is None:
-        arr, kept = _parse_rows(_lines(block), ncols, cols, what, warns)
+        arr, kept = _parse_rows(_lines(block), ncols, cols, what)
         if tcol == "time_ns":
             raw_t = [r[cols[0]].strip() for r in kept]
     elif tcol == "time_ns":
         raw_t = [ln.split(",")[cols[0]].strip() for ln in _lines(block)]
     keep = _time_ok(tcol, arr[:, 0], time_origin_ns)
     if not keep.all():
-        warns.append(
+        warn(
             f"{what}: dropped {int((~keep).sum())} row(s) without a valid time value "
             "(missing, NaN or out of range)"
         )
     if has_cond:
         tracked = arr[:, -1] > 0
         if not (tracked | ~keep).all():
-            warns.append(
+            warn(
                 f"{what}: dropped {int((~tracked & keep).sum())} untracked row(s) (cond <= 0)"
             )
         keep &= tracked
@@ -316,7 +345,6 @@ def parse_wrench_csv(
     text: str,
     *,
     what: str = "wrench CSV",
-    warnings: list[str] | None = None,
     time_origin_ns: int = 0,
 ) -> tuple[WrenchSeries, str]:
     """Parse an ATI Net F/T demo export or a plain ``time, fx, ..., tz`` CSV.
@@ -327,8 +355,6 @@ def parse_wrench_csv(
         File content.
     what : str, optional
         Name for messages.
-    warnings : list of str, optional
-        Warnings are appended here.
     time_origin_ns : int, optional
         Added to a plain file's time column (ns); not to the ATI clock.
 
@@ -344,7 +370,6 @@ def parse_wrench_csv(
     InputError
         If neither format is recognised or no row parses.
     """
-    warns = warnings if warnings is not None else []
     text = _newlines(text)
     lines = text[:65536].split("\n")
     hi = None
@@ -354,7 +379,7 @@ def parse_wrench_csv(
             hi = i
             break
     if hi is not None:
-        return _parse_ati(text, lines, hi, what, warns), "ati"
+        return _parse_ati(text, lines, hi, what), "ati"
     hi = next((i for i, ln in enumerate(lines) if ln.strip()), None)
     if hi is None:
         raise InputError(f"{what}: the file is empty; export the F/T data again")
@@ -373,14 +398,14 @@ def parse_wrench_csv(
     arr = _fast_rows(block, cols)
     raw_t: list[str] | None = None
     if arr is None:
-        arr, kept = _parse_rows(_lines(block), max(cols) + 1, cols, what, warns)
+        arr, kept = _parse_rows(_lines(block), max(cols) + 1, cols, what)
         if tcol == "time_ns":
             raw_t = [r[cols[0]].strip() for r in kept]
     elif tcol == "time_ns":
         raw_t = [ln.split(",")[cols[0]].strip() for ln in _lines(block)]
     ok = _time_ok(tcol, arr[:, 0], time_origin_ns)
     if not ok.all():
-        warns.append(
+        warn(
             f"{what}: dropped {int((~ok).sum())} row(s) without a valid time value "
             "(missing, NaN or out of range)"
         )
@@ -397,7 +422,7 @@ def parse_wrench_csv(
     return WrenchSeries(t_ns=t, force_n=force, torque_nm=torque, topic=what), "plain"
 
 
-def _parse_ati(text: str, lines: list[str], hi: int, what: str, warns: list[str]) -> WrenchSeries:
+def _parse_ati(text: str, lines: list[str], hi: int, what: str) -> WrenchSeries:
     pre: dict[str, str] = {}
     for ln in lines[:hi]:
         if ln.strip():
@@ -443,7 +468,7 @@ def _parse_ati(text: str, lines: list[str], hi: int, what: str, warns: list[str]
     arr = _fast_rows(block, cols)
     statuses: list[str] = []
     if arr is None:
-        arr, kept = _parse_rows(_lines(block), max(cols) + 1, cols, what, warns)
+        arr, kept = _parse_rows(_lines(block), max(cols) + 1, cols, what)
         statuses = [r[st_col].strip() for r in kept] if st_col is not None else []
     elif st_col is not None:
         zero = "0x00000000,"
@@ -455,10 +480,10 @@ def _parse_ati(text: str, lines: list[str], hi: int, what: str, warns: list[str]
             st = np.array([int(s, 16) for s in statuses], dtype=np.int64)
         except ValueError:
             st = np.zeros(arr.shape[0], dtype=np.int64)
-            warns.append(f"{what}: unreadable status codes were ignored")
+            warn(f"{what}: unreadable status codes were ignored")
         bad = st != 0
         if bad.any():
-            warns.append(f"{what}: dropped {int(bad.sum())} row(s) with a non-zero sensor status")
+            warn(f"{what}: dropped {int(bad.sum())} row(s) with a non-zero sensor status")
             arr = arr[~bad]
             if arr.shape[0] == 0:
                 raise InputError(f"{what}: every row has a non-zero sensor status")
@@ -466,7 +491,7 @@ def _parse_ati(text: str, lines: list[str], hi: int, what: str, warns: list[str]
     with np.errstate(over="ignore", invalid="ignore"):
         ok = np.isfinite(seq) & (seq >= 0) & (seq * (1e9 / rate) < _MAX_ABS_NS)
     if not ok.all():
-        warns.append(f"{what}: dropped {int((~ok).sum())} row(s) with an invalid RDT sequence")
+        warn(f"{what}: dropped {int((~ok).sum())} row(s) with an invalid RDT sequence")
         arr, seq = arr[ok], seq[ok]
     t = np.round(seq * (1e9 / rate)).astype(np.int64)
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
@@ -529,7 +554,13 @@ def open_csv_run(path: str | os.PathLike[str]) -> Recording:
     InputError
         For missing or unreadable files.
     """
-    p = Path(path)
+    with collect() as warnings:
+        rec = _open_csv_run(Path(path))
+    rec.warnings = list(warnings)
+    return rec
+
+
+def _open_csv_run(p: Path) -> Recording:
     doc = read_toml(p, "run manifest")
     params, extra = parse_params_mapping(doc, str(p), extra_keys=MANIFEST_KEYS)
     for k in ("chaser", "target", "wrench"):
@@ -562,7 +593,6 @@ def open_csv_run(path: str | os.PathLike[str]) -> Recording:
             f"within ±{_MAX_SHIFT_NS:.3g} ns"
         )
     base = p.parent
-    warnings: list[str] = []
     cpath = _resolve(base, extra["chaser"], "chaser", str(p))
     tpath = _resolve(base, extra["target"], "target", str(p))
     wpath = _resolve(base, extra["wrench"], "wrench", str(p))
@@ -571,36 +601,33 @@ def open_csv_run(path: str | os.PathLike[str]) -> Recording:
         _read_text(cpath, "chaser"),
         units=units,
         what=f"chaser ({cpath.name})",
-        warnings=warnings,
         time_origin_ns=origin,
     )
     target = parse_pose_csv(
         _read_text(tpath, "target"),
         units=units,
         what=f"target ({tpath.name})",
-        warnings=warnings,
         time_origin_ns=origin,
     )
     wrench, kind = parse_wrench_csv(
         _read_text(wpath, "wrench"),
         what=f"wrench ({wpath.name})",
-        warnings=warnings,
         time_origin_ns=origin,
     )
-    chaser = clean_pose(chaser, "chaser", warnings)
-    target = clean_pose(target, "target", warnings)
-    wrench = clean_wrench(wrench, "wrench", warnings)
+    chaser = clean_pose(chaser, "chaser")
+    target = clean_pose(target, "target")
+    wrench = clean_wrench(wrench, "wrench")
     offset_ns: int | None = None
     stderr_ns: float | None = None
     if off is not None:
         offset_ns = round(float(off) * 1e9)
         stderr_ns = 0.0
     elif kind == "ati" and not sync:
-        offset_ns, stderr_ns = _estimate(chaser, target, wrench, warnings, origin)
+        offset_ns, stderr_ns = _estimate(chaser, target, wrench, origin)
     elif kind == "ati":
         offset_ns = int(origin)
     elif not sync:
-        offset_ns, stderr_ns = _estimate(chaser, target, wrench, warnings, origin)
+        offset_ns, stderr_ns = _estimate(chaser, target, wrench, origin)
     if offset_ns:
         wrench.t_ns = wrench.t_ns + np.int64(offset_ns)
     return Recording(
@@ -609,7 +636,6 @@ def open_csv_run(path: str | os.PathLike[str]) -> Recording:
         wrench=wrench,
         params=params,
         source=str(p),
-        warnings=warnings,
         clock_offset_ns=offset_ns,
         clock_offset_stderr_ns=stderr_ns,
         meta={
@@ -627,13 +653,12 @@ def _estimate(
     chaser: PoseSeries,
     target: PoseSeries,
     wrench: WrenchSeries,
-    warnings: list[str],
     origin_ns: int,
 ) -> tuple[int, float]:
     from dockfit.io.clocksync import estimate_clock_offset
 
     cs = estimate_clock_offset(chaser, target, wrench)
-    warnings.append(
+    warn(
         "clocks not synchronised: the wrench clock offset was estimated from the impact as "
         f"{(cs.offset_ns - origin_ns) / 1e9:.6f} s ± {cs.stderr_ns / 1e6:.2f} ms"
         + (" (after time_origin_ns)" if origin_ns else "")

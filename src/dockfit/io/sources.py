@@ -1,0 +1,593 @@
+"""From a container's channels to a :class:`~dockfit.io.recording.Recording`.
+
+Every message container (MCAP file, rosbag2 bag, ROS 1 bag) exposes the same small
+interface, :class:`Container`: its channels, the first messages of a channel, and its
+messages in batches. This module, shared by all of them, finds the pose sources and the
+wrench topic, picks the Chaser, the Target and the wrench, decodes only those channels
+(:class:`~dockfit.io.messages.ChannelDecoder`) and cleans the series.
+
+Pose sources
+------------
+``PoseStamped``, ``PoseWithCovarianceStamped``, ``nav_msgs/Odometry`` and
+``foxglove.PoseInFrame`` topics are one source each, named by their topic.
+``TransformStamped``, ``TFMessage`` and ``foxglove.FrameTransform(s)`` topics give one
+source per child frame, ``mocap4r2_msgs/RigidBodies`` one per rigid body, named
+``TOPIC:NAME`` when the topic carries several. Never candidates: ``/tf_static`` frames
+(they do not move) and frames whose parent is itself a moving TF frame (a probe tip on
+the Chaser: its transform is relative to the Chaser, not the lab). Without flags the
+Chaser (Target) is the one source whose topic or body name contains ``"chaser"``
+(``"target"``), any case; the wrench is the one ``WrenchStamped`` / ``Wrench`` topic. A
+flag names a topic, ``TOPIC:NAME`` or a body name.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dockfit.errors import FormatError, TopicError
+from dockfit.io import messages as msgs
+from dockfit.io._clean import clean_pose, clean_wrench
+from dockfit.io.recording import PoseSeries, Recording, WrenchSeries
+from dockfit.params import Params
+from dockfit.warn import warn
+
+__all__ = ["Batch", "Container", "PoseSource", "find_sources", "read_recording"]
+
+#: One batch of messages: a buffer and, per channel, (log_ns, data start, data length).
+Batch = tuple[bytes, dict[int, tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]]]
+
+#: Messages looked at per multi-body channel to list its bodies.
+PEEK_MESSAGES = 1000
+
+
+class Container:
+    """What every message container offers the shared reader (the base of the backends).
+
+    Attributes
+    ----------
+    name : str
+        Name for messages (file or folder name).
+    channels : dict
+        Channel id -> :class:`~dockfit.io.messages.ChannelInfo`.
+    meta : dict
+        Format-specific facts for ``Recording.meta``.
+    """
+
+    name: str = ""
+    channels: dict[int, msgs.ChannelInfo]
+    meta: dict[str, Any]
+
+    @property
+    def params(self) -> Params:
+        """Experiment parameters stored in the container (empty by default)."""
+        return Params()
+
+    @property
+    def skipped(self) -> int:
+        """Damaged parts (chunks) skipped so far."""
+        return 0
+
+    def message_count(self, channel_id: int) -> int:
+        """Expected number of messages of a channel (0 when unknown).
+
+        Parameters
+        ----------
+        channel_id : int
+            The channel.
+
+        Returns
+        -------
+        int
+            A preallocation hint.
+        """
+        return 0
+
+    def peek(self, channel_id: int, limit: int) -> list[bytes]:
+        """The first messages of a channel.
+
+        Parameters
+        ----------
+        channel_id : int
+            The channel.
+        limit : int
+            Largest number of messages.
+
+        Returns
+        -------
+        list of bytes
+            Message data.
+        """
+        out: list[bytes] = []
+        for buf, sel in self.batches({channel_id}):
+            got = sel.get(channel_id)
+            if got is None:
+                continue
+            for a, n in zip(got[1].tolist(), got[2].tolist(), strict=True):
+                if a >= 0:
+                    out.append(bytes(buf[a : a + n]))
+            if len(out) >= limit:
+                break
+        return out[:limit]
+
+    def batches(self, channel_ids: set[int]) -> Iterator[Batch]:
+        """Every message of the wanted channels, in batches, in recording order.
+
+        Parameters
+        ----------
+        channel_ids : set of int
+            Channels wanted.
+
+        Yields
+        ------
+        tuple
+            ``(buf, {channel: (log_ns, data start, data length)})``.
+        """
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class PoseSource:
+    """One body's pose stream in a recording.
+
+    Attributes
+    ----------
+    channel_ids : tuple of int
+        Channels carrying it (one topic may have several publishers).
+    topic : str
+        Topic.
+    type_name : str
+        Message type.
+    kind : str
+        A value of :data:`dockfit.io.messages.POSE_KINDS`.
+    child : str
+        Body name in a multi-body topic (TF child frame, rigid-body name), else "".
+    label : str
+        ``topic`` or ``topic:child`` when the topic carries several bodies.
+    parent : str
+        Parent frame (``header.frame_id``) where known.
+    """
+
+    channel_ids: tuple[int, ...]
+    topic: str
+    type_name: str
+    kind: str
+    child: str
+    label: str
+    parent: str = ""
+
+    def text(self) -> str:
+        """Return the lower-cased text that topic detection matches against.
+
+        Returns
+        -------
+        str
+            Topic and body name.
+        """
+        return f"{self.topic} {self.child}".lower()
+
+
+@dataclass
+class Sources:
+    """The pose sources and wrench channels of a recording.
+
+    Attributes
+    ----------
+    poses : list of PoseSource
+        Candidate pose sources.
+    wrenches : list of ChannelInfo
+        Wrench channels (one per topic).
+    excluded : dict
+        Label -> why it is never a candidate (static or attached to a moving frame).
+    """
+
+    poses: list[PoseSource] = field(default_factory=list)
+    wrenches: list[msgs.ChannelInfo] = field(default_factory=list)
+    excluded: dict[str, str] = field(default_factory=dict)
+
+
+def find_sources(c: Container) -> Sources:
+    """List the pose sources and wrench topics of a container.
+
+    Parameters
+    ----------
+    c : Container
+        The opened container.
+
+    Returns
+    -------
+    Sources
+        Candidates, wrench channels and the excluded (static / attached) frames.
+    """
+    out = Sources()
+    groups: dict[tuple[str, str], list[msgs.ChannelInfo]] = {}
+    wrench_topics: set[str] = set()
+    for ch in sorted(c.channels.values(), key=lambda x: x.id):
+        t = ch.type_name
+        if t in msgs.WRENCH_KINDS:
+            if ch.topic not in wrench_topics:
+                wrench_topics.add(ch.topic)
+                out.wrenches.append(ch)
+            continue
+        kind = msgs.POSE_KINDS.get(t)
+        if kind is not None:
+            groups.setdefault((ch.topic, kind), []).append(ch)
+    frames: dict[tuple[str, str], dict[str, str]] = {}
+    moving: set[str] = set()
+    for (topic, kind), chans in groups.items():
+        if kind not in msgs.MULTI_BODY_KINDS:
+            continue
+        seen: dict[str, str] = {}
+        for ch in chans:
+            for k, v in msgs.frames_of(ch, kind, c.peek(ch.id, PEEK_MESSAGES)).items():
+                seen.setdefault(k, v)
+        frames[topic, kind] = seen
+        if kind in ("transform", "tf") and not chans[0].static_tf:
+            moving.update(seen)
+    for (topic, kind), chans in groups.items():
+        ids = tuple(ch.id for ch in chans)
+        tname = chans[0].type_name
+        if kind not in msgs.MULTI_BODY_KINDS:
+            out.poses.append(PoseSource(ids, topic, tname, kind, "", topic))
+            continue
+        seen = frames[topic, kind]
+        for child, parent in seen.items():
+            label = topic if len(seen) == 1 else f"{topic}:{child}"
+            if chans[0].static_tf:
+                out.excluded[label] = f"{topic} holds static frames, which never move"
+                continue
+            if kind in ("transform", "tf") and parent in moving:
+                out.excluded[label] = (
+                    f"frame {child!r} is attached to the moving frame {parent!r} (its pose is "
+                    "relative to that frame, not to the lab)"
+                )
+                continue
+            out.poses.append(PoseSource(ids, topic, tname, kind, child, label, parent))
+    return out
+
+
+def _names(srcs: list[PoseSource]) -> str:
+    return ", ".join(repr(s.label) for s in srcs) or "none"
+
+
+_POSE_TYPES = (
+    "PoseStamped, PoseWithCovarianceStamped, TransformStamped, TFMessage, Odometry, "
+    "mocap4r2 RigidBodies, foxglove PoseInFrame/FrameTransform"
+)
+
+
+def _excluded_hit(flag: str, excluded: dict[str, str]) -> str | None:
+    for label, why in excluded.items():
+        topic, _, child = label.rpartition(":")
+        if flag in (label, child) or (not topic and flag == child):
+            return why
+    return None
+
+
+def pick_pose(flag: str | None, role: str, s: Sources, name: str) -> PoseSource:
+    """Choose the pose source of one body (by flag or by name).
+
+    Parameters
+    ----------
+    flag : str or None
+        ``--chaser-topic`` / ``--target-topic``: a topic, ``TOPIC:NAME`` or a body name.
+    role : str
+        ``"chaser"`` or ``"target"``.
+    s : Sources
+        The recording's sources.
+    name : str
+        Recording name for messages.
+
+    Returns
+    -------
+    PoseSource
+        The chosen source.
+
+    Raises
+    ------
+    TopicError
+        If no source or several match.
+    """
+    opt = f"--{role}-topic"
+    srcs = s.poses
+    if flag is None:
+        hits = [x for x in srcs if role in x.text()]
+        if len(hits) == 1:
+            return hits[0]
+        if not srcs:
+            raise TopicError(
+                f"{name}: no pose topics ({_POSE_TYPES}) found; is this a testbed recording?"
+            )
+        if not hits:
+            raise TopicError(
+                f"{name}: no pose topic names the {role}; pose topics are {_names(srcs)}: "
+                f"choose one with {opt}"
+            )
+        raise TopicError(
+            f"{name}: several pose topics could be the {role} ({_names(hits)}); choose one "
+            f"with {opt}"
+        )
+    exact = [x for x in srcs if flag in (x.label, x.topic)]
+    if ":" in flag and not exact:
+        topic, _, child = flag.rpartition(":")
+        exact = [x for x in srcs if x.topic == topic and x.child == child]
+    if len(exact) > 1:
+        narrowed = [x for x in exact if role in x.child.lower()]
+        if len(narrowed) == 1:
+            return narrowed[0]
+        raise TopicError(
+            f"{name}: topic {flag!r} carries several bodies ({_names(exact)}); give "
+            f"{opt} TOPIC:NAME"
+        )
+    if len(exact) == 1:
+        return exact[0]
+    by_child = [x for x in srcs if x.child and x.child == flag]
+    if len(by_child) == 1:
+        return by_child[0]
+    why = _excluded_hit(flag, s.excluded)
+    if why is not None:
+        raise TopicError(f"{name}: {opt} {flag!r} cannot be a body: {why}; pose topics are {_names(srcs)}")
+    raise TopicError(
+        f"{name}: {opt} {flag!r} is not a pose topic of this file; pose topics are {_names(srcs)}"
+    )
+
+
+def pick_wrench(flag: str | None, s: Sources, c: Container, name: str) -> msgs.ChannelInfo:
+    """Choose the wrench channel (by flag, or the only one).
+
+    Parameters
+    ----------
+    flag : str or None
+        ``--wrench-topic``.
+    s : Sources
+        The recording's sources.
+    c : Container
+        The container (for the types of other topics).
+    name : str
+        Recording name for messages.
+
+    Returns
+    -------
+    ChannelInfo
+        The wrench channel.
+
+    Raises
+    ------
+    TopicError
+        If it is missing, ambiguous, or the flag names a topic of another type.
+    """
+    chans = s.wrenches
+    names = ", ".join(repr(x.topic) for x in chans) or "none"
+    if flag is not None:
+        hit = [x for x in chans if x.topic == flag]
+        if hit:
+            return hit[0]
+        other = [x for x in c.channels.values() if x.topic == flag]
+        if other:
+            raise TopicError(
+                f"{name}: topic {flag!r} has type {other[0].type_name!r}, not "
+                "geometry_msgs/msg/WrenchStamped or Wrench; wrench topics are "
+                f"{names}"
+            )
+        raise TopicError(f"{name}: no topic {flag!r}; wrench topics are {names}")
+    if len(chans) == 1:
+        return chans[0]
+    if not chans:
+        raise TopicError(
+            f"{name}: no geometry_msgs/msg/WrenchStamped topic found; the F/T sensor trace "
+            "is needed (give --wrench-topic if it is there under another type)"
+        )
+    raise TopicError(f"{name}: several wrench topics ({names}); choose one with --wrench-topic")
+
+
+def _capacity(c: Container, channel_id: int) -> int:
+    return max(16, min(c.message_count(channel_id), 1 << 24))
+
+
+def _stamps(t: NDArray[np.int64], log: NDArray[np.int64], what: str) -> NDArray[np.int64]:
+    if t.size and not t.any():
+        warn(f"{what}: header stamps are all zero; used the log time instead")
+        return log.copy()
+    return t
+
+
+def _merged(parts: list[msgs.BodyArrays]) -> msgs.BodyArrays | None:
+    """One body from its arrays on several channels, in log-time order."""
+    parts = [p for p in parts if p.n]
+    if not parts:
+        return None
+    if len(parts) == 1:
+        return parts[0]
+    out = msgs.BodyArrays(len(parts[0].cols[0]) + len(parts[0].cols[1]), sum(p.n for p in parts))
+    for p in parts:
+        out.extend(p)
+    order = np.argsort(out.log_ns[: out.n], kind="stable")
+    out.t_ns[: out.n] = out.t_ns[: out.n][order]
+    out.log_ns[: out.n] = out.log_ns[: out.n][order]
+    for g in out.groups:
+        g[: out.n] = g[: out.n][order]
+    return out
+
+
+def _decode(
+    c: Container,
+    chaser: PoseSource,
+    target: PoseSource,
+    wrench: msgs.ChannelInfo,
+    fast_path: bool,
+) -> dict[int, msgs.ChannelDecoder]:
+    decoders: dict[int, msgs.ChannelDecoder] = {}
+    for src in (chaser, target):
+        for cid in src.channel_ids:
+            d = decoders.get(cid)
+            if d is None:
+                multi = src.kind in msgs.MULTI_BODY_KINDS
+                d = msgs.ChannelDecoder(
+                    c.channels[cid],
+                    src.kind,
+                    set() if multi else None,
+                    _capacity(c, cid),
+                    fast=fast_path,
+                )
+                decoders[cid] = d
+            if d.children is not None:
+                d.children.add(src.child)
+    wkind = msgs.WRENCH_KINDS[wrench.type_name]
+    decoders[wrench.id] = msgs.ChannelDecoder(
+        wrench, wkind, None, _capacity(c, wrench.id), fast=fast_path
+    )
+    for buf, sel in c.batches(set(decoders)):
+        for cid, (log_ns, data0, dlen) in sel.items():
+            dec = decoders.get(cid)
+            if dec is not None:
+                dec.add(buf, log_ns, data0, dlen)
+    return decoders
+
+
+def read_recording(
+    c: Container,
+    *,
+    chaser_topic: str | None = None,
+    target_topic: str | None = None,
+    wrench_topic: str | None = None,
+    fast_path: bool = True,
+    source: str = "",
+) -> Recording:
+    """Find, decode and clean the Chaser, Target and wrench series of a container.
+
+    Parameters
+    ----------
+    c : Container
+        The opened container.
+    chaser_topic, target_topic : str, optional
+        Pose source of each body: a topic, ``TOPIC:NAME`` or a body name; found from the
+        names when not given.
+    wrench_topic : str, optional
+        The wrench topic; the only one when not given.
+    fast_path : bool, optional
+        Decode fixed layouts in bulk (default); ``False`` forces the general decoders.
+    source : str, optional
+        Path for ``Recording.source``.
+
+    Returns
+    -------
+    Recording
+        Header-stamped poses (m) and wrench (N, N·m), the stored parameters; warnings
+        go to :func:`dockfit.warn.warn`.
+
+    Raises
+    ------
+    FormatError
+        If the container has no readable channels or nothing of a needed series.
+    TopicError
+        If a needed topic is missing or ambiguous.
+    """
+    name = c.name
+    if not c.channels:
+        raise FormatError(
+            f"{name}: no readable channels in this recording (corrupt or empty); "
+            "re-export the recording"
+        )
+    s = find_sources(c)
+    chaser = pick_pose(chaser_topic, "chaser", s, name)
+    target = pick_pose(target_topic, "target", s, name)
+    if chaser == target:
+        raise TopicError(
+            f"{name}: the Chaser and the Target would both be {chaser.label!r}; "
+            "give --chaser-topic and --target-topic"
+        )
+    wrench = pick_wrench(wrench_topic, s, c, name)
+    decoders = _decode(c, chaser, target, wrench, fast_path)
+    for d in decoders.values():
+        if d.generic_error:
+            warn(d.generic_error)
+        if d.n_bad:
+            warn(f"{name}: {d.n_bad} undecodable message(s) on {d.ch.topic!r} skipped")
+    damaged = " (corrupt chunks were skipped)" if c.skipped else ""
+
+    def pose_of(src: PoseSource, role: str) -> PoseSeries:
+        # take the arrays out of the decoders so that only the cleaned copies survive
+        body = _merged(
+            [b for cid in src.channel_ids if (b := decoders[cid].bodies.pop(src.child, None))]
+        )
+        if body is None:
+            raise FormatError(
+                f"{name}: no readable {role} poses on {src.label!r}{damaged}; "
+                "re-export the recording"
+            )
+        t, log, (pos, quat) = body.trimmed()
+        t = _stamps(t, log, role)
+        raw = PoseSeries(
+            t_ns=t, position_m=pos, quat_wxyz=quat, log_ns=log, topic=src.label,
+            frame_id=body.frame_id,
+        )
+        return clean_pose(raw, role)
+
+    c_series = pose_of(chaser, "chaser")
+    t_series = pose_of(target, "target")
+    wdec = decoders[wrench.id]
+    wbody = wdec.bodies.pop("", None)
+    if wbody is None or wbody.n == 0:
+        raise FormatError(
+            f"{name}: no readable wrench samples on {wrench.topic!r}{damaged}; "
+            "re-export the recording"
+        )
+    if wdec.n_log_clock:
+        warn(
+            f"wrench: {wrench.topic!r} is geometry_msgs/msg/Wrench, which has no header "
+            "stamp; its log (receive) time is used as the clock"
+        )
+    wt, wlog, (force, torque) = wbody.trimmed()
+    wt = _stamps(wt, wlog, "wrench")
+    w_series = clean_wrench(
+        WrenchSeries(
+            t_ns=wt, force_n=force, torque_nm=torque, log_ns=wlog, topic=wrench.topic,
+            frame_id=wbody.frame_id,
+        ),
+        "wrench",
+    )
+    meta: dict[str, Any] = dict(c.meta)
+    meta.update(
+        {
+            "topics": {"chaser": chaser.label, "target": target.label, "wrench": wrench.topic},
+            "types": {
+                "chaser": chaser.type_name,
+                "target": target.type_name,
+                "wrench": wrench.type_name,
+            },
+            "decoded": {
+                d.ch.topic: {"fast": d.n_fast, "general": d.n_generic} for d in decoders.values()
+            },
+            "skipped_chunks": c.skipped,
+            "pose_units": "m",
+        }
+    )
+    return Recording(
+        chaser=c_series,
+        target=t_series,
+        wrench=w_series,
+        params=c.params,
+        source=source,
+        meta=meta,
+    )
+
+
+def list_container_sources(c: Container) -> dict[str, list[str]]:
+    """List the pose sources and wrench topics of a container.
+
+    Parameters
+    ----------
+    c : Container
+        The opened container.
+
+    Returns
+    -------
+    dict
+        ``{"poses": [labels], "wrench": [topics]}``.
+    """
+    s = find_sources(c)
+    return {"poses": [x.label for x in s.poses], "wrench": [w.topic for w in s.wrenches]}
