@@ -80,6 +80,9 @@ class McapContainer(Container):
         The MCAP file.
     name : str, optional
         Name for messages (default: the file name).
+    fileobj : binary file, optional
+        The file's content already open (a decompressed copy in memory); ``path`` then
+        only names it.
 
     Raises
     ------
@@ -87,12 +90,17 @@ class McapContainer(Container):
         If the file is not MCAP.
     """
 
-    def __init__(self, path: str | os.PathLike[str], name: str | None = None) -> None:
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        name: str | None = None,
+        fileobj: IO[bytes] | None = None,
+    ) -> None:
         self.path = Path(path)
         self.name = name or self.path.name
-        self._f = _open(self.path)
+        self._f = fileobj if fileobj is not None else _open(self.path)
         try:
-            size = os.fstat(self._f.fileno()).st_size
+            size = fast._file_size(self._f)
             self.cat = fast.read_catalog(self._f, size, self.name)
             self.channels: dict[int, ChannelInfo] = dict(self.cat.channels)
         except BaseException:

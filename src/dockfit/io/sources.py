@@ -129,6 +129,9 @@ class Container:
         """
         raise NotImplementedError
 
+    def close(self) -> None:
+        """Release the container's files (nothing by default)."""
+
 
 @dataclass(frozen=True)
 class PoseSource:
