@@ -44,6 +44,10 @@ def typestore(ros1: bool = False) -> Any:
     types: dict[str, Any] = {}
     for name, text in MOCAP4R2.items():
         types.update(get_types_from_msg(text, name))
+    if "tf2_msgs/msg/TFMessage" not in store.fielddefs:  # not in rosbags' Noetic store
+        types.update(
+            get_types_from_msg("geometry_msgs/TransformStamped[] transforms\n", "tf2_msgs/msg/TFMessage")
+        )
     store.register(types)
     return store
 
