@@ -352,3 +352,62 @@ def params_metadata(params: Any) -> dict[str, str]:
 def custom_data(params: Any) -> dict[str, str]:
     """``custom_data`` entries ``dockfit.<key>`` of a Params."""
     return {f"dockfit.{k}": repr(float(v)) for k, v in params.known().items()}
+
+
+# ---------------------------------------------------------------------------
+# analysis through the command line, compared key by key
+
+#: The twin run every loader test writes in many ways (8 s, mocap 480 Hz, F/T 1 kHz).
+TWIN_U0 = 0.03
+
+
+@functools.cache
+def base_twin() -> Any:
+    """The shared twin run (paper spring A, 2 mm pretension, 30 mm/s)."""
+    from dockfit.params import Params
+    from dockfit.sim.twin import make_twin
+
+    params = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.002, d_dc=0.0103, t_d=1.5)
+    return make_twin(params, TWIN_U0, seed=5, duration_s=8.0, mocap_hz=480, ft_hz=1000)
+
+
+def analyze_json(path: Path | str, capsys: Any, *extra: str) -> dict[str, Any]:
+    """``dockfit analyze PATH --json -`` in process; the JSON object (exit status 0)."""
+    import json
+
+    from dockfit.cli import main
+
+    capsys.readouterr()
+    code = main(["analyze", str(path), "--json", "-", *extra])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    return dict(json.loads(out))
+
+
+def assert_same_numbers(got: Any, want: Any, where: str = "", rel: float = 1e-9) -> None:
+    """Every number of ``want`` is in ``got`` (recursively), equal to ``rel``."""
+    if isinstance(want, dict):
+        assert isinstance(got, dict), where
+        for k, v in want.items():
+            if k == "warnings":
+                continue
+            assert k in got, f"{where}.{k} missing"
+            assert_same_numbers(got[k], v, f"{where}.{k}", rel)
+    elif isinstance(want, bool) or want is None or isinstance(want, str):
+        assert got == want, (where, got, want)
+    elif isinstance(want, int | float):
+        assert isinstance(got, int | float), (where, got)
+        assert math.isclose(got, want, rel_tol=rel, abs_tol=1e-12), (where, got, want)
+    elif isinstance(want, list):
+        assert isinstance(got, list) and len(got) == len(want), where
+        for i, (a, b) in enumerate(zip(got, want, strict=True)):
+            assert_same_numbers(a, b, f"{where}[{i}]", rel)
+
+
+def count_numbers(d: Any) -> int:
+    """How many numbers a JSON object holds (to check that a comparison compared some)."""
+    if isinstance(d, dict):
+        return sum(count_numbers(v) for k, v in d.items() if k != "warnings")
+    if isinstance(d, list):
+        return sum(count_numbers(v) for v in d)
+    return int(isinstance(d, int | float) and not isinstance(d, bool))

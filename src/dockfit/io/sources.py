@@ -186,11 +186,14 @@ class Sources:
         Wrench channels (one per topic).
     excluded : dict
         Label -> why it is never a candidate (static or attached to a moving frame).
+    others : dict
+        Topic -> type of the topics that are neither poses nor wrenches.
     """
 
     poses: list[PoseSource] = field(default_factory=list)
     wrenches: list[msgs.ChannelInfo] = field(default_factory=list)
     excluded: dict[str, str] = field(default_factory=dict)
+    others: dict[str, str] = field(default_factory=dict)
 
 
 def find_sources(c: Container) -> Sources:
@@ -219,6 +222,8 @@ def find_sources(c: Container) -> Sources:
         kind = msgs.POSE_KINDS.get(t)
         if kind is not None:
             groups.setdefault((ch.topic, kind), []).append(ch)
+        else:
+            out.others.setdefault(ch.topic, t or "no schema")
     frames: dict[tuple[str, str], dict[str, str]] = {}
     moving: set[str] = set()
     for (topic, kind), chans in groups.items():
@@ -302,8 +307,11 @@ def pick_pose(flag: str | None, role: str, s: Sources, name: str) -> PoseSource:
         if len(hits) == 1:
             return hits[0]
         if not srcs:
+            other = ", ".join(f"{k!r} ({v})" for k, v in list(s.others.items())[:6])
             raise TopicError(
-                f"{name}: no pose topics ({_POSE_TYPES}) found; is this a testbed recording?"
+                f"{name}: no pose topics ({_POSE_TYPES}) found"
+                + (f"; the topics are {other}" if other else "")
+                + "; is this a testbed recording?"
             )
         if not hits:
             raise TopicError(
