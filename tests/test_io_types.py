@@ -1,0 +1,160 @@
+"""Every pose and wrench type a mocap / F/T driver publishes, and the topic rules.
+
+Messages are serialised by rosbags (ROS 2 CDR) and written with the official ``mcap``
+writer; the loader must return the twin's series exactly, on the bulk path and on the
+general one.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from io_writers import (
+    VARIANTS,
+    Stream,
+    _ser,
+    _tstamped,
+    analyze_json,
+    assert_same_numbers,
+    base_twin,
+    params_metadata,
+    twin_streams,
+    typestore,
+    write_mcap_official,
+)
+
+from dockfit.errors import TopicError
+from dockfit.io import open_recording
+from dockfit.io.mcap import list_sources, open_mcap
+from dockfit.sim.twin import write_mcap
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    return tmp_path_factory.mktemp("types")
+
+
+@pytest.fixture(scope="module")
+def reference(folder):
+    path = write_mcap(base_twin(), folder / "reference.mcap")
+    return path, open_recording(str(path))
+
+
+def _same_arrays(rec, ref):
+    for a, b in ((rec.chaser, ref.chaser), (rec.target, ref.target)):
+        np.testing.assert_array_equal(a.t_ns, b.t_ns)
+        np.testing.assert_array_equal(a.position_m, b.position_m)
+        np.testing.assert_array_equal(a.quat_wxyz, b.quat_wxyz)
+    np.testing.assert_array_equal(rec.wrench.t_ns, ref.wrench.t_ns)
+    np.testing.assert_array_equal(rec.wrench.force_n, ref.wrench.force_n)
+
+
+def _write(folder, name, streams):
+    return write_mcap_official(
+        streams, folder / f"{name}.mcap", metadata=params_metadata(base_twin().params)
+    )
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_every_pose_type(folder, reference, variant, capsys):
+    path = _write(folder, variant, twin_streams(base_twin(), variant))
+    fast = open_mcap(path)
+    general = open_mcap(path, fast_path=False)
+    _same_arrays(fast, reference[1])
+    _same_arrays(general, reference[1])
+    assert all(v["general"] == 0 for v in fast.meta["decoded"].values())
+    assert all(v["fast"] == 0 for v in general.meta["decoded"].values())
+    assert_same_numbers(analyze_json(path, capsys), analyze_json(reference[0], capsys))
+
+
+def test_rigid_bodies_are_named_sources(folder):
+    path = _write(folder, "rigidbodies", twin_streams(base_twin(), "rigidbodies"))
+    assert sorted(list_sources(path)["poses"]) == [
+        "/mocap4r2/rigid_bodies:chaser",
+        "/mocap4r2/rigid_bodies:target",
+    ]
+    a = open_mcap(path, chaser_topic="/mocap4r2/rigid_bodies:target", target_topic="chaser")
+    b = open_mcap(path)
+    np.testing.assert_array_equal(a.chaser.position_m, b.target.position_m)
+    with pytest.raises(TopicError, match="not a pose topic"):
+        open_mcap(path, chaser_topic="/mocap4r2/rigid_bodies:nobody")
+
+
+def _tf_with_frames(folder, name, extra_children):
+    """/tf (both bodies) plus dynamic frames ``extra_children`` = [(parent, child)]."""
+    store = typestore(False)
+    tw = base_twin()
+    st = twin_streams(tw, "tf")
+    tf = st[0]
+    more = []
+    for parent, child in extra_children:
+        for i, (t, lg) in enumerate(zip(tw.chaser.t_ns[::5].tolist(), tw.chaser.log_ns[::5].tolist(), strict=True)):
+            m = store.types["tf2_msgs/msg/TFMessage"](
+                transforms=[_tstamped(store, t, parent, child, (0.3, 0.0, 0.001 * math.sin(i)), (1.0, 0, 0, 0), i, False)]
+            )
+            more.append((int(lg), _ser(store, m, "tf2_msgs/msg/TFMessage", False)))
+    st[0] = Stream(tf.topic, tf.msgtype, sorted(tf.messages + more, key=lambda x: x[0]))
+    return _write(folder, name, st)
+
+
+def test_tf_static_and_attached_frames_are_never_candidates(folder, reference):
+    # a static /tf_static:chaser_probe_tip (in the extras) and a moving chaser_probe_tip
+    # attached to the Chaser: neither makes "chaser" ambiguous
+    path = _tf_with_frames(folder, "attached", [("chaser", "chaser_probe_tip")])
+    poses = list_sources(path)["poses"]
+    assert "/tf:chaser" in poses and "/tf:target" in poses
+    assert not any("probe" in p for p in poses), poses
+    rec = open_mcap(path)
+    assert rec.meta["topics"]["chaser"] == "/tf:chaser"
+    _same_arrays(rec, reference[1])
+    with pytest.raises(TopicError, match="static"):
+        open_mcap(path, chaser_topic="/tf_static:chaser_probe_tip")
+    with pytest.raises(TopicError, match="attached to the moving frame 'chaser'"):
+        open_mcap(path, chaser_topic="/tf:chaser_probe_tip")
+
+
+def test_a_second_lab_frame_body_is_still_ambiguous(folder):
+    path = _tf_with_frames(folder, "two_chasers", [("world", "chaser_2")])
+    with pytest.raises(TopicError, match="several") as ei:
+        open_mcap(path)
+    assert "/tf:chaser_2" in str(ei.value)
+    rec = open_mcap(path, chaser_topic="/tf:chaser")
+    assert rec.meta["topics"]["chaser"] == "/tf:chaser"
+
+
+def test_wrench_without_header_uses_the_log_time(folder, reference):
+    st = twin_streams(base_twin(), "pose", stamped_wrench=False)
+    path = _write(folder, "rawwrench", st)
+    rec = open_mcap(path)
+    assert any("no header" in w and "log" in w for w in rec.warnings), rec.warnings
+    np.testing.assert_array_equal(rec.wrench.force_n, reference[1].wrench.force_n)
+    # (io_writers logs a headerless wrench at its sample time)
+    np.testing.assert_array_equal(rec.wrench.t_ns, reference[1].wrench.t_ns)
+    gen = open_mcap(path, fast_path=False)
+    np.testing.assert_array_equal(gen.wrench.t_ns, rec.wrench.t_ns)
+
+
+def test_wrench_topic_flag_takes_any_wrench_type(folder):
+    st = twin_streams(base_twin(), "pose")
+    raw = twin_streams(base_twin(), "pose", stamped_wrench=False, extras=False)[-1]
+    st.append(Stream("/ft_raw", raw.msgtype, raw.messages))
+    path = _write(folder, "two_wrench_types", st)
+    with pytest.raises(TopicError, match="several wrench"):
+        open_mcap(path)
+    a = open_mcap(path, wrench_topic="/ft_raw")
+    assert a.meta["types"]["wrench"] == "geometry_msgs/msg/Wrench"
+    b = open_mcap(path, wrench_topic="/ft_sensor/wrench")
+    np.testing.assert_array_equal(a.wrench.force_n, b.wrench.force_n)
+    with pytest.raises(TopicError, match="not geometry_msgs/msg/WrenchStamped or Wrench"):
+        open_mcap(path, wrench_topic="/rosout_text")
+
+
+def test_odometry_and_covariance_poses_by_topic(folder):
+    st = twin_streams(base_twin(), "odom")
+    path = _write(folder, "odom_flags", st)
+    rec = open_mcap(path, chaser_topic="/vicon/target/odom", target_topic="/vicon/chaser/odom")
+    ref = open_mcap(path)
+    np.testing.assert_array_equal(rec.chaser.position_m, ref.target.position_m)
+    assert ref.meta["types"]["chaser"] == "nav_msgs/msg/Odometry"
