@@ -307,7 +307,8 @@ def test_no_summary_is_scanned_linearly(twin, folder, index):
             w.add_message(cw, log_time=t, publish_time=t, data=m)
         w.finish()
     rec = open_mcap(path)
-    assert rec.warnings, "a file without summary must say it was scanned"
+    # a complete file without a summary is valid: nothing is said to be damaged
+    assert not any("corrupt" in w or "truncat" in w or "footer" in w for w in rec.warnings)
     np.testing.assert_array_equal(rec.chaser.position_m, base.chaser.position_m)
     np.testing.assert_array_equal(rec.wrench.force_n, base.wrench.force_n)
 

@@ -134,6 +134,12 @@ class Catalog:
     loose: dict[int, list[tuple[int, int, int]]] = field(default_factory=dict)
     indexed: bool = False
     skipped_chunks: int = 0
+    #: the summary has metadata index records (so every metadata record is known)
+    metadata_indexed: bool = False
+    #: Statistics' metadata count (None without Statistics)
+    metadata_count: int | None = None
+    #: Statistics' channel count equals the channels known
+    channels_complete: bool = False
 
 
 def _file_size(f: IO[bytes]) -> int:
@@ -209,15 +215,44 @@ def read_catalog(f: IO[bytes], size: int, name: str) -> Catalog:
     cat = Catalog(size=size)
     if not _try_summary(f, cat, name):
         _linear_scan(f, cat, name)
-    elif not cat.chunks:
-        # a valid but unchunked file: the messages sit in the data section
-        cat.schemas.clear()
-        cat.channels.clear()
-        cat.metadata.clear()
-        _linear_scan(f, cat, name, quiet=True)
+    elif _incomplete_summary(cat):
+        # a valid file whose summary does not repeat everything (no chunk indexes, no
+        # repeated schemas or channels, no metadata index): the records are in the data
+        # section; the summary's own entries are kept
+        _linear_scan(
+            f, cat, name, quiet=True, chunks=not cat.chunks, metadata=not cat.metadata_indexed
+        )
+    if _missing_records(cat):
+        _channels_from_chunks(f, cat, name)
     for ch in cat.channels.values():
         ch.schema = cat.schemas.get(ch.schema_id)
     return cat
+
+
+def _incomplete_summary(cat: Catalog) -> bool:
+    """Whether records the reader needs may be outside the summary."""
+    if not cat.chunks:
+        return True  # unchunked messages, or chunks without chunk indexes
+    if not cat.metadata_indexed and cat.metadata_count != 0:
+        return True
+    return _missing_schemas(cat) or not cat.channels
+
+
+def _missing_schemas(cat: Catalog) -> bool:
+    return any(ch.schema_id != 0 and ch.schema_id not in cat.schemas for ch in cat.channels.values())
+
+
+def _missing_records(cat: Catalog) -> bool:
+    """Whether chunks must be looked into for schema / channel records."""
+    if not cat.chunks:
+        return False
+    if _missing_schemas(cat) or not cat.channels:
+        return True
+    indexed = {ch for c in cat.chunks for ch in (c.index_offsets or {})}
+    if indexed - set(cat.channels):
+        return True
+    # chunks without message indexes may hold channels the summary does not list
+    return any(c.walk for c in cat.chunks) and not cat.channels_complete
 
 
 def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
@@ -242,6 +277,7 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
     )
     data = _read_at(f, summary_start, end - summary_start)
     meta_idx: list[tuple[int, int]] = []
+    n_channels: int | None = None
     try:
         pos = 0
         while pos < len(data):
@@ -277,11 +313,11 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
                 )
             elif op == OP_STATISTICS:
                 body.u64()  # message count
-                body.u16()
-                body.u32()
-                body.u32()
-                body.u32()
-                body.u32()
+                body.u16()  # schema count
+                n_channels = body.u32()
+                body.u32()  # attachment count
+                cat.metadata_count = body.u32()
+                body.u32()  # chunk count
                 body.u64()
                 body.u64()
                 end_m = body.u32() + body.pos
@@ -300,8 +336,10 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
         cat.message_counts.clear()
         warn(f"{name}: the summary section is corrupt; scanned the file instead")
         return False
-    if not cat.chunks and not cat.channels:
+    if not cat.chunks and not cat.channels and cat.metadata_count is None:
         return False
+    cat.metadata_indexed = bool(meta_idx)
+    cat.channels_complete = n_channels is not None and n_channels == len(cat.channels)
     for moff, mlen in meta_idx:
         rec = _read_at(f, moff, mlen)
         if len(rec) == mlen and mlen >= 9 and rec[0] == OP_METADATA:
@@ -319,15 +357,24 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
         except (ValueError, struct.error):
             pass
     cat.chunks.sort(key=lambda c: c.offset)
-    unknown = {ch for c in cat.chunks for ch in (c.index_offsets or {})} - set(cat.channels)
-    if unknown:
-        # channels only inside chunks: look for their records in the chunks
-        _channels_from_chunks(f, cat, name)
     cat.indexed = True
     return True
 
 
-def _linear_scan(f: IO[bytes], cat: Catalog, name: str, *, quiet: bool = False) -> None:
+def _linear_scan(
+    f: IO[bytes],
+    cat: Catalog,
+    name: str,
+    *,
+    quiet: bool = False,
+    chunks: bool = True,
+    metadata: bool = True,
+) -> None:
+    """Read the top-level records one by one (schemas, channels, metadata, chunks, messages).
+
+    ``quiet``: the summary was read (only what it lacks is taken from here); ``chunks`` /
+    ``metadata``: also collect chunk records / metadata records.
+    """
     size = cat.size
     pos = 8
     f.seek(pos)
@@ -345,9 +392,10 @@ def _linear_scan(f: IO[bytes], cat: Catalog, name: str, *, quiet: bool = False) 
             truncated_at = pos
             break
         if op == OP_CHUNK:
-            last_chunk = ChunkRef(offset=pos, length=9 + rl, index_start=pos + 9 + rl)
-            last_chunk.index_offsets = {}
-            cat.chunks.append(last_chunk)
+            if chunks:
+                last_chunk = ChunkRef(offset=pos, length=9 + rl, index_start=pos + 9 + rl)
+                last_chunk.index_offsets = {}
+                cat.chunks.append(last_chunk)
         elif op == OP_MESSAGE_INDEX and last_chunk is not None:
             chb = _read_at(f, pos + 9, 2)
             if len(chb) == 2:
@@ -372,13 +420,17 @@ def _linear_scan(f: IO[bytes], cat: Catalog, name: str, *, quiet: bool = False) 
                     chan = _parse_channel(b)
                     cat.channels.setdefault(chan.id, chan)
                 elif op == OP_METADATA:
-                    cat.metadata.append(_parse_metadata(b))
+                    if metadata:
+                        cat.metadata.append(_parse_metadata(b))
                 else:
                     cat.profile = b.string()
                     cat.library = b.string()
             except (ValueError, struct.error):
                 warn(f"{name}: a corrupt record at byte {pos} was ignored")
             last_chunk = None
+        elif op in (OP_FOOTER, OP_DATA_END) and quiet:
+            clean_end = True
+            break  # the summary section was read already
         elif op == OP_FOOTER:
             clean_end = True
             break
@@ -389,6 +441,8 @@ def _linear_scan(f: IO[bytes], cat: Catalog, name: str, *, quiet: bool = False) 
         if not c.index_offsets:
             c.index_offsets = None
             c.walk = True
+    if quiet and truncated_at is None:
+        return
     if truncated_at is not None:
         if cat.chunks:
             cat.chunks[-1].walk = True  # its message indexes may be cut
@@ -398,9 +452,7 @@ def _linear_scan(f: IO[bytes], cat: Catalog, name: str, *, quiet: bool = False) 
         )
     elif not clean_end:
         warn(f"{name}: the file has no footer; scanned it linearly")
-    elif not quiet:
-        warn(f"{name}: the file has no summary; scanned it linearly")
-    _channels_from_chunks(f, cat, name)
+    # (a complete file without a summary section is valid: nothing to warn about)
 
 
 def _channels_from_chunks(f: IO[bytes], cat: Catalog, name: str) -> None:

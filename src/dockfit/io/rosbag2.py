@@ -52,27 +52,22 @@ __all__ = [
 ]
 
 _SQLITE_MAGIC = b"SQLite format 3\x00"
-_STORAGE_SUFFIXES = (".db3", ".mcap", ".db3.zstd", ".mcap.zstd")
 #: Rows fetched per query batch.
 ROWS_PER_BATCH = 200_000
 #: Prefix of the ``custom_data`` keys that hold experiment parameters.
 CUSTOM_PREFIX = "dockfit."
 
 
-def _is_storage(p: Path) -> bool:
-    return p.name.lower().endswith(_STORAGE_SUFFIXES)
-
-
 def _storage_files(folder: Path) -> list[Path]:
-    def key(p: Path) -> tuple[str, int, str]:
-        m = re.search(r"_(\d+)\.(db3|mcap)", p.name)
-        return (p.name[: m.start()] if m else p.name, int(m.group(1)) if m else -1, p.name)
-
+    """The storage files of a bag folder without ``metadata.yaml`` (a recorder that was
+    killed): files named as ``ros2 bag record`` names them, ``<folder>_<N>.db3|mcap``,
+    in the order of N."""
+    pat = re.compile(re.escape(folder.name) + r"_(\d+)\.(db3|mcap)(\.zstd)?$", re.IGNORECASE)
     try:
-        files = [p for p in folder.iterdir() if p.is_file() and _is_storage(p)]
+        found = [(pat.match(p.name), p) for p in folder.iterdir() if p.is_file()]
     except OSError:
         return []
-    return sorted(files, key=key)
+    return [p for _n, p in sorted((int(m.group(1)), p) for m, p in found if m is not None)]
 
 
 def _listed_in(meta: Path, file: Path) -> bool:

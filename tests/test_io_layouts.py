@@ -1,0 +1,134 @@
+"""Every legal MCAP layout reads the same: the official writer's options, one by one and
+combined.
+
+The twin run of :func:`io_writers.base_twin` is serialised by rosbags (CDR) and written by
+``mcap.writer.Writer`` with each of its options (chunk size from one message to 1 MB,
+compression none / lz4 / zstd, no chunking, statistics, summary offsets, message and
+chunk indexes, repeated schemas and channels, CRCs). Every file must give the twin's
+series exactly, and no valid file may be called corrupt, truncated or damaged.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from io_writers import base_twin, params_metadata, twin_streams, write_mcap_official
+from mcap.writer import CompressionType, IndexType
+
+from dockfit.io import open_recording
+from dockfit.io.mcap import open_mcap
+from dockfit.sim.twin import write_mcap
+
+#: Words of the warnings that say a file is damaged.
+DAMAGE = ("corrupt", "truncat", "damaged", "inconsistent", "invalid", "no footer", "summary")
+
+DEFAULT = {
+    "chunk_size": 1 << 20,
+    "compression": CompressionType.ZSTD,
+    "index_types": IndexType.ALL,
+    "repeat_channels": True,
+    "repeat_schemas": True,
+    "use_chunking": True,
+    "use_statistics": True,
+    "use_summary_offsets": True,
+    "enable_crcs": True,
+    "enable_data_crcs": False,
+}
+
+#: Each option away from the default, one at a time.
+ONE_AT_A_TIME = {
+    "chunk_1_message": {"chunk_size": 1},
+    "chunk_1KB": {"chunk_size": 1024},
+    "chunk_64KB": {"chunk_size": 64 * 1024},
+    "lz4": {"compression": CompressionType.LZ4},
+    "uncompressed": {"compression": CompressionType.NONE},
+    "unchunked": {"use_chunking": False},
+    "no_statistics": {"use_statistics": False},
+    "no_summary_offsets": {"use_summary_offsets": False},
+    "no_indexes": {"index_types": IndexType.NONE},
+    "chunk_index_only": {"index_types": IndexType.CHUNK},
+    "message_index_only": {"index_types": IndexType.MESSAGE},
+    "no_metadata_index": {"index_types": IndexType.ALL & ~IndexType.METADATA},
+    "no_repeated_schemas": {"repeat_schemas": False},
+    "no_repeated_channels": {"repeat_channels": False},
+    "no_crcs": {"enable_crcs": False},
+    "data_crcs": {"enable_data_crcs": True},
+}
+
+
+def _combinations() -> dict[str, dict]:
+    """The summary-shaping options all combined (index types x repeats x statistics),
+    with a small chunk size so that every file has many chunks."""
+    out = {}
+    idx = {
+        "idxnone": IndexType.NONE,
+        "idxchunk": IndexType.CHUNK,
+        "idxmsg": IndexType.MESSAGE,
+        "idxall": IndexType.ALL,
+    }
+    for (ik, iv), rs, rc, st in itertools.product(idx.items(), (False, True), (False, True), (False, True)):
+        name = f"{ik}_rs{int(rs)}_rc{int(rc)}_st{int(st)}"
+        out[name] = {
+            "chunk_size": 16 * 1024,
+            "compression": CompressionType.LZ4,
+            "index_types": iv,
+            "repeat_schemas": rs,
+            "repeat_channels": rc,
+            "use_statistics": st,
+            "use_summary_offsets": st,
+        }
+    for (ik, iv), rs in itertools.product(idx.items(), (False, True)):
+        out[f"unchunked_{ik}_rs{int(rs)}"] = {
+            "use_chunking": False, "index_types": iv, "repeat_schemas": rs, "repeat_channels": rs,
+        }
+    return out
+
+
+LAYOUTS = {**ONE_AT_A_TIME, **_combinations()}
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    return tmp_path_factory.mktemp("layouts")
+
+
+@pytest.fixture(scope="module")
+def reference(folder):
+    return open_recording(str(write_mcap(base_twin(), folder / "reference.mcap")))
+
+
+@pytest.fixture(scope="module")
+def streams():
+    return twin_streams(base_twin(), "tf")
+
+
+@pytest.mark.parametrize("name", sorted(LAYOUTS))
+def test_every_writer_layout_reads_the_same(folder, reference, streams, name):
+    opts = {**DEFAULT, **LAYOUTS[name]}
+    path = write_mcap_official(
+        streams, folder / f"{name}.mcap", metadata=params_metadata(base_twin().params), **opts
+    )
+    rec = open_mcap(path)
+    damaged = [w for w in rec.warnings if any(k in w.lower() for k in DAMAGE)]
+    assert damaged == [], damaged
+    for a, b in ((rec.chaser, reference.chaser), (rec.target, reference.target)):
+        np.testing.assert_array_equal(a.t_ns, b.t_ns)
+        np.testing.assert_array_equal(a.position_m, b.position_m)
+        np.testing.assert_array_equal(a.quat_wxyz, b.quat_wxyz)
+    np.testing.assert_array_equal(rec.wrench.t_ns, reference.wrench.t_ns)
+    np.testing.assert_array_equal(rec.wrench.force_n, reference.wrench.force_n)
+    assert rec.params == base_twin().params  # the metadata record, indexed or not
+    # the bulk path whatever the layout
+    assert all(v["general"] == 0 for v in rec.meta["decoded"].values()), rec.meta["decoded"]
+    # the warnings are the data's own (dropouts), the same for every layout
+    assert rec.warnings == reference.warnings
+
+
+def test_mcap_ros2_writer_layout(folder, reference):
+    """mcap_ros2's own writer (schemas and CDR from its own serialiser)."""
+    path = write_mcap(base_twin(), folder / "ros2writer.mcap", use_ros2_writer=True)
+    rec = open_mcap(path)
+    np.testing.assert_array_equal(rec.chaser.position_m, reference.chaser.position_m)
+    assert rec.warnings == reference.warnings
