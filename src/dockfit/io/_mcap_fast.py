@@ -116,6 +116,77 @@ class ChunkRef:
     walk: bool = False
     start_ns: int = 0
     end_ns: int = 0
+    #: uncompressed size (from the chunk index; 0 when unknown)
+    usize: int = 0
+
+
+@dataclass
+class ChunkTable:
+    """The chunks of a file as arrays (one row per chunk, in file order).
+
+    A file in small chunks has tens of thousands of them: held as numpy arrays they cost
+    no Python work per chunk. ``ent_*`` are the message index offsets of the chunk index
+    records (one row per chunk and channel, grouped by chunk).
+    """
+
+    offset: NDArray[np.int64]
+    length: NDArray[np.int64]
+    index_length: NDArray[np.int64]
+    usize: NDArray[np.int64]
+    start_ns: NDArray[np.int64]
+    end_ns: NDArray[np.int64]
+    walk: NDArray[np.bool_]
+    ent_chunk: NDArray[np.int64]
+    ent_cid: NDArray[np.int64]
+    ent_off: NDArray[np.int64]
+
+    def __len__(self) -> int:
+        return int(self.offset.shape[0])
+
+    def ref(self, i: int) -> ChunkRef:
+        """The chunk ``i`` as a :class:`ChunkRef`."""
+        a, b = np.searchsorted(self.ent_chunk, [i, i + 1])
+        idx = dict(zip(self.ent_cid[a:b].tolist(), self.ent_off[a:b].tolist(), strict=True))
+        o, ln = int(self.offset[i]), int(self.length[i])
+        return ChunkRef(
+            offset=o,
+            length=ln,
+            index_start=o + ln,
+            index_length=int(self.index_length[i]),
+            index_offsets=idx or None,
+            walk=bool(self.walk[i]),
+            start_ns=int(self.start_ns[i]),
+            end_ns=int(self.end_ns[i]),
+            usize=int(self.usize[i]),
+        )
+
+    @classmethod
+    def from_refs(cls, refs: list[ChunkRef]) -> ChunkTable:
+        """The table of a list of chunks."""
+        ec: list[int] = []
+        ei: list[int] = []
+        eo: list[int] = []
+        for k, c in enumerate(refs):
+            for cid, off in (c.index_offsets or {}).items():
+                ec.append(k)
+                ei.append(cid)
+                eo.append(off)
+
+        def col(vals: list[int]) -> NDArray[np.int64]:
+            return np.array(vals, dtype=np.int64)
+
+        return cls(
+            offset=col([c.offset for c in refs]),
+            length=col([c.length for c in refs]),
+            index_length=col([c.index_length for c in refs]),
+            usize=col([c.usize for c in refs]),
+            start_ns=col([c.start_ns for c in refs]),
+            end_ns=col([c.end_ns for c in refs]),
+            walk=np.array([c.walk or c.index_offsets is None for c in refs], dtype=bool),
+            ent_chunk=col(ec),
+            ent_cid=col(ei),
+            ent_off=col(eo),
+        )
 
 
 @dataclass
@@ -127,7 +198,9 @@ class Catalog:
     library: str = ""
     schemas: dict[int, SchemaInfo] = field(default_factory=dict)
     channels: dict[int, ChannelInfo] = field(default_factory=dict)
-    chunks: list[ChunkRef] = field(default_factory=list)
+    #: the chunks as arrays (from the summary), until someone asks for :attr:`chunks`
+    table: ChunkTable | None = None
+    _chunks: list[ChunkRef] | None = None
     metadata: list[tuple[str, dict[str, str]]] = field(default_factory=list)
     message_counts: dict[int, int] = field(default_factory=dict)
     #: messages outside chunks: channel -> [(log_ns, file offset of the data, length)]
@@ -140,6 +213,28 @@ class Catalog:
     metadata_count: int | None = None
     #: Statistics' channel count equals the channels known
     channels_complete: bool = False
+
+    @property
+    def chunks(self) -> list[ChunkRef]:
+        """The chunks as a list of :class:`ChunkRef` (made from the table on first use)."""
+        if self._chunks is None:
+            t = self.table
+            self._chunks = [t.ref(i) for i in range(len(t))] if t is not None else []
+            self.table = None
+        return self._chunks
+
+    @property
+    def n_chunks(self) -> int:
+        """Number of chunks (without making the list)."""
+        if self._chunks is None:
+            return len(self.table) if self.table is not None else 0
+        return len(self._chunks)
+
+    def chunk_table(self) -> ChunkTable:
+        """The chunks as arrays."""
+        if self._chunks is None and self.table is not None:
+            return self.table
+        return ChunkTable.from_refs(self.chunks)
 
 
 def _file_size(f: IO[bytes]) -> int:
@@ -220,7 +315,7 @@ def read_catalog(f: IO[bytes], size: int, name: str) -> Catalog:
         # repeated schemas or channels, no metadata index): the records are in the data
         # section; the summary's own entries are kept
         _linear_scan(
-            f, cat, name, quiet=True, chunks=not cat.chunks, metadata=not cat.metadata_indexed
+            f, cat, name, quiet=True, chunks=not cat.n_chunks, metadata=not cat.metadata_indexed
         )
     if _missing_records(cat):
         _channels_from_chunks(f, cat, name)
@@ -231,7 +326,7 @@ def read_catalog(f: IO[bytes], size: int, name: str) -> Catalog:
 
 def _incomplete_summary(cat: Catalog) -> bool:
     """Whether records the reader needs may be outside the summary."""
-    if not cat.chunks:
+    if not cat.n_chunks:
         return True  # unchunked messages, or chunks without chunk indexes
     if not cat.metadata_indexed and cat.metadata_count != 0:
         return True
@@ -244,15 +339,15 @@ def _missing_schemas(cat: Catalog) -> bool:
 
 def _missing_records(cat: Catalog) -> bool:
     """Whether chunks must be looked into for schema / channel records."""
-    if not cat.chunks:
+    if not cat.n_chunks:
         return False
     if _missing_schemas(cat) or not cat.channels:
         return True
-    indexed = {ch for c in cat.chunks for ch in (c.index_offsets or {})}
-    if indexed - set(cat.channels):
+    t = cat.chunk_table()
+    if set(np.unique(t.ent_cid).tolist()) - set(cat.channels):
         return True
     # chunks without message indexes may hold channels the summary does not list
-    return any(c.walk for c in cat.chunks) and not cat.channels_complete
+    return bool(t.walk.any()) and not cat.channels_complete
 
 
 def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
@@ -278,14 +373,22 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
     data = _read_at(f, summary_start, end - summary_start)
     meta_idx: list[tuple[int, int]] = []
     n_channels: int | None = None
+    ci_pos: list[int] = []
+    ci_len: list[int] = []
+    unpack = struct.unpack_from
     try:
         pos = 0
         while pos < len(data):
             op = data[pos]
-            (rl,) = struct.unpack_from("<Q", data, pos + 1)
-            body = _Buf(memoryview(data)[pos + 9 : pos + 9 + rl])
+            (rl,) = unpack("<Q", data, pos + 1)
             if pos + 9 + rl > len(data):
                 raise ValueError("summary record overruns")
+            if op == OP_CHUNK_INDEX:  # the many small records: parsed in bulk below
+                ci_pos.append(pos)
+                ci_len.append(rl)
+                pos += 9 + rl
+                continue
+            body = _Buf(memoryview(data)[pos + 9 : pos + 9 + rl])
             if op == OP_SCHEMA:
                 s = _parse_schema(body)
                 cat.schemas[s.id] = s
@@ -293,24 +396,8 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
                 c = _parse_channel(body)
                 cat.channels[c.id] = c
             elif op == OP_CHUNK_INDEX:
-                t0 = body.u64()
-                t1 = body.u64()
-                off = body.u64()
-                clen = body.u64()
-                idx = body.map_u16_u64()
-                ilen = body.u64()
-                cat.chunks.append(
-                    ChunkRef(
-                        offset=off,
-                        length=clen,
-                        index_start=off + clen,
-                        index_length=ilen,
-                        index_offsets=idx if idx else None,
-                        walk=not idx,
-                        start_ns=t0,
-                        end_ns=t1,
-                    )
-                )
+                ci_pos.append(pos)
+                ci_len.append(rl)
             elif op == OP_STATISTICS:
                 body.u64()  # message count
                 body.u16()  # schema count
@@ -329,14 +416,16 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
                 mlen = body.u64()
                 meta_idx.append((moff, mlen))
             pos += 9 + rl
+        cat.table = _chunk_indexes(data, ci_pos, ci_len)
     except (ValueError, struct.error, IndexError):
         cat.schemas.clear()
         cat.channels.clear()
-        cat.chunks.clear()
+        cat.table = None
+        cat._chunks = None
         cat.message_counts.clear()
         warn(f"{name}: the summary section is corrupt; scanned the file instead")
         return False
-    if not cat.chunks and not cat.channels and cat.metadata_count is None:
+    if not cat.n_chunks and not cat.channels and cat.metadata_count is None:
         return False
     cat.metadata_indexed = bool(meta_idx)
     cat.channels_complete = n_channels is not None and n_channels == len(cat.channels)
@@ -356,9 +445,68 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
             cat.library = hb.string()
         except (ValueError, struct.error):
             pass
-    cat.chunks.sort(key=lambda c: c.offset)
     cat.indexed = True
     return True
+
+
+def _chunk_indexes(data: bytes, ci_pos: list[int], ci_len: list[int]) -> ChunkTable | None:
+    """Parse the summary's Chunk Index records with numpy (there is one per chunk).
+
+    Raises
+    ------
+    ValueError
+        If a record's fields do not fit in it.
+    """
+    if not ci_pos:
+        return None
+    arr = np.frombuffer(data, dtype=np.uint8)
+    p = np.array(ci_pos, dtype=np.int64) + 9
+    end = p + np.array(ci_len, dtype=np.int64)
+    if (end - p < 36 + 8 + 4 + 16).any():
+        raise ValueError("chunk index record too short")
+    t0, t1, off, clen = (_u64_at(arr, p + k) for k in (0, 8, 16, 24))
+    mlen = _u32_at(arr, p + 32)
+    if (mlen % 10).any() or (p + 36 + mlen + 8 + 4 + 16 > end).any():
+        raise ValueError("chunk index map overruns its record")
+    ilen = _u64_at(arr, p + 36 + mlen)
+    complen = _u32_at(arr, p + 36 + mlen + 8)
+    if (p + 36 + mlen + 12 + complen + 16 > end).any():
+        raise ValueError("chunk index compression field overruns its record")
+    usize = _u64_at(arr, p + 36 + mlen + 12 + complen + 8)
+    counts = mlen // 10
+    total = int(counts.sum())
+    first = np.zeros(counts.size, dtype=np.int64)
+    np.cumsum(counts[:-1], out=first[1:])
+    grp = np.repeat(np.arange(counts.size, dtype=np.int64), counts)
+    epos = p[grp] + 36 + 10 * (np.arange(total, dtype=np.int64) - first[grp])
+    if total:
+        ecid = _rows(arr, epos, 2).view("<u2").reshape(-1).astype(np.int64)
+        eoff = _u64_at(arr, epos + 2)
+    else:
+        ecid = eoff = np.zeros(0, dtype=np.int64)
+    order = np.argsort(off, kind="stable")
+    if (order != np.arange(order.size)).any():
+        # chunk indexes out of file order: sort the rows and renumber the entries
+        rank = np.empty_like(order)
+        rank[order] = np.arange(order.size)
+        grp = rank[grp]
+        eo = np.argsort(grp, kind="stable")
+        grp, ecid, eoff = grp[eo], ecid[eo], eoff[eo]
+        t0, t1, off, clen, ilen, usize, counts = (
+            x[order] for x in (t0, t1, off, clen, ilen, usize, counts)
+        )
+    return ChunkTable(
+        offset=off,
+        length=clen,
+        index_length=ilen,
+        usize=usize,
+        start_ns=t0,
+        end_ns=t1,
+        walk=counts == 0,
+        ent_chunk=grp,
+        ent_cid=ecid,
+        ent_off=eoff,
+    )
 
 
 def _linear_scan(
@@ -622,7 +770,13 @@ def _load_chunk(
     return buf, index
 
 
-def iter_chunks(f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int]) -> Any:
+def iter_chunks(
+    f: IO[bytes],
+    cat: Catalog,
+    name: str,
+    channel_ids: set[int],
+    chunks: list[ChunkRef] | None = None,
+) -> Any:
     """Yield ``(buf, {channel: (log_ns, offsets)})`` for every chunk holding a wanted channel.
 
     Parameters
@@ -635,6 +789,8 @@ def iter_chunks(f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int]) ->
         File name for messages.
     channel_ids : set of int
         Channels wanted; chunks without them are not decompressed.
+    chunks : list of ChunkRef, optional
+        Only these chunks (default: all).
 
     Yields
     ------
@@ -643,7 +799,7 @@ def iter_chunks(f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int]) ->
         the offsets of its message records (int64 arrays); whether these come from the
         file's message index (else from walking the chunk); the chunk's file offset.
     """
-    for c in cat.chunks:
+    for c in cat.chunks if chunks is None else chunks:
         if c.index_offsets is not None and not c.walk and not (channel_ids & set(c.index_offsets)):
             continue
         got = _load_chunk(f, c, cat, name)
@@ -724,26 +880,17 @@ def record_spans(
     return log_ns, data0, rl_i - 22
 
 
-def batches(f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int]) -> Any:
-    """Yield every wanted channel's messages, chunk by chunk, then the unchunked ones.
+#: Uncompressed bytes of consecutive chunks decoded together (small chunks are joined).
+BATCH_BYTES = 1 << 20
+#: Largest gap (bytes) between the chunks of one joined batch (skipped chunks are read).
+BATCH_GAP = 1 << 16
 
-    Parameters
-    ----------
-    f : binary file
-        The open MCAP file.
-    cat : Catalog
-        Its catalog.
-    name : str
-        File name for messages.
-    channel_ids : set of int
-        Channels wanted.
 
-    Yields
-    ------
-    tuple
-        ``(buf, {channel: (log_ns, data start, data length)})``.
-    """
-    for buf, sel, indexed, offset in iter_chunks(f, cat, name, channel_ids):
+def _per_chunk(
+    f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int], chunks: list[ChunkRef]
+) -> Any:
+    """Chunk by chunk, with the message index checked against the records."""
+    for buf, sel, indexed, offset in iter_chunks(f, cat, name, channel_ids, chunks):
         out = {}
         redo = []
         for cid, (log_ns, offs) in sel.items():
@@ -765,10 +912,197 @@ def batches(f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int]) -> Any
                     assert spans is not None
                     out[cid] = spans
         yield buf, out
+
+
+def _u64_at(arr: NDArray[np.uint8], offs: NDArray[np.int64]) -> NDArray[np.int64]:
+    return _rows(arr, offs, 8).view("<u8").reshape(-1).astype(np.int64)
+
+
+def _u32_at(arr: NDArray[np.uint8], offs: NDArray[np.int64]) -> NDArray[np.int64]:
+    return _rows(arr, offs, 4).view("<u4").reshape(-1).astype(np.int64)
+
+
+_ZDCTX: list[Any] = []
+
+
+def _decompress_many(comp: str, frames: list[memoryview], sizes: list[int]) -> list[bytes]:
+    if comp == "":
+        return [bytes(x) for x in frames]
+    if comp == "zstd":
+        if not _ZDCTX:
+            import zstandard
+
+            _ZDCTX.append(zstandard.ZstdDecompressor())
+        dec = _ZDCTX[0].decompress
+        return [dec(fr, max_output_size=n) for fr, n in zip(frames, sizes, strict=True)]
+    if comp == "lz4":
+        import lz4.frame
+
+        d4 = lz4.frame.decompress
+        return [bytes(d4(fr)) for fr in frames]
+    raise ValueError(f"unsupported chunk compression {comp!r}")
+
+
+def _joined(
+    f: IO[bytes],
+    t: ChunkTable,
+    rows: NDArray[np.int64],
+    wanted: NDArray[np.bool_],
+) -> tuple[bytes, dict[int, tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]]] | None:
+    """Several indexed chunks decompressed and joined, their message indexes read in bulk.
+
+    ``rows`` are the table rows of the chunks (in file order), ``wanted`` marks the table's
+    index entries of the wanted channels. Returns None when anything does not check out
+    (then the chunks go one by one, where damage is reported precisely).
+    """
+    first_row, last_row = int(rows[0]), int(rows[-1])
+    base = int(t.offset[first_row])
+    stop = int(t.offset[last_row] + t.length[last_row] + t.index_length[last_row])
+    region = _read_at(f, base, stop - base)
+    arr = np.frombuffer(region, dtype=np.uint8)
+    n = arr.shape[0]
+    rel = t.offset[rows] - base
+    clen_rec = t.length[rows]
+    if (rel + clen_rec > n).any() or (clen_rec < 9 + 40).any() or (arr[rel] != OP_CHUNK).any():
+        return None
+    usize = _u64_at(arr, rel + 9 + 16)
+    crc = _u32_at(arr, rel + 9 + 24)
+    complen = _u32_at(arr, rel + 9 + 28)
+    if (complen != complen[0]).any() or complen[0] > 32:
+        return None
+    k = int(complen[0])
+    if k:
+        comp_rows = _rows(arr, rel + 9 + 32, k)
+        if (comp_rows != comp_rows[0]).any():
+            return None
+        comp = bytes(comp_rows[0]).decode("latin-1")
+    else:
+        comp = ""
+    clen = _u64_at(arr, rel + 9 + 32 + k)
+    d0 = rel + 9 + 32 + k + 8
+    if (d0 + clen > rel + clen_rec).any() or (usize > np.maximum(1 << 26, 2000 * clen)).any():
+        return None
+    mv = memoryview(region)
+    frames = [mv[a : a + b] for a, b in zip(d0.tolist(), clen.tolist(), strict=True)]
+    try:
+        bufs = _decompress_many(comp, frames, usize.tolist())
+    except Exception:  # zstd / lz4 errors: let the chunk-by-chunk path say which chunk
+        return None
+    del frames
+    sizes = np.fromiter(map(len, bufs), dtype=np.int64, count=len(bufs))
+    if (sizes != usize).any():
+        return None
+    crc32 = zlib.crc32
+    if any(c != 0 and crc32(b) != c for b, c in zip(bufs, crc.tolist(), strict=True)):
+        return None
+    joined = b"".join(bufs)
+    del bufs
+    starts = np.zeros(rows.size, dtype=np.int64)
+    np.cumsum(sizes[:-1], out=starts[1:])
+    # the message index records of the wanted channels, gathered in one go
+    a, b = np.searchsorted(t.ent_chunk, [first_row, last_row + 1])
+    m = wanted[a:b]
+    ech = t.ent_chunk[a:b][m]
+    which = np.searchsorted(rows, ech)
+    if ech.size == 0:
+        return joined, {}
+    if (which >= rows.size).any() or (rows[np.minimum(which, rows.size - 1)] != ech).any():
+        return None
+    cid_arr = t.ent_cid[a:b][m]
+    p = t.ent_off[a:b][m] - base
+    if (p < 0).any() or (p + 15 > n).any() or (arr[p] != OP_MESSAGE_INDEX).any():
+        return None
+    ch = _rows(arr, p + 9, 2).view("<u2").reshape(-1).astype(np.int64)
+    nbytes = _u32_at(arr, p + 11)
+    if (ch != cid_arr).any() or (nbytes % 16).any() or (p + 15 + nbytes > n).any():
+        return None
+    if (nbytes + 6 > _u64_at(arr, p + 1)).any():
+        return None
+    counts = nbytes // 16
+    total = int(counts.sum())
+    first = np.zeros(counts.size, dtype=np.int64)
+    np.cumsum(counts[:-1], out=first[1:])
+    grp = np.repeat(np.arange(counts.size, dtype=np.int64), counts)
+    epos = p[grp] + 15 + 16 * (np.arange(total, dtype=np.int64) - first[grp])
+    pairs = _rows(arr, epos, 16).view("<u8").reshape(-1, 2)
+    log_all = pairs[:, 0].astype(np.int64)
+    chunk_of = which[grp]
+    off_all = pairs[:, 1].astype(np.int64) + starts[chunk_of]
+    out = {}
+    ecid = cid_arr[grp]
+    for cid in np.unique(cid_arr).tolist():
+        sel = ecid == cid
+        # entries are grouped by chunk already (the table's order), in the index's order
+        spans = record_spans(joined, int(cid), log_all[sel], off_all[sel], strict=True)
+        if spans is None:
+            return None
+        out[int(cid)] = spans
+    return joined, out
+
+
+def batches(f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int]) -> Any:
+    """Yield every wanted channel's messages, chunk by chunk, then the unchunked ones.
+
+    Consecutive indexed chunks are decompressed and joined into batches of about
+    :data:`BATCH_BYTES`, whose message indexes are read with numpy: small chunks cost
+    little more than large ones. Chunks without (or with damaged) message indexes go one
+    by one.
+
+    Parameters
+    ----------
+    f : binary file
+        The open MCAP file.
+    cat : Catalog
+        Its catalog.
+    name : str
+        File name for messages.
+    channel_ids : set of int
+        Channels wanted.
+
+    Yields
+    ------
+    tuple
+        ``(buf, {channel: (log_ns, data start, data length)})``.
+    """
+    t = cat.chunk_table()
+    wanted = np.isin(t.ent_cid, np.array(sorted(channel_ids), dtype=np.int64))
+    has = np.zeros(len(t), dtype=bool)
+    has[t.ent_chunk[wanted]] = True
+    walk = t.walk.tolist()
+    off = t.offset.tolist()
+    end = (t.offset + t.length + t.index_length).tolist()
+    size_of = np.maximum(np.maximum(t.usize, t.length), 1).tolist()
+    pending: list[int] = []
+    size = 0
+
+    def flush() -> Any:
+        got = None
+        if len(pending) > 1:
+            got = _joined(f, t, np.array(pending, dtype=np.int64), wanted)
+        if got is None:
+            yield from _per_chunk(f, cat, name, channel_ids, [t.ref(r) for r in pending])
+        else:
+            yield got
+        pending.clear()
+
+    for r in np.flatnonzero(has | t.walk).tolist():
+        if walk[r]:
+            yield from flush()
+            size = 0
+            yield from _per_chunk(f, cat, name, channel_ids, [t.ref(r)])
+            continue
+        if pending:
+            gap = off[r] - end[pending[-1]]
+            if size >= BATCH_BYTES or not 0 <= gap <= BATCH_GAP:
+                yield from flush()
+                size = 0
+        pending.append(r)
+        size += size_of[r]
+    yield from flush()
     for cid in sorted(channel_ids):
         loose = cat.loose.get(cid)
         if loose:
-            datas = [_read_at(f, off, ln) for _lg, off, ln in loose]
+            datas = [_read_at(f, off_, ln) for _lg, off_, ln in loose]
             blob = b"".join(datas)
             lens = np.array([len(d) for d in datas], dtype=np.int64)
             starts = np.concatenate([[0], np.cumsum(lens)[:-1]]).astype(np.int64)
