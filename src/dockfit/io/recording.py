@@ -8,14 +8,37 @@ in m, forces in N, torques in N·m. Quaternions are ``(w, x, y, z)``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from dockfit.errors import InputError
 from dockfit.params import Params
 
-__all__ = ["PoseSeries", "Recording", "WrenchSeries"]
+if TYPE_CHECKING:
+    import pandas as pd
+
+__all__ = ["PoseSeries", "Recording", "RecordingFrames", "WrenchSeries"]
+
+
+def _frame(
+    t_ns: NDArray[np.int64],
+    start_ns: int,
+    cols: dict[str, NDArray[Any]],
+    log_ns: NDArray[np.int64] | None,
+    what: str,
+) -> pd.DataFrame:
+    import pandas as pd
+
+    if t_ns.shape[0] == 0:
+        raise InputError(f"the {what} series holds no samples; nothing to put in a DataFrame")
+    data: dict[str, Any] = {"t_ns": np.asarray(t_ns, dtype=np.int64)}
+    data.update(cols)
+    if log_ns is not None:
+        data["log_ns"] = np.asarray(log_ns, dtype=np.int64)
+    index = pd.Index((t_ns - np.int64(start_ns)).astype(np.float64) / 1e9, name="t_s")
+    return pd.DataFrame(data, index=index)
 
 
 @dataclass
@@ -47,6 +70,33 @@ class PoseSeries:
 
     def __len__(self) -> int:
         return int(self.t_ns.shape[0])
+
+    def to_pandas(self, start_ns: int | None = None) -> pd.DataFrame:
+        """The series as a DataFrame (pandas is imported here).
+
+        Parameters
+        ----------
+        start_ns : int, optional
+            Header-clock time of the index's zero, ns (default: the first sample).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Index ``t_s`` (s since ``start_ns``); columns ``t_ns`` (header clock, ns),
+            ``x_m, y_m, z_m``, ``qw, qx, qy, qz`` where known, ``log_ns`` where known.
+
+        Raises
+        ------
+        InputError
+            If the series is empty.
+        """
+        cols: dict[str, NDArray[Any]] = {
+            f"{a}_m": self.position_m[:, k] for k, a in enumerate("xyz")
+        }
+        if self.quat_wxyz is not None:
+            cols.update({f"q{a}": self.quat_wxyz[:, k] for k, a in enumerate("wxyz")})
+        t0 = int(self.t_ns[0]) if start_ns is None and len(self) else int(start_ns or 0)
+        return _frame(self.t_ns, t0, cols, self.log_ns, self.topic or "pose")
 
     @property
     def nbytes(self) -> int:
@@ -94,6 +144,32 @@ class WrenchSeries:
     def __len__(self) -> int:
         return int(self.t_ns.shape[0])
 
+    def to_pandas(self, start_ns: int | None = None) -> pd.DataFrame:
+        """The trace as a DataFrame (pandas is imported here).
+
+        Parameters
+        ----------
+        start_ns : int, optional
+            Header-clock time of the index's zero, ns (default: the first sample).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Index ``t_s`` (s since ``start_ns``); columns ``t_ns`` (header clock, ns),
+            ``fx_N, fy_N, fz_N``, ``tx_Nm, ty_Nm, tz_Nm`` where recorded, ``log_ns`` where
+            known.
+
+        Raises
+        ------
+        InputError
+            If the trace is empty.
+        """
+        cols: dict[str, NDArray[Any]] = {f"f{a}_N": self.force_n[:, k] for k, a in enumerate("xyz")}
+        if self.torque_nm is not None:
+            cols.update({f"t{a}_Nm": self.torque_nm[:, k] for k, a in enumerate("xyz")})
+        t0 = int(self.t_ns[0]) if start_ns is None and len(self) else int(start_ns or 0)
+        return _frame(self.t_ns, t0, cols, self.log_ns, self.topic or "wrench")
+
     @property
     def nbytes(self) -> int:
         """Bytes held by the arrays.
@@ -108,6 +184,30 @@ class WrenchSeries:
             if a is not None:
                 n += a.nbytes
         return n
+
+
+@dataclass(frozen=True)
+class RecordingFrames:
+    """The three series of a recording as pandas DataFrames (:meth:`Recording.to_pandas`).
+
+    Every frame's index is ``t_s``, seconds from the recording's start (the earliest
+    header stamp of the three series), so the frames line up; the header-clock stamp is
+    kept as the integer column ``t_ns``. Columns are SI with units in their names.
+
+    Attributes
+    ----------
+    chaser, target : pandas.DataFrame
+        ``t_ns, x_m, y_m, z_m, qw, qx, qy, qz[, log_ns]``.
+    wrench : pandas.DataFrame
+        ``t_ns, fx_N, fy_N, fz_N, tx_Nm, ty_Nm, tz_Nm[, log_ns]``.
+    start_ns : int
+        Header-clock time of ``t_s = 0``, ns.
+    """
+
+    chaser: pd.DataFrame
+    target: pd.DataFrame
+    wrench: pd.DataFrame
+    start_ns: int
 
 
 @dataclass
@@ -158,3 +258,39 @@ class Recording:
             Sum over the three series.
         """
         return self.chaser.nbytes + self.target.nbytes + self.wrench.nbytes
+
+    def to_pandas(self) -> RecordingFrames:
+        """The Chaser, Target and wrench series as DataFrames on one time axis.
+
+        pandas is imported here only (``import dockfit`` and ``dockfit analyze --json``
+        never load it).
+
+        Returns
+        -------
+        RecordingFrames
+            Three DataFrames indexed by ``t_s`` (seconds from the recording's start) with
+            the header-clock ``t_ns`` kept as a column; see :class:`RecordingFrames`.
+
+        Raises
+        ------
+        InputError
+            If any of the three series is empty.
+        """
+        series: dict[str, PoseSeries | WrenchSeries] = {
+            "chaser": self.chaser,
+            "target": self.target,
+            "wrench": self.wrench,
+        }
+        for what, s in series.items():
+            if len(s) == 0:
+                raise InputError(
+                    f"the recording's {what} series holds no samples; nothing to put in a "
+                    "DataFrame"
+                )
+        start = min(int(s.t_ns.min()) for s in series.values())
+        return RecordingFrames(
+            chaser=self.chaser.to_pandas(start),
+            target=self.target.to_pandas(start),
+            wrench=self.wrench.to_pandas(start),
+            start_ns=start,
+        )
