@@ -1,4 +1,4 @@
-"""Ingest benchmark (issue 3, acceptance 3-4).
+"""Ingest benchmark (issue 3, acceptance 3-4; issue 8, speed).
 
 Writes a 60 s testbed-twin recording (mocap 2 x 960 Hz, F/T 7 kHz, about 0.52 M messages,
 zstd chunks) to a temporary folder and times, in the same run:
@@ -11,7 +11,18 @@ zstd chunks) to a temporary folder and times, in the same run:
 (c) just reading and decompressing the chunks (the floor; in process).
 (d) ``dockfit.io.open_recording`` alone (in process).
 
-and prints the ratios b/a (acceptance: >= 10) and a/c, d/c. It also measures the peak
+and prints the ratios b/a and b/d (acceptance: >= 20) and a/c, d/c. Issue 8's containers,
+each timed in the same run on the same recording:
+
+(e) the MCAP written in 1 KB chunks against 1 MB chunks (``open_recording``; acceptance:
+    1 KB within 2x of 1 MB);
+(f) a rosbag2 ``.db3`` bag (written by rosbags' Writer) through ``open_recording`` against
+    reading it with rosbags and decoding each message with its typestore (acceptance:
+    >= 10x);
+(g) a ROS 1 ``.bag`` (rosbags' rosbag1 Writer, lz4 chunks) the same way (>= 10x);
+(h) the rosbag2 bag folder (sqlite3 and mcap storage) against the MCAP file.
+
+It also measures the peak
 RSS of the analyze child (``os.wait4`` rusage, ``ru_maxrss``) and of a baseline child that
 only starts Python and imports what the ``--json`` path imports (numpy, dockfit's loaders
 and analysis), and compares the difference with the size of the decoded arrays analyze
@@ -110,6 +121,94 @@ def _decoder_factory(path: Path, topics: list[str]) -> tuple[float, int]:
     return dt, n
 
 
+def _write_bags(twin, folder: Path) -> dict[str, Path]:
+    """The twin run as a rosbag2 bag (sqlite3, mcap storage) and a ROS 1 bag, written by
+    rosbags (CDR from dockfit's bulk encoder; ROS 1 bytes converted by rosbags)."""
+    from rosbags.rosbag1 import Writer as Writer1
+    from rosbags.rosbag2 import Writer as Writer2
+    from rosbags.rosbag2.enums import StoragePlugin
+    from rosbags.typesys import Stores, get_typestore
+
+    from dockfit.io import _cdr
+
+    store2 = get_typestore(Stores.ROS2_HUMBLE)
+    store1 = get_typestore(Stores.ROS1_NOETIC)
+    streams = []
+    for s, topic in ((twin.chaser, "/phasespace/chaser/pose"), (twin.target, "/phasespace/target/pose")):
+        msgs = _cdr.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, s.frame_id)
+        streams.append((topic, "geometry_msgs/msg/PoseStamped", s.log_ns, msgs))
+    w = twin.wrench
+    msgs = _cdr.encode_wrench_stamped(w.t_ns, w.force_n, w.torque_nm, w.frame_id)
+    streams.append(("/ft_sensor/wrench", "geometry_msgs/msg/WrenchStamped", w.log_ns, msgs))
+    rows = sorted(
+        (int(lg), k, i) for k, st in enumerate(streams) for i, lg in enumerate(st[2].tolist())
+    )
+    out = {}
+    for storage, plugin in (("sqlite3", StoragePlugin.SQLITE3), ("mcap", StoragePlugin.MCAP)):
+        dst = folder / f"bag_{storage}"
+        wr = Writer2(dst, version=9, storage_plugin=plugin)
+        wr.open()
+        conns = [wr.add_connection(t, ty, typestore=store2) for t, ty, _l, _m in streams]
+        for lg, k, i in rows:
+            wr.write(conns[k], lg, streams[k][3][i])
+        wr.close()
+        out[storage] = dst
+    dst = folder / "run.bag"
+    w1 = Writer1(dst)
+    w1.set_compression(Writer1.CompressionFormat.LZ4)
+    w1.open()
+    conns = [w1.add_connection(t, ty, typestore=store1) for t, ty, _l, _m in streams]
+    for lg, k, i in rows:
+        w1.write(conns[k], lg, store2.cdr_to_ros1(streams[k][3][i], streams[k][1]))
+    w1.close()
+    out["ros1"] = dst
+    return out
+
+
+def _rosbags_decode(path: Path, ros1: bool) -> tuple[float, int]:
+    """Read a bag with rosbags and decode every message of the three topics with its
+    typestore, into the same arrays (the per-message baseline)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    t0 = time.perf_counter()
+    if ros1:
+        from rosbags.rosbag1 import Reader
+
+        store = get_typestore(Stores.ROS1_NOETIC)
+    else:
+        from rosbags.rosbag2 import Reader
+
+        store = get_typestore(Stores.ROS2_HUMBLE)
+    deser = store.deserialize_ros1 if ros1 else store.deserialize_cdr
+    stamps: dict[str, list[int]] = {}
+    cols: dict[str, list[list[float]]] = {}
+    n = 0
+    with Reader(path) as r:
+        for conn, _t, raw in r.messages():
+            msg = deser(raw, conn.msgtype)
+            st = msg.header.stamp
+            stamps.setdefault(conn.topic, []).append(st.sec * 1_000_000_000 + st.nanosec)
+            if hasattr(msg, "pose"):
+                p, q = msg.pose.position, msg.pose.orientation
+                cols.setdefault(conn.topic, []).append([p.x, p.y, p.z, q.w, q.x, q.y, q.z])
+            else:
+                fo, to = msg.wrench.force, msg.wrench.torque
+                cols.setdefault(conn.topic, []).append([fo.x, fo.y, fo.z, to.x, to.y, to.z])
+            n += 1
+    arrays = {k: (np.array(stamps[k], dtype=np.int64), np.array(cols[k])) for k in stamps}
+    assert sum(a[0].size for a in arrays.values()) == n
+    return time.perf_counter() - t0, n
+
+
+def _best(fn, repeat: int) -> float:
+    ts = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return min(ts)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=60.0)
@@ -203,13 +302,66 @@ def main() -> int:
     print(f"(c) read + decompress chunks (floor): {floor:.3f} s")
     print(f"(d) open_recording in process: {t_open:.3f} s")
     print(
-        f"ratios: b/a = {t_df / t_a:.1f} (>= 10 required), a/c = {t_a / floor:.1f}, d/c = {t_open / floor:.1f}"
+        f"ratios: b/a = {t_df / t_a:.1f} (end to end), a/c = {t_a / floor:.1f}, d/c = {t_open / floor:.1f}"
     )
     print(
         f"memory: decoded arrays {decoded_bytes / 1e6:.1f} MB; analyze peak RSS {rss_a / 1e6:.1f} MB; "
         f"baseline (python + imports) {rss_base / 1e6:.1f} MB; delta {(rss_a - rss_base) / 1e6:.1f} MB "
         f"= {(rss_a - rss_base) / decoded_bytes:.2f}x decoded (< 3 required); "
         f"absolute peak = {rss_a / decoded_bytes:.2f}x decoded"
+    )
+    # --- issue 8: chunk sizes and containers, same recording, same run
+    small = folder / "bench_60s_1KB.mcap"
+    write_mcap(twin, small, chunk_size=1024, write_truth=False)
+    bags = _write_bags(twin, folder)
+    ref = open_recording(str(path))
+    for p in (small, bags["sqlite3"], bags["mcap"], bags["ros1"]):
+        got = open_recording(str(p))
+        assert np.array_equal(got.wrench.force_n, ref.wrench.force_n), p
+        assert np.array_equal(got.chaser.position_m, ref.chaser.position_m), p
+    t_1mb = _best(lambda: open_recording(str(path)), args.repeat)
+    t_1kb = _best(lambda: open_recording(str(small)), args.repeat)
+    t_db3 = _best(lambda: open_recording(str(bags["sqlite3"])), args.repeat)
+    t_bagmcap = _best(lambda: open_recording(str(bags["mcap"])), args.repeat)
+    t_ros1 = _best(lambda: open_recording(str(bags["ros1"])), args.repeat)
+    t_rb2, _n2 = _rosbags_decode(bags["sqlite3"], ros1=False)
+    t_rb1, _n1 = _rosbags_decode(bags["ros1"], ros1=True)
+    res.update(
+        {
+            "open_mcap_1MB_chunks_s": t_1mb,
+            "open_mcap_1KB_chunks_s": t_1kb,
+            "ratio_1KB_over_1MB": t_1kb / t_1mb,
+            "open_db3_bag_s": t_db3,
+            "rosbags_db3_decode_s": t_rb2,
+            "ratio_rosbags_over_db3": t_rb2 / t_db3,
+            "open_ros1_bag_s": t_ros1,
+            "rosbags_ros1_decode_s": t_rb1,
+            "ratio_rosbags_over_ros1": t_rb1 / t_ros1,
+            "open_mcap_bag_folder_s": t_bagmcap,
+            "ratio_db3_folder_over_mcap": t_db3 / t_1mb,
+            "ratio_mcap_folder_over_mcap": t_bagmcap / t_1mb,
+            "ratio_mcap_ros2_over_open_recording": t_df / t_open,
+        }
+    )
+    print(
+        f"(b/d) mcap_ros2 decode / open_recording (MCAP, in process): {t_df / t_open:.1f} "
+        "(>= 20 required)"
+    )
+    print(
+        f"(e) MCAP 1 KB chunks {t_1kb:.3f} s vs 1 MB chunks {t_1mb:.3f} s: "
+        f"{t_1kb / t_1mb:.2f}x (<= 2 required)"
+    )
+    print(
+        f"(f) .db3 bag folder {t_db3:.3f} s vs rosbags per-message decode {t_rb2:.3f} s: "
+        f"{t_rb2 / t_db3:.1f}x faster (>= 10 required)"
+    )
+    print(
+        f"(g) ROS 1 .bag {t_ros1:.3f} s vs rosbags per-message decode {t_rb1:.3f} s: "
+        f"{t_rb1 / t_ros1:.1f}x faster (>= 10 required)"
+    )
+    print(
+        f"(h) bag folder vs MCAP file: sqlite3 {t_db3:.3f} s ({t_db3 / t_1mb:.2f}x), "
+        f"mcap storage {t_bagmcap:.3f} s ({t_bagmcap / t_1mb:.2f}x), MCAP {t_1mb:.3f} s"
     )
     if args.json:
         args.json.write_text(json.dumps(res, indent=2) + "\n")

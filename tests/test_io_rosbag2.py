@@ -282,3 +282,49 @@ def test_bag_without_topics_table_is_a_format_error(tmp_path):
         con.execute("CREATE TABLE t (x)")
     with pytest.raises(FormatError, match="rosbag2 tables"):
         open_recording(str(db))
+
+
+def test_page_reader_equals_sql(folder, streams, tmp_path, monkeypatch):
+    """The .db3 rows read from the file's pages equal those SQLite returns, also with
+    large messages of another topic spilling into overflow pages."""
+    from dataclasses import replace
+
+    from dockfit.io import rosbag2
+
+    big = replace(streams[-1], topic="/camera/blob", messages=[(t, b"\x00\x01\x00\x00" + bytes(9000)) for t, _ in streams[-1].messages[:40]])
+    bag = tmp_path / "overflow"
+    write_rosbag2([*streams, big], bag)
+    from dockfit.io._sqlite_pages import read_messages
+
+    dbf = next(bag.glob("*.db3"))
+    with sqlite3.connect(dbf) as con:
+        sql, root = con.execute("SELECT sql, rootpage FROM sqlite_master WHERE name='messages'").fetchone()
+        (n,) = con.execute("SELECT count(*) FROM messages").fetchone()
+        blob_id = con.execute("SELECT id FROM topics WHERE name = '/camera/blob'").fetchone()[0]
+    assert read_messages(dbf.read_bytes(), sql, root, n, {1, 2, 3}) is not None  # pages used
+    assert read_messages(dbf.read_bytes(), sql, root, n, {blob_id}) is None  # overflow: SQL
+    for path in (_bag(folder, streams, "sqlite3", "none"), bag, _bag(folder, streams, "sqlite3", "file")):
+        fast = open_rosbag2(path)
+        monkeypatch.setattr(rosbag2, "BULK_PAGES", False)
+        slow = open_rosbag2(path)
+        monkeypatch.setattr(rosbag2, "BULK_PAGES", True)
+        _same_arrays(fast, slow)
+        np.testing.assert_array_equal(fast.wrench.log_ns, slow.wrench.log_ns)
+        np.testing.assert_array_equal(fast.chaser.log_ns, slow.chaser.log_ns)
+
+
+def test_page_reader_declines_what_it_does_not_know(folder, streams):
+    """Another table layout or a row count that does not match: no answer (SQL is used)."""
+    from dockfit.io._sqlite_pages import read_messages
+
+    db = _bag(folder, streams, "sqlite3", "none")
+    dbf = next(db.glob("*.db3"))
+    data = dbf.read_bytes()
+    with sqlite3.connect(dbf) as con:
+        sql, root = con.execute("SELECT sql, rootpage FROM sqlite_master WHERE name='messages'").fetchone()
+        (n,) = con.execute("SELECT count(*) FROM messages").fetchone()
+    ok = read_messages(data, sql, root, n, {1, 2, 3})
+    assert ok is not None and sum(v[0].size for v in ok[1].values()) > 0
+    assert read_messages(data, sql, root, n + 1, {1, 2, 3}) is None
+    assert read_messages(data, sql.replace("data BLOB", "payload BLOB"), root, n, {1}) is None
+    assert read_messages(data[: len(data) // 2], sql, root, n, {1, 2, 3}) is None

@@ -24,6 +24,7 @@ Python work per message.
 from __future__ import annotations
 
 import io
+import operator
 import re
 import sqlite3
 from collections.abc import Iterator
@@ -54,6 +55,9 @@ __all__ = [
 _SQLITE_MAGIC = b"SQLite format 3\x00"
 #: Rows fetched per query batch.
 ROWS_PER_BATCH = 200_000
+#: Read the ``messages`` table from the file's pages (False: always through SQL).
+BULK_PAGES = True
+_G0, _G1, _G2 = operator.itemgetter(0), operator.itemgetter(1), operator.itemgetter(2)
 #: Prefix of the ``custom_data`` keys that hold experiment parameters.
 CUSTOM_PREFIX = "dockfit."
 
@@ -267,10 +271,12 @@ class Db3Container(Container):
         self.path = path
         self.name = name or path.name
         self.meta = {"format": "rosbag2", "storage": "sqlite3"}
+        #: the file's bytes (memory map, or the decompressed copy) for the page reader
+        self._raw: Any = None
+        self._map: Any = None
         self._con = self._connect(path)
         try:
             self.channels = self._topics()
-            self._counts = self._message_counts()
         except BaseException:
             self._con.close()
             raise
@@ -293,6 +299,7 @@ class Db3Container(Container):
                 data = _zstd_decompress(path.read_bytes(), self.name)
                 con = sqlite3.connect(":memory:")
                 con.deserialize(data)
+                self._raw = data
             else:
                 uri = "file:" + str(path.resolve()).replace("?", "%3f").replace("#", "%23")
                 con = sqlite3.connect(uri + "?mode=ro", uri=True, timeout=0.0)
@@ -337,15 +344,8 @@ class Db3Container(Container):
             out[tid] = ch
         return out
 
-    def _message_counts(self) -> dict[int, int]:
-        return {
-            int(t): int(n)
-            for t, n in self._query("SELECT topic_id, count(*) FROM messages GROUP BY topic_id")
-            if isinstance(t, int)
-        }
-
     def message_count(self, channel_id: int) -> int:
-        """Rows of a topic.
+        """Rows of a topic: unknown without a table scan (the arrays grow as needed).
 
         Parameters
         ----------
@@ -355,9 +355,9 @@ class Db3Container(Container):
         Returns
         -------
         int
-            Its number of messages.
+            0.
         """
-        return self._counts.get(channel_id, 0)
+        return 0
 
     def batches(self, channel_ids: set[int]) -> Iterator[Batch]:
         """The wanted topics' rows, topic by topic, in large batches.
@@ -375,12 +375,16 @@ class Db3Container(Container):
         ids = sorted(c for c in channel_ids if c in self.channels)
         if not ids:
             return
+        got = self._pages(set(ids)) if BULK_PAGES else None
+        if got is not None:
+            yield got
+            return
         cur = self._con.cursor()
         marks = ",".join("?" * len(ids))
         try:
             cur.execute(
                 f"SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN ({marks}) "
-                "ORDER BY timestamp",
+                "ORDER BY id",
                 tuple(ids),
             )
             while True:
@@ -396,28 +400,71 @@ class Db3Container(Container):
         finally:
             cur.close()
 
+    def _pages(self, ids: set[int]) -> Batch | None:
+        """The rows read from the file's pages (:mod:`dockfit.io._sqlite_pages`), or None."""
+        from dockfit.io._sqlite_pages import read_messages
+
+        try:
+            row = self._con.execute(
+                "SELECT sql, rootpage FROM sqlite_master WHERE type = 'table' AND name = 'messages'"
+            ).fetchone()
+            (n_rows,) = self._con.execute("SELECT count(*) FROM messages").fetchone()
+        except sqlite3.Error:
+            return None
+        if row is None or not isinstance(row[0], str) or not isinstance(row[1], int):
+            return None
+        raw = self._raw
+        if raw is None:
+            for side in ("-wal", "-journal"):
+                extra = self.path.with_name(self.path.name + side)
+                if extra.exists() and extra.stat().st_size > 0:
+                    return None  # changes not in the main file yet: let SQLite read them
+            try:
+                import mmap
+
+                with self.path.open("rb") as fh:
+                    self._map = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+            except (OSError, ValueError):
+                return None
+            raw = self._map
+        return read_messages(raw, row[0], row[1], int(n_rows), ids)
+
     def close(self) -> None:
-        """Close the database."""
+        """Close the database (and its memory map)."""
         self._con.close()
+        if self._map is not None:
+            try:
+                self._map.close()
+            except BufferError:  # arrays still view it: the map goes with them
+                pass
+            self._map = None
 
 
 def _rows_batch(rows: list[Any]) -> Batch:
     """Join sqlite rows ``(topic_id, timestamp, data)`` into one buffer, split by topic.
 
-    Transposing, measuring and joining the rows are C loops (``zip``, ``map``,
-    ``bytes.join``): there is no Python work per message.
+    Transposing, measuring and joining the rows are C loops (``map`` with
+    ``itemgetter``, ``bytes.join``): there is no Python bytecode run per message.
     """
-    tids, stamps, blobs = zip(*rows, strict=True)
+    n = len(rows)
+    tids = map(_G0, rows)
+    stamps = map(_G1, rows)
     try:
-        tid = np.array(tids, dtype=np.int64)
-        ts = np.array(stamps, dtype=np.int64)
+        tid = np.fromiter(tids, dtype=np.int64, count=n)
+        ts = np.fromiter(stamps, dtype=np.int64, count=n)
     except (TypeError, ValueError, OverflowError):
-        tid = np.array([x if isinstance(x, int) else -1 for x in tids], dtype=np.int64)
-        ts = np.array([x if isinstance(x, int) and abs(x) < 2**63 else 0 for x in stamps], dtype=np.int64)
-    if not all(isinstance(b, bytes) for b in blobs):
-        blobs = tuple(b if isinstance(b, bytes) else b"" for b in blobs)
-    lens = np.fromiter(map(len, blobs), dtype=np.int64, count=len(blobs))
-    buf = b"".join(blobs)
+        tid = np.array([x if isinstance(x, int) else -1 for x in map(_G0, rows)], dtype=np.int64)
+        ts = np.array(
+            [x if isinstance(x, int) and abs(x) < 2**63 else 0 for x in map(_G1, rows)],
+            dtype=np.int64,
+        )
+    blobs = list(map(_G2, rows))
+    try:
+        buf = b"".join(blobs)
+    except TypeError:  # a row whose data is not a blob
+        blobs = [b if isinstance(b, bytes) else b"" for b in blobs]
+        buf = b"".join(blobs)
+    lens = np.fromiter(map(len, blobs), dtype=np.int64, count=n)
     starts = np.zeros(lens.shape[0], dtype=np.int64)
     np.cumsum(lens[:-1], out=starts[1:])
     out = {}
