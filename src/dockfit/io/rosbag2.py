@@ -23,6 +23,7 @@ Python work per message.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import operator
 import re
@@ -433,10 +434,8 @@ class Db3Container(Container):
         """Close the database (and its memory map)."""
         self._con.close()
         if self._map is not None:
-            try:
+            with contextlib.suppress(BufferError):  # arrays still view it: they keep it
                 self._map.close()
-            except BufferError:  # arrays still view it: the map goes with them
-                pass
             self._map = None
 
 
