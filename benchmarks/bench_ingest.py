@@ -319,13 +319,22 @@ def main() -> int:
         got = open_recording(str(p))
         assert np.array_equal(got.wrench.force_n, ref.wrench.force_n), p
         assert np.array_equal(got.chaser.position_m, ref.chaser.position_m), p
-    t_1mb = _best(lambda: open_recording(str(path)), args.repeat)
-    t_1kb = _best(lambda: open_recording(str(small)), args.repeat)
-    t_db3 = _best(lambda: open_recording(str(bags["sqlite3"])), args.repeat)
-    t_bagmcap = _best(lambda: open_recording(str(bags["mcap"])), args.repeat)
-    t_ros1 = _best(lambda: open_recording(str(bags["ros1"])), args.repeat)
+    # interleaved rounds (the machine's load changes; every candidate sees the same), best
+    # of the rounds for each
+    runs = {"1mb": path, "1kb": small, "db3": bags["sqlite3"], "bagmcap": bags["mcap"], "ros1": bags["ros1"]}
+    best: dict[str, float] = {}
+    for _ in range(max(args.repeat, 3)):
+        for key, p in runs.items():
+            dt = _best(lambda p=p: open_recording(str(p)), 1)
+            best[key] = min(best.get(key, dt), dt)
+    t_1mb, t_1kb, t_db3, t_bagmcap, t_ros1 = (best[k] for k in runs)
     t_rb2, _n2 = _rosbags_decode(bags["sqlite3"], ros1=False)
+    t_db3_after = _best(lambda: open_recording(str(bags["sqlite3"])), 2)
     t_rb1, _n1 = _rosbags_decode(bags["ros1"], ros1=True)
+    t_ros1_after = _best(lambda: open_recording(str(bags["ros1"])), 2)
+    # each baseline against the loader timed right after it (same load)
+    t_db3 = min(t_db3, t_db3_after)
+    t_ros1 = min(t_ros1, t_ros1_after)
     res.update(
         {
             "open_mcap_1MB_chunks_s": t_1mb,

@@ -328,3 +328,37 @@ def test_page_reader_declines_what_it_does_not_know(folder, streams):
     assert read_messages(data, sql, root, n + 1, {1, 2, 3}) is None
     assert read_messages(data, sql.replace("data BLOB", "payload BLOB"), root, n, {1}) is None
     assert read_messages(data[: len(data) // 2], sql, root, n, {1, 2, 3}) is None
+
+
+def test_campaign_manifest_runs_may_be_bags(folder, streams, tmp_path):
+    """A campaign manifest's run ``file`` may be a bag folder, its metadata.yaml, a .db3
+    or a ROS 1 .bag; each run is analysed like the MCAP."""
+    import tomli_w
+    from io_writers import twin_streams as ts
+    from io_writers import write_rosbag1
+
+    from dockfit.campaign import read_campaign_manifest
+
+    bag = _bag(folder, streams, "sqlite3", "none")
+    ros1 = write_rosbag1(ts(base_twin(), "pose", ros1=True), tmp_path / "run.bag")
+    ref = write_mcap(base_twin(), tmp_path / "ref.mcap")
+    files = {
+        "folder": str(bag),
+        "metadata": str(bag / "metadata.yaml"),
+        "db3": str(bag / f"{bag.name}.db3"),
+        "ros1": str(ros1),
+        "mcap": str(ref),
+    }
+    man = tmp_path / "campaign.toml"
+    man.write_text(
+        tomli_w.dumps(
+            {
+                "defaults": base_twin().params.known(),
+                "run": [{"case": k, "file": v} for k, v in files.items()],
+            }
+        )
+    )
+    camp = read_campaign_manifest(man, progress=False)
+    want = camp.runs["mcap"].to_dict()
+    for case in files:
+        assert_same_numbers(camp.runs[case].to_dict(), want, case)

@@ -54,6 +54,14 @@ SELECTED = (
     "campaign_manifest_bad_run",
     "json_under_file",
     "out_in_proc",
+    # rosbag2 and ROS 1 bags (issue 8)
+    "bag_folder_good",
+    "folder_not_a_bag",
+    "bag_missing_file",
+    "db3_truncated",
+    "db3_garbled",
+    "ros1_truncated_85",
+    "ros1_garbage",
 )
 
 

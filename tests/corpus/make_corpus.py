@@ -266,6 +266,37 @@ CASES: list[Case] = [
     Case(
         "csv_etc_passwd", _a("analyze", "{C}/csv_etc_passwd/run.toml", *J), 4, "header|time column"
     ),
+    # --- rosbag2 bags and ROS 1 bags (written by rosbags, issue 8)
+    Case("bag_folder_good", _a("analyze", "{C}/bag_good", *J), 0, truth="good"),
+    Case("bag_metadata_good", _a("analyze", "{C}/bag_good/metadata.yaml", *J), 0, truth="good"),
+    Case("bag_mcap_storage", _a("analyze", "{C}/bag_mcap", *J), 0, truth="good"),
+    Case("folder_not_a_bag", _a("analyze", "{C}/not_a_bag", *J), 4, "not a rosbag2 bag"),
+    Case("bag_missing_file", _a("analyze", "{C}/bag_missing_file", *J), 4, "missing"),
+    Case("bag_bad_metadata", _a("analyze", "{C}/bag_bad_metadata", *J), 4, "yaml|metadata"),
+    Case("db3_truncated", _a("analyze", "{C}/truncated.db3", *J), 4, "sqlite3|damaged|truncated", alt=(0, 5)),
+    Case("db3_garbled", _a("analyze", "{C}/garbled.db3", *J), 4, "sqlite3|damaged", alt=(0, 5), warning="damaged"),
+    Case("db3_not_sqlite", _a("analyze", "{C}/not_sqlite.db3", *J), 4, "sqlite3|database"),
+    Case("db3_empty", _a("analyze", "{C}/empty.db3", *J), 4, "sqlite3|database|tables"),
+    Case("db3_unknown_types", _a("analyze", "{C}/unknown_types.db3", *J), 4, "no pose topics"),
+    Case(
+        "db3_split_file_alone",
+        _a("analyze", "{C}/bag_split/bag_split_1.db3", *J),
+        0,
+        "",
+        alt=(5,),
+        warning="split bag",
+    ),
+    Case("bag_split_folder", _a("analyze", "{C}/bag_split", *J), 0, truth="good"),
+    Case(
+        "ros1_good",
+        _a("analyze", "{C}/run.bag", "--params", "{C}/params/good.toml", *J),
+        0,
+        truth="good",
+    ),
+    Case("ros1_truncated_85", _a("analyze", "{C}/truncated_85.bag", "--params", "{C}/params/good.toml", *J), 0, warning="truncat|index", truth="good"),
+    Case("ros1_truncated_05", _a("analyze", "{C}/truncated_05.bag", *J), 4, "truncat|index|no readable|no pose|not a", alt=(3, 5)),
+    Case("ros1_garbage", _a("analyze", "{C}/garbage.bag", *J), 4, "not a ros 1 bag"),
+    Case("ros1_old_format", _a("analyze", "{C}/old_format.bag", *J), 4, "format"),
     # --- the data cannot answer
     Case("no_impact", _a("analyze", "{C}/no_impact.mcap", *J), 5, "no impact"),
     Case("no_impact_csv", _a("analyze", "{C}/csv_no_impact/run.toml", *J), 5, "no impact"),
@@ -1319,7 +1350,78 @@ def build(folder: str | Path) -> Path:
     (cdir / "manifest_missing_file.toml").write_text(
         man.replace("../no_impact.mcap", "../not_there.mcap")
     )
+    _bags(tw, out)
     return out
+
+
+def _bags(tw: Any, out: Path) -> None:
+    """rosbag2 and ROS 1 bags of the good run (rosbags' writers), and damaged ones."""
+    import shutil
+    import sqlite3
+
+    here = str(Path(__file__).resolve().parents[1])
+    if here not in sys.path:
+        sys.path.insert(0, here)
+    from io_writers import custom_data, twin_streams, write_rosbag1, write_rosbag2
+
+    params = _params()
+    st = twin_streams(tw, "pose")
+    good = write_rosbag2(st, out / "bag_good", custom_data=custom_data(params))
+    write_rosbag2(st, out / "bag_mcap", storage="mcap", custom_data=custom_data(params))
+    db = good / "bag_good.db3"
+    raw = db.read_bytes()
+    (out / "not_a_bag").mkdir()
+    (out / "not_a_bag" / "notes.txt").write_text("not a bag\n")
+    missing = out / "bag_missing_file"
+    shutil.copytree(good, missing)
+    (missing / "bag_good.db3").unlink()
+    bad_meta = out / "bag_bad_metadata"
+    shutil.copytree(good, bad_meta)
+    (bad_meta / "metadata.yaml").write_text("rosbag2_bagfile_information: [unclosed\n")
+    (out / "truncated.db3").write_bytes(raw[: len(raw) // 3])
+    garbled = bytearray(raw)
+    rng = np.random.default_rng(7)
+    for k in rng.integers(4096, len(garbled), 300):
+        garbled[int(k)] ^= 0x5A
+    (out / "garbled.db3").write_bytes(bytes(garbled))
+    (out / "not_sqlite.db3").write_bytes(b"SQLite format 3\x00" + b"\x07" * 4000)
+    (out / "empty.db3").write_bytes(b"")
+    unknown = out / "unknown_types.db3"
+    unknown.write_bytes(raw)
+    with sqlite3.connect(unknown) as con:
+        con.execute("DROP TABLE message_definitions")
+        con.execute("UPDATE topics SET type = 'lab_msgs/msg/BodyPose' WHERE name LIKE '%/pose'")
+    con.close()
+    # a split bag: the run cut in two by log time, one metadata.yaml naming both files
+    t_mid = int(tw.wrench.t_ns[len(tw.wrench) // 2])
+    split = out / "bag_split"
+    split.mkdir()
+    names = []
+    for k, keep in enumerate((lambda t: t < t_mid, lambda t: t >= t_mid)):
+        sub = [dataclasses.replace(x, messages=[m for m in x.messages if keep(m[0])]) for x in st]
+        part = write_rosbag2(sub, out / f"_half{k}")
+        name = f"bag_split_{k}.db3"
+        shutil.move(str(part / f"_half{k}.db3"), split / name)
+        names.append(name)
+        if k == 0:
+            from ruamel.yaml import YAML
+
+            yaml = YAML(typ="safe")
+            meta = yaml.load((part / "metadata.yaml").read_text())
+        shutil.rmtree(part)
+    info = meta["rosbag2_bagfile_information"]
+    info["relative_file_paths"] = names
+    info["files"] = [{"path": n} for n in names]
+    with (split / "metadata.yaml").open("w") as fh:
+        yaml.dump(meta, fh)
+    # ROS 1
+    st1 = twin_streams(tw, "pose", ros1=True)
+    bag = write_rosbag1(st1, out / "run.bag", compression="lz4", chunk_threshold=64 * 1024)
+    b = bag.read_bytes()
+    (out / "truncated_85.bag").write_bytes(b[: len(b) * 85 // 100])
+    (out / "truncated_05.bag").write_bytes(b[: len(b) * 5 // 100])
+    (out / "garbage.bag").write_bytes(rng.integers(0, 256, 3000, dtype=np.uint8).tobytes())
+    (out / "old_format.bag").write_bytes(b"#ROSBAG V1.2\n" + bytes(200))
 
 
 def _meta() -> dict[str, str]:

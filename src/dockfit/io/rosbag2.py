@@ -275,6 +275,7 @@ class Db3Container(Container):
         #: the file's bytes (memory map, or the decompressed copy) for the page reader
         self._raw: Any = None
         self._map: Any = None
+        self._skipped = 0
         self._con = self._connect(path)
         try:
             self.channels = self._topics()
@@ -394,12 +395,18 @@ class Db3Container(Container):
                     break
                 yield _rows_batch(rows)
         except sqlite3.Error as exc:
+            self._skipped += 1
             warn(
                 f"{self.name}: reading the messages stopped early ({exc}); the rest are lost "
-                "(a truncated or damaged file)"
+                "(a truncated or damaged sqlite3 file)"
             )
         finally:
             cur.close()
+
+    @property
+    def skipped(self) -> int:
+        """Reads that stopped early on a damaged file."""
+        return self._skipped
 
     def _pages(self, ids: set[int]) -> Batch | None:
         """The rows read from the file's pages (:mod:`dockfit.io._sqlite_pages`), or None."""

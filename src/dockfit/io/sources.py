@@ -518,7 +518,7 @@ def read_recording(
             warn(d.generic_error)
         if d.n_bad:
             warn(f"{name}: {d.n_bad} undecodable message(s) on {d.ch.topic!r} skipped")
-    damaged = " (corrupt chunks were skipped)" if c.skipped else ""
+    damaged = " (damaged parts of the file were skipped)" if c.skipped else ""
 
     def pose_of(src: PoseSource, role: str) -> PoseSeries:
         # take the arrays out of the decoders so that only the cleaned copies survive
