@@ -118,3 +118,27 @@ def test_csv_fuzz_no_uncaught_exception() -> None:
     assert stats.failures == [], "\n".join(
         f"{f.index} {f.kind}: {f.klass}: {f.detail[:200]}" for f in stats.failures
     )
+
+
+def test_bag_fuzz_no_uncaught_exception() -> None:
+    """30 mutated .db3 / ROS 1 .bag files: each analysed or a clean dockfit error."""
+    from fuzz.fuzz_bags import run_bag_fuzz
+
+    stats = run_bag_fuzz(30, seed=0, timeout_s=20.0)
+    assert stats.n == 30
+    assert stats.ok + stats.dockfit_errors + len(stats.failures) == 30
+    assert stats.ok > 3 and stats.dockfit_errors > 3
+    assert stats.failures == [], "\n".join(
+        f"{f.index} {f.kind} {f.seed_format}: {f.klass}: {f.detail[:200]}" for f in stats.failures
+    )
+
+
+@pytest.mark.slow
+def test_bag_fuzz_long() -> None:
+    """300 bag mutants (slow)."""
+    from fuzz.fuzz_bags import run_bag_fuzz
+
+    stats = run_bag_fuzz(300, seed=3, timeout_s=20.0)
+    assert stats.failures == [], "\n".join(
+        f"{f.index} {f.kind} {f.seed_format}: {f.klass}: {f.detail[:200]}" for f in stats.failures
+    )
