@@ -362,3 +362,13 @@ def test_campaign_manifest_runs_may_be_bags(folder, streams, tmp_path):
     want = camp.runs["mcap"].to_dict()
     for case in files:
         assert_same_numbers(camp.runs[case].to_dict(), want, case)
+
+
+def test_bundled_example_bag_is_the_bundled_mcap(capsys):
+    """data/runs/A3_passive_bag (rosbags, mcap storage, zstd) = data/runs/A3_passive.mcap."""
+    runs = Path(__file__).resolve().parents[1] / "data" / "runs"
+    bag = runs / "A3_passive_bag"
+    got = analyze_json(bag, capsys)
+    want = analyze_json(runs / "A3_passive.mcap", capsys)
+    assert_same_numbers(got, want)
+    assert open_recording(str(bag)).meta["storage"] == "mcap"

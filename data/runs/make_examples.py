@@ -5,10 +5,12 @@ Run from the repository root: ``python data/runs/make_examples.py``.
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
+from typing import Any
 
 from dockfit.params import Params, load_params_toml
-from dockfit.sim.twin import make_twin, write_csv_run, write_mcap
+from dockfit.sim.twin import TOPIC_CHASER, TOPIC_TARGET, TOPIC_WRENCH, make_twin, write_csv_run, write_mcap
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
@@ -20,6 +22,7 @@ def main() -> None:
     tw = make_twin(a, 0.038, seed=3, mode="passive", duration_s=11.0, mocap_hz=480, ft_hz=1000)
     write_mcap(tw, HERE / "A3_passive.mcap")
     write_csv_run(tw, HERE / "A3_passive_csv", wrench_format="ati")
+    write_bag(tw, HERE / "A3_passive_bag")
     # paper case C-2 (k_cp = 270 N/m, 2 mm pretension assumed), 25 mm/s, Target drifting
     # at 1 mm/s, both bodies on /tf (tf2_msgs/msg/TFMessage)
     c = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=270.0, p=0.002, d_dc=0.0103, t_d=1.5)
@@ -34,6 +37,44 @@ def main() -> None:
         target_drift_mps=0.001,
     )
     write_mcap(tw, HERE / "C2_drift_tf.mcap", pose_format="tf")
+
+
+def write_bag(tw: Any, folder: Path) -> None:
+    """The run as ``ros2 bag record`` (Jazzy) would leave it: a rosbag2 bag folder with
+    mcap storage (zstd chunks), written by rosbags' Writer, the parameters in
+    ``custom_data`` (``dockfit.<key>``), and a ``/tf_static`` frame beside the topics."""
+    import numpy as np
+    from rosbags.rosbag2 import Writer
+    from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
+    from rosbags.typesys import Stores, get_typestore
+
+    from dockfit.io import _cdr
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    streams: list[tuple[str, str, list[int], list[bytes]]] = []
+    for s, topic in ((tw.chaser, TOPIC_CHASER), (tw.target, TOPIC_TARGET)):
+        msgs = _cdr.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, s.frame_id)
+        streams.append((topic, "geometry_msgs/msg/PoseStamped", s.log_ns.tolist(), msgs))
+    w = tw.wrench
+    msgs = _cdr.encode_wrench_stamped(w.t_ns, w.force_n, w.torque_nm, w.frame_id)
+    streams.append((TOPIC_WRENCH, "geometry_msgs/msg/WrenchStamped", w.log_ns.tolist(), msgs))
+    t0 = int(w.t_ns[0])
+    tip = _cdr.encode_tf_message(
+        [np.array([t0])], [np.array([[0.3, 0.0, 0.0]])], [None], "chaser", ["chaser_probe_tip"]
+    )
+    streams.append(("/tf_static", "tf2_msgs/msg/TFMessage", [t0], tip))
+    rows = sorted((lg, k, i) for k, st in enumerate(streams) for i, lg in enumerate(st[2]))
+    if folder.exists():
+        shutil.rmtree(folder)
+    wr = Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP)
+    wr.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    for k, v in tw.params.known().items():
+        wr.set_custom_data(f"dockfit.{k}", repr(float(v)))
+    wr.open()
+    conns = [wr.add_connection(t, ty, typestore=store) for t, ty, _l, _m in streams]
+    for lg, k, i in rows:
+        wr.write(conns[k], lg, streams[k][3][i])
+    wr.close()
 
 
 if __name__ == "__main__":
