@@ -142,3 +142,23 @@ def test_bag_fuzz_long() -> None:
     assert stats.failures == [], "\n".join(
         f"{f.index} {f.kind} {f.seed_format}: {f.klass}: {f.detail[:200]}" for f in stats.failures
     )
+
+
+#: Bag mutants ``(seed, index)`` of ``fuzz_bags.py`` that once failed (now regression tests).
+BAG_REGRESSIONS: dict[tuple[int, int], str] = {
+    (2, 447): "multi-line error message: sqlite's UTF-8 decode error quoted a garbled definition",
+}
+
+
+@pytest.mark.parametrize("key", list(BAG_REGRESSIONS), ids=lambda k: f"seed{k[0]}-{k[1]}")
+def test_recorded_bag_mutant(key: tuple[int, int], tmp_path: Path) -> None:
+    """Bag mutants that once failed give an analysis or a clean dockfit error."""
+    from fuzz.fuzz_bags import iter_bag_mutants, make_bag_seeds
+
+    seeds = make_bag_seeds(tmp_path)
+    for i, _name, suffix, _kind, data in iter_bag_mutants(seeds, key[1] + 1, key[0]):
+        if i == key[1]:
+            p = tmp_path / f"mutant{suffix}"
+            p.write_bytes(data)
+            res, klass, detail = _classify(data, p, 20.0)
+            assert res != "fail", f"{klass}: {detail[:300]}"

@@ -284,7 +284,8 @@ class Db3Container(Container):
             raise
 
     def _fail(self, exc: Exception) -> InputError:
-        msg = str(exc) or type(exc).__name__
+        msg = " ".join((str(exc) or type(exc).__name__).split())
+        msg = msg if len(msg) <= 160 else msg[:157] + "..."
         if "locked" in msg or "busy" in msg:
             return InputError(
                 f"{self.name}: the database is locked ({msg}); a recorder may still be "
@@ -305,6 +306,7 @@ class Db3Container(Container):
             else:
                 uri = "file:" + str(path.resolve()).replace("?", "%3f").replace("#", "%23")
                 con = sqlite3.connect(uri + "?mode=ro", uri=True, timeout=0.0)
+            con.text_factory = _text
             con.execute("SELECT count(*) FROM sqlite_master").fetchone()
         except sqlite3.Error as exc:
             raise self._fail(exc) from None
@@ -444,6 +446,11 @@ class Db3Container(Container):
             with contextlib.suppress(BufferError):  # arrays still view it: they keep it
                 self._map.close()
             self._map = None
+
+
+def _text(raw: bytes) -> str:
+    """Text columns of a damaged file may not be UTF-8: decode what can be."""
+    return raw.decode("utf-8", errors="replace")
 
 
 def _rows_batch(rows: list[Any]) -> Batch:
