@@ -14,7 +14,14 @@ import itertools
 
 import numpy as np
 import pytest
-from io_writers import base_twin, params_metadata, twin_streams, write_mcap_official
+from io_writers import (
+    analyze_json,
+    assert_same_numbers,
+    base_twin,
+    params_metadata,
+    twin_streams,
+    write_mcap_official,
+)
 from mcap.writer import CompressionType, IndexType
 
 from dockfit.io import open_recording
@@ -124,6 +131,32 @@ def test_every_writer_layout_reads_the_same(folder, reference, streams, name):
     assert all(v["general"] == 0 for v in rec.meta["decoded"].values()), rec.meta["decoded"]
     # the warnings are the data's own (dropouts), the same for every layout
     assert rec.warnings == reference.warnings
+
+
+@pytest.fixture(scope="module")
+def reference_json(folder):
+    import contextlib
+    import io
+    import json
+
+    from dockfit.cli import main
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(io.StringIO()):
+        assert main(["analyze", str(folder / "reference.mcap"), "--json", "-"]) == 0
+    return json.loads(buf.getvalue())
+
+
+@pytest.mark.parametrize("name", sorted(ONE_AT_A_TIME))
+def test_every_writer_option_analyses_to_the_same_numbers(folder, reference, reference_json, name, capsys):
+    """``analyze --json`` on each one-option layout gives the twin MCAP's numbers."""
+    path = folder / f"{name}.mcap"
+    if not path.exists():
+        write_mcap_official(
+            twin_streams(base_twin(), "tf"), path, metadata=params_metadata(base_twin().params),
+            **{**DEFAULT, **ONE_AT_A_TIME[name]},
+        )
+    assert_same_numbers(analyze_json(path, capsys), reference_json)
 
 
 def test_mcap_ros2_writer_layout(folder, reference):

@@ -599,7 +599,8 @@ def _decompress_spans(
         bad = 0
         for fr in frames:
             try:
-                outs.append(dctx.decompress(fr))
+                # a streaming decoder also takes frames without their content size
+                outs.append(dctx.decompressobj().decompress(fr))
             except zstandard.ZstdError:
                 outs.append(b"")
                 bad += 1
