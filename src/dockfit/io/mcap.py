@@ -44,6 +44,8 @@ def guess_can_open(path: Path) -> bool:
     """
     if path.suffix.lower() == ".mcap":
         return True
+    if not path.is_file():
+        return False  # never sniff a FIFO or a device (a read could block)
     try:
         with path.open("rb") as f:
             return f.read(8) == fast.MAGIC

@@ -65,6 +65,8 @@ def guess_can_open(path: Path) -> bool:
         return False
     if path.suffix.lower() == ".bag":
         return True
+    if not path.is_file():
+        return False  # never sniff a FIFO or a device (a read could block)
     try:
         with path.open("rb") as f:
             return f.read(len(MAGIC)) == MAGIC

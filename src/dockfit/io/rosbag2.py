@@ -108,6 +108,8 @@ def guess_can_open(path: Path) -> bool:
     if name.endswith(".mcap"):
         meta = path.parent / "metadata.yaml"
         return meta.is_file() and _listed_in(meta, path)
+    if not path.is_file():
+        return False  # never sniff a FIFO or a device (a read could block)
     try:
         with path.open("rb") as f:
             return f.read(16) == _SQLITE_MAGIC
