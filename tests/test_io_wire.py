@@ -23,7 +23,7 @@ def test_layout_walker_never_crashes(data, type_name, ros1):
     assert lay.size == len(raw)
     assert all(0 <= a < b <= lay.size for a, b in lay.structure)
     assert all(v + 8 * lay.n_values <= lay.size for v in lay.values)
-    assert all(-1 <= s and s + 8 <= lay.size for s in lay.stamps)
+    assert all(s >= -1 and s + 8 <= lay.size for s in lay.stamps)
 
 
 def _ros1_pose(t_ns: int, xyz, frame: str, seq: int) -> bytes:
