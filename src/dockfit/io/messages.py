@@ -499,14 +499,26 @@ def frames_of(ch: ChannelInfo, kind: str, datas: Iterable[bytes]) -> dict[str, s
         in order of first appearance; empty when the schema cannot be parsed.
     """
     seen: dict[str, str] = {}
-    try:
-        dec = generic_decoder(ch)
-    except FormatError:
-        return seen
+    dec: Callable[[bytes], Any] | None = None
+    walkable = ch.message_encoding in ("cdr", "ros1") and ch.type_name in _LAYOUT_TYPES
     for data in datas:
+        if walkable:
+            # the layout walk names the bodies without a general decoder
+            try:
+                lay = _cdr.walk_layout(ch.type_name, data, ros1=ch.message_encoding == "ros1")
+            except _cdr.LayoutError:
+                pass
+            else:
+                for child, frame in zip(lay.child_frame_ids, lay.frame_ids, strict=True):
+                    seen.setdefault(child, frame)
+                continue
         try:
+            if dec is None:
+                dec = generic_decoder(ch)
             for child, frame, _t, _v in generic_bodies(kind, dec(data)):
                 seen.setdefault(child, frame)
+        except FormatError:
+            return seen
         except Exception:  # undecodable message: ignore while peeking
             continue
     return seen
