@@ -67,6 +67,18 @@ def _varints(arr: NDArray[np.uint8], pos: NDArray[np.int64]) -> tuple[NDArray[np
     return val, length
 
 
+def _varint_len(arr: NDArray[np.uint8], pos: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Lengths only (1-9 bytes) of the varints at each position (no value)."""
+    length = np.ones(pos.shape[0], dtype=np.int64)
+    idx = np.flatnonzero(arr[pos] >= 0x80)
+    k = 1
+    while idx.size and k < 9:
+        length[idx] += 1
+        idx = idx[arr[pos[idx] + k] >= 0x80] if k < 8 else idx[:0]
+        k += 1
+    return length
+
+
 _VIEW = {1: ">i1", 2: ">i2", 4: ">i4", 8: ">i8"}
 
 
@@ -190,10 +202,13 @@ def _read(
     if (cell >= base[grp] + page).any():
         return None
     psize, l1 = _varints(arr, cell)
-    _rowid, l2 = _varints(arr, cell + l1)
+    l2 = _varint_len(arr, cell + l1)  # the rowid (the id column's value) is not needed
     s = cell + l1 + l2
     hsize, l3 = _varints(arr, s)
-    st_id, st_topic, st_time = (arr[np.minimum(s + l3 + k, arr.shape[0] - 1)].astype(np.int64) for k in range(3))
+    if (s + l3 + 4 > arr.shape[0]).any():
+        return None
+    st = np.lib.stride_tricks.sliding_window_view(arr, 3)[s + l3].astype(np.int64)
+    st_id, st_topic, st_time = st[:, 0], st[:, 1], st[:, 2]
     st_data, l4 = _varints(arr, s + l3 + 3)
     if (hsize != l3 + 3 + l4).any() or (st_id != 0).any():
         return None
@@ -216,9 +231,10 @@ def _read(
     end = s + psize
     if (end[sel] > base[grp][sel] + usable).any():
         return None
-    v, st_time, sz_time, sz_topic, st_data, topic, end = (
-        x[sel] for x in (v, st_time, sz_time, sz_topic, st_data, topic, end)
-    )
+    if not sel.all():
+        v, st_time, sz_time, sz_topic, st_data, topic, end = (
+            x[sel] for x in (v, st_time, sz_time, sz_topic, st_data, topic, end)
+        )
     t_pos = v + sz_topic
     stamp = _be_int(arr, t_pos, sz_time)
     stamp = np.where(st_time == 9, 1, stamp)
