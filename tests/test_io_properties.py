@@ -19,6 +19,9 @@ from dockfit.io.csv import open_csv_run, parse_pose_csv, parse_wrench_csv
 finite = st.floats(min_value=-5000, max_value=5000, allow_nan=False, allow_infinity=False)
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
+# the parsers are called outside any collect() block: their warnings are Python warnings
+pytestmark = pytest.mark.filterwarnings("ignore::dockfit.errors.DockfitWarning")
+
 
 @st.composite
 def pose_tables(draw):
