@@ -158,3 +158,13 @@ def test_odometry_and_covariance_poses_by_topic(folder):
     ref = open_mcap(path)
     np.testing.assert_array_equal(rec.chaser.position_m, ref.target.position_m)
     assert ref.meta["types"]["chaser"] == "nav_msgs/msg/Odometry"
+
+
+def test_odometry_body_frame_names_the_body(folder, reference):
+    """Odometry on neutral topics: the child_frame_id (the body frame) names the body."""
+    st = twin_streams(base_twin(), "odom")
+    st = [Stream("/odom_a" if "chaser" in s.topic else "/odom_b" if "target" in s.topic else s.topic, s.msgtype, s.messages) for s in st]
+    path = _write(folder, "odom_neutral", st)
+    rec = open_mcap(path)  # child frames chaser_base / target_base
+    assert rec.meta["topics"] == {"chaser": "/odom_a", "target": "/odom_b", "wrench": "/ft_sensor/wrench"}
+    _same_arrays(rec, reference[1])

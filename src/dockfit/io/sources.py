@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit.errors import FormatError, TopicError
+from dockfit.io import _cdr
 from dockfit.io import messages as msgs
 from dockfit.io._clean import clean_pose, clean_wrench
 from dockfit.io.recording import PoseSeries, Recording, WrenchSeries
@@ -162,6 +163,8 @@ class PoseSource:
     child: str
     label: str
     parent: str = ""
+    #: the body frame of a single-body message (``nav_msgs/Odometry``'s child_frame_id)
+    body_frame: str = ""
 
     def text(self) -> str:
         """Return the lower-cased text that topic detection matches against.
@@ -169,9 +172,9 @@ class PoseSource:
         Returns
         -------
         str
-            Topic and body name.
+            Topic and body name (or an odometry's body frame).
         """
-        return f"{self.topic} {self.child}".lower()
+        return f"{self.topic} {self.child} {self.body_frame}".lower()
 
 
 @dataclass
@@ -240,7 +243,8 @@ def find_sources(c: Container) -> Sources:
         ids = tuple(ch.id for ch in chans)
         tname = chans[0].type_name
         if kind not in msgs.MULTI_BODY_KINDS:
-            out.poses.append(PoseSource(ids, topic, tname, kind, "", topic))
+            body = _odom_child(c, chans[0]) if kind == "odom" else ""
+            out.poses.append(PoseSource(ids, topic, tname, kind, "", topic, body_frame=body))
             continue
         seen = frames[topic, kind]
         for child, parent in seen.items():
@@ -256,6 +260,20 @@ def find_sources(c: Container) -> Sources:
                 continue
             out.poses.append(PoseSource(ids, topic, tname, kind, child, label, parent))
     return out
+
+
+def _odom_child(c: Container, ch: msgs.ChannelInfo) -> str:
+    """The ``child_frame_id`` (body frame) of an odometry topic's first message."""
+    for data in c.peek(ch.id, 1):
+        try:
+            return _cdr.walk_layout(ch.type_name, data, ros1=ch.message_encoding == "ros1").odom_child
+        except _cdr.LayoutError:
+            pass
+        try:
+            return str(getattr(msgs.generic_decoder(ch)(data), "child_frame_id", ""))
+        except Exception:  # undecodable: no body frame to match against
+            return ""
+    return ""
 
 
 def _names(srcs: list[PoseSource]) -> str:
