@@ -43,7 +43,7 @@ __all__ = ["Batch", "Container", "PoseSource", "find_sources", "read_recording"]
 Batch = tuple[bytes, dict[int, tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]]]
 
 #: Messages looked at per multi-body channel to list its bodies.
-PEEK_MESSAGES = 1000
+PEEK_MESSAGES = 4000
 
 
 class Container:
