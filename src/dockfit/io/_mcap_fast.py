@@ -943,6 +943,25 @@ def _decompress_many(comp: str, frames: list[memoryview], sizes: list[int]) -> l
     raise ValueError(f"unsupported chunk compression {comp!r}")
 
 
+def _zstd_across(frames: list[memoryview], total: int) -> bytes:
+    """Decompress consecutive zstd frames with one streaming reader."""
+    if not _ZDCTX:
+        import zstandard
+
+        _ZDCTX.append(zstandard.ZstdDecompressor())
+    src = b"".join(frames)
+    parts = []
+    got = 0
+    with _ZDCTX[0].stream_reader(src, read_across_frames=True) as r:
+        while got <= total:
+            b = r.read(max(total - got, 0) + 1)
+            if not b:
+                break
+            parts.append(b)
+            got += len(b)
+    return b"".join(parts) if len(parts) != 1 else parts[0]
+
+
 def _joined(
     f: IO[bytes],
     t: ChunkTable,
@@ -985,18 +1004,30 @@ def _joined(
     mv = memoryview(region)
     frames = [mv[a : a + b] for a, b in zip(d0.tolist(), clen.tolist(), strict=True)]
     try:
-        bufs = _decompress_many(comp, frames, usize.tolist())
+        if comp == "zstd":
+            # one streaming call decodes the frames back to back (no per-frame setup)
+            joined = _zstd_across(frames, int(usize.sum()))
+            sizes = usize
+        else:
+            bufs = _decompress_many(comp, frames, usize.tolist())
+            sizes = np.fromiter(map(len, bufs), dtype=np.int64, count=len(bufs))
+            joined = b"".join(bufs)
+            del bufs
     except Exception:  # zstd / lz4 errors: let the chunk-by-chunk path say which chunk
         return None
     del frames
-    sizes = np.fromiter(map(len, bufs), dtype=np.int64, count=len(bufs))
-    if (sizes != usize).any():
+    if (sizes != usize).any() or len(joined) != int(usize.sum()):
         return None
+    starts = np.zeros(rows.size, dtype=np.int64)
+    np.cumsum(sizes[:-1], out=starts[1:])
     crc32 = zlib.crc32
-    if any(c != 0 and crc32(b) != c for b, c in zip(bufs, crc.tolist(), strict=True)):
+    jv = memoryview(joined)
+    if any(
+        c != 0 and crc32(jv[a : a + n]) != c
+        for a, n, c in zip(starts.tolist(), sizes.tolist(), crc.tolist(), strict=True)
+    ):
         return None
-    joined = b"".join(bufs)
-    del bufs
+    del jv
     starts = np.zeros(rows.size, dtype=np.int64)
     np.cumsum(sizes[:-1], out=starts[1:])
     # the message index records of the wanted channels, gathered in one go
