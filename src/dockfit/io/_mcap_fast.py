@@ -1,18 +1,23 @@
-"""MCAP reading without per-message Python work: catalog, chunks and bulk CDR decoding.
+"""MCAP container reading without per-message Python work: catalog, chunks, batches.
 
-The file is read record by record only at the top level (a few hundred records: chunks,
-indexes, summary). Each needed chunk is read and decompressed on its own (one chunk in
-memory at a time); the message index records that follow it give the offset of every
-message of a channel inside the decompressed bytes, and fixed-layout CDR messages are
-then decoded with numpy gathers (``np.frombuffer`` + fancy indexing). Channels that are not
-requested are never decoded; chunks that hold none of them are never decompressed.
+The summary's records are walked once; its chunk indexes (one per chunk, tens of
+thousands in a file of small chunks) are parsed with numpy into a :class:`ChunkTable`.
+The chunks holding a wanted channel are read in file order: consecutive indexed chunks
+are decompressed and joined into batches of about :data:`BATCH_BYTES` (zstd frames by
+one streaming reader), and the positions of the wanted channels' messages are gathered
+from their message index records in bulk, so a file of 1 KB chunks costs little more
+than one of 1 MB chunks. Chunks that hold none of the wanted channels are never
+decompressed; one batch is in memory at a time.
 
-The messages themselves are decoded by :mod:`dockfit.io.messages` (shared with the other
-containers); a chunk without message indexes is walked record by record.
+Where the summary is missing or incomplete (no chunk indexes, schemas or channels not
+repeated, no metadata index: all valid), the data section is scanned for what is
+missing, and chunks without message indexes are walked record by record. The messages
+themselves are decoded by :mod:`dockfit.io.messages` (shared with the other containers).
 
 Damaged files: without a usable summary the top-level records are scanned linearly;
 a truncated file yields its complete chunks; a chunk with a bad CRC or undecodable
-compression is skipped. Every such event is reported with :func:`dockfit.warn.warn`.
+compression is skipped; a message index that does not match its chunk is replaced by a
+walk of the chunk. Every such event is reported with :func:`dockfit.warn.warn`.
 """
 
 from __future__ import annotations
