@@ -159,9 +159,11 @@ def test_every_writer_option_analyses_to_the_same_numbers(folder, reference, ref
     assert_same_numbers(analyze_json(path, capsys), reference_json)
 
 
-def test_mcap_ros2_writer_layout(folder, reference):
-    """mcap_ros2's own writer (schemas and CDR from its own serialiser)."""
-    path = write_mcap(base_twin(), folder / "ros2writer.mcap", use_ros2_writer=True)
+def test_mcap_ros2_writer_layout(folder, reference, reference_json, capsys):
+    """mcap_ros2's own writer (schemas and CDR from its own serialiser, its chunking)."""
+    path = write_mcap(base_twin(), folder / "ros2writer.mcap", use_ros2_writer=True, chunk_size=4096)
     rec = open_mcap(path)
     np.testing.assert_array_equal(rec.chaser.position_m, reference.chaser.position_m)
+    np.testing.assert_array_equal(rec.wrench.force_n, reference.wrench.force_n)
     assert rec.warnings == reference.warnings
+    assert_same_numbers(analyze_json(path, capsys), reference_json)
