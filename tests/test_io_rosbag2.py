@@ -372,3 +372,11 @@ def test_bundled_example_bag_is_the_bundled_mcap(capsys):
     want = analyze_json(runs / "A3_passive.mcap", capsys)
     assert_same_numbers(got, want)
     assert open_recording(str(bag)).meta["storage"] == "mcap"
+
+
+def test_a_single_static_frame_named_by_flag_is_refused():
+    """The bundled bag's one /tf_static frame: named by a flag, a clear refusal."""
+    bag = Path(__file__).resolve().parents[1] / "data" / "runs" / "A3_passive_bag"
+    for flag in ("/tf_static:chaser_probe_tip", "chaser_probe_tip", "/tf_static"):
+        with pytest.raises(TopicError, match="static frames, which never move"):
+            open_recording(str(bag), chaser_topic=flag)

@@ -188,14 +188,15 @@ class Sources:
     wrenches : list of ChannelInfo
         Wrench channels (one per topic).
     excluded : dict
-        Label -> why it is never a candidate (static or attached to a moving frame).
+        ``(topic, body)`` -> why it is never a candidate (static, or attached to a moving
+        frame).
     others : dict
         Topic -> type of the topics that are neither poses nor wrenches.
     """
 
     poses: list[PoseSource] = field(default_factory=list)
     wrenches: list[msgs.ChannelInfo] = field(default_factory=list)
-    excluded: dict[str, str] = field(default_factory=dict)
+    excluded: dict[tuple[str, str], str] = field(default_factory=dict)
     others: dict[str, str] = field(default_factory=dict)
 
 
@@ -250,10 +251,10 @@ def find_sources(c: Container) -> Sources:
         for child, parent in seen.items():
             label = topic if len(seen) == 1 else f"{topic}:{child}"
             if chans[0].static_tf:
-                out.excluded[label] = f"{topic} holds static frames, which never move"
+                out.excluded[topic, child] = f"{topic} holds static frames, which never move"
                 continue
             if kind in ("transform", "tf") and parent in moving:
-                out.excluded[label] = (
+                out.excluded[topic, child] = (
                     f"frame {child!r} is attached to the moving frame {parent!r} (its pose is "
                     "relative to that frame, not to the lab)"
                 )
@@ -286,10 +287,9 @@ _POSE_TYPES = (
 )
 
 
-def _excluded_hit(flag: str, excluded: dict[str, str]) -> str | None:
-    for label, why in excluded.items():
-        topic, _, child = label.rpartition(":")
-        if flag in (label, child) or (not topic and flag == child):
+def _excluded_hit(flag: str, excluded: dict[tuple[str, str], str]) -> str | None:
+    for (topic, child), why in excluded.items():
+        if flag in (f"{topic}:{child}", child, topic):
             return why
     return None
 
