@@ -1007,7 +1007,9 @@ def _joined(
     if (d0 + clen > rel + clen_rec).any() or (usize > np.maximum(1 << 26, 2000 * clen)).any():
         return None
     mv = memoryview(region)
-    frames = [mv[a : a + b] for a, b in zip(d0.tolist(), clen.tolist(), strict=True)]
+    # slicing, decompressing and checking go through C-level map() calls: no Python
+    # bytecode runs per chunk
+    frames = list(map(mv.__getitem__, map(slice, d0.tolist(), (d0 + clen).tolist())))
     try:
         if comp == "zstd":
             # one streaming call decodes the frames back to back (no per-frame setup)
@@ -1025,14 +1027,14 @@ def _joined(
         return None
     starts = np.zeros(rows.size, dtype=np.int64)
     np.cumsum(sizes[:-1], out=starts[1:])
-    crc32 = zlib.crc32
-    jv = memoryview(joined)
-    if any(
-        c != 0 and crc32(jv[a : a + n]) != c
-        for a, n, c in zip(starts.tolist(), sizes.tolist(), crc.tolist(), strict=True)
-    ):
-        return None
-    del jv
+    checked = crc != 0
+    if checked.any():
+        jv = memoryview(joined)
+        pieces = map(jv.__getitem__, map(slice, starts.tolist(), (starts + sizes).tolist()))
+        got_crc = np.fromiter(map(zlib.crc32, pieces), dtype=np.int64, count=rows.size)
+        del jv
+        if (got_crc[checked] != crc[checked]).any():
+            return None
     starts = np.zeros(rows.size, dtype=np.int64)
     np.cumsum(sizes[:-1], out=starts[1:])
     # the message index records of the wanted channels, gathered in one go
@@ -1104,37 +1106,9 @@ def batches(f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int]) -> Any
     wanted = np.isin(t.ent_cid, np.array(sorted(channel_ids), dtype=np.int64))
     has = np.zeros(len(t), dtype=bool)
     has[t.ent_chunk[wanted]] = True
-    walk = t.walk.tolist()
-    off = t.offset.tolist()
-    end = (t.offset + t.length + t.index_length).tolist()
-    size_of = np.maximum(np.maximum(t.usize, t.length), 1).tolist()
-    pending: list[int] = []
-    size = 0
-
-    def flush() -> Any:
-        got = None
-        if len(pending) > 1:
-            got = _joined(f, t, np.array(pending, dtype=np.int64), wanted)
-        if got is None:
-            yield from _per_chunk(f, cat, name, channel_ids, [t.ref(r) for r in pending])
-        else:
-            yield got
-        pending.clear()
-
-    for r in np.flatnonzero(has | t.walk).tolist():
-        if walk[r]:
-            yield from flush()
-            size = 0
-            yield from _per_chunk(f, cat, name, channel_ids, [t.ref(r)])
-            continue
-        if pending:
-            gap = off[r] - end[pending[-1]]
-            if size >= BATCH_BYTES or not 0 <= gap <= BATCH_GAP:
-                yield from flush()
-                size = 0
-        pending.append(r)
-        size += size_of[r]
-    yield from flush()
+    sel = np.flatnonzero(has | t.walk)
+    walk_sel = t.walk[sel]
+    yield from _planned(f, cat, name, channel_ids, t, sel, walk_sel, wanted) if sel.size else ()
     for cid in sorted(channel_ids):
         loose = cat.loose.get(cid)
         if loose:
@@ -1144,6 +1118,46 @@ def batches(f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int]) -> Any
             starts = np.concatenate([[0], np.cumsum(lens)[:-1]]).astype(np.int64)
             logs = np.array([lg for lg, _o, _l in loose], dtype=np.int64)
             yield blob, {cid: (logs, starts, lens)}
+
+
+def _planned(
+    f: IO[bytes],
+    cat: Catalog,
+    name: str,
+    channel_ids: set[int],
+    t: ChunkTable,
+    sel: NDArray[np.int64],
+    walk_sel: NDArray[np.bool_],
+    wanted: NDArray[np.bool_],
+) -> Any:
+    """The selected chunks (table rows ``sel``) in batches."""
+    # batches: runs of indexed chunks, cut at walked chunks, at gaps over BATCH_GAP and
+    # every BATCH_BYTES of (uncompressed) data
+    size_of = np.maximum(np.maximum(t.usize[sel], t.length[sel]), 1)
+    stop = t.offset[sel] + t.length[sel] + t.index_length[sel]
+    gap = np.zeros(sel.size, dtype=np.int64)
+    gap[1:] = t.offset[sel][1:] - stop[:-1]
+    cut = walk_sel.copy()
+    cut[1:] |= walk_sel[:-1] | (gap[1:] < 0) | (gap[1:] > BATCH_GAP)
+    segment = np.cumsum(cut)
+    csum = np.cumsum(size_of)
+    before = csum - size_of  # data before each chunk
+    firsts = np.flatnonzero(np.concatenate([[True], segment[1:] != segment[:-1]]))
+    seg_start = np.repeat(before[firsts], np.diff(np.concatenate([firsts, [sel.size]])))
+    bucket = (before - seg_start) // BATCH_BYTES
+    new_batch = np.zeros(sel.size, dtype=bool)
+    new_batch[1:] = (segment[1:] != segment[:-1]) | (bucket[1:] != bucket[:-1])
+    for grp in np.split(np.arange(sel.size), np.flatnonzero(new_batch)):
+        rows = sel[grp]
+        if walk_sel[grp[0]]:
+            for r in rows.tolist():
+                yield from _per_chunk(f, cat, name, channel_ids, [t.ref(r)])
+            continue
+        got = _joined(f, t, rows, wanted) if rows.size > 1 else None
+        if got is None:
+            yield from _per_chunk(f, cat, name, channel_ids, [t.ref(r) for r in rows.tolist()])
+        else:
+            yield got
 
 
 def peek(f: IO[bytes], cat: Catalog, name: str, cid: int, limit: int) -> list[bytes]:
