@@ -85,6 +85,10 @@ _VIEW = {1: ">i1", 2: ">i2", 4: ">i4", 8: ">i8"}
 def _be_int(arr: NDArray[np.uint8], pos: NDArray[np.int64], size: NDArray[np.int64]) -> NDArray[np.int64]:
     """Big-endian two's-complement integers of 0-8 bytes (per element) at ``pos``."""
     out = np.zeros(pos.shape[0], dtype=np.int64)
+    if pos.shape[0] and size.min() == size.max() and int(size[0]) in _VIEW:
+        sz = int(size[0])  # the usual case: one width for every row
+        win = np.lib.stride_tricks.sliding_window_view(arr, sz)
+        return win[pos].copy().view(_VIEW[sz]).reshape(-1).astype(np.int64)
     for sz in np.unique(size).tolist():
         if sz == 0:
             continue
@@ -129,7 +133,7 @@ def _leaves(arr: NDArray[np.uint8], root: int, page: int, n_pages: int) -> list[
         offs = base + (ptrs[0::2] << 8 | ptrs[1::2])
         if (offs + 4 > base + page).any():
             return None
-        kids = [int.from_bytes(bytes(arr[o : o + 4]), "big") for o in offs.tolist()]
+        kids = np.lib.stride_tricks.sliding_window_view(arr, 4)[offs].copy().view(">u4").reshape(-1).tolist()
         # depth first, left to right: push right-most first
         stack.append(right)
         stack.extend(reversed(kids))
@@ -198,7 +202,8 @@ def _read(
     np.cumsum(ncell[:-1], out=first[1:])
     grp = np.repeat(np.arange(ncell.size, dtype=np.int64), ncell)
     pp = h[grp] + 8 + 2 * (np.arange(total, dtype=np.int64) - first[grp])
-    cell = base[grp] + (arr[pp].astype(np.int64) << 8 | arr[pp + 1].astype(np.int64))
+    ptr = np.lib.stride_tricks.sliding_window_view(arr, 2)[pp].copy().view(">u2").reshape(-1)
+    cell = base[grp] + ptr.astype(np.int64)
     if (cell >= base[grp] + page).any():
         return None
     psize, l1 = _varints(arr, cell)
