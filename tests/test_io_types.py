@@ -168,3 +168,25 @@ def test_odometry_body_frame_names_the_body(folder, reference):
     rec = open_mcap(path)  # child frames chaser_base / target_base
     assert rec.meta["topics"] == {"chaser": "/odom_a", "target": "/odom_b", "wrench": "/ft_sensor/wrench"}
     _same_arrays(rec, reference[1])
+
+
+def test_bodies_under_a_constant_dynamic_frame_stay_candidates(folder, reference):
+    """A calibration transform re-published on /tf with constant values (world -> the
+    mocap frame) does not move: the bodies under it are still the Chaser and Target; a
+    frame under the moving Chaser is still refused."""
+    store = typestore(False)
+    tw = base_twin()
+    st = twin_streams(tw, "tf")
+    mocap_frame = tw.chaser.frame_id
+    calib = []
+    for i, (t, lg) in enumerate(zip(tw.chaser.t_ns[::20].tolist(), tw.chaser.log_ns[::20].tolist(), strict=True)):
+        m = store.types["tf2_msgs/msg/TFMessage"](
+            transforms=[_tstamped(store, t, "world", mocap_frame, (1.0, 2.0, 0.5), (1.0, 0, 0, 0), i, False)]
+        )
+        calib.append((int(lg), _ser(store, m, "tf2_msgs/msg/TFMessage", False)))
+    st[0] = Stream("/tf", st[0].msgtype, sorted(st[0].messages + calib, key=lambda x: x[0]))
+    path = _write(folder, "constant_calibration", st)
+    rec = open_mcap(path)
+    assert rec.meta["topics"]["chaser"] == "/tf:chaser"
+    _same_arrays(rec, reference[1])
+    assert "/tf:probe_tip" not in list_sources(path)["poses"]  # attached to the moving Chaser

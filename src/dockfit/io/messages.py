@@ -19,6 +19,8 @@ ROS 1 serialisation) comes from the channel's message encoding.
 from __future__ import annotations
 
 import json
+import math
+import struct
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
@@ -35,6 +37,7 @@ __all__ = [
     "POSE_KINDS",
     "WRENCH_KINDS",
     "BodyArrays",
+    "BodyFrame",
     "ChannelDecoder",
     "ChannelInfo",
     "SchemaInfo",
@@ -480,8 +483,48 @@ def generic_bodies(kind: str, msg: Any) -> list[Body]:
     ]
 
 
-def frames_of(ch: ChannelInfo, kind: str, datas: Iterable[bytes]) -> dict[str, str]:
-    """The bodies named in some messages of a multi-body channel, with their parents.
+@dataclass
+class BodyFrame:
+    """A body seen in the first messages of a multi-body channel.
+
+    Attributes
+    ----------
+    parent : str
+        Its parent frame (``header.frame_id``).
+    moves : bool
+        Whether its position changed over those messages (a transform re-published with
+        constant values, such as a calibration, does not move).
+    """
+
+    parent: str
+    moves: bool = False
+    _lo: list[float] = field(default_factory=list)
+    _hi: list[float] = field(default_factory=list)
+
+    def see(self, xyz: list[float]) -> None:
+        """Take one more position into account.
+
+        Parameters
+        ----------
+        xyz : list of float
+            Position, m.
+        """
+        if not all(math.isfinite(v) for v in xyz):
+            return
+        if not self._lo:
+            self._lo, self._hi = list(xyz), list(xyz)
+            return
+        self._lo = [min(a, b) for a, b in zip(self._lo, xyz, strict=True)]
+        self._hi = [max(a, b) for a, b in zip(self._hi, xyz, strict=True)]
+        self.moves = max(b - a for a, b in zip(self._lo, self._hi, strict=True)) > MOVE_M
+
+
+#: A body whose position spans more than this over the peeked messages moves (m).
+MOVE_M = 1e-6
+
+
+def frames_of(ch: ChannelInfo, kind: str, datas: Iterable[bytes]) -> dict[str, BodyFrame]:
+    """The bodies named in some messages of a multi-body channel: parents and movement.
 
     Parameters
     ----------
@@ -495,10 +538,10 @@ def frames_of(ch: ChannelInfo, kind: str, datas: Iterable[bytes]) -> dict[str, s
     Returns
     -------
     dict
-        Body name (child frame, rigid-body name) -> parent frame (``header.frame_id``),
-        in order of first appearance; empty when the schema cannot be parsed.
+        Body name (child frame, rigid-body name) -> :class:`BodyFrame`, in order of
+        first appearance; empty when the schema cannot be parsed.
     """
-    seen: dict[str, str] = {}
+    seen: dict[str, BodyFrame] = {}
     dec: Callable[[bytes], Any] | None = None
     walkable = ch.message_encoding in ("cdr", "ros1") and ch.type_name in _LAYOUT_TYPES
     for data in datas:
@@ -509,14 +552,16 @@ def frames_of(ch: ChannelInfo, kind: str, datas: Iterable[bytes]) -> dict[str, s
             except _cdr.LayoutError:
                 pass
             else:
-                for child, frame in zip(lay.child_frame_ids, lay.frame_ids, strict=True):
-                    seen.setdefault(child, frame)
+                e = "<" if lay.little_endian else ">"
+                for child, frame, vo in zip(lay.child_frame_ids, lay.frame_ids, lay.values, strict=True):
+                    body = seen.setdefault(child, BodyFrame(frame))
+                    body.see(list(struct.unpack_from(e + "3d", data, vo)))
                 continue
         try:
             if dec is None:
                 dec = generic_decoder(ch)
-            for child, frame, _t, _v in generic_bodies(kind, dec(data)):
-                seen.setdefault(child, frame)
+            for child, frame, _t, vals in generic_bodies(kind, dec(data)):
+                seen.setdefault(child, BodyFrame(frame)).see(vals[:3])
         except FormatError:
             return seen
         except Exception:  # undecodable message: ignore while peeking

@@ -228,18 +228,18 @@ def find_sources(c: Container) -> Sources:
             groups.setdefault((ch.topic, kind), []).append(ch)
         else:
             out.others.setdefault(ch.topic, t or "no schema")
-    frames: dict[tuple[str, str], dict[str, str]] = {}
+    frames: dict[tuple[str, str], dict[str, msgs.BodyFrame]] = {}
     moving: set[str] = set()
     for (topic, kind), chans in groups.items():
         if kind not in msgs.MULTI_BODY_KINDS:
             continue
-        seen: dict[str, str] = {}
+        seen: dict[str, msgs.BodyFrame] = {}
         for ch in chans:
             for k, v in msgs.frames_of(ch, kind, c.peek(ch.id, PEEK_MESSAGES)).items():
                 seen.setdefault(k, v)
         frames[topic, kind] = seen
         if kind in ("transform", "tf") and not chans[0].static_tf:
-            moving.update(seen)
+            moving.update(k for k, v in seen.items() if v.moves)
     for (topic, kind), chans in groups.items():
         ids = tuple(ch.id for ch in chans)
         tname = chans[0].type_name
@@ -248,7 +248,8 @@ def find_sources(c: Container) -> Sources:
             out.poses.append(PoseSource(ids, topic, tname, kind, "", topic, body_frame=body))
             continue
         seen = frames[topic, kind]
-        for child, parent in seen.items():
+        for child, bf in seen.items():
+            parent = bf.parent
             label = topic if len(seen) == 1 else f"{topic}:{child}"
             if chans[0].static_tf:
                 out.excluded[topic, child] = f"{topic} holds static frames, which never move"
