@@ -90,7 +90,7 @@ def test_garbage_rows_are_skipped_with_counts():
         s = parse_pose_csv("\n".join(rows))
     assert len(s) == 97
     assert any("skipped 3 row" in x for x in w)
-    with pytest.raises(InputError, match="no valid data row"):
+    with collect(), pytest.raises(InputError, match="no valid data row"):
         parse_pose_csv("time,x,y,z\nfoo,bar,baz,qux\n\n")
     with pytest.raises(InputError, match="time column"):
         parse_pose_csv("t,x,y\n1,2,3\n")
