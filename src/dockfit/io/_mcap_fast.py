@@ -52,6 +52,8 @@ OP_DATA_END = 0x0F
 
 _KNOWN_OPS = frozenset(range(0x01, 0x10))
 
+_U64 = struct.Struct("<Q")
+
 #: Message record prefix: opcode(1) length(8) channel(2) sequence(4) log(8) publish(8).
 MSG_PREFIX = 31
 
@@ -380,17 +382,19 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
     n_channels: int | None = None
     ci_pos: list[int] = []
     ci_len: list[int] = []
-    unpack = struct.unpack_from
+    u64 = _U64.unpack_from
+    add_pos, add_len = ci_pos.append, ci_len.append
+    n_data = len(data)
     try:
         pos = 0
-        while pos < len(data):
+        while pos < n_data:
             op = data[pos]
-            (rl,) = unpack("<Q", data, pos + 1)
-            if pos + 9 + rl > len(data):
+            (rl,) = u64(data, pos + 1)
+            if pos + 9 + rl > n_data:
                 raise ValueError("summary record overruns")
             if op == OP_CHUNK_INDEX:  # the many small records: parsed in bulk below
-                ci_pos.append(pos)
-                ci_len.append(rl)
+                add_pos(pos)
+                add_len(rl)
                 pos += 9 + rl
                 continue
             body = _Buf(memoryview(data)[pos + 9 : pos + 9 + rl])
