@@ -473,8 +473,10 @@ def _chunk_indexes(data: bytes, ci_pos: list[int], ci_len: list[int]) -> ChunkTa
     end = p + np.array(ci_len, dtype=np.int64)
     if (end - p < 36 + 8 + 4 + 16).any():
         raise ValueError("chunk index record too short")
-    t0, t1, off, clen = (_u64_at(arr, p + k) for k in (0, 8, 16, 24))
-    mlen = _u32_at(arr, p + 32)
+    head = _rows(arr, p, 36)  # start, end, chunk offset, chunk length, map length
+    fixed = np.ascontiguousarray(head[:, :32]).view("<u8").astype(np.int64)
+    t0, t1, off, clen = fixed[:, 0], fixed[:, 1], fixed[:, 2], fixed[:, 3]
+    mlen = np.ascontiguousarray(head[:, 32:36]).view("<u4").reshape(-1).astype(np.int64)
     if (mlen % 10).any() or (p + 36 + mlen + 8 + 4 + 16 > end).any():
         raise ValueError("chunk index map overruns its record")
     ilen = _u64_at(arr, p + 36 + mlen)
@@ -493,8 +495,8 @@ def _chunk_indexes(data: bytes, ci_pos: list[int], ci_len: list[int]) -> ChunkTa
         eoff = _u64_at(arr, epos + 2)
     else:
         ecid = eoff = np.zeros(0, dtype=np.int64)
-    order = np.argsort(off, kind="stable")
-    if (order != np.arange(order.size)).any():
+    if (np.diff(off) <= 0).any():
+        order = np.argsort(off, kind="stable")
         # chunk indexes out of file order: sort the rows and renumber the entries
         rank = np.empty_like(order)
         rank[order] = np.arange(order.size)
