@@ -331,8 +331,8 @@ def test_page_reader_declines_what_it_does_not_know(folder, streams):
 
 
 def test_campaign_manifest_runs_may_be_bags(folder, streams, tmp_path):
-    """A campaign manifest's run ``file`` may be a bag folder, its metadata.yaml, a .db3
-    or a ROS 1 .bag; each run is analysed like the MCAP."""
+    """A campaign manifest's run ``file`` may be a bag folder or a ROS 1 .bag; each run is
+    analysed like the MCAP."""
     import tomli_w
     from io_writers import twin_streams as ts
     from io_writers import write_rosbag1
@@ -342,13 +342,8 @@ def test_campaign_manifest_runs_may_be_bags(folder, streams, tmp_path):
     bag = _bag(folder, streams, "sqlite3", "none")
     ros1 = write_rosbag1(ts(base_twin(), "pose", ros1=True), tmp_path / "run.bag")
     ref = write_mcap(base_twin(), tmp_path / "ref.mcap")
-    files = {
-        "folder": str(bag),
-        "metadata": str(bag / "metadata.yaml"),
-        "db3": str(bag / f"{bag.name}.db3"),
-        "ros1": str(ros1),
-        "mcap": str(ref),
-    }
+    # (the other forms of a bag path open alike: test_every_form_of_the_path)
+    files = {"folder": str(bag), "ros1": str(ros1), "mcap": str(ref)}
     man = tmp_path / "campaign.toml"
     man.write_text(
         tomli_w.dumps(
