@@ -118,3 +118,47 @@ def test_csv_fuzz_no_uncaught_exception() -> None:
     assert stats.failures == [], "\n".join(
         f"{f.index} {f.kind}: {f.klass}: {f.detail[:200]}" for f in stats.failures
     )
+
+
+def test_bag_fuzz_no_uncaught_exception() -> None:
+    """30 mutated .db3 / ROS 1 .bag files: each analysed or a clean dockfit error."""
+    from fuzz.fuzz_bags import run_bag_fuzz
+
+    stats = run_bag_fuzz(30, seed=0, timeout_s=20.0)
+    assert stats.n == 30
+    assert stats.ok + stats.dockfit_errors + len(stats.failures) == 30
+    assert stats.ok > 3 and stats.dockfit_errors > 3
+    assert stats.failures == [], "\n".join(
+        f"{f.index} {f.kind} {f.seed_format}: {f.klass}: {f.detail[:200]}" for f in stats.failures
+    )
+
+
+@pytest.mark.slow
+def test_bag_fuzz_long() -> None:
+    """300 bag mutants (slow)."""
+    from fuzz.fuzz_bags import run_bag_fuzz
+
+    stats = run_bag_fuzz(300, seed=3, timeout_s=20.0)
+    assert stats.failures == [], "\n".join(
+        f"{f.index} {f.kind} {f.seed_format}: {f.klass}: {f.detail[:200]}" for f in stats.failures
+    )
+
+
+#: Bag mutants ``(seed, index)`` of ``fuzz_bags.py`` that once failed (now regression tests).
+BAG_REGRESSIONS: dict[tuple[int, int], str] = {
+    (2, 447): "multi-line error message: sqlite's UTF-8 decode error quoted a garbled definition",
+}
+
+
+@pytest.mark.parametrize("key", list(BAG_REGRESSIONS), ids=lambda k: f"seed{k[0]}-{k[1]}")
+def test_recorded_bag_mutant(key: tuple[int, int], tmp_path: Path) -> None:
+    """Bag mutants that once failed give an analysis or a clean dockfit error."""
+    from fuzz.fuzz_bags import iter_bag_mutants, make_bag_seeds
+
+    seeds = make_bag_seeds(tmp_path)
+    for i, _name, suffix, _kind, data in iter_bag_mutants(seeds, key[1] + 1, key[0]):
+        if i == key[1]:
+            p = tmp_path / f"mutant{suffix}"
+            p.write_bytes(data)
+            res, klass, detail = _classify(data, p, 20.0)
+            assert res != "fail", f"{klass}: {detail[:300]}"

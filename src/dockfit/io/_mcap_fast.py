@@ -1,27 +1,30 @@
-"""MCAP reading without per-message Python work: catalog, chunks and bulk CDR decoding.
+"""MCAP container reading without per-message Python work: catalog, chunks, batches.
 
-The file is read record by record only at the top level (a few hundred records: chunks,
-indexes, summary). Each needed chunk is read and decompressed on its own (one chunk in
-memory at a time); the message index records that follow it give the offset of every
-message of a channel inside the decompressed bytes, and fixed-layout CDR messages are
-then decoded with numpy gathers (``np.frombuffer`` + fancy indexing). Channels that are not
-requested are never decoded; chunks that hold none of them are never decompressed.
+The summary's records are walked once; its chunk indexes (one per chunk, tens of
+thousands in a file of small chunks) are parsed with numpy into a :class:`ChunkTable`.
+The chunks holding a wanted channel are read in file order: consecutive indexed chunks
+are decompressed and joined into batches of about :data:`BATCH_BYTES` (zstd frames by
+one streaming reader), and the positions of the wanted channels' messages are gathered
+from their message index records in bulk, so a file of 1 KB chunks costs little more
+than one of 1 MB chunks. Chunks that hold none of the wanted channels are never
+decompressed; one batch is in memory at a time.
 
-Anything the fast path cannot do (variable layouts, protobuf, JSON, a chunk without
-message indexes) goes through the general decoders, message by message.
+Where the summary is missing or incomplete (no chunk indexes, schemas or channels not
+repeated, no metadata index: all valid), the data section is scanned for what is
+missing, and chunks without message indexes are walked record by record. The messages
+themselves are decoded by :mod:`dockfit.io.messages` (shared with the other containers).
 
 Damaged files: without a usable summary the top-level records are scanned linearly;
 a truncated file yields its complete chunks; a chunk with a bad CRC or undecodable
-compression is skipped. Every such event appends a warning.
+compression is skipped; a message index that does not match its chunk is replaced by a
+walk of the chunk. Every such event is reported with :func:`dockfit.warn.warn`.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import struct
 import zlib
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import IO, Any
 
@@ -29,7 +32,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit.errors import FormatError
-from dockfit.io import _cdr
+from dockfit.io.messages import ChannelInfo, SchemaInfo, _rows
+from dockfit.warn import warn
 
 MAGIC = b"\x89MCAP0\r\n"
 
@@ -48,24 +52,11 @@ OP_DATA_END = 0x0F
 
 _KNOWN_OPS = frozenset(range(0x01, 0x10))
 
-#: Stamps beyond this (ns) do not fit int64 arithmetic: such messages are undecodable.
-_MAX_STAMP_NS = 9_000_000_000_000_000_000
-
-#: Distinct fixed layouts per channel decoded in bulk; further ones go the general way.
-MAX_LAYOUTS = 8
+_U64 = struct.Struct("<Q")
 
 #: Message record prefix: opcode(1) length(8) channel(2) sequence(4) log(8) publish(8).
 MSG_PREFIX = 31
 
-POSE_KINDS = {
-    _cdr.POSE_STAMPED: "pose",
-    _cdr.TRANSFORM_STAMPED: "transform",
-    _cdr.TF_MESSAGE: "tf",
-    "foxglove.PoseInFrame": "pose",
-    "foxglove.FrameTransform": "transform",
-    "foxglove.FrameTransforms": "tf",
-}
-WRENCH_KINDS = {_cdr.WRENCH_STAMPED: "wrench"}
 
 
 class _Buf:
@@ -121,37 +112,6 @@ class _Buf:
 
 
 @dataclass
-class SchemaInfo:
-    """A schema record (id, name, encoding, data)."""
-
-    id: int
-    name: str
-    encoding: str
-    data: bytes
-
-
-@dataclass
-class ChannelInfo:
-    """A channel record and its schema."""
-
-    id: int
-    topic: str
-    message_encoding: str
-    schema_id: int
-    metadata: dict[str, str] = field(default_factory=dict)
-    schema: SchemaInfo | None = None
-
-    @property
-    def type_name(self) -> str:
-        """Message type, normalised (``pkg/msg/Type`` for ROS 2)."""
-        if self.schema is None:
-            return ""
-        if self.schema.encoding in ("ros2msg", "ros2idl"):
-            return _cdr.normalize_type(self.schema.name)
-        return self.schema.name
-
-
-@dataclass
 class ChunkRef:
     """Where a chunk and its message indexes are in the file."""
 
@@ -163,6 +123,77 @@ class ChunkRef:
     walk: bool = False
     start_ns: int = 0
     end_ns: int = 0
+    #: uncompressed size (from the chunk index; 0 when unknown)
+    usize: int = 0
+
+
+@dataclass
+class ChunkTable:
+    """The chunks of a file as arrays (one row per chunk, in file order).
+
+    A file in small chunks has tens of thousands of them: held as numpy arrays they cost
+    no Python work per chunk. ``ent_*`` are the message index offsets of the chunk index
+    records (one row per chunk and channel, grouped by chunk).
+    """
+
+    offset: NDArray[np.int64]
+    length: NDArray[np.int64]
+    index_length: NDArray[np.int64]
+    usize: NDArray[np.int64]
+    start_ns: NDArray[np.int64]
+    end_ns: NDArray[np.int64]
+    walk: NDArray[np.bool_]
+    ent_chunk: NDArray[np.int64]
+    ent_cid: NDArray[np.int64]
+    ent_off: NDArray[np.int64]
+
+    def __len__(self) -> int:
+        return int(self.offset.shape[0])
+
+    def ref(self, i: int) -> ChunkRef:
+        """The chunk ``i`` as a :class:`ChunkRef`."""
+        a, b = np.searchsorted(self.ent_chunk, [i, i + 1])
+        idx = dict(zip(self.ent_cid[a:b].tolist(), self.ent_off[a:b].tolist(), strict=True))
+        o, ln = int(self.offset[i]), int(self.length[i])
+        return ChunkRef(
+            offset=o,
+            length=ln,
+            index_start=o + ln,
+            index_length=int(self.index_length[i]),
+            index_offsets=idx or None,
+            walk=bool(self.walk[i]),
+            start_ns=int(self.start_ns[i]),
+            end_ns=int(self.end_ns[i]),
+            usize=int(self.usize[i]),
+        )
+
+    @classmethod
+    def from_refs(cls, refs: list[ChunkRef]) -> ChunkTable:
+        """The table of a list of chunks."""
+        ec: list[int] = []
+        ei: list[int] = []
+        eo: list[int] = []
+        for k, c in enumerate(refs):
+            for cid, off in (c.index_offsets or {}).items():
+                ec.append(k)
+                ei.append(cid)
+                eo.append(off)
+
+        def col(vals: list[int]) -> NDArray[np.int64]:
+            return np.array(vals, dtype=np.int64)
+
+        return cls(
+            offset=col([c.offset for c in refs]),
+            length=col([c.length for c in refs]),
+            index_length=col([c.index_length for c in refs]),
+            usize=col([c.usize for c in refs]),
+            start_ns=col([c.start_ns for c in refs]),
+            end_ns=col([c.end_ns for c in refs]),
+            walk=np.array([c.walk or c.index_offsets is None for c in refs], dtype=bool),
+            ent_chunk=col(ec),
+            ent_cid=col(ei),
+            ent_off=col(eo),
+        )
 
 
 @dataclass
@@ -174,14 +205,43 @@ class Catalog:
     library: str = ""
     schemas: dict[int, SchemaInfo] = field(default_factory=dict)
     channels: dict[int, ChannelInfo] = field(default_factory=dict)
-    chunks: list[ChunkRef] = field(default_factory=list)
+    #: the chunks as arrays (from the summary), until someone asks for :attr:`chunks`
+    table: ChunkTable | None = None
+    _chunks: list[ChunkRef] | None = None
     metadata: list[tuple[str, dict[str, str]]] = field(default_factory=list)
     message_counts: dict[int, int] = field(default_factory=dict)
     #: messages outside chunks: channel -> [(log_ns, file offset of the data, length)]
     loose: dict[int, list[tuple[int, int, int]]] = field(default_factory=dict)
     indexed: bool = False
-    warnings: list[str] = field(default_factory=list)
     skipped_chunks: int = 0
+    #: the summary has metadata index records (so every metadata record is known)
+    metadata_indexed: bool = False
+    #: Statistics' metadata count (None without Statistics)
+    metadata_count: int | None = None
+    #: Statistics' channel count equals the channels known
+    channels_complete: bool = False
+
+    @property
+    def chunks(self) -> list[ChunkRef]:
+        """The chunks as a list of :class:`ChunkRef` (made from the table on first use)."""
+        if self._chunks is None:
+            t = self.table
+            self._chunks = [t.ref(i) for i in range(len(t))] if t is not None else []
+            self.table = None
+        return self._chunks
+
+    @property
+    def n_chunks(self) -> int:
+        """Number of chunks (without making the list)."""
+        if self._chunks is None:
+            return len(self.table) if self.table is not None else 0
+        return len(self._chunks)
+
+    def chunk_table(self) -> ChunkTable:
+        """The chunks as arrays."""
+        if self._chunks is None and self.table is not None:
+            return self.table
+        return ChunkTable.from_refs(self.chunks)
 
 
 def _file_size(f: IO[bytes]) -> int:
@@ -239,7 +299,7 @@ def read_catalog(f: IO[bytes], size: int, name: str) -> Catalog:
     Returns
     -------
     Catalog
-        The catalog; ``warnings`` says what was damaged.
+        The catalog; what was damaged is said with :func:`dockfit.warn.warn`.
 
     Raises
     ------
@@ -257,15 +317,44 @@ def read_catalog(f: IO[bytes], size: int, name: str) -> Catalog:
     cat = Catalog(size=size)
     if not _try_summary(f, cat, name):
         _linear_scan(f, cat, name)
-    elif not cat.chunks:
-        # a valid but unchunked file: the messages sit in the data section
-        cat.schemas.clear()
-        cat.channels.clear()
-        cat.metadata.clear()
-        _linear_scan(f, cat, name, quiet=True)
+    elif _incomplete_summary(cat):
+        # a valid file whose summary does not repeat everything (no chunk indexes, no
+        # repeated schemas or channels, no metadata index): the records are in the data
+        # section; the summary's own entries are kept
+        _linear_scan(
+            f, cat, name, quiet=True, chunks=not cat.n_chunks, metadata=not cat.metadata_indexed
+        )
+    if _missing_records(cat):
+        _channels_from_chunks(f, cat, name)
     for ch in cat.channels.values():
         ch.schema = cat.schemas.get(ch.schema_id)
     return cat
+
+
+def _incomplete_summary(cat: Catalog) -> bool:
+    """Whether records the reader needs may be outside the summary."""
+    if not cat.n_chunks:
+        return True  # unchunked messages, or chunks without chunk indexes
+    if not cat.metadata_indexed and cat.metadata_count != 0:
+        return True
+    return _missing_schemas(cat) or not cat.channels
+
+
+def _missing_schemas(cat: Catalog) -> bool:
+    return any(ch.schema_id != 0 and ch.schema_id not in cat.schemas for ch in cat.channels.values())
+
+
+def _missing_records(cat: Catalog) -> bool:
+    """Whether chunks must be looked into for schema / channel records."""
+    if not cat.n_chunks:
+        return False
+    if _missing_schemas(cat) or not cat.channels:
+        return True
+    t = cat.chunk_table()
+    if set(np.unique(t.ent_cid).tolist()) - set(cat.channels):
+        return True
+    # chunks without message indexes may hold channels the summary does not list
+    return bool(t.walk.any()) and not cat.channels_complete
 
 
 def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
@@ -283,21 +372,32 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
     if summary_start == 0:
         return False
     if not 8 <= summary_start <= footer_pos:
-        cat.warnings.append(f"{name}: the summary offset is invalid; scanned the file instead")
+        warn(f"{name}: the summary offset is invalid; scanned the file instead")
         return False
     end = (
         summary_offset_start if summary_start <= summary_offset_start <= footer_pos else footer_pos
     )
     data = _read_at(f, summary_start, end - summary_start)
     meta_idx: list[tuple[int, int]] = []
+    n_channels: int | None = None
+    ci_pos: list[int] = []
+    ci_len: list[int] = []
+    u64 = _U64.unpack_from
+    add_pos, add_len = ci_pos.append, ci_len.append
+    n_data = len(data)
     try:
         pos = 0
-        while pos < len(data):
+        while pos < n_data:
             op = data[pos]
-            (rl,) = struct.unpack_from("<Q", data, pos + 1)
-            body = _Buf(memoryview(data)[pos + 9 : pos + 9 + rl])
-            if pos + 9 + rl > len(data):
+            (rl,) = u64(data, pos + 1)
+            if pos + 9 + rl > n_data:
                 raise ValueError("summary record overruns")
+            if op == OP_CHUNK_INDEX:  # the many small records: parsed in bulk below
+                add_pos(pos)
+                add_len(rl)
+                pos += 9 + rl
+                continue
+            body = _Buf(memoryview(data)[pos + 9 : pos + 9 + rl])
             if op == OP_SCHEMA:
                 s = _parse_schema(body)
                 cat.schemas[s.id] = s
@@ -305,31 +405,15 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
                 c = _parse_channel(body)
                 cat.channels[c.id] = c
             elif op == OP_CHUNK_INDEX:
-                t0 = body.u64()
-                t1 = body.u64()
-                off = body.u64()
-                clen = body.u64()
-                idx = body.map_u16_u64()
-                ilen = body.u64()
-                cat.chunks.append(
-                    ChunkRef(
-                        offset=off,
-                        length=clen,
-                        index_start=off + clen,
-                        index_length=ilen,
-                        index_offsets=idx if idx else None,
-                        walk=not idx,
-                        start_ns=t0,
-                        end_ns=t1,
-                    )
-                )
+                ci_pos.append(pos)
+                ci_len.append(rl)
             elif op == OP_STATISTICS:
                 body.u64()  # message count
-                body.u16()
-                body.u32()
-                body.u32()
-                body.u32()
-                body.u32()
+                body.u16()  # schema count
+                n_channels = body.u32()
+                body.u32()  # attachment count
+                cat.metadata_count = body.u32()
+                body.u32()  # chunk count
                 body.u64()
                 body.u64()
                 end_m = body.u32() + body.pos
@@ -341,22 +425,26 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
                 mlen = body.u64()
                 meta_idx.append((moff, mlen))
             pos += 9 + rl
+        cat.table = _chunk_indexes(data, ci_pos, ci_len)
     except (ValueError, struct.error, IndexError):
         cat.schemas.clear()
         cat.channels.clear()
-        cat.chunks.clear()
+        cat.table = None
+        cat._chunks = None
         cat.message_counts.clear()
-        cat.warnings.append(f"{name}: the summary section is corrupt; scanned the file instead")
+        warn(f"{name}: the summary section is corrupt; scanned the file instead")
         return False
-    if not cat.chunks and not cat.channels:
+    if not cat.n_chunks and not cat.channels and cat.metadata_count is None:
         return False
+    cat.metadata_indexed = bool(meta_idx)
+    cat.channels_complete = n_channels is not None and n_channels == len(cat.channels)
     for moff, mlen in meta_idx:
         rec = _read_at(f, moff, mlen)
         if len(rec) == mlen and mlen >= 9 and rec[0] == OP_METADATA:
             try:
                 cat.metadata.append(_parse_metadata(_Buf(memoryview(rec)[9:])))
             except (ValueError, struct.error):
-                cat.warnings.append(f"{name}: a metadata record is corrupt and was ignored")
+                warn(f"{name}: a metadata record is corrupt and was ignored")
     hdr = _read_at(f, 8, 9)
     if len(hdr) == 9 and hdr[0] == OP_HEADER:
         (hl,) = struct.unpack_from("<Q", hdr, 1)
@@ -366,16 +454,86 @@ def _try_summary(f: IO[bytes], cat: Catalog, name: str) -> bool:
             cat.library = hb.string()
         except (ValueError, struct.error):
             pass
-    cat.chunks.sort(key=lambda c: c.offset)
-    unknown = {ch for c in cat.chunks for ch in (c.index_offsets or {})} - set(cat.channels)
-    if unknown:
-        # channels only inside chunks: look for their records in the chunks
-        _channels_from_chunks(f, cat, name)
     cat.indexed = True
     return True
 
 
-def _linear_scan(f: IO[bytes], cat: Catalog, name: str, *, quiet: bool = False) -> None:
+def _chunk_indexes(data: bytes, ci_pos: list[int], ci_len: list[int]) -> ChunkTable | None:
+    """Parse the summary's Chunk Index records with numpy (there is one per chunk).
+
+    Raises
+    ------
+    ValueError
+        If a record's fields do not fit in it.
+    """
+    if not ci_pos:
+        return None
+    arr = np.frombuffer(data, dtype=np.uint8)
+    p = np.array(ci_pos, dtype=np.int64) + 9
+    end = p + np.array(ci_len, dtype=np.int64)
+    if (end - p < 36 + 8 + 4 + 16).any():
+        raise ValueError("chunk index record too short")
+    head = _rows(arr, p, 36)  # start, end, chunk offset, chunk length, map length
+    fixed = np.ascontiguousarray(head[:, :32]).view("<u8").astype(np.int64)
+    t0, t1, off, clen = fixed[:, 0], fixed[:, 1], fixed[:, 2], fixed[:, 3]
+    mlen = np.ascontiguousarray(head[:, 32:36]).view("<u4").reshape(-1).astype(np.int64)
+    if (mlen % 10).any() or (p + 36 + mlen + 8 + 4 + 16 > end).any():
+        raise ValueError("chunk index map overruns its record")
+    ilen = _u64_at(arr, p + 36 + mlen)
+    complen = _u32_at(arr, p + 36 + mlen + 8)
+    if (p + 36 + mlen + 12 + complen + 16 > end).any():
+        raise ValueError("chunk index compression field overruns its record")
+    usize = _u64_at(arr, p + 36 + mlen + 12 + complen + 8)
+    counts = mlen // 10
+    total = int(counts.sum())
+    first = np.zeros(counts.size, dtype=np.int64)
+    np.cumsum(counts[:-1], out=first[1:])
+    grp = np.repeat(np.arange(counts.size, dtype=np.int64), counts)
+    epos = p[grp] + 36 + 10 * (np.arange(total, dtype=np.int64) - first[grp])
+    if total:
+        ecid = _rows(arr, epos, 2).view("<u2").reshape(-1).astype(np.int64)
+        eoff = _u64_at(arr, epos + 2)
+    else:
+        ecid = eoff = np.zeros(0, dtype=np.int64)
+    if (np.diff(off) <= 0).any():
+        order = np.argsort(off, kind="stable")
+        # chunk indexes out of file order: sort the rows and renumber the entries
+        rank = np.empty_like(order)
+        rank[order] = np.arange(order.size)
+        grp = rank[grp]
+        eo = np.argsort(grp, kind="stable")
+        grp, ecid, eoff = grp[eo], ecid[eo], eoff[eo]
+        t0, t1, off, clen, ilen, usize, counts = (
+            x[order] for x in (t0, t1, off, clen, ilen, usize, counts)
+        )
+    return ChunkTable(
+        offset=off,
+        length=clen,
+        index_length=ilen,
+        usize=usize,
+        start_ns=t0,
+        end_ns=t1,
+        walk=counts == 0,
+        ent_chunk=grp,
+        ent_cid=ecid,
+        ent_off=eoff,
+    )
+
+
+def _linear_scan(
+    f: IO[bytes],
+    cat: Catalog,
+    name: str,
+    *,
+    quiet: bool = False,
+    chunks: bool = True,
+    metadata: bool = True,
+) -> None:
+    """Read the top-level records one by one (schemas, channels, metadata, chunks, messages).
+
+    ``quiet``: the summary was read (only what it lacks is taken from here); ``chunks`` /
+    ``metadata``: also collect chunk records / metadata records.
+    """
     size = cat.size
     pos = 8
     f.seek(pos)
@@ -393,9 +551,10 @@ def _linear_scan(f: IO[bytes], cat: Catalog, name: str, *, quiet: bool = False) 
             truncated_at = pos
             break
         if op == OP_CHUNK:
-            last_chunk = ChunkRef(offset=pos, length=9 + rl, index_start=pos + 9 + rl)
-            last_chunk.index_offsets = {}
-            cat.chunks.append(last_chunk)
+            if chunks:
+                last_chunk = ChunkRef(offset=pos, length=9 + rl, index_start=pos + 9 + rl)
+                last_chunk.index_offsets = {}
+                cat.chunks.append(last_chunk)
         elif op == OP_MESSAGE_INDEX and last_chunk is not None:
             chb = _read_at(f, pos + 9, 2)
             if len(chb) == 2:
@@ -420,13 +579,17 @@ def _linear_scan(f: IO[bytes], cat: Catalog, name: str, *, quiet: bool = False) 
                     chan = _parse_channel(b)
                     cat.channels.setdefault(chan.id, chan)
                 elif op == OP_METADATA:
-                    cat.metadata.append(_parse_metadata(b))
+                    if metadata:
+                        cat.metadata.append(_parse_metadata(b))
                 else:
                     cat.profile = b.string()
                     cat.library = b.string()
             except (ValueError, struct.error):
-                cat.warnings.append(f"{name}: a corrupt record at byte {pos} was ignored")
+                warn(f"{name}: a corrupt record at byte {pos} was ignored")
             last_chunk = None
+        elif op in (OP_FOOTER, OP_DATA_END) and quiet:
+            clean_end = True
+            break  # the summary section was read already
         elif op == OP_FOOTER:
             clean_end = True
             break
@@ -437,18 +600,18 @@ def _linear_scan(f: IO[bytes], cat: Catalog, name: str, *, quiet: bool = False) 
         if not c.index_offsets:
             c.index_offsets = None
             c.walk = True
+    if quiet and truncated_at is None:
+        return
     if truncated_at is not None:
         if cat.chunks:
             cat.chunks[-1].walk = True  # its message indexes may be cut
-        cat.warnings.append(
+        warn(
             f"{name}: the file is truncated or damaged at byte {truncated_at} of {size}; "
             f"used the {len(cat.chunks)} chunk(s) before it"
         )
     elif not clean_end:
-        cat.warnings.append(f"{name}: the file has no footer; scanned it linearly")
-    elif not quiet:
-        cat.warnings.append(f"{name}: the file has no summary; scanned it linearly")
-    _channels_from_chunks(f, cat, name)
+        warn(f"{name}: the file has no footer; scanned it linearly")
+    # (a complete file without a summary section is valid: nothing to warn about)
 
 
 def _channels_from_chunks(f: IO[bytes], cat: Catalog, name: str) -> None:
@@ -472,7 +635,7 @@ def _channels_from_chunks(f: IO[bytes], cat: Catalog, name: str) -> None:
                     ch = _parse_channel(b)
                     cat.channels.setdefault(ch.id, ch)
             except (ValueError, struct.error):
-                cat.warnings.append(f"{name}: a corrupt record inside a chunk was ignored")
+                warn(f"{name}: a corrupt record inside a chunk was ignored")
 
 
 def _gap_records(
@@ -537,18 +700,6 @@ def _gather_u16(arr: NDArray[np.uint8], offs: NDArray[np.int64]) -> NDArray[np.u
     return _rows(arr, offs, 2).view("<u2").reshape(-1)
 
 
-def _rows(arr: NDArray[np.uint8], offs: NDArray[np.int64], width: int) -> NDArray[np.uint8]:
-    """Copy ``width`` bytes at each offset into an ``(n, width)`` array (row gather).
-
-    Indexing a sliding-window view copies whole rows (one memcpy each), several times
-    faster than gathering single bytes with an ``(n, width)`` index array.
-    """
-    if arr.shape[0] < width:
-        return np.zeros((0, width), dtype=np.uint8)
-    win = np.lib.stride_tricks.sliding_window_view(arr, width)
-    return win[offs]
-
-
 def _gather_words(
     arr: NDArray[np.uint8], offs: NDArray[np.int64], count: int, dtype: str
 ) -> NDArray[Any]:
@@ -610,7 +761,7 @@ def _load_chunk(
     except Exception as exc:  # zstd/lz4 raise their own error types on garbage
         if count_skip:
             cat.skipped_chunks += 1
-            cat.warnings.append(
+            warn(
                 f"{name}: skipped a corrupt chunk at byte {c.offset} ({exc}); its messages are lost"
             )
         return None
@@ -630,7 +781,13 @@ def _load_chunk(
     return buf, index
 
 
-def iter_chunks(f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int]) -> Any:
+def iter_chunks(
+    f: IO[bytes],
+    cat: Catalog,
+    name: str,
+    channel_ids: set[int],
+    chunks: list[ChunkRef] | None = None,
+) -> Any:
     """Yield ``(buf, {channel: (log_ns, offsets)})`` for every chunk holding a wanted channel.
 
     Parameters
@@ -643,6 +800,8 @@ def iter_chunks(f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int]) ->
         File name for messages.
     channel_ids : set of int
         Channels wanted; chunks without them are not decompressed.
+    chunks : list of ChunkRef, optional
+        Only these chunks (default: all).
 
     Yields
     ------
@@ -651,7 +810,7 @@ def iter_chunks(f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int]) ->
         the offsets of its message records (int64 arrays); whether these come from the
         file's message index (else from walking the chunk); the chunk's file offset.
     """
-    for c in cat.chunks:
+    for c in cat.chunks if chunks is None else chunks:
         if c.index_offsets is not None and not c.walk and not (channel_ids & set(c.index_offsets)):
             continue
         got = _load_chunk(f, c, cat, name)
@@ -684,571 +843,254 @@ def _index_by_walking(
     }
 
 
-# ---------------------------------------------------------------------------
-# per-body accumulation
 
 
-class BodyArrays:
-    """Growable arrays of one body's samples: stamps, log times and value groups.
-
-    Parameters
-    ----------
-    n_values : int
-        Values per message (7 for a pose: x y z qx qy qz qw; 6 for a wrench).
-    capacity : int
-        Initial number of rows.
-
-    Notes
-    -----
-    Values are stored straight into their final arrays (groups): for a pose the
-    position ``(n, 3)`` and the quaternion reordered to ``(w, x, y, z)``; for a wrench
-    force and torque. No second copy is made when the series is assembled.
-    """
-
-    def __init__(self, n_values: int, capacity: int) -> None:
-        cap = max(int(capacity), 16)
-        self.n = 0
-        self.t_ns = np.empty(cap, dtype=np.int64)
-        self.log_ns = np.empty(cap, dtype=np.int64)
-        self.cols: list[list[int]] = (
-            [[0, 1, 2], [6, 3, 4, 5]] if n_values == 7 else [[0, 1, 2], [3, 4, 5]]
-        )
-        self.groups = [np.empty((cap, len(c)), dtype=np.float64) for c in self.cols]
-        self.frame_id = ""
-
-    def _reserve(self, extra: int) -> None:
-        need = self.n + extra
-        cap = self.t_ns.shape[0]
-        if need <= cap:
-            return
-        new = max(need, int(cap * 1.5) + 16)
-        self.t_ns = np.resize(self.t_ns, new)
-        self.log_ns = np.resize(self.log_ns, new)
-        grown = []
-        for g in self.groups:
-            v = np.empty((new, g.shape[1]), dtype=np.float64)
-            v[: self.n] = g[: self.n]
-            grown.append(v)
-        self.groups = grown
-
-    def add(self, t: NDArray[np.int64], log: NDArray[np.int64], vals: NDArray[np.float64]) -> None:
-        """Append rows.
-
-        Parameters
-        ----------
-        t, log : ndarray of int64
-            Header stamps and log times, ns.
-        vals : ndarray, shape (k, n_values)
-            Values in message order.
-        """
-        k = int(t.shape[0])
-        self._reserve(k)
-        self.t_ns[self.n : self.n + k] = t
-        self.log_ns[self.n : self.n + k] = log
-        for g, c in zip(self.groups, self.cols, strict=True):
-            g[self.n : self.n + k] = vals[:, c]
-        self.n += k
-
-    def trimmed(self) -> tuple[NDArray[np.int64], NDArray[np.int64], list[NDArray[np.float64]]]:
-        """Return the filled part of the arrays.
-
-        Returns
-        -------
-        tuple
-            ``t_ns, log_ns, [group arrays]`` (the arrays themselves when full, else copies).
-        """
-        if self.n == self.t_ns.shape[0]:
-            return self.t_ns, self.log_ns, self.groups
-        n = self.n
-        return self.t_ns[:n].copy(), self.log_ns[:n].copy(), [g[:n].copy() for g in self.groups]
-
-
-# ---------------------------------------------------------------------------
-# general (per-message) decoders
-
-
-def _stamp_ns(sec: Any, nsec: Any) -> int:
-    return int(sec) * 1_000_000_000 + int(nsec)
-
-
-def _generic_decoder(ch: ChannelInfo) -> Callable[[bytes], Any]:
-    from mcap.records import Schema
-
-    sch = ch.schema
-    if sch is None:
-        raise FormatError(f"channel {ch.topic!r} has no schema; cannot decode it")
-    rec = Schema(id=sch.id, name=sch.name, encoding=sch.encoding, data=sch.data)
-    enc = ch.message_encoding
-    if enc == "json":
-        return json.loads
-    import contextlib
-    import io
-
-    dec = None
-    # the decoder libraries may print parse errors; keep stdout (--json -) and stderr clean
-    sink = io.StringIO()
-    try:
-        with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
-            if enc == "cdr":
-                from mcap_ros2.decoder import DecoderFactory as Ros2Factory
-
-                dec = Ros2Factory().decoder_for(enc, rec)
-            elif enc == "protobuf":
-                from mcap_protobuf.decoder import DecoderFactory as PbFactory
-
-                dec = PbFactory().decoder_for(enc, rec)
-    except Exception as exc:  # a garbled schema: any parser error
-        raise FormatError(
-            f"topic {ch.topic!r}: its schema {sch.name!r} cannot be parsed "
-            f"({type(exc).__name__}); the recording is damaged"
-        ) from None
-    if dec is None:
-        raise FormatError(
-            f"topic {ch.topic!r}: message encoding {enc!r} with schema encoding "
-            f"{sch.encoding!r} is not supported"
-        )
-    return dec
-
-
-def _g(obj: Any, name: str, default: Any = 0.0) -> Any:
-    if isinstance(obj, dict):
-        return obj.get(name, default)
-    return getattr(obj, name, default)
-
-
-def _json_int(value: Any) -> int:
-    """An integer field of a JSON message (an integral number; anything else is garbled)."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ValueError("not a number")
-    if isinstance(value, float) and not value.is_integer():
-        raise ValueError("not an integer")
-    return int(value)
-
-
-def _json_vec(obj: Any, names: str) -> list[float]:
-    """A vector of a JSON message whose every component must be a number."""
-    if not isinstance(obj, dict):
-        raise ValueError("missing vector")
-    out = []
-    for n in names:
-        v = obj.get(n)
-        if isinstance(v, bool) or not isinstance(v, int | float):
-            raise ValueError(f"component {n!r} is not a number")
-        out.append(float(v))
-    return out
-
-
-def _time_of(obj: Any) -> int:
-    if isinstance(obj, dict):
-        # JSON: a message without a numeric stamp cannot be placed in time (undecodable)
-        return _stamp_ns(
-            _json_int(obj.get("sec")), _json_int(obj.get("nsec", obj.get("nanosec", 0)))
-        )
-    if obj is None:
-        return 0
-    if hasattr(obj, "seconds"):  # google.protobuf.Timestamp
-        return _stamp_ns(obj.seconds, obj.nanos)
-    return _stamp_ns(_g(obj, "sec", 0), _g(obj, "nanosec", _g(obj, "nsec", 0)))
-
-
-def _vec(obj: Any, names: str) -> list[float]:
-    return [float(_g(obj, n, 0.0)) for n in names]
-
-
-def _quat(obj: Any) -> list[float]:
-    if obj is None:
-        return [0.0, 0.0, 0.0, 1.0]
-    if isinstance(obj, dict):
-        return [float(obj.get(k, 1.0 if k == "w" else 0.0)) for k in "xyzw"]
-    return _vec(obj, "xyzw")
-
-
-def generic_bodies(kind: str, msg: Any) -> list[tuple[str, str, int, list[float]]]:
-    """Extract ``(child_frame_id, frame_id, stamp_ns, values)`` from a decoded message.
+def record_spans(
+    buf: bytes,
+    cid: int,
+    log_ns: NDArray[np.int64],
+    offs: NDArray[np.int64],
+    *,
+    strict: bool,
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | None:
+    """Check message record offsets of one channel and return where their data are.
 
     Parameters
     ----------
-    kind : str
-        ``"pose"``, ``"transform"``, ``"tf"`` or ``"wrench"``.
-    msg : object
-        A decoded ROS 2 object, protobuf message or JSON dict.
+    buf : bytes
+        Decompressed chunk records.
+    cid : int
+        The channel.
+    log_ns, offs : ndarray of int64
+        Log times and record offsets (message index).
+    strict : bool
+        If any offset does not start one of this channel's messages, return None (the
+        caller then walks the chunk); otherwise mark such entries undecodable
+        (data start -1).
 
     Returns
     -------
-    list of tuple
-        One entry per body; values are x y z qx qy qz qw (pose) or fx fy fz tx ty tz.
+    tuple or None
+        ``(log_ns, data start, data length)``.
     """
-    if kind == "tf":
-        items = _g(msg, "transforms", []) or []
-        out: list[tuple[str, str, int, list[float]]] = []
-        for tr in items:
-            out.extend(generic_bodies("transform", tr))
-        return out
-    strict = isinstance(msg, dict)  # JSON: every needed field must be there, as numbers
-    vec = _json_vec if strict else _vec
-    header = _g(msg, "header", None)
-    if header is not None and not isinstance(header, float):
-        stamp = _g(header, "stamp", None)
-        if strict and not isinstance(stamp, dict):
-            raise ValueError("no header.stamp")
-        t = _time_of(stamp)
-        frame = str(_g(header, "frame_id", ""))
-    else:
-        stamp = _g(msg, "timestamp", None)
-        if strict and not isinstance(stamp, dict):
-            raise ValueError("no timestamp")
-        t = _time_of(stamp)
-        frame = str(_g(msg, "frame_id", _g(msg, "parent_frame_id", "")))
-    if kind == "wrench":
-        w = _g(msg, "wrench", None)
-        return [
-            ("", frame, t, vec(_g(w, "force", None), "xyz") + _vec(_g(w, "torque", None), "xyz"))
-        ]
-    if kind == "pose":
-        pose = _g(msg, "pose", None)
-        return [
-            (
-                "",
-                frame,
-                t,
-                vec(_g(pose, "position", None), "xyz") + _quat(_g(pose, "orientation", None)),
-            )
-        ]
-    # transform: ROS TransformStamped or foxglove FrameTransform
-    child = str(_g(msg, "child_frame_id", ""))
-    tr = _g(msg, "transform", None)
-    if tr is not None and not isinstance(tr, float):
-        return [
-            (
-                child,
-                frame,
-                t,
-                vec(_g(tr, "translation", None), "xyz") + _quat(_g(tr, "rotation", None)),
-            )
-        ]
-    return [
-        (
-            child,
-            frame,
-            t,
-            vec(_g(msg, "translation", None), "xyz") + _quat(_g(msg, "rotation", None)),
-        )
-    ]
+    arr = np.frombuffer(buf, dtype=np.uint8)
+    ok = (offs >= 0) & (offs + MSG_PREFIX <= arr.shape[0])
+    if not ok.all() and strict:
+        return None
+    safe = np.where(ok, offs, 0)
+    prefix = _rows(arr, safe, 11)
+    rl = prefix[:, 1:9].copy().view("<u8").reshape(-1)
+    ch = prefix[:, 9:11].copy().view("<u2").reshape(-1)
+    good = ok & (prefix[:, 0] == OP_MESSAGE) & (ch == cid) & (rl >= 22)
+    good &= rl <= np.uint64(arr.shape[0])
+    rl_i = np.where(good, rl, 22).astype(np.int64)
+    good &= safe + 9 + rl_i <= arr.shape[0]
+    if not good.all() and strict:
+        return None
+    data0 = np.where(good, safe + MSG_PREFIX, -1)
+    return log_ns, data0, rl_i - 22
 
 
-# ---------------------------------------------------------------------------
-# channel decoding
+#: Uncompressed bytes of consecutive chunks decoded together (small chunks are joined).
+BATCH_BYTES = 1 << 20
+#: Largest gap (bytes) between the chunks of one joined batch (skipped chunks are read).
+BATCH_GAP = 1 << 16
 
 
-class ChannelDecoder:
-    """Decode one channel's messages, chunk by chunk, into per-body arrays.
-
-    Parameters
-    ----------
-    ch : ChannelInfo
-        The channel.
-    kind : str
-        ``"pose"``, ``"transform"``, ``"tf"`` or ``"wrench"``.
-    children : set of str or None
-        For child-bearing kinds, the ``child_frame_id`` values wanted (``None``: all).
-    capacity : int
-        Expected number of messages.
-    fast : bool
-        Use the bulk path where possible (``False`` forces the general decoder).
-    """
-
-    def __init__(
-        self,
-        ch: ChannelInfo,
-        kind: str,
-        children: set[str] | None,
-        capacity: int,
-        fast: bool = True,
-    ) -> None:
-        self.ch = ch
-        self.kind = kind
-        self.children = children
-        self.capacity = capacity
-        self.fast = fast and ch.message_encoding == "cdr" and ch.type_name in _cdr.ROS2_MSGDEFS
-        self.n_values = 6 if kind == "wrench" else 7
-        self.bodies: dict[str, BodyArrays] = {}
-        #: fixed layouts seen on this channel: (layout, structure byte offsets, their bytes)
-        self.layouts: list[tuple[_cdr.CdrLayout, NDArray[np.int64], NDArray[np.uint8]]] = []
-        self._generic: Callable[[bytes], Any] | None = None
-        #: why the general decoder is unavailable (garbled schema), if it is
-        self.generic_error: str | None = None
-        self.n_fast = 0
-        self.n_generic = 0
-        self.n_bad = 0
-
-    def _body(self, child: str) -> BodyArrays:
-        b = self.bodies.get(child)
-        if b is None:
-            b = BodyArrays(self.n_values, self.capacity)
-            self.bodies[child] = b
-        return b
-
-    def _wanted(self, child: str) -> bool:
-        return self.children is None or child in self.children
-
-    def add_chunk(
-        self,
-        buf: bytes,
-        log_ns: NDArray[np.int64],
-        offs: NDArray[np.int64],
-        *,
-        strict: bool = False,
-    ) -> bool:
-        """Decode this channel's messages of one decompressed chunk.
-
-        Parameters
-        ----------
-        buf : bytes
-            Decompressed chunk records.
-        log_ns, offs : ndarray of int64
-            Log times and record offsets of the channel's messages (message index).
-        strict : bool, optional
-            If any offset does not start one of this channel's messages, add nothing and
-            return False (the caller then walks the chunk); otherwise skip such entries.
-
-        Returns
-        -------
-        bool
-            False only when ``strict`` rejected the offsets.
-        """
-        arr = np.frombuffer(buf, dtype=np.uint8)
-        ok = (offs >= 0) & (offs + MSG_PREFIX <= arr.shape[0])
-        if not ok.all():
-            if strict:
-                return False
-            self.n_bad += int((~ok).sum())
-            offs, log_ns = offs[ok], log_ns[ok]
-        if offs.size == 0:
-            return True
-        prefix = _rows(arr, offs, 11)
-        rl = prefix[:, 1:9].copy().view("<u8").reshape(-1).astype(np.int64)
-        cid = prefix[:, 9:11].copy().view("<u2").reshape(-1)
-        good = (prefix[:, 0] == OP_MESSAGE) & (cid == self.ch.id)
-        good &= (rl >= 22) & (offs + 9 + rl <= arr.shape[0])
-        if not good.all():
-            if strict:
-                return False
-            self.n_bad += int((~good).sum())
-            offs, log_ns, rl = offs[good], log_ns[good], rl[good]
-            if offs.size == 0:
-                return True
-        dlen = rl - 22
-        data0 = offs + MSG_PREFIX
-        self._decode(buf, arr, log_ns, data0, dlen)
-        return True
-
-    def _decode(
-        self,
-        buf: bytes,
-        arr: NDArray[np.uint8],
-        log_ns: NDArray[np.int64],
-        data0: NDArray[np.int64],
-        dlen: NDArray[np.int64],
-    ) -> None:
-        """Decode messages (fast per layout group, general for the rest), in message order."""
-        n = int(data0.shape[0])
-        parts: dict[
-            str, list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]]
-        ] = {}
-        frames: dict[str, str] = {}
-        left = np.ones(n, dtype=bool)
-        if self.fast:
-            self._fast_groups(arr, data0, dlen, left, parts, frames)
-            self.n_fast += n - int(left.sum())
-        if left.any():
-            rest = np.flatnonzero(left)
-            self._generic_rows(buf, rest, data0[rest], dlen[rest], parts, frames)
-            self.n_generic += int(rest.size)
-        for child, plist in parts.items():
-            if len(plist) == 1:
-                idx, t, vals = plist[0]
+def _per_chunk(
+    f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int], chunks: list[ChunkRef]
+) -> Any:
+    """Chunk by chunk, with the message index checked against the records."""
+    for buf, sel, indexed, offset in iter_chunks(f, cat, name, channel_ids, chunks):
+        out = {}
+        redo = []
+        for cid, (log_ns, offs) in sel.items():
+            spans = record_spans(buf, cid, log_ns, offs, strict=indexed)
+            if spans is None:
+                redo.append(cid)
             else:
-                idx = np.concatenate([p[0] for p in plist])
-                order = np.argsort(idx, kind="stable")
-                idx = idx[order]
-                t = np.concatenate([p[1] for p in plist])[order]
-                vals = np.concatenate([p[2] for p in plist])[order]
-            body = self._body(child)
-            body.frame_id = frames[child]
-            body.add(t, log_ns[idx], vals)
-
-    def _fast_groups(
-        self,
-        arr: NDArray[np.uint8],
-        data0: NDArray[np.int64],
-        dlen: NDArray[np.int64],
-        left: NDArray[np.bool_],
-        parts: dict[str, list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]]],
-        frames: dict[str, str],
-    ) -> None:
-        """Bulk-decode every group of messages sharing a known (or new) fixed layout."""
-        li = 0
-        while left.any():
-            if li == len(self.layouts):
-                if len(self.layouts) >= MAX_LAYOUTS:
-                    return
-                j = int(np.flatnonzero(left)[0])
-                first = bytes(arr[data0[j] : data0[j] + dlen[j]])
-                try:
-                    lay = _cdr.walk_layout(self.ch.type_name, first)
-                except _cdr.LayoutError:
-                    return
-                sidx = lay.structure_index()
-                self.layouts.append((lay, sidx, np.frombuffer(first, dtype=np.uint8)[sidx].copy()))
-            lay, sidx, tmpl = self.layouts[li]
-            li += 1
-            cand = np.flatnonzero(left & (dlen == lay.size))
-            if cand.size == 0:
-                continue
-            rows = _rows(arr, data0[cand], lay.size)
-            match = (rows[:, sidx] == tmpl[None, :]).all(axis=1)
-            if not match.any():
-                continue
-            sel = cand[match]
-            if not match.all():
-                rows = rows[match]
-            left[sel] = False
-            m = int(sel.size)
-            e = "<" if lay.little_endian else ">"
-            for k, (so, vo) in enumerate(zip(lay.stamps, lay.values, strict=True)):
-                child = lay.child_frame_ids[k]
-                if not self._wanted(child):
-                    continue
-                word = rows[:, so : so + 8].copy().view(e + "u8").reshape(m)
-                if lay.little_endian:
-                    sec = (word & np.uint64(0xFFFFFFFF)).astype(np.uint32).view(np.int32)
-                    nsec = (word >> np.uint64(32)).astype(np.int64)
-                else:
-                    sec = (word >> np.uint64(32)).astype(np.uint32).view(np.int32)
-                    nsec = (word & np.uint64(0xFFFFFFFF)).astype(np.int64)
-                t = sec.astype(np.int64) * 1_000_000_000 + nsec
-                raw = rows[:, vo : vo + 8 * lay.n_values].copy().view(e + "f8")
-                vals = raw.astype(np.float64, copy=False).reshape(m, lay.n_values)
-                parts.setdefault(child, []).append((sel, t, vals))
-                frames.setdefault(child, lay.frame_ids[k])
-
-    def _generic_rows(
-        self,
-        buf: bytes,
-        msg_idx: NDArray[np.int64],
-        data0: NDArray[np.int64],
-        dlen: NDArray[np.int64],
-        parts: dict[str, list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]]],
-        frames: dict[str, str],
-    ) -> None:
-        """Decode messages one by one with the general decoder (per-message Python)."""
-        if self._generic is None:
-            if self.generic_error is not None:
-                self.n_bad += int(msg_idx.size)
-                return
-            try:
-                self._generic = _generic_decoder(self.ch)
-            except FormatError as exc:
-                self.generic_error = str(exc)
-                self.n_bad += int(msg_idx.size)
-                return
-        dec = self._generic
-        rows: dict[str, tuple[list[int], list[int], list[list[float]], str]] = {}
-        mv = memoryview(buf)
-        for i, a, ln in zip(msg_idx.tolist(), data0.tolist(), dlen.tolist(), strict=True):
-            try:
-                msg = dec(bytes(mv[a : a + ln]))
-                items = generic_bodies(self.kind, msg)
-            except Exception:  # any decoder failure on one message: count it, go on
-                self.n_bad += 1
-                continue
-            for child, frame, t, vals in items:
-                if not self._wanted(child) or len(vals) != self.n_values:
-                    continue
-                if not -_MAX_STAMP_NS < t < _MAX_STAMP_NS:
-                    self.n_bad += 1
-                    continue
-                r = rows.setdefault(child, ([], [], [], frame))
-                r[0].append(i)
-                r[1].append(t)
-                r[2].append(vals)
-        for child, (ii, ts, vs, frame) in rows.items():
-            parts.setdefault(child, []).append(
-                (
-                    np.array(ii, dtype=np.int64),
-                    np.array(ts, dtype=np.int64),
-                    np.array(vs, dtype=np.float64).reshape(-1, self.n_values),
-                )
-            )
-            frames.setdefault(child, frame)
-
-    def add_loose(self, msgs: list[tuple[int, bytes]]) -> None:
-        """Decode messages that were stored outside chunks (unchunked files).
-
-        Parameters
-        ----------
-        msgs : list of (int, bytes)
-            ``(log_ns, data)`` pairs.
-        """
-        if not msgs:
-            return
-        blob = b"".join(d for _, d in msgs)
-        lens = np.array([len(d) for _, d in msgs], dtype=np.int64)
-        starts = np.concatenate([[0], np.cumsum(lens)[:-1]]).astype(np.int64)
-        logs = np.array([lg for lg, _ in msgs], dtype=np.int64)
-        arr = np.frombuffer(blob, dtype=np.uint8)
-        self._decode(blob, arr, logs, starts, lens)
-
-
-def decode_channels(
-    f: IO[bytes], cat: Catalog, name: str, decoders: dict[int, ChannelDecoder]
-) -> None:
-    """Run every chunk holding a requested channel through its decoder.
-
-    Parameters
-    ----------
-    f : binary file
-        The open MCAP file.
-    cat : Catalog
-        Its catalog.
-    name : str
-        File name for messages.
-    decoders : dict
-        Channel id to :class:`ChannelDecoder`.
-    """
-    wanted = set(decoders)
-    for buf, sel, indexed, offset in iter_chunks(f, cat, name, wanted):
-        redo = [
-            cid
-            for cid, (log_ns, offs) in sel.items()
-            if not decoders[cid].add_chunk(buf, log_ns, offs, strict=indexed)
-        ]
+                out[cid] = spans
         if redo:
             # the file's message index does not match the chunk: walk the records instead
-            cat.warnings.append(
+            warn(
                 f"{name}: the message index of the chunk at byte {offset} is inconsistent; "
                 "read that chunk record by record instead"
             )
             walked = _index_by_walking(buf, set(redo))
             for cid in redo:
                 if cid in walked:
-                    decoders[cid].add_chunk(buf, walked[cid][0], walked[cid][1])
-    for cid, dec in decoders.items():
-        loose = cat.loose.get(cid)
-        if loose:
-            dec.add_loose([(lg, _read_at(f, off, ln)) for lg, off, ln in loose])
+                    spans = record_spans(buf, cid, *walked[cid], strict=False)
+                    assert spans is not None
+                    out[cid] = spans
+        yield buf, out
 
 
-def peek_children(
+def _u64_at(arr: NDArray[np.uint8], offs: NDArray[np.int64]) -> NDArray[np.int64]:
+    return _rows(arr, offs, 8).view("<u8").reshape(-1).astype(np.int64)
+
+
+def _u32_at(arr: NDArray[np.uint8], offs: NDArray[np.int64]) -> NDArray[np.int64]:
+    return _rows(arr, offs, 4).view("<u4").reshape(-1).astype(np.int64)
+
+
+_ZDCTX: list[Any] = []
+
+
+def _decompress_many(comp: str, frames: list[memoryview], sizes: list[int]) -> list[bytes]:
+    if comp == "":
+        return [bytes(x) for x in frames]
+    if comp == "zstd":
+        if not _ZDCTX:
+            import zstandard
+
+            _ZDCTX.append(zstandard.ZstdDecompressor())
+        dec = _ZDCTX[0].decompress
+        return [dec(fr, max_output_size=n) for fr, n in zip(frames, sizes, strict=True)]
+    if comp == "lz4":
+        import lz4.frame
+
+        d4 = lz4.frame.decompress
+        return [bytes(d4(fr)) for fr in frames]
+    raise ValueError(f"unsupported chunk compression {comp!r}")
+
+
+def _zstd_across(frames: list[memoryview], total: int) -> bytes:
+    """Decompress consecutive zstd frames with one streaming reader."""
+    if not _ZDCTX:
+        import zstandard
+
+        _ZDCTX.append(zstandard.ZstdDecompressor())
+    src = b"".join(frames)
+    parts = []
+    got = 0
+    with _ZDCTX[0].stream_reader(src, read_across_frames=True) as r:
+        while got <= total:
+            b = r.read(max(total - got, 0) + 1)
+            if not b:
+                break
+            parts.append(b)
+            got += len(b)
+    return b"".join(parts) if len(parts) != 1 else parts[0]
+
+
+def _joined(
     f: IO[bytes],
-    cat: Catalog,
-    name: str,
-    ch: ChannelInfo,
-    kind: str,
-    limit: int = 256,
-    chunks: int = 4,
-) -> list[str]:
-    """List the ``child_frame_id`` values in the first messages of a channel.
+    t: ChunkTable,
+    rows: NDArray[np.int64],
+    wanted: NDArray[np.bool_],
+) -> tuple[bytes, dict[int, tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]]] | None:
+    """Several indexed chunks decompressed and joined, their message indexes read in bulk.
+
+    ``rows`` are the table rows of the chunks (in file order), ``wanted`` marks the table's
+    index entries of the wanted channels. Returns None when anything does not check out
+    (then the chunks go one by one, where damage is reported precisely).
+    """
+    first_row, last_row = int(rows[0]), int(rows[-1])
+    base = int(t.offset[first_row])
+    stop = int(t.offset[last_row] + t.length[last_row] + t.index_length[last_row])
+    region = _read_at(f, base, stop - base)
+    arr = np.frombuffer(region, dtype=np.uint8)
+    n = arr.shape[0]
+    rel = t.offset[rows] - base
+    clen_rec = t.length[rows]
+    if (rel + clen_rec > n).any() or (clen_rec < 9 + 40).any() or (arr[rel] != OP_CHUNK).any():
+        return None
+    usize = _u64_at(arr, rel + 9 + 16)
+    crc = _u32_at(arr, rel + 9 + 24)
+    complen = _u32_at(arr, rel + 9 + 28)
+    if (complen != complen[0]).any() or complen[0] > 32:
+        return None
+    k = int(complen[0])
+    if k:
+        comp_rows = _rows(arr, rel + 9 + 32, k)
+        if (comp_rows != comp_rows[0]).any():
+            return None
+        comp = bytes(comp_rows[0]).decode("latin-1")
+    else:
+        comp = ""
+    clen = _u64_at(arr, rel + 9 + 32 + k)
+    d0 = rel + 9 + 32 + k + 8
+    if (d0 + clen > rel + clen_rec).any() or (usize > np.maximum(1 << 26, 2000 * clen)).any():
+        return None
+    mv = memoryview(region)
+    # slicing, decompressing and checking go through C-level map() calls: no Python
+    # bytecode runs per chunk
+    frames = list(map(mv.__getitem__, map(slice, d0.tolist(), (d0 + clen).tolist())))
+    try:
+        if comp == "zstd":
+            # one streaming call decodes the frames back to back (no per-frame setup)
+            joined = _zstd_across(frames, int(usize.sum()))
+            sizes = usize
+        else:
+            bufs = _decompress_many(comp, frames, usize.tolist())
+            sizes = np.fromiter(map(len, bufs), dtype=np.int64, count=len(bufs))
+            joined = b"".join(bufs)
+            del bufs
+    except Exception:  # zstd / lz4 errors: let the chunk-by-chunk path say which chunk
+        return None
+    del frames
+    if (sizes != usize).any() or len(joined) != int(usize.sum()):
+        return None
+    starts = np.zeros(rows.size, dtype=np.int64)
+    np.cumsum(sizes[:-1], out=starts[1:])
+    checked = crc != 0
+    if checked.any():
+        jv = memoryview(joined)
+        pieces = map(jv.__getitem__, map(slice, starts.tolist(), (starts + sizes).tolist()))
+        got_crc = np.fromiter(map(zlib.crc32, pieces), dtype=np.int64, count=rows.size)
+        del jv
+        if (got_crc[checked] != crc[checked]).any():
+            return None
+    starts = np.zeros(rows.size, dtype=np.int64)
+    np.cumsum(sizes[:-1], out=starts[1:])
+    # the message index records of the wanted channels, gathered in one go
+    a, b = np.searchsorted(t.ent_chunk, [first_row, last_row + 1])
+    m = wanted[a:b]
+    ech = t.ent_chunk[a:b][m]
+    which = np.searchsorted(rows, ech)
+    if ech.size == 0:
+        return joined, {}
+    if (which >= rows.size).any() or (rows[np.minimum(which, rows.size - 1)] != ech).any():
+        return None
+    cid_arr = t.ent_cid[a:b][m]
+    p = t.ent_off[a:b][m] - base
+    if (p < 0).any() or (p + 15 > n).any() or (arr[p] != OP_MESSAGE_INDEX).any():
+        return None
+    ch = _rows(arr, p + 9, 2).view("<u2").reshape(-1).astype(np.int64)
+    nbytes = _u32_at(arr, p + 11)
+    if (ch != cid_arr).any() or (nbytes % 16).any() or (p + 15 + nbytes > n).any():
+        return None
+    if (nbytes + 6 > _u64_at(arr, p + 1)).any():
+        return None
+    counts = nbytes // 16
+    total = int(counts.sum())
+    first = np.zeros(counts.size, dtype=np.int64)
+    np.cumsum(counts[:-1], out=first[1:])
+    grp = np.repeat(np.arange(counts.size, dtype=np.int64), counts)
+    epos = p[grp] + 15 + 16 * (np.arange(total, dtype=np.int64) - first[grp])
+    pairs = _rows(arr, epos, 16).view("<u8").reshape(-1, 2)
+    log_all = pairs[:, 0].astype(np.int64)
+    chunk_of = which[grp]
+    off_all = pairs[:, 1].astype(np.int64) + starts[chunk_of]
+    out = {}
+    ecid = cid_arr[grp]
+    for cid in np.unique(cid_arr).tolist():
+        sel = ecid == cid
+        # entries are grouped by chunk already (the table's order), in the index's order
+        spans = record_spans(joined, int(cid), log_all[sel], off_all[sel], strict=True)
+        if spans is None:
+            return None
+        out[int(cid)] = spans
+    return joined, out
+
+
+def batches(f: IO[bytes], cat: Catalog, name: str, channel_ids: set[int]) -> Any:
+    """Yield every wanted channel's messages, chunk by chunk, then the unchunked ones.
+
+    Consecutive indexed chunks are decompressed and joined into batches of about
+    :data:`BATCH_BYTES`, whose message indexes are read with numpy: small chunks cost
+    little more than large ones. Chunks without (or with damaged) message indexes go one
+    by one.
 
     Parameters
     ----------
@@ -1258,49 +1100,105 @@ def peek_children(
         Its catalog.
     name : str
         File name for messages.
-    ch : ChannelInfo
-        A transform-like channel.
-    kind : str
-        ``"transform"`` or ``"tf"``.
-    limit : int, optional
-        Messages to look at per chunk.
-    chunks : int, optional
-        Chunks to look into until two child frames are seen.
+    channel_ids : set of int
+        Channels wanted.
+
+    Yields
+    ------
+    tuple
+        ``(buf, {channel: (log_ns, data start, data length)})``.
+    """
+    t = cat.chunk_table()
+    wanted = np.isin(t.ent_cid, np.array(sorted(channel_ids), dtype=np.int64))
+    has = np.zeros(len(t), dtype=bool)
+    has[t.ent_chunk[wanted]] = True
+    sel = np.flatnonzero(has | t.walk)
+    walk_sel = t.walk[sel]
+    yield from _planned(f, cat, name, channel_ids, t, sel, walk_sel, wanted) if sel.size else ()
+    for cid in sorted(channel_ids):
+        loose = cat.loose.get(cid)
+        if loose:
+            datas = [_read_at(f, off_, ln) for _lg, off_, ln in loose]
+            blob = b"".join(datas)
+            lens = np.array([len(d) for d in datas], dtype=np.int64)
+            starts = np.concatenate([[0], np.cumsum(lens)[:-1]]).astype(np.int64)
+            logs = np.array([lg for lg, _o, _l in loose], dtype=np.int64)
+            yield blob, {cid: (logs, starts, lens)}
+
+
+def _planned(
+    f: IO[bytes],
+    cat: Catalog,
+    name: str,
+    channel_ids: set[int],
+    t: ChunkTable,
+    sel: NDArray[np.int64],
+    walk_sel: NDArray[np.bool_],
+    wanted: NDArray[np.bool_],
+) -> Any:
+    """The selected chunks (table rows ``sel``) in batches."""
+    # batches: runs of indexed chunks, cut at walked chunks, at gaps over BATCH_GAP and
+    # every BATCH_BYTES of (uncompressed) data
+    size_of = np.maximum(np.maximum(t.usize[sel], t.length[sel]), 1)
+    stop = t.offset[sel] + t.length[sel] + t.index_length[sel]
+    gap = np.zeros(sel.size, dtype=np.int64)
+    gap[1:] = t.offset[sel][1:] - stop[:-1]
+    cut = walk_sel.copy()
+    cut[1:] |= walk_sel[:-1] | (gap[1:] < 0) | (gap[1:] > BATCH_GAP)
+    segment = np.cumsum(cut)
+    csum = np.cumsum(size_of)
+    before = csum - size_of  # data before each chunk
+    firsts = np.flatnonzero(np.concatenate([[True], segment[1:] != segment[:-1]]))
+    seg_start = np.repeat(before[firsts], np.diff(np.concatenate([firsts, [sel.size]])))
+    bucket = (before - seg_start) // BATCH_BYTES
+    new_batch = np.zeros(sel.size, dtype=bool)
+    new_batch[1:] = (segment[1:] != segment[:-1]) | (bucket[1:] != bucket[:-1])
+    for grp in np.split(np.arange(sel.size), np.flatnonzero(new_batch)):
+        rows = sel[grp]
+        if walk_sel[grp[0]]:
+            for r in rows.tolist():
+                yield from _per_chunk(f, cat, name, channel_ids, [t.ref(r)])
+            continue
+        got = _joined(f, t, rows, wanted) if rows.size > 1 else None
+        if got is None:
+            yield from _per_chunk(f, cat, name, channel_ids, [t.ref(r) for r in rows.tolist()])
+        else:
+            yield got
+
+
+def peek(f: IO[bytes], cat: Catalog, name: str, cid: int, limit: int) -> list[bytes]:
+    """The first messages of a channel (unchunked ones first, then chunk by chunk).
+
+    Parameters
+    ----------
+    f : binary file
+        The open MCAP file.
+    cat : Catalog
+        Its catalog.
+    name : str
+        File name for messages.
+    cid : int
+        The channel.
+    limit : int
+        Largest number of messages returned.
 
     Returns
     -------
-    list of str
-        Child frames, in order of first appearance.
+    list of bytes
+        Message data.
     """
-    seen: dict[str, None] = {}
-    try:
-        dec = _generic_decoder(ch)
-    except FormatError:
-        return []
-
-    def visit(data: bytes) -> None:
-        try:
-            for child, _fr, _t, _v in generic_bodies(kind, dec(data)):
-                seen.setdefault(child, None)
-        except Exception:  # undecodable message: ignore while peeking
-            return
-
-    for _lg, off, ln in cat.loose.get(ch.id, [])[:limit]:
-        visit(_read_at(f, off, ln))
-    if len(seen) < 2:
-        # the first messages of up to `chunks` chunks (bodies may appear a bit later)
-        n_chunks = 0
-        for buf, sel, _indexed, _off in iter_chunks(f, cat, name, {ch.id}):
-            arr = np.frombuffer(buf, dtype=np.uint8)
-            _lg, offs = sel[ch.id]
-            for o in offs[:limit].tolist():
-                if o < 0 or o + MSG_PREFIX > len(buf) or buf[o] != OP_MESSAGE:
-                    continue
-                rl = int(_gather_u64(arr, np.array([o + 1], dtype=np.int64))[0])
-                if rl < 22 or o + 9 + rl > len(buf):
-                    continue
-                visit(bytes(buf[o + MSG_PREFIX : o + 9 + rl]))
-            n_chunks += 1
-            if len(seen) >= 2 or n_chunks >= chunks:
-                break
-    return list(seen)
+    out = [_read_at(f, off, ln) for _lg, off, ln in cat.loose.get(cid, [])[:limit]]
+    if len(out) >= limit:
+        return out
+    skipped = cat.skipped_chunks
+    for buf, sel in batches(f, cat, name, {cid}):
+        if cid not in sel:
+            continue
+        _lg, data0, dlen = sel[cid]
+        for a, n in zip(data0.tolist(), dlen.tolist(), strict=True):
+            if a >= 0:
+                out.append(bytes(buf[a : a + n]))
+        if len(out) >= limit:
+            break
+    cat.skipped_chunks = skipped  # counted again when the messages are decoded
+    return out[:limit]
