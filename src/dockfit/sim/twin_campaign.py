@@ -67,7 +67,7 @@ def _truth(
 ) -> tuple[float, float]:
     if simulator:
         from dockfit.params import Params
-        from dockfit.sim import simulate
+        from dockfit.sim.single import simulate
 
         prm = Params(m_c=m_c, m_t=m_t, m_pt=m_pt, k_cp=k_cp, p=p, b_c=b_c, **contact)
         r = simulate(prm, u0, mode="passive", dense=False)
