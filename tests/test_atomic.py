@@ -238,6 +238,7 @@ def _n_ops(built: dict[str, Any], tmp: Path, with_old: bool) -> int:
     return int(cf.read_text())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("with_old", [False, True], ids=["fresh", "over-old"])
 def test_report_killed_at_each_step(built: dict[str, Any], tmp_path: Path, with_old: bool) -> None:
     """Killed before any rename/replace/exchange/cleanup of the report writer: the folder
@@ -267,6 +268,7 @@ def test_report_completes_when_not_killed(built: dict[str, Any], tmp_path: Path)
     assert report_state(out, old, built["ref"]) == "new"
 
 
+@pytest.mark.slow
 def test_json_file_killed_mid_write(tmp_path: Path) -> None:
     """``--json PATH``: killed half-way through writing the file, PATH keeps its old bytes."""
     import argparse
@@ -314,6 +316,7 @@ def _kill_after(p: subprocess.Popen[bytes], delay_s: float) -> bool:
     return True
 
 
+@pytest.mark.slow
 def test_report_sigkill_random_moments(corpus: Path, built: dict[str, Any], tmp_path: Path) -> None:
     """``dockfit report`` (with ``--json PATH``) SIGKILLed at random moments."""
     rng = np.random.default_rng(7)
@@ -340,6 +343,7 @@ def test_report_sigkill_random_moments(corpus: Path, built: dict[str, Any], tmp_
     assert checksums(corpus / "campaign") == inputs
 
 
+@pytest.mark.slow
 def test_sweep_csv_and_json_sigkill(corpus: Path, tmp_path: Path) -> None:
     """``sweep --csv PATH --json PATH`` SIGKILLed at random moments: old or complete files."""
     rng = np.random.default_rng(11)
@@ -371,6 +375,7 @@ def test_sweep_csv_and_json_sigkill(corpus: Path, tmp_path: Path) -> None:
     assert _digest(params) == before
 
 
+@pytest.mark.slow
 def test_record_csv_killed_midway(tmp_path: Path) -> None:
     """``simulate --record-csv DIR`` killed between files: DIR is the old run or the new."""
     from corpus.make_corpus import _twin

@@ -94,6 +94,7 @@ def test_recorded_mutant(
     assert res != "fail", f"{klass}: {detail[:300]}"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [150])
 def test_fuzz_no_uncaught_exception(n: int, seeds: list[tuple[str, bytes]]) -> None:
     """150 mutants: each analysed or answered by a clean dockfit error; no hang."""
@@ -108,6 +109,7 @@ def test_fuzz_no_uncaught_exception(n: int, seeds: list[tuple[str, bytes]]) -> N
     )
 
 
+@pytest.mark.slow
 def test_csv_fuzz_no_uncaught_exception() -> None:
     """100 mutated CSV runs (cells, lines, truncation, manifest values): clean answers only."""
     from fuzz.fuzz_csv import run_csv_fuzz
@@ -120,6 +122,7 @@ def test_csv_fuzz_no_uncaught_exception() -> None:
     )
 
 
+@pytest.mark.slow
 def test_bag_fuzz_no_uncaught_exception() -> None:
     """30 mutated .db3 / ROS 1 .bag files: each analysed or a clean dockfit error."""
     from fuzz.fuzz_bags import run_bag_fuzz

@@ -21,6 +21,9 @@ from typing import Any
 import pytest
 from corpus.make_corpus import CASES, Case, cached
 
+#: Every test here starts subprocesses over the corpus: the slow set (CI runs it).
+pytestmark = pytest.mark.slow
+
 #: Per-run limit, s (a normal run takes 0.3-2 s here; the limit catches hangs).
 TIMEOUT_S = 25.0
 
