@@ -38,6 +38,7 @@ from typing import TYPE_CHECKING, Any
 from dockfit._files import read_input_bytes
 from dockfit.errors import CampaignError, DockfitError
 from dockfit.params import PARAM_KEYS, PARAM_UNITS, Params, parse_params_mapping, read_toml
+from dockfit.warn import collect, warn, warn_all
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -233,7 +234,6 @@ def campaign_from_rows(
     rows: Iterable[Mapping[str, Any]],
     *,
     source: str = "campaign",
-    warnings: list[str] | None = None,
 ) -> Campaign:
     """Build and validate a :class:`Campaign` from row mappings (numbers or numeric strings).
 
@@ -244,8 +244,6 @@ def campaign_from_rows(
         keys and ``None`` / empty strings are unknown.
     source : str, optional
         Name used in messages.
-    warnings : list of str, optional
-        Warnings to carry.
 
     Returns
     -------
@@ -296,7 +294,7 @@ def campaign_from_rows(
     if not out:
         raise CampaignError(f"{source}: the campaign has no rows; add one row per experiment")
     table = pd.DataFrame(out, columns=list(COLUMNS))
-    return Campaign(table=table, warnings=list(warnings or []))
+    return Campaign(table=table)
 
 
 def read_campaign_csv(path: str | Path) -> Campaign:
@@ -320,7 +318,13 @@ def read_campaign_csv(path: str | Path) -> Campaign:
         Naming the row and column of a bad number, a negative mass, an empty required cell,
         a missing required column or a duplicate case label.
     """
-    p = Path(path)
+    with collect() as msgs:
+        camp = _read_campaign_csv(Path(path))
+    camp.warnings = msgs
+    return camp
+
+
+def _read_campaign_csv(p: Path) -> Campaign:
     raw = read_input_bytes(p, "campaign file", folder_hint="; give a campaign CSV or manifest TOML")
     try:
         text = raw.decode("utf-8-sig")
@@ -346,11 +350,10 @@ def read_campaign_csv(path: str | Path) -> Campaign:
         raise CampaignError(
             f"campaign {str(p)!r}: column(s) {', '.join(dup)} appear twice in the header"
         )
-    warnings: list[str] = []
     known = {"case", *_NUMERIC, *_STDERR}
     extra = [h for h in header if h not in known and h]
     if extra:
-        warnings.append(
+        warn(
             f"campaign {p.name}: column(s) {', '.join(extra)} are not campaign columns and were ignored"
         )
     rows: list[dict[str, Any]] = []
@@ -363,7 +366,7 @@ def read_campaign_csv(path: str | Path) -> Campaign:
                 "check for a missing or extra comma"
             )
         rows.append({h: v for h, v in zip(header, rec, strict=True) if h in known})
-    camp = campaign_from_rows(rows, source=f"campaign {p.name}", warnings=warnings)
+    camp = campaign_from_rows(rows, source=f"campaign {p.name}")
     camp.source = p
     return camp
 
@@ -407,6 +410,19 @@ def read_campaign_manifest(
         The campaign table (measured values and their standard errors from the analyses)
         and ``runs`` (``case -> RunAnalysis``).
     """
+    with collect() as msgs:
+        camp = _read_campaign_manifest(Path(path), progress, analyze_run, workers, scheduler)
+    camp.warnings = msgs
+    return camp
+
+
+def _read_campaign_manifest(
+    path: Path,
+    progress: bool | None,
+    analyze_run: Callable[[Path, Params, Mapping[str, Any]], Any] | None,
+    workers: int | None,
+    scheduler: str | None,
+) -> Campaign:
     p = Path(path)
     doc = read_toml(p, what="campaign manifest")
     unknown_top = set(doc) - {"defaults", "run", "title"}
@@ -429,7 +445,6 @@ def read_campaign_manifest(
     show = _default_progress() if progress is None else progress
     rows: list[dict[str, Any]] = []
     runs: dict[str, Any] = {}
-    warnings: list[str] = []
     specs: list[tuple[str, Path, Params, dict[str, Any]]] = []
     for i, entry in enumerate(runs_raw, start=1):
         where = f"{p.name}: run {i}"
@@ -462,8 +477,7 @@ def read_campaign_manifest(
         for k in ("u_rel_0", *MEASURED):
             row[k] = d.get(k)
             row[f"{k}_stderr"] = se.get(k)
-        for w in d.get("warnings") or []:
-            warnings.append(f"{case}: {w}")
+        warn_all(d.get("warnings") or [], prefix=f"{case}: ")
         rows.append(row)
 
     from dockfit.parallel import run_tasks
@@ -477,7 +491,7 @@ def read_campaign_manifest(
         done[i] = ana
     for s, ana in zip(specs, done, strict=True):
         _one(*s, ana)
-    camp = campaign_from_rows(rows, source=f"campaign manifest {p.name}", warnings=warnings)
+    camp = campaign_from_rows(rows, source=f"campaign manifest {p.name}")
     camp.source = p
     camp.runs = runs
     return camp
