@@ -136,7 +136,8 @@ _EPOCH = "1800000000"
 def built(corpus: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     """One report built in-process, and its complete reference folder (without PDF)."""
     from dockfit.campaign import load_campaign
-    from dockfit.report.builder import build_report, write_report
+    from dockfit.report.builder import build_report
+    from dockfit.report.writer import write_report
 
     with pytest.MonkeyPatch.context() as mp:  # the report stamps its creation time
         mp.setenv("SOURCE_DATE_EPOCH", _EPOCH)
@@ -184,7 +185,7 @@ def _die_at(n_calls: int, target: str) -> dict[str, int]:
         os.rename = wrap(os.rename)
         shutil.rmtree = wrap(shutil.rmtree)
         try:
-            import dockfit.report.builder as b
+            import dockfit.report.writer as b
 
             if hasattr(b, "_exchange"):
                 b._exchange = wrap(b._exchange)
@@ -222,7 +223,7 @@ def _in_child(fn: Any, n_calls: int, target: str, count_file: Path | None = None
 
 
 def _write(built: dict[str, Any], out: Path) -> Any:
-    from dockfit.report.builder import write_report
+    from dockfit.report.writer import write_report
 
     return lambda: write_report(built["report"], out, pdf=False)
 

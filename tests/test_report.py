@@ -10,8 +10,9 @@ import pytest
 from dockfit.campaign import campaign_from_rows, load_campaign
 from dockfit.cli import main
 from dockfit.errors import FeatureUnavailableError, OutputError
-from dockfit.report.builder import build_report, write_report
+from dockfit.report.builder import build_report
 from dockfit.report.latex import latex_escape
+from dockfit.report.writer import write_report
 from dockfit.sim.twin_campaign import make_twin_campaign
 
 PAPER = Path(__file__).resolve().parents[1] / "data" / "paper" / "campaign.csv"
@@ -294,7 +295,7 @@ def test_folder_with_foreign_files_is_refused(tmp_path):
 
 def test_run_figure_stems_are_unique():
     """Labels that sanitise alike get distinct figure names; the others keep theirs."""
-    from dockfit.report.builder import _run_stems
+    from dockfit.report.figures import run_stems as _run_stems
 
     labels = ["A/1", "A:1", "A 1", "B", "run", "x" * 70, "x" * 70 + "y", "A_1_"]
     stems = _run_stems(labels)
@@ -339,12 +340,13 @@ def test_design_map_uses_the_identified_d_dc():
     assert "identified from the measured t_tot" in fig.caption
     assert not any("design map skipped" in w for w in rep.warnings)
     from dockfit.identify import identify_campaign
-    from dockfit.report.builder import _design_map
+    from dockfit.report.figures import design_map_figure
+    from dockfit.warn import collect
 
     t = c.table.copy()
     t["t_tot"] = float("nan")
     c2 = campaign_from_rows(t.to_dict("records"))
-    drawn, warnings = [], []
     res = identify_campaign(c2, cv=False, simulate=False)
-    _design_map(lambda *a, **k: drawn.append(a[0]), c2.table, res, warnings)
-    assert drawn == [] and any("design map skipped: it needs d_dc" in w for w in warnings)
+    with collect() as warnings:
+        spec = design_map_figure(c2.table, res)
+    assert spec is None and any("design map skipped: it needs d_dc" in w for w in warnings)

@@ -27,7 +27,8 @@ def run(args: argparse.Namespace) -> CommandOutput:
 
     os.environ.setdefault("MPLBACKEND", "Agg")
     from dockfit.campaign import load_campaign
-    from dockfit.report.builder import build_report, write_report
+    from dockfit.report.builder import build_report
+    from dockfit.report.writer import write_report
 
     camp = load_campaign(
         args.campaign,

@@ -1,7 +1,8 @@
 """Campaign reports: HTML, PDF, and every table as CSV and LaTeX.
 
-:func:`build_report` computes a :class:`Report`; :func:`write_report` writes it into a
-folder atomically. (The per-run page of ``dockfit analyze --out`` is
+:func:`build_report` computes a :class:`Report` (its steps: ``predictions``, ``tables``,
+``printed``, ``notes``, ``summary``, ``figures``); :func:`write_report` (``writer``) writes it
+into a folder atomically. (The per-run page of ``dockfit analyze --out`` is
 :mod:`dockfit.report.run_page`.)
 """
 
@@ -18,9 +19,20 @@ __all__ = [
     "ReportTable",
     "build_report",
     "format_cell",
+    "load_printed",
     "template",
     "write_report",
 ]
+
+#: Names of the package resolved on first use, and the module of each.
+_LAZY = {
+    "Report": "model",
+    "ReportFigure": "model",
+    "ReportTable": "model",
+    "build_report": "builder",
+    "load_printed": "printed",
+    "write_report": "writer",
+}
 
 
 def template(name: str) -> jinja2.Template:
@@ -82,8 +94,8 @@ def format_cell(v: Any) -> str:
 
 
 def __getattr__(name: str) -> Any:
-    if name in {"Report", "ReportFigure", "ReportTable", "build_report", "write_report"}:
-        from dockfit.report import builder
+    if name in _LAZY:
+        import importlib
 
-        return getattr(builder, name)
+        return getattr(importlib.import_module(f"dockfit.report.{_LAZY[name]}"), name)
     raise AttributeError(f"module 'dockfit.report' has no attribute {name!r}")

@@ -1,4 +1,4 @@
-"""Render a :class:`~dockfit.report.builder.Report` as one self-contained HTML file.
+"""Render a :class:`~dockfit.report.model.Report` as one self-contained HTML file.
 
 Figures are inlined as base64 PNG data URIs; no scripts, fonts or styles are fetched.
 The jinja2 environment autoescapes every value, so a case label, topic name or metadata
@@ -11,7 +11,7 @@ import base64
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # pragma: no cover
-    from dockfit.report.builder import Report
+    from dockfit.report.model import Report
 
 __all__ = ["render_html"]
 

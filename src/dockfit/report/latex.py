@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # pragma: no cover
-    from dockfit.report.builder import ReportTable
+    from dockfit.report.model import ReportTable
 
 __all__ = ["latex_escape", "table_to_latex"]
 

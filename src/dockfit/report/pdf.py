@@ -1,4 +1,4 @@
-"""Render a :class:`~dockfit.report.builder.Report` as PDF with reportlab (pure pip).
+"""Render a :class:`~dockfit.report.model.Report` as PDF with reportlab (pure pip).
 
 Without reportlab, :func:`render_pdf` raises :class:`~dockfit.errors.FeatureUnavailableError`
 and the caller still writes the HTML. All text is XML-escaped before it reaches
@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 from dockfit.errors import FeatureUnavailableError
 
 if TYPE_CHECKING:  # pragma: no cover
-    from dockfit.report.builder import Report
+    from dockfit.report.model import Report
 
 __all__ = ["render_pdf"]
 
