@@ -40,11 +40,13 @@ TYPE_CHECKING = False
 
 if TYPE_CHECKING:
     import signal as _signal  # the same functions, typed
+    from typing import Any
 else:
     import _signal
 
 __all__ = [
     "MESSAGE",
+    "check",
     "deferred",
     "ignore_from_now",
     "install_early",
@@ -104,10 +106,38 @@ def install_early() -> None:
         _signal.signal(_signal.SIGINT, dockfit._leave_on_interrupt)
 
 
+def _quiet_unraisable(unraisable: Any) -> None:
+    """``sys.unraisablehook``: an interrupt raised where Python cannot propagate it is kept.
+
+    A KeyboardInterrupt raised inside a finaliser (``__del__``, a weakref callback, the
+    garbage collector) or an at-fork hook cannot unwind the command: Python prints "Exception
+    ignored in ..." with a traceback and goes on. The interrupt is already recorded
+    (:func:`was_interrupted`), and the command line ends the run as interrupted at its next
+    check, so the noise is dropped; any other unraisable exception is reported as usual.
+    """
+    if isinstance(unraisable.exc_value, KeyboardInterrupt):
+        return
+    sys.__unraisablehook__(unraisable)
+
+
 def raise_on_interrupt() -> None:
     """Work phase: the first interrupt raises KeyboardInterrupt, a second exits at once."""
     if _active() and _signal.getsignal(_signal.SIGINT) is not _signal.SIG_IGN:
+        sys.unraisablehook = _quiet_unraisable
         _signal.signal(_signal.SIGINT, _raise_once)
+
+
+def check() -> None:
+    """Raise KeyboardInterrupt if an interrupt was raised and swallowed on the way.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        When :func:`was_interrupted`: an interrupt landed in a finaliser or a library that
+        caught it, and the command must still end as interrupted.
+    """
+    if _active() and was_interrupted():
+        raise KeyboardInterrupt
 
 
 def ignore_from_now() -> None:

@@ -100,6 +100,7 @@ def dispatch(args: argparse.Namespace) -> CommandOutput:
 
     _interrupt.raise_on_interrupt()  # from here on Ctrl-C unwinds: cleanup runs
     out: CommandOutput = mod.run(args)
+    _interrupt.check()  # an interrupt swallowed on the way (in a finaliser) still counts
     return out
 
 
