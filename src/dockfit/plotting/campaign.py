@@ -15,6 +15,8 @@ import numpy as np
 from dockfit import theory as T  # noqa: N812
 
 if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.figure import Figure
+
     from dockfit.identify.result import CrossValidation, IdentifyResult
 
 __all__ = [
@@ -26,7 +28,7 @@ __all__ = [
 ]
 
 
-def _fig_ax(ax: Any, size: tuple[float, float] = (6.0, 4.5)) -> tuple[Any, Any]:
+def _fig_ax(ax: Any, size: tuple[float, float] = (6.0, 4.5)) -> tuple[Figure, Any]:
     import matplotlib.pyplot as plt
 
     if ax is None:
@@ -42,7 +44,7 @@ def plot_mass_effect(
     points: Sequence[tuple[str, float, float]] = (),
     n: int = 60,
     ax: Any = None,
-) -> Any:
+) -> Figure:
     """The paper's Fig. 3: ``pi sqrt(mu) = t_imp sqrt(1 - zeta^2) sqrt(k)`` over both masses.
 
     Parameters
@@ -86,7 +88,7 @@ def plot_mass_effect(
     return fig
 
 
-def plot_predicted_vs_measured(cv: CrossValidation, *, axes: Any = None) -> Any:
+def plot_predicted_vs_measured(cv: CrossValidation, *, axes: Any = None) -> Figure:
     """Leave-one-out predictions against measured values for t_imp, u_rel_f and t_tot.
 
     Parameters
@@ -153,7 +155,7 @@ def plot_design_map(
     points: Sequence[tuple[str, float, float, bool | None]] = (),
     n: int = 80,
     ax: Any = None,
-) -> Any:
+) -> Figure:
     """Design map: t_tot over probe stiffness k_c and closing speed u0, with the t_d contour.
 
     Uses the closed form (eqs. 1, 3, 14-20, 24 and the Kelvin-Voigt restitution).
@@ -216,7 +218,7 @@ def plot_design_map(
     return fig
 
 
-def plot_identified_stiffness(result: IdentifyResult, ax: Any = None) -> Any:
+def plot_identified_stiffness(result: IdentifyResult, ax: Any = None) -> Figure:
     """Per-case ``k_c`` implied by the measured ``t_imp`` (eq. 14) with each spring's eq. 13 fit.
 
     The paper's describing-function view: the curves are eq. 13 with each spring's
@@ -269,7 +271,7 @@ def plot_identified_stiffness(result: IdentifyResult, ax: Any = None) -> Any:
     return fig
 
 
-def plot_round_trip(result: IdentifyResult, axes: Any = None) -> Any:
+def plot_round_trip(result: IdentifyResult, axes: Any = None) -> Figure:
     """The identified pretensioned spring against the measurements.
 
     Left: ``t_imp`` against ``u_rel_0``; right: the restitution ``u_rel_f / u_rel_0``. Points:

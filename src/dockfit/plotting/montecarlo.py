@@ -7,6 +7,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.figure import Figure
+
     from dockfit.uncertainty.result import MonteCarloResult
 
 __all__ = ["plot_montecarlo", "plot_p_docked", "plot_t_tot"]
@@ -20,7 +22,7 @@ def _axes(ax: Any, figsize: tuple[float, float]) -> Any:
     return ax
 
 
-def plot_montecarlo(result: MonteCarloResult, ax: Any = None, **kwargs: Any) -> Any:
+def plot_montecarlo(result: MonteCarloResult, ax: Any = None, **kwargs: Any) -> Figure:
     """The figure of a study: the P(docked) map (with a grid), else the t_tot distribution.
 
     Parameters
@@ -42,7 +44,7 @@ def plot_montecarlo(result: MonteCarloResult, ax: Any = None, **kwargs: Any) -> 
     return plot_t_tot(result, ax=ax, **kwargs)
 
 
-def plot_p_docked(result: MonteCarloResult, ax: Any = None, *, target: float | None = None) -> Any:
+def plot_p_docked(result: MonteCarloResult, ax: Any = None, *, target: float | None = None) -> Figure:
     """P(docked) over the design grid, with the contour of the target probability.
 
     Two varied names: a colour map of P(docked) with the contour ``P = target`` (solid)
@@ -92,10 +94,11 @@ def plot_p_docked(result: MonteCarloResult, ax: Any = None, *, target: float | N
         ax.set_ylim(-0.02, 1.02)
         ax.set_ylabel("P(docked)")
         ax.legend(loc="best")
-    return ax.figure
+    fig: Figure = ax.figure
+    return fig
 
 
-def plot_t_tot(result: MonteCarloResult, ax: Any = None, *, point: int = 0) -> Any:
+def plot_t_tot(result: MonteCarloResult, ax: Any = None, *, point: int = 0) -> Figure:
     """Distribution of t_tot (eq. 1) against the required docking time t_d.
 
     Parameters
@@ -145,4 +148,5 @@ def plot_t_tot(result: MonteCarloResult, ax: Any = None, *, point: int = 0) -> A
         f"[{result.p_docked_lo[point]:.4f}, {result.p_docked_hi[point]:.4f}]"
     )
     ax.legend(loc="upper right")
-    return ax.figure
+    fig: Figure = ax.figure
+    return fig

@@ -11,6 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
+    from matplotlib.figure import Figure
 
 __all__ = ["SimResult"]
 
@@ -224,7 +225,7 @@ class SimResult:
         df.index.name = "t"
         return df
 
-    def plot(self, ax: Any = None, **kwargs: Any) -> Any:
+    def plot(self, ax: Any = None, **kwargs: Any) -> Figure:
         """Plot contact and controller force (the paper's Fig. 7).
 
         Parameters
@@ -241,11 +242,7 @@ class SimResult:
         """
         from dockfit.plotting.sim import plot_forces
 
-        out = plot_forces(self, ax=ax, **kwargs)
-        if hasattr(out, "savefig"):  # already a figure
-            return out
-        first = np.asarray(out, dtype=object).ravel()[0]
-        return first.figure
+        return plot_forces(self, ax=ax, **kwargs)
 
     def _repr_html_(self) -> str:
         rows = []
