@@ -79,65 +79,79 @@ def _varint_len(arr: NDArray[np.uint8], pos: NDArray[np.int64]) -> NDArray[np.in
     return length
 
 
-_VIEW = {1: ">i1", 2: ">i2", 4: ">i4", 8: ">i8"}
-
-
 def _be_int(arr: NDArray[np.uint8], pos: NDArray[np.int64], size: NDArray[np.int64]) -> NDArray[np.int64]:
-    """Big-endian two's-complement integers of 0-8 bytes (per element) at ``pos``."""
+    """Big-endian two's-complement integers of 0-8 bytes (per element) at ``pos``.
+
+    Built from one 1-D byte gather per byte (much cheaper than a gather of 2-D windows);
+    the widths present are found with one ``bincount``.
+    """
     out = np.zeros(pos.shape[0], dtype=np.int64)
-    if pos.shape[0] and size.min() == size.max() and int(size[0]) in _VIEW:
-        sz = int(size[0])  # the usual case: one width for every row
-        win = np.lib.stride_tricks.sliding_window_view(arr, sz)
-        return win[pos].copy().view(_VIEW[sz]).reshape(-1).astype(np.int64)
-    for sz in np.unique(size).tolist():
+    if not pos.shape[0]:
+        return out
+    counts = np.bincount(size, minlength=9)
+    for sz in np.flatnonzero(counts).tolist():
         if sz == 0:
             continue
-        m = size == sz
-        p = pos[m]
-        win = np.lib.stride_tricks.sliding_window_view(arr, sz)
-        rows = win[p]
-        if sz in _VIEW:
-            out[m] = rows.copy().view(_VIEW[sz]).reshape(-1).astype(np.int64)
-            continue
-        v = np.zeros(p.shape[0], dtype=np.int64)
-        for k in range(sz):
-            v = (v << 8) | rows[:, k].astype(np.int64)
-        sign = 1 << (8 * sz - 1)
-        out[m] = (v ^ sign) - sign  # sign-extend
+        whole = counts[sz] == pos.shape[0]
+        p = pos if whole else pos[size == sz]
+        v = arr[p].astype(np.int64)
+        for k in range(1, sz):
+            v = (v << 8) | arr[p + k]
+        if sz < 8:  # sign-extend (8 bytes wrap into int64 by themselves)
+            sign = 1 << (8 * sz - 1)
+            v = (v ^ sign) - sign
+        if whole:
+            return v
+        out[size == sz] = v
     return out
+
+
+def _interior_children(arr: NDArray[np.uint8], pg: int, page: int) -> list[int] | None:
+    """Child pages of one interior page, left to right (the right-most last)."""
+    base = (pg - 1) * page
+    h = base + (100 if pg == 1 else 0)
+    ncell = int(arr[h + 3]) << 8 | int(arr[h + 4])
+    right = int.from_bytes(bytes(arr[h + 8 : h + 12]), "big")
+    ptrs = arr[h + 12 : h + 12 + 2 * ncell].astype(np.int64)
+    if ptrs.shape[0] != 2 * ncell:
+        return None
+    offs = base + (ptrs[0::2] << 8 | ptrs[1::2])
+    if (offs + 4 > base + page).any():
+        return None
+    kids = arr[offs].astype(np.int64) << 24 | arr[offs + 1].astype(np.int64) << 16
+    kids |= arr[offs + 2].astype(np.int64) << 8 | arr[offs + 3]
+    return [*kids.tolist(), right]
 
 
 def _leaves(arr: NDArray[np.uint8], root: int, page: int, n_pages: int) -> list[int] | None:
-    """Leaf pages of the table b-tree, in rowid order (None on anything unexpected)."""
-    out: list[int] = []
-    stack = [root]
+    """Leaf pages of the table b-tree, in rowid order (None on anything unexpected).
+
+    A SQLite table b-tree keeps every leaf at the same depth, so the tree is walked level
+    by level, left to right: only interior pages are visited one by one, and the page
+    types of a whole level are checked at once.
+    """
+    level = [root]
     seen: set[int] = set()
-    while stack:
-        pg = stack.pop()
-        if not 1 <= pg <= n_pages or pg in seen:
+    while True:
+        pages = np.asarray(level, dtype=np.int64)
+        if (pages < 1).any() or (pages > n_pages).any() or seen.intersection(level):
             return None
-        seen.add(pg)
-        base = (pg - 1) * page
-        h = base + (100 if pg == 1 else 0)
-        kind = int(arr[h])
-        if kind == _LEAF:
-            out.append(pg)
-            continue
-        if kind != _INTERIOR:
+        if len(set(level)) != len(level):
             return None
-        ncell = int(arr[h + 3]) << 8 | int(arr[h + 4])
-        right = int.from_bytes(bytes(arr[h + 8 : h + 12]), "big")
-        ptrs = arr[h + 12 : h + 12 + 2 * ncell].astype(np.int64)
-        if ptrs.shape[0] != 2 * ncell:
-            return None
-        offs = base + (ptrs[0::2] << 8 | ptrs[1::2])
-        if (offs + 4 > base + page).any():
-            return None
-        kids = np.lib.stride_tricks.sliding_window_view(arr, 4)[offs].copy().view(">u4").reshape(-1).tolist()
-        # depth first, left to right: push right-most first
-        stack.append(right)
-        stack.extend(reversed(kids))
-    return out
+        seen.update(level)
+        heads = (pages - 1) * page + np.where(pages == 1, 100, 0)
+        kinds = arr[heads]
+        if (kinds == _LEAF).all():
+            return level
+        if not (kinds == _INTERIOR).all():
+            return None  # a mixed level: not a table b-tree as SQLite writes it
+        nxt: list[int] = []
+        for pg in level:
+            kids = _interior_children(arr, pg, page)
+            if kids is None:
+                return None
+            nxt.extend(kids)
+        level = nxt
 
 
 def read_messages(
@@ -202,9 +216,10 @@ def _read(
     np.cumsum(ncell[:-1], out=first[1:])
     grp = np.repeat(np.arange(ncell.size, dtype=np.int64), ncell)
     pp = h[grp] + 8 + 2 * (np.arange(total, dtype=np.int64) - first[grp])
-    ptr = np.lib.stride_tricks.sliding_window_view(arr, 2)[pp].copy().view(">u2").reshape(-1)
-    cell = base[grp] + ptr.astype(np.int64)
-    if (cell >= base[grp] + page).any():
+    ptr = arr[pp].astype(np.int64) << 8 | arr[pp + 1]
+    page_base = base[grp]
+    cell = page_base + ptr
+    if (cell >= page_base + page).any():
         return None
     psize, l1 = _varints(arr, cell)
     l2 = _varint_len(arr, cell + l1)  # the rowid (the id column's value) is not needed
@@ -212,8 +227,10 @@ def _read(
     hsize, l3 = _varints(arr, s)
     if (s + l3 + 4 > arr.shape[0]).any():
         return None
-    st = np.lib.stride_tricks.sliding_window_view(arr, 3)[s + l3].astype(np.int64)
-    st_id, st_topic, st_time = st[:, 0], st[:, 1], st[:, 2]
+    q = s + l3
+    st_id = arr[q].astype(np.int64)
+    st_topic = arr[q + 1].astype(np.int64)
+    st_time = arr[q + 2].astype(np.int64)
     st_data, l4 = _varints(arr, s + l3 + 3)
     if (hsize != l3 + 3 + l4).any() or (st_id != 0).any():
         return None
@@ -234,7 +251,7 @@ def _read(
     if (psize[sel] > local_max).any():
         return None
     end = s + psize
-    if (end[sel] > base[grp][sel] + usable).any():
+    if (end[sel] > page_base[sel] + usable).any():
         return None
     if not sel.all():
         v, st_time, sz_time, sz_topic, st_data, topic, end = (
