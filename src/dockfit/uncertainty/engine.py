@@ -330,120 +330,174 @@ def montecarlo(
     UsageError
         When a name is both varied and sampled, or on bad sizes.
     """
-    from dockfit.parallel import run_tasks
-    from dockfit.warn import collect, warn
+    from dockfit.warn import collect
 
     with collect() as msgs:
         params = params if params is not None else Params()
-        if isinstance(samples, bool) or int(samples) < 1:
-            raise UsageError(f"--samples {samples} must be at least 1")
-        samples = int(samples)
-        if target is not None and not (0.0 < float(target) < 1.0):
-            raise UsageError(f"--target {target} must be a probability between 0 and 1")
+        samples = _check_counts(samples, target)
         dd = _as_dists(dists)
         names, axes, pts = _grid_points(grid)
-        both = [n for n in names if n in dd]
-        if both:
-            raise UsageError(
-                f"{', '.join(both)} is both varied (--vary) and sampled (--dist); give one"
-            )
+        _refuse_overlap(names, dd, "sampled (--dist)")
         if mode is None:
             mode = "passive" if identified is not None else "impedance"
-        ident = None
-        if identified is not None:
-            if mode != "passive":
-                raise ParameterError(
-                    "--identified samples a passive spring's parameters; use --mode passive"
-                )
-            given = {k for k, v in params.to_dict().items() if v is not None}
-            ident = load_identified(
-                identified, params.k_cp, needed_from_elsewhere=[*dd, *given], dist_names=list(dd)
-            )
-            ident = ident.without(list(dd))
-            clash = [n for n in names if n in ident.sampled]
-            if clash:
-                raise UsageError(
-                    f"{', '.join(clash)} is both varied (--vary) and sampled from --identified; "
-                    "give one"
-                )
+        ident = _identified(identified, mode, params, dd)
+        if ident is not None:
+            _refuse_overlap(names, ident.sampled, "sampled from --identified")
         base: dict[str, float | None] = {
-            **params.to_dict(),
-            "u0": u0,
-            "k_f": k_f,
-            "b_f": b_f,
-            "m_f": m_f,
-        }
+            **params.to_dict(), "u0": u0, "k_f": k_f, "b_f": b_f, "m_f": m_f,
+        }  # fmt: skip
         spec = _Spec(
             base=base, mode=mode, dists=tuple(dd[k] for k in sorted(dd)), ident=ident,
             grid_names=tuple(names), samples=samples, seed=int(seed),
             keep=samples_out is not None,
         )  # fmt: skip
         _check_central(spec, pts)
-        n_pts = pts.shape[0]
-        n_chunks = math.ceil(samples / CHUNK_SAMPLES)
-        per_chunk = min(CHUNK_SAMPLES, samples)
-        block = max(1, TASK_SIMULATIONS // per_chunk)
-        tasks = [
-            (spec, c, p0, pts[p0 : p0 + block])
-            for c in range(n_chunks)
-            for p0 in range(0, n_pts, block)
-        ]
-        n_valid = np.zeros(n_pts, np.int64)
-        n_docked = np.zeros(n_pts, np.int64)
-        n_failed = np.zeros(n_pts, np.int64)
-        sketches = [LogSketch() for _ in range(n_pts)]
-        errors: Counter[str] = Counter()
-        n_fb = 0
-        writer = _SamplesWriter(samples_out) if samples_out is not None else None
-        if writer is not None:
-            writer.__enter__()
-        try:
-            for _, out in run_tasks(
-                _run_task, tasks, workers=workers, scheduler=scheduler, progress=progress,
-                label="montecarlo", ordered=writer is not None,
-            ):  # fmt: skip
-                sl = slice(out.first_point, out.first_point + out.n_valid.size)
-                n_valid[sl] += out.n_valid
-                n_docked[sl] += out.n_docked
-                n_failed[sl] += out.n_failed
-                for j, sk in enumerate(out.sketches):
-                    sketches[out.first_point + j] = sketches[out.first_point + j].merge(sk)
-                errors.update(out.errors)
-                n_fb += out.n_fallback
-                if writer is not None and out.table is not None:
-                    writer.write(out.table)
-        except BaseException as exc:
-            if writer is not None:
-                writer.__exit__(type(exc), exc, exc.__traceback__)
-            raise
-        if writer is not None:
-            writer.__exit__(None, None, None)
-        if errors:
-            total = sum(errors.values())
-            top = "; ".join(
-                f"{m} ({c})" for m, c in sorted(errors.items(), key=lambda x: (-x[1], x[0]))[:3]
-            )
-            warn(
-                f"{total} of {samples * n_pts} draws could not be simulated and are left out of "
-                f"P(docked): {top}"
-            )
-        p, lo, hi = wilson_interval(n_docked, n_valid)
-        q = {k: np.array([s.quantile(v) for s in sketches]) for k, v in
-             (("q05", 0.05), ("q50", 0.5), ("q95", 0.95))}  # fmt: skip
-        met = None
-        if target is not None:
-            met = [int(i) for i in np.flatnonzero(lo >= float(target))]
-        uncertain = [d.label for d in spec.dists]
-        if ident is not None and ident.sampled:
-            uncertain.insert(0, ident.label)
+        agg = _run_study(spec, pts, workers, scheduler, progress, samples_out)
+        agg.warn_failures(samples * pts.shape[0])
         t_d = params.t_d if "t_d" not in dd and "t_d" not in names else None
-        res = MonteCarloResult(
-            samples=samples, seed=int(seed), mode=mode, grid_names=list(names), grid=pts,
-            axes=axes, p_docked=p, p_docked_lo=lo, p_docked_hi=hi, t_tot_q05=q["q05"],
-            t_tot_q50=q["q50"], t_tot_q95=q["q95"], n_valid=n_valid, n_docked=n_docked,
-            n_failed=n_failed, target=None if target is None else float(target),
-            target_met=met, t_d=t_d, uncertain=uncertain, n_fallback=n_fb,
-            sketches=sketches if n_pts <= _KEEP_SKETCHES else [],
-        )  # fmt: skip
+        res = agg.result(spec, axes, target, t_d)
     res.warnings = list(msgs)
     return res
+
+
+def _check_counts(samples: int, target: float | None) -> int:
+    """``--samples`` at least 1 and ``--target`` a probability (UsageError otherwise)."""
+    if isinstance(samples, bool) or int(samples) < 1:
+        raise UsageError(f"--samples {samples} must be at least 1")
+    if target is not None and not (0.0 < float(target) < 1.0):
+        raise UsageError(f"--target {target} must be a probability between 0 and 1")
+    return int(samples)
+
+
+def _refuse_overlap(varied: Sequence[str], sampled: Any, how: str) -> None:
+    """A name may be varied (a grid axis) or sampled, not both."""
+    both = [n for n in varied if n in sampled]
+    if both:
+        raise UsageError(f"{', '.join(both)} is both varied (--vary) and {how}; give one")
+
+
+def _identified(
+    identified: str | Path | None, mode: str, params: Params, dd: Mapping[str, Distribution]
+) -> IdentifiedDistribution | None:
+    """The identified spring's distribution, less the names ``--dist`` samples otherwise."""
+    if identified is None:
+        return None
+    if mode != "passive":
+        raise ParameterError(
+            "--identified samples a passive spring's parameters; use --mode passive"
+        )
+    given = {k for k, v in params.to_dict().items() if v is not None}
+    ident = load_identified(
+        identified, params.k_cp, needed_from_elsewhere=[*dd, *given], dist_names=list(dd)
+    )
+    return ident.without(list(dd))
+
+
+def _tasks(spec: _Spec, pts: FArr) -> list[tuple[_Spec, int, int, FArr]]:
+    """The work: every chunk of draws times every block of grid points (fixed sizes)."""
+    n_chunks = math.ceil(spec.samples / CHUNK_SAMPLES)
+    per_chunk = min(CHUNK_SAMPLES, spec.samples)
+    block = max(1, TASK_SIMULATIONS // per_chunk)
+    return [
+        (spec, c, p0, pts[p0 : p0 + block])
+        for c in range(n_chunks)
+        for p0 in range(0, pts.shape[0], block)
+    ]
+
+
+class _Aggregate:
+    """Counts and t_tot sketches per grid point, merged as the task results stream in.
+
+    Integer counts and mergeable sketches: the totals do not depend on the order in which
+    tasks arrive, so any worker count or scheduler gives the same result.
+    """
+
+    def __init__(self, grid: FArr) -> None:
+        n_pts = grid.shape[0]
+        self.grid = grid
+        self.n_valid = np.zeros(n_pts, np.int64)
+        self.n_docked = np.zeros(n_pts, np.int64)
+        self.n_failed = np.zeros(n_pts, np.int64)
+        self.sketches = [LogSketch() for _ in range(n_pts)]
+        self.errors: Counter[str] = Counter()
+        self.n_fallback = 0
+
+    def add(self, out: _TaskOut) -> None:
+        """Merge one task's result."""
+        sl = slice(out.first_point, out.first_point + out.n_valid.size)
+        self.n_valid[sl] += out.n_valid
+        self.n_docked[sl] += out.n_docked
+        self.n_failed[sl] += out.n_failed
+        for j, sk in enumerate(out.sketches):
+            self.sketches[out.first_point + j] = self.sketches[out.first_point + j].merge(sk)
+        self.errors.update(out.errors)
+        self.n_fallback += out.n_fallback
+
+    def warn_failures(self, n_draws: int) -> None:
+        """One warning naming the commonest reasons draws could not be simulated."""
+        from dockfit.warn import warn
+
+        if not self.errors:
+            return
+        total = sum(self.errors.values())
+        top = "; ".join(
+            f"{m} ({c})" for m, c in sorted(self.errors.items(), key=lambda x: (-x[1], x[0]))[:3]
+        )
+        warn(
+            f"{total} of {n_draws} draws could not be simulated and are left out of "
+            f"P(docked): {top}"
+        )
+
+    def result(
+        self, spec: _Spec, axes: Any, target: float | None, t_d: float | None
+    ) -> MonteCarloResult:
+        """The study's result: P(docked), its Wilson interval, the t_tot quantiles."""
+        p, lo, hi = wilson_interval(self.n_docked, self.n_valid)
+        q = {k: np.array([s.quantile(v) for s in self.sketches]) for k, v in
+             (("q05", 0.05), ("q50", 0.5), ("q95", 0.95))}  # fmt: skip
+        met = None if target is None else [int(i) for i in np.flatnonzero(lo >= float(target))]
+        uncertain = [d.label for d in spec.dists]
+        if spec.ident is not None and spec.ident.sampled:
+            uncertain.insert(0, spec.ident.label)
+        n_pts = self.n_valid.size
+        return MonteCarloResult(
+            samples=spec.samples, seed=spec.seed, mode=spec.mode,
+            grid_names=list(spec.grid_names), grid=self.grid, axes=axes, p_docked=p,
+            p_docked_lo=lo, p_docked_hi=hi, t_tot_q05=q["q05"], t_tot_q50=q["q50"],
+            t_tot_q95=q["q95"], n_valid=self.n_valid, n_docked=self.n_docked,
+            n_failed=self.n_failed, target=None if target is None else float(target),
+            target_met=met, t_d=t_d, uncertain=uncertain, n_fallback=self.n_fallback,
+            sketches=self.sketches if n_pts <= _KEEP_SKETCHES else [],
+        )  # fmt: skip
+
+
+def _run_study(
+    spec: _Spec,
+    pts: FArr,
+    workers: int | None,
+    scheduler: str | None,
+    progress: bool | None,
+    samples_out: str | Path | None,
+) -> _Aggregate:
+    """Run every task through the execution engine, aggregating (and keeping) as they come."""
+    from dockfit.parallel import run_tasks
+
+    agg = _Aggregate(pts)
+    writer = _SamplesWriter(samples_out) if samples_out is not None else None
+    if writer is not None:
+        writer.__enter__()
+    try:
+        for _, out in run_tasks(
+            _run_task, _tasks(spec, pts), workers=workers, scheduler=scheduler,
+            progress=progress, label="montecarlo", ordered=writer is not None,
+        ):  # fmt: skip
+            agg.add(out)
+            if writer is not None and out.table is not None:
+                writer.write(out.table)
+    except BaseException as exc:
+        if writer is not None:
+            writer.__exit__(type(exc), exc, exc.__traceback__)
+        raise
+    if writer is not None:
+        writer.__exit__(None, None, None)
+    return agg
