@@ -233,35 +233,54 @@ def load_identified(
         When no spring has that ``k_cp`` (exit 3), or a needed parameter (``p``, the
         damping, ``d_dc``) is not identified and not given otherwise.
     """
-    from dockfit._files import read_input_bytes
-    from dockfit.params import PARAM_KEYS
-
     p = Path(path)
+    doc, springs = _read_identify_json(p)
+    spring = _pick_spring(springs, k_cp, p.name)
+    assert k_cp is not None
+    source = f"{p.name}, spring k_cp = {k_cp:g} N/m"
+    names, mean, C = _covariance(doc, spring, source)
+    cand = _reported_names(spring)
+    names, mean, C = _add_independent(doc, spring, cand, names, mean, C)
+    _check_covariance(C, names, source)
+    fixed, bounded = _the_rest(
+        doc, spring, cand, names, source, needed_from_elsewhere, dist_names
+    )
+    return IdentifiedDistribution(
+        names=tuple(names), mean=np.asarray(mean, dtype=float), cov=C, k_cp=float(k_cp),
+        source=source, fixed=fixed, bounded=bounded,
+    )  # fmt: skip
+
+
+_HINT = "give the file 'dockfit identify CAMPAIGN --json FILE' wrote"
+
+
+def _read_identify_json(p: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """The identify JSON and its ``springs`` list (InputError on anything else)."""
+    from dockfit._files import read_input_bytes
+
     raw = read_input_bytes(
         p,
         "--identified file",
-        missing_hint="give the file 'dockfit identify CAMPAIGN --json FILE' wrote",
+        missing_hint=_HINT,
         folder_hint="give the JSON file 'dockfit identify --json FILE' wrote",
     )
     try:
         doc = json.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(
-            f"--identified {str(p)!r} is not JSON ({exc}); give the file 'dockfit identify "
-            "CAMPAIGN --json FILE' wrote"
-        ) from None
+        raise InputError(f"--identified {str(p)!r} is not JSON ({exc}); {_HINT}") from None
     springs = doc.get("springs") if isinstance(doc, dict) else None
     if not isinstance(springs, list) or not all(isinstance(s, dict) for s in springs):
-        raise InputError(
-            f"--identified {str(p)!r} has no 'springs' list; give the file 'dockfit identify "
-            "CAMPAIGN --json FILE' wrote"
-        )
-    # the spring is named by the k_cp the campaign gave (identify --free-k-cp fits k_cp too)
+        raise InputError(f"--identified {str(p)!r} has no 'springs' list; {_HINT}")
+    return doc, springs
+
+
+def _pick_spring(springs: list[dict[str, Any]], k_cp: float | None, name: str) -> dict[str, Any]:
+    """The spring named by ``k_cp`` (the k_cp the campaign gave; --free-k-cp fits k_cp too)."""
     have = [_num(s.get("k_cp_nominal", s.get("k_cp"))) for s in springs]
     listed = ", ".join(f"{k:g}" for k in have if k is not None) or "none"
     if k_cp is None:
         raise ParameterError(
-            f"--identified needs --k-cp K to choose the spring (in {p.name}: k_cp = {listed} N/m)"
+            f"--identified needs --k-cp K to choose the spring (in {name}: k_cp = {listed} N/m)"
         )
     match = [
         s
@@ -270,11 +289,18 @@ def load_identified(
     ]
     if not match:
         raise ParameterError(
-            f"{p.name} has no spring with k_cp = {k_cp:g} N/m (its springs: k_cp = {listed} N/m); "
+            f"{name} has no spring with k_cp = {k_cp:g} N/m (its springs: k_cp = {listed} N/m); "
             "give one of those to --k-cp"
         )
-    spring = match[0]
-    source = f"{p.name}, spring k_cp = {k_cp:g} N/m"
+    return match[0]
+
+
+def _covariance(
+    doc: Mapping[str, Any], spring: Mapping[str, Any], source: str
+) -> tuple[list[str], list[float], FArr]:
+    """Names, values and covariance of the spring's joint normal (simulate parameters only)."""
+    from dockfit.params import PARAM_KEYS
+
     cov_obj = spring.get("covariance")
     names: list[str] = []
     C = np.zeros((0, 0))
@@ -286,46 +312,83 @@ def load_identified(
             raise InputError(
                 f"{source}: 'covariance' must be {{'names': [...], 'matrix': [[...]]}}"
             ) from None
-    # names that are simulate parameters only (p_eq13 and the like are ignored)
-    keep = [i for i, n in enumerate(names) if n in PARAM_KEYS]
+    keep = [i for i, n in enumerate(names) if n in PARAM_KEYS]  # p_eq13 and the like: no
     names = [names[i] for i in keep]
     C = C[np.ix_(keep, keep)] if keep else np.zeros((0, 0))
     mean = []
     for n in names:
-        v = _num(spring.get(n)) if n != "d_dc" or n in spring else _num(doc.get(n))
+        v = _num(spring.get(n)) if n in spring else None
         if v is None and n == "d_dc":
             v = _num(doc.get("d_dc"))
         if v is None:
             raise InputError(f"{source}: {n} is in the covariance but has no value")
         mean.append(v)
-    # identified names with a standard error but no covariance entry: independent
-    cand = list(
+    return names, mean, C
+
+
+def _reported_names(spring: Mapping[str, Any]) -> list[str]:
+    """The simulate parameters the spring reports (a ``_status`` or ``_stderr`` key)."""
+    from dockfit.params import PARAM_KEYS
+
+    return list(
         dict.fromkeys(
             k.rsplit("_", 1)[0]
             for k in spring
             if k.endswith(("_status", "_stderr")) and k.rsplit("_", 1)[0] in PARAM_KEYS
         )
     )
-    for n in cand:
-        if n not in names and spring.get(f"{n}_status", "identified") == "identified":
-            v, se = _num(spring.get(n)), _num(spring.get(f"{n}_stderr"))
-            if v is not None and se is not None:
-                names.append(n)
-                mean.append(v)
-                C = _grow(C, se * se)
+
+
+def _add_independent(
+    doc: Mapping[str, Any],
+    spring: Mapping[str, Any],
+    cand: list[str],
+    names: list[str],
+    mean: list[float],
+    C: FArr,
+) -> tuple[list[str], list[float], FArr]:
+    """Identified names with a standard error but no covariance entry join, independent."""
+    extra = [
+        (n, _num(spring.get(n)), _num(spring.get(f"{n}_stderr")))
+        for n in cand
+        if n not in names and spring.get(f"{n}_status", "identified") == "identified"
+    ]
     if "d_dc" not in names:
-        v, se = _num(doc.get("d_dc")), _num(doc.get("d_dc_stderr"))
+        extra.append(("d_dc", _num(doc.get("d_dc")), _num(doc.get("d_dc_stderr"))))
+    names, mean = list(names), list(mean)
+    for n, v, se in extra:
         if v is not None and se is not None:
-            names.append("d_dc")
+            names.append(n)
             mean.append(v)
             C = _grow(C, se * se)
+    return names, mean, C
+
+
+def _check_covariance(C: FArr, names: list[str], source: str) -> None:
+    """Finite, symmetric and positive semi-definite (InputError otherwise)."""
     if not np.all(np.isfinite(C)) or not np.allclose(C, C.T, rtol=1e-8, atol=0.0):
         raise InputError(f"{source}: the covariance matrix must be finite and symmetric")
     if names and np.min(np.linalg.eigvalsh(C)) < -1e-9 * max(
         float(np.max(np.abs(np.diag(C)))), 1e-300
     ):
         raise InputError(f"{source}: the covariance matrix is not positive semi-definite")
-    # what the simulation needs: p, the damping(s) the spring reports, the campaign's d_dc
+
+
+def _the_rest(
+    doc: Mapping[str, Any],
+    spring: Mapping[str, Any],
+    cand: list[str],
+    names: list[str],
+    source: str,
+    needed_from_elsewhere: Sequence[str],
+    dist_names: Sequence[str],
+) -> tuple[dict[str, float], dict[str, tuple[float, float]]]:
+    """What the simulation needs besides the normal: fixed values and bounded intervals.
+
+    p, the damping(s) the spring reports and the campaign's d_dc; a name the campaign does
+    not determine must come from elsewhere (``--dist``, ``--params``, a flag), or it is a
+    ParameterError naming the flag.
+    """
     needed = ["p", *[n for n in cand if n not in ("p", "k_cp", "d_dc")], "d_dc"]
     fixed: dict[str, float] = {}
     bounded: dict[str, tuple[float, float]] = {}
@@ -353,10 +416,7 @@ def load_identified(
             f"{source}: {n} is {what} by the campaign; give it with {flag} (or --params) or "
             f"--dist {n}=..."
         )
-    return IdentifiedDistribution(
-        names=tuple(names), mean=np.asarray(mean, dtype=float), cov=C, k_cp=float(k_cp),
-        source=source, fixed=fixed, bounded=bounded,
-    )  # fmt: skip
+    return fixed, bounded
 
 
 def _bound_interval(spring: Mapping[str, Any], n: str) -> tuple[float, float] | None:
