@@ -187,18 +187,74 @@ def estimate_clock_offset(
         If the poses cannot locate it.
     """
     tw, f, (lo, hi), _noise = force_pulse(wrench)
-    dur = float(tw[hi] - tw[lo])
-    dtw = np.diff(tw, prepend=tw[0])
-    J = np.cumsum(f * dtw)
-    K = np.cumsum(J * dtw)
-    imp = float(J[-1])
-    if not imp > 0:
-        raise NoImpactError("the force pulse has no net impulse; cannot synchronise the clocks")
-    t_half_f = float(np.interp(0.5 * imp, J[lo : hi + 1], tw[lo : hi + 1]))
-
+    pulse = _PulseIntegral(tw, f, lo, hi)
     xp, r, tp0 = _relative_distance(chaser, target)
-    # coarse: peak of the smoothed relative acceleration (second difference over h)
-    h = max(dur, 0.1)
+    tau0 = _coarse_offset(xp, r, pulse)  # t_pose_rel = t_wrench_rel + tau
+    base_ns = tp0 - int(wrench.t_ns[0])
+
+    def window(tau: float) -> NDArray[np.bool_]:
+        sel: NDArray[np.bool_] = (xp >= pulse.t0 + tau - before_s) & (xp <= pulse.t1 + tau + after_s)
+        return sel
+
+    sel = window(tau0)
+    if sel.sum() < 30:
+        raise InputError(
+            "too few pose samples around the impact to synchronise the clocks; check the "
+            "pose files or give clock_offset_s in the run manifest"
+        )
+    span = max(0.3, pulse.duration)
+    taus = tau0 + np.arange(-span, span + 1e-9, 0.002)
+    ssr, _n = _ssr_profile(xp[sel], r[sel], pulse, taus)
+    if not np.isfinite(ssr).any():
+        raise InputError(
+            "the poses do not fit the force pulse; give clock_offset_s in the manifest"
+        )
+    tb = float(taus[int(np.argmin(ssr))])
+    sel = window(tb)
+    fine = tb + np.arange(-0.004, 0.004 + 1e-12, 0.0002)
+    ssr_f, n = _ssr_profile(xp[sel], r[sel], pulse, fine)
+    tau, stderr = _refine_minimum(fine, ssr_f, n)
+    return ClockSync(
+        offset_ns=base_ns + round(tau * 1e9),
+        stderr_ns=stderr * 1e9,
+        n_samples=n,
+        coarse_offset_ns=base_ns + round(tau0 * 1e9),
+    )
+
+
+class _PulseIntegral:
+    """The force pulse's impulse ``J(t)`` and its double integral ``K(t)`` (wrench clock)."""
+
+    def __init__(self, tw: FArr, f: FArr, lo: int, hi: int) -> None:
+        dtw = np.diff(tw, prepend=tw[0])
+        J = np.cumsum(f * dtw)
+        K = np.cumsum(J * dtw)
+        imp = float(J[-1])
+        if not imp > 0:
+            raise NoImpactError("the force pulse has no net impulse; cannot synchronise the clocks")
+        self.t0, self.t1 = float(tw[lo]), float(tw[hi])
+        self.duration = self.t1 - self.t0
+        #: wrench-clock time at which half of the impulse has passed, s
+        self.t_half = float(np.interp(0.5 * imp, J[lo : hi + 1], tw[lo : hi + 1]))
+        self._t = tw[lo : hi + 1]
+        self._k = K[lo : hi + 1]
+        self._k_end, self._j_end = float(self._k[-1]), float(J[hi])
+
+    def k(self, u: FArr) -> FArr:
+        """Double integral of the pulse at wrench-clock times u (0 before, linear after)."""
+        out = np.interp(u, self._t, self._k, left=0.0, right=self._k_end)
+        after = u > self.t1
+        out[after] = self._k_end + self._j_end * (u[after] - self.t1)
+        return np.asarray(out, dtype=np.float64)
+
+
+def _coarse_offset(xp: FArr, r: FArr, pulse: _PulseIntegral) -> float:
+    """Offset putting the peak of the smoothed relative acceleration at the half impulse, s.
+
+    The acceleration is the second difference of the relative distance over ``h`` (the
+    pulse's duration, at least 0.1 s) on a 5 ms grid.
+    """
+    h = max(pulse.duration, 0.1)
     grid = np.arange(xp[0], xp[-1], 0.005)
     if grid.size < 10:
         raise InputError("the pose series are too short to synchronise the clocks")
@@ -209,79 +265,52 @@ def estimate_clock_offset(
             "the pose series are too short around the impact to synchronise the clocks"
         )
     acc = (rg[2 * m :] - 2 * rg[m:-m] + rg[: -2 * m]) / h**2
-    t_acc = grid[m:-m]
-    t_peak_p = float(t_acc[int(np.argmax(acc))])
-    # offset in the relative clocks: t_pose_rel = t_wrench_rel + tau
-    tau0 = t_peak_p - t_half_f
-    base_ns = tp0 - int(wrench.t_ns[0])
+    t_peak_p = float(grid[m:-m][int(np.argmax(acc))])
+    return t_peak_p - pulse.t_half
 
-    seg_t = tw[lo : hi + 1]
-    seg_k = K[lo : hi + 1]
-    k_end, j_end, t_end = float(seg_k[-1]), float(J[hi]), float(seg_t[-1])
 
-    def kcurve(u: FArr) -> FArr:
-        """Double integral of the pulse at wrench-clock times u (0 before, linear after)."""
-        out = np.interp(u, seg_t, seg_k, left=0.0, right=k_end)
-        after = u > t_end
-        out[after] = k_end + j_end * (u[after] - t_end)
-        return np.asarray(out, dtype=np.float64)
+def _ssr_profile(x: FArr, r: FArr, pulse: _PulseIntegral, taus: FArr) -> tuple[FArr, int]:
+    """Residual sum of squares of ``r = a + b t + c K(t - tau)`` for every tau (vectorised).
 
-    def ssr_for(taus: FArr, sel: NDArray[np.bool_]) -> tuple[FArr, int]:
-        """Residual sum of squares of r = a + b t + c K(t - tau) for every tau (vectorised)."""
-        x = xp[sel]
-        y = r[sel] - r[sel].mean()
-        xm = x - x.mean()
-        n = x.size
-        out = np.empty(taus.shape[0])
-        sxx = float(xm @ xm)
-        sxy = float(xm @ y)
-        syy = float(y @ y)
-        for i0 in range(0, taus.shape[0], 64):
-            tb = taus[i0 : i0 + 64]
-            k = kcurve((x[None, :] - tb[:, None]).ravel()).reshape(tb.size, n)
-            k = k - k.mean(axis=1, keepdims=True)  # the constant column is absorbed
-            skk = np.einsum("ij,ij->i", k, k)
-            skx = k @ xm
-            sky = k @ y
-            det = sxx * skk - skx**2
-            ok = det > 1e-12 * sxx * np.maximum(skk, 1e-300)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                cb = (skk * sxy - skx * sky) / det
-                cc = (sxx * sky - skx * sxy) / det
-                ssr = syy - cb * sxy - cc * sky
-            out[i0 : i0 + 64] = np.where(ok & (cc > 0), np.maximum(ssr, 0.0), np.inf)
-        return out, int(n)
+    A tau whose fit needs a non-positive impulse coefficient ``c`` (or is singular) gets
+    infinity. Returns the profile and the number of pose samples.
+    """
+    y = r - r.mean()
+    xm = x - x.mean()
+    n = x.size
+    out = np.empty(taus.shape[0])
+    sxx = float(xm @ xm)
+    sxy = float(xm @ y)
+    syy = float(y @ y)
+    for i0 in range(0, taus.shape[0], 64):
+        tb = taus[i0 : i0 + 64]
+        k = pulse.k((x[None, :] - tb[:, None]).ravel()).reshape(tb.size, n)
+        k = k - k.mean(axis=1, keepdims=True)  # the constant column is absorbed
+        skk = np.einsum("ij,ij->i", k, k)
+        skx = k @ xm
+        sky = k @ y
+        det = sxx * skk - skx**2
+        ok = det > 1e-12 * sxx * np.maximum(skk, 1e-300)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cb = (skk * sxy - skx * sky) / det
+            cc = (sxx * sky - skx * sxy) / det
+            ssr = syy - cb * sxy - cc * sky
+        out[i0 : i0 + 64] = np.where(ok & (cc > 0), np.maximum(ssr, 0.0), np.inf)
+    return out, int(n)
 
-    def window(tau: float) -> NDArray[np.bool_]:
-        a = tw[lo] + tau - before_s
-        b = tw[hi] + tau + after_s
-        sel: NDArray[np.bool_] = (xp >= a) & (xp <= b)
-        return sel
 
-    span = max(0.3, dur)
-    sel = window(tau0)
-    if sel.sum() < 30:
-        raise InputError(
-            "too few pose samples around the impact to synchronise the clocks; check the "
-            "pose files or give clock_offset_s in the run manifest"
-        )
-    taus = tau0 + np.arange(-span, span + 1e-9, 0.002)
-    ssr, _n = ssr_for(taus, sel)
-    if not np.isfinite(ssr).any():
-        raise InputError(
-            "the poses do not fit the force pulse; give clock_offset_s in the manifest"
-        )
-    tb = float(taus[int(np.argmin(ssr))])
-    sel = window(tb)
-    fine = tb + np.arange(-0.004, 0.004 + 1e-12, 0.0002)
-    ssr_f, n = ssr_for(fine, sel)
+def _refine_minimum(fine: FArr, ssr_f: FArr, n: int) -> tuple[float, float]:
+    """The profile's minimum by a least-squares parabola within +-2 ms, and its stderr, s.
+
+    The standard error is that of the offset in the model's residual variance; without a
+    usable parabola, the grid minimum and a 2 ms stderr.
+    """
     ok = np.isfinite(ssr_f)
-    i = int(np.argmin(np.where(ok, ssr_f, np.inf)))
-    # parabola through the points within +-2 ms of the minimum
     if not ok.any():
         raise InputError(
             "the poses do not fit the force pulse; give clock_offset_s in the manifest"
         )
+    i = int(np.argmin(np.where(ok, ssr_f, np.inf)))
     near = ok & (np.abs(fine - fine[i]) <= 0.002)
     a2 = 0.0
     cpar = np.zeros(3)
@@ -291,18 +320,10 @@ def estimate_clock_offset(
         V = np.column_stack([xs**2, xs, np.ones_like(xs)])
         cpar = np.linalg.lstsq(V, ssr_f[near], rcond=None)[0]
         a2 = float(cpar[0])
-    if a2 > 0 and np.isfinite(a2):
-        tau = float(fine[i] - cpar[1] / (2 * a2))
-        if abs(tau - fine[i]) > 0.002:
-            tau = float(fine[i])
-        s2 = float(ssr_f[i]) / max(n - 3, 1)
-        stderr = float(np.sqrt(2 * s2 / (2 * a2)))
-    else:
+    if not (a2 > 0 and np.isfinite(a2)):
+        return float(fine[i]), 0.002
+    tau = float(fine[i] - cpar[1] / (2 * a2))
+    if abs(tau - fine[i]) > 0.002:
         tau = float(fine[i])
-        stderr = 0.002
-    return ClockSync(
-        offset_ns=base_ns + round(tau * 1e9),
-        stderr_ns=stderr * 1e9,
-        n_samples=n,
-        coarse_offset_ns=base_ns + round(tau0 * 1e9),
-    )
+    s2 = float(ssr_f[i]) / max(n - 3, 1)
+    return tau, float(np.sqrt(2 * s2 / (2 * a2)))
