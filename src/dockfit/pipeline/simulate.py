@@ -4,12 +4,17 @@ from __future__ import annotations
 
 import argparse
 import math
-from typing import Any
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from dockfit.errors import FeatureUnavailableError, ParameterError
 from dockfit.pipeline import CommandOutput, params_from_args
 
-__all__ = ["run"]
+if TYPE_CHECKING:  # pragma: no cover
+    from dockfit.params import Params
+
+__all__ = ["record_twin", "run"]
 
 
 def _fmt(v: Any, unit: str, scale: float = 1.0, digits: int = 4) -> str:
@@ -18,6 +23,73 @@ def _fmt(v: Any, unit: str, scale: float = 1.0, digits: int = 4) -> str:
     if isinstance(v, float) and not math.isfinite(v):
         return "infinite"
     return f"{v * scale:.{digits}g} {unit}".rstrip()
+
+
+def record_twin(
+    params: Params,
+    u0: float,
+    *,
+    mode: str = "passive",
+    mcap_path: str | os.PathLike[str] | None = None,
+    csv_dir: str | os.PathLike[str] | None = None,
+    seed: int = 0,
+    k_f: float | None = None,
+    b_f: float | None = None,
+    m_f: float | None = None,
+    **twin_options: Any,
+) -> dict[str, Any]:
+    """Build a twin run and write it (``dockfit simulate --record/--record-csv``).
+
+    Parameters
+    ----------
+    params : Params
+        Experiment parameters.
+    u0 : float
+        Closing speed at first contact, m/s.
+    mode : {"passive", "impedance"}, optional
+        Probe model.
+    mcap_path : path-like, optional
+        Write the MCAP recording here (truth beside it).
+    csv_dir : path-like, optional
+        Write the CSV run (ATI wrench format, unsynchronised clocks) into this folder.
+    seed : int, optional
+        Random seed.
+    k_f, b_f, m_f : float, optional
+        Impedance parameters (impedance mode).
+    **twin_options
+        The settings of :func:`dockfit.sim.twin.make_twin` (``mocap``, ``ft``, ``frame``,
+        ``approach``).
+
+    Returns
+    -------
+    dict
+        The truth (also written as JSON), plus ``files`` (list of written paths).
+
+    Raises
+    ------
+    FeatureUnavailableError
+        When the testbed twin or its writers are not installed.
+    """
+    try:
+        from dockfit.io.csv_writer import CSV_RUN_FILES, write_csv_run
+        from dockfit.io.mcap_writer import write_mcap
+        from dockfit.sim.twin import make_twin
+    except ImportError:
+        raise FeatureUnavailableError(
+            "--record/--record-csv need the testbed twin (dockfit.sim.twin), which is not "
+            "available in this installation; run without them"
+        ) from None
+    twin = make_twin(params, u0, seed=seed, mode=mode, k_f=k_f, b_f=b_f, m_f=m_f, **twin_options)
+    files: list[str] = []
+    if mcap_path is not None:
+        p = write_mcap(twin, mcap_path)
+        files += [str(p), str(Path(p).with_suffix(".truth.json"))]
+    if csv_dir is not None:
+        m = write_csv_run(twin, csv_dir)
+        files += [str(m.parent / n) for n in CSV_RUN_FILES]
+    truth = dict(twin.truth)
+    truth["files"] = files
+    return truth
 
 
 def run(args: argparse.Namespace) -> CommandOutput:
@@ -56,13 +128,6 @@ def run(args: argparse.Namespace) -> CommandOutput:
     record = getattr(args, "record", None)
     record_csv = getattr(args, "record_csv", None)
     if record or record_csv:
-        try:
-            from dockfit.sim.twin import record_twin
-        except ImportError:
-            raise FeatureUnavailableError(
-                "--record/--record-csv need the testbed twin (dockfit.sim.twin), which is not "
-                "available in this installation; run without them"
-            ) from None
         truth = record_twin(
             params, args.u0, mode=args.mode, mcap_path=record, csv_dir=record_csv,
             seed=getattr(args, "seed", 0), **kw,
