@@ -29,9 +29,16 @@ from pathlib import Path
 import numpy as np
 
 from dockfit.analysis import analyze
+from dockfit.io.mcap_writer import write_mcap
 from dockfit.io.recording import Recording
 from dockfit.params import Params
-from dockfit.sim.twin import make_twin, write_mcap
+from dockfit.sim.twin import (
+    ApproachConfig,
+    ForceSensorConfig,
+    LabFrame,
+    MocapConfig,
+    make_twin,
+)
 
 KEYS = (
     "xdot_c_0",
@@ -74,16 +81,22 @@ def draw(rng: np.random.Generator) -> tuple[Params, float, dict]:
         t_d=1.5,
     )
     u0 = float(rng.uniform(0.015, 0.04))
+    # drawn in this order (the runs depend on it)
+    seed = int(rng.integers(1_000_000))
+    mocap_hz = float(rng.choice([480, 960]))
+    ft_hz = float(rng.choice([1000, 2000, 7000]))
+    duration_s = float(rng.uniform(10, 20))
+    mocap_noise_m = float(rng.uniform(0.1e-3, 0.5e-3))
+    ft_noise_n = float(rng.uniform(0.005, 0.05))
+    target_drift_mps = float(rng.uniform(-3e-3, 3e-3))
+    rotation = random_rotation(rng) if rng.random() < 0.3 else None
+    ft_sign = int(rng.choice([-1, 1]))
     kw = dict(
-        seed=int(rng.integers(1_000_000)),
-        mocap_hz=float(rng.choice([480, 960])),
-        ft_hz=float(rng.choice([1000, 2000, 7000])),
-        duration_s=float(rng.uniform(10, 20)),
-        mocap_noise_m=float(rng.uniform(0.1e-3, 0.5e-3)),
-        ft_noise_n=float(rng.uniform(0.005, 0.05)),
-        target_drift_mps=float(rng.uniform(-3e-3, 3e-3)),
-        rotation=random_rotation(rng) if rng.random() < 0.3 else None,
-        ft_sign=int(rng.choice([-1, 1])),
+        seed=seed,
+        mocap=MocapConfig(rate_hz=mocap_hz, noise_m=mocap_noise_m),
+        ft=ForceSensorConfig(rate_hz=ft_hz, noise_n=ft_noise_n, sign=ft_sign),
+        frame=LabFrame(rotation=rotation),
+        approach=ApproachConfig(duration_s=duration_s, target_drift_mps=target_drift_mps),
     )
     return params, u0, kw
 
@@ -133,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
         if why:
             bad.append(
                 f"run {i} (p={params.p}, k_cp={params.k_cp:.0f}, u0={u0 * 1e3:.1f} mm/s, "
-                f"F/T {kw['ft_hz']:.0f} Hz): " + "; ".join(why)
+                f"F/T {tw.ft_rate_hz:.0f} Hz): " + "; ".join(why)
             )
         e_model.append(abs(d["t_imp"] - truth["t_imp"]))
         e_thr.append(abs(d["t_imp_threshold"] - truth["t_imp"]))

@@ -30,7 +30,7 @@ from dockfit.analysis import analyze
 from dockfit.analysis_result import RunAnalysis
 from dockfit.io.recording import Recording
 from dockfit.params import DEFAULT_K_I, Params
-from dockfit.sim.twin import make_twin
+from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
 
 def naive_fit(res: RunAnalysis) -> tuple[float, float]:
@@ -70,17 +70,21 @@ def one_run(i: int, rng: np.random.Generator) -> dict[str, float]:
         d_dc=0.02,
         t_d=1.5,
     )
+    # drawn in this order (the runs depend on it)
+    u0 = float(rng.uniform(0.015, 0.040))
+    mocap_hz = float(rng.choice([120.0, 480.0, 960.0]))
+    ft_hz = float(rng.choice([500.0, 1000.0, 2000.0, 7000.0]))
+    mocap_noise_m = float(rng.uniform(0.2e-3, 0.5e-3))
+    ft_noise_n = float(rng.uniform(0.01, 0.05))
+    ft_sign = int(rng.choice([-1, 1]))
     tw = make_twin(
         params,
-        float(rng.uniform(0.015, 0.040)),
+        u0,
         seed=10_000 + i,
         mode="passive",
-        mocap_hz=float(rng.choice([120.0, 480.0, 960.0])),
-        ft_hz=float(rng.choice([500.0, 1000.0, 2000.0, 7000.0])),
-        duration_s=12.0,
-        mocap_noise_m=float(rng.uniform(0.2e-3, 0.5e-3)),
-        ft_noise_n=float(rng.uniform(0.01, 0.05)),
-        ft_sign=int(rng.choice([-1, 1])),
+        mocap=MocapConfig(rate_hz=mocap_hz, noise_m=mocap_noise_m),
+        ft=ForceSensorConfig(rate_hz=ft_hz, noise_n=ft_noise_n, sign=ft_sign),
+        approach=ApproachConfig(duration_s=12.0),
     )
     t0 = time.perf_counter()
     res = analyze(Recording(tw.chaser, tw.target, tw.wrench, params=params))

@@ -218,8 +218,9 @@ def main() -> int:
     args = ap.parse_args()
 
     from dockfit.io import open_recording
+    from dockfit.io.mcap_writer import write_mcap
     from dockfit.params import load_params_toml
-    from dockfit.sim.twin import make_twin, write_mcap
+    from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
     tmp = tempfile.TemporaryDirectory()
     folder = args.keep or Path(tmp.name)
@@ -227,7 +228,14 @@ def main() -> int:
     path = folder / "bench_60s.mcap"
     params = load_params_toml(ROOT / "data/paper/spring_A.toml")
     t0 = time.perf_counter()
-    twin = make_twin(params, 0.038, seed=7, mocap_hz=960, ft_hz=7000, duration_s=args.duration)
+    twin = make_twin(
+        params,
+        0.038,
+        seed=7,
+        mocap=MocapConfig(rate_hz=960),
+        ft=ForceSensorConfig(rate_hz=7000),
+        approach=ApproachConfig(duration_s=args.duration),
+    )
     write_mcap(twin, path)
     t_write = time.perf_counter() - t0
     n_msgs = len(twin.chaser) + len(twin.target) + len(twin.wrench)

@@ -365,10 +365,17 @@ TWIN_U0 = 0.03
 def base_twin() -> Any:
     """The shared twin run (paper spring A, 2 mm pretension, 30 mm/s)."""
     from dockfit.params import Params
-    from dockfit.sim.twin import make_twin
+    from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
     params = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.002, d_dc=0.0103, t_d=1.5)
-    return make_twin(params, TWIN_U0, seed=5, duration_s=8.0, mocap_hz=480, ft_hz=1000)
+    return make_twin(
+        params,
+        TWIN_U0,
+        seed=5,
+        mocap=MocapConfig(rate_hz=480),
+        ft=ForceSensorConfig(rate_hz=1000),
+        approach=ApproachConfig(duration_s=8.0),
+    )
 
 
 def analyze_json(path: Path | str, capsys: Any, *extra: str) -> dict[str, Any]:

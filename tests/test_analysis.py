@@ -17,9 +17,16 @@ import pytest
 from dockfit.analysis import SPEC_KEYS, analyze
 from dockfit.errors import AnalysisError, NoImpactError
 from dockfit.io import open_recording
+from dockfit.io.mcap_writer import write_mcap
 from dockfit.io.recording import PoseSeries, Recording, WrenchSeries
 from dockfit.params import Params
-from dockfit.sim.twin import make_twin, write_mcap
+from dockfit.sim.twin import (
+    ApproachConfig,
+    ForceSensorConfig,
+    LabFrame,
+    MocapConfig,
+    make_twin,
+)
 
 VEL_KEYS = ("xdot_c_0", "xdot_c_f", "xdot_t_0", "xdot_t_f", "u_rel_0", "u_rel_f")
 N_RUNS = 24
@@ -50,16 +57,19 @@ def _case(i, rng):
         d_dc=float(rng.uniform(0.015, 0.03)),
         t_d=1.5,
     )
+    # drawn in this order (the cases depend on it)
+    ft_hz = float(rng.choice([1000.0, 2000.0, 3000.0]))
+    mocap_noise_m = float(rng.uniform(0.2e-3, 0.5e-3))
+    ft_noise_n = float(rng.uniform(0.01, 0.05))
+    drift = float(rng.uniform(-2e-3, 2e-3)) if i % 4 else 0.0
+    rotation = _random_rotation(rng) if i % 5 == 0 else None
+    ft_sign = int(rng.choice([-1, 1]))
     kw = dict(
         seed=1000 + i,
-        mocap_hz=480.0 if i % 3 else 960.0,
-        ft_hz=float(rng.choice([1000.0, 2000.0, 3000.0])),
-        duration_s=14.0,
-        mocap_noise_m=float(rng.uniform(0.2e-3, 0.5e-3)),
-        ft_noise_n=float(rng.uniform(0.01, 0.05)),
-        target_drift_mps=float(rng.uniform(-2e-3, 2e-3)) if i % 4 else 0.0,
-        rotation=_random_rotation(rng) if i % 5 == 0 else None,
-        ft_sign=int(rng.choice([-1, 1])),
+        mocap=MocapConfig(rate_hz=480.0 if i % 3 else 960.0, noise_m=mocap_noise_m),
+        ft=ForceSensorConfig(rate_hz=ft_hz, noise_n=ft_noise_n, sign=ft_sign),
+        frame=LabFrame(rotation=rotation),
+        approach=ApproachConfig(duration_s=14.0, target_drift_mps=drift),
     )
     return params, float(rng.uniform(0.015, 0.040)), kw
 
@@ -227,14 +237,14 @@ def test_without_d_dc_times_are_null(twin_runs):
 def format_triples(tmp_path_factory):
     """The same twin runs as MCAP, CSV with the ATI export and CSV with a plain wrench file
     on an unsynchronised clock."""
-    from dockfit.sim.twin import write_csv_run
+    from dockfit.io.csv_writer import write_csv_run
 
     root = tmp_path_factory.mktemp("formats")
     rng = np.random.default_rng(77)
     out = []
     for i in range(3):
         params, u0, kw = _case(i + 1, rng)
-        kw["rotation"] = None
+        kw["frame"] = LabFrame()
         tw = make_twin(params, u0, **kw)
         paths = {
             "mcap": write_mcap(tw, root / f"r{i}" / "run.mcap"),

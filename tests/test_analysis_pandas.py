@@ -16,14 +16,22 @@ import pytest
 from dockfit.analysis import SPEC_KEYS, analyze
 from dockfit.errors import AnalysisError
 from dockfit.io import open_recording
+from dockfit.io.mcap_writer import write_mcap
 from dockfit.params import Params
-from dockfit.sim.twin import make_twin, write_mcap
+from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     params = Params(m_c=22.0, m_t=15.5, m_pt=0.003, k_cp=220.0, p=0.002, d_dc=0.02, t_d=1.5)
-    tw = make_twin(params, 0.028, seed=21, mocap_hz=480.0, ft_hz=1000.0, duration_s=12.0)
+    tw = make_twin(
+        params,
+        0.028,
+        seed=21,
+        mocap=MocapConfig(rate_hz=480.0),
+        ft=ForceSensorConfig(rate_hz=1000.0),
+        approach=ApproachConfig(duration_s=12.0),
+    )
     path = write_mcap(tw, tmp_path_factory.mktemp("pd") / "run.mcap")
     rec = open_recording(str(path))
     return analyze(rec), tw.truth, path

@@ -11,9 +11,10 @@ from pathlib import Path
 import pytest
 
 from dockfit.cli import main
+from dockfit.io.mcap_writer import write_mcap
 from dockfit.params import Params
 from dockfit.pipeline.analyze import safe_stem
-from dockfit.sim.twin import make_twin, write_mcap
+from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
 HEAVY = ("lmfit", "pandas", "matplotlib", "scipy.optimize", "scipy.signal")
 
@@ -22,7 +23,14 @@ HEAVY = ("lmfit", "pandas", "matplotlib", "scipy.optimize", "scipy.signal")
 def run_file(tmp_path_factory):
     root = tmp_path_factory.mktemp("cli")
     params = Params(m_c=23, m_t=15.1, m_pt=0.003, k_cp=220, p=0.002, d_dc=0.02, t_d=1.5)
-    tw = make_twin(params, 0.025, seed=11, mocap_hz=480, ft_hz=1000, duration_s=12)
+    tw = make_twin(
+        params,
+        0.025,
+        seed=11,
+        mocap=MocapConfig(rate_hz=480),
+        ft=ForceSensorConfig(rate_hz=1000),
+        approach=ApproachConfig(duration_s=12),
+    )
     path = write_mcap(tw, root / "case B-2.mcap")
     return path, tw.truth
 
@@ -32,7 +40,14 @@ def evil_run(tmp_path_factory):
     """Topic names and frame ids carrying markup; auto-detection still finds them."""
     root = tmp_path_factory.mktemp("evil")
     params = Params(m_c=21, m_t=16, m_pt=0.003, k_cp=300, d_dc=0.02, t_d=1.5)
-    tw = make_twin(params, 0.03, seed=12, mocap_hz=480, ft_hz=1000, duration_s=12)
+    tw = make_twin(
+        params,
+        0.03,
+        seed=12,
+        mocap=MocapConfig(rate_hz=480),
+        ft=ForceSensorConfig(rate_hz=1000),
+        approach=ApproachConfig(duration_s=12),
+    )
     tw.chaser.frame_id = '<img src=x onerror="alert(1)">'
     path = write_mcap(
         tw,
@@ -142,7 +157,14 @@ def test_missing_file_is_one_line_error(tmp_path):
 def test_no_impact_exit_status(tmp_path):
     """A recording without contact: exit 5 and a 'no impact' message, never a number."""
     params = Params(m_c=23, m_t=15.1, m_pt=0.003, k_cp=200)
-    tw = make_twin(params, 0.02, seed=3, mocap_hz=240, ft_hz=1000, duration_s=8)
+    tw = make_twin(
+        params,
+        0.02,
+        seed=3,
+        mocap=MocapConfig(rate_hz=240),
+        ft=ForceSensorConfig(rate_hz=1000),
+        approach=ApproachConfig(duration_s=8),
+    )
     w = tw.wrench
     w.force_n[:] = w.force_n[0]
     path = write_mcap(tw, tmp_path / "quiet.mcap")

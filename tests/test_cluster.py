@@ -127,7 +127,8 @@ def cluster(tmp_path: Path) -> Iterator[_Cluster]:
 
 def _twin_manifest(tmp: Path, n: int = 3) -> Path:
     from dockfit import theory as T
-    from dockfit.sim.twin import make_twin, write_mcap
+    from dockfit.io.mcap_writer import write_mcap
+    from dockfit.sim.twin import make_twin
 
     mu = float(T.two_body_mass(23.0, 15.1))
     lines = ["[defaults]", "t_d = 1.5", ""]

@@ -19,7 +19,7 @@ from dockfit.errors import AnalysisError, DockfitError, NoImpactError
 from dockfit.force_deflection import GUARD_S, fit_force_deflection
 from dockfit.io.recording import PoseSeries, Recording, WrenchSeries
 from dockfit.params import DEFAULT_K_I, Params
-from dockfit.sim.twin import make_twin
+from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
 #: (k_cp N/m, p m): every preload with two stiffnesses across the range.
 CASES = [
@@ -34,12 +34,19 @@ CASES = [
 ]
 
 
-def _twin(k_cp, p, seed, **kw):
+def _twin(k_cp, p, seed, mocap=None, ft=None):
+    """The passive twin (960 Hz mocap with 0.3 mm noise, F/T 2 kHz, 10 s) and its Recording;
+    ``mocap`` / ``ft`` change those settings (dicts of the config fields)."""
     params = Params(m_c=21.0, m_t=16.0, m_pt=0.003, k_cp=k_cp, p=p, d_dc=0.02, t_d=1.5)
-    opts = dict(mode="passive", mocap_hz=960.0, ft_hz=2000.0, duration_s=10.0)
-    opts.update(mocap_noise_m=0.3e-3)
-    opts.update(kw)
-    tw = make_twin(params, 0.03, seed=seed, **opts)
+    tw = make_twin(
+        params,
+        0.03,
+        seed=seed,
+        mode="passive",
+        mocap=MocapConfig(**{"rate_hz": 960.0, "noise_m": 0.3e-3, **(mocap or {})}),
+        ft=ForceSensorConfig(**{"rate_hz": 2000.0, **(ft or {})}),
+        approach=ApproachConfig(duration_s=10.0),
+    )
     return tw, Recording(tw.chaser, tw.target, tw.wrench, params=params)
 
 
@@ -98,7 +105,11 @@ def test_noise_free_twin_reproduces_the_simulator():
     series with the contact k_i, its preload scaled alike, and b_c."""
     for k_cp, p in ((130.0, 0.002), (400.0, 0.003), (250.0, 0.0)):
         _, rec = _twin(
-            k_cp, p, 7, mocap_noise_m=1e-6, ft_noise_n=1e-3, quantize=False, ft_hz=7000.0
+            k_cp,
+            p,
+            7,
+            mocap={"noise_m": 1e-6, "quantize": False},
+            ft={"noise_n": 1e-3, "quantize": False, "rate_hz": 7000.0},
         )
         fd = analyze(rec).force_deflection
         series = DEFAULT_K_I / (DEFAULT_K_I + k_cp)
@@ -137,7 +148,7 @@ def test_json_keys(passive_runs):
 
 def test_drifting_bias_is_removed():
     """A slowly drifting F/T bias: the local baseline line is removed, not a constant."""
-    _, rec = _twin(220.0, 0.002, 31, ft_bias_drift_n_per_s=0.2)
+    _, rec = _twin(220.0, 0.002, 31, ft={"bias_drift_n_per_s": 0.2})
     res = analyze(rec)
     fd = res.force_deflection
     assert abs(fd.preload - 0.44) < 3 * fd.preload_stderr, fd.summary()

@@ -11,6 +11,7 @@ import pytest
 from dockfit.campaign import load_campaign
 from dockfit.identify import identify_campaign
 from dockfit.io import open_recording
+from dockfit.sim.twin import ApproachConfig
 from dockfit.sim.twin_campaign import record_twin_campaign
 
 DESIGN = [
@@ -27,7 +28,9 @@ B = {150.0: 1.8, 320.0: 3.5}
 
 @pytest.mark.slow
 def test_twin_campaign_through_mcap_end_to_end(tmp_path):
-    tc = record_twin_campaign(tmp_path, design=DESIGN, p=P, b_c=B, seed=7, duration_s=12.0)
+    tc = record_twin_campaign(
+        tmp_path, design=DESIGN, p=P, b_c=B, seed=7, approach=ApproachConfig(duration_s=12.0)
+    )
     embedded = open_recording(str(tmp_path / "run_000.mcap")).params
     assert embedded.p is None and embedded.b_c is None and embedded.k_cp == 150.0
     res = identify_campaign(load_campaign(tc.manifest, progress=False))

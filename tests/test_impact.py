@@ -211,16 +211,17 @@ def test_drifting_bias_twin(k_c, k_cp, u0, drift, seed, ft_hz):
     """A slow F/T bias drift (an untared sensor warming up) leaves the timing at the truth,
     and the same run without the drift gets the same answer."""
     from dockfit.params import Params
-    from dockfit.sim.twin import make_twin
+    from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
     if k_c is None:
         prm = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=k_cp, p=0.002, d_dc=0.0103, t_d=1.5)
     else:
         prm = Params(m_c=19.2, m_t=17.15, m_pt=0.003, k_c=k_c, d_dc=0.0103, t_d=1.5)
-    kw = {"seed": seed, "duration_s": 8.0, "t_contact_s": 4.0, "mocap_hz": 240.0, "ft_hz": ft_hz}
+    approach = ApproachConfig(duration_s=8.0, t_contact_s=4.0)
     runs = {}
     for d in (0.0, drift):
-        tw = make_twin(prm, u0, ft_bias_drift_n_per_s=d, **kw)
+        ft = ForceSensorConfig(rate_hz=ft_hz, bias_drift_n_per_s=d)
+        tw = make_twin(prm, u0, seed=seed, mocap=MocapConfig(rate_hz=240.0), ft=ft, approach=approach)
         w = tw.wrench
         runs[d] = (detect_impact(w.t_ns, w.force_n), tw.truth)
     r, tr = runs[drift]

@@ -149,16 +149,17 @@ def test_corrupt_message_index_falls_back_to_walking(tmp_path):
 
     from dockfit.io import _mcap_fast as fast
     from dockfit.io.mcap import open_mcap
+    from dockfit.io.mcap_writer import write_mcap
     from dockfit.params import Params
-    from dockfit.sim.twin import make_twin, write_mcap
+    from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
     tw = make_twin(
         Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_c=200.0),
         0.03,
         seed=1,
-        duration_s=6.0,
-        mocap_hz=480,
-        ft_hz=1000,
+        mocap=MocapConfig(rate_hz=480),
+        ft=ForceSensorConfig(rate_hz=1000),
+        approach=ApproachConfig(duration_s=6.0),
     )
     path = write_mcap(tw, tmp_path / "idx.mcap", chunk_size=64 * 1024)
     full = open_mcap(path)

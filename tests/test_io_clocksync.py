@@ -9,7 +9,7 @@ from dockfit.errors import NoImpactError
 from dockfit.io.clocksync import estimate_clock_offset, force_pulse
 from dockfit.io.recording import WrenchSeries
 from dockfit.params import Params
-from dockfit.sim.twin import make_twin
+from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
 CASES = [
     # (m_c, m_t, k_cp, p, k_c, u0, mocap_hz, ft_hz, seed, drift)
@@ -26,7 +26,12 @@ def test_offset_recovered_within_a_few_ms(case):
     m_c, m_t, k_cp, p, k_c, u0, mhz, fhz, seed, drift = case
     params = Params(m_c=m_c, m_t=m_t, m_pt=0.003, k_cp=k_cp, p=p, k_c=k_c)
     tw = make_twin(
-        params, u0, seed=seed, duration_s=9.0, mocap_hz=mhz, ft_hz=fhz, target_drift_mps=drift
+        params,
+        u0,
+        seed=seed,
+        mocap=MocapConfig(rate_hz=mhz),
+        ft=ForceSensorConfig(rate_hz=fhz),
+        approach=ApproachConfig(duration_s=9.0, target_drift_mps=drift),
     )
     rng = np.random.default_rng(seed)
     true_off = int(rng.integers(-50, 50) * 1e9 + rng.integers(0, 10**9))

@@ -8,9 +8,11 @@ import pytest
 from dockfit.errors import InputError, ParameterError
 from dockfit.io import open_recording
 from dockfit.io.csv import open_csv_run, parse_pose_csv, parse_wrench_csv
+from dockfit.io.csv_writer import write_csv_run
 from dockfit.io.mcap import open_mcap
+from dockfit.io.mcap_writer import write_mcap
 from dockfit.params import Params
-from dockfit.sim.twin import make_twin, write_csv_run, write_mcap
+from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 from dockfit.warn import collect
 
 PARAMS = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=220.0, p=0.002, d_dc=0.0103, t_d=1.5)
@@ -18,7 +20,14 @@ PARAMS = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=220.0, p=0.002, d_dc=0.0103
 
 @pytest.fixture(scope="module")
 def twin():
-    return make_twin(PARAMS, 0.03, seed=5, duration_s=8.0, mocap_hz=480, ft_hz=1000)
+    return make_twin(
+        PARAMS,
+        0.03,
+        seed=5,
+        mocap=MocapConfig(rate_hz=480),
+        ft=ForceSensorConfig(rate_hz=1000),
+        approach=ApproachConfig(duration_s=8.0),
+    )
 
 
 @pytest.fixture(scope="module")
@@ -163,7 +172,12 @@ def test_csv_and_mcap_give_the_same_measurements(tmp_path, wrench_format, offset
     from dockfit.analysis import analyze
 
     tw = make_twin(
-        PARAMS, 0.022, seed=17, duration_s=10.0, mocap_hz=480, ft_hz=2000, target_drift_mps=0.001
+        PARAMS,
+        0.022,
+        seed=17,
+        mocap=MocapConfig(rate_hz=480),
+        ft=ForceSensorConfig(rate_hz=2000),
+        approach=ApproachConfig(duration_s=10.0, target_drift_mps=0.001),
     )
     a = analyze(open_mcap(write_mcap(tw, tmp_path / "run.mcap"))).to_dict()
     m = write_csv_run(tw, tmp_path / "csv", wrench_format=wrench_format, clock_offset_s=offset)

@@ -14,15 +14,23 @@ from dockfit.errors import FormatError, ParameterError, TopicError
 from dockfit.io import _mcap_fast as fast
 from dockfit.io import messages, open_recording
 from dockfit.io.mcap import list_sources, open_mcap
+from dockfit.io.mcap_writer import POSE_FORMATS, write_mcap
 from dockfit.params import Params
-from dockfit.sim.twin import POSE_FORMATS, make_twin, write_mcap
+from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
 PARAMS = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.002, d_dc=0.0103, t_d=1.5)
 
 
 @pytest.fixture(scope="module")
 def twin():
-    return make_twin(PARAMS, 0.025, seed=11, duration_s=8.0, mocap_hz=480, ft_hz=1000)
+    return make_twin(
+        PARAMS,
+        0.025,
+        seed=11,
+        mocap=MocapConfig(rate_hz=480),
+        ft=ForceSensorConfig(rate_hz=1000),
+        approach=ApproachConfig(duration_s=8.0),
+    )
 
 
 @pytest.fixture(scope="module")
@@ -499,7 +507,14 @@ def test_memory_is_bounded_by_the_output_arrays(folder):
     far below what holding all decompressed chunks would need."""
     import tracemalloc
 
-    tw = make_twin(PARAMS, 0.03, seed=2, duration_s=16.0, mocap_hz=960, ft_hz=7000)
+    tw = make_twin(
+        PARAMS,
+        0.03,
+        seed=2,
+        mocap=MocapConfig(rate_hz=960),
+        ft=ForceSensorConfig(rate_hz=7000),
+        approach=ApproachConfig(duration_s=16.0),
+    )
     path = write_mcap(tw, folder / "mem.mcap", write_truth=False)
     with open(path, "rb") as f:
         cat = fast.read_catalog(f, os.path.getsize(path), "mem")

@@ -249,8 +249,9 @@ def test_identify_cli_json(capsys):
 def test_report_of_a_manifest_campaign_has_run_figures(tmp_path):
     """Twin MCAP recordings through a manifest: each run's Fig. 5 / Fig. 6 is in the report."""
     from dockfit import theory as T
+    from dockfit.io.mcap_writer import write_mcap
     from dockfit.params import Params
-    from dockfit.sim.twin import make_twin, write_mcap
+    from dockfit.sim.twin import make_twin
 
     mu = float(T.two_body_mass(23.0, 15.1))
     lines = []

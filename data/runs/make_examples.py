@@ -1,28 +1,54 @@
 """Regenerate the example recordings of this folder (deterministic: fixed seeds).
 
-Run from the repository root: ``python data/runs/make_examples.py``.
+Run from the repository root: ``python data/runs/make_examples.py`` (or give another output
+folder: ``python data/runs/make_examples.py OUT``; ``tests/test_twin.py`` checks that the
+files it writes are byte for byte the bundled ones).
 """
 
 from __future__ import annotations
 
 import shutil
+import sys
 from pathlib import Path
 from typing import Any
 
+from dockfit.io.csv_writer import write_csv_run
+from dockfit.io.mcap_writer import write_mcap
+from dockfit.io.testbed import TOPIC_CHASER, TOPIC_TARGET, TOPIC_WRENCH
 from dockfit.params import Params, load_params_toml
-from dockfit.sim.twin import TOPIC_CHASER, TOPIC_TARGET, TOPIC_WRENCH, make_twin, write_csv_run, write_mcap
+from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 
+#: The bundled files (and folders) :func:`main` writes.
+FILES = (
+    "A3_passive.mcap",
+    "A3_passive.truth.json",
+    "A3_passive_csv",
+    "A3_passive_bag",
+    "C2_drift_tf.mcap",
+    "C2_drift_tf.truth.json",
+)
 
-def main() -> None:
+
+def main(out: Path = HERE) -> None:
+    """Write every example recording into ``out`` (this folder by default)."""
     a = load_params_toml(ROOT / "data/paper/spring_A.toml")
+    mocap, ft = MocapConfig(rate_hz=480), ForceSensorConfig(rate_hz=1000)
     # paper case A-3: k_cp = 130 N/m with 2 mm pretension, u_rel_0 = 38 mm/s
-    tw = make_twin(a, 0.038, seed=3, mode="passive", duration_s=11.0, mocap_hz=480, ft_hz=1000)
-    write_mcap(tw, HERE / "A3_passive.mcap")
-    write_csv_run(tw, HERE / "A3_passive_csv", wrench_format="ati")
-    write_bag(tw, HERE / "A3_passive_bag")
+    tw = make_twin(
+        a,
+        0.038,
+        seed=3,
+        mode="passive",
+        mocap=mocap,
+        ft=ft,
+        approach=ApproachConfig(duration_s=11.0),
+    )
+    write_mcap(tw, out / "A3_passive.mcap")
+    write_csv_run(tw, out / "A3_passive_csv", wrench_format="ati")
+    write_bag(tw, out / "A3_passive_bag")
     # paper case C-2 (k_cp = 270 N/m, 2 mm pretension assumed), 25 mm/s, Target drifting
     # at 1 mm/s, both bodies on /tf (tf2_msgs/msg/TFMessage)
     c = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=270.0, p=0.002, d_dc=0.0103, t_d=1.5)
@@ -31,12 +57,11 @@ def main() -> None:
         0.025,
         seed=4,
         mode="passive",
-        duration_s=11.0,
-        mocap_hz=480,
-        ft_hz=1000,
-        target_drift_mps=0.001,
+        mocap=mocap,
+        ft=ft,
+        approach=ApproachConfig(duration_s=11.0, target_drift_mps=0.001),
     )
-    write_mcap(tw, HERE / "C2_drift_tf.mcap", pose_format="tf")
+    write_mcap(tw, out / "C2_drift_tf.mcap", pose_format="tf")
 
 
 def write_bag(tw: Any, folder: Path) -> None:
@@ -78,4 +103,4 @@ def write_bag(tw: Any, folder: Path) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else HERE)

@@ -38,6 +38,7 @@ import numpy as np
 from dockfit._atomic import atomic_write_text
 from dockfit.campaign import load_campaign
 from dockfit.identify import identify_campaign
+from dockfit.sim.twin import ApproachConfig
 from dockfit.sim.twin_campaign import make_twin_campaign, random_design, record_twin_campaign
 
 P = {130.0: 0.002, 220.0: 0.001, 270.0: 0.0012}
@@ -81,7 +82,7 @@ def mcap_study(n: int, duration_s: float) -> dict[str, object]:
             t0 = time.perf_counter()
             tc = record_twin_campaign(
                 Path(tmp) / f"c{seed}", design=design, p=p_true, b_c=b_true, d_dc=D,
-                seed=1000 * seed, duration_s=duration_s,
+                seed=1000 * seed, approach=ApproachConfig(duration_s=duration_s),
             )  # fmt: skip
             camp = load_campaign(tc.manifest, progress=False)
             t1 = time.perf_counter()

@@ -764,18 +764,17 @@ def _params() -> Any:
     return Params(**BASE_PARAMS)
 
 
-def _twin(seed: int = 11, **kw: Any) -> Any:
-    from dockfit.sim.twin import make_twin
+def _twin(seed: int = 11, **ft: Any) -> Any:
+    """The corpus twin (mocap 240 Hz, F/T 1 kHz); ``ft`` changes ForceSensorConfig fields."""
+    from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
     return make_twin(
         _params(),
         U0,
         seed=seed,
-        mocap_hz=240.0,
-        ft_hz=1000.0,
-        duration_s=DURATION_S,
-        t_contact_s=T_CONTACT_S,
-        **kw,
+        mocap=MocapConfig(rate_hz=240.0),
+        ft=ForceSensorConfig(rate_hz=1000.0, **ft),
+        approach=ApproachConfig(duration_s=DURATION_S, t_contact_s=T_CONTACT_S),
     )
 
 
@@ -788,7 +787,7 @@ def _pose(s: Any, **kw: Any) -> Any:
 
 
 def _write(twin: Any, path: Path, **kw: Any) -> Path:
-    from dockfit.sim.twin import write_mcap
+    from dockfit.io.mcap_writer import write_mcap
 
     kw.setdefault("write_truth", False)
     write_mcap(twin, path, **kw)
@@ -889,7 +888,7 @@ def _rewrite(
 
 
 def _csv_run(twin: Any, folder: Path, **kw: Any) -> Path:
-    from dockfit.sim.twin import write_csv_run
+    from dockfit.io.csv_writer import write_csv_run
 
     kw.setdefault("write_truth", False)
     write_csv_run(twin, folder, **kw)
@@ -988,7 +987,7 @@ def build(folder: str | Path) -> Path:
         (out / f"{name}.mcap").write_bytes(bytes(b))
 
     # -- topics
-    from dockfit.sim.twin import TOPIC_CHASER, TOPIC_TARGET, TOPIC_WRENCH
+    from dockfit.io.testbed import TOPIC_CHASER, TOPIC_TARGET, TOPIC_WRENCH
 
     _rewrite(good, out / "no_wrench.mcap", drop=(TOPIC_WRENCH,))
     _rewrite(good, out / "no_pose.mcap", drop=(TOPIC_CHASER, TOPIC_TARGET))
@@ -1116,7 +1115,7 @@ def build(folder: str | Path) -> Path:
     _write(_with(tw, chaser=zc, target=zt, wrench=zw), out / "zero_header_stamps.mcap")
 
     # -- the F/T sensor left untared (20 N bias), or mounted the other way round
-    for name, kw in (("untared_ft", {"ft_bias_n": 20.0}), ("ft_sign_flipped", {"ft_sign": 1})):
+    for name, kw in (("untared_ft", {"bias_n": 20.0}), ("ft_sign_flipped", {"sign": 1})):
         tw2 = _twin(**kw)
         _write(tw2, out / f"{name}.mcap")
         t2 = {k: v for k, v in tw2.truth.items() if k != "params"}

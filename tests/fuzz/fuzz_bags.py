@@ -49,10 +49,17 @@ def make_bag_seeds(folder: Path) -> list[tuple[str, str, bytes]]:
     from io_writers import twin_streams, write_rosbag1, write_rosbag2
 
     from dockfit.params import Params
-    from dockfit.sim.twin import make_twin
+    from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
     params = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.002, d_dc=0.0103, t_d=1.5)
-    tw = make_twin(params, 0.038, seed=200, mocap_hz=120.0, ft_hz=500.0, duration_s=6.0, t_contact_s=3.0)
+    tw = make_twin(
+        params,
+        0.038,
+        seed=200,
+        mocap=MocapConfig(rate_hz=120.0),
+        ft=ForceSensorConfig(rate_hz=500.0),
+        approach=ApproachConfig(duration_s=6.0, t_contact_s=3.0),
+    )
     out = []
     bag = write_rosbag2(twin_streams(tw, "pose", extras=False), folder / "seed_db3")
     out.append(("db3", ".db3", (bag / "seed_db3.db3").read_bytes()))

@@ -67,14 +67,20 @@ def make_seed_runs(folder: Path) -> list[Path]:
     list of Path
         ``run.toml`` of each seed run.
     """
+    from dockfit.io.csv_writer import write_csv_run
     from dockfit.params import Params
-    from dockfit.sim.twin import make_twin, write_csv_run
+    from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
     p = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.002, d_dc=0.0103, t_d=1.5)
     out = []
     for i, (wf, tc) in enumerate((("ati", "time"), ("plain", "time_ns"))):
         twin = make_twin(
-            p, 0.03, seed=200 + i, mocap_hz=120.0, ft_hz=500.0, duration_s=6.0, t_contact_s=3.0
+            p,
+            0.03,
+            seed=200 + i,
+            mocap=MocapConfig(rate_hz=120.0),
+            ft=ForceSensorConfig(rate_hz=500.0),
+            approach=ApproachConfig(duration_s=6.0, t_contact_s=3.0),
         )
         d = folder / f"seed{i}"
         write_csv_run(

@@ -157,8 +157,9 @@ def make_seeds(folder: Path) -> list[tuple[str, Path]]:
     list of (str, Path)
         Pose format and file of each seed.
     """
+    from dockfit.io.mcap_writer import write_mcap
     from dockfit.params import Params
-    from dockfit.sim.twin import make_twin, write_mcap
+    from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
     cases = [
         (Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.002, d_dc=0.0103, t_d=1.5), 0.038),
@@ -171,10 +172,9 @@ def make_seeds(folder: Path) -> list[tuple[str, Path]]:
             params,
             u0,
             seed=100 + i,
-            mocap_hz=120.0,
-            ft_hz=500.0,
-            duration_s=6.0,
-            t_contact_s=3.0,
+            mocap=MocapConfig(rate_hz=120.0),
+            ft=ForceSensorConfig(rate_hz=500.0),
+            approach=ApproachConfig(duration_s=6.0, t_contact_s=3.0),
         )
         path = folder / f"seed{i}_{fmt}.mcap"
         write_mcap(

@@ -4,7 +4,8 @@
 metadata record: poses as ROS 2 CDR (``PoseStamped``, ``TransformStamped``, ``TFMessage``)
 or foxglove ``PoseInFrame`` / ``FrameTransform`` as JSON or protobuf, the wrench as
 ``WrenchStamped``; messages in log-time order; atomically, with the truth beside it as
-``OUT.truth.json``. The bulk CDR encoders live in :mod:`dockfit.io._cdr`; the reader is
+``OUT.truth.json``. The default topics are the testbed's (:mod:`dockfit.io.testbed`,
+re-exported here). The bulk CDR encoders live in :mod:`dockfit.io._cdr`; the reader is
 :mod:`dockfit.io.mcap`. ``mcap``, ``mcap_ros2`` and protobuf are imported when writing.
 """
 
@@ -21,6 +22,7 @@ from numpy.typing import NDArray
 from dockfit._atomic import atomic_path, atomic_write_json
 from dockfit.errors import ParameterError
 from dockfit.io.recording import PoseSeries, WrenchSeries
+from dockfit.io.testbed import TOPIC_CHASER, TOPIC_TARGET, TOPIC_WRENCH
 from dockfit.params import Params
 
 __all__ = [
@@ -46,11 +48,6 @@ POSE_FORMATS = (
     "frametransform_json",
     "frametransform_pb",
 )
-
-#: The testbed's topics (PhaseSpace rigid bodies, the F/T sensor): the writer's defaults.
-TOPIC_CHASER = "/phasespace/chaser/pose"
-TOPIC_TARGET = "/phasespace/target/pose"
-TOPIC_WRENCH = "/ft_sensor/wrench"
 
 _COMPRESSIONS = ("zstd", "lz4", "none")
 

@@ -34,8 +34,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit.errors import ParameterError
-from dockfit.io.mcap_writer import TOPIC_CHASER, TOPIC_TARGET, TOPIC_WRENCH
 from dockfit.io.recording import PoseSeries, WrenchSeries
+from dockfit.io.testbed import FRAME_FT, FRAME_MOCAP, TOPIC_CHASER, TOPIC_TARGET, TOPIC_WRENCH
 from dockfit.params import Params
 from dockfit.sim.twin_config import ApproachConfig, ForceSensorConfig, LabFrame, MocapConfig
 
@@ -369,7 +369,7 @@ def _mocap_body(
         quat_wxyz=qq[keep],
         log_ns=log[keep],
         topic=topic,
-        frame_id="phasespace",
+        frame_id=FRAME_MOCAP,
     )
     return series, cond[keep]
 
@@ -452,7 +452,7 @@ def _ft_trace(
         torque_nm=torque,
         log_ns=_log_times(fstamp, ft.log_delay_s, 0.2e-3, rng),
         topic=TOPIC_WRENCH,
-        frame_id="ft_sensor",
+        frame_id=FRAME_FT,
     )
     return _FtTrace(wrench, coup, bias)
 

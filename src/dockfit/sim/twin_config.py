@@ -34,10 +34,29 @@ def _finite(x: object) -> bool:
         return False
 
 
+def _array(value: object) -> NDArray[np.float64] | None:
+    """``value`` as a float array, or None when it is not one (ragged, not numbers)."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return None
+
+
+def _show(value: object) -> str:
+    """``value`` on one line: its repr, or an array's values."""
+    a = None if isinstance(value, str) else _array(value)
+    text = (
+        repr(value)
+        if a is None or a.ndim == 0
+        else np.array2string(a, separator=", ", threshold=12)
+    )
+    return " ".join(text.split())
+
+
 def _require(ok: bool, owner: str, name: str, value: object, must: str) -> None:
     """Raise the one-line ParameterError of a field whose ``value`` is impossible."""
     if not ok:
-        raise ParameterError(f"{owner}.{name} = {value!r} {must}")
+        raise ParameterError(f"{owner}.{name} = {_show(value)} {must}")
 
 
 def _at_least(owner: str, name: str, value: float, low: float, what: str) -> None:
@@ -206,32 +225,32 @@ class LabFrame:
         if self.rotation is not None:
             object.__setattr__(self, "rotation", _rotation(self.rotation))
         if self.offset_m is not None:
-            off = np.asarray(self.offset_m, dtype=float)
+            off = _array(self.offset_m)
             _require(
-                off.shape == (3,) and bool(np.isfinite(off).all()),
+                off is not None and off.shape == (3,) and bool(np.isfinite(off).all()),
                 "LabFrame",
                 "offset_m",
                 self.offset_m,
                 "must be three finite coordinates in m",
             )
+            assert off is not None
             object.__setattr__(self, "offset_m", tuple(off.tolist()))
 
 
 def _rotation(rotation: float | RotationLike) -> float | tuple[tuple[float, ...], ...]:
     """A yaw (float) or an orthonormal 3 x 3 matrix as nested tuples, else ParameterError."""
-    if np.ndim(rotation) == 0:
-        _require(_finite(rotation), "LabFrame", "rotation", rotation, "must be a finite yaw in rad")
-        return float(rotation)  # type: ignore[arg-type]
-    try:
-        R = np.asarray(rotation, dtype=float)
-    except (TypeError, ValueError):
+    R = _array(rotation)
+    if R is not None and R.ndim == 0:
+        _require(_finite(R), "LabFrame", "rotation", rotation, "must be a finite yaw in rad")
+        return float(R)
+    if R is None:
         R = np.zeros(0)
     ok = R.shape == (3, 3) and bool(np.isfinite(R).all())
     _require(
         ok and np.allclose(R @ R.T, np.eye(3), atol=1e-9),
         "LabFrame",
         "rotation",
-        "<matrix>" if R.size == 9 else rotation,
+        rotation,
         "must be a yaw in rad or an orthonormal 3x3 rotation matrix",
     )
     return tuple(tuple(row) for row in R.tolist())
