@@ -9,6 +9,8 @@ import hashlib
 import importlib.util
 import json
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -359,6 +361,28 @@ def test_making_a_twin_touches_no_file(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     make_twin(A3, 0.03, **_small(3))
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_twin_is_simulation_only_and_its_writers_live_in_io():
+    """Making a twin loads no writer, no atomic-output helper and no container library."""
+    code = (
+        "import sys\n"
+        "from dockfit.params import Params\n"
+        "from dockfit.sim.twin import ApproachConfig, make_twin\n"
+        "p = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.002)\n"
+        "make_twin(p, 0.03, seed=1, approach=ApproachConfig(duration_s=6.0))\n"
+        "print(' '.join(sorted(sys.modules)))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.split()
+    assert "dockfit.sim.twin" in out
+    for mod in ("dockfit.io.mcap_writer", "dockfit.io.csv_writer", "dockfit._atomic", "mcap"):
+        assert mod not in out, mod
+    import dockfit.io.csv_writer as cw
+    import dockfit.io.mcap_writer as mw
+
+    assert callable(mw.write_mcap) and callable(cw.write_csv_run)
 
 
 # ---------------------------------------------------------------------------------------

@@ -25,16 +25,33 @@ from dockfit.errors import OutputError, ParameterError
 from dockfit.io.recording import PoseSeries, WrenchSeries
 from dockfit.params import Params
 
-__all__ = ["CSV_RUN_FILES", "CsvLoggedRun", "write_csv_run"]
+__all__ = ["CSV_RUN_FILES", "write_csv_run"]
 
 #: The files of a CSV run folder written by :func:`write_csv_run`.
 CSV_RUN_FILES = ("chaser.csv", "target.csv", "ft.csv", "run.toml", "run.truth.json")
 
 
-class CsvLoggedRun(Protocol):
+class _CsvRun(Protocol):
     """What the CSV writer needs of a run: series, tracking conditions, clock, rate, truth.
 
     :class:`dockfit.sim.twin.TwinRun` is one.
+
+    Attributes
+    ----------
+    chaser, target : PoseSeries
+        The bodies' poses, m.
+    chaser_cond, target_cond : ndarray of float
+        Tracking condition per pose sample (``-1`` untracked).
+    wrench : WrenchSeries
+        The F/T trace, N and N·m.
+    params : Params
+        The experiment parameters (put in the manifest).
+    truth : dict
+        The ground truth (``run.truth.json``).
+    ft_rate_hz : float
+        The F/T sample rate, Hz (the ATI export's RDT rate).
+    time_origin_ns : int
+        Origin of the mocap clock on the header-stamp clock, ns.
     """
 
     @property
@@ -187,7 +204,7 @@ def _checked_folder(folder: str | os.PathLike[str]) -> Path:
 
 
 def write_csv_run(
-    twin: CsvLoggedRun,
+    twin: _CsvRun,
     folder: str | os.PathLike[str],
     *,
     wrench_format: str = "ati",
@@ -208,8 +225,10 @@ def write_csv_run(
 
     Parameters
     ----------
-    twin : CsvLoggedRun
-        The run (a :class:`dockfit.sim.twin.TwinRun`).
+    twin : TwinRun or alike
+        The run: a :class:`dockfit.sim.twin.TwinRun`, or any object with its ``chaser``,
+        ``target``, ``chaser_cond``, ``target_cond``, ``wrench``, ``params``, ``truth``,
+        ``ft_rate_hz`` and ``time_origin_ns``.
     folder : path-like
         Output folder: ``chaser.csv``, ``target.csv``, ``ft.csv``, ``run.toml`` and
         ``run.truth.json``.

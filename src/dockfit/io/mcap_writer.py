@@ -30,7 +30,6 @@ __all__ = [
     "TOPIC_CHASER",
     "TOPIC_TARGET",
     "TOPIC_WRENCH",
-    "LoggedRun",
     "write_mcap",
 ]
 
@@ -52,10 +51,21 @@ POSE_FORMATS = (
 _COMPRESSIONS = ("zstd", "lz4", "none")
 
 
-class LoggedRun(Protocol):
-    """What the writers need of a run: its series, parameters and truth.
+class _LoggedRun(Protocol):
+    """What the MCAP writer needs of a run: its series, parameters and truth.
 
     :class:`dockfit.sim.twin.TwinRun` is one.
+
+    Attributes
+    ----------
+    chaser, target : PoseSeries
+        The bodies' poses, m.
+    wrench : WrenchSeries
+        The F/T trace, N and N·m.
+    params : Params
+        The experiment parameters (the ``dockfit.experiment`` record).
+    truth : dict
+        The ground truth (``OUT.truth.json``).
     """
 
     @property
@@ -317,7 +327,7 @@ def _wrench_stream(w: WrenchSeries, topic: str) -> _Stream:
 
 
 def _streams(
-    run: LoggedRun, pose_format: str, topics: tuple[str, str, str], untracked: str
+    run: _LoggedRun, pose_format: str, topics: tuple[str, str, str], untracked: str
 ) -> list[_Stream]:
     """The run's channels: the poses in ``pose_format``, then the wrench."""
     c, t = run.chaser, run.target
@@ -425,7 +435,7 @@ def _write_ros2(
 
 
 def write_mcap(
-    twin: LoggedRun,
+    twin: _LoggedRun,
     path: str | os.PathLike[str],
     *,
     pose_format: str = "pose",
@@ -443,8 +453,9 @@ def write_mcap(
 
     Parameters
     ----------
-    twin : LoggedRun
-        The run (a :class:`dockfit.sim.twin.TwinRun`).
+    twin : TwinRun or alike
+        The run: a :class:`dockfit.sim.twin.TwinRun`, or any object with its ``chaser``,
+        ``target``, ``wrench``, ``params`` and ``truth``.
     path : path-like
         Output ``.mcap``; the truth goes to ``<path>.truth.json`` (suffix replaced).
     pose_format : str, optional
