@@ -12,8 +12,9 @@ recording bit for bit):
 - :func:`_table_motion` -- both bodies on the table: a PD-controlled approach with thruster
   ripple, free flight at the closing speed, the impact, free flight after, the Target's
   (Galilean) drift, small cross-axis drift and yaw;
-- :func:`_sample_mocap` -- the mocap's view in the lab frame: noise, quantisation, jittered
-  header stamps, dropouts, untracked samples, log times a few ms later;
+- :func:`_lab_poses` -- both bodies' poses in the lab frame;
+- :func:`_sample_mocap` -- the mocap's view: noise, quantisation, jittered header stamps,
+  dropouts, untracked samples, log times a few ms later;
 - :func:`_ft_trace` -- the F/T trace in the sensor frame (axis along the approach with a
   sign, cross-axis coupling, bias and its drift, noise);
 - :func:`_truth` -- the ground truth with the analyze JSON's key names.
@@ -323,6 +324,24 @@ def _in_lab(pos: FArr, psi: FArr, R: FArr, off: FArr) -> tuple[FArr, FArr]:
     return pos @ R.T + off, q
 
 
+@dataclass(frozen=True)
+class _LabPoses:
+    """Both bodies' true poses in the lab frame: positions (n, 3), m; quaternions (n, 4)."""
+
+    pos_c: FArr
+    q_c: FArr
+    pos_t: FArr
+    q_t: FArr
+
+
+def _lab_poses(motion: _TableMotion, frame: tuple[FArr, FArr]) -> _LabPoses:
+    """The bodies' poses in the lab frame (rotation ``R`` and offset, m, of the table)."""
+    R, off = frame
+    pos_c, q_c = _in_lab(motion.pos_c, motion.psi_c, R, off)
+    pos_t, q_t = _in_lab(motion.pos_t, motion.psi_t, R, off)
+    return _LabPoses(pos_c, q_c, pos_t, q_t)
+
+
 # ---------------------------------------------------------------------------------------
 # the mocap's view
 
@@ -385,17 +404,14 @@ class _MocapView:
 
 
 def _sample_mocap(
-    motion: _TableMotion,
-    frame: tuple[FArr, FArr],
+    poses: _LabPoses,
     t_true: FArr,
     protect_s: tuple[float, float],
     mocap: MocapConfig,
     rng: np.random.Generator,
 ) -> _MocapView:
-    """Both bodies as the mocap logs them in the lab frame; no sample lost in ``protect_s``."""
-    R, off = frame
-    pos_c, q_c = _in_lab(motion.pos_c, motion.psi_c, R, off)
-    pos_t, q_t = _in_lab(motion.pos_t, motion.psi_t, R, off)
+    """Both bodies as the mocap logs them at ``t_true`` (s); no sample lost in ``protect_s``."""
+    pos_c, q_c, pos_t, q_t = poses.pos_c, poses.q_c, poses.pos_t, poses.q_t
     pos_c = pos_c + rng.normal(0.0, mocap.noise_m, pos_c.shape)
     pos_t = pos_t + rng.normal(0.0, mocap.noise_m, pos_t.shape)
     if mocap.quantize:
@@ -634,7 +650,7 @@ def make_twin(
     t_true = np.arange(int(approach.duration_s * mocap.rate_hz)) / mocap.rate_hz
     motion = _table_motion(impact, when, approach, u0, params.m_c, t_true, rng)
     protect_s = (when.contact_s - 0.3, when.contact_s + impact.duration_s + 0.3)
-    view = _sample_mocap(motion, lab, t_true, protect_s, mocap, rng)
+    view = _sample_mocap(_lab_poses(motion, lab), t_true, protect_s, mocap, rng)
     trace = _ft_trace(impact, when, ft, approach.duration_s, rng)
     setup = _Setup(params, mode, k_f, b_f, m_f, seed, mocap, ft, approach)
     return TwinRun(
