@@ -28,6 +28,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 NB_DIR = Path(__file__).resolve().parent
 DEFAULT_OUT = NB_DIR.parent / "reports" / "notebooks"
@@ -36,7 +37,7 @@ CELL_TIMEOUT_S = 300
 DIGEST_META = "dockfit-notebook-sha256"
 
 
-def source_digest(nb: object) -> str:
+def source_digest(nb: Any) -> str:
     """SHA-256 of a notebook's cells (type and source, in order), independent of outputs.
 
     Parameters
@@ -49,7 +50,7 @@ def source_digest(nb: object) -> str:
     str
         Hex digest.
     """
-    cells = [[c["cell_type"], c["source"]] for c in nb["cells"]]  # type: ignore[index]
+    cells = [[c["cell_type"], c["source"]] for c in nb["cells"]]
     blob = json.dumps(cells, ensure_ascii=False, separators=(",", ":")).encode()
     return hashlib.sha256(blob).hexdigest()
 
@@ -85,7 +86,7 @@ def notebooks(names: Sequence[str] = ()) -> list[Path]:
     return out
 
 
-def execute(path: Path) -> object:
+def execute(path: Path) -> Any:
     """Execute a notebook in memory and return it with its outputs.
 
     Parameters
@@ -106,7 +107,7 @@ def execute(path: Path) -> object:
     import nbformat
     from nbclient import NotebookClient
 
-    nb = nbformat.read(path, as_version=4)
+    nb = nbformat.read(path, as_version=4)  # type: ignore[no-untyped-call]
     client = NotebookClient(
         nb,
         timeout=CELL_TIMEOUT_S,
@@ -117,7 +118,7 @@ def execute(path: Path) -> object:
     return nb
 
 
-def to_html(nb: object, digest: str) -> str:
+def to_html(nb: Any, digest: str) -> str:
     """The executed notebook as one self-contained HTML page.
 
     Parameters
@@ -134,8 +135,8 @@ def to_html(nb: object, digest: str) -> str:
     """
     from nbconvert import HTMLExporter
 
-    exporter = HTMLExporter(template_name="lab", embed_images=True)
-    body, _ = exporter.from_notebook_node(nb)  # type: ignore[arg-type]
+    exporter = HTMLExporter(template_name="lab", embed_images=True)  # type: ignore[no-untyped-call]
+    body, _ = exporter.from_notebook_node(nb)
     meta = f'<meta name="{DIGEST_META}" content="{digest}">'
     return body.replace("<head>", "<head>\n" + meta, 1)
 
@@ -160,7 +161,7 @@ def render(path: Path, out_dir: Path) -> Path:
     from dockfit._atomic import atomic_write_text
 
     before = path.read_bytes()
-    digest = source_digest(nbformat.reads(before.decode(), as_version=4))
+    digest = source_digest(nbformat.reads(before.decode(), as_version=4))  # type: ignore[no-untyped-call]
     executed = execute(path)
     if path.read_bytes() != before:
         raise RuntimeError(f"{path} changed while it was rendered; render it again")
