@@ -193,3 +193,19 @@ def test_analyze_and_json_load_no_pandas(run):
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
     assert json.loads(p.stdout.strip().splitlines()[-1]) == []
+
+
+def test_fit_windows_give_their_lines_in_the_projected_coordinates(run):
+    """position_m + slope (t - t_ref_s) runs through poses_to_pandas's series in each window."""
+    a, _, _ = run
+    poses = a.poses_to_pandas()
+    for (body, _side), w in a.windows_to_pandas().iterrows():
+        inside = (poses.index >= w["start_s"]) & (poses.index <= w["end_s"])
+        x = poses.loc[inside, f"{body}_along_m"].to_numpy()
+        t = poses.index[inside].to_numpy()
+        ok = np.isfinite(x)
+        res = x[ok] - (w["position_m"] + w["slope_m_s"] * (t[ok] - w["t_ref_s"]))
+        assert abs(np.mean(res)) < 3 * w["noise_m"] / np.sqrt(ok.sum()) + 1e-9
+        assert np.median(np.abs(res)) < 2 * w["noise_m"]
+        assert w["start_s"] <= w["t_ref_s"] <= w["end_s"]
+        assert 0 < w["position_stderr_m"] < w["noise_m"]

@@ -106,3 +106,16 @@ def test_design_cli_text_and_k_c_max(capsys: pytest.CaptureFixture[str]) -> None
     assert rc == 0
     out = capsys.readouterr().out
     assert "k_f" in out and "largest k_c" in out
+
+
+def test_design_result_pandas_and_html_faces() -> None:
+    """The design as a one-row table (SI, units in attrs) and as an HTML table."""
+    from dockfit.design import design
+
+    r = design(Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_c=147.0))
+    df = r.to_pandas()
+    assert df.shape[0] == 1 and "warnings" not in df.columns
+    assert df.loc[0, "k_f"] == pytest.approx(r.k_f) and df.loc[0, "b_f"] == pytest.approx(r.b_f)
+    assert df.attrs["units"]["k_f"] == "N/m" and df.attrs["units"]["b_f"] == "N·s/m"
+    html = r._repr_html_()
+    assert "<table>" in html and "k_f" in html and "N/m" in html

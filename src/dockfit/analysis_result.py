@@ -359,6 +359,12 @@ class FitWindow:
         Robust residual scatter, m.
     limited_by : str
         Why the window stopped growing (``"data"``, ``"curvature"``, ``"max"``).
+    t_ref_s : float
+        Reference time of the line, s from the recording start.
+    position_m, position_stderr_m : float
+        The line's position along the approach axis at ``t_ref_s`` (the same coordinate as
+        :meth:`RunAnalysis.poses_to_pandas`), and its standard error, m: the line is
+        ``position_m + slope * (t - t_ref_s)``.
     """
 
     body: str
@@ -373,6 +379,9 @@ class FitWindow:
     n_total: int
     noise_m: float
     limited_by: str
+    t_ref_s: float = math.nan
+    position_m: float = math.nan
+    position_stderr_m: float = math.nan
 
     @property
     def key(self) -> str:
@@ -565,10 +574,10 @@ class RunAnalysis:
         out = []
         for body, bk in (("chaser", self.chaser), ("target", self.target)):
             for side, w in (("pre", bk.pre), ("post", bk.post)):
-                out.append(self._window(body, side, w))
+                out.append(self._window(body, side, w, bk.origin_m))
         return tuple(out)
 
-    def _window(self, body: str, side: str, w: Window) -> FitWindow:
+    def _window(self, body: str, side: str, w: Window, origin_m: float) -> FitWindow:
         s_ns, e_ns = self._ns(w.t_start), self._ns(w.t_end)
         return FitWindow(
             body=body,
@@ -583,6 +592,9 @@ class RunAnalysis:
             n_total=w.fit.n_total,
             noise_m=w.fit.sigma,
             limited_by=w.limited_by,
+            t_ref_s=float(self.seconds_from_start(self._ns(w.fit.t_ref))),
+            position_m=w.fit.intercept + origin_m,
+            position_stderr_m=w.fit.intercept_stderr,
         )
 
     # --- JSON and text -------------------------------------------------------------------
@@ -908,7 +920,10 @@ class RunAnalysis:
         Index ``(body, side)``: ``("chaser" | "target", "pre" | "post")``. Columns:
         ``start_s, end_s`` (s from the recording start), ``start_ns, end_ns`` (header
         clock), ``slope_m_s, slope_stderr_m_s`` (velocity along the axis and its error),
-        ``n_used, n_total`` (samples), ``noise_m`` (residual scatter), ``limited_by``.
+        ``n_used, n_total`` (samples), ``noise_m`` (residual scatter), ``limited_by``, and
+        the line itself: ``t_ref_s`` (s from the recording start), ``position_m`` and
+        ``position_stderr_m`` (along the axis at ``t_ref_s``), so that the fitted line is
+        ``position_m + slope_m_s * (t_s - t_ref_s)`` in :meth:`poses_to_pandas`'s coordinates.
 
         Returns
         -------
@@ -931,6 +946,9 @@ class RunAnalysis:
                 "n_total": w.n_total,
                 "noise_m": w.noise_m,
                 "limited_by": w.limited_by,
+                "t_ref_s": w.t_ref_s,
+                "position_m": w.position_m,
+                "position_stderr_m": w.position_stderr_m,
             }
             for w in self.windows
         ]

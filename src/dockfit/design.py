@@ -12,13 +12,16 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from dockfit.errors import ParameterError
 from dockfit.params import DEFAULT_B_I_FRAC, DEFAULT_K_I, Params
 from dockfit.warn import collect, warn
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
 
 __all__ = ["DesignResult", "design", "k_c_max_search"]
 
@@ -93,6 +96,50 @@ class DesignResult:
             k_c_max`` and the extras).
         """
         return asdict(self)
+
+    #: Unit of each numeric field (SI), for tables.
+    UNITS: ClassVar[dict[str, str]] = {
+        "mu_c_ef": "kg", "k_c": "N/m", "b_c": "N·s/m", "k_p": "N/m", "k_d": "N·s/m",
+        "m_f": "kg", "k_f": "N/m", "b_f": "N·s/m", "u0": "m/s", "t_tot": "s",
+        "k_c_max": "N/m", "k_c_max_k_f": "N/m", "k_c_max_b_f": "N·s/m", "k_c_max_sim": "N/m",
+        "k_c_max_sim_k_f": "N/m", "k_c_max_sim_b_f": "N·s/m",
+    }  # fmt: skip
+
+    def to_pandas(self) -> pd.DataFrame:
+        """One row: every field but the warnings (SI; the units in ``attrs["units"]``).
+
+        Returns
+        -------
+        pandas.DataFrame
+            The design as a one-row table.
+        """
+        import pandas as pd
+
+        row = {k: v for k, v in self.to_dict().items() if k != "warnings"}
+        df = pd.DataFrame([row])
+        df.attrs["units"] = {k: u for k, u in self.UNITS.items() if k in df.columns}
+        return df
+
+    def _repr_html_(self) -> str:
+        import html
+
+        rows = []
+        for k, v in self.to_dict().items():
+            if k == "warnings" or v is None:
+                continue
+            shown = f"{v:.6g}" if isinstance(v, float) else str(v)
+            unit = self.UNITS.get(k, "")
+            rows.append(
+                f"<tr><td>{html.escape(k)}</td><td>{html.escape(shown)}</td>"
+                f"<td>{html.escape(unit)}</td></tr>"
+            )
+        warn = "".join(f"<li>{html.escape(w)}</li>" for w in self.warnings)
+        return (
+            "<table><tr><th>quantity</th><th>value</th><th>unit</th></tr>"
+            + "".join(rows)
+            + "</table>"
+            + (f"<ul>{warn}</ul>" if warn else "")
+        )
 
 
 def k_c_max_search(

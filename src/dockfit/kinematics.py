@@ -138,12 +138,16 @@ class BodyKinematics:
         Sample times, s (relative to the analysis reference).
     s_m : ndarray
         Positions projected on the approach axis (minus their mean), m.
+    origin_m : float
+        The mean that was taken off: ``s_m + origin_m`` is the plain projection of the
+        positions on the axis, m (the line fits' intercepts are relative to it).
     """
 
     pre: Window
     post: Window
     s_t: FloatArray
     s_m: FloatArray
+    origin_m: float = 0.0
 
 
 def usable_pose_mask(s: PoseSeries) -> NDArray[np.bool_]:
@@ -608,7 +612,8 @@ def body_velocities(
     BodyKinematics
         The two windows and line fits.
     """
-    s = (pos - pos.mean(axis=0)) @ axis
+    mean = pos.mean(axis=0)
+    s = (pos - mean) @ axis
     noise = _noise_from_differences(s)
     pre = select_window(
         t, s, anchor=impact_start - margin_s, direction=-1, min_len_s=min_len_s, noise_m=noise
@@ -617,4 +622,4 @@ def body_velocities(
     post = select_window(
         t[m], s[m], anchor=impact_end + margin_s, direction=+1, min_len_s=min_len_s, noise_m=noise
     )
-    return BodyKinematics(pre=pre, post=post, s_t=t, s_m=s)
+    return BodyKinematics(pre=pre, post=post, s_t=t, s_m=s, origin_m=float(mean @ axis))
