@@ -6,7 +6,8 @@ reference), :func:`sweep` evaluates a grid of them, :class:`SimResult` holds one
 The modules form floors, each importing only those below it (never this package):
 ``model`` (parameters -> linear model) < ``core`` (exact solver) < ``reference``
 (solve_ivp), ``batch`` (vectorised exact solver) < ``result`` < ``single`` (one run) <
-``grid`` (sweeps); ``twin`` (testbed recordings) uses ``core``.
+``grid`` (sweeps); ``twin_config`` < ``twin`` (what the testbed logs, from ``single``) <
+``twin_campaign`` (campaigns with known truth).
 """
 
 from __future__ import annotations
