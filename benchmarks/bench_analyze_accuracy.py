@@ -9,9 +9,18 @@ runs outside the acceptance tolerances (velocities 1 % or 0.1 mm/s, t_imp 2 %, i
 start 10 ms, t_tot 3 %) and the mean |t_imp error| of the model fit against the threshold
 method.
 
+``--scenario passive`` draws instead the passive pretensioned spring across the range of the
+identification (issue 9): p 0-3 mm (15 % without pretension), k_cp 100-400 N/m, b_c 0.5-6
+N s/m, u0 10-50 mm/s, m_c 23 kg, m_t 15.1 kg, mocap 120/240/480/960 Hz, F/T 0.5/1/2/7 kHz with
+the twin's F/T noise (0.05 N), bias and, in half the runs, a bias drift up to 0.02 N/s; it
+prints the bias (mean and median error), the 1- and 2-sigma coverage of t_imp and u_rel_f
+per class of preload ``P = k_cp p`` (none, below 0.1 N, above), the largest |z| and the
+worst runs.
+
 Usage::
 
     python benchmarks/bench_analyze_accuracy.py [--seed 1] [--n 50] [--mcap] [--json OUT]
+    python benchmarks/bench_analyze_accuracy.py --scenario passive --n 300 [--json OUT]
 
 ``--mcap`` writes every run to MCAP and reads it back with ``open_recording`` (slower; the
 default analyses the twin's arrays in memory, untracked samples included as NaN).
@@ -21,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import tempfile
 import time
@@ -88,13 +98,119 @@ def draw(rng: np.random.Generator) -> tuple[Params, float, dict]:
     return params, u0, kw
 
 
+def draw_passive(rng: np.random.Generator) -> tuple[Params, float, dict]:
+    """The passive pretensioned spring across the identification's range (issue 9)."""
+    k = float(rng.uniform(100, 400))
+    p = 0.0 if rng.uniform() < 0.15 else float(rng.uniform(0.0, 0.003))
+    params = Params(
+        m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=k, p=p, b_c=float(rng.uniform(0.5, 6.0)),
+        d_dc=0.0103, t_d=1.5,
+    )  # fmt: skip
+    u0 = float(rng.uniform(0.010, 0.050))
+    kw = dict(
+        seed=int(rng.integers(1_000_000)),
+        mode="passive",
+        mocap_hz=float(rng.choice([120, 240, 480, 960])),
+        ft_hz=float(rng.choice([500, 1000, 2000, 7000])),
+        duration_s=12.0,
+        ft_bias_drift_n_per_s=float(rng.choice([0.0, rng.uniform(-0.02, 0.02)])),
+    )
+    return params, u0, kw
+
+
+def passive(args: argparse.Namespace) -> int:
+    """The passive scenario: bias and coverage of t_imp (and u_rel_f) by preload class."""
+    rng = np.random.default_rng(args.seed)
+    rows: list[dict] = []
+    for i in range(args.n):
+        params, u0, kw = draw_passive(rng)
+        tw = make_twin(params, u0, **kw)
+        truth = tw.truth
+        known = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=params.k_cp, d_dc=0.0103, t_d=1.5)
+        rec = Recording(tw.chaser, tw.target, tw.wrench, params=known)
+        t0 = time.perf_counter()
+        res = analyze(rec)
+        dt = time.perf_counter() - t0
+        d = res.to_dict()
+        assert params.k_cp is not None and params.p is not None
+        rows.append(
+            {
+                "run": i,
+                "P_n": params.k_cp * params.p,
+                "p_mm": 1e3 * params.p,
+                "k_cp": params.k_cp,
+                "b_c": params.b_c,
+                "u0_mm_s": 1e3 * u0,
+                "ft_hz": kw["ft_hz"],
+                "mocap_hz": kw["mocap_hz"],
+                "t_imp_err_ms": 1e3 * (d["t_imp"] - truth["t_imp"]),
+                "t_imp_se_ms": 1e3 * d["stderr"]["t_imp"],
+                "u_rel_f_z": (d["u_rel_f"] - truth["u_rel_f"]) / d["stderr"]["u_rel_f"],
+                "model": res.impact.model.kind if res.impact.model else None,
+                "seconds": dt,
+            }
+        )
+    err = np.array([r["t_imp_err_ms"] for r in rows])
+    se = np.array([r["t_imp_se_ms"] for r in rows])
+    z = err / se
+    zu = np.array([r["u_rel_f_z"] for r in rows])
+    P = np.array([r["P_n"] for r in rows])
+    classes = {"all": P >= 0, "P = 0": P == 0, "0 < P < 0.1 N": (P > 0) & (P < 0.1),
+               "P >= 0.1 N": P >= 0.1}  # fmt: skip
+    summary: dict = {"scenario": "passive", "seed": args.seed, "n": args.n, "classes": {}}
+    print(f"{args.n} passive twin runs (seed {args.seed})")
+    print(f"{'class':14s} {'n':>4s} {'bias ms':>8s} {'median':>7s} {'rms ms':>7s} "
+          f"{'|z|<1':>6s} {'|z|<2':>6s} {'max|z|':>7s} {'u_rel_f |z|<2':>14s}")  # fmt: skip
+    for name, m in classes.items():
+        if not m.any():
+            continue
+        c = {
+            "n": int(m.sum()),
+            "t_imp_bias_ms": float(err[m].mean()),
+            "t_imp_median_err_ms": float(np.median(err[m])),
+            "t_imp_rms_err_ms": float(np.sqrt(np.mean(err[m] ** 2))),
+            "t_imp_cov1": float(np.mean(np.abs(z[m]) < 1)),
+            "t_imp_cov2": float(np.mean(np.abs(z[m]) < 2)),
+            "t_imp_max_abs_z": float(np.abs(z[m]).max()),
+            "u_rel_f_cov2": float(np.mean(np.abs(zu[m]) < 2)),
+        }
+        summary["classes"][name] = c
+        print(f"{name:14s} {c['n']:4d} {c['t_imp_bias_ms']:+8.2f} {c['t_imp_median_err_ms']:+7.2f} "
+              f"{c['t_imp_rms_err_ms']:7.2f} {c['t_imp_cov1']:6.2f} {c['t_imp_cov2']:6.2f} "
+              f"{c['t_imp_max_abs_z']:7.1f} {c['u_rel_f_cov2']:14.2f}")  # fmt: skip
+    n = len(rows)
+    lo, hi = _binomial_band(n, 0.9545)
+    print(f"(Gaussian: 0.68, 0.95; a 2-sigma rate within {lo:.3f}-{hi:.3f} is nominal for n = {n})")
+    worst = sorted(rows, key=lambda r: -abs(r["t_imp_err_ms"] / r["t_imp_se_ms"]))[:8]
+    print("largest |z|:")
+    for r in worst:
+        print(f"  run {r['run']}: p {r['p_mm']:.2f} mm, k_cp {r['k_cp']:.0f}, b_c {r['b_c']:.1f}, "
+              f"u0 {r['u0_mm_s']:.0f} mm/s, F/T {r['ft_hz']:.0f} Hz: t_imp {r['t_imp_err_ms']:+.2f} "
+              f"+- {r['t_imp_se_ms']:.2f} ms ({r['model']})")  # fmt: skip
+    summary["analyze_s_median"] = float(np.median([r["seconds"] for r in rows]))
+    print(f"median analyze() time {summary['analyze_s_median'] * 1e3:.0f} ms")
+    summary["runs"] = rows
+    if args.json:
+        args.json.write_text(json.dumps(summary, indent=1))
+    return 0
+
+
+def _binomial_band(n: int, p: float) -> tuple[float, float]:
+    """The central 95 % range of an observed rate for ``n`` trials of probability ``p``."""
+    s = 1.96 * math.sqrt(p * (1 - p) / n)
+    return p - s, min(p + s, 1.0)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--n", type=int, default=50)
     ap.add_argument("--mcap", action="store_true", help="go through MCAP files")
     ap.add_argument("--json", type=Path, default=None, help="write the summary as JSON")
+    ap.add_argument("--scenario", choices=("mixed", "passive"), default="mixed")
     args = ap.parse_args(argv)
+    if args.scenario == "passive":
+        return passive(args)
 
     from dockfit.io import open_recording
 

@@ -87,7 +87,7 @@ def test_model_estimate_is_accurate(results):
         assert abs(r.t_imp - d) < 0.01 * d, (r.t_imp, d, P)
         assert abs(start - t0) < 0.005, (start, t0, P)
         assert r.model is not None
-        assert r.model.kind == ("pedestal" if P > 0 else "linear")
+        assert r.model.kind == ("preloaded" if P > 0 else "linear")
 
 
 def test_axis_sign_and_bias(results):
@@ -187,12 +187,12 @@ def test_damping_prior_tightens_low_snr_fit():
 
 
 def test_small_pretension_is_recognised():
-    """A pedestal of ~3.5 noise sigmas (k_cp p = 0.14 N) is still fitted as a pedestal."""
+    """A preload of ~3.5 noise sigmas (k_cp p = 0.14 N) is still recognised as one."""
     rng = np.random.default_rng(38)
     for _ in range(4):
         t_ns, F, t0, d, _axis, _bias = make_trace(rng, fs=1000, k=143, u=0.038, P=0.143, noise=0.04)
         r = detect_impact(t_ns, F)
-        assert r.model is not None and r.model.kind == "pedestal"
+        assert r.model is not None and r.model.kind == "preloaded"
         assert abs(r.t_imp - d) < 0.01 * d
         assert abs((r.start_ns - T0_NS) * 1e-9 - t0) < 0.003
 

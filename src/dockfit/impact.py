@@ -7,18 +7,10 @@ Two estimates of the contact interval are produced:
   pulse, sign chosen so the pulse is positive), a robust noise estimate (MAD), then
   thresholds with hysteresis on a lightly smoothed trace, a minimum duration and the merging
   of chatter gaps. It is biased short: the force is small near the edges of the pulse.
-- a model-based estimate that removes that bias (the best ``t_imp``): §IV of the paper
-  treats the contact as half a period of the slow two-body mode, a damped oscillator
-  ``mu x'' + b x' + k x = -P`` (``P = k_cp p`` the pedestal of a pretensioned spring,
-  0 for a linear one). The probe force ``F = P + k x + b x'`` then obeys the same
-  homogeneous equation, i.e. during the contact ``F(tau) = exp(-sigma tau) (c1 cos w tau +
-  c2 sin w tau)`` and it is zero outside. For a linear spring the pulse ends where ``F``
-  returns to zero; with a pretension it ends with a jump (the tip lands on its stop) at a free
-  time ``t1``. Both models are fitted by Levenberg–Marquardt (numpy only) to the
-  bias-removed trace, with sample-interval edges so the edge times are continuous
-  parameters; the better one by BIC is used. Standard errors come from the Jacobian and the
-  residual scatter (inflated for correlated residuals), plus the sampling quantisation of a
-  jump edge.
+- a model-based estimate that removes that bias (the best ``t_imp``): the slow two-body mode
+  of §IV fitted to the bias-removed pulse, with the contact's end where the physics puts
+  it (the tip back on its stop, or the force back at zero), and the edge times' errors from
+  their posterior on a grid (:mod:`dockfit.pulse`).
 
 Times inside are float seconds relative to the first wrench stamp; results are returned as
 int ns on the wrench stamp clock (the header clock).
@@ -27,7 +19,6 @@ int ns on the wrench stamp clock (the header clock).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit.errors import AnalysisError, NoImpactError
+from dockfit.pulse import PulseModel, fit_pulse, levenberg_marquardt
 from dockfit.warn import collect, warn
 
 __all__ = ["ImpactResult", "PulseModel", "detect_impact", "levenberg_marquardt"]
@@ -53,84 +45,17 @@ RELEASE_SIGMA = 3.0
 SMOOTH_S = 0.002
 #: Boxcar smoothing of the coarse pulse search, s.
 COARSE_SMOOTH_S = 0.02
-#: Width of the (small) start edge of the linear-spring pulse model, s.
-LINEAR_EDGE_S = 0.004
 #: No docking impact lasts longer than this, s (the paper's t_imp are 0.5-0.8 s).
 MAX_PULSE_S = 5.0
 #: A gap in the F/T trace around the contact longer than this many samples (and this
 #: many seconds) makes the impact untimeable.
 MAX_GAP_SAMPLES = 20
 MAX_GAP_S = 0.01
-#: The pedestal (pretension) model must beat the linear one by this much BIC, with both
-#: edge jumps at least this many noise sigmas (two free edges search the noise).
-PEDESTAL_BIC_MARGIN = 20.0
-PEDESTAL_MIN_JUMP = 1.5
 #: Window of the running-median high-pass that removes a slow sensor drift before the
 #: coarse pulse search, s (much longer than any impact: the paper's t_imp are 0.5-0.8 s).
 DRIFT_WINDOW_S = 5.0
 #: Block length of the robust statistics of the slow baseline, s.
 BASELINE_BLOCK_S = 0.02
-
-
-@dataclass(frozen=True)
-class PulseModel:
-    """The fitted force pulse (bias removed, along the dominant axis).
-
-    ``F(t) = exp(-sigma (t - t_anchor)) (c1 cos w (t - t_anchor) + c2 sin w (t - t_anchor))``
-    for ``start <= t <= end`` and 0 outside.
-
-    Attributes
-    ----------
-    kind : str
-        ``"linear"`` (linear spring: ``F = k x + b x'`` of a damped oscillator released from
-        ``x = 0``; the pulse ends where the force returns to zero) or ``"pedestal"``
-        (pretensioned spring: jumps at both edges, edge times free).
-    start, end : float
-        Contact start and end, s (relative to the trace reference).
-    t_anchor : float
-        Time origin of the shape, s.
-    omega : float
-        Damped angular frequency of the slow mode, rad/s.
-    sigma : float
-        Decay rate, 1/s.
-    c1, c2 : float
-        Cosine and sine amplitudes at ``t_anchor``, N.
-    dt : float
-        Width of the soft edges, s (the sample interval; a few ms for the small start
-        edge of the linear model).
-    """
-
-    kind: str
-    start: float
-    end: float
-    t_anchor: float
-    omega: float
-    sigma: float
-    c1: float
-    c2: float
-    dt: float
-
-    def __call__(self, t: FloatArray) -> FloatArray:
-        """Model force at times ``t`` (s), N.
-
-        Parameters
-        ----------
-        t : ndarray
-            Times, s, same reference as ``start``.
-
-        Returns
-        -------
-        ndarray
-            Force along the dominant axis, N (bias removed).
-        """
-        tt = np.asarray(t, dtype=float)
-        f = _shape(tt - self.t_anchor, self.omega, self.sigma, self.c1, self.c2)
-        w = _edge_weight(tt, self.start, self.dt, True)
-        if self.kind == "linear":
-            w = w * (tt <= self.end)
-        else:
-            w = w * _edge_weight(tt, self.end, self.dt, False)
-        return np.asarray(f * w)
 
 
 @dataclass
@@ -288,141 +213,10 @@ class ImpactResult:
                 "sigma_1_s": m.sigma,
                 "c1_n": m.c1,
                 "c2_n": m.c2,
+                "preload_n": None if math.isnan(m.preload_n) else m.preload_n,
                 "fit_rms_n": self.fit_rms_n,
             },
         }
-
-
-# --- models ---------------------------------------------------------------------------
-
-
-def _edge_weight(t: FloatArray, edge: float, dt: float, rising: bool) -> FloatArray:
-    """Fraction of each sample interval ``[t - dt/2, t + dt/2]`` on the pulse side of ``edge``."""
-    if rising:
-        return np.clip((t - edge) / dt + 0.5, 0.0, 1.0)
-    return np.clip((edge - t) / dt + 0.5, 0.0, 1.0)
-
-
-def _shape(tau: FloatArray, omega: float, sigma: float, c1: float, c2: float) -> FloatArray:
-    wt = omega * tau
-    return np.asarray(np.exp(-sigma * tau) * (c1 * np.cos(wt) + c2 * np.sin(wt)))
-
-
-def _linear_phase(omega: float, sigma: float) -> float:
-    """Start phase of ``F = k x + b x'`` for a free damped oscillator released from ``x = 0``.
-
-    With ``x = (u/w) exp(-s tau) sin(w tau)``, ``k = mu (w**2 + s**2)`` and ``b = 2 mu s``,
-    ``F = R exp(-s tau) sin(w tau + phi)`` with ``phi = 2 atan(s / w)``.
-    """
-    return 2.0 * math.atan2(sigma, omega)
-
-
-def _model_linear(t: FloatArray, th: FloatArray, dt: float) -> FloatArray:
-    """Linear spring: ``th = (t0, omega, sigma, R)``; the pulse ends where F returns to 0."""
-    t0, omega, sigma, R = (float(v) for v in th)
-    omega = abs(omega) + 1e-9
-    phi = _linear_phase(omega, sigma)
-    end = t0 + (math.pi - phi) / omega
-    tau = t - t0
-    f = _shape(tau, omega, sigma, R * math.sin(phi), R * math.cos(phi))
-    # the start jump (b u) is about the noise: a ramp of a few ms (centred, so unbiased)
-    # keeps the cost smooth in t0 instead of rugged at the sample scale
-    w = _edge_weight(t, t0, max(dt, LINEAR_EDGE_S), True) * (t <= end)
-    return np.asarray(f * w)
-
-
-def _model_pedestal(t: FloatArray, th: FloatArray, dt: float) -> FloatArray:
-    """Pretensioned spring: ``th = (tc, omega, sigma, c1, c2, ts, te)``, jumps at ts and te.
-
-    ``tc`` is a fixed anchor of the shape (not fitted).
-    """
-    tc, omega, sigma, c1, c2, ts, te = (float(v) for v in th)
-    f = _shape(t - tc, abs(omega), sigma, c1, c2)
-    w = _edge_weight(t, ts, dt, True) * _edge_weight(t, te, dt, False)
-    return np.asarray(f * w)
-
-
-def levenberg_marquardt(
-    fun: Callable[[FloatArray], FloatArray],
-    x0: FloatArray,
-    *,
-    steps: FloatArray,
-    max_iter: int = 100,
-    tol: float = 1e-10,
-) -> tuple[FloatArray, FloatArray, float, bool]:
-    """Minimise ``sum(fun(x)**2)`` by Levenberg–Marquardt with a forward-difference Jacobian.
-
-    Parameters
-    ----------
-    fun : callable
-        Residual vector as a function of the parameters.
-    x0 : ndarray
-        Start.
-    steps : ndarray
-        Forward-difference step per parameter.
-    max_iter : int, optional
-        Iteration limit.
-    tol : float, optional
-        Relative cost decrease at which to stop.
-
-    Returns
-    -------
-    x : ndarray
-        Solution.
-    J : ndarray
-        Jacobian of the residuals at ``x``.
-    cost : float
-        ``sum(r**2)`` at ``x``.
-    converged : bool
-        Whether the relative decrease criterion was met.
-    """
-
-    def jac(x: FloatArray, r0: FloatArray) -> FloatArray:
-        # forward differences: one residual evaluation per parameter
-        cols = []
-        for i, h in enumerate(steps):
-            xp = x.copy()
-            xp[i] += h
-            cols.append((fun(xp) - r0) / h)
-        return np.stack(cols, axis=1)
-
-    x = np.asarray(x0, dtype=float).copy()
-    r = fun(x)
-    cost = float(r @ r)
-    lam = 1e-3
-    converged = False
-    J = jac(x, r)
-    for _ in range(max_iter):
-        g = J.T @ r
-        A = J.T @ J
-        d = np.diag(A).copy()
-        d[d <= 0] = 1e-12
-        improved = False
-        for _inner in range(12):
-            try:
-                delta = np.linalg.solve(A + lam * np.diag(d), -g)
-            except np.linalg.LinAlgError:
-                lam *= 10
-                continue
-            xn = x + delta
-            rn = fun(xn)
-            cn = float(rn @ rn)
-            if math.isfinite(cn) and cn < cost:
-                rel = (cost - cn) / max(cost, 1e-300)
-                x, r, cost = xn, rn, cn
-                lam = max(lam / 3, 1e-12)
-                improved = True
-                if rel < tol:
-                    converged = True
-                break
-            lam *= 4
-        if not improved:
-            converged = True
-            break
-        J = jac(x, r)
-        if converged:
-            break
-    return x, J, cost, converged
 
 
 # --- helpers --------------------------------------------------------------------------
@@ -932,10 +726,10 @@ def _model_timing(
     win = (tr.t >= lo) & (tr.t <= hi)
     t_thr = thr.end - thr.start
     try:
-        model, cov_info = _fit_pulse(
-            tr.t[win], f[win], tr.dt, thr.start, thr.end, thr.peak, noise, zeta_prior
+        fit = fit_pulse(
+            tr.t[win], f[win], tr.dt, (thr.start, thr.end, thr.peak), noise, zeta_prior
         )
-        start, end, se_start, se_end, se_timp, fit_rms = cov_info
+        start, end = fit.start, fit.end
         if not (lo <= start < end <= hi) or not (0.3 * t_thr <= end - start <= 3.0 * t_thr + 0.1):
             raise AnalysisError("model fit out of range")
     except (AnalysisError, np.linalg.LinAlgError, FloatingPointError, ValueError):
@@ -943,7 +737,9 @@ def _model_timing(
         return _Timing(
             None, thr.start, thr.end, thr.start_stderr, thr.start_stderr, thr.stderr, math.nan
         )
-    return _Timing(model, start, end, se_start, se_end, se_timp, fit_rms)
+    return _Timing(
+        fit.model, start, end, fit.start_stderr, fit.end_stderr, fit.t_imp_stderr, fit.rms
+    )
 
 
 # --- main entry -----------------------------------------------------------------------
@@ -1026,312 +822,3 @@ def detect_impact(
         bias_slope_n_per_s=np.asarray(bl.coef[1], dtype=float),
         bias_ref_ns=_ns(t_ref_ns, bl.bias_t),
     )
-
-
-def _scan_edge(
-    tw: FloatArray,
-    yw: FloatArray,
-    g: FloatArray,
-    keep: NDArray[np.bool_],
-    dt: float,
-    current: float,
-    half_range: float,
-    rising: bool,
-) -> float:
-    """Exact discrete search of a jump edge for a fixed shape ``g`` (global in its range).
-
-    The cost of an edge between two samples is ``sum(y**2)`` on the outside plus
-    ``sum((y - g)**2)`` on the inside (cumulative sums), the edge sample then gets the
-    fractional weight that fits it best (the soft-edge model).
-    """
-    lo = int(np.searchsorted(tw, current - half_range))
-    hi = int(np.searchsorted(tw, current + half_range))
-    lo = max(lo, 1)
-    hi = min(hi, tw.size - 1)
-    if hi - lo < 2:
-        return current
-    y = np.where(keep[lo - 1 : hi + 1], yw[lo - 1 : hi + 1], 0.0)
-    gg = np.where(keep[lo - 1 : hi + 1], g[lo - 1 : hi + 1], 0.0)
-    out = np.concatenate([[0.0], np.cumsum(y * y)])
-    ins = np.concatenate([[0.0], np.cumsum((y - gg) ** 2)])
-    m = y.size
-    j = np.arange(m)
-    # rising: samples < j outside, >= j inside; falling: samples <= j inside, > j outside
-    cost = out[j] + (ins[m] - ins[j]) if rising else ins[j + 1] + (out[m] - out[j + 1])
-    jb = int(np.argmin(cost))
-    gj = float(gg[jb])
-    alpha = float(np.clip(y[jb] * gj / (gj * gj), 0.0, 1.0)) if gj != 0 else 1.0
-    tj = float(tw[lo - 1 + jb])
-    return tj + dt * (0.5 - alpha) if rising else tj + dt * (alpha - 0.5)
-
-
-def _fit_linear(
-    tw: FloatArray,
-    yw: FloatArray,
-    keep: NDArray[np.bool_],
-    dt: float,
-    thr_start: float,
-    thr_end: float,
-    peak: float,
-    zeta_prior: tuple[float, float] | None = None,
-    noise: float = 1.0,
-) -> tuple[FloatArray, FloatArray, float]:
-    D = thr_end - thr_start
-    best: tuple[float, FloatArray] | None = None
-    sub = max(1, int(keep.sum()) // 1500)  # the start grid needs no more samples
-    tk = tw[keep][::sub]
-    yk = yw[keep][::sub]
-    for ds in np.linspace(0.0, 0.12, 13):
-        t0 = thr_start - ds * D
-        for zr in (0.0, 0.05, 0.15):
-            om = math.pi / (thr_end + ds * D - t0)
-            sg = zr * om
-            g = _model_linear(tk, np.array([t0, om, sg, 1.0]), dt)
-            gg = float(g @ g)
-            if gg <= 0:
-                continue
-            R = float(g @ yk) / gg
-            r = yk - R * g
-            cost = float(r @ r)
-            if best is None or cost < best[0]:
-                best = (cost, np.array([t0, om, sg, R]))
-    if best is None:
-        raise AnalysisError("no start for the pulse fit")
-    th0 = best[1]
-    steps = np.array([0.2 * dt, 1e-4 * th0[1], 1e-3 * th0[1], 1e-4 * max(peak, 1e-6)])
-
-    def resid(th: FloatArray) -> FloatArray:
-        r = np.asarray((yw - _model_linear(tw, th, dt))[keep])
-        if zeta_prior is None:
-            return r
-        # prior on the damping ratio (from the measured restitution), in noise units
-        om = abs(float(th[1])) + 1e-9
-        zeta = float(th[2]) / math.hypot(om, float(th[2]))
-        return np.concatenate([r, [noise * (zeta - zeta_prior[0]) / zeta_prior[1]]])
-
-    if zeta_prior is not None:
-        z0 = zeta_prior[0]
-        th0[2] = z0 / math.sqrt(max(1.0 - z0 * z0, 1e-6)) * th0[1]
-    th, J, cost, _ = levenberg_marquardt(resid, th0, steps=steps)
-    return th, J, cost
-
-
-def _fit_pedestal(
-    tw: FloatArray,
-    yw: FloatArray,
-    keep: NDArray[np.bool_],
-    dt: float,
-    thr_start: float,
-    thr_end: float,
-    peak: float,
-) -> tuple[FloatArray, FloatArray, float]:
-    D = thr_end - thr_start
-    tc = thr_start
-    ts, te = thr_start, thr_end
-    # shape start: grid over omega with sigma = 0 and linear c1, c2 inside [ts, te]
-    best: tuple[float, float] | None = None
-    inside = keep & (tw >= ts) & (tw <= te)
-    for wf in np.linspace(0.5, 1.2, 15):
-        om = math.pi / D * wf
-        A = np.stack([np.cos(om * (tw[inside] - tc)), np.sin(om * (tw[inside] - tc))], axis=1)
-        c, *_ = np.linalg.lstsq(A, yw[inside], rcond=None)
-        r = yw[inside] - A @ c
-        cost = float(r @ r)
-        if best is None or cost < best[0]:
-            best = (cost, om)
-    assert best is not None
-    om = best[1]
-    A = np.stack([np.cos(om * (tw[inside] - tc)), np.sin(om * (tw[inside] - tc))], axis=1)
-    c, *_ = np.linalg.lstsq(A, yw[inside], rcond=None)
-    shape = np.array([om, 0.0, float(c[0]), float(c[1])])
-    sh_steps = np.array([1e-4 * om, 1e-3 * om, 1e-4 * max(peak, 1e-6), 1e-4 * max(peak, 1e-6)])
-    for _ in range(4):
-        ts_, te_ = ts, te
-
-        def resid_shape(sh: FloatArray, ts_: float = ts_, te_: float = te_) -> FloatArray:
-            th = np.array([tc, *sh, ts_, te_])
-            return np.asarray((yw - _model_pedestal(tw, th, dt))[keep])
-
-        shape, _, _, _ = levenberg_marquardt(resid_shape, shape, steps=sh_steps, max_iter=40)
-        g = _shape(tw - tc, abs(float(shape[0])), float(shape[1]), float(shape[2]), float(shape[3]))
-        hr = max(0.08 * D, 30 * dt)
-        mid = 0.5 * (ts + te)
-        ts = _scan_edge(tw, yw, g, keep, dt, ts, min(hr, mid - ts - dt), True)
-        te = _scan_edge(tw, yw, g, keep, dt, te, min(hr, te - mid - dt), False)
-        if abs(ts - ts_) < 0.01 * dt and abs(te - te_) < 0.01 * dt:
-            break
-    th0 = np.array([*shape, ts, te])
-    steps = np.array([*sh_steps, 0.2 * dt, 0.2 * dt])
-
-    def resid(x: FloatArray) -> FloatArray:
-        return np.asarray((yw - _model_pedestal(tw, np.array([tc, *x]), dt))[keep])
-
-    x, J, cost, _ = levenberg_marquardt(resid, th0, steps=steps, max_iter=20)
-    return np.array([tc, *x]), J, cost
-
-
-def _linear_derived(th: FloatArray) -> FloatArray:
-    t0, om, sg = float(th[0]), abs(float(th[1])) + 1e-9, float(th[2])
-    end = t0 + (math.pi - _linear_phase(om, sg)) / om
-    return np.array([t0, end, end - t0])
-
-
-def _pedestal_derived(x: FloatArray) -> FloatArray:
-    # x = (omega, sigma, c1, c2, ts, te) -- the fitted parameters (anchor excluded)
-    return np.array([float(x[4]), float(x[5]), float(x[5] - x[4])])
-
-
-@dataclass(frozen=True)
-class _Candidate:
-    """One fitted pulse model: its parameters, Jacobian, cost, samples kept and BIC."""
-
-    kind: str
-    th: FloatArray
-    J: FloatArray
-    cost: float
-    keep: NDArray[np.bool_]
-    bic: float
-
-
-def _fit_candidate(
-    kind: str,
-    tw: FloatArray,
-    yw: FloatArray,
-    dt: float,
-    thr: tuple[float, float, float],
-    noise: float,
-    zeta_prior: tuple[float, float] | None,
-) -> _Candidate:
-    """Fit one pulse model (``"linear"`` or ``"pedestal"``), robustly, and score it by BIC.
-
-    ``thr`` is the threshold start, end and peak. The robust pass drops gross outliers
-    (contact spikes, glitches) and refits. A pretension shows as a positive jump at both
-    edges; without it the free edges only carve noise (look-elsewhere), so the pedestal
-    model must show both jumps and a clear gain over the linear one.
-    """
-    thr_start, thr_end, peak = thr
-    fitter = _fit_linear if kind == "linear" else _fit_pedestal
-    mfun = _model_linear if kind == "linear" else _model_pedestal
-    keep = np.ones(tw.size, dtype=bool)
-    kw: dict[str, Any] = {"zeta_prior": zeta_prior, "noise": noise} if kind == "linear" else {}
-    th, J, cost = fitter(tw, yw, keep, dt, thr_start, thr_end, peak, **kw)
-    r_all = yw - mfun(tw, th, dt)
-    keep2 = np.abs(r_all) <= 6.0 * max(_mad(r_all), noise)
-    if (~keep2).any() and keep2.sum() > 20:
-        keep = keep2
-        th, J, cost = fitter(tw, yw, keep, dt, thr_start, thr_end, peak, **kw)
-    m = int(keep.sum())
-    k = J.shape[1]
-    bic = m * math.log(max(cost, 1e-300) / m) + k * math.log(m)
-    if kind == "pedestal":
-        g = _shape(np.array([th[5], th[6]]) - th[0], abs(th[1]), th[2], th[3], th[4])
-        if float(g.min()) < PEDESTAL_MIN_JUMP * noise:
-            bic = math.inf
-        else:
-            bic += PEDESTAL_BIC_MARGIN
-    return _Candidate(kind, th, J, cost, keep, bic)
-
-
-def _edge_variances(
-    c: _Candidate, tw: FloatArray, yw: FloatArray, dt: float, noise: float
-) -> tuple[FloatArray, FloatArray]:
-    """Start, end and duration of the fitted pulse and their variances (s, s²).
-
-    The parameter covariance comes from the Jacobian and the residual scatter (at least
-    the noise), inflated for serially correlated residuals; the sampling quantisation of
-    a jump edge is added.
-    """
-    kind, th, J, cost, keep = c.kind, c.th, c.J, c.cost, c.keep
-    mfun = _model_linear if kind == "linear" else _model_pedestal
-    m = int(keep.sum())
-    k = J.shape[1]
-    r = (yw - mfun(tw, th, dt))[keep]
-    s2 = max(cost / max(m - k, 1), noise * noise)
-    rho = 0.0
-    if r.size > 10:
-        rc = r - r.mean()
-        den = float(rc @ rc)
-        if den > 0:
-            rho = float((rc[1:] @ rc[:-1]) / den)
-    infl2 = (1 + rho) / (1 - rho) if 0 < rho < 0.99 else (100.0 if rho >= 0.99 else 1.0)
-    if kind == "linear":
-        # the small start jump (b u, about the noise) must not lend the start a sub-sample
-        # precision through the soft edge: its information comes from the shape only
-        near = np.abs(tw[keep] - float(th[0])) < 0.5 * max(dt, LINEAR_EDGE_S) + dt
-        if J.shape[0] > near.size:  # the prior row
-            near = np.concatenate([near, np.zeros(J.shape[0] - near.size, dtype=bool)])
-        J = J[~near]
-    cov = np.linalg.pinv(J.T @ J) * s2 * infl2
-    derived: Callable[[FloatArray], FloatArray]
-    if kind == "linear":
-        x = th
-        derived = _linear_derived
-    else:
-        x = th[1:]
-        derived = _pedestal_derived
-    g0 = derived(x)
-    G = np.zeros((3, k))
-    for i in range(k):
-        h = (
-            1e-3 * dt
-            if (kind == "linear" and i == 0) or (kind != "linear" and i >= 4)
-            else (1e-7 * max(abs(float(x[i])), 1e-3))
-        )
-        xp = x.copy()
-        xm = x.copy()
-        xp[i] += h
-        xm[i] -= h
-        G[:, i] = (derived(xp) - derived(xm)) / (2 * h)
-    C = G @ cov @ G.T
-    quant = dt * dt / 12.0
-    ped = kind == "pedestal"
-    v_start = float(C[0, 0]) + quant
-    v_end = float(C[1, 1]) + (quant if ped else 0.0)
-    v_timp = float(C[2, 2]) + quant + (quant if ped else 0.0)
-    return g0, np.array([v_start, v_end, v_timp])
-
-
-def _pulse_model(c: _Candidate, start: float, end: float, dt: float) -> PulseModel:
-    """The :class:`PulseModel` of a fitted candidate."""
-    if c.kind == "linear":
-        t0, om, sg, R = (float(v) for v in c.th)
-        om = abs(om)
-        phi = _linear_phase(om, sg)
-        return PulseModel(
-            kind=c.kind,
-            start=start,
-            end=end,
-            t_anchor=t0,
-            omega=om,
-            sigma=sg,
-            c1=R * math.sin(phi),
-            c2=R * math.cos(phi),
-            dt=max(dt, LINEAR_EDGE_S),
-        )
-    tc, om, sg, c1, c2, ts, te = (float(v) for v in c.th)
-    return PulseModel(
-        kind=c.kind, start=ts, end=te, t_anchor=tc, omega=abs(om), sigma=sg, c1=c1, c2=c2, dt=dt
-    )
-
-
-def _fit_pulse(
-    tw: FloatArray,
-    yw: FloatArray,
-    dt: float,
-    thr_start: float,
-    thr_end: float,
-    peak: float,
-    noise: float,
-    zeta_prior: tuple[float, float] | None = None,
-) -> tuple[PulseModel, tuple[float, float, float, float, float, float]]:
-    """Fit both pulse models; return the BIC-best with (start, end, se's, rms)."""
-    if tw.size < 20:
-        raise AnalysisError("too few F/T samples around the pulse for the model fit")
-    thr = (thr_start, thr_end, peak)
-    cands = [_fit_candidate(k, tw, yw, dt, thr, noise, zeta_prior) for k in ("linear", "pedestal")]
-    best = sorted(cands, key=lambda c: c.bic)[0]
-    g0, var = _edge_variances(best, tw, yw, dt, noise)
-    model = _pulse_model(best, float(g0[0]), float(g0[1]), dt)
-    rms = math.sqrt(best.cost / max(int(best.keep.sum()), 1))
-    se = np.sqrt(np.maximum(var, 0.0))
-    return model, (float(g0[0]), float(g0[1]), float(se[0]), float(se[1]), float(se[2]), rms)
