@@ -8,7 +8,9 @@ Both are timed the way a user runs them, as a fresh process (start-up and import
 
 * ``dockfit identify FILE --json /dev/null``: reading, the fit with the simulator's defect
   correction, noise model, outliers, one-sided bounds, d_dc, eq. 13, and the leave-one-out
-  cross-validation with the paper's model beside it;
+  cross-validation with the paper's model beside it. Its fits go through lmfit too: all
+  springs of a problem in one ``lmfit.Minimizer`` (``least_squares``, bounds as lmfit
+  bounds) with a Jacobian from one perturbation per parameter kind for all springs;
 * the baseline, ``python bench_identify.py --baseline FILE``: what one would write with lmfit
   for the *same model*: per spring an ``lmfit.minimize`` (``least_squares``) of p and b_c on the
   slow-mode closed form plus the simulator's defect, refitted after each defect round (the
@@ -16,8 +18,9 @@ Both are timed the way a user runs them, as a fresh process (start-up and import
   (defect fixed) and one simulation of the held-out case. No noise estimation, outlier
   screening, bounds, d_dc, eq. 13 or paper-model columns (less work than dockfit does).
 
-Also printed: the two in-process times (no start-up), and the largest difference of the two
-estimates of p.
+Also printed: the two in-process times (no start-up), the largest difference of the two
+estimates of p, and the time of ``python -c "import lmfit"`` alone (both pay it) and of the
+interpreter with dockfit's CLI imported (the rest of the start-up), measured in the same run.
 
 Run: ``python benchmarks/bench_identify.py [--cases 200] [--repeat 3]``
 """
@@ -161,6 +164,10 @@ def main() -> None:
     if args.baseline:
         lmfit_loop(Path(args.baseline))
         return
+    imp = statistics.median(wall_seconds([sys.executable, "-c", "import lmfit"], args.repeat))
+    cli0 = statistics.median(wall_seconds([sys.executable, "-c", "import dockfit.cli"], args.repeat))
+    print(f"start-up alone (median of {args.repeat}): import lmfit {imp:.2f} s, "
+          f"import dockfit.cli {cli0:.2f} s")  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
         big = Path(tmp) / "twin200.csv"
         big_campaign(max(args.cases // 10, 1), 10, big)

@@ -254,6 +254,31 @@ def test_paper_campaign_identification():
     assert r.cv.error("u_rel_f", "theory") == pytest.approx(12.5, abs=0.05)
 
 
+def test_the_spring_fit_is_lmfits():
+    """The springs' estimates and standard errors are those of lmfit's own result of the final
+    fit (Parameters named per spring, bounds as lmfit bounds, a bound parameter held)."""
+    import lmfit
+
+    r = identify_campaign(load_campaign(PAPER), cv=False)
+    res = r.lmfit_result
+    assert isinstance(res, lmfit.minimizer.MinimizerResult)
+    for s in r.springs:
+        names = s.lmfit_names
+        assert set(names) == {"p", "b_c", "k_cp"}
+        for key in ("p", "b_c"):
+            par = res.params[names[key]]
+            est = getattr(s, key)
+            assert par.min == 0.0 and math.isfinite(par.max)
+            if est.status == "identified":
+                assert par.vary and par.value == pytest.approx(est.value, rel=1e-6)
+                assert par.stderr == pytest.approx(est.stderr, rel=1e-3)
+            elif est.status == "bound":
+                assert not par.vary and par.value == 0.0
+        assert not res.params[names["k_cp"]].vary  # k_cp given
+    txt = r.lmfit_report()
+    assert "[[Variables]]" in txt and r.springs[0].lmfit_names["p"] in txt
+
+
 def test_paper_design_is_the_campaign():
     c = load_campaign(PAPER)
     assert [d[0] for d in PAPER_DESIGN] == c.cases

@@ -1,16 +1,17 @@
-"""identify's own distribution functions and least squares against scipy / lmfit."""
+"""identify's distribution functions against scipy, and its lmfit-based solver against plain
+scipy least squares and a plain lmfit fit per group."""
 
 import numpy as np
 import pytest
 from scipy import optimize, stats
 
-from dockfit.identify._lsq import solve_groups
 from dockfit.identify._stats import (
     norm_cdf,
     norm_ppf,
     student_t_cdf,
     student_t_ppf,
 )
+from dockfit.identify.solver import covariance_agrees, parameter_names, solve_groups
 
 
 @pytest.mark.parametrize("dof", [1, 2, 3, 4.5, 7, 12.3, 30, 200])
@@ -43,7 +44,7 @@ def _problem(seed):
     return fun, group, tt, y
 
 
-def test_batched_lm_matches_scipy_least_squares():
+def test_grouped_lmfit_fit_matches_scipy_least_squares():
     fun, group, tt, y = _problem(1)
     fit = solve_groups(
         fun,
@@ -68,7 +69,7 @@ def test_batched_lm_matches_scipy_least_squares():
     assert fit.free.all() and not fit.singular.any()
 
 
-def test_batched_lm_matches_lmfit_and_reports_bounds():
+def test_grouped_lmfit_fit_matches_lmfit_and_reports_bounds():
     import lmfit
 
     fun, group, tt, y = _problem(2)
@@ -110,3 +111,29 @@ def test_fixed_and_empty_groups():
     )  # fmt: skip
     np.testing.assert_array_equal(fit.x[2], x0[2])
     assert not fit.free[2].any() and np.all(fit.cov[2] == 0)
+
+
+def test_the_fit_is_lmfits_and_names_its_parameters():
+    """The solution is an lmfit MinimizerResult over named, bounded Parameters; its covariance
+    is the one the groups report; a parameter held on its bound is reported fixed."""
+    import lmfit
+
+    fun, group, _, _ = _problem(4)
+    upper = np.full((3, 2), 10.0)
+    upper[2, 1] = 0.5  # group 2's rate (true 2.5) is held on this bound
+    names = parameter_names(("amp", "rate"), [130.0, 220.0, 270.5])
+    assert names[2] == ["amp_kcp270_5", "rate_kcp270_5"]
+    fit = solve_groups(
+        fun, np.ones((3, 2)), group=group, lower=np.zeros((3, 2)), upper=upper,
+        vary=np.ones((3, 2), dtype=bool), scale=np.ones((3, 2)), names=names, report=True,
+    )  # fmt: skip
+    res = fit.result
+    assert isinstance(res, lmfit.minimizer.MinimizerResult)
+    assert res.method == "least_squares"
+    assert fit.at_upper[2, 1] and not res.params["rate_kcp270_5"].vary
+    assert res.params["amp_kcp130"].min == 0.0 and res.params["amp_kcp130"].max == 10.0
+    for g in range(3):
+        for j in range(2):
+            assert res.params[names[g][j]].value == pytest.approx(fit.x[g, j], rel=1e-9)
+    assert covariance_agrees(fit, rtol=1e-3)
+    assert "rate_kcp270_5" in lmfit.fit_report(res)

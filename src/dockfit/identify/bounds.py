@@ -49,7 +49,7 @@ def profile_bound(pf: PassiveFit, s: int, j: int) -> float:
     vary[s, j] = False
     sub = Problem(
         prob.model, prob.meas, prob.use, prob.sigma, prob.defect_m, pf.x, prob.lower,
-        prob.upper, vary, prob.scale,
+        prob.upper, vary, prob.scale, prob.names,
     )  # fmt: skip
 
     def rise(v: float) -> float:

@@ -24,8 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit import theory as T  # noqa: N812
-from dockfit.identify._lsq import solve_groups
 from dockfit.identify.data import CampaignArrays
+from dockfit.identify.solver import parameter_names, solve_groups
 
 __all__ = [
     "Eq13Fit",
@@ -191,6 +191,7 @@ def _fit(
         upper=np.full((n_s, 1), 0.2),
         vary=vary,
         scale=np.full((n_s, 1), 1e-3),
+        names=parameter_names(("p_eq13",), [k for k, _ in springs]),
     )
     val = np.where(vary[:, 0], fit.x[:, 0], np.nan)
     se = np.sqrt(np.where(fit.free[:, 0], fit.cov[:, 0, 0], np.nan))

@@ -3,7 +3,7 @@
 Per spring (one distinct nominal ``k_cp``) the parameters ``p`` and ``b_c`` (and ``k_cp`` with
 ``free_k_cp``) are fitted jointly to the spring's measured ``t_imp`` and ``u_rel_f`` with the
 model of :mod:`dockfit.identify.model`; all springs are solved in lockstep
-(:func:`dockfit.identify._lsq.solve_groups`).
+(:func:`dockfit.identify.solver.solve_groups`, lmfit).
 
 Noise model, per measured quantity (``t_imp``, ``u_rel_f``): the campaign's ``*_stderr`` column
 where given, scaled up by the campaign's scale factor ``S = max(1, sqrt(chi2 / nu))`` when the
@@ -26,9 +26,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit import theory as T  # noqa: N812
-from dockfit.identify._lsq import GroupFit
 from dockfit.identify.data import CampaignArrays, spring_groups
-from dockfit.identify.model import IDX_B_C, IDX_P, Defect, PassiveModel, damping_limit
+from dockfit.identify.model import IDX_B_C, IDX_P, PARAM_NAMES, Defect, PassiveModel, damping_limit
 from dockfit.identify.noise import (
     OUTLIER_SIGMA,
     QUANTITIES,
@@ -39,6 +38,7 @@ from dockfit.identify.noise import (
     robust_scale,
 )
 from dockfit.identify.problem import Problem, deletion_residuals
+from dockfit.identify.solver import GroupFit, parameter_names
 from dockfit.warn import warn
 
 __all__ = [
@@ -294,8 +294,9 @@ class _Fitter:
         defect_m = np.where(m.kind == 0, self.defect.t_imp[m.case], self.defect.u_rel_f[m.case])
         sigma = effective_sigma(self.model, m, self.sig_base, x, defect_m)
         return Problem(
-            self.model, m, use, sigma, defect_m, x, self.lower, self.upper, self.vary, self.scale
-        )
+            self.model, m, use, sigma, defect_m, x, self.lower, self.upper, self.vary, self.scale,
+            parameter_names(PARAM_NAMES, self.k_nom),
+        )  # fmt: skip
 
     def solve(self, use: BArr, x: FArr) -> tuple[Problem, GroupFit]:
         prob = self.problem(use, x)
@@ -421,6 +422,9 @@ class _Fitter:
             # the round trip: the simulator at exactly the reported parameters
             self.defect, self.t_sim, self.u_sim = self.model.defect(fit.x, on_case=self.on_sim)
             prob = self.problem(use, fit.x)
+        if (fit.at_lower | fit.at_upper).any():
+            # lmfit's own result with the bound parameters held (its fit_report, stderr)
+            fit.result = prob.solve(fit.x, report=True).result
         z, _ = deletion_residuals(prob, fit)
         t_c, u_c = self.model.closed_form(fit.x)
         return PassiveFit(

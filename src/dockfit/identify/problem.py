@@ -7,9 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from dockfit.identify._lsq import GroupFit, solve_groups
 from dockfit.identify.model import PassiveModel
 from dockfit.identify.noise import Measurements
+from dockfit.identify.solver import GroupFit, solve_groups
 
 __all__ = ["Problem", "deletion_residuals", "leverages"]
 
@@ -42,6 +42,8 @@ class Problem:
         Parameters fitted.
     scale : ndarray
         Typical sizes.
+    names : list of list of str, optional
+        lmfit parameter names per spring and column.
     """
 
     model: PassiveModel
@@ -54,6 +56,7 @@ class Problem:
     upper: FArr
     vary: BArr
     scale: FArr
+    names: list[list[str]] | None = None
 
     def predict(self, X: FArr) -> FArr:
         """The model's value of every measurement.
@@ -92,13 +95,15 @@ class Problem:
         t, u = self.model.closed_form(X, cases=cases)
         return np.where(m.kind[rows] == 0, t[inv], u[inv]) + self.defect_m[rows]
 
-    def solve(self, x0: FArr | None = None) -> GroupFit:
+    def solve(self, x0: FArr | None = None, *, report: bool = False) -> GroupFit:
         """Solve it.
 
         Parameters
         ----------
         x0 : ndarray, optional
             Start (default :attr:`x0`).
+        report : bool, optional
+            Refit with bound parameters held (lmfit's result then describes the free ones).
 
         Returns
         -------
@@ -125,6 +130,8 @@ class Problem:
             upper=self.upper,
             vary=vary,
             scale=self.scale,
+            names=self.names,
+            report=report,
         )
 
 

@@ -279,6 +279,9 @@ class SpringFit:
         Sum of squared whitened residuals.
     dof : float or None
         Its degrees of freedom.
+    lmfit_names : dict of str to str
+        The names of this spring's parameters (``p``, ``b_c``, ``k_cp``) in the lmfit
+        Parameters of :attr:`IdentifyResult.lmfit_result`.
     """
 
     k_cp_nominal: float
@@ -301,6 +304,7 @@ class SpringFit:
     n_u_rel_f: int = 0
     chi2: float | None = None
     dof: float | None = None
+    lmfit_names: dict[str, str] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """The spring object of the ``identify`` JSON.
@@ -749,6 +753,11 @@ class IdentifyResult:
         The model, in words.
     outlier_rule : str
         The outlier rule, in words.
+    lmfit_result : lmfit.MinimizerResult or None
+        lmfit's result of the final fit of the springs (all springs in one Parameters set,
+        names in :attr:`SpringFit.lmfit_names`; parameters that ended on a bound held there);
+        None when nothing was fitted. Its ``params`` carry the same values and standard
+        errors as :attr:`springs` (the residuals are whitened by the final noise model).
     """
 
     springs: list[SpringFit]
@@ -765,6 +774,22 @@ class IdentifyResult:
     simulated: bool = True
     model: str = ""
     outlier_rule: str = ""
+    lmfit_result: Any = field(default=None, repr=False, compare=False)
+
+    def lmfit_report(self) -> str:
+        """lmfit's own ``fit_report`` of the final spring fit.
+
+        Returns
+        -------
+        str
+            :func:`lmfit.fit_report` of :attr:`lmfit_result` (lmfit imported here), or a line
+            saying that nothing was fitted.
+        """
+        if self.lmfit_result is None:
+            return "no lmfit fit: the campaign has no t_imp or u_rel_f to fit"
+        import lmfit
+
+        return str(lmfit.fit_report(self.lmfit_result))
 
     def spring(self, k_cp: float) -> SpringFit:
         """The spring with this nominal ``k_cp``.

@@ -180,6 +180,9 @@ def _springs(
                 n_u_rel_f=int((use & (m.kind == 1)).sum()),
                 chi2=float(np.sum(r**2)) if r.size else None,
                 dof=float(r.size - n_par) if r.size else None,
+                lmfit_names=dict(zip(PARAM_NAMES, pf.lsq.names[s], strict=True))
+                if pf.lsq.names
+                else {},
             )
         )
     return out
@@ -393,6 +396,7 @@ def _identify(
         simulated=simulate,
         model=MODEL,
         outlier_rule=OUTLIER_RULE,
+        lmfit_result=pf.lsq.result,
     )
 
 

@@ -1,0 +1,381 @@
+"""Bounded least squares of the identification through lmfit.
+
+Identification fits a few parameters per spring (the pretension, the damping and perhaps
+``k_cp``) to that spring's cases, for every spring of a campaign and again for every fold of
+the cross-validation. All springs of one problem go into one :class:`lmfit.Parameters` (named
+``p_kcp130``, ``b_c_kcp130``, ``k_cp_kcp130`` by the spring's nominal ``k_cp``; bounds as the
+parameters' ``min`` and ``max``) and one :class:`lmfit.Minimizer` solves them with
+``least_squares`` (scipy's trust-region reflective method, which honours the bounds). The
+problems are independent, so the Jacobian comes from one perturbation per parameter *kind*
+for all springs at once (each residual depends on its own spring's parameters only), given to
+lmfit as ``Dfun``. The model functions stay plain functions of arrays.
+
+A parameter that ends on a bound with its gradient pushing outwards is held there
+(``vary=False``) and the others are fitted again, so that the covariance lmfit reports is
+that of the free parameters (and the :class:`lmfit.MinimizerResult`'s ``fit_report`` says
+which are held).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["GroupFit", "parameter_names", "solve_groups"]
+
+FArr = NDArray[np.float64]
+BArr = NDArray[np.bool_]
+IArr = NDArray[np.intp]
+
+#: ``fun(X, rows) -> r``: whitened residuals for the parameters X (G, P): all M of them when
+#: ``rows`` is None, else only the residuals ``rows`` (an index array into the M).
+Residuals = Callable[[FArr, IArr | None], FArr]
+
+#: Relative forward-difference step of the Jacobian (of ``max(|x|, scale)``).
+_FD_STEP = 1e-7
+#: A varied parameter within this fraction of its scale of a bound is on it.
+_ON_BOUND = 1e-7
+
+
+@dataclass
+class GroupFit:
+    """Solution of :func:`solve_groups`.
+
+    Attributes
+    ----------
+    x : ndarray (G, P)
+        Parameters.
+    residual : ndarray (M,)
+        Whitened residuals at ``x``.
+    jac : ndarray (M, P)
+        Jacobian of each residual with respect to its own group's parameters.
+    cost : ndarray (G,)
+        Sum of squared residuals per group.
+    free : ndarray of bool (G, P)
+        Parameters that were varied and did not end on a bound.
+    at_lower, at_upper : ndarray of bool (G, P)
+        Varied parameters held on their lower / upper bound.
+    cov : ndarray (G, P, P)
+        Covariance of the free parameters (``(J^T J)^-1`` of the whitened problem), zero
+        rows and columns elsewhere; NaN where the free block is singular.
+    singular : ndarray of bool (G,)
+        Groups whose free block could not be inverted (parameters not identifiable).
+    nfev : int
+        Residual evaluations (all groups at once count as one).
+    result : lmfit.MinimizerResult or None
+        lmfit's result of the final fit (None when nothing was varied).
+    names : list of list of str
+        The lmfit parameter name of every ``(group, column)``.
+    """
+
+    x: FArr
+    residual: FArr
+    jac: FArr
+    cost: FArr
+    free: BArr
+    at_lower: BArr
+    at_upper: BArr
+    cov: FArr
+    singular: BArr
+    nfev: int
+    result: Any = field(default=None, repr=False)
+    names: list[list[str]] = field(default_factory=list)
+
+
+def parameter_names(kinds: Sequence[str], groups: Sequence[float]) -> list[list[str]]:
+    """lmfit parameter names ``<kind>_kcp<k>`` per group (a spring's nominal ``k_cp``).
+
+    Parameters
+    ----------
+    kinds : sequence of str
+        Column names (``"p"``, ``"b_c"``, ``"k_cp"``).
+    groups : sequence of float
+        Nominal ``k_cp`` of each group, N/m.
+
+    Returns
+    -------
+    list of list of str
+        ``names[g][j]``, valid Python identifiers, unique.
+    """
+    out: list[list[str]] = []
+    seen: set[str] = set()
+    for g, k in enumerate(groups):
+        tag = f"{k:g}".replace(".", "_").replace("-", "m").replace("+", "")
+        row = []
+        for kind in kinds:
+            name = f"{kind}_kcp{tag}"
+            if name in seen:
+                name = f"{name}_{g}"
+            seen.add(name)
+            row.append(name)
+        out.append(row)
+    return out
+
+
+def _cost(r: FArr, group: IArr, n_groups: int) -> FArr:
+    c = np.bincount(group, weights=np.where(np.isfinite(r), r * r, np.inf), minlength=n_groups)
+    return np.asarray(c, dtype=float)
+
+
+def _grouped_jacobian(
+    fun: Residuals, X: FArr, r0: FArr, group: IArr, vary: BArr, step: FArr
+) -> tuple[FArr, int]:
+    """Forward differences, one evaluation per parameter kind for all groups: (M, P)."""
+    n_par = X.shape[1]
+    jac = np.zeros((r0.size, n_par))
+    nfev = 0
+    for j in range(n_par):
+        if not vary[:, j].any():
+            continue
+        h = np.where(vary[:, j], step[:, j], 0.0)
+        Xp = X.copy()
+        Xp[:, j] += h
+        rp = fun(Xp, None)
+        nfev += 1
+        hm = h[group]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            jac[:, j] = np.where(hm != 0, (rp - r0) / np.where(hm != 0, hm, 1.0), 0.0)
+    return np.where(np.isfinite(jac), jac, 0.0), nfev
+
+
+def _covariance(a: FArr, free: BArr) -> tuple[FArr, BArr]:
+    """``(J^T J)^-1`` on each group's free block (equilibrated), NaN where singular."""
+    n_par = a.shape[1]
+    eye = np.eye(n_par)
+    fm = free[:, :, None] & free[:, None, :]
+    d = np.sqrt(np.clip(np.einsum("gii->gi", a), 0.0, None))
+    bad = np.any(free & ~(d > 0), axis=1) | ~np.all(np.isfinite(a), axis=(1, 2))
+    dd = np.where(free & (d > 0), d, 1.0)
+    corr = np.where(fm, a / (dd[:, :, None] * dd[:, None, :]), 0.0) + np.where(
+        free[:, :, None], 0.0, eye
+    )
+    corr = np.where(np.isfinite(corr), corr, 0.0) + np.where(bad[:, None, None], eye, 0.0)
+    cond = np.linalg.cond(corr)
+    singular = bad | ~(cond < 1e12)
+    safe = np.where(singular[:, None, None], eye, corr)
+    inv = np.linalg.inv(safe) / (dd[:, :, None] * dd[:, None, :])
+    cov = np.where(fm, inv, 0.0)
+    cov = np.where(singular[:, None, None] & fm, np.nan, cov)
+    none = ~free.any(axis=1)
+    singular &= ~none
+    return cov, singular
+
+
+class _LmfitProblem:
+    """The groups' problem as lmfit sees it: Parameters, residual and Jacobian functions."""
+
+    def __init__(
+        self,
+        fun: Residuals,
+        x0: FArr,
+        group: IArr,
+        lower: FArr,
+        upper: FArr,
+        scale: FArr,
+        names: list[list[str]],
+    ) -> None:
+        self.fun = fun
+        self.x0 = x0
+        self.group = group
+        self.lower = lower
+        self.upper = upper
+        self.scale = scale
+        self.names = names
+        self.nfev = 0
+        self._last: tuple[FArr, FArr] | None = None
+
+    def parameters(self, x: FArr, vary: BArr) -> Any:
+        """lmfit Parameters: every column of every group, ``vary`` as given, with bounds."""
+        import lmfit
+
+        pars = lmfit.Parameters()
+        G, P = x.shape
+        for g in range(G):
+            for j in range(P):
+                lo, hi = float(self.lower[g, j]), float(self.upper[g, j])
+                v = bool(vary[g, j]) and hi > lo
+                if hi > lo:
+                    pars.add(self.names[g][j], value=float(x[g, j]), min=lo, max=hi, vary=v)
+                else:  # a given value (no range)
+                    pars.add(self.names[g][j], value=float(x[g, j]), vary=False)
+        return pars
+
+    def matrix(self, pars: Any) -> FArr:
+        """The parameter matrix (G, P) of lmfit Parameters."""
+        v = pars.valuesdict()
+        G, P = self.x0.shape
+        return np.array([[v[self.names[g][j]] for j in range(P)] for g in range(G)], dtype=float)
+
+    def residual(self, pars: Any) -> FArr:
+        """Whitened residuals (lmfit's objective)."""
+        return self._residual(self.matrix(pars))
+
+    def _residual(self, X: FArr) -> FArr:
+        if self._last is not None and np.array_equal(self._last[0], X):
+            return self._last[1]
+        self.nfev += 1
+        r = np.asarray(self.fun(X, None), dtype=float)
+        self._last = (X.copy(), r)
+        return r
+
+    def jacobian(self, pars: Any, vary: BArr) -> FArr:
+        """Jacobian with respect to the varied parameters, in lmfit's order (M, n_vary)."""
+        X = self.matrix(pars)
+        r0 = self._residual(X)  # the point the solver just evaluated
+        step = _FD_STEP * np.maximum(np.abs(X), self.scale)
+        jac, n = _grouped_jacobian(self.fun, X, r0, self.group, vary, step)
+        self.nfev += n
+        cols = [
+            jac[:, j] * (self.group == g)
+            for g in range(X.shape[0])
+            for j in range(X.shape[1])
+            if pars[self.names[g][j]].vary
+        ]
+        return np.stack(cols, axis=1) if cols else np.zeros((r0.size, 0))
+
+
+def _fit(prob: _LmfitProblem, x: FArr, vary: BArr, xtol: float, ftol: float) -> tuple[FArr, Any]:
+    """One lmfit ``least_squares`` fit from ``x`` with the parameters ``vary``."""
+    import lmfit
+
+    pars = prob.parameters(x, vary)
+    var = [
+        (g, j) for g in range(x.shape[0]) for j in range(x.shape[1]) if pars[prob.names[g][j]].vary
+    ]
+    if not var:
+        return x, None
+    mini = lmfit.Minimizer(prob.residual, pars, scale_covar=False, nan_policy="propagate")
+    x_scale = np.array([prob.scale[g, j] for g, j in var])
+    res = mini.minimize(
+        method="least_squares",
+        jac=lambda p: prob.jacobian(p, vary),
+        x_scale=x_scale,
+        xtol=xtol,
+        ftol=ftol,
+        gtol=1e-12,
+    )
+    return prob.matrix(res.params), res
+
+
+def solve_groups(
+    fun: Residuals,
+    x0: FArr,
+    *,
+    group: IArr,
+    lower: FArr,
+    upper: FArr,
+    vary: BArr,
+    scale: FArr,
+    names: list[list[str]] | None = None,
+    xtol: float = 1e-10,
+    ftol: float = 1e-12,
+    report: bool = False,
+) -> GroupFit:
+    """Minimise each group's sum of squared residuals within bounds, through lmfit.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(X, rows) -> r``: the whitened residuals for parameters ``X`` (G, P), all ``M``
+        for ``rows=None``, else those of the index array ``rows``. Residual ``m`` may depend
+        on the parameters of group ``group[m]`` only.
+    x0 : ndarray (G, P)
+        Start (clipped into the bounds).
+    group : ndarray of int (M,)
+        Group of each residual.
+    lower, upper : ndarray (G, P)
+        Bounds (lmfit's ``min`` and ``max``).
+    vary : ndarray of bool (G, P)
+        Parameters to fit (the others stay at ``x0``).
+    scale : ndarray (G, P)
+        Typical size of each parameter (finite-difference steps, the trust region's scale).
+    names : list of list of str, optional
+        lmfit parameter names ``names[g][j]`` (default ``x<g>_<j>``).
+    xtol, ftol : float, optional
+        Convergence on the step and on the relative cost reduction (scipy's
+        ``least_squares``).
+    report : bool, optional
+        Fit once more with the parameters that ended on a bound held there (``vary=False``),
+        so that lmfit's result (``GroupFit.result``, its ``fit_report``) describes the free
+        parameters; without it the covariance of the free ones comes from the Jacobian at
+        the solution (the same numbers).
+
+    Returns
+    -------
+    GroupFit
+        The solution, Jacobian, covariance and lmfit's result.
+    """
+    G, P = x0.shape
+    nm = names if names is not None else [[f"x{g}_{j}" for j in range(P)] for g in range(G)]
+    x = np.clip(np.asarray(x0, dtype=float), lower, upper)
+    vary = np.asarray(vary, dtype=bool) & (upper > lower)
+    prob = _LmfitProblem(fun, x, group, lower, upper, scale, nm)
+    x, res = _fit(prob, x, vary, xtol, ftol)
+    # a parameter on a bound with the gradient pushing outwards is held there, the rest refitted
+    r = np.asarray(fun(x, None), dtype=float)
+    step = _FD_STEP * np.maximum(np.abs(x), scale)
+    jac, n = _grouped_jacobian(fun, x, r, group, vary, step)
+    grad = np.zeros((G, P))
+    np.add.at(grad, group, jac * np.where(np.isfinite(r), r, 0.0)[:, None])
+    tol = _ON_BOUND * scale
+    at_lo = vary & (x - lower <= tol) & (grad >= 0)
+    at_hi = vary & (upper - x <= tol) & (grad <= 0) & ~at_lo
+    if (at_lo | at_hi).any():
+        x = np.where(at_lo, lower, np.where(at_hi, upper, x))
+        if report:
+            x, res2 = _fit(prob, x, vary & ~at_lo & ~at_hi, xtol, ftol)
+            res = res2 if res2 is not None else res
+        r = np.asarray(fun(x, None), dtype=float)
+        jac, n2 = _grouped_jacobian(fun, x, r, group, vary, step)
+        n += n2
+    free = vary & ~at_lo & ~at_hi
+    a = np.zeros((G, P, P))
+    np.add.at(a, group, jac[:, :, None] * jac[:, None, :])
+    cov, singular = _covariance(a, free)
+    return GroupFit(
+        x=x,
+        residual=r,
+        jac=jac,
+        cost=_cost(r, group, G),
+        free=free,
+        at_lower=at_lo,
+        at_upper=at_hi,
+        cov=cov,
+        singular=singular,
+        nfev=prob.nfev + n + 1,
+        result=res,
+        names=nm,
+    )
+
+
+def covariance_agrees(fit: GroupFit, rtol: float = 1e-3) -> bool:
+    """Whether the covariance of the free parameters matches lmfit's ``covar`` (a check).
+
+    Parameters
+    ----------
+    fit : GroupFit
+        A solution.
+    rtol : float, optional
+        Relative tolerance on the standard errors.
+
+    Returns
+    -------
+    bool
+        True when lmfit reported a covariance and the standard errors agree.
+    """
+    res = fit.result
+    if res is None or getattr(res, "covar", None) is None:
+        return False
+    se = np.sqrt(np.abs(np.diag(res.covar)))
+    ours = []
+    for name in res.var_names:
+        g, j = next(
+            (g, j) for g, row in enumerate(fit.names) for j, n in enumerate(row) if n == name
+        )
+        ours.append(math.sqrt(abs(float(fit.cov[g, j, j]))))
+    return bool(np.allclose(se, ours, rtol=rtol, atol=0.0))
