@@ -272,3 +272,66 @@ def test_bias_step_is_not_an_impact():
     flat = bias + rng.normal(scale=0.05, size=F.shape)
     with pytest.raises(AnalysisError, match="bias step"):
         detect_impact(t_ns, flat + np.where(t > 10.0, 1.0, 0.0)[:, None] * step)
+
+
+def test_spring_end_is_the_theorys_closed_form():
+    """The scalar end of the pulse model is theory's pretensioned_spring_impact (mu = 1)."""
+    from dockfit.pulse import _spring_end
+    from dockfit.theory import pretensioned_spring_impact
+
+    rng = np.random.default_rng(4)
+    for _ in range(300):
+        om, zs = rng.uniform(2.0, 12.0), rng.uniform(0.0, 0.6)
+        sg, A = zs * om, rng.uniform(0.05, 0.5)
+        P = 0.0 if rng.random() < 0.2 else rng.uniform(0.0, 2.0)
+        w0s = om * om + sg * sg
+        ref = pretensioned_spring_impact(w0s, P / w0s, 2.0 * sg, A, 1.0)
+        assert _spring_end(om, sg, P, A) == pytest.approx(float(ref.t_imp), rel=1e-12, abs=1e-15)
+
+
+def test_small_end_jump_is_timed_without_bias():
+    """A preload that the damper force nearly cancels at the end (the end force about the
+    F/T noise, where the tip lands on its stop or the force goes to zero smoothly): the end
+    follows from the pulse's physics, and the stated error covers the truth (the linear-spring
+    end of the previous estimator made it 5 ms long on average here)."""
+    mu, k, b, u, P = 8.9, 232.0, 4.5, 0.021, 0.088
+    rng = np.random.default_rng(40)
+    z, err = [], []
+    for fs in (7000, 2000, 1000, 7000, 2000, 1000, 7000, 2000, 1000, 2000):
+        t_ns, F, _t0, d, _axis, _bias = make_trace(rng, fs=fs, k=k, u=u, P=P, mu=mu, b=b)
+        r = detect_impact(t_ns, F)
+        assert r.model is not None and r.model.kind in ("preloaded", "linear")
+        err.append(r.t_imp - d)
+        z.append((r.t_imp - d) / r.t_imp_stderr)
+    z_a = np.abs(np.array(z))
+    assert np.mean(z_a < 2) >= 0.8, z
+    assert abs(np.mean(err)) < 2e-3, err
+    assert np.median(z_a) > 0.1  # not absurdly conservative
+
+
+def test_passive_twins_across_the_range_are_covered():
+    """Twin recordings of the passive pretensioned spring (p 0-3 mm, k_cp 100-400 N/m, b_c
+    0.5-6 N s/m, u0 10-50 mm/s, F/T 0.5-7 kHz with the twin's noise, bias and drift): t_imp
+    to within its stated error (the full study: benchmarks/bench_analyze_accuracy.py
+    --scenario passive)."""
+    from dockfit.params import Params
+    from dockfit.sim.twin import make_twin
+
+    rng = np.random.default_rng(9)
+    z, err = [], []
+    for i in range(16):
+        k = float(rng.uniform(100, 400))
+        p = 0.0 if i % 6 == 0 else float(rng.uniform(0.0, 0.003))
+        prm = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=k, p=p, b_c=float(rng.uniform(0.5, 6)))
+        tw = make_twin(
+            prm, float(rng.uniform(0.01, 0.05)), mode="passive", seed=100 + i, duration_s=8.0,
+            t_contact_s=4.0, mocap_hz=240.0, ft_hz=float((500, 1000, 2000, 7000)[i % 4]),
+            ft_bias_drift_n_per_s=float(rng.uniform(-0.02, 0.02)) if i % 2 else 0.0,
+        )  # fmt: skip
+        r = detect_impact(tw.wrench.t_ns, tw.wrench.force_n)
+        err.append(r.t_imp - tw.truth["t_imp"])
+        z.append(err[-1] / r.t_imp_stderr)
+    z_a = np.abs(np.array(z))
+    assert np.mean(z_a < 2) >= 0.8, z
+    assert np.max(z_a) < 5, z
+    assert abs(np.mean(err)) < 2e-3 and np.sqrt(np.mean(np.square(err))) < 5e-3, err
