@@ -827,6 +827,135 @@ def _physical_ends(fit: _SpringFit, draws: FloatArray, ts: FloatArray, tc: float
     return np.asarray(ts + np.asarray(res.t_imp, dtype=float))
 
 
+@dataclass(frozen=True)
+class _SpringData:
+    """A spring fit's samples and shape, as the timing needs them."""
+
+    tk: FloatArray
+    yk: FloatArray
+    g: FloatArray
+    wfix: FloatArray
+    s2: float
+    infl2: float
+    dt: float
+    ts: float
+    dur: float
+
+    @property
+    def mid(self) -> float:
+        """Middle of the pulse, s (the start and end grids stay on their sides)."""
+        return self.ts + 0.5 * self.dur
+
+
+@dataclass(frozen=True)
+class _EndDraws:
+    """Monte Carlo draws of the start and of the physical end, with their weights."""
+
+    ts: FloatArray
+    te: FloatArray
+    weight: FloatArray
+    log_occam: float = 0.0
+
+
+#: Seed of the (reproducible) Monte Carlo draws of the shape.
+_DRAW_SEED = 20261201
+
+
+def _preloaded_draws(fit: _SpringFit, sd: _SpringData, p_range: float) -> _EndDraws:
+    """The preloaded spring: the shape ``(omega, sigma, c1, c2)`` anchored at the fitted start
+    (its covariance from the shape alone) and the start from its edge's own likelihood; the
+    draws with ``P < 0`` are unphysical (weight 0). Also the log Occam factor of ``P``: its
+    posterior width over ``p_range`` (the prior ``0 <= P <= peak force``) times the share of
+    draws with ``P >= 0``."""
+    ts, om, sg, P, A = (float(v) for v in fit.th)
+    c1, c2 = _spring_coeffs(om, sg, P, A)
+    tk = sd.tk
+
+    def shape4(v: FloatArray) -> FloatArray:
+        return np.asarray(_shape(tk - ts, abs(v[0]), v[1], v[2], v[3]) * sd.wfix)
+
+    x = np.array([om, sg, c1, c2])
+    amp = max(abs(c1), abs(c2), 1e-9)
+    steps = np.array([1e-6 * om, 1e-6 * om, 1e-6 * amp, 1e-6 * amp])
+    cov = _shape_covariance(shape4, x, steps, sd.s2 * sd.infl2)
+    gs, ls = _edge_support(tk, sd.yk, sd.g, sd.s2, (float(tk[0]), sd.mid), sd.dt, True)
+    ps = np.exp(ls - ls.max())
+    ps /= ps.sum()
+    # stratified draws of the start from its edge's posterior (a piecewise-constant density)
+    u = (np.arange(N_DRAWS) + 0.5) / N_DRAWS
+    step = float(gs[1] - gs[0]) if gs.size > 1 else 0.0
+    jitter = np.random.default_rng(_DRAW_SEED + 1).uniform(-0.5, 0.5, N_DRAWS) * step
+    ts_d = np.interp(u, np.cumsum(ps) - 0.5 * ps, gs) + jitter
+    draws = _gaussian_draws(x, cov, N_DRAWS, _DRAW_SEED)
+    te_d = _physical_ends(fit, draws, ts_d, ts)
+    P_d, _ = _lift_state(ts_d, ts, np.abs(draws[:, 0]), draws[:, 1], draws[:, 2], draws[:, 3])
+    v = (P_d >= 0.0).astype(float)
+    width = math.sqrt(2.0 * math.pi) * float(np.std(P_d)) / max(p_range, 1e-12)
+    log_occam = math.log(max(width, 1e-300)) + math.log(max(float(v.mean()), 1e-300))
+    return _EndDraws(ts_d, te_d, v, log_occam)
+
+
+def _linear_draws(
+    fit: _SpringFit, sd: _SpringData, zeta_prior: tuple[float, float] | None, noise: float
+) -> _EndDraws:
+    """The linear spring (``P = 0``): the start is tied to the shape's phase, so
+    ``(ts, omega, sigma, A)`` are drawn together (covariance from the shape alone, with the
+    damping prior where given), each weighted by the start edge's own likelihood."""
+    ts, om, sg, _, A = (float(v) for v in fit.th)
+
+    def shape_lin(v: FloatArray) -> FloatArray:
+        r = _spring_shape(sd.tk, np.array([v[0], v[1], v[2], 0.0, v[3]])) * sd.wfix
+        if zeta_prior is None:
+            return np.asarray(r)
+        zr = _zeta_residual(np.array([0.0, v[1], v[2], 0.0, v[3]]), zeta_prior, noise)
+        return np.concatenate([r, [zr]])
+
+    x = np.array([ts, om, sg, A])
+    steps = np.array([1e-3 * sd.dt, 1e-6 * om, 1e-6 * om, 1e-6 * A])
+    cov = _shape_covariance(shape_lin, x, steps, sd.s2 * sd.infl2)
+    draws = _gaussian_draws(x, cov, N_DRAWS, _DRAW_SEED)
+    te_d = _physical_ends(fit, draws, draws[:, 0], ts)
+    ls_d = -0.5 * _edge_cost(sd.tk, sd.yk, sd.g, draws[:, 0], True) / sd.s2
+    return _EndDraws(draws[:, 0], te_d, np.exp(ls_d - ls_d.max()))
+
+
+def _end_posterior(d: _EndDraws, sd: _SpringData, linear: bool) -> _Timing | None:
+    """The posterior of start and end from the draws and the end's own samples.
+
+    Each draw's physical end is spread by the model error of the physics (a Gaussian
+    kernel, widened where the draws are sparse) and multiplied by the end edge's exact
+    likelihood on a grid; None when no draw is possible.
+    """
+    ok = np.isfinite(d.te) & (d.weight > 0)
+    ts_d, te_d, v = d.ts[ok], d.te[ok], d.weight[ok]
+    if ts_d.size == 0:
+        return None
+    sd_d = float(np.sqrt(np.cov(te_d, aweights=v))) if te_d.size > 1 else 0.0
+    h = math.hypot(SPRING_END_ERR_S + SPRING_END_ERR_REL * sd.dur, 1.06 * sd_d * te_d.size**-0.2)
+    span = (sd.mid, float(sd.tk[-1]))
+    ge, le = _edge_support(sd.tk, sd.yk, sd.g, sd.s2, span, min(sd.dt, 2.0 * h), False)
+    w = v[:, None] * np.exp(
+        -0.5 * ((ge[None, :] - te_d[:, None]) / h) ** 2 + (le - le.max())[None, :]
+    )
+    W = float(w.sum())
+    if not W > 0:
+        return None
+    w /= W
+    wj, wk = w.sum(axis=1), w.sum(axis=0)
+    ms, me = float(wj @ ts_d), float(wk @ ge)
+    D = ge[None, :] - ts_d[:, None]
+    md = float((w * D).sum())
+    cell = _cell_var(ge)
+    e2 = EDGE_MODEL_ERR_S**2
+    return _Timing(
+        start=ms,
+        end=me,
+        v_start=float(wj @ (ts_d - ms) ** 2) + sd.dt * sd.dt / 12.0 * linear + e2,
+        v_end=float(wk @ (ge - me) ** 2) + cell + e2,
+        v_dur=float((w * (D - md) ** 2).sum()) + cell + 2.0 * e2,
+    )
+
+
 def _spring_timing(
     fit: _SpringFit,
     tw: FloatArray,
@@ -837,103 +966,32 @@ def _spring_timing(
     zeta_prior: tuple[float, float] | None,
     p_range: float,
 ) -> tuple[_Timing, float]:
-    """Start, end and duration of the spring model with their posterior variances.
+    """Start, end and duration of a spring model with their posterior variances.
 
     The shape alone (edge weights held; the covariance of its parameters from the Jacobian
     and the residual scatter, inflated for correlated residuals) and the physics give the end
-    for each start: Monte Carlo draws of the shape and of the start (from the start edge's
-    own likelihood) give the distribution of the physical end, with its model error as a
-    kernel; the samples at the end then weigh the end positions exactly. The draws carry
-    the non-linearity of the end (the switch between a stop landing and a force zero).
+    for each start: Monte Carlo draws of the shape and of the start (:func:`_preloaded_draws`,
+    :func:`_linear_draws`) give the distribution of the physical end, which the samples at the
+    end then weigh exactly (:func:`_end_posterior`). The draws carry the non-linearity of the
+    end (the switch between a stop landing and a force zero). Returns the timing and the log
+    Occam factor of the preload (0 for the linear spring).
     """
-    th = fit.th
     tk, yk = tw[keep], yw[keep]
-    ts, om, sg, P, A = (float(v) for v in th)
+    ts, om, sg, P, A = (float(v) for v in fit.th)
     dur = _spring_end(om, sg, P, A)
-    te = ts + dur
-    wfix = _edge_weight(tk, ts, dt, True) * _edge_weight(tk, te, dt, False)
-    s2, infl2 = _residual_scale(yk - _model_spring(tk, th, dt), int(fit.free.sum()), noise)
+    s2, infl2 = _residual_scale(yk - _model_spring(tk, fit.th, dt), int(fit.free.sum()), noise)
     c1, c2 = _spring_coeffs(om, sg, P, A)
-    g = _shape(tk - ts, om, sg, c1, c2)
-    mid = ts + 0.5 * dur
-    rng_seed = 20261201
-    log_occam = 0.0
-    if fit.preload:
-        # shape (omega, sigma, c1, c2) anchored at ts; the start from its edge alone
-        x = np.array([om, sg, c1, c2])
-
-        def shape4(v: FloatArray) -> FloatArray:
-            return np.asarray(_shape(tk - ts, abs(v[0]), v[1], v[2], v[3]) * wfix)
-
-        amp = max(abs(c1), abs(c2), 1e-9)
-        cov = _shape_covariance(
-            shape4, x, np.array([1e-6 * om, 1e-6 * om, 1e-6 * amp, 1e-6 * amp]), s2 * infl2
-        )
-        gs, ls = _edge_support(tk, yk, g, s2, (float(tk[0]), mid), dt, True)
-        ps = np.exp(ls - ls.max())
-        ps /= ps.sum()
-        # stratified draws of the start from its edge's posterior (a piecewise-constant density)
-        u = (np.arange(N_DRAWS) + 0.5) / N_DRAWS
-        step = float(gs[1] - gs[0]) if gs.size > 1 else 0.0
-        jitter = np.random.default_rng(rng_seed + 1).uniform(-0.5, 0.5, N_DRAWS) * step
-        ts_d = np.interp(u, np.cumsum(ps) - 0.5 * ps, gs) + jitter
-        draws = _gaussian_draws(x, cov, N_DRAWS, rng_seed)
-        te_d = _physical_ends(fit, draws, ts_d, ts)
-        P_d, _ = _lift_state(ts_d, ts, np.abs(draws[:, 0]), draws[:, 1], draws[:, 2], draws[:, 3])
-        # P >= 0: draws below are unphysical (the prior), and the Occam factor of P
-        v = (P_d >= 0.0).astype(float)
-        log_occam = math.log(
-            max(math.sqrt(2.0 * math.pi) * float(np.std(P_d)) / max(p_range, 1e-12), 1e-300)
-        ) + math.log(max(float(v.mean()), 1e-300))
-    else:
-        # the linear spring: the start is tied to the shape's phase (P = 0)
-        x = np.array([ts, om, sg, A])
-
-        def shape_lin(v: FloatArray) -> FloatArray:
-            r = _spring_shape(tk, np.array([v[0], v[1], v[2], 0.0, v[3]])) * wfix
-            if zeta_prior is None:
-                return np.asarray(r)
-            return np.concatenate(
-                [r, [_zeta_residual(np.array([0, v[1], v[2], 0, v[3]]), zeta_prior, noise)]]
-            )
-
-        cov = _shape_covariance(
-            shape_lin, x, np.array([1e-3 * dt, 1e-6 * om, 1e-6 * om, 1e-6 * A]), s2 * infl2
-        )
-        draws = _gaussian_draws(x, cov, N_DRAWS, rng_seed)
-        ts_d = draws[:, 0]
-        te_d = _physical_ends(fit, draws, ts_d, ts)
-        ls_d = -0.5 * _edge_cost(tk, yk, g, ts_d, True) / s2
-        v = np.exp(ls_d - ls_d.max())
-    ok = np.isfinite(te_d)
-    ts_d, te_d, v = ts_d[ok], te_d[ok], v[ok]
-    # kernel: the model error of the physical end, widened where the draws are sparse
-    sd_d = float(np.sqrt(np.cov(te_d, aweights=v + 1e-300))) if te_d.size > 1 else 0.0
-    h = math.hypot(
-        SPRING_END_ERR_S + SPRING_END_ERR_REL * dur, 1.06 * sd_d * max(te_d.size, 1) ** -0.2
+    wfix = _edge_weight(tk, ts, dt, True) * _edge_weight(tk, ts + dur, dt, False)
+    sd = _SpringData(tk, yk, _shape(tk - ts, om, sg, c1, c2), wfix, s2, infl2, dt, ts, dur)
+    draws = (
+        _preloaded_draws(fit, sd, p_range)
+        if fit.preload
+        else _linear_draws(fit, sd, zeta_prior, noise)
     )
-    ge, le = _edge_support(tk, yk, g, s2, (mid, float(tk[-1])), min(dt, 2.0 * h), False)
-    w = v[:, None] * np.exp(
-        -0.5 * ((ge[None, :] - te_d[:, None]) / h) ** 2 + (le - le.max())[None, :]
-    )
-    W = float(w.sum())
-    if not W > 0:
-        return _Timing(ts, te, math.inf, math.inf, math.inf), -math.inf
-    w /= W
-    wj, wk = w.sum(axis=1), w.sum(axis=0)
-    ms, me = float(wj @ ts_d), float(wk @ ge)
-    D = ge[None, :] - ts_d[:, None]
-    md = float((w * D).sum())
-    cell = _cell_var(ge)
-    e2 = EDGE_MODEL_ERR_S**2
-    timing = _Timing(
-        start=ms,
-        end=me,
-        v_start=float(wj @ (ts_d - ms) ** 2) + dt * dt / 12.0 * (not fit.preload) + e2,
-        v_end=float(wk @ (ge - me) ** 2) + cell + e2,
-        v_dur=float((w * (D - md) ** 2).sum()) + cell + 2.0 * e2,
-    )
-    return timing, log_occam
+    timing = _end_posterior(draws, sd, not fit.preload)
+    if timing is None:
+        return _Timing(ts, ts + dur, math.inf, math.inf, math.inf), -math.inf
+    return timing, draws.log_occam
 
 
 def _pedestal_timing(
