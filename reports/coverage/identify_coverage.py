@@ -57,6 +57,21 @@ def frac(xs: list[bool]) -> float | None:
     return float(np.mean(xs)) if xs else None
 
 
+def wilson(xs: list[bool], z: float = 1.96) -> list[float] | None:
+    """95 % Wilson interval of a rate (the binomial uncertainty of a coverage)."""
+    n = len(xs)
+    if n == 0:
+        return None
+    p = float(np.mean(xs))
+    c = (p + z * z / (2 * n)) / (1 + z * z / n)
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return [c - h, c + h]
+
+
+#: Nominal rate of |estimate - truth| < 2 sigma.
+NOMINAL = math.erf(2 / math.sqrt(2))
+
+
 def _with_true_t_imp(camp, truth: dict[str, dict[str, object]], rng: np.random.Generator):
     """The same campaign with analyze's t_imp replaced by the truth plus N(0, its stderr)."""
     from dockfit.campaign import campaign_from_rows
@@ -71,7 +86,9 @@ def _with_true_t_imp(camp, truth: dict[str, dict[str, object]], rng: np.random.G
 def mcap_study(n: int, duration_s: float) -> dict[str, object]:
     rows = []
     control = []
-    meas = {"t_imp": [], "u_rel_f": []}
+    meas: dict[str, list[float]] = {"t_imp": [], "u_rel_f": []}
+    err_t: list[float] = []
+    se_t: list[float] = []
     d_cov = []
     t_total = 0.0
     with tempfile.TemporaryDirectory() as tmp:
@@ -93,6 +110,8 @@ def mcap_study(n: int, duration_s: float) -> dict[str, object]:
                 for q in meas:
                     se = row[f"{q}_stderr"]
                     meas[q].append((row[q] - tr[q]) / se if se and math.isfinite(se) else math.nan)
+                err_t.append(row["t_imp"] - tr["t_imp"])
+                se_t.append(row["t_imp_stderr"])
             for s in res.springs:
                 k = s.k_cp_nominal
                 rows.append(
@@ -142,12 +161,16 @@ def mcap_study(n: int, duration_s: float) -> dict[str, object]:
             )
 
     def summary(sel: list[dict[str, object]]) -> dict[str, object]:
+        pc = [bool(r["p_covered"]) for r in sel]
+        bc = [bool(r["b_c_covered"]) for r in sel]
         return {
             "springs": len(sel),
             "p_within_0.2mm": frac([bool(r["p_within_0.2mm"]) for r in sel]),
-            "p_within_2_sigma_or_bound": frac([bool(r["p_covered"]) for r in sel]),
+            "p_within_2_sigma_or_bound": frac(pc),
+            "p_within_2_sigma_or_bound_95ci": wilson(pc),
             "p_status_bound": sum(r["p_status"] == "bound" for r in sel),
-            "b_c_within_2_sigma_or_bound": frac([bool(r["b_c_covered"]) for r in sel]),
+            "b_c_within_2_sigma_or_bound": frac(bc),
+            "b_c_within_2_sigma_or_bound_95ci": wilson(bc),
         }
 
     zt = np.abs(np.asarray(meas["t_imp"], dtype=float))
@@ -166,9 +189,15 @@ def mcap_study(n: int, duration_s: float) -> dict[str, object]:
             "p_below_0.3mm": summary([r for r in control if r["p_true"] < 3e-4]),
             "p_from_0.3mm": summary([r for r in control if r["p_true"] >= 3e-4]),
         },
+        "nominal_within_2_sigma": NOMINAL,
         "d_dc_within_2_sigma": frac(d_cov),
+        "d_dc_within_2_sigma_95ci": wilson(d_cov),
         "analyze_vs_truth": {
+            "t_imp_within_1_stderr": float(np.mean(zt[np.isfinite(zt)] < 1)),
             "t_imp_within_2_stderr": float(np.mean(zt[np.isfinite(zt)] < 2)),
+            "t_imp_mean_error_ms": 1e3 * float(np.mean(err_t)),
+            "t_imp_median_error_ms": 1e3 * float(np.median(err_t)),
+            "t_imp_median_stderr_ms": 1e3 * float(np.median(se_t)),
             "u_rel_f_within_2_stderr": float(np.mean(zu[np.isfinite(zu)] < 2)),
             "cases": int(np.isfinite(zt).sum()),
         },

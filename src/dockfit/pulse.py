@@ -70,7 +70,7 @@ EDGE_GRID_MAX = 1000
 EDGE_LOGLIK_SPAN = 40.0
 #: Model error of each edge time (the contact compliance rounds the jumps: the lift-off
 #: after the contact force has built up to the preload, the short contact after landing), s.
-EDGE_MODEL_ERR_S = 1.0e-4
+EDGE_MODEL_ERR_S = 4.0e-5
 
 
 @dataclass(frozen=True)
