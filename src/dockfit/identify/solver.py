@@ -188,6 +188,7 @@ class _LmfitProblem:
         self.names = names
         self.nfev = 0
         self._last: tuple[FArr, FArr] | None = None
+        self._last_jac: tuple[FArr, FArr] | None = None
 
     def parameters(self, x: FArr, vary: BArr) -> Any:
         """lmfit Parameters: every column of every group, ``vary`` as given, with bounds."""
@@ -215,6 +216,16 @@ class _LmfitProblem:
         """Whitened residuals (lmfit's objective)."""
         return self._residual(self.matrix(pars))
 
+    def at(self, X: FArr, vary: BArr) -> tuple[FArr, FArr]:
+        """Residuals and the (M, P) Jacobian at ``X`` (reusing the solver's last ones)."""
+        r = self._residual(X)
+        if self._last_jac is not None and np.array_equal(self._last_jac[0], X):
+            return r, self._last_jac[1]
+        step = _FD_STEP * np.maximum(np.abs(X), self.scale)
+        jac, n = _grouped_jacobian(self.fun, X, r, self.group, vary, step)
+        self.nfev += n
+        return r, jac
+
     def _residual(self, X: FArr) -> FArr:
         if self._last is not None and np.array_equal(self._last[0], X):
             return self._last[1]
@@ -230,6 +241,7 @@ class _LmfitProblem:
         step = _FD_STEP * np.maximum(np.abs(X), self.scale)
         jac, n = _grouped_jacobian(self.fun, X, r0, self.group, vary, step)
         self.nfev += n
+        self._last_jac = (X.copy(), jac)
         cols = [
             jac[:, j] * (self.group == g)
             for g in range(X.shape[0])
@@ -317,9 +329,7 @@ def solve_groups(
     prob = _LmfitProblem(fun, x, group, lower, upper, scale, nm)
     x, res = _fit(prob, x, vary, xtol, ftol)
     # a parameter on a bound with the gradient pushing outwards is held there, the rest refitted
-    r = np.asarray(fun(x, None), dtype=float)
-    step = _FD_STEP * np.maximum(np.abs(x), scale)
-    jac, n = _grouped_jacobian(fun, x, r, group, vary, step)
+    r, jac = prob.at(x, vary)
     grad = np.zeros((G, P))
     np.add.at(grad, group, jac * np.where(np.isfinite(r), r, 0.0)[:, None])
     tol = _ON_BOUND * scale
@@ -330,9 +340,7 @@ def solve_groups(
         if report:
             x, res2 = _fit(prob, x, vary & ~at_lo & ~at_hi, xtol, ftol)
             res = res2 if res2 is not None else res
-        r = np.asarray(fun(x, None), dtype=float)
-        jac, n2 = _grouped_jacobian(fun, x, r, group, vary, step)
-        n += n2
+        r, jac = prob.at(x, vary)
     free = vary & ~at_lo & ~at_hi
     a = np.zeros((G, P, P))
     np.add.at(a, group, jac[:, :, None] * jac[:, None, :])
@@ -347,7 +355,7 @@ def solve_groups(
         at_upper=at_hi,
         cov=cov,
         singular=singular,
-        nfev=prob.nfev + n + 1,
+        nfev=prob.nfev,
         result=res,
         names=nm,
     )
