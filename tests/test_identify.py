@@ -277,6 +277,10 @@ def test_the_spring_fit_is_lmfits():
         assert not res.params[names["k_cp"]].vary  # k_cp given
     txt = r.lmfit_report()
     assert "[[Variables]]" in txt and r.springs[0].lmfit_names["p"] in txt
+    import pickle
+
+    back = pickle.loads(pickle.dumps(r))  # results stay plain data
+    assert back.lmfit_result.params[names["b_c"]].value == res.params[names["b_c"]].value
 
 
 def test_paper_design_is_the_campaign():

@@ -271,6 +271,8 @@ def _fit(prob: _LmfitProblem, x: FArr, vary: BArr, xtol: float, ftol: float) -> 
         ftol=ftol,
         gtol=1e-12,
     )
+    # the result keeps no reference to the residual functions (so that results pickle)
+    res.call_kws = {k: v for k, v in (res.call_kws or {}).items() if not callable(v)}
     return prob.matrix(res.params), res
 
 
