@@ -732,7 +732,15 @@ def _model_timing(
         start, end = fit.start, fit.end
         if not (lo <= start < end <= hi) or not (0.3 * t_thr <= end - start <= 3.0 * t_thr + 0.1):
             raise AnalysisError("model fit out of range")
-    except (AnalysisError, np.linalg.LinAlgError, FloatingPointError, ValueError):
+    except (
+        AnalysisError,
+        np.linalg.LinAlgError,
+        FloatingPointError,
+        ValueError,
+        IndexError,
+        ZeroDivisionError,
+        OverflowError,
+    ):
         warn("the model fit of the force pulse failed; t_imp is the threshold estimate")
         return _Timing(
             None, thr.start, thr.end, thr.start_stderr, thr.start_stderr, thr.stderr, math.nan
