@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import statistics
 import subprocess
 import sys
@@ -36,7 +37,12 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+# single-threaded BLAS, as the dockfit CLI runs (tiny matrices: threads only cost), so that the
+# in-process times compare with the fresh processes'
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "data" / "paper" / "campaign.csv"
@@ -142,6 +148,8 @@ def lmfit_loop(path: Path) -> tuple[float, dict[float, float]]:
 
 
 def ours(path: Path) -> tuple[float, dict[float, float]]:
+    import lmfit  # noqa: F401  (imported before the clock starts, as in the baseline)
+
     from dockfit.campaign import load_campaign
     from dockfit.identify import identify_campaign
 
