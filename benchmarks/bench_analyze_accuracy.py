@@ -120,13 +120,16 @@ def draw_passive(rng: np.random.Generator) -> tuple[Params, float, dict]:
         d_dc=0.0103, t_d=1.5,
     )  # fmt: skip
     u0 = float(rng.uniform(0.010, 0.050))
+    seed = int(rng.integers(1_000_000))
+    mocap_hz = float(rng.choice([120, 240, 480, 960]))
+    ft_hz = float(rng.choice([500, 1000, 2000, 7000]))
+    drift = float(rng.choice([0.0, rng.uniform(-0.02, 0.02)]))
     kw = dict(
-        seed=int(rng.integers(1_000_000)),
+        seed=seed,
         mode="passive",
-        mocap_hz=float(rng.choice([120, 240, 480, 960])),
-        ft_hz=float(rng.choice([500, 1000, 2000, 7000])),
-        duration_s=12.0,
-        ft_bias_drift_n_per_s=float(rng.choice([0.0, rng.uniform(-0.02, 0.02)])),
+        mocap=MocapConfig(rate_hz=mocap_hz),
+        ft=ForceSensorConfig(rate_hz=ft_hz, bias_drift_n_per_s=drift),
+        approach=ApproachConfig(duration_s=12.0),
     )
     return params, u0, kw
 
@@ -154,8 +157,8 @@ def passive(args: argparse.Namespace) -> int:
                 "k_cp": params.k_cp,
                 "b_c": params.b_c,
                 "u0_mm_s": 1e3 * u0,
-                "ft_hz": kw["ft_hz"],
-                "mocap_hz": kw["mocap_hz"],
+                "ft_hz": kw["ft"].rate_hz,
+                "mocap_hz": kw["mocap"].rate_hz,
                 "t_imp_err_ms": 1e3 * (d["t_imp"] - truth["t_imp"]),
                 "t_imp_se_ms": 1e3 * d["stderr"]["t_imp"],
                 "u_rel_f_z": (d["u_rel_f"] - truth["u_rel_f"]) / d["stderr"]["u_rel_f"],

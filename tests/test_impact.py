@@ -220,6 +220,7 @@ def test_drifting_bias_twin(k_c, k_cp, u0, drift, seed, ft_hz):
     approach = ApproachConfig(duration_s=8.0, t_contact_s=4.0)
     runs = {}
     for d in (0.0, drift):
+        u0 = float(rng.uniform(0.01, 0.05))
         ft = ForceSensorConfig(rate_hz=ft_hz, bias_drift_n_per_s=d)
         tw = make_twin(prm, u0, seed=seed, mocap=MocapConfig(rate_hz=240.0), ft=ft, approach=approach)
         w = tw.wrench
@@ -317,6 +318,7 @@ def test_passive_twins_across_the_range_are_covered():
     --scenario passive)."""
     from dockfit.params import Params
     from dockfit.sim.twin import make_twin
+    from dockfit.sim.twin_config import ApproachConfig, ForceSensorConfig, MocapConfig
 
     rng = np.random.default_rng(9)
     z, err = [], []
@@ -324,10 +326,14 @@ def test_passive_twins_across_the_range_are_covered():
         k = float(rng.uniform(100, 400))
         p = 0.0 if i % 6 == 0 else float(rng.uniform(0.0, 0.003))
         prm = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=k, p=p, b_c=float(rng.uniform(0.5, 6)))
+        u0 = float(rng.uniform(0.01, 0.05))
+        ft = ForceSensorConfig(
+            rate_hz=float((500, 1000, 2000, 7000)[i % 4]),
+            bias_drift_n_per_s=float(rng.uniform(-0.02, 0.02)) if i % 2 else 0.0,
+        )
         tw = make_twin(
-            prm, float(rng.uniform(0.01, 0.05)), mode="passive", seed=100 + i, duration_s=8.0,
-            t_contact_s=4.0, mocap_hz=240.0, ft_hz=float((500, 1000, 2000, 7000)[i % 4]),
-            ft_bias_drift_n_per_s=float(rng.uniform(-0.02, 0.02)) if i % 2 else 0.0,
+            prm, u0, mode="passive", seed=100 + i, mocap=MocapConfig(rate_hz=240.0), ft=ft,
+            approach=ApproachConfig(duration_s=8.0, t_contact_s=4.0),
         )  # fmt: skip
         r = detect_impact(tw.wrench.t_ns, tw.wrench.force_n)
         err.append(r.t_imp - tw.truth["t_imp"])
