@@ -220,7 +220,6 @@ def test_drifting_bias_twin(k_c, k_cp, u0, drift, seed, ft_hz):
     approach = ApproachConfig(duration_s=8.0, t_contact_s=4.0)
     runs = {}
     for d in (0.0, drift):
-        u0 = float(rng.uniform(0.01, 0.05))
         ft = ForceSensorConfig(rate_hz=ft_hz, bias_drift_n_per_s=d)
         tw = make_twin(prm, u0, seed=seed, mocap=MocapConfig(rate_hz=240.0), ft=ft, approach=approach)
         w = tw.wrench

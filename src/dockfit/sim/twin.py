@@ -131,7 +131,7 @@ def _mat_to_quat(R: NDArray[np.float64]) -> NDArray[np.float64]:
 def _triangle(phase: FArr) -> FArr:
     """Triangle wave of period 1, amplitude 1, zero at phase 0 (rising)."""
     p = np.mod(phase + 0.25, 1.0)
-    return np.asarray(4.0 * np.abs(p - 0.5) - 1.0, dtype=float) * -1.0
+    return np.asarray(1.0 - 4.0 * np.abs(p - 0.5), dtype=float)
 
 
 def _quant(x: FArr, bits: int) -> FArr:
