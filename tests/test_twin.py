@@ -389,8 +389,21 @@ def test_the_twin_is_simulation_only_and_its_writers_live_in_io():
 # bit for bit
 
 
+def _bits(a, mantissa_bits: int = 30) -> bytes:
+    """Bytes of ``a``: integers as they are, floats rounded to ``mantissa_bits`` (~9 digits)."""
+    a = np.ascontiguousarray(a)
+    if a.dtype.kind != "f":
+        return a.tobytes()
+    m, e = np.frexp(a)
+    return np.ldexp(np.round(m * 2.0**mantissa_bits) / 2.0**mantissa_bits, e).tobytes()
+
+
 def _fingerprint(tw) -> str:
-    """sha256 of every array of a twin run and of its truth's JSON."""
+    """sha256 of every array of a twin run and of its truth, floats to ~9 significant digits.
+
+    (The floats are rounded because the simulator's last bits differ between numpy / scipy
+    builds; a changed setting, factor or order of random draws changes far more than that.)
+    """
     h = hashlib.sha256()
     arrays = []
     for s in (tw.chaser, tw.target):
@@ -398,14 +411,19 @@ def _fingerprint(tw) -> str:
     w = tw.wrench
     arrays += [tw.chaser_cond, tw.target_cond, w.t_ns, w.force_n, w.torque_nm, w.log_ns]
     for a in arrays:
-        h.update(np.ascontiguousarray(a).tobytes())
-    h.update(json.dumps(tw.truth).encode())
+        h.update(_bits(a))
+    for k in sorted(tw.truth):
+        v = tw.truth[k]
+        h.update(k.encode() + (_bits(np.array([v])) if isinstance(v, float) else repr(v).encode()))
     return h.hexdigest()
 
 
 #: Fingerprints of runs made by make_twin before it was split into steps (commit 917af50,
 #: then with 32 keyword arguments): every setting off its default, so that a setting whose
-#: meaning changed in the split (a factor, the order of the random draws) shows here.
+#: meaning changed in the split (a factor, the order of the random draws) shows here. The
+#: split was checked against full-precision digests; these were recomputed with
+#: :func:`_fingerprint`'s rounding on 2026-12-19, when a new numpy / scipy build changed the
+#: simulator's truth in its last bits (1e-15 relative) and nothing else.
 BEFORE_SPLIT = [
     (
         A3,
@@ -444,19 +462,19 @@ BEFORE_SPLIT = [
                 thrust_n=2.0,
             ),
         ),
-        "4c17cdf986ae034ab1a6adc7891cc1c610e6d9ed6508f604fd37ad3bdb88e3ee",
+        "88bd2c90cfe135754fe3da4a2c5391dc01871e8df2b3a05be1d10325d501bb85",
     ),
     (
         IMP,
         0.038,
         dict(_small(2), mode="impedance", k_f=147.0192, b_f=1.32833),
-        "cb2c6fd6f4915471688af82553ea92068dc4c9d96379266a39fbe2a609109bdd",
+        "4c12167715c4a463cbcce3edeeffe72d4ed97c9d28ed0f7c36f95e23a9c1a4bc",
     ),
     (
         A3,
         0.03,
         _small(1, frame=LabFrame(rotation=R90, offset_m=np.zeros(3))),
-        "66034721f217fba656ed42a06c9a65ce4e67193e53af7c1798a23e948eb7ee15",
+        "3aec1d41273ac2dc8a9f0fb632106004091e3c7935f7ff32f8c0715c8ac96440",
     ),
     (
         LINEAR,
@@ -467,7 +485,7 @@ BEFORE_SPLIT = [
             ft=ForceSensorConfig(rate_hz=500),
             approach=ApproachConfig(duration_s=8.0, ripple_mps=0.0),
         ),
-        "58c22b9ba08001baabfcab360d79b82b8c2d7382ed013f4384e521c4b6d54192",
+        "7db999ebfeed346c4f7961c69cb89030fc9520f9389819f82a671de9041b6aba",
     ),
 ]
 
@@ -481,8 +499,27 @@ def _files(folder: Path) -> dict[str, bytes]:
     return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
 
 
+def _same_truth(got, want) -> None:
+    """Equal JSON, floats to 1e-9 relative (the simulator's last bits vary between builds)."""
+    if isinstance(want, dict):
+        assert isinstance(got, dict) and sorted(got) == sorted(want)
+        for k in want:
+            _same_truth(got[k], want[k])
+    elif isinstance(want, list):
+        assert isinstance(got, list) and len(got) == len(want)
+        for a, b in zip(got, want, strict=True):
+            _same_truth(a, b)
+    elif isinstance(want, float) and isinstance(got, float):
+        assert got == pytest.approx(want, rel=1e-9, abs=1e-300, nan_ok=True)
+    else:
+        assert got == want
+
+
 def test_bundled_examples_regenerate_byte_for_byte(tmp_path):
-    """``python data/runs/make_examples.py`` rewrites every bundled recording identically."""
+    """``python data/runs/make_examples.py`` rewrites every bundled recording identically.
+
+    (byte for byte; the truth files to 1e-9: the last bits of the simulator vary by build).
+    """
     spec = importlib.util.spec_from_file_location(
         "make_examples", ROOT / "data/runs/make_examples.py"
     )
@@ -498,7 +535,12 @@ def test_bundled_examples_regenerate_byte_for_byte(tmp_path):
             got, ref = _files(tmp_path / name), _files(want)
             assert sorted(got) == sorted(ref), name
             for k in ref:
-                assert got[k] == ref[k], f"{name}/{k} differs from the bundled file"
+                if k.endswith(".json"):
+                    _same_truth(json.loads(got[k]), json.loads(ref[k]))
+                else:
+                    assert got[k] == ref[k], f"{name}/{k} differs from the bundled file"
+        elif name.endswith(".json"):  # the simulator's truth: to its last bits' build noise
+            _same_truth(json.loads((tmp_path / name).read_text()), json.loads(want.read_text()))
         else:
             assert (tmp_path / name).read_bytes() == want.read_bytes(), name
     assert not math.isnan(json.loads((tmp_path / "A3_passive.truth.json").read_text())["t_imp"])

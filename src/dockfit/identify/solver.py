@@ -38,8 +38,15 @@ Residuals = Callable[[FArr, IArr | None], FArr]
 
 #: Relative forward-difference step of the Jacobian (of ``max(|x|, scale)``).
 _FD_STEP = 1e-7
-#: A varied parameter within this fraction of its scale of a bound is on it.
+#: A varied parameter within this fraction of its scale of a bound is on it...
 _ON_BOUND = 1e-7
+#: ... and so is one within this fraction of its (unconstrained) standard error: the
+#: trust-region solver approaches an active bound only asymptotically.
+_ON_BOUND_SIGMA = 1e-3
+#: lmfit's evaluation budget per varied parameter (plus one) of one fit. A well-posed fit here
+#: takes under 30 evaluations; the budget stops the solver's crawl towards an active bound
+#: (then the bound test below holds the parameter there).
+_NFEV_PER_PARAMETER = 100
 
 
 @dataclass
@@ -166,6 +173,20 @@ def _covariance(a: FArr, free: BArr) -> tuple[FArr, BArr]:
     return cov, singular
 
 
+def _unconstrained_stderr(jac: FArr, group: IArr, vary: BArr) -> FArr:
+    """Standard errors (G, P) of the varied parameters from ``J^T J``, ignoring the bounds.
+
+    Zero where a parameter is not varied or the normal matrix is singular (the bound test
+    then falls back to the scale).
+    """
+    G, P = vary.shape
+    a = np.zeros((G, P, P))
+    np.add.at(a, group, jac[:, :, None] * jac[:, None, :])
+    cov, singular = _covariance(a, vary)
+    se = np.sqrt(np.clip(np.einsum("gii->gi", cov), 0.0, None))
+    return np.where(vary & ~singular[:, None] & np.isfinite(se), se, 0.0)
+
+
 class _LmfitProblem:
     """The groups' problem as lmfit sees it: Parameters, residual and Jacobian functions."""
 
@@ -270,6 +291,7 @@ def _fit(prob: _LmfitProblem, x: FArr, vary: BArr, xtol: float, ftol: float) -> 
         xtol=xtol,
         ftol=ftol,
         gtol=1e-12,
+        max_nfev=_NFEV_PER_PARAMETER * (len(var) + 1),
     )
     # the result keeps no reference to the residual functions (so that results pickle)
     res.call_kws = {k: v for k, v in (res.call_kws or {}).items() if not callable(v)}
@@ -334,7 +356,7 @@ def solve_groups(
     r, jac = prob.at(x, vary)
     grad = np.zeros((G, P))
     np.add.at(grad, group, jac * np.where(np.isfinite(r), r, 0.0)[:, None])
-    tol = _ON_BOUND * scale
+    tol = np.maximum(_ON_BOUND * scale, _ON_BOUND_SIGMA * _unconstrained_stderr(jac, group, vary))
     at_lo = vary & (x - lower <= tol) & (grad >= 0)
     at_hi = vary & (upper - x <= tol) & (grad <= 0) & ~at_lo
     if (at_lo | at_hi).any():
