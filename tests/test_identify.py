@@ -340,6 +340,19 @@ def test_one_speed_per_spring():
         assert s.covariance_names in ([], ["d_dc"])
 
 
+def test_a_fit_out_of_budget_says_so(monkeypatch):
+    """A fit stopped by lmfit's evaluation budget before converging is a warning, not silence."""
+    from dockfit.identify import solver
+
+    c = make_twin_campaign(p={130.0: 0.002, 220.0: 0.001, 270.0: 0.0015},
+                           b_c={130.0: 2.0, 220.0: 3.0, 270.0: 4.0}, d_dc=D_TRUE, seed=3)  # fmt: skip
+    quiet = identify_campaign(c, cv=False)
+    assert not any("budget" in w for w in quiet.warnings)
+    monkeypatch.setattr(solver, "_NFEV_PER_PARAMETER", 1)
+    r = identify_campaign(c, cv=False)
+    assert sum("budget of 1 evaluations" in w for w in r.warnings) == 1, r.warnings
+
+
 def test_a_parameter_on_its_bound_is_never_identified():
     """The paper with --free-k-cp: spring B's p ends on 0; it must be a bound, not 0 +- sigma."""
     r = identify_campaign(load_campaign(PAPER), cv=False, free_k_cp=True)

@@ -365,6 +365,14 @@ def solve_groups(
             x, res2 = _fit(prob, x, vary & ~at_lo & ~at_hi, xtol, ftol)
             res = res2 if res2 is not None else res
         r, jac = prob.at(x, vary)
+    if getattr(res, "aborted", False) and not (at_lo | at_hi).any():
+        from dockfit.warn import warn
+
+        warn(
+            f"identify: a fit stopped after its budget of {_NFEV_PER_PARAMETER} evaluations per"
+            " parameter without converging; its estimates may be off by more than their"
+            " standard errors (an ill-conditioned campaign: check the speeds per spring)"
+        )
     free = vary & ~at_lo & ~at_hi
     a = np.zeros((G, P, P))
     np.add.at(a, group, jac[:, :, None] * jac[:, None, :])
