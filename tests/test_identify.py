@@ -254,6 +254,24 @@ def test_paper_campaign_identification():
     assert r.cv.error("u_rel_f", "theory") == pytest.approx(12.5, abs=0.05)
 
 
+def test_identify_does_not_import_lmfit_until_asked():
+    """The fits need no lmfit import (about 1 s of start-up); lmfit's result is built on demand."""
+    import subprocess
+    import sys
+
+    script = f"""
+import sys
+from dockfit.campaign import load_campaign
+from dockfit.identify import identify_campaign
+r = identify_campaign(load_campaign({str(PAPER)!r}))
+print("lmfit" in sys.modules)
+r.lmfit_report()
+print("lmfit" in sys.modules)
+"""
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "True"], out.stdout + out.stderr
+
+
 def test_the_spring_fit_is_lmfits():
     """The springs' estimates and standard errors are those of lmfit's own result of the final
     fit (Parameters named per spring, bounds as lmfit bounds, a bound parameter held)."""

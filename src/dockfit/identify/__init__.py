@@ -10,7 +10,7 @@ losses, each under its own name.
 Modules: :mod:`~dockfit.identify.data` (the campaign as arrays), :mod:`~dockfit.identify.model`
 (closed form + simulator defect), :mod:`~dockfit.identify.noise` (the measurement-error
 model), :mod:`~dockfit.identify.problem` (one least-squares problem, deletion residuals),
-:mod:`~dockfit.identify.solver` (the fits through ``lmfit.Minimizer``),
+:mod:`~dockfit.identify.solver` (the fits: lmfit's ``least_squares`` call, its result on demand),
 :mod:`~dockfit.identify.fit` (outlier screening and the per-spring fit),
 :mod:`~dockfit.identify.bounds` (one-sided bounds), :mod:`~dockfit.identify.cavity` (``d_dc``),
 :mod:`~dockfit.identify.eq13`, :mod:`~dockfit.identify.crossval`,

@@ -3,7 +3,7 @@
 Per spring (one distinct nominal ``k_cp``) the parameters ``p`` and ``b_c`` (and ``k_cp`` with
 ``free_k_cp``) are fitted jointly to the spring's measured ``t_imp`` and ``u_rel_f`` with the
 model of :mod:`dockfit.identify.model`; all springs are solved in lockstep
-(:func:`dockfit.identify.solver.solve_groups`, lmfit).
+(:func:`dockfit.identify.solver.solve_groups`, lmfit's least_squares).
 
 Noise model, per measured quantity (``t_imp``, ``u_rel_f``): the campaign's ``*_stderr`` column
 where given, scaled up by the campaign's scale factor ``S = max(1, sqrt(chi2 / nu))`` when the
@@ -423,8 +423,8 @@ class _Fitter:
             self.defect, self.t_sim, self.u_sim = self.model.defect(fit.x, on_case=self.on_sim)
             prob = self.problem(use, fit.x)
         if (fit.at_lower | fit.at_upper).any():
-            # lmfit's own result with the bound parameters held (its fit_report, stderr)
-            fit.result = prob.solve(fit.x, report=True).result
+            # the fit with the bound parameters held (lmfit's fit_report, stderr)
+            fit.record = prob.solve(fit.x, report=True).record
         z, _ = deletion_residuals(prob, fit)
         t_c, u_c = self.model.closed_form(fit.x)
         return PassiveFit(

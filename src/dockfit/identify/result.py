@@ -753,6 +753,8 @@ class IdentifyResult:
         The model, in words.
     outlier_rule : str
         The outlier rule, in words.
+    fit_record : dockfit.identify.solver.FitRecord or None
+        The final fit of the springs as plain data (see :attr:`lmfit_result`).
     lmfit_result : lmfit.MinimizerResult or None
         lmfit's result of the final fit of the springs (all springs in one Parameters set,
         names in :attr:`SpringFit.lmfit_names`; parameters that ended on a bound held there);
@@ -774,7 +776,17 @@ class IdentifyResult:
     simulated: bool = True
     model: str = ""
     outlier_rule: str = ""
-    lmfit_result: Any = field(default=None, repr=False, compare=False)
+    fit_record: Any = field(default=None, repr=False, compare=False)
+
+    @property
+    def lmfit_result(self) -> Any:
+        """lmfit's ``MinimizerResult`` of the final spring fit, or None (lmfit imported here).
+
+        Built from :attr:`fit_record` (:class:`dockfit.identify.solver.FitRecord`): the
+        Parameters (named as :attr:`SpringFit.lmfit_names` says) with bounds, ``vary``,
+        ``stderr`` and ``correl``, and lmfit's fit statistics.
+        """
+        return None if self.fit_record is None else self.fit_record.to_lmfit()
 
     def lmfit_report(self) -> str:
         """lmfit's own ``fit_report`` of the final spring fit.

@@ -396,7 +396,7 @@ def _identify(
         simulated=simulate,
         model=MODEL,
         outlier_rule=OUTLIER_RULE,
-        lmfit_result=pf.lsq.result,
+        fit_record=pf.lsq.record,
     )
 
 

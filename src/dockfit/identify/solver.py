@@ -1,19 +1,20 @@
-"""Bounded least squares of the identification through lmfit.
+"""Bounded least squares of the identification, as lmfit's ``least_squares`` method runs it.
 
 Identification fits a few parameters per spring (the pretension, the damping and perhaps
 ``k_cp``) to that spring's cases, for every spring of a campaign and again for every fold of
-the cross-validation. All springs of one problem go into one :class:`lmfit.Parameters` (named
-``p_kcp130``, ``b_c_kcp130``, ``k_cp_kcp130`` by the spring's nominal ``k_cp``; bounds as the
-parameters' ``min`` and ``max``) and one :class:`lmfit.Minimizer` solves them with
-``least_squares`` (scipy's trust-region reflective method, which honours the bounds). The
-problems are independent, so the Jacobian comes from one perturbation per parameter *kind*
-for all springs at once (each residual depends on its own spring's parameters only), given to
-lmfit as ``Dfun``. The model functions stay plain functions of arrays.
+the cross-validation. All springs of one problem are one parameter vector (lmfit names
+``p_kcp130``, ``b_c_kcp130``, ``k_cp_kcp130`` by the spring's nominal ``k_cp``) solved by
+scipy's ``least_squares`` (trust-region reflective, which honours the bounds) with the
+arguments lmfit's ``Minimizer.least_squares`` passes it, so the solution is lmfit's; lmfit's
+own ``MinimizerResult`` (its ``fit_report``, Parameters with ``stderr`` and ``correl``) is
+built from the fit's :class:`FitRecord` when asked for, so that the command line does not
+import lmfit (about 1 s of start-up). The problems are independent, so the Jacobian comes
+from one perturbation per parameter *kind* for all springs at once (each residual depends on
+its own spring's parameters only). The model functions stay plain functions of arrays.
 
 A parameter that ends on a bound with its gradient pushing outwards is held there
-(``vary=False``) and the others are fitted again, so that the covariance lmfit reports is
-that of the free parameters (and the :class:`lmfit.MinimizerResult`'s ``fit_report`` says
-which are held).
+(``vary=False``) and the others are fitted again, so that the covariance reported is that
+of the free parameters (and lmfit's ``fit_report`` says which are held).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["GroupFit", "parameter_names", "solve_groups"]
+__all__ = ["FitRecord", "GroupFit", "parameter_names", "solve_groups"]
 
 FArr = NDArray[np.float64]
 BArr = NDArray[np.bool_]
@@ -74,8 +75,9 @@ class GroupFit:
         Groups whose free block could not be inverted (parameters not identifiable).
     nfev : int
         Residual evaluations (all groups at once count as one).
-    result : lmfit.MinimizerResult or None
-        lmfit's result of the final fit (None when nothing was varied).
+    record : FitRecord or None
+        The final fit as lmfit's result describes it (None when nothing was varied);
+        :attr:`result` is lmfit's own ``MinimizerResult`` built from it.
     names : list of list of str
         The lmfit parameter name of every ``(group, column)``.
     """
@@ -90,8 +92,13 @@ class GroupFit:
     cov: FArr
     singular: BArr
     nfev: int
-    result: Any = field(default=None, repr=False)
+    record: FitRecord | None = field(default=None, repr=False)
     names: list[list[str]] = field(default_factory=list)
+
+    @property
+    def result(self) -> Any:
+        """lmfit's ``MinimizerResult`` of the final fit, or None (lmfit imported here)."""
+        return None if self.record is None else self.record.to_lmfit()
 
 
 def parameter_names(kinds: Sequence[str], groups: Sequence[float]) -> list[list[str]]:
@@ -187,8 +194,108 @@ def _unconstrained_stderr(jac: FArr, group: IArr, vary: BArr) -> FArr:
     return np.where(vary & ~singular[:, None] & np.isfinite(se), se, 0.0)
 
 
-class _LmfitProblem:
-    """The groups' problem as lmfit sees it: Parameters, residual and Jacobian functions."""
+@dataclass
+class FitRecord:
+    """One fit as lmfit's ``MinimizerResult`` describes it, kept as plain data.
+
+    The fits run scipy's ``least_squares`` directly, with the arguments lmfit's
+    ``least_squares`` method passes it (so that the command line does not pay for importing
+    lmfit); :meth:`to_lmfit` builds lmfit's own result from this record when a user asks for
+    it (:attr:`GroupFit.result`, :attr:`~dockfit.identify.result.IdentifyResult.lmfit_result`).
+
+    Attributes
+    ----------
+    names : list of str
+        Every parameter (lmfit names), group by group.
+    values, init_values : list of float
+        Parameter values at the solution and at the start, in their SI units.
+    lower, upper : list of float
+        Bounds (equal for a given value, which then has no range in lmfit).
+    vary : list of bool
+        Parameters varied in this fit.
+    residual : ndarray (M,)
+        Whitened residuals at the solution.
+    covar : ndarray (n_vary, n_vary) or None
+        ``(J^T J)^-1`` of the varied parameters, in the order of :attr:`var_names` (lmfit's
+        ``covar`` with ``scale_covar=False``); None when singular.
+    nfev : int
+        Residual evaluations of the solver.
+    success, aborted : bool
+        Whether the solver converged, and whether it stopped on its evaluation budget.
+    message : str
+        The solver's message.
+    """
+
+    names: list[str]
+    values: list[float]
+    init_values: list[float]
+    lower: list[float]
+    upper: list[float]
+    vary: list[bool]
+    residual: FArr
+    covar: FArr | None
+    nfev: int
+    success: bool
+    aborted: bool
+    message: str
+
+    @property
+    def var_names(self) -> list[str]:
+        """Names of the varied parameters, in the solver's order."""
+        return [n for n, v in zip(self.names, self.vary, strict=True) if v]
+
+    def to_lmfit(self) -> Any:
+        """lmfit's ``MinimizerResult`` of this fit (lmfit imported here).
+
+        Returns
+        -------
+        lmfit.minimizer.MinimizerResult
+            Parameters with values, bounds, ``vary``, standard errors and correlations, and
+            the fit statistics lmfit computes (``chisqr``, ``redchi``, ``aic``, ``bic``), as
+            lmfit's ``least_squares`` method with ``scale_covar=False`` reports them.
+        """
+        import lmfit
+
+        pars = lmfit.Parameters()
+        for name, val, lo, hi, v in zip(
+            self.names, self.values, self.lower, self.upper, self.vary, strict=True
+        ):
+            if hi > lo:
+                pars.add(name, value=val, min=lo, max=hi, vary=v)
+            else:  # a given value (no range)
+                pars.add(name, value=val, vary=False)
+        var = self.var_names
+        init = dict(zip(self.names, self.init_values, strict=True))
+        r = np.asarray(self.residual, dtype=float)
+        ndata, nvarys = int(r.size), len(var)
+        chisqr = float(np.sum(r * r))
+        nfree = ndata - nvarys
+        neg2 = ndata * math.log(max(chisqr, 1e-250) / max(ndata, 1))
+        res = lmfit.minimizer.MinimizerResult(
+            params=pars, var_names=var, init_vals=[init[n] for n in var],
+            init_values={n: init[n] for n in var}, method="least_squares",
+            residual=r, ndata=ndata, nvarys=nvarys, nfree=nfree, chisqr=chisqr,
+            redchi=chisqr / max(nfree, 1), aic=neg2 + 2 * nvarys,
+            bic=neg2 + math.log(max(ndata, 1)) * nvarys, nfev=self.nfev,
+            success=self.success, aborted=self.aborted, message=self.message,
+            covar=None if self.covar is None else np.array(self.covar), errorbars=False,
+            scale_covar=False, call_kws={},
+        )  # fmt: skip
+        if self.covar is not None:
+            se = np.sqrt(np.abs(np.diag(self.covar)))
+            res.errorbars = bool(np.all(np.isfinite(se)) and np.all(se > 0))
+            for i, a in enumerate(var):
+                pars[a].stderr = float(se[i])
+                pars[a].correl = {
+                    b: float(self.covar[i, k] / (se[i] * se[k]))
+                    for k, b in enumerate(var)
+                    if k != i and se[i] > 0 and se[k] > 0
+                }
+        return res
+
+
+class _Problem:
+    """The groups' problem as the solver sees it: residual and Jacobian of the varied ones."""
 
     def __init__(
         self,
@@ -211,32 +318,6 @@ class _LmfitProblem:
         self._last: tuple[FArr, FArr] | None = None
         self._last_jac: tuple[FArr, FArr] | None = None
 
-    def parameters(self, x: FArr, vary: BArr) -> Any:
-        """lmfit Parameters: every column of every group, ``vary`` as given, with bounds."""
-        import lmfit
-
-        pars = lmfit.Parameters()
-        G, P = x.shape
-        for g in range(G):
-            for j in range(P):
-                lo, hi = float(self.lower[g, j]), float(self.upper[g, j])
-                v = bool(vary[g, j]) and hi > lo
-                if hi > lo:
-                    pars.add(self.names[g][j], value=float(x[g, j]), min=lo, max=hi, vary=v)
-                else:  # a given value (no range)
-                    pars.add(self.names[g][j], value=float(x[g, j]), vary=False)
-        return pars
-
-    def matrix(self, pars: Any) -> FArr:
-        """The parameter matrix (G, P) of lmfit Parameters."""
-        v = pars.valuesdict()
-        G, P = self.x0.shape
-        return np.array([[v[self.names[g][j]] for j in range(P)] for g in range(G)], dtype=float)
-
-    def residual(self, pars: Any) -> FArr:
-        """Whitened residuals (lmfit's objective)."""
-        return self._residual(self.matrix(pars))
-
     def at(self, X: FArr, vary: BArr) -> tuple[FArr, FArr]:
         """Residuals and the (M, P) Jacobian at ``X`` (reusing the solver's last ones)."""
         r = self._residual(X)
@@ -255,47 +336,82 @@ class _LmfitProblem:
         self._last = (X.copy(), r)
         return r
 
-    def jacobian(self, pars: Any, vary: BArr) -> FArr:
-        """Jacobian with respect to the varied parameters, in lmfit's order (M, n_vary)."""
-        X = self.matrix(pars)
+    def jacobian(self, X: FArr, vary: BArr, var: list[tuple[int, int]]) -> FArr:
+        """Jacobian with respect to the parameters ``var`` (in that order): (M, len(var))."""
         r0 = self._residual(X)  # the point the solver just evaluated
         step = _FD_STEP * np.maximum(np.abs(X), self.scale)
         jac, n = _grouped_jacobian(self.fun, X, r0, self.group, vary, step)
         self.nfev += n
         self._last_jac = (X.copy(), jac)
-        cols = [
-            jac[:, j] * (self.group == g)
-            for g in range(X.shape[0])
-            for j in range(X.shape[1])
-            if pars[self.names[g][j]].vary
-        ]
+        cols = [jac[:, j] * (self.group == g) for g, j in var]
         return np.stack(cols, axis=1) if cols else np.zeros((r0.size, 0))
 
 
-def _fit(prob: _LmfitProblem, x: FArr, vary: BArr, xtol: float, ftol: float) -> tuple[FArr, Any]:
-    """One lmfit ``least_squares`` fit from ``x`` with the parameters ``vary``."""
-    import lmfit
+def _fit(
+    prob: _Problem, x: FArr, vary: BArr, xtol: float, ftol: float
+) -> tuple[FArr, FitRecord | None]:
+    """One bounded ``least_squares`` fit (trust-region reflective) from ``x`` of ``vary``.
 
-    pars = prob.parameters(x, vary)
-    var = [
-        (g, j) for g in range(x.shape[0]) for j in range(x.shape[1]) if pars[prob.names[g][j]].vary
-    ]
+    The arguments are those lmfit's ``Minimizer.least_squares`` passes scipy for this
+    problem (bounds as given, the Jacobian as ``jac``, ``x_scale``, the tolerances), so the
+    solution is the one lmfit finds; the evaluation budget is :data:`_NFEV_PER_PARAMETER`.
+    """
+    from scipy.optimize import least_squares
+
+    G, P = x.shape
+    ranged = prob.upper > prob.lower
+    var = [(g, j) for g in range(G) for j in range(P) if vary[g, j] and ranged[g, j]]
     if not var:
         return x, None
-    mini = lmfit.Minimizer(prob.residual, pars, scale_covar=False, nan_policy="propagate")
-    x_scale = np.array([prob.scale[g, j] for g, j in var])
-    res = mini.minimize(
-        method="least_squares",
-        jac=lambda p: prob.jacobian(p, vary),
-        x_scale=x_scale,
+    gi = np.array([g for g, _ in var])
+    ji = np.array([j for _, j in var])
+
+    def full(v: FArr) -> FArr:
+        X = x.copy()
+        X[gi, ji] = v
+        return X
+
+    def residual(v: FArr) -> FArr:
+        return prob._residual(full(v))
+
+    def jacobian(v: FArr) -> FArr:
+        return prob.jacobian(full(v), vary, var)
+
+    ret = least_squares(
+        residual,
+        x[gi, ji],
+        jac=jacobian,
+        bounds=(prob.lower[gi, ji], prob.upper[gi, ji]),
+        method="trf",
+        x_scale=prob.scale[gi, ji],
         xtol=xtol,
         ftol=ftol,
         gtol=1e-12,
+        loss="linear",
         max_nfev=_NFEV_PER_PARAMETER * (len(var) + 1),
     )
-    # the result keeps no reference to the residual functions (so that results pickle)
-    res.call_kws = {k: v for k, v in (res.call_kws or {}).items() if not callable(v)}
-    return prob.matrix(res.params), res
+    X = full(np.asarray(ret.x, dtype=float))
+    J = np.asarray(ret.jac, dtype=float)
+    try:
+        covar: FArr | None = np.linalg.inv(J.T @ J)
+    except np.linalg.LinAlgError:
+        covar = None
+    vset = set(var)
+    rec = FitRecord(
+        names=[prob.names[g][j] for g in range(G) for j in range(P)],
+        values=[float(X[g, j]) for g in range(G) for j in range(P)],
+        init_values=[float(x[g, j]) for g in range(G) for j in range(P)],
+        lower=[float(prob.lower[g, j]) for g in range(G) for j in range(P)],
+        upper=[float(prob.upper[g, j]) for g in range(G) for j in range(P)],
+        vary=[(g, j) in vset for g in range(G) for j in range(P)],
+        residual=prob._residual(X).copy(),
+        covar=covar,
+        nfev=int(ret.nfev),
+        success=bool(ret.success) and ret.status > 0,
+        aborted=ret.status == 0,
+        message=str(ret.message),
+    )
+    return X, rec
 
 
 def solve_groups(
@@ -350,7 +466,7 @@ def solve_groups(
     nm = names if names is not None else [[f"x{g}_{j}" for j in range(P)] for g in range(G)]
     x = np.clip(np.asarray(x0, dtype=float), lower, upper)
     vary = np.asarray(vary, dtype=bool) & (upper > lower)
-    prob = _LmfitProblem(fun, x, group, lower, upper, scale, nm)
+    prob = _Problem(fun, x, group, lower, upper, scale, nm)
     x, res = _fit(prob, x, vary, xtol, ftol)
     # a parameter on a bound with the gradient pushing outwards is held there, the rest refitted
     r, jac = prob.at(x, vary)
@@ -365,7 +481,7 @@ def solve_groups(
             x, res2 = _fit(prob, x, vary & ~at_lo & ~at_hi, xtol, ftol)
             res = res2 if res2 is not None else res
         r, jac = prob.at(x, vary)
-    if getattr(res, "aborted", False) and not (at_lo | at_hi).any():
+    if res is not None and res.aborted and not (at_lo | at_hi).any():
         from dockfit.warn import warn
 
         warn(
@@ -388,7 +504,7 @@ def solve_groups(
         cov=cov,
         singular=singular,
         nfev=prob.nfev,
-        result=res,
+        record=res,
         names=nm,
     )
 
@@ -408,8 +524,8 @@ def covariance_agrees(fit: GroupFit, rtol: float = 1e-3) -> bool:
     bool
         True when lmfit reported a covariance and the standard errors agree.
     """
-    res = fit.result
-    if res is None or getattr(res, "covar", None) is None:
+    res = fit.record
+    if res is None or res.covar is None:
         return False
     se = np.sqrt(np.abs(np.diag(res.covar)))
     ours = []
