@@ -180,6 +180,28 @@ def _covariance(a: FArr, free: BArr) -> tuple[FArr, BArr]:
     return cov, singular
 
 
+def _on_bounds(
+    prob: _Problem, x: FArr, vary: BArr, *, exact: bool = False
+) -> tuple[FArr, FArr, BArr, BArr]:
+    """Residuals, Jacobian, and the varied parameters on a lower / upper bound at ``x``.
+
+    On a bound means within the tolerance (:data:`_ON_BOUND` of the scale or
+    :data:`_ON_BOUND_SIGMA` of the standard error; exactly on it with ``exact``) with the
+    gradient of the cost pushing outwards.
+    """
+    r, jac = prob.at(x, vary)
+    grad = np.zeros(x.shape)
+    np.add.at(grad, prob.group, jac * np.where(np.isfinite(r), r, 0.0)[:, None])
+    if exact:
+        tol = np.zeros(x.shape)
+    else:
+        se = _unconstrained_stderr(jac, prob.group, vary)
+        tol = np.maximum(_ON_BOUND * prob.scale, _ON_BOUND_SIGMA * se)
+    at_lo = vary & (x - prob.lower <= tol) & (grad >= 0)
+    at_hi = vary & (prob.upper - x <= tol) & (grad <= 0) & ~at_lo
+    return r, jac, at_lo, at_hi
+
+
 def _unconstrained_stderr(jac: FArr, group: IArr, vary: BArr) -> FArr:
     """Standard errors (G, P) of the varied parameters from ``J^T J``, ignoring the bounds.
 
@@ -467,14 +489,16 @@ def solve_groups(
     x = np.clip(np.asarray(x0, dtype=float), lower, upper)
     vary = np.asarray(vary, dtype=bool) & (upper > lower)
     prob = _Problem(fun, x, group, lower, upper, scale, nm)
-    x, res = _fit(prob, x, vary, xtol, ftol)
+    # a start on a bound with the gradient pushing outwards stays there (the trust region
+    # would only crawl back to it); released below if the solution's gradient pulls it in
+    _, _, held_lo, held_hi = _on_bounds(prob, x, vary, exact=True)
+    held = held_lo | held_hi
+    x, res = _fit(prob, x, vary & ~held, xtol, ftol)
     # a parameter on a bound with the gradient pushing outwards is held there, the rest refitted
-    r, jac = prob.at(x, vary)
-    grad = np.zeros((G, P))
-    np.add.at(grad, group, jac * np.where(np.isfinite(r), r, 0.0)[:, None])
-    tol = np.maximum(_ON_BOUND * scale, _ON_BOUND_SIGMA * _unconstrained_stderr(jac, group, vary))
-    at_lo = vary & (x - lower <= tol) & (grad >= 0)
-    at_hi = vary & (upper - x <= tol) & (grad <= 0) & ~at_lo
+    r, jac, at_lo, at_hi = _on_bounds(prob, x, vary)
+    if (held & ~at_lo & ~at_hi).any():
+        x, res = _fit(prob, x, vary, xtol, ftol)
+        r, jac, at_lo, at_hi = _on_bounds(prob, x, vary)
     if (at_lo | at_hi).any():
         x = np.where(at_lo, lower, np.where(at_hi, upper, x))
         if report:
