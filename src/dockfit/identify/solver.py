@@ -44,9 +44,9 @@ _ON_BOUND = 1e-7
 #: ... and so is one within this fraction of its (unconstrained) standard error: the
 #: trust-region solver approaches an active bound only asymptotically.
 _ON_BOUND_SIGMA = 1e-3
-#: lmfit's evaluation budget per varied parameter (plus one) of one fit. A well-posed fit here
-#: takes under 30 evaluations; the budget stops the solver's crawl towards an active bound
-#: (then the bound test below holds the parameter there).
+#: The solver's evaluation budget per varied parameter (plus one) of one fit. A well-posed fit
+#: here takes under 30 evaluations; the budget stops a crawl towards an active bound (the
+#: bound test then holds the parameter there) and warns otherwise.
 _NFEV_PER_PARAMETER = 100
 
 
