@@ -182,11 +182,7 @@ def test_printed_values_come_from_the_companion_file(paper, tmp_path):
 
 
 def test_tables_draw_nothing_and_write_nothing(tmp_path):
-    """build_report without figures in a fresh interpreter: no figure made, no file written.
-
-    (lmfit's own import loads the ``matplotlib`` package to learn whether it can plot, so
-    the check is on what drawing needs: ``matplotlib.figure`` and ``pyplot``.)
-    """
+    """build_report without figures in a fresh interpreter: no matplotlib, no file written."""
     script = f"""
 import os, sys
 from dockfit.campaign import load_campaign
@@ -209,7 +205,7 @@ def hook(event, args):
 sys.addaudithook(hook)
 rep = build_report(camp, result=res, figures=False)
 assert rep.tables and not rep.figures
-print(len(writes), any(m in sys.modules for m in ("matplotlib.figure", "matplotlib.pyplot")))
+print(len(writes), "matplotlib" in sys.modules)
 write_report(rep, "out", pdf=False)  # the hook sees a writer
 print(len(writes) > 0)
 """
