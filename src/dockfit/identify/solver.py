@@ -157,6 +157,14 @@ def _grouped_jacobian(
     return np.where(np.isfinite(jac), jac, 0.0), nfev
 
 
+def _group_covariance(jac: FArr, group: IArr, free: BArr) -> tuple[FArr, BArr]:
+    """Per-group ``(J^T J)^-1`` on the free block of the (M, P) Jacobian (:func:`_covariance`)."""
+    G, P = free.shape
+    a = np.zeros((G, P, P))
+    np.add.at(a, group, jac[:, :, None] * jac[:, None, :])
+    return _covariance(a, free)
+
+
 def _covariance(a: FArr, free: BArr) -> tuple[FArr, BArr]:
     """``(J^T J)^-1`` on each group's free block (equilibrated), NaN where singular."""
     n_par = a.shape[1]
@@ -208,10 +216,7 @@ def _unconstrained_stderr(jac: FArr, group: IArr, vary: BArr) -> FArr:
     Zero where a parameter is not varied or the normal matrix is singular (the bound test
     then falls back to the scale).
     """
-    G, P = vary.shape
-    a = np.zeros((G, P, P))
-    np.add.at(a, group, jac[:, :, None] * jac[:, None, :])
-    cov, singular = _covariance(a, vary)
+    cov, singular = _group_covariance(jac, group, vary)
     se = np.sqrt(np.clip(np.einsum("gii->gi", cov), 0.0, None))
     return np.where(vary & ~singular[:, None] & np.isfinite(se), se, 0.0)
 
@@ -322,7 +327,6 @@ class _Problem:
     def __init__(
         self,
         fun: Residuals,
-        x0: FArr,
         group: IArr,
         lower: FArr,
         upper: FArr,
@@ -330,7 +334,6 @@ class _Problem:
         names: list[list[str]],
     ) -> None:
         self.fun = fun
-        self.x0 = x0
         self.group = group
         self.lower = lower
         self.upper = upper
@@ -342,7 +345,7 @@ class _Problem:
 
     def at(self, X: FArr, vary: BArr) -> tuple[FArr, FArr]:
         """Residuals and the (M, P) Jacobian at ``X`` (reusing the solver's last ones)."""
-        r = self._residual(X)
+        r = self.residual(X)
         if self._last_jac is not None and np.array_equal(self._last_jac[0], X):
             return r, self._last_jac[1]
         step = _FD_STEP * np.maximum(np.abs(X), self.scale)
@@ -350,7 +353,8 @@ class _Problem:
         self.nfev += n
         return r, jac
 
-    def _residual(self, X: FArr) -> FArr:
+    def residual(self, X: FArr) -> FArr:
+        """Whitened residuals at ``X`` (the last evaluation is reused)."""
         if self._last is not None and np.array_equal(self._last[0], X):
             return self._last[1]
         self.nfev += 1
@@ -360,7 +364,7 @@ class _Problem:
 
     def jacobian(self, X: FArr, vary: BArr, var: list[tuple[int, int]]) -> FArr:
         """Jacobian with respect to the parameters ``var`` (in that order): (M, len(var))."""
-        r0 = self._residual(X)  # the point the solver just evaluated
+        r0 = self.residual(X)  # the point the solver just evaluated
         step = _FD_STEP * np.maximum(np.abs(X), self.scale)
         jac, n = _grouped_jacobian(self.fun, X, r0, self.group, vary, step)
         self.nfev += n
@@ -394,7 +398,7 @@ def _fit(
         return X
 
     def residual(v: FArr) -> FArr:
-        return prob._residual(full(v))
+        return prob.residual(full(v))
 
     def jacobian(v: FArr) -> FArr:
         return prob.jacobian(full(v), vary, var)
@@ -418,18 +422,19 @@ def _fit(
         covar: FArr | None = np.linalg.inv(J.T @ J)
     except np.linalg.LinAlgError:
         covar = None
-    vset = set(var)
+    varied = np.zeros((G, P), dtype=bool)
+    varied[gi, ji] = True
     rec = FitRecord(
-        names=[prob.names[g][j] for g in range(G) for j in range(P)],
-        values=[float(X[g, j]) for g in range(G) for j in range(P)],
-        init_values=[float(x[g, j]) for g in range(G) for j in range(P)],
-        lower=[float(prob.lower[g, j]) for g in range(G) for j in range(P)],
-        upper=[float(prob.upper[g, j]) for g in range(G) for j in range(P)],
-        vary=[(g, j) in vset for g in range(G) for j in range(P)],
-        residual=prob._residual(X).copy(),
+        names=[n for row in prob.names for n in row],
+        values=X.ravel().tolist(),
+        init_values=x.ravel().tolist(),
+        lower=prob.lower.ravel().tolist(),
+        upper=prob.upper.ravel().tolist(),
+        vary=varied.ravel().tolist(),
+        residual=prob.residual(X).copy(),
         covar=covar,
         nfev=int(ret.nfev),
-        success=bool(ret.success) and ret.status > 0,
+        success=bool(ret.success),
         aborted=ret.status == 0,
         message=str(ret.message),
     )
@@ -488,7 +493,7 @@ def solve_groups(
     nm = names if names is not None else [[f"x{g}_{j}" for j in range(P)] for g in range(G)]
     x = np.clip(np.asarray(x0, dtype=float), lower, upper)
     vary = np.asarray(vary, dtype=bool) & (upper > lower)
-    prob = _Problem(fun, x, group, lower, upper, scale, nm)
+    prob = _Problem(fun, group, lower, upper, scale, nm)
     # a start on a bound with the gradient pushing outwards stays there (the trust region
     # would only crawl back to it); released below if the solution's gradient pulls it in
     _, _, held_lo, held_hi = _on_bounds(prob, x, vary, exact=True)
@@ -514,9 +519,7 @@ def solve_groups(
             " standard errors (an ill-conditioned campaign: check the speeds per spring)"
         )
     free = vary & ~at_lo & ~at_hi
-    a = np.zeros((G, P, P))
-    np.add.at(a, group, jac[:, :, None] * jac[:, None, :])
-    cov, singular = _covariance(a, free)
+    cov, singular = _group_covariance(jac, group, free)
     return GroupFit(
         x=x,
         residual=r,
