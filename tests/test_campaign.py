@@ -33,6 +33,19 @@ def test_paper_campaign_loads_in_si():
     assert c.warnings == []
 
 
+def test_columns_and_table_agree_and_the_table_is_a_copy():
+    c = load_campaign(PAPER)
+    t = c.table
+    for name in ("u_rel_0", "t_imp", "k_cp", "t_imp_stderr"):
+        np.testing.assert_array_equal(c.column(name), t[name].to_numpy(dtype=float))
+    assert np.isnan(c.column("no_such_column")).all() and len(c.column("no_such_column")) == 11
+    t.loc[0, "t_imp"] = 99.0
+    c.column("t_imp")[0] = 99.0
+    assert c.table.loc[0, "t_imp"] == 0.77 and c.row("A-1")["t_imp"] == 0.77
+    with pytest.raises(CampaignError, match="no case 'Z'"):
+        c.row("Z")
+
+
 @pytest.mark.parametrize(
     ("text", "needle"),
     [

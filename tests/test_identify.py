@@ -255,7 +255,8 @@ def test_paper_campaign_identification():
 
 
 def test_identify_does_not_import_lmfit_until_asked():
-    """The fits need no lmfit import (about 1 s of start-up); lmfit's result is built on demand."""
+    """The fits need no lmfit import (about 1 s of start-up) and reading and identifying a
+    campaign no pandas (0.5 s); lmfit's result and the DataFrames are built on demand."""
     import subprocess
     import sys
 
@@ -264,12 +265,12 @@ import sys
 from dockfit.campaign import load_campaign
 from dockfit.identify import identify_campaign
 r = identify_campaign(load_campaign({str(PAPER)!r}))
-print("lmfit" in sys.modules)
+print("lmfit" in sys.modules, "pandas" in sys.modules)
 r.lmfit_report()
 print("lmfit" in sys.modules)
 """
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
-    assert out.stdout.split() == ["False", "True"], out.stdout + out.stderr
+    assert out.stdout.split() == ["False", "False", "True"], out.stdout + out.stderr
 
 
 def test_the_spring_fit_is_lmfits():

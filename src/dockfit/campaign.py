@@ -35,6 +35,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from dockfit._files import read_input_bytes
 from dockfit.errors import CampaignError, DockfitError
 from dockfit.params import PARAM_KEYS, PARAM_UNITS, Params, parse_params_mapping, read_toml
@@ -88,11 +90,15 @@ _MANIFEST_RUN_KEYS = frozenset({"case", "file", "chaser_topic", "target_topic", 
 class Campaign:
     """A campaign: one row per experiment, SI units, NaN where unknown.
 
+    The rows are held as columns of plain arrays, so reading and identifying a campaign
+    needs no pandas; :attr:`table` and :meth:`to_pandas` give the DataFrame.
+
     Attributes
     ----------
-    table : pandas.DataFrame
-        Columns :data:`COLUMNS` (``case`` first; measured ``u_rel_f, t_imp, t_tot`` in
-        m/s and s; ``*_stderr`` their one-sigma standard errors, NaN when not known).
+    columns : dict of str to numpy.ndarray
+        Column :data:`COLUMNS` order: ``case`` (str labels) first, then float arrays
+        (measured ``u_rel_f, t_imp, t_tot`` in m/s and s; ``*_stderr`` their one-sigma
+        standard errors; parameter keys; NaN when not known).
     source : Path or None
         The file it was read from.
     runs : dict
@@ -101,10 +107,23 @@ class Campaign:
         Problems found while reading (rows used with a caveat).
     """
 
-    table: pd.DataFrame
+    columns: dict[str, np.ndarray[Any, Any]]
     source: Path | None = None
     runs: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+
+    @property
+    def table(self) -> pd.DataFrame:
+        """The campaign as a DataFrame with a ``case`` column (a new frame on each access).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns :data:`COLUMNS`, one row per experiment.
+        """
+        import pandas as pd
+
+        return pd.DataFrame({k: np.array(v, copy=True) for k, v in self.columns.items()})
 
     @property
     def cases(self) -> list[str]:
@@ -115,7 +134,24 @@ class Campaign:
         list of str
             The labels.
         """
-        return [str(c) for c in self.table["case"]]
+        return [str(c) for c in self.columns["case"]]
+
+    def column(self, name: str) -> np.ndarray[Any, np.dtype[np.float64]]:
+        """One numeric column as a float array (all NaN for a column the campaign lacks).
+
+        Parameters
+        ----------
+        name : str
+            Column name, e.g. ``"t_imp"`` or ``"u_rel_f_stderr"``.
+
+        Returns
+        -------
+        numpy.ndarray
+            A copy, one value per case (SI units).
+        """
+        if name not in self.columns:
+            return np.full(len(self), np.nan)
+        return np.array(self.columns[name], dtype=float, copy=True)
 
     def params(self, case: str) -> Params:
         """The experiment parameters of one case (without the measured columns).
@@ -147,14 +183,14 @@ class Campaign:
         dict
             Column name to value (NaN where unknown).
         """
-        t = self.table
-        sel = t[t["case"] == case]
-        if sel.empty:
-            raise CampaignError(f"campaign has no case {case!r}; known cases: {self.cases}")
-        return {str(k): v for k, v in sel.iloc[0].to_dict().items()}
+        labels = self.cases
+        if case not in labels:
+            raise CampaignError(f"campaign has no case {case!r}; known cases: {labels}")
+        i = labels.index(case)
+        return {k: (str(v[i]) if k == "case" else float(v[i])) for k, v in self.columns.items()}
 
     def __len__(self) -> int:
-        return len(self.table)
+        return len(self.columns["case"])
 
     def to_pandas(self) -> pd.DataFrame:
         """The campaign as a DataFrame indexed by ``case`` (a copy; SI units).
@@ -168,7 +204,7 @@ class Campaign:
         pandas.DataFrame
             One row per experiment.
         """
-        df = self.table.set_index("case").copy()
+        df = self.table.set_index("case")
         df.attrs["units"] = {c: column_unit(c) for c in df.columns}
         return df
 
@@ -250,8 +286,6 @@ def campaign_from_rows(
     Campaign
         The campaign.
     """
-    import pandas as pd
-
     out: list[dict[str, Any]] = []
     seen: dict[str, int] = {}
     for i, raw in enumerate(rows, start=1):
@@ -293,8 +327,10 @@ def campaign_from_rows(
         out.append({"case": label_s, **vals})
     if not out:
         raise CampaignError(f"{source}: the campaign has no rows; add one row per experiment")
-    table = pd.DataFrame(out, columns=list(COLUMNS))
-    return Campaign(table=table)
+    columns: dict[str, np.ndarray[Any, Any]] = {"case": np.array([r["case"] for r in out], dtype=object)}
+    for col in COLUMNS[1:]:
+        columns[col] = np.array([r[col] for r in out], dtype=float)
+    return Campaign(columns=columns)
 
 
 def read_campaign_csv(path: str | Path) -> Campaign:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING, Any
 
@@ -14,6 +14,8 @@ from dockfit import theory as T  # noqa: N812
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
+
+    from dockfit.campaign import Campaign
 
 __all__ = ["CampaignArrays", "spring_groups"]
 
@@ -72,8 +74,24 @@ class CampaignArrays:
         self.mu = np.asarray(T.two_body_mass(self.m_c, self.m_t), dtype=float)
 
     @classmethod
+    def from_campaign(cls, campaign: Campaign) -> CampaignArrays:
+        """Read the arrays from a :class:`dockfit.campaign.Campaign` (no pandas needed).
+
+        Parameters
+        ----------
+        campaign : Campaign
+            The campaign.
+
+        Returns
+        -------
+        CampaignArrays
+            The arrays.
+        """
+        return cls._from_columns(campaign.cases, campaign.column)
+
+    @classmethod
     def from_table(cls, t: pd.DataFrame) -> CampaignArrays:
-        """Read the arrays from a :attr:`dockfit.campaign.Campaign.table`.
+        """Read the arrays from a campaign table (:attr:`dockfit.campaign.Campaign.table`).
 
         Parameters
         ----------
@@ -91,8 +109,12 @@ class CampaignArrays:
                 return np.full(len(t), np.nan)
             return np.asarray(t[name].to_numpy(dtype=float), dtype=float)
 
+        return cls._from_columns([str(c) for c in t["case"]], col)
+
+    @classmethod
+    def _from_columns(cls, case: list[str], col: Callable[[str], FArr]) -> CampaignArrays:
         return cls(
-            case=[str(c) for c in t["case"]],
+            case=case,
             m_c=col("m_c"),
             m_t=col("m_t"),
             m_pt=col("m_pt"),

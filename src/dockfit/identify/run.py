@@ -432,7 +432,7 @@ def identify_campaign(
     with collect() as msgs:
         for w in campaign.warnings:
             warn(w)
-        d = CampaignArrays.from_table(campaign.table)
+        d = CampaignArrays.from_campaign(campaign)
         res = _identify(d, free_k_cp=free_k_cp, cv=cv, simulate=simulate, progress=progress)
     res.warnings = list(msgs)
     return res
@@ -458,5 +458,5 @@ def cross_validate(
         Errors per quantity and model, and per-case predictions.
     """
     with collect():
-        d = CampaignArrays.from_table(campaign.table)
+        d = CampaignArrays.from_campaign(campaign)
         return cross_validate_arrays(d, free_k_cp=free_k_cp, simulate=simulate)

@@ -104,7 +104,7 @@ def build_report(
         preds = predict_cases(campaign, result, simulate=simulate)
         diffs = compare_with_printed(preds, pv) if pv is not None else None
         rep.tables = _tables(campaign, result, preds, pv, diffs)
-        rep.notes = report_notes(source, len(campaign.table), result, diffs)
+        rep.notes = report_notes(source, len(campaign), result, diffs)
         if figures:
             rep.figures = report_figures(figure_specs(campaign, result, preds))
     rep.warnings = list(msgs)
