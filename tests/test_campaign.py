@@ -201,3 +201,21 @@ def test_campaign_to_pandas_round_trips_the_table():
             assert (math.isnan(a) and math.isnan(b)) or a == b
     df.loc["A-1", "t_imp"] = 9.0  # a copy: the campaign is untouched
     assert c.row("A-1")["t_imp"] == 0.77
+
+
+@pytest.mark.parametrize("delim", [";", "\t"])
+def test_spreadsheet_exports_read_the_same(tmp_path, delim):
+    """Semicolon- or tab-separated exports, with decimal commas, give the comma file's campaign."""
+    ref = load_campaign(PAPER)
+    lines = PAPER.read_text().splitlines()
+    text = "\n".join(ln.replace(",", delim) for ln in lines) + "\n"
+    if delim == ";":
+        text = text.replace(".", ",")
+    c = load_campaign(_write(tmp_path, text))
+    assert c.cases == ref.cases
+    for col in ("m_t", "u_rel_0", "u_rel_f", "t_imp", "t_tot", "p", "k_c"):
+        np.testing.assert_array_equal(c.column(col), ref.column(col))
+    if delim == ";":
+        assert len(c.warnings) == 1 and "read as 0.019" in c.warnings[0]
+    else:
+        assert c.warnings == []

@@ -6,6 +6,8 @@ Two inputs give the same :class:`Campaign`:
   (required), the measured ``u_rel_f, t_imp, t_tot`` where known, optional ``p, k_c, d_dc,
   t_d`` (and any other parameter key, e.g. ``b_c``), and optional one-sigma standard errors
   ``<name>_stderr`` of the measured columns. An empty cell means unknown. SI units.
+  Spreadsheet exports separated by semicolons or tabs read the same (decimal commas such as
+  ``0,019`` in them are read as decimal points, with a warning).
 * the **campaign manifest** TOML, a list of recorded runs analysed one by one::
 
       [defaults]            # optional: parameter keys shared by every run
@@ -29,6 +31,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import re
 import sys
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -360,6 +363,41 @@ def read_campaign_csv(path: str | Path) -> Campaign:
     return camp
 
 
+def _delimiter(lines: list[str]) -> str:
+    """The header's delimiter: a comma, else a semicolon or a tab (spreadsheet exports)."""
+    head = next((ln for ln in lines if ln.strip()), "")
+    if "," in head:
+        return ","
+    for d in (";", "\t"):
+        if d in head:
+            return d
+    return ","
+
+
+_DECIMAL_COMMA = re.compile(r"^\s*[-+]?\d*,\d+(?:[eE][-+]?\d+)?\s*$")
+
+
+def _decimal_points(rows: list[dict[str, Any]], name: str, delim: str) -> list[dict[str, Any]]:
+    """Read ``0,019`` as ``0.019`` in a semicolon- or tab-separated file (with a warning)."""
+    changed = 0
+    out: list[dict[str, Any]] = []
+    for row in rows:
+        new = {}
+        for k, v in row.items():
+            if k != "case" and isinstance(v, str) and _DECIMAL_COMMA.match(v):
+                v = v.replace(",", ".")
+                changed += 1
+            new[k] = v
+        out.append(new)
+    if changed:
+        sep = "semicolon" if delim == ";" else "tab"
+        warn(
+            f"campaign {name}: {sep}-separated with decimal commas (a spreadsheet export); "
+            f"{changed} value(s) like 0,019 read as 0.019"
+        )
+    return out
+
+
 def _read_campaign_csv(p: Path) -> Campaign:
     raw = read_input_bytes(p, "campaign file", folder_hint="; give a campaign CSV or manifest TOML")
     try:
@@ -367,7 +405,8 @@ def _read_campaign_csv(p: Path) -> Campaign:
     except UnicodeDecodeError:
         raise CampaignError(f"campaign {str(p)!r} is not UTF-8 text; is it a CSV file?") from None
     lines = [ln for ln in text.splitlines() if not ln.lstrip().startswith("#")]
-    reader = csv.reader(io.StringIO("\n".join(lines)))
+    delim = _delimiter(lines)
+    reader = csv.reader(io.StringIO("\n".join(lines)), delimiter=delim)
     try:
         header = next(reader)
     except StopIteration:
@@ -402,6 +441,8 @@ def _read_campaign_csv(p: Path) -> Campaign:
                 "check for a missing or extra comma"
             )
         rows.append({h: v for h, v in zip(header, rec, strict=True) if h in known})
+    if delim != ",":
+        rows = _decimal_points(rows, p.name, delim)
     camp = campaign_from_rows(rows, source=f"campaign {p.name}")
     camp.source = p
     return camp
