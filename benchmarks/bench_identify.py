@@ -8,9 +8,10 @@ Both are timed the way a user runs them, as a fresh process (start-up and import
 
 * ``dockfit identify FILE --json /dev/null``: reading, the fit with the simulator's defect
   correction, noise model, outliers, one-sided bounds, d_dc, eq. 13, and the leave-one-out
-  cross-validation with the paper's model beside it. Its fits go through lmfit too: all
-  springs of a problem in one ``lmfit.Minimizer`` (``least_squares``, bounds as lmfit
-  bounds) with a Jacobian from one perturbation per parameter kind for all springs;
+  cross-validation with the paper's model beside it. Its fits are lmfit's ``least_squares``
+  method without lmfit's import: scipy's ``least_squares`` with the arguments lmfit passes it,
+  all springs of a problem in one parameter vector, a Jacobian from one perturbation per
+  parameter kind for all springs (lmfit's ``MinimizerResult`` is built on demand);
 * the baseline, ``python bench_identify.py --baseline FILE``: what one would write with lmfit
   for the *same model*: per spring an ``lmfit.minimize`` (``least_squares``) of p and b_c on the
   slow-mode closed form plus the simulator's defect, refitted after each defect round (the
