@@ -19,7 +19,7 @@ from dockfit.errors import InputError
 from dockfit.io import _mcap_fast as fast
 from dockfit.io.messages import ChannelInfo
 from dockfit.io.recording import Recording
-from dockfit.io.sources import Batch, Container, list_container_sources, read_recording
+from dockfit.io.sources import Batch, Container, list_container_sources, open_container
 from dockfit.params import Params, parse_params_mapping
 from dockfit.warn import collect
 
@@ -266,14 +266,11 @@ def open_mcap(
     InputError
         If a series is empty or implausible after cleaning.
     """
-    with collect() as warnings, McapContainer(path) as c:
-        rec = read_recording(
-            c,
-            chaser_topic=chaser_topic,
-            target_topic=target_topic,
-            wrench_topic=wrench_topic,
-            fast_path=fast_path,
-            source=str(path),
-        )
-    rec.warnings = list(warnings)
-    return rec
+    return open_container(
+        lambda: McapContainer(path),
+        str(path),
+        chaser_topic=chaser_topic,
+        target_topic=target_topic,
+        wrench_topic=wrench_topic,
+        fast_path=fast_path,
+    )

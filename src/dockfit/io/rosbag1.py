@@ -30,8 +30,8 @@ from numpy.typing import NDArray
 from dockfit.errors import FormatError, InputError
 from dockfit.io.messages import ChannelInfo, SchemaInfo
 from dockfit.io.recording import Recording
-from dockfit.io.sources import Batch, Container, read_recording
-from dockfit.warn import collect, warn
+from dockfit.io.sources import Batch, Container, open_container
+from dockfit.warn import warn
 
 __all__ = ["MAGIC", "Bag1Container", "guess_can_open", "open_path", "open_rosbag1"]
 
@@ -576,21 +576,14 @@ def open_rosbag1(
         topics.
     """
     p = Path(path)
-    with collect() as warnings:
-        c = Bag1Container(p)
-        try:
-            rec = read_recording(
-                c,
-                chaser_topic=chaser_topic,
-                target_topic=target_topic,
-                wrench_topic=wrench_topic,
-                fast_path=fast_path,
-                source=str(p),
-            )
-        finally:
-            c.close()
-    rec.warnings = list(warnings)
-    return rec
+    return open_container(
+        lambda: Bag1Container(p),
+        str(p),
+        chaser_topic=chaser_topic,
+        target_topic=target_topic,
+        wrench_topic=wrench_topic,
+        fast_path=fast_path,
+    )
 
 
 def open_path(

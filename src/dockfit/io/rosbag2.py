@@ -39,9 +39,9 @@ from numpy.typing import NDArray
 from dockfit.errors import FormatError, InputError, ParameterError
 from dockfit.io.messages import ChannelInfo, SchemaInfo
 from dockfit.io.recording import Recording
-from dockfit.io.sources import Batch, Container, read_recording
+from dockfit.io.sources import Batch, Container, open_container
 from dockfit.params import Params, parse_params_mapping
-from dockfit.warn import collect, warn
+from dockfit.warn import warn
 
 __all__ = [
     "BagInfo",
@@ -836,21 +836,14 @@ def open_rosbag2(
         or missing topics.
     """
     p = Path(path)
-    with collect() as warnings:
-        c = _open_bag(p)
-        try:
-            rec = read_recording(
-                c,
-                chaser_topic=chaser_topic,
-                target_topic=target_topic,
-                wrench_topic=wrench_topic,
-                fast_path=fast_path,
-                source=str(p),
-            )
-        finally:
-            c.close()
-    rec.warnings = list(warnings)
-    return rec
+    return open_container(
+        lambda: _open_bag(p),
+        str(p),
+        chaser_topic=chaser_topic,
+        target_topic=target_topic,
+        wrench_topic=wrench_topic,
+        fast_path=fast_path,
+    )
 
 
 def open_path(

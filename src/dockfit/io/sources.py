@@ -22,7 +22,7 @@ flag names a topic, ``TOPIC:NAME`` or a body name.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,9 +35,9 @@ from dockfit.io import messages as msgs
 from dockfit.io._clean import clean_pose, clean_wrench
 from dockfit.io.recording import PoseSeries, Recording, WrenchSeries
 from dockfit.params import Params
-from dockfit.warn import warn
+from dockfit.warn import collect, warn
 
-__all__ = ["Batch", "Container", "PoseSource", "find_sources", "read_recording"]
+__all__ = ["Batch", "Container", "PoseSource", "find_sources", "open_container", "read_recording"]
 
 #: One batch of messages: a buffer and, per channel, (log_ns, data start, data length).
 Batch = tuple[bytes, dict[int, tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]]]
@@ -621,3 +621,50 @@ def list_container_sources(c: Container) -> dict[str, list[str]]:
     """
     s = find_sources(c)
     return {"poses": [x.label for x in s.poses], "wrench": [w.topic for w in s.wrenches]}
+
+
+def open_container(
+    opener: Callable[[], Container],
+    source: str,
+    *,
+    chaser_topic: str | None = None,
+    target_topic: str | None = None,
+    wrench_topic: str | None = None,
+    fast_path: bool = True,
+) -> Recording:
+    """Open a container, read its recording with :func:`read_recording`, close it.
+
+    The warnings of opening and reading become ``Recording.warnings`` (each backend's
+    ``open_*`` is this with its own container).
+
+    Parameters
+    ----------
+    opener : callable
+        Returns the opened container (its errors propagate).
+    source : str
+        Path for ``Recording.source``.
+    chaser_topic, target_topic, wrench_topic : str, optional
+        Topic flags (see :func:`read_recording`).
+    fast_path : bool, optional
+        Decode fixed layouts in bulk (default).
+
+    Returns
+    -------
+    Recording
+        The recording with its warnings.
+    """
+    with collect() as warnings:
+        c = opener()
+        try:
+            rec = read_recording(
+                c,
+                chaser_topic=chaser_topic,
+                target_topic=target_topic,
+                wrench_topic=wrench_topic,
+                fast_path=fast_path,
+                source=source,
+            )
+        finally:
+            c.close()
+    rec.warnings = list(warnings)
+    return rec
