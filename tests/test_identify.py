@@ -290,7 +290,12 @@ def test_the_spring_fit_is_lmfits():
             assert par.min == 0.0 and math.isfinite(par.max)
             if est.status == "identified":
                 assert par.vary and par.value == pytest.approx(est.value, rel=1e-6)
-                assert par.stderr == pytest.approx(est.stderr, rel=1e-3)
+                # lmfit's normal-theory stderr, widened by the Student-t factor of the scatter's
+                # degrees of freedom (the paper campaign gives no standard errors)
+                q = "u_rel_f" if key == "b_c" else "t_imp"
+                w = r.noise[q].widening
+                assert r.noise[q].source == "scatter" and 1.1 < w < 1.2
+                assert par.stderr * w == pytest.approx(est.stderr, rel=1e-3)
             elif est.status == "bound":
                 assert not par.vary and par.value == 0.0
         assert not res.params[names["k_cp"]].vary  # k_cp given

@@ -137,3 +137,21 @@ def test_the_fit_is_lmfits_and_names_its_parameters():
             assert res.params[names[g][j]].value == pytest.approx(fit.x[g, j], rel=1e-9)
     assert covariance_agrees(fit, rtol=1e-3)
     assert "rate_kcp270_5" in lmfit.fit_report(res)
+
+
+@pytest.mark.parametrize("dof", [1, 2, 4, 8.83, 30, 1000])
+def test_t_widening_is_the_student_t_interval_in_standard_errors(dof):
+    from dockfit.identify._stats import t_widening
+
+    want = stats.t.ppf(stats.norm.cdf(2.0), dof) / 2.0
+    assert t_widening(dof) == pytest.approx(want, rel=1e-9)
+    # +-2 widened standard errors cover what +-2 normal ones would with a known scale
+    assert stats.t.cdf(2.0 * t_widening(dof), dof) == pytest.approx(stats.norm.cdf(2.0))
+
+
+def test_t_widening_limits():
+    from dockfit.identify._stats import t_widening
+
+    assert t_widening(1e6) == pytest.approx(1.0, abs=1e-5)
+    assert t_widening(4) > t_widening(8) > t_widening(100) > 1.0
+    assert np.isnan(t_widening(0.0)) and np.isnan(t_widening(-1.0))

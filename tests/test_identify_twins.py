@@ -48,3 +48,55 @@ def test_twin_campaign_through_mcap_end_to_end(tmp_path):
         rt = res.round_trip[q]
         assert rt.n_within_2_sigma >= rt.n - 1, (q, rt)
     assert res.cv.error("t_imp", "identified") < 1.0
+
+
+@pytest.mark.slow
+def test_two_sigma_coverage_without_given_errors():
+    """Small campaigns without stderr columns (the error scale from 4-5 degrees of freedom per
+    quantity): |p - truth| < 2 stderr at the nominal rate, thanks to the Student-t widening; the
+    normal-theory stderrs (divided back) fall well short of it on the same campaigns."""
+    import math
+
+    import numpy as np
+
+    from dockfit.identify._stats import t_widening
+    from dockfit.sim.twin_campaign import make_twin_campaign
+
+    rng = np.random.default_rng(11)
+    hits = {"p": [], "b_c": []}
+    narrow = {"p": [], "b_c": []}
+    for seed in range(150):
+        ks = (float(rng.uniform(100, 250)), float(rng.uniform(260, 400)))
+        design = [
+            (f"S{j}-{i}", 23.0, 15.1, k, float(u))
+            for j, k in enumerate(ks)
+            for i, u in enumerate(np.sort(rng.uniform(0.01, 0.05, 3)))
+        ]
+        p = {k: float(rng.uniform(0.3e-3, 3e-3)) for k in ks}
+        b = {k: float(rng.uniform(1.0, 5.0)) for k in ks}
+        c = make_twin_campaign(
+            p=p, b_c=b, d_dc=0.011, seed=seed, design=design, with_stderr=False,
+            simulator=False, sigma_t_imp=0.003, sigma_u_rel_f=0.0003,
+        )  # fmt: skip
+        res = identify_campaign(c, cv=False, simulate=False, progress=False)
+        for s in res.springs:
+            truth = {"p": p[s.k_cp_nominal], "b_c": b[s.k_cp_nominal]}
+            for key in ("p", "b_c"):
+                est = getattr(s, key)
+                if est.status != "identified":
+                    hits[key].append(est.bound is not None and truth[key] <= est.bound)
+                    continue
+                q = "u_rel_f" if key == "b_c" else "t_imp"
+                nz = res.noise[q]
+                assert nz.source == "scatter" and nz.widening == pytest.approx(t_widening(nz.dof))
+                err = abs(est.value - truth[key])
+                hits[key].append(err < 2 * est.stderr)
+                narrow[key].append(err < 2 * est.stderr / nz.widening)
+    for key in ("p", "b_c"):
+        n, k = len(hits[key]), sum(hits[key])
+        # Wilson 95 % interval of the rate holds the nominal 95.45 %
+        z = 1.96
+        c0 = (k + z * z / 2) / (n + z * z)
+        h = z * math.sqrt(k * (n - k) / n + z * z / 4) / (n + z * z)
+        assert c0 - h <= 0.9545 <= c0 + h, (key, k, n)
+        assert np.mean(narrow[key]) < 0.92, key  # what the unwidened stderrs gave

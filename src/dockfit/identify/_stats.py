@@ -12,7 +12,7 @@ import math
 
 from dockfit._roots import brent_root
 
-__all__ = ["norm_cdf", "norm_ppf", "student_t_cdf", "student_t_ppf"]
+__all__ = ["norm_cdf", "norm_ppf", "student_t_cdf", "student_t_ppf", "t_widening"]
 
 
 def norm_cdf(x: float) -> float:
@@ -134,3 +134,28 @@ def student_t_ppf(q: float, dof: float) -> float:
     while student_t_cdf(lo, dof) > q:
         lo *= 10.0
     return brent_root(lambda x: student_t_cdf(x, dof) - q, lo, hi, xtol=1e-12)
+
+
+def t_widening(dof: float, sigmas: float = 2.0) -> float:
+    """Widening of a standard error whose error scale was estimated with ``dof`` degrees of freedom.
+
+    The factor ``t_{dof}(Phi(sigmas)) / sigmas``: with it, ``+- sigmas`` widened standard
+    errors is the Student-t interval of the normal ``+- sigmas`` coverage (95.45 % at 2), so
+    ``|estimate - truth| < 2 stderr`` holds at the nominal rate however few the degrees of
+    freedom. It tends to 1 as ``dof`` grows (1.02 at 100, 1.15 at 8, 1.43 at 4).
+
+    Parameters
+    ----------
+    dof : float
+        Degrees of freedom of the scale estimate (> 0; may be fractional).
+    sigmas : float, optional
+        The interval's half-width in standard errors (default 2).
+
+    Returns
+    -------
+    float
+        The factor (>= 1); NaN when ``dof <= 0``.
+    """
+    if not dof > 0:
+        return math.nan
+    return max(1.0, student_t_ppf(norm_cdf(sigmas), dof) / sigmas)

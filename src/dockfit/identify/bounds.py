@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dockfit.identify._stats import student_t_ppf
 from dockfit.identify.problem import Problem
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -23,7 +24,8 @@ def profile_bound(pf: PassiveFit, s: int, j: int) -> float:
 
     The value above the bound where the profile chi-square (the other parameters of the
     spring re-fitted) rises by ``1.645**2`` above its minimum on the bound: an upper bound that
-    the data set on the parameter.
+    the data set on the parameter. With an error scale estimated from the scatter the rise is
+    the square of the one-sided 95 % Student-t quantile of its degrees of freedom.
 
     Parameters
     ----------
@@ -43,6 +45,12 @@ def profile_bound(pf: PassiveFit, s: int, j: int) -> float:
 
     prob = pf.problem
     c0 = float(pf.lsq.cost[s])
+    nz = pf.noise[pf.quantity(j)]
+    rise_95 = (
+        ONE_SIDED_95
+        if nz.source == "stderr" or not nz.dof > 0
+        else student_t_ppf(0.95, nz.dof) ** 2
+    )
     lo, hi = float(pf.lower[s, j]), float(pf.upper[s, j])
     vary = np.zeros_like(prob.vary)
     vary[s] = prob.vary[s]
@@ -56,7 +64,7 @@ def profile_bound(pf: PassiveFit, s: int, j: int) -> float:
         x = pf.x.copy()
         x[s, j] = v
         fit = sub.solve(x)
-        return float(fit.cost[s]) - c0 - ONE_SIDED_95
+        return float(fit.cost[s]) - c0 - rise_95
 
     jac = pf.lsq.jac[pf.lsq_groups == s, j] if pf.lsq_groups.size else np.zeros(0)
     a = float(np.sum(jac**2))

@@ -4,7 +4,8 @@ Each case with ``t_tot``, ``t_imp``, ``u_rel_0`` and ``u_rel_f`` implies
 ``d_i = (t_tot - t_imp) / (1/u_rel_0 + 1/u_rel_f)``; ``d_dc`` is their weighted mean across
 the campaign. Errors: propagated from the campaign's standard errors where all are given
 (scaled up by the PDG factor when the cases scatter more), else from the scatter of
-``t_tot - t_imp`` about ``d_dc x_i`` (one absolute error common to the campaign). Outliers:
+``t_tot - t_imp`` about ``d_dc x_i`` (one absolute error common to the campaign; the standard
+error widened by the Student-t factor of its ``n - 1`` degrees of freedom). Outliers:
 beyond 3 sigma (or the Student-t quantile of the same tail with an estimated scale) of a
 robust (weighted-median) centre, left out of the mean.
 
@@ -22,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit import theory as T  # noqa: N812
-from dockfit.identify._stats import norm_cdf, student_t_ppf
+from dockfit.identify._stats import norm_cdf, student_t_ppf, t_widening
 from dockfit.identify.data import CampaignArrays
 from dockfit.identify.fit import OUTLIER_SIGMA, PassiveFit
 from dockfit.warn import warn
@@ -54,6 +55,9 @@ class CavityFit:
         Scale factor applied to the propagated errors.
     cross : dict of int to ndarray
         Per spring, the covariance of ``d_dc`` with that spring's parameters (p, b_c, k_cp).
+    widening : float
+        Student-t widening of ``stderr`` when the error was estimated from the scatter
+        (:func:`dockfit.identify._stats.t_widening` of ``n - 1``), else 1.
     """
 
     d_dc: float
@@ -64,6 +68,7 @@ class CavityFit:
     source: str = "unknown"
     factor: float = 1.0
     cross: dict[int, FArr] = field(default_factory=dict)
+    widening: float = 1.0
 
     @property
     def identifiable(self) -> bool:
@@ -156,6 +161,7 @@ def fit_cavity(d: CampaignArrays, pf: PassiveFit | None = None) -> CavityFit:
     mean = float(np.sum(wk * np.where(ok, di, 0.0)) / np.sum(wk))
     se = math.sqrt(1.0 / float(np.sum(wk)))
     factor = 1.0
+    widening = 1.0
     n_ok = int(ok.sum())
     if source == "stderr" and n_ok >= 2:
         chi2 = float(np.sum(wk * (np.where(ok, di, 0.0) - mean) ** 2))
@@ -168,7 +174,8 @@ def fit_cavity(d: CampaignArrays, pf: PassiveFit | None = None) -> CavityFit:
             sig = sy / x
             wk = np.where(ok, 1.0 / sig**2, 0.0)
             se = math.sqrt(1.0 / float(np.sum(wk)))
-    se *= factor
+            widening = t_widening(n_ok - 1)
+    se *= factor * widening
     spread = (float(np.nanmin(di)), float(np.nanmax(di)))
     if spread[1] - spread[0] > 0.2 * abs(mean):
         warn(
@@ -176,7 +183,8 @@ def fit_cavity(d: CampaignArrays, pf: PassiveFit | None = None) -> CavityFit:
             "(eqs. 1, 3, 24); one d_dc does not explain every t_tot"
         )
     res = CavityFit(
-        mean, se, di, sig * factor, [int(i) for i in np.flatnonzero(have & ~ok)], source, factor
+        mean, se, di, sig * factor, [int(i) for i in np.flatnonzero(have & ~ok)], source, factor,
+        widening=widening,
     )
     if pf is not None:
         res.cross = _cross_covariance(d, pf, di, x, wk)

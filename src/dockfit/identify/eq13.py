@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit import theory as T  # noqa: N812
+from dockfit.identify._stats import t_widening
 from dockfit.identify.data import CampaignArrays
 from dockfit.identify.solver import parameter_names, solve_groups
 
@@ -204,7 +205,9 @@ def fit_eq13_k_c(d: CampaignArrays, springs: list[tuple[float, list[int]]]) -> E
     Cases whose eq. 13 inversion lies more than 3 robust scales
     (``max(1.4826 MAD, 10 % of the median)``) from the spring's median are outliers. The
     error of the column is estimated from its scatter about the fit (``n - 1`` degrees of
-    freedom); one case gives ``p_eq13`` without a standard error.
+    freedom; the standard error widened by their Student-t factor,
+    :func:`dockfit.identify._stats.t_widening`); one case gives ``p_eq13`` without a standard
+    error.
 
     Parameters
     ----------
@@ -241,12 +244,17 @@ def fit_eq13_k_c(d: CampaignArrays, springs: list[tuple[float, list[int]]]) -> E
     for s, (_, idx) in enumerate(springs):
         n = int(use[idx].sum())
         if n >= 2 and math.isfinite(val[s]):
-            se[s] = se_unit[s] * math.sqrt(float(cost[s]) / (n - 1))
+            se[s] = se_unit[s] * math.sqrt(float(cost[s]) / (n - 1)) * t_widening(n - 1)
     return Eq13Fit(val, se, outliers, per_case)
 
 
 def fit_eq13_t_imp(
-    d: CampaignArrays, springs: list[tuple[float, list[int]]], use: BArr, sigma: FArr
+    d: CampaignArrays,
+    springs: list[tuple[float, list[int]]],
+    use: BArr,
+    sigma: FArr,
+    *,
+    widening: float = 1.0,
 ) -> Eq13Fit:
     """Eq. 13 with eq. 14 fitted to the measured ``t_imp``, per spring.
 
@@ -260,6 +268,8 @@ def fit_eq13_t_imp(
         Cases whose ``t_imp`` enters (the physical fit's inliers).
     sigma : ndarray
         One-sigma error of each case's ``t_imp``, s (NaN: unknown, no standard error).
+    widening : float, optional
+        Factor on the standard errors (the Student-t widening of an estimated ``sigma``).
 
     Returns
     -------
@@ -269,6 +279,7 @@ def fit_eq13_t_imp(
     ok = use & np.isfinite(d.t_imp)
     known = np.isfinite(sigma)
     val, se, _ = _fit(d, springs, ok, d.t_imp, np.where(known, sigma, 1.0), "t_imp")
+    se = se * widening
     for s, (_, idx) in enumerate(springs):
         if not known[[i for i in idx if ok[i]]].all():
             se[s] = math.nan

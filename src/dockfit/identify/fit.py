@@ -133,6 +133,9 @@ class PassiveFit:
     def stderr(self, s: int, j: int) -> float:
         """Standard error of parameter ``j`` of spring ``s`` (NaN where not free or unknown).
 
+        From the fit's covariance, widened by :meth:`widening` where the error scale was
+        estimated from the scatter.
+
         Parameters
         ----------
         s : int
@@ -147,11 +150,42 @@ class PassiveFit:
         """
         if not self.lsq.free[s, j] or self.lsq.singular[s]:
             return math.nan
-        q = "u_rel_f" if j == IDX_B_C else "t_imp"
-        if not self.noise[q].known:
+        nz = self.noise[self.quantity(j)]
+        if not nz.known:
             return math.nan
         v = float(self.lsq.cov[s, j, j])
-        return math.sqrt(v) if math.isfinite(v) and v > 0 else math.nan
+        return math.sqrt(v) * nz.widening if math.isfinite(v) and v > 0 else math.nan
+
+    @staticmethod
+    def quantity(j: int) -> str:
+        """The measured quantity whose error scale parameter ``j`` rests on.
+
+        Parameters
+        ----------
+        j : int
+            Parameter column.
+
+        Returns
+        -------
+        str
+            ``"u_rel_f"`` for the damping, ``"t_imp"`` for ``p`` and ``k_cp``.
+        """
+        return "u_rel_f" if j == IDX_B_C else "t_imp"
+
+    def widening(self, j: int) -> float:
+        """The Student-t widening of parameter ``j``'s standard error (1 with given errors).
+
+        Parameters
+        ----------
+        j : int
+            Parameter column.
+
+        Returns
+        -------
+        float
+            See :attr:`dockfit.identify.noise.NoiseEstimate.widening`.
+        """
+        return self.noise[self.quantity(j)].widening
 
 
 # --- helpers --------------------------------------------------------------------------------

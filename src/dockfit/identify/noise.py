@@ -6,7 +6,10 @@ Group's rule); where not given, one absolute error common to the campaign, estim
 scatter of the residuals (``nu = sum(1 - h)``, ``h`` the leverages; robustly first, by the
 median of the deletion residuals). A given ``u_rel_0_stderr`` is propagated into each residual
 (effective variance). The outlier threshold: 3 sigma with known errors, the Student-t
-quantile of the same tail probability when the scale is estimated.
+quantile of the same tail probability when the scale is estimated. The standard errors of
+parameters resting on an estimated scale are widened by the Student-t factor of its degrees of
+freedom (:attr:`NoiseEstimate.widening`), so that two of them are a 95 % interval with few
+cases too.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from dockfit.identify._stats import norm_cdf, student_t_ppf
+from dockfit.identify._stats import norm_cdf, student_t_ppf, t_widening
 from dockfit.identify.data import CampaignArrays
 from dockfit.identify.model import PassiveModel
 
@@ -126,6 +129,25 @@ class NoiseEstimate:
     factor: float = 1.0
     dof: float = 0.0
     chi2: float = math.nan
+
+    @property
+    def widening(self) -> float:
+        """Factor on the standard errors of the parameters resting on this quantity.
+
+        1 when the errors are the campaign's (``"stderr"``); with a scale estimated from the
+        scatter, :func:`dockfit.identify._stats.t_widening` of its degrees of freedom, so that
+        two standard errors stay a 95 % interval with few cases.
+
+        Returns
+        -------
+        float
+            The factor (NaN when unknown).
+        """
+        if self.source == "stderr":
+            return 1.0
+        if self.source == "unknown":
+            return math.nan
+        return t_widening(self.dof)
 
     @property
     def known(self) -> bool:

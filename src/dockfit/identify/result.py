@@ -219,6 +219,10 @@ class NoiseModel:
         Scale factor applied to given standard errors (PDG rule, >= 1).
     dof : float
         Degrees of freedom of the scatter.
+    widening : float or None
+        Factor on the standard errors of the parameters resting on this quantity: the
+        Student-t widening of ``dof`` with an estimated scale (two standard errors stay a
+        95 % interval with few cases), 1 with given errors.
     """
 
     quantity: str
@@ -226,6 +230,7 @@ class NoiseModel:
     sigma: float | None
     factor: float
     dof: float
+    widening: float | None = 1.0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able form.
@@ -233,13 +238,14 @@ class NoiseModel:
         Returns
         -------
         dict
-            ``source, sigma, birge_factor, dof``.
+            ``source, sigma, birge_factor, dof, stderr_widening``.
         """
         return {
             "source": self.source,
             "sigma": _f(self.sigma),
             "birge_factor": self.factor,
             "dof": _f(self.dof),
+            "stderr_widening": _f(self.widening),
         }
 
 
@@ -902,7 +908,14 @@ class IdentifyResult:
         lines.append("[[Noise]]")
         for q, n in self.noise.items():
             sig = f", sigma = {n.sigma:.3g}" if n.sigma is not None else ""
-            lines.append(f"    {q}: {n.source}{sig}, scale factor {n.factor:.3g}, dof {n.dof:.3g}")
+            wide = (
+                f", stderrs widened x{n.widening:.3g} (Student-t)"
+                if n.widening is not None and n.widening > 1.0
+                else ""
+            )
+            lines.append(
+                f"    {q}: {n.source}{sig}, scale factor {n.factor:.3g}, dof {n.dof:.3g}{wide}"
+            )
         lines.append("[[Round trip]] (the simulator at the identified parameters)")
         for q, r in self.round_trip.items():
             lines.append(

@@ -124,10 +124,11 @@ def _covariance(
         j for j, e in zip((IDX_P, IDX_B_C, IDX_K_CP), ests, strict=True) if e.status == "identified"
     ]
     names = [PARAM_NAMES[j] for j in idx]
-    cov = np.asarray(pf.lsq.cov[s], dtype=float)[np.ix_(idx, idx)]
+    f = np.array([pf.widening(j) for j in idx])  # the stderrs' Student-t widening
+    cov = np.asarray(pf.lsq.cov[s], dtype=float)[np.ix_(idx, idx)] * np.outer(f, f)
     d_ok = cav.identifiable and math.isfinite(cav.stderr)
     if d_ok:
-        c = cav.cross.get(s, np.zeros(3))[idx] if idx else np.zeros(0)
+        c = cav.cross.get(s, np.zeros(3))[idx] * f * cav.widening if idx else np.zeros(0)
         full = np.zeros((len(idx) + 1, len(idx) + 1))
         full[: len(idx), : len(idx)] = cov
         full[-1, -1] = cav.stderr**2
@@ -354,7 +355,7 @@ def _identify(
             use_t[i] = bool(pf.inlier[j])
             if pf.noise["t_imp"].known:
                 sig_t[i] = pf.sigma[j]
-        eq_t = fit_eq13_t_imp(d, groups, use_t, sig_t)
+        eq_t = fit_eq13_t_imp(d, groups, use_t, sig_t, widening=pf.noise["t_imp"].widening)
         springs = _springs(d, pf, cav, eq_k, eq_t, free_k_cp)
         cases = _cases(d, pf, cav, eq_k, springs)
         cvres: CrossValidation | None = None
@@ -370,11 +371,13 @@ def _identify(
                 start={k: pf.x[s] for s, k in enumerate(pf.k_cp_nominal)},
             )
     noise = {
-        q: NoiseModel(q, nz.source, _f(nz.scale), nz.factor, nz.dof) for q, nz in pf.noise.items()
+        q: NoiseModel(q, nz.source, _f(nz.scale), nz.factor, nz.dof, _f(nz.widening))
+        for q, nz in pf.noise.items()
     }
     noise["d_dc"] = NoiseModel(
-        "d_dc", cav.source, None, cav.factor, float(max(np.isfinite(cav.per_case).sum() - 1, 0))
-    )
+        "d_dc", cav.source, None, cav.factor, float(max(np.isfinite(cav.per_case).sum() - 1, 0)),
+        _f(cav.widening),
+    )  # fmt: skip
     for q, nz in pf.noise.items():
         if nz.factor > 2.0:
             warn(

@@ -345,7 +345,23 @@ def identified_springs_table(result: IdentifyResult) -> ReportTable:
         "known). p_eq13: the paper's describing-function value (eq. 13, the spec's amplitude), fitted "
         "to the campaign's k_c column where given, else to the measured t_imp; 'p_eq13 from t_imp' "
         f"always from the measured t_imp. d_dc = {fmt_mm(result.d_dc, result.d_dc_stderr)}. "
-        f"Outliers: {result.outlier_rule}.",
+        f"Outliers: {result.outlier_rule}.{_widening_note(result)}",
+    )
+
+
+def _widening_note(result: IdentifyResult) -> str:
+    """A sentence on the standard errors that rest on a scale estimated from the scatter."""
+    wide = [
+        f"{q} x{n.widening:.2f} ({n.dof:.3g} degrees of freedom)"
+        for q, n in result.noise.items()
+        if n.widening is not None and n.widening > 1.0
+    ]
+    if not wide:
+        return ""
+    return (
+        " Where the campaign gives no standard errors, the errors' scale comes from the scatter "
+        "and the standard errors resting on it are widened by the Student-t factor of its degrees "
+        "of freedom, so that two of them are a 95 % interval: " + ", ".join(wide) + "."
     )
 
 
