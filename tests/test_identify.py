@@ -385,3 +385,24 @@ def test_a_parameter_on_its_bound_is_never_identified():
             if e.value == 0.0:
                 assert e.status == "bound" and e.stderr is None and e.bound > 0
     assert r.spring(220.0).p.status == "bound"
+
+
+def test_the_campaigns_p_is_compared_not_used():
+    """The paper states p = 2 mm for spring A: that is eq. 13's describing-function value, 6.7
+    standard errors from the physical p the measurements give; identify says so and fits p."""
+    r = identify_campaign(load_campaign(PAPER), cv=False)
+    msgs = r.warnings
+    a = next(s for s in r.springs if s.k_cp_nominal == 130.0)
+    assert a.p_campaign == 0.002 and abs(a.p.value - 0.002) > 3 * a.p.stderr
+    assert a.to_dict()["p_campaign"] == 0.002
+    assert all(s.p_campaign is None for s in r.springs if s.k_cp_nominal != 130.0)
+    w = [m for m in msgs if "campaign's p = 2 mm" in m]
+    assert len(w) == 1 and "p_eq13 = 2 mm is the one it matches" in w[0]
+    # a campaign whose stated p is the physical one: no warning
+    c = make_twin_campaign(p=P_TRUE, b_c=B_TRUE, d_dc=D_TRUE, seed=3)
+    t = c.table
+    for k, p in P_TRUE.items():
+        t.loc[t["k_cp"] == k, "p"] = p
+    r2 = identify_campaign(campaign_from_rows(t.to_dict("records")), cv=False)
+    assert not [m for m in r2.warnings if "campaign's p" in m]
+    assert {s.k_cp_nominal: s.p_campaign for s in r2.springs} == P_TRUE

@@ -51,6 +51,7 @@ _UNITS_SPRING = {
     "p_eq13_k_c_stderr": "m",
     "p_eq13_t_imp": "m",
     "p_eq13_t_imp_stderr": "m",
+    "p_campaign": "m",
     "chi2": "1",
     "dof": "1",
 }
@@ -273,6 +274,10 @@ class SpringFit:
         Cases whose ``k_c`` is an outlier of that fit.
     p_eq13_t_imp, p_eq13_t_imp_stderr : float or None
         Eq. 13 with eq. 14 fitted to the measured ``t_imp``, m.
+    p_campaign : float or None
+        The pretension the campaign's ``p`` column states for this spring (its cases agree),
+        m; not used by the fit, compared with ``p`` and ``p_eq13`` (a warning when it is far
+        from the physical ``p``).
     covariance_names : list of str
         Names of :attr:`covariance` (the identified ones of ``p, b_c, k_cp, d_dc``).
     covariance : list of list of float
@@ -303,6 +308,7 @@ class SpringFit:
     p_eq13_k_c_outliers: list[str] = field(default_factory=list)
     p_eq13_t_imp: float | None = None
     p_eq13_t_imp_stderr: float | None = None
+    p_campaign: float | None = None
     covariance_names: list[str] = field(default_factory=list)
     covariance: list[list[float]] = field(default_factory=list)
     outliers: list[str] = field(default_factory=list)
@@ -335,6 +341,7 @@ class SpringFit:
                 "p_eq13_k_c_outliers": list(self.p_eq13_k_c_outliers),
                 "p_eq13_t_imp": _f(self.p_eq13_t_imp),
                 "p_eq13_t_imp_stderr": _f(self.p_eq13_t_imp_stderr),
+                "p_campaign": _f(self.p_campaign),
                 "outliers": list(self.outliers),
                 "n_t_imp": self.n_t_imp,
                 "n_u_rel_f": self.n_u_rel_f,

@@ -144,6 +144,44 @@ def _covariance(
     return names, [[float(v) for v in row] for row in cov]
 
 
+def _campaign_p(
+    d: CampaignArrays, idx: list[int], k: float, p: ParameterEstimate, p_eq13: float | None
+) -> float | None:
+    """The spring's ``p`` as the campaign states it; a warning when the data contradict it."""
+    vals = d.p[idx]
+    vals = vals[np.isfinite(vals)]
+    if vals.size == 0:
+        return None
+    if float(np.ptp(vals)) > 1e-9:
+        warn(
+            f"spring k_cp = {k:g} N/m: the campaign's p column differs between its cases "
+            f"({', '.join(f'{1e3 * v:g}' for v in np.unique(vals))} mm); it is not used"
+        )
+        return None
+    given = float(vals[0])
+    if p.status == "identified" and p.stderr and p.value is not None:
+        off = abs(given - p.value) / p.stderr
+        far = off > 3.0
+        how = f"{off:.1f} standard errors from"
+    elif p.status == "bound" and p.bound is not None:
+        far = given > p.bound if p.bound_side == "upper" else given < p.bound
+        how = "outside the one-sided 95 % bound of"
+    else:
+        return given
+    if far:
+        eq = (
+            f"; eq. 13's describing-function p_eq13 = {1e3 * p_eq13:.3g} mm is the one it matches"
+            if p_eq13 is not None and abs(p_eq13 - given) <= 0.1 * max(given, 1e-4)
+            else ""
+        )
+        warn(
+            f"spring k_cp = {k:g} N/m: the campaign's p = {1e3 * given:.3g} mm is {how} the "
+            f"physical pretension the measurements give ({p.labelled(1e3, 'mm')}){eq}; "
+            "simulate with the identified p"
+        )
+    return given
+
+
 def _springs(
     d: CampaignArrays, pf: PassiveFit, cav: CavityFit, eq_k: Eq13Fit, eq_t: Eq13Fit, free_k_cp: bool
 ) -> list[SpringFit]:
@@ -174,6 +212,7 @@ def _springs(
                 p_eq13_k_c_outliers=[d.case[i] for i in eq_k.outliers[s]],
                 p_eq13_t_imp=t_val,
                 p_eq13_t_imp_stderr=t_se,
+                p_campaign=_campaign_p(d, idx, k, ests[0], kc_val),
                 covariance_names=names,
                 covariance=cov,
                 outliers=sorted({d.case[int(i)] for i in m.case[sel & ~pf.inlier]}),

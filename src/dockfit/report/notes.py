@@ -59,6 +59,8 @@ def _spring_pretensions(result: IdentifyResult) -> tuple[list[str], list[float]]
             txt += f", p_eq13 = {1e3 * s.p_eq13:.3g} mm (from {s.p_eq13_source})"
         if s.p_eq13_t_imp is not None and s.p_eq13_source != "t_imp":
             txt += f", {1e3 * s.p_eq13_t_imp:.3g} mm from the measured t_imp"
+        if s.p_campaign is not None:
+            txt += f" (the campaign states p = {1e3 * s.p_campaign:.3g} mm)"
         parts.append(txt)
         if s.p.status == "identified" and s.p.value and s.p_eq13_t_imp is not None:
             ratios.append(s.p_eq13_t_imp / s.p.value)
