@@ -155,7 +155,8 @@ def _campaign_p(
     if float(np.ptp(vals)) > 1e-9:
         warn(
             f"spring k_cp = {k:g} N/m: the campaign's p column differs between its cases "
-            f"({', '.join(f'{1e3 * v:g}' for v in np.unique(vals))} mm); it is not used"
+            f"({', '.join(f'{1e3 * v:g}' for v in np.unique(vals))} mm); it is not compared "
+            "with the identified p"
         )
         return None
     given = float(vals[0])
@@ -212,7 +213,9 @@ def _springs(
                 p_eq13_k_c_outliers=[d.case[i] for i in eq_k.outliers[s]],
                 p_eq13_t_imp=t_val,
                 p_eq13_t_imp_stderr=t_se,
-                p_campaign=_campaign_p(d, idx, k, ests[0], kc_val),
+                p_campaign=_campaign_p(
+                    d, idx, k, ests[0], kc_val if kc_val is not None else t_val
+                ),
                 covariance_names=names,
                 covariance=cov,
                 outliers=sorted({d.case[int(i)] for i in m.case[sel & ~pf.inlier]}),
