@@ -15,12 +15,13 @@ N s/m, u0 10-50 mm/s, m_c 23 kg, m_t 15.1 kg, mocap 120/240/480/960 Hz, F/T 0.5/
 the twin's F/T noise (0.05 N), bias and, in half the runs, a bias drift up to 0.02 N/s; it
 prints the bias (mean and median error), the 1- and 2-sigma coverage of t_imp and u_rel_f
 per class of preload ``P = k_cp p`` (none, below 0.1 N, above), the largest |z| and the
-worst runs.
+worst runs. ``--contact`` also draws the probe-tip mass (2-10 g) and the probe-drogue contact
+(k_i 5e4-1e6 N/m, b_i 1-30 % of eq. 21), which shape the force pulse the F/T sensor sees.
 
 Usage::
 
     python benchmarks/bench_analyze_accuracy.py [--seed 1] [--n 50] [--mcap] [--json OUT]
-    python benchmarks/bench_analyze_accuracy.py --scenario passive --n 300 [--json OUT]
+    python benchmarks/bench_analyze_accuracy.py --scenario passive --n 300 [--contact] [--json OUT]
 
 ``--mcap`` writes every run to MCAP and reads it back with ``open_recording`` (slower; the
 default analyses the twin's arrays in memory, untracked samples included as NaN).
@@ -111,13 +112,24 @@ def draw(rng: np.random.Generator) -> tuple[Params, float, dict]:
     return params, u0, kw
 
 
-def draw_passive(rng: np.random.Generator) -> tuple[Params, float, dict]:
-    """The passive pretensioned spring across the identification's range (issue 9)."""
+def draw_passive(rng: np.random.Generator, contact: bool = False) -> tuple[Params, float, dict]:
+    """The passive pretensioned spring across the identification's range (issue 9).
+
+    With ``contact`` the probe tip (2-10 g) and the probe-drogue contact (k_i log-uniform
+    5e4-1e6 N/m, b_i 1-30 % of eq. 21) are drawn too; analyze is told the tip mass only.
+    """
     k = float(rng.uniform(100, 400))
     p = 0.0 if rng.uniform() < 0.15 else float(rng.uniform(0.0, 0.003))
+    extra: dict[str, float] = {"m_pt": 0.003}
+    if contact:
+        extra = {
+            "m_pt": float(rng.uniform(0.002, 0.010)),
+            "k_i": float(10 ** rng.uniform(math.log10(5e4), 6.0)),
+            "b_i_frac": float(rng.uniform(0.01, 0.3)),
+        }
     params = Params(
-        m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=k, p=p, b_c=float(rng.uniform(0.5, 6.0)),
-        d_dc=0.0103, t_d=1.5,
+        m_c=23.0, m_t=15.1, k_cp=k, p=p, b_c=float(rng.uniform(0.5, 6.0)), d_dc=0.0103, t_d=1.5,
+        **extra,
     )  # fmt: skip
     u0 = float(rng.uniform(0.010, 0.050))
     seed = int(rng.integers(1_000_000))
@@ -139,10 +151,12 @@ def passive(args: argparse.Namespace) -> int:
     rng = np.random.default_rng(args.seed)
     rows: list[dict] = []
     for i in range(args.n):
-        params, u0, kw = draw_passive(rng)
+        params, u0, kw = draw_passive(rng, contact=args.contact)
         tw = make_twin(params, u0, **kw)
         truth = tw.truth
-        known = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=params.k_cp, d_dc=0.0103, t_d=1.5)
+        known = Params(
+            m_c=23.0, m_t=15.1, m_pt=params.m_pt, k_cp=params.k_cp, d_dc=0.0103, t_d=1.5
+        )
         rec = Recording(tw.chaser, tw.target, tw.wrench, params=known)
         t0 = time.perf_counter()
         res = analyze(rec)
@@ -173,8 +187,10 @@ def passive(args: argparse.Namespace) -> int:
     P = np.array([r["P_n"] for r in rows])
     classes = {"all": P >= 0, "P = 0": P == 0, "0 < P < 0.1 N": (P > 0) & (P < 0.1),
                "P >= 0.1 N": P >= 0.1}  # fmt: skip
-    summary: dict = {"scenario": "passive", "seed": args.seed, "n": args.n, "classes": {}}
-    print(f"{args.n} passive twin runs (seed {args.seed})")
+    summary: dict = {"scenario": "passive", "contact": args.contact, "seed": args.seed, "n": args.n,
+                     "classes": {}}  # fmt: skip
+    drawn = ", tip mass and contact drawn" if args.contact else ""
+    print(f"{args.n} passive twin runs (seed {args.seed}{drawn})")
     print(f"{'class':14s} {'n':>4s} {'bias ms':>8s} {'median':>7s} {'rms ms':>7s} "
           f"{'|z|<1':>6s} {'|z|<2':>6s} {'max|z|':>7s} {'u_rel_f |z|<2':>14s}")  # fmt: skip
     for name, m in classes.items():
@@ -224,6 +240,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--mcap", action="store_true", help="go through MCAP files")
     ap.add_argument("--json", type=Path, default=None, help="write the summary as JSON")
     ap.add_argument("--scenario", choices=("mixed", "passive"), default="mixed")
+    ap.add_argument(
+        "--contact", action="store_true",
+        help="passive scenario: draw the tip mass and the contact's k_i, b_i too",
+    )  # fmt: skip
     args = ap.parse_args(argv)
     if args.scenario == "passive":
         return passive(args)
