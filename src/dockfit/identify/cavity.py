@@ -88,6 +88,54 @@ def _weighted_median(x: FArr, w: FArr) -> float:
     return float(x[o][np.searchsorted(cw, 0.5 * cw[-1])])
 
 
+def _known_variance(d: CampaignArrays, pf: PassiveFit | None, di: FArr, x: FArr) -> FArr:
+    """Variance of each ``d_i`` from the errors of its ``t_imp``, ``u_rel_0`` and ``u_rel_f``, m^2.
+
+    The campaign's standard errors where given (times the spring fit's scale factor), else the
+    spring fit's error scale estimated from the scatter (0 without a spring fit).
+    """
+
+    def sig(given: FArr, q: str) -> FArr:
+        nz = pf.noise.get(q) if pf is not None else None
+        factor = nz.factor if nz is not None else 1.0
+        scale = nz.scale if nz is not None and math.isfinite(nz.scale) else 0.0
+        return np.where(np.isfinite(given), given * factor, scale)
+
+    s_ti = sig(d.se_t_imp, "t_imp")
+    s_uf = sig(d.se_uf, "u_rel_f")
+    s_u0 = np.where(np.isfinite(d.se_u0), d.se_u0, 0.0)
+    var = s_ti**2 / x**2 + (di / x) ** 2 * ((s_u0 / d.u0**2) ** 2 + (s_uf / d.uf**2) ** 2)
+    return np.asarray(np.where(np.isfinite(var), var, 0.0), dtype=float)
+
+
+def _extra_sigma(resid: FArr, known: FArr) -> float | None:
+    """The common ``t_tot`` error ``s`` for which ``sum r^2 / (s^2 + known) = n - 1`` (s).
+
+    ``resid`` are the residuals ``(d_i - d) x_i`` (s) and ``known`` their variance from the other
+    measured quantities (s^2). 0 when those explain the scatter; None with fewer than 2.
+    """
+    n = resid.size
+    if n < 2:
+        return None
+    target = float(n - 1)
+
+    def excess(s2: float) -> float:
+        return float(np.sum(resid**2 / (s2 + known))) - target
+
+    if not np.any(known > 0):
+        s2 = float(np.sum(resid**2)) / target
+        return math.sqrt(s2) if s2 > 0 else None
+    if np.all(known > 0) and excess(0.0) <= 0:
+        return 0.0
+    hi = max(float(np.max(resid**2)), 1e-30)
+    while excess(hi) > 0:
+        hi *= 4.0
+    from dockfit._roots import brent_root
+
+    lo = 0.0 if np.all(known > 0) else 1e-300  # a case with no other error: s > 0
+    return math.sqrt(brent_root(excess, lo, hi, xtol=1e-18))
+
+
 def fit_cavity(d: CampaignArrays, pf: PassiveFit | None = None) -> CavityFit:
     """Identify ``d_dc`` across the campaign.
 
@@ -112,12 +160,9 @@ def fit_cavity(d: CampaignArrays, pf: PassiveFit | None = None) -> CavityFit:
         return CavityFit(math.nan, math.nan, di, np.full(n, np.nan))
     x = 1.0 / d.u0 + 1.0 / d.uf
     se_given = np.isfinite(d.se_t_tot) & np.isfinite(d.se_t_imp)
+    known = _known_variance(d, pf, di, x)
     if se_given[have].all():
-        var = (d.se_t_tot**2 + d.se_t_imp**2) / x**2
-        var += (di / x) ** 2 * (
-            np.where(np.isfinite(d.se_u0), d.se_u0 / d.u0**2, 0.0) ** 2
-            + np.where(np.isfinite(d.se_uf), d.se_uf / d.uf**2, 0.0) ** 2
-        )
+        var = d.se_t_tot**2 / x**2 + known
         sig = np.sqrt(var)
         source = "stderr"
         dof = float(have.sum() - 1)
@@ -127,20 +172,16 @@ def fit_cavity(d: CampaignArrays, pf: PassiveFit | None = None) -> CavityFit:
         med = float(np.median(di[have]))
         yres = ((di - med) * x)[have]
         s0 = 1.4826 * float(np.median(np.abs(yres - np.median(yres))))
-        keep = yres[np.abs(yres) <= 4.0 * s0] if s0 > 0 else yres
-        sy = (
-            math.sqrt(float(np.sum(keep**2)) / max(keep.size - 1, 1))
-            if keep.size >= 2
-            else math.nan
-        )
-        if not math.isfinite(sy) or sy <= 0:
+        keep = np.abs(yres) <= 4.0 * s0 if s0 > 0 else np.ones(yres.size, dtype=bool)
+        s_tt = _extra_sigma(((di - med) * x)[have][keep], (known * x**2)[have][keep])
+        if s_tt is None:
             warn(
                 "d_dc: too few cases with t_tot to estimate its scatter; its standard error is "
                 "unknown"
             )
             m = float(np.mean(di[have]))
             return CavityFit(m, math.nan, di, np.full(n, np.nan), [], "unknown")
-        sig = sy / x
+        sig = np.sqrt(s_tt**2 / x**2 + known)
     thr = (
         OUTLIER_SIGMA
         if source == "stderr" or dof < 1
@@ -166,13 +207,13 @@ def fit_cavity(d: CampaignArrays, pf: PassiveFit | None = None) -> CavityFit:
     if source == "stderr" and n_ok >= 2:
         chi2 = float(np.sum(wk * (np.where(ok, di, 0.0) - mean) ** 2))
         factor = max(1.0, math.sqrt(chi2 / (n_ok - 1)))
-    elif source == "scatter":
-        # re-estimate the common error from the inliers
-        resid = ((di - mean) * x)[ok]
-        if n_ok >= 2:
-            sy = math.sqrt(float(np.sum(resid**2)) / (n_ok - 1))
-            sig = sy / x
+    elif source == "scatter" and n_ok >= 2:
+        # re-estimate the t_tot error from the inliers, about their mean
+        s_tt = _extra_sigma(((di - mean) * x)[ok], (known * x**2)[ok])
+        if s_tt is not None:
+            sig = np.sqrt(s_tt**2 / x**2 + known)
             wk = np.where(ok, 1.0 / sig**2, 0.0)
+            mean = float(np.sum(wk * np.where(ok, di, 0.0)) / np.sum(wk))
             se = math.sqrt(1.0 / float(np.sum(wk)))
             widening = t_widening(n_ok - 1)
     se *= factor * widening

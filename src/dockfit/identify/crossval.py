@@ -205,7 +205,7 @@ def cross_validate_arrays(
                     simulate=simulate and defect is None,
                     start=start,
                 )
-                cav = fit_cavity(train)
+                cav = fit_cavity(train, pf)
             d_train = _f(cav.d_dc)
             x = _fold_parameters(pf, float(d.k_cp[i]))
             if not math.isfinite(x[IDX_B_C]):
