@@ -386,7 +386,7 @@ class SpringFit:
             f"    p:     {self.p.text(1e3, 'mm')}  [{self.p.status}]",
             f"    b_c:   {self.b_c.text(1.0, 'N s/m')}  [{self.b_c.status}]",
             f"    k_cp:  {self.k_cp.text(1.0, 'N/m')}  [{self.k_cp.status}]",
-            f"    p_eq13 (eq. 13, from {self.p_eq13_source or 'nothing'}): "
+            f"    p_eq13 (eq. 13, from {self.p_eq13_source or 'no k_c column and no t_imp'}): "
             f"{_fmt(self.p_eq13, 1e3, 'mm', self.p_eq13_stderr)}",
         ]
         for e in (self.p, self.b_c, self.k_cp):

@@ -29,11 +29,14 @@ def format_summary(res: IdentifyResult) -> str:
     lines = []
     for s in res.springs:
         out = f"; outliers {', '.join(s.outliers)}" if s.outliers else ""
-        p13 = "unknown" if s.p_eq13 is None else f"{1e3 * s.p_eq13:.3g} mm"
+        p13 = (
+            "eq. 13's p_eq13 unknown (no k_c column and no t_imp)"
+            if s.p_eq13 is None
+            else f"eq. 13's p_eq13 = {1e3 * s.p_eq13:.3g} mm (from {s.p_eq13_source})"
+        )
         lines.append(
             f"spring k_cp = {s.k_cp.value:g} N/m ({', '.join(s.cases)}): {s.p.labelled(1e3, 'mm')}, "
-            f"{s.b_c.labelled(1.0, 'N s/m')}; eq. 13's p_eq13 = {p13} "
-            f"(from {s.p_eq13_source or 'nothing'}){out}"
+            f"{s.b_c.labelled(1.0, 'N s/m')}; {p13}{out}"
         )
     if res.d_dc_status == "identified" and res.d_dc is not None:
         se = f" ± {1e3 * res.d_dc_stderr:.2g} mm" if res.d_dc_stderr is not None else ""
