@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dockfit._roots import brent_root
 from dockfit.identify._stats import student_t_ppf
 from dockfit.identify.problem import Problem
 
@@ -41,8 +42,6 @@ def profile_bound(pf: PassiveFit, s: int, j: int) -> float:
     float
         The bound (NaN if the chi-square never rises that much within the allowed range).
     """
-    from dockfit._roots import brent_root
-
     prob = pf.problem
     c0 = float(pf.lsq.cost[s])
     nz = pf.noise[pf.quantity(j)]

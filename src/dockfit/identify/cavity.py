@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit import theory as T  # noqa: N812
+from dockfit._roots import brent_root
 from dockfit.identify._stats import norm_cdf, student_t_ppf, t_widening
 from dockfit.identify.data import CampaignArrays
 from dockfit.identify.fit import OUTLIER_SIGMA, PassiveFit
@@ -125,14 +126,13 @@ def _extra_sigma(resid: FArr, known: FArr) -> float | None:
     if not np.any(known > 0):
         s2 = float(np.sum(resid**2)) / target
         return math.sqrt(s2) if s2 > 0 else None
-    if np.all(known > 0) and excess(0.0) <= 0:
+    all_known = bool(np.all(known > 0))
+    if all_known and excess(0.0) <= 0:
         return 0.0
     hi = max(float(np.max(resid**2)), 1e-30)
     while excess(hi) > 0:
         hi *= 4.0
-    from dockfit._roots import brent_root
-
-    lo = 0.0 if np.all(known > 0) else 1e-300  # a case with no other error: s > 0
+    lo = 0.0 if all_known else 1e-300  # a case with no other error: s > 0
     return math.sqrt(brent_root(excess, lo, hi, xtol=1e-18))
 
 
