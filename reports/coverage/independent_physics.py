@@ -120,6 +120,9 @@ def main() -> None:
     out: dict[str, Any] = {"campaigns": n_camp, "seed": seed, "simulation_s": round(t_sim, 1)}
     for mode in ("stderr given", "scale from the scatter"):
         springs = []
+        rt_z: dict[str, list[float]] = {"t_imp": [], "u_rel_f": []}
+        rt_all = []  # per campaign: every inlier measurement within 2 sigma of its re-simulation
+        n_outliers = 0
         for c in range(n_camp):
             idx = [i for i, r in enumerate(rows) if r["c"] == c]
             camp = []
@@ -133,6 +136,16 @@ def main() -> None:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 res = identify_campaign(campaign_from_rows(camp), cv=False, progress=False)
+            ok = True
+            for q in ("t_imp", "u_rel_f"):
+                rt = res.round_trip[q]
+                ok = ok and rt.n_within_2_sigma == rt.n
+                for cf in res.cases:
+                    z = getattr(cf, f"z_{q}")
+                    if z is not None and not cf.outlier:
+                        rt_z[q].append(float(z))
+            rt_all.append(ok)
+            n_outliers += sum(bool(cf.outlier) for cf in res.cases)
             for sp in res.springs:
                 tr = next(rows[i] for i in idx if rows[i]["k"] == sp.k_cp_nominal)
                 springs.append((tr, sp))
@@ -158,6 +171,14 @@ def main() -> None:
                 "z_mean": round(float(np.mean(z)), 3), "z_sd": round(float(np.std(z)), 3),
                 "n_bound": sum(getattr(sp, key).status == "bound" for _, sp in springs),
             }  # fmt: skip
+        for q, zs in rt_z.items():
+            a = np.abs(np.asarray(zs))
+            summary[f"round_trip_{q}"] = {
+                "measurements": int(a.size), "within_2_sigma": round(float(np.mean(a < 2)), 4),
+                "z_sd": round(float(np.std(zs)), 3),
+            }  # fmt: skip
+        summary["round_trip_every_case_within_2_sigma"] = round(float(np.mean(rt_all)), 4)
+        summary["cases_flagged_outlier"] = round(n_outliers / sum(r["c"] < n_camp for r in rows), 4)
         out[mode] = summary
         print(mode, json.dumps(summary), flush=True)
     tmp = OUT.with_suffix(".tmp")
