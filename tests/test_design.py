@@ -119,3 +119,56 @@ def test_design_result_pandas_and_html_faces() -> None:
     assert df.attrs["units"]["k_f"] == "N/m" and df.attrs["units"]["b_f"] == "N·s/m"
     html = r._repr_html_()
     assert "<table>" in html and "k_f" in html and "N/m" in html
+
+
+SPRING_A = Path(__file__).resolve().parents[1] / "data" / "paper" / "spring_A.toml"
+
+
+@pytest.mark.parametrize(("u0", "k_c_table"), [(0.019, 168.0), (0.025, 157.0), (0.038, 147.0)])
+def test_eq13_takes_p_eq13_not_the_physical_p(u0: float, k_c_table: float) -> None:
+    """p_eq13 is what eq. 13 uses; the physical p (here spring A's 0.81 mm) is not eq. 13's."""
+    a = Params(**PAPER, k_cp=130.0, p=0.00081, p_eq13=0.002)
+    assert abs(design(a, u0=u0).k_c - k_c_table) < 1.0
+    physical_only = Params(**PAPER, k_cp=130.0, p=0.00081)
+    assert design(physical_only, u0=u0).k_c < k_c_table - 5.0
+    # the same through the CLI flag
+    flags = ["--m-c", "23", "--m-t", "15.1", "--m-pt", "0.003", "--k-cp", "130", "--p", "0.00081"]
+    assert main(["design", *flags, "--p-eq13", "0.002", "--u0", str(u0), "--json", "-"]) == 0
+
+
+def test_p_eq13_reaches_eq13_everywhere_and_the_passive_spring_never() -> None:
+    """simulate: the impedance mode's k_c from eq. 13 uses p_eq13; the passive spring uses p."""
+    base = Params(**PAPER, k_cp=130.0, p=0.00081, b_c=2.98)
+    with_eq13 = base.merged({"p_eq13": 0.002})
+    u0 = 0.025
+    mu = theory.two_body_mass(23.0, 15.1)
+    imp = simulate(with_eq13, u0, mode="impedance", dense=False)
+    assert imp.resolved["k_c"] == pytest.approx(
+        float(theory.equivalent_stiffness_self_consistent(130.0, 0.002, u0, mu)), rel=1e-12
+    )
+    assert simulate(base, u0, mode="impedance", dense=False).resolved["k_c"] < imp.resolved["k_c"] - 5
+    a = simulate(base, u0, mode="passive", dense=False)
+    b = simulate(with_eq13, u0, mode="passive", dense=False)
+    assert (a.t_imp, a.u_rel_f) == (b.t_imp, b.u_rel_f)
+    # the theory beside analyze: eq. 14 with eq. 13's k_c from p_eq13
+    from dockfit.analysis import _theory
+
+    th = _theory(with_eq13, u0)
+    k_c = float(theory.equivalent_stiffness_self_consistent(130.0, 0.002, u0, mu))
+    assert th.t_imp == pytest.approx(
+        theory.predict(m_c=23.0, m_t=15.1, m_pt=0.003, u_rel_0=u0, k_c=k_c, b_c=2.98,
+                       k_i=1e5, b_i_frac=0.05).t_imp, rel=1e-9)  # fmt: skip
+
+
+def test_bundled_spring_A_is_the_papers_case_A3() -> None:
+    """data/paper/spring_A.toml: its passive simulation gives A-3's measurements (Tables 1-3:
+    t_imp 0.79 s, u_rel_f 34.0 mm/s, t_tot 1.363 s), its design Table 1's k_c at A's speeds."""
+    from dockfit.params import load_params_toml
+
+    a = load_params_toml(SPRING_A)
+    r = simulate(a, 0.038, mode="passive", dense=False)
+    assert r.t_imp == pytest.approx(0.79, rel=0.01)
+    assert r.u_rel_f == pytest.approx(0.034, rel=0.02)
+    assert r.t_tot == pytest.approx(1.363, rel=0.005)
+    for u0, k_c in ((0.019, 168.0), (0.025, 157.0), (0.038, 147.0)):
+        assert abs(design(a, u0=u0).k_c - k_c) < 1.0

@@ -406,3 +406,22 @@ def test_the_campaigns_p_is_compared_not_used():
     r2 = identify_campaign(campaign_from_rows(t.to_dict("records")), cv=False)
     assert not [m for m in r2.warnings if "campaign's p" in m]
     assert {s.k_cp_nominal: s.p_campaign for s in r2.springs} == P_TRUE
+
+
+def test_identified_p_and_p_eq13_go_back_in_as_parameters():
+    """identify -> simulate / design: the spring's p drives the passive simulation (round trip
+    to the measurements), its p_eq13 eq. 13 (design reproduces the campaign's k_c column)."""
+    from dockfit.design import design
+    from dockfit.params import Params
+    from dockfit.sim import simulate
+
+    r = identify_campaign(load_campaign(PAPER), cv=False)
+    a = r.springs[0]
+    prm = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=a.p.value, p_eq13=a.p_eq13,
+                 b_c=a.b_c.value)  # fmt: skip
+    for name in a.cases:
+        c = r.case(name)
+        sim = simulate(prm, c.u_rel_0, mode="passive", dense=False)
+        assert abs(sim.t_imp - c.t_imp) < 2 * c.t_imp_sigma
+        assert abs(sim.u_rel_f - c.u_rel_f) < 2 * c.u_rel_f_sigma
+        assert abs(design(prm, u0=c.u_rel_0).k_c - c.k_c_given) < 1.0

@@ -95,3 +95,13 @@ def test_b_i_and_b_i_frac_later_source_wins():
     base = Params(b_i_frac=0.05)
     assert base.merged({"b_i": 12.0}).b_i_frac is None
     assert Params(b_i=12.0).merged({"b_i_frac": 0.02}).b_i is None
+
+
+def test_p_eq13_is_a_length_and_falls_back_to_p() -> None:
+    assert Params(p=0.001).eq13_pretension == 0.001
+    assert Params(p=0.001, p_eq13=0.002).eq13_pretension == 0.002
+    assert Params().eq13_pretension is None
+    prm, _ = parse_params_mapping({"p": "0.0008", "p_eq13": 0.002}, "x.toml")
+    assert prm.p_eq13 == 0.002
+    with pytest.raises(ParameterError, match="p_eq13"):
+        parse_params_mapping({"p_eq13": -0.001}, "x.toml")

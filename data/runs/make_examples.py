@@ -36,7 +36,8 @@ def main(out: Path = HERE) -> None:
     """Write every example recording into ``out`` (this folder by default)."""
     a = load_params_toml(ROOT / "data/paper/spring_A.toml")
     mocap, ft = MocapConfig(rate_hz=480), ForceSensorConfig(rate_hz=1000)
-    # paper case A-3: k_cp = 130 N/m with 2 mm pretension, u_rel_0 = 38 mm/s
+    # paper case A-3: spring A as identified from the paper's campaign (k_cp = 130 N/m,
+    # physical pretension 0.81 mm, b_c = 2.98 N s/m), u_rel_0 = 38 mm/s
     tw = make_twin(
         a,
         0.038,

@@ -489,7 +489,7 @@ def _theory(params: Params, u_rel_0: float) -> TheoryPrediction:
             u_rel_0=u_rel_0,
             k_c=params.k_c,
             k_cp=params.k_cp,
-            p=params.p,
+            p=params.eq13_pretension,
             b_c=params.b_c,
             k_i=params.k_i if params.k_i is not None else DEFAULT_K_I,
             b_i=params.b_i,

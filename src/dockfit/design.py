@@ -202,14 +202,14 @@ def k_c_max_search(
 
 
 def _probe_stiffness(params: Params, u0: float | None) -> tuple[float, str]:
-    """``k_c``: given, eq. 13 from ``k_cp`` and ``p`` (self-consistent amplitude), or ``k_cp``."""
+    """``k_c``: given, eq. 13 from ``k_cp`` and ``p_eq13`` (else ``p``; self-consistent amplitude), or ``k_cp``."""
     from dockfit import theory
 
     if params.k_c is not None:
         return float(params.k_c), "given"
     if params.k_cp is None:
         raise ParameterError("the design needs k_c, or k_cp (with p) for eq. 13; give --k-c")
-    p = params.p or 0.0
+    p = params.eq13_pretension or 0.0
     if p <= 0:
         return params.k_cp, "k_cp (no pretension)"
     if u0 is None or params.m_t is None:

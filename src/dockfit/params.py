@@ -34,6 +34,7 @@ PARAM_KEYS: tuple[str, ...] = (
     "m_pt",
     "k_cp",
     "p",
+    "p_eq13",
     "k_c",
     "b_c",
     "k_i",
@@ -50,6 +51,7 @@ PARAM_UNITS: dict[str, str] = {
     "m_pt": "kg",
     "k_cp": "N/m",
     "p": "m",
+    "p_eq13": "m",
     "k_c": "N/m",
     "b_c": "N·s/m",
     "k_i": "N/m",
@@ -68,7 +70,7 @@ DEFAULT_K_I: float = 1.0e5
 DEFAULT_B_I_FRAC: float = 0.05
 
 _POSITIVE = {"m_c", "m_t", "m_pt", "k_cp", "k_c", "k_i", "d_dc", "t_d"}
-_NON_NEGATIVE = {"p", "b_c", "b_i", "b_i_frac"}
+_NON_NEGATIVE = {"p", "p_eq13", "b_c", "b_i", "b_i_frac"}
 
 #: Keys that run manifests and campaign manifests may hold besides the parameters.
 _NON_PARAM_OK: frozenset[str] = frozenset()
@@ -85,7 +87,13 @@ class Params:
     k_cp : float or None
         Probe spring stiffness (the pretensioned spring), N/m.
     p : float or None
-        Spring pretension length, m (0 = none).
+        Spring pretension length, m (0 = none): the physical preload of the spring against
+        its stop, as the passive simulation solves it (``identify``'s ``p``).
+    p_eq13 : float or None
+        The pretension eq. 13's describing function uses (``identify``'s ``p_eq13``, the
+        value that reproduces the measured ``k_c`` / ``t_imp`` through eqs. 13-14), m; ``p``
+        where absent. Only eq. 13 reads it (the theory, ``design``, and ``k_c`` of the
+        impedance mode when none is given); the passive simulation always uses ``p``.
     k_c : float or None
         Equivalent probe stiffness, N/m; from eq. 13 when absent.
     b_c : float or None
@@ -105,6 +113,7 @@ class Params:
     m_pt: float | None = None
     k_cp: float | None = None
     p: float | None = None
+    p_eq13: float | None = None
     k_c: float | None = None
     b_c: float | None = None
     k_i: float | None = None
@@ -142,6 +151,17 @@ class Params:
         elif "b_i_frac" in upd:
             new = replace(new, b_i=None)
         return new
+
+    @property
+    def eq13_pretension(self) -> float | None:
+        """The pretension eq. 13 uses: ``p_eq13`` where given, else ``p`` (m).
+
+        Returns
+        -------
+        float or None
+            m, None when neither is known.
+        """
+        return self.p_eq13 if self.p_eq13 is not None else self.p
 
     def to_dict(self) -> dict[str, float | None]:
         """Return the parameters as a dict of all keys (``None`` where unknown).

@@ -2,12 +2,14 @@ rosbag2_bagfile_information:
   compression_format: ''
   compression_mode: ''
   custom_data:
+    dockfit.b_c: '2.98'
     dockfit.d_dc: '0.0103'
     dockfit.k_cp: '130.0'
     dockfit.m_c: '23.0'
     dockfit.m_pt: '0.003'
     dockfit.m_t: '15.1'
-    dockfit.p: '0.002'
+    dockfit.p: '0.00081'
+    dockfit.p_eq13: '0.002'
     dockfit.t_d: '1.5'
   duration:
     nanoseconds: 11001349385

@@ -131,8 +131,8 @@ def _pos(name: str, v: float | None) -> None:
 #: Names that a resolution takes: the parameter keys, the closing speed and the impedance
 #: parameters (NaN = not given).
 RESOLVE_NAMES: tuple[str, ...] = (
-    "m_c", "m_t", "m_pt", "k_cp", "p", "k_c", "b_c", "k_i", "b_i", "b_i_frac", "d_dc", "t_d",
-    "u0", "k_f", "b_f", "m_f",
+    "m_c", "m_t", "m_pt", "k_cp", "p", "p_eq13", "k_c", "b_c", "k_i", "b_i", "b_i_frac", "d_dc",
+    "t_d", "u0", "k_f", "b_f", "m_f",
 )  # fmt: skip
 
 #: Why a parameter set has no probe model (codes of ``resolve_arrays()["missing"]``).
@@ -190,7 +190,9 @@ def resolve_arrays(cols: Mapping[str, ArrayLike], mode: str) -> dict[str, FArr]:
                 c["k_c"],
                 np.where(
                     given["k_cp"],
-                    theory.equivalent_stiffness_self_consistent(c["k_cp"], p, u0, mu),
+                    theory.equivalent_stiffness_self_consistent(
+                        c["k_cp"], np.where(given["p_eq13"], c["p_eq13"], p), u0, mu
+                    ),
                     np.asarray(theory.controller_gains(c["k_f"], 0.0, mf, m_pt, m_c)[0]),
                 ),
             )
@@ -280,8 +282,8 @@ def _rows_valid(c: Mapping[str, FArr], r: Mapping[str, FArr]) -> BArr:
     u0 = c["u0"]
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(u0) & (u0 > 0) & rng(u0, "speed")
-        for k in ("m_c", "m_t", "m_pt", "k_cp", "p", "k_c", "b_c", "k_i", "b_i", "b_i_frac",
-                  "d_dc", "t_d"):  # fmt: skip
+        for k in ("m_c", "m_t", "m_pt", "k_cp", "p", "p_eq13", "k_c", "b_c", "k_i", "b_i",
+                  "b_i_frac", "d_dc", "t_d"):  # fmt: skip
             v = c[k]
             g = ~np.isnan(v)
             bad = g & ~np.isfinite(v)

@@ -6,7 +6,8 @@ value ``NAME``, its one-sigma ``NAME_stderr`` and ``NAME_status`` (``"identified
 ``"bound"`` with ``NAME_bound``, or ``"not identifiable"``), and
 ``"covariance": {"names": [...], "matrix": [[...]]}`` over the identified names (SI). The
 campaign's ``d_dc`` and ``d_dc_stderr`` are top-level keys (and ``d_dc`` may appear in a
-spring's covariance). ``p_eq13`` is not a simulate parameter and is ignored.
+spring's covariance). ``p_eq13`` (eq. 13's, which the passive simulation does not use) is
+not sampled.
 
 :func:`load_identified` picks the spring with the requested ``k_cp`` and returns an
 :class:`IdentifiedDistribution`: the multivariate normal of those names, truncated to the
@@ -295,6 +296,10 @@ def _pick_spring(springs: list[dict[str, Any]], k_cp: float | None, name: str) -
     return match[0]
 
 
+#: Parameter keys an identified spring may report that the passive simulation does not use.
+_NOT_SAMPLED: frozenset[str] = frozenset({"p_eq13"})
+
+
 def _covariance(
     doc: Mapping[str, Any], spring: Mapping[str, Any], source: str
 ) -> tuple[list[str], list[float], FArr]:
@@ -312,7 +317,8 @@ def _covariance(
             raise InputError(
                 f"{source}: 'covariance' must be {{'names': [...], 'matrix': [[...]]}}"
             ) from None
-    keep = [i for i, n in enumerate(names) if n in PARAM_KEYS]  # p_eq13 and the like: no
+    # the parameters of the passive simulation only: p_eq13 (eq. 13's) and the like: no
+    keep = [i for i, n in enumerate(names) if n in PARAM_KEYS and n not in _NOT_SAMPLED]
     names = [names[i] for i in keep]
     C = C[np.ix_(keep, keep)] if keep else np.zeros((0, 0))
     mean = []
@@ -334,7 +340,9 @@ def _reported_names(spring: Mapping[str, Any]) -> list[str]:
         dict.fromkeys(
             k.rsplit("_", 1)[0]
             for k in spring
-            if k.endswith(("_status", "_stderr")) and k.rsplit("_", 1)[0] in PARAM_KEYS
+            if k.endswith(("_status", "_stderr"))
+            and k.rsplit("_", 1)[0] in PARAM_KEYS
+            and k.rsplit("_", 1)[0] not in _NOT_SAMPLED
         )
     )
 
