@@ -179,6 +179,7 @@ def _campaign_p(
             f"spring k_cp = {k:g} N/m: the campaign's p = {1e3 * given:.3g} mm is {how} the "
             f"physical pretension the measurements give ({p.labelled(1e3, 'mm')}){eq}; "
             "simulate with the identified p"
+            + (" (in a parameter file: p for the spring, p_eq13 for eq. 13)" if eq else "")
         )
     return given
 

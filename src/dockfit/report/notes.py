@@ -96,7 +96,9 @@ def pretension_note(result: IdentifyResult) -> str:
         "reproduces the paper's k_c column. The two are different quantities: for a preload small "
         "against the amplitude, the exact impact time is pi/omega - 2 p / u_rel_0 while eq. 13's is "
         "pi/omega - p / u_rel_0, so eq. 13 needs about twice the pretension to shorten the impact "
-        f"equally. Use p (never p_eq13) with simulate, design and montecarlo.{ratio} "
+        "equally. Give each where it belongs: p (--p) to the passive simulation (simulate --mode "
+        "passive, montecarlo --identified), p_eq13 (--p-eq13) to eq. 13 (the theory, design, and "
+        f"simulate's impedance mode when no k_c is given), which falls back on p.{ratio} "
         + "; ".join(parts)
         + "."
     )
