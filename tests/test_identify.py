@@ -425,3 +425,42 @@ def test_identified_p_and_p_eq13_go_back_in_as_parameters():
         assert abs(sim.t_imp - c.t_imp) < 2 * c.t_imp_sigma
         assert abs(sim.u_rel_f - c.u_rel_f) < 2 * c.u_rel_f_sigma
         assert abs(design(prm, u0=c.u_rel_0).k_c - c.k_c_given) < 1.0
+
+
+def test_simulate_and_design_take_an_identified_spring(tmp_path, capsys):
+    """--identified FILE --k-cp K: the round trip through the files and the CLI."""
+    from dockfit.cli import main
+
+    ident = tmp_path / "identified.json"
+    assert main(["identify", str(PAPER), "--json", str(ident)]) == 0
+    capsys.readouterr()
+    doc = json.loads(ident.read_text())
+    a = doc["springs"][0]
+    cases = {c["case"]: c for c in doc["cases"]}
+    masses = ["--m-c", "23", "--m-t", "15.1", "--m-pt", "0.003"]
+    for name in a["cases"]:
+        c = cases[name]
+        rc = main(["simulate", *masses, "--identified", str(ident), "--k-cp", "130",
+                   "--u0", repr(c["u_rel_0"]), "--json", "-"])  # fmt: skip
+        assert rc == 0
+        sim = json.loads(capsys.readouterr().out)
+        assert sim["mode"] == "passive"  # the identified spring is the passive one
+        assert sim["params"]["p"] == pytest.approx(a["p"])
+        assert sim["params"]["b_c"] == pytest.approx(a["b_c"])
+        assert abs(sim["t_imp"] - c["t_imp"]) < 2 * c["t_imp_sigma"]
+        assert abs(sim["u_rel_f"] - c["u_rel_f"]) < 2 * c["u_rel_f_sigma"]
+        rc = main(["design", *masses, "--identified", str(ident), "--k-cp", "130",
+                   "--u0", repr(c["u_rel_0"]), "--json", "-"])  # fmt: skip
+        assert rc == 0
+        des = json.loads(capsys.readouterr().out)
+        assert abs(des["k_c"] - c["k_c_given"]) < 1.0  # p_eq13 through eq. 13: Table 1
+    # a flag overrides the file; a spring only bounded says so
+    assert main(["simulate", *masses, "--identified", str(ident), "--k-cp", "220", "--p", "0.001",
+                 "--u0", "0.02", "--json", "-"]) == 0  # fmt: skip
+    out = json.loads(capsys.readouterr().out)
+    assert out["params"]["p"] == 0.001 and any("only bounded" in w for w in out["warnings"])
+    # no spring chosen, or no such spring: one line, exit 3
+    for extra in ([], ["--k-cp", "200"]):
+        assert main(["simulate", *masses, "--identified", str(ident), *extra, "--u0", "0.02"]) == 3
+        err = capsys.readouterr().err
+        assert err.startswith("dockfit: error:") and "--k-cp" in err and err.count("\n") == 1

@@ -82,6 +82,15 @@ def _add_sim_flags(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_identified_point(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--identified",
+        metavar="FILE",
+        help="take the spring --k-cp K of this 'identify --json' output (its k_cp, p, p_eq13, "
+        "b_c, and the campaign's d_dc) over --params; flags override it",
+    )
+
+
 def _add_scale(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--workers",
@@ -136,6 +145,8 @@ def build_parser() -> argparse.ArgumentParser:
         default="exact",
         help="exact piecewise solution (default) or the solve_ivp reference",
     )
+    _add_identified_point(s)
+    s.set_defaults(mode=None)  # impedance; passive with --identified
     _add_common(s)
 
     d = sub.add_parser("design", help="impedance design (eqs. 8-12, 25) and the k_c_max question")
@@ -144,6 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument(
         "--m-f", dest="m_f", type=float, metavar="X", help="impedance mass, kg (default m_pt)"
     )
+    _add_identified_point(d)
     _add_common(d)
 
     w = sub.add_parser("sweep", help="evaluate a parameter grid")

@@ -67,12 +67,31 @@ def params_from_args(args: argparse.Namespace, embedded: Params | None = None) -
     path = getattr(args, "params", None)
     if path:
         params = params.merged(load_params_toml(path))
+    ident = _identified_point(args)
+    if ident:
+        params = params.merged(ident)
     flags = {k: getattr(args, k, None) for k in PARAM_KEYS}
     try:
         params = params.merged(flags)
     except ValueError as exc:  # pragma: no cover - argparse already typed them
         raise ParameterError(str(exc)) from None
+    if "k_cp" in ident:  # --k-cp names the spring; its identified k_cp (--free-k-cp) counts
+        params = params.merged({"k_cp": ident["k_cp"]})
     return params.validate()
+
+
+def _identified_point(args: argparse.Namespace) -> dict[str, float]:
+    """``simulate`` / ``design --identified FILE --k-cp K``: that spring's values (warned)."""
+    path = getattr(args, "identified", None)
+    if not path or getattr(args, "command", None) not in ("simulate", "design"):
+        return {}
+    from dockfit.uncertainty.identified import identified_point
+    from dockfit.warn import warn
+
+    values, notes = identified_point(path, getattr(args, "k_cp", None))
+    for n in notes:
+        warn(n)
+    return values
 
 
 def dispatch(args: argparse.Namespace) -> CommandOutput:
@@ -91,7 +110,10 @@ def dispatch(args: argparse.Namespace) -> CommandOutput:
     from dockfit._atomic import check_folder_holds_no_input, protect_inputs
 
     protect_inputs(
-        getattr(args, "run", None), getattr(args, "campaign", None), getattr(args, "params", None)
+        getattr(args, "run", None),
+        getattr(args, "campaign", None),
+        getattr(args, "params", None),
+        getattr(args, "identified", None),
     )
     if args.command == "report" and getattr(args, "out", None):
         check_folder_holds_no_input(args.out)

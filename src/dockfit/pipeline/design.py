@@ -24,8 +24,10 @@ def run(args: argparse.Namespace) -> CommandOutput:
         ``--u0 --d-dc --t-d``) and a text summary.
     """
     from dockfit.design import design
+    from dockfit.warn import collect
 
-    params = params_from_args(args)
+    with collect() as notes:  # what --identified could not give
+        params = params_from_args(args)
     res = design(params, u0=getattr(args, "u0", None), m_f=getattr(args, "m_f", None))
     data = res.to_dict()
     lines = [
@@ -51,4 +53,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
                 f"  largest k_c with t_tot >= t_d (simulated): {res.k_c_max_sim:.5g} N/m "
                 f"(k_f = {res.k_c_max_sim_k_f:.5g} N/m, b_f = {res.k_c_max_sim_b_f:.5g} N·s/m)"
             )
-    return CommandOutput(data=data, text="\n".join(lines), warnings=list(res.warnings))
+    warnings = [*notes, *res.warnings]
+    if notes:
+        data["warnings"] = warnings
+    return CommandOutput(data=data, text="\n".join(lines), warnings=warnings)

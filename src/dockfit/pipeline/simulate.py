@@ -108,8 +108,11 @@ def run(args: argparse.Namespace) -> CommandOutput:
         docked`` and extras) and a text summary.
     """
     from dockfit.sim import simulate
+    from dockfit.warn import collect
 
-    params = params_from_args(args)
+    with collect() as notes:  # what --identified could not give
+        params = params_from_args(args)
+    mode = args.mode or ("passive" if getattr(args, "identified", None) else "impedance")
     if getattr(args, "u0", None) is None:
         raise ParameterError("simulate needs the closing speed; give --u0 in m/s (e.g. --u0 0.038)")
     kw = {"k_f": getattr(args, "k_f", None), "b_f": getattr(args, "b_f", None),
@@ -117,19 +120,19 @@ def run(args: argparse.Namespace) -> CommandOutput:
     res = simulate(
         params,
         args.u0,
-        mode=args.mode,
+        mode=mode,
         method=getattr(args, "method", "exact"),
         k_f=kw["k_f"],
         b_f=kw["b_f"],
         m_f=kw["m_f"],
     )
     data = res.to_dict()
-    warnings = list(res.warnings)
+    warnings = [*notes, *res.warnings]
     record = getattr(args, "record", None)
     record_csv = getattr(args, "record_csv", None)
     if record or record_csv:
         truth = record_twin(
-            params, args.u0, mode=args.mode, mcap_path=record, csv_dir=record_csv,
+            params, args.u0, mode=mode, mcap_path=record, csv_dir=record_csv,
             seed=getattr(args, "seed", 0), **kw,
         )  # fmt: skip
         data["record"] = truth

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 
 from dockfit.errors import InputError, ParameterError
 
-__all__ = ["IdentifiedDistribution", "load_identified"]
+__all__ = ["IdentifiedDistribution", "identified_point", "load_identified"]
 
 FArr = NDArray[np.float64]
 
@@ -253,6 +253,61 @@ def load_identified(
 
 
 _HINT = "give the file 'dockfit identify CAMPAIGN --json FILE' wrote"
+
+#: The spring's keys that ``simulate`` and ``design`` take from ``--identified`` (and the
+#: campaign's ``d_dc``).
+POINT_KEYS: tuple[str, ...] = ("k_cp", "p", "p_eq13", "b_c", "b_i", "b_i_frac")
+
+
+def identified_point(path: str | Path, k_cp: float | None) -> tuple[dict[str, float], list[str]]:
+    """The identified values of one spring, as parameters (``simulate`` / ``design``).
+
+    Parameters
+    ----------
+    path : str or Path
+        An ``identify --json`` file.
+    k_cp : float
+        Which spring (its nominal ``k_cp``, N/m).
+
+    Returns
+    -------
+    values : dict
+        ``k_cp`` (the identified one with ``--free-k-cp``), ``p``, ``p_eq13``, the damping
+        and the campaign's ``d_dc``, where the file has them (SI).
+    notes : list of str
+        Warnings: a value the campaign only bounds (the fit's value at its limit is used),
+        or one it cannot identify (left out).
+
+    Raises
+    ------
+    InputError
+        When the file is not an identify output.
+    ParameterError
+        When no spring has that ``k_cp`` (or none is given).
+    """
+    p = Path(path)
+    doc, springs = _read_identify_json(p)
+    spring = _pick_spring(springs, k_cp, p.name)
+    source = f"{p.name}, spring k_cp = {k_cp:g} N/m"
+    values: dict[str, float] = {}
+    notes: list[str] = []
+    for n in POINT_KEYS:
+        v = _num(spring.get(n))
+        status = spring.get(f"{n}_status")
+        if v is None or status == "not identifiable":
+            if status == "not identifiable":
+                notes.append(f"{source}: {n} is not identifiable by the campaign; not taken")
+            continue
+        if status == "bound":
+            notes.append(
+                f"{source}: {n} is only bounded ({n} <= {_num(spring.get(f'{n}_bound')):.3g}, SI); "
+                f"the fit's value {v:.3g} is used"
+            )
+        values[n] = v
+    d_dc = _num(doc.get("d_dc"))
+    if d_dc is not None:
+        values["d_dc"] = d_dc
+    return values, notes
 
 
 def _read_identify_json(p: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
