@@ -202,7 +202,7 @@ def k_c_max_search(
 
 
 def _probe_stiffness(params: Params, u0: float | None) -> tuple[float, str]:
-    """``k_c``: given, eq. 13 from ``k_cp`` and ``p_eq13`` (else ``p``; self-consistent amplitude), or ``k_cp``."""
+    """``k_c``: given, eq. 13 (``k_cp`` and ``p_eq13``, else ``p``; self-consistent), or ``k_cp``."""
     from dockfit import theory
 
     if params.k_c is not None:

@@ -54,6 +54,5 @@ def run(args: argparse.Namespace) -> CommandOutput:
                 f"(k_f = {res.k_c_max_sim_k_f:.5g} N/m, b_f = {res.k_c_max_sim_b_f:.5g} N·s/m)"
             )
     warnings = [*notes, *res.warnings]
-    if notes:
-        data["warnings"] = warnings
+    data["warnings"] = warnings
     return CommandOutput(data=data, text="\n".join(lines), warnings=warnings)

@@ -299,10 +299,10 @@ def identified_point(path: str | Path, k_cp: float | None) -> tuple[dict[str, fl
                 notes.append(f"{source}: {n} is not identifiable by the campaign; not taken")
             continue
         if status == "bound":
-            notes.append(
-                f"{source}: {n} is only bounded ({n} <= {_num(spring.get(f'{n}_bound')):.3g}, SI); "
-                f"the fit's value {v:.3g} is used"
-            )
+            b = _num(spring.get(f"{n}_bound"))
+            side = ">=" if spring.get(f"{n}_bound_side") == "lower" else "<="
+            what = f" ({n} {side} {b:.3g}, SI)" if b is not None else ""
+            notes.append(f"{source}: {n} is only bounded{what}; the fit's value {v:.3g} is used")
         values[n] = v
     d_dc = _num(doc.get("d_dc"))
     if d_dc is not None:
