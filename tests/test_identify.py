@@ -273,26 +273,31 @@ print("lmfit" in sys.modules)
     assert out.stdout.split() == ["False", "False", "True"], out.stdout + out.stderr
 
 
-def test_the_spring_fit_is_lmfits():
+@pytest.mark.parametrize("loss", ["viscous", "friction"])
+def test_the_spring_fit_is_lmfits(loss):
     """The springs' estimates and standard errors are those of lmfit's own result of the final
     fit (Parameters named per spring, bounds as lmfit bounds, a bound parameter held)."""
     import lmfit
 
-    r = identify_campaign(load_campaign(PAPER), cv=False)
+    r = identify_campaign(load_campaign(PAPER), cv=False, loss=loss)
+    assert r.loss_model.selected == loss and r.loss_model.how == "given"
+    lkey = {"viscous": "b_c", "friction": "f_cp"}[loss]
     res = r.lmfit_result
     assert isinstance(res, lmfit.minimizer.MinimizerResult)
     for s in r.springs:
         names = s.lmfit_names
-        assert set(names) == {"p", "b_c", "k_cp"}
-        for key in ("p", "b_c"):
+        assert set(names) == {"p", lkey, "k_cp"}
+        held = s.f_cp if loss == "viscous" else s.b_c  # the other model's loss: 0, given
+        assert held.value == 0.0 and held.status == "given" and held.stderr is None
+        for key in ("p", lkey):
             par = res.params[names[key]]
             est = getattr(s, key)
             assert par.min == 0.0 and math.isfinite(par.max)
             if est.status == "identified":
-                assert par.vary and par.value == pytest.approx(est.value, rel=1e-6)
+                assert par.vary and par.value == pytest.approx(est.value, rel=1e-5)  # solver tol
                 # lmfit's normal-theory stderr, widened by the Student-t factor of the scatter's
                 # degrees of freedom (the paper campaign gives no standard errors)
-                q = "u_rel_f" if key == "b_c" else "t_imp"
+                q = "u_rel_f" if key == lkey else "t_imp"
                 w = r.noise[q].widening
                 assert r.noise[q].source == "scatter" and 1.1 < w < 1.2
                 assert par.stderr * w == pytest.approx(est.stderr, rel=1e-3)
@@ -304,7 +309,7 @@ def test_the_spring_fit_is_lmfits():
     import pickle
 
     back = pickle.loads(pickle.dumps(r))  # results stay plain data
-    assert back.lmfit_result.params[names["b_c"]].value == res.params[names["b_c"]].value
+    assert back.lmfit_result.params[names[lkey]].value == res.params[names[lkey]].value
 
 
 def test_paper_design_is_the_campaign():
@@ -381,8 +386,8 @@ def test_a_parameter_on_its_bound_is_never_identified():
     """The paper with --free-k-cp: spring B's p ends on 0; it must be a bound, not 0 +- sigma."""
     r = identify_campaign(load_campaign(PAPER), cv=False, free_k_cp=True)
     for s in r.springs:
-        for e in (s.p, s.b_c):
-            if e.value == 0.0:
+        for e in (s.p, s.b_c, s.f_cp):
+            if e.value == 0.0 and e.status != "given":
                 assert e.status == "bound" and e.stderr is None and e.bound > 0
     assert r.spring(220.0).p.status == "bound"
 
@@ -418,7 +423,7 @@ def test_identified_p_and_p_eq13_go_back_in_as_parameters():
     r = identify_campaign(load_campaign(PAPER), cv=False)
     a = r.springs[0]
     prm = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=a.p.value, p_eq13=a.p_eq13,
-                 b_c=a.b_c.value)  # fmt: skip
+                 b_c=a.b_c.value, f_cp=a.f_cp.value)  # fmt: skip
     for name in a.cases:
         c = r.case(name)
         sim = simulate(prm, c.u_rel_0, mode="passive", dense=False)
@@ -447,6 +452,7 @@ def test_simulate_and_design_take_an_identified_spring(tmp_path, capsys):
         assert sim["mode"] == "passive"  # the identified spring is the passive one
         assert sim["params"]["p"] == pytest.approx(a["p"])
         assert sim["params"]["b_c"] == pytest.approx(a["b_c"])
+        assert sim["params"]["f_cp"] == pytest.approx(a["f_cp"])
         assert abs(sim["t_imp"] - c["t_imp"]) < 2 * c["t_imp_sigma"]
         assert abs(sim["u_rel_f"] - c["u_rel_f"]) < 2 * c["u_rel_f_sigma"]
         rc = main(["design", *masses, "--identified", str(ident), "--k-cp", "130",

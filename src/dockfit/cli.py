@@ -31,6 +31,7 @@ _PARAM_FLAGS: tuple[tuple[str, str, str], ...] = (
     ("--p-eq13", "p_eq13", "the pretension eq. 13 uses (identify's p_eq13), m (default: p)"),
     ("--k-c", "k_c", "equivalent probe stiffness, N/m (default: eq. 13)"),
     ("--b-c", "b_c", "probe damping, N·s/m (default: eq. 20)"),
+    ("--f-cp", "f_cp", "Coulomb friction force of the probe's guide, N (default: none)"),
     ("--k-i", "k_i", "probe-drogue contact stiffness, N/m"),
     ("--b-i", "b_i", "probe-drogue contact damping, N·s/m"),
     ("--b-i-frac", "b_i_frac", "contact damping as a fraction of eq. 21"),
@@ -215,6 +216,13 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser("identify", help="identify model parameters from a campaign")
     i.add_argument("campaign", metavar="CAMPAIGN", help="campaign CSV or campaign manifest TOML")
     i.add_argument("--free-k-cp", action="store_true", help="fit k_cp too (eq. 13)")
+    i.add_argument(
+        "--loss-model",
+        choices=("auto", "viscous", "friction"),
+        default="auto",
+        help="the springs' losses: the probe damper b_c, the guide's Coulomb friction f_cp, or "
+        "(default) the one that fits the campaign better",
+    )
     _add_scale(i)
     _add_common(i)
 

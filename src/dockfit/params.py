@@ -37,6 +37,7 @@ PARAM_KEYS: tuple[str, ...] = (
     "p_eq13",
     "k_c",
     "b_c",
+    "f_cp",
     "k_i",
     "b_i",
     "b_i_frac",
@@ -54,6 +55,7 @@ PARAM_UNITS: dict[str, str] = {
     "p_eq13": "m",
     "k_c": "N/m",
     "b_c": "N·s/m",
+    "f_cp": "N",
     "k_i": "N/m",
     "b_i": "N·s/m",
     "b_i_frac": "1",
@@ -70,7 +72,7 @@ DEFAULT_K_I: float = 1.0e5
 DEFAULT_B_I_FRAC: float = 0.05
 
 _POSITIVE = {"m_c", "m_t", "m_pt", "k_cp", "k_c", "k_i", "d_dc", "t_d"}
-_NON_NEGATIVE = {"p", "p_eq13", "b_c", "b_i", "b_i_frac"}
+_NON_NEGATIVE = {"p", "p_eq13", "b_c", "f_cp", "b_i", "b_i_frac"}
 
 #: Keys that run manifests and campaign manifests may hold besides the parameters.
 _NON_PARAM_OK: frozenset[str] = frozenset()
@@ -98,6 +100,12 @@ class Params:
         Equivalent probe stiffness, N/m; from eq. 13 when absent.
     b_c : float or None
         Probe damping, N·s/m; eq. 20 when absent.
+    f_cp : float or None
+        Coulomb (dry) friction force of the probe's guide, N: opposes the sliding of the tip
+        against the Chaser base with a constant force while it slides and holds it while the
+        other forces on it stay below ``f_cp``. ``None`` or 0: none. It makes the restitution
+        rise with the closing speed (the friction takes a fixed share of a small impact's
+        energy), which no viscous damping does.
     k_i, b_i : float or None
         Probe–drogue Kelvin–Voigt contact stiffness (N/m) and damping (N·s/m).
     b_i_frac : float or None
@@ -116,6 +124,7 @@ class Params:
     p_eq13: float | None = None
     k_c: float | None = None
     b_c: float | None = None
+    f_cp: float | None = None
     k_i: float | None = None
     b_i: float | None = None
     b_i_frac: float | None = None

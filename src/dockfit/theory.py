@@ -950,7 +950,12 @@ class PassiveImpact(NamedTuple):
 
 
 def pretensioned_spring_impact(
-    k_cp: ArrayLike, p: ArrayLike, b_c: ArrayLike, u_rel_0: ArrayLike, mu: ArrayLike
+    k_cp: ArrayLike,
+    p: ArrayLike,
+    b_c: ArrayLike,
+    u_rel_0: ArrayLike,
+    mu: ArrayLike,
+    f_cp: ArrayLike = 0.0,
 ) -> PassiveImpact:
     """Exact impact of the passive pretensioned spring-damper in the slow-mode limit.
 
@@ -967,6 +972,15 @@ def pretensioned_spring_impact(
     This is what ``dockfit simulate --mode passive --p`` solves in the limit ``m_pt -> 0``,
     ``k_i -> inf``.
 
+    With Coulomb friction ``f_cp`` in the probe's guide the force is ``P + k_cp y + b_c y' +
+    f_cp sign(y')``: the compression (``y' > 0``) and the extension (``y' < 0``) are each
+    the same oscillator about a shifted rest point, solved in closed form from the peak
+    deflection ``y_1`` (where ``y' = 0``, ``omega_d t_1 = atan2(u_0 omega_d, sigma u_0 +
+    omega_0^2 (P + f_cp)/k_cp)``). A probe whose spring force there, ``P + k_cp y_1``, does
+    not exceed ``f_cp`` stays compressed: the bodies move on together (``u_rel_f = 0`` at
+    ``t_1``). Otherwise the extension ends at the force zero ``omega_d t_2 = atan2(1, lambda)``
+    or earlier on the stop (bisection on its monotone branch).
+
     Parameters
     ----------
     k_cp : float or array_like
@@ -979,6 +993,8 @@ def pretensioned_spring_impact(
         Closing speed, m/s.
     mu : float or array_like
         Slow-mode mass (:func:`slow_mode_mass`), kg.
+    f_cp : float or array_like, optional
+        Coulomb friction force of the probe's guide, N (>= 0; default none).
 
     Returns
     -------
@@ -986,9 +1002,9 @@ def pretensioned_spring_impact(
         ``t_imp`` (s), ``u_rel_f`` (m/s) and ``on_stop``; NaN where the slow mode is not
         underdamped (``b_c >= 2 sqrt(k_cp mu)``).
     """
-    arrs = np.broadcast_arrays(*(_a(x) for x in (k_cp, p, b_c, u_rel_0, mu)))
+    arrs = np.broadcast_arrays(*(_a(x) for x in (k_cp, p, b_c, u_rel_0, mu, f_cp)))
     shape = arrs[0].shape
-    k, a, b, u0, m = (np.array(x, dtype=float).reshape(-1) for x in arrs)
+    k, a, b, u0, m, fr = (np.array(x, dtype=float).reshape(-1) for x in arrs)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         sig = b / (2.0 * m)
         w0s = k / m
@@ -1005,12 +1021,66 @@ def pretensioned_spring_impact(
             )
         t = th / wd
         uf = -np.exp(-lam * th) * (u0 * np.cos(th) - d * np.sin(th))
+        fx = fr > 0
+        if np.any(fx):
+            t[fx], uf[fx], on_stop[fx] = _friction_impact(
+                k[fx], a[fx], fr[fx], u0[fx], m[fx], sig[fx], wd[fx]
+            )
     ok = np.isfinite(wd)
     return PassiveImpact(
         _out(np.where(ok, t, np.nan).reshape(shape)),
         _out(np.where(ok, uf, np.nan).reshape(shape)),
         _bool_out((on_stop & ok).reshape(shape)),
     )
+
+
+def _friction_impact(
+    k: NDArray[np.float64],
+    a: NDArray[np.float64],
+    f: NDArray[np.float64],
+    u0: NDArray[np.float64],
+    m: NDArray[np.float64],
+    sig: NDArray[np.float64],
+    wd: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+    """Impact time, separation speed and ``on_stop`` of the slow mode with Coulomb friction.
+
+    ``z = y + (P +- f)/k`` obeys the free damped oscillator in each half of the impact (see
+    :func:`pretensioned_spring_impact`); ``a`` is the pretension length (m), ``sig`` and
+    ``wd`` the decay rate and damped frequency (1/s).
+    """
+    w0s = k / m
+    lam = sig / wd
+    a1 = a + f / k  # compression: the rest point of z is y = -(P + f)/k
+    th1 = np.arctan2(u0 * wd, sig * u0 + w0s * a1)
+    z1 = np.exp(-lam * th1) * (a1 * np.cos(th1) + (u0 + sig * a1) / wd * np.sin(th1))
+    y1 = z1 - a1
+    held = k * (y1 + a) <= f
+    a2 = a - f / k  # extension
+    z0 = y1 + a2
+    th_f = np.arctan2(1.0, lam)
+
+    def gap(th: NDArray[np.float64]) -> NDArray[np.float64]:  # z - a2 (y up to the shift)
+        return np.asarray(z0 * np.exp(-lam * th) * (np.cos(th) + lam * np.sin(th)) - a2)
+
+    on_stop = ~held & (a > 0) & (gap(th_f) < 0)
+    th2 = th_f.copy()
+    if np.any(on_stop):
+        lo, hi = np.zeros(int(on_stop.sum())), th_f[on_stop]
+        z0s, lams, a2s = z0[on_stop], lam[on_stop], a2[on_stop]
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            g = z0s * np.exp(-lams * mid) * (np.cos(mid) + lams * np.sin(mid)) - a2s
+            lo = np.where(g > 0, mid, lo)
+            hi = np.where(g > 0, hi, mid)
+            if float(np.max(hi - lo)) <= 1e-15:
+                break
+        th2[on_stop] = 0.5 * (lo + hi)
+    uf = z0 * (w0s / wd) * np.exp(-lam * th2) * np.sin(th2)
+    t = (th1 + th2) / wd
+    t = np.where(held, th1 / wd, t)
+    uf = np.where(held, 0.0, uf)
+    return t, uf, on_stop
 
 
 def _bool_out(x: NDArray[np.bool_]) -> bool | NDArray[np.bool_]:

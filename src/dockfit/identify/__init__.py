@@ -2,8 +2,9 @@
 
 The model is the passive pretensioned spring that ``dockfit simulate --mode passive`` solves
 (:mod:`dockfit.identify.model`): per spring the physical pretension ``p`` (the preload
-length ``simulate`` takes), the probe damping ``b_c`` and, with ``free_k_cp``, ``k_cp``; across
-the campaign the cavity length ``d_dc``. Beside them, the paper's describing-function
+length ``simulate`` takes), the losses (the probe damping ``b_c``, or the Coulomb friction
+``f_cp`` of the probe's guide: the loss model that fits the campaign better) and, with
+``free_k_cp``, ``k_cp``; across the campaign the cavity length ``d_dc``. Beside them, the paper's describing-function
 pretension ``p_eq13`` (:mod:`dockfit.identify.eq13`) and the paper's eq. 19 reading of the
 losses, each under its own name.
 
@@ -28,6 +29,7 @@ from dockfit.identify.result import (
     ErrorSummary,
     IdentifyFrames,
     IdentifyResult,
+    LossChoice,
     NoiseModel,
     ParameterEstimate,
     RoundTrip,
@@ -44,6 +46,7 @@ __all__ = [
     "ErrorSummary",
     "IdentifyFrames",
     "IdentifyResult",
+    "LossChoice",
     "NoiseModel",
     "ParameterEstimate",
     "RoundTrip",

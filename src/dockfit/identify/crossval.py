@@ -119,7 +119,11 @@ def _t_tot(d_dc: float | None, u0: float, t_imp: float, uf: float) -> float:
 
 
 def _fold_parameters(pf: PassiveFit, k_cp: float) -> FArr:
-    """The (p, b_c, k_cp) a fold found for this spring; pooled where it found none."""
+    """The (p, loss, k_cp) a fold found for this spring; pooled where it found none.
+
+    The pooled loss is the median damping ratio of the other springs (viscous), or their
+    median friction force (friction).
+    """
     x = np.array([math.nan, math.nan, k_cp])
     ps = [pf.x[s, IDX_P] for s in range(len(pf.k_cp_nominal)) if pf.vary[s, IDX_P]]
     zs = []
@@ -138,6 +142,9 @@ def _fold_parameters(pf: PassiveFit, k_cp: float) -> FArr:
             x[IDX_B_C] = pf.x[s, IDX_B_C]
     if not math.isfinite(x[IDX_P]):
         x[IDX_P] = float(np.median(ps)) if ps else 0.0
+    if not math.isfinite(x[IDX_B_C]) and pf.loss == "friction":
+        fs = [pf.x[s, IDX_B_C] for s in range(len(pf.k_cp_nominal)) if pf.vary[s, IDX_B_C]]
+        x[IDX_B_C] = float(np.median(fs)) if fs else 0.0
     if not math.isfinite(x[IDX_B_C]):
         x[IDX_B_C] = (
             (
@@ -165,6 +172,7 @@ def cross_validate_arrays(
     simulate: bool = True,
     on_fold: Callable[[], None] | None = None,
     start: dict[float, FArr] | None = None,
+    loss: str = "viscous",
 ) -> CrossValidation:
     """Leave-one-out cross-validation of a campaign.
 
@@ -182,7 +190,9 @@ def cross_validate_arrays(
     on_fold : callable, optional
         Called after each fold.
     start : dict, optional
-        ``{k_cp: (p, b_c, k_cp)}`` of the full fit: where the folds start their fits.
+        ``{k_cp: (p, loss, k_cp)}`` of the full fit: where the folds start their fits.
+    loss : {"viscous", "friction"}, optional
+        The loss model every fold fits.
 
     Returns
     -------
@@ -204,20 +214,25 @@ def cross_validate_arrays(
                     defect=defect.subset(others) if defect is not None else None,
                     simulate=simulate and defect is None,
                     start=start,
+                    loss=loss,
                 )
                 cav = fit_cavity(train, pf)
             d_train = _f(cav.d_dc)
             x = _fold_parameters(pf, float(d.k_cp[i]))
             if not math.isfinite(x[IDX_B_C]):
-                x[IDX_B_C] = float(T.tip_critical_damping(d.m_pt[i], x[IDX_K_CP]))
+                x[IDX_B_C] = (
+                    0.0
+                    if loss == "friction"
+                    else float(T.tip_critical_damping(d.m_pt[i], x[IDX_K_CP]))
+                )
             X = x[None, :]
             if simulate:
-                sub = PassiveModel(d.subset([i]), np.zeros(1, dtype=np.intp))
+                sub = PassiveModel(d.subset([i]), np.zeros(1, dtype=np.intp), loss)
                 with collect():
                     ts, us = sub.simulate(X)
                 t_id, u_id = float(ts[0]), float(us[0])
             else:
-                sub = PassiveModel(d.subset([i]), np.zeros(1, dtype=np.intp))
+                sub = PassiveModel(d.subset([i]), np.zeros(1, dtype=np.intp), loss)
                 tc, uc = sub.closed_form(X)
                 dt = defect.t_imp[i] if defect is not None else 0.0
                 du = defect.u_rel_f[i] if defect is not None else 0.0

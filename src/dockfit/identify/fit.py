@@ -1,7 +1,7 @@
-"""Fit the passive pretensioned spring per spring: ``p``, ``b_c`` (and ``k_cp``) with errors.
+"""Fit the passive pretensioned spring per spring: ``p``, its losses (and ``k_cp``) with errors.
 
-Per spring (one distinct nominal ``k_cp``) the parameters ``p`` and ``b_c`` (and ``k_cp`` with
-``free_k_cp``) are fitted jointly to the spring's measured ``t_imp`` and ``u_rel_f`` with the
+Per spring (one distinct nominal ``k_cp``) the parameters ``p`` and the loss (``b_c``, or the
+friction ``f_cp`` in the friction model; and ``k_cp`` with ``free_k_cp``) are fitted jointly to the spring's measured ``t_imp`` and ``u_rel_f`` with the
 model of :mod:`dockfit.identify.model`; all springs are solved in lockstep
 (:func:`dockfit.identify.solver.solve_groups`, lmfit's least_squares).
 
@@ -27,7 +27,15 @@ from numpy.typing import NDArray
 
 from dockfit import theory as T  # noqa: N812
 from dockfit.identify.data import CampaignArrays, spring_groups
-from dockfit.identify.model import IDX_B_C, IDX_P, PARAM_NAMES, Defect, PassiveModel, damping_limit
+from dockfit.identify.model import (
+    IDX_B_C,
+    IDX_P,
+    Defect,
+    PassiveModel,
+    damping_limit,
+    friction_limit,
+    param_names,
+)
 from dockfit.identify.noise import (
     OUTLIER_SIGMA,
     QUANTITIES,
@@ -70,7 +78,7 @@ class PassiveFit:
     cases : list of list of int
         Cases of each spring.
     x : ndarray (n_springs, 3)
-        ``p``, ``b_c``, ``k_cp``.
+        ``p``, the loss (``b_c``, or ``f_cp`` in the friction model), ``k_cp``.
     vary : ndarray of bool (n_springs, 3)
         Parameters that the data could determine (fitted).
     lower, upper : ndarray (n_springs, 3)
@@ -97,6 +105,10 @@ class PassiveFit:
         The model.
     simulated : bool
         Whether the simulator corrected the closed form.
+    fitted_prediction : tuple of ndarray
+        Closed form plus defect at ``x``: ``t_imp`` (s) and ``u_rel_f`` (m/s) per case.
+    problem : Problem
+        The final least-squares problem.
     """
 
     k_cp_nominal: list[float]
@@ -118,6 +130,17 @@ class PassiveFit:
     simulated: bool
     fitted_prediction: tuple[FArr, FArr]
     problem: Problem = field(repr=False)
+
+    @property
+    def loss(self) -> str:
+        """The loss model: ``"viscous"`` (column 1 is ``b_c``) or ``"friction"`` (``f_cp``).
+
+        Returns
+        -------
+        str
+            The model's loss.
+        """
+        return self.model.loss
 
     @property
     def lsq_groups(self) -> IArr:
@@ -217,6 +240,16 @@ def _initial(d: CampaignArrays, idx: list[int], k_cp: float) -> tuple[float, flo
     return p0, float(np.clip(b0, 0.0, 0.5 * b_lim))
 
 
+def _initial_friction(d: CampaignArrays, idx: list[int], k_cp: float) -> float:
+    """A start for ``f_cp`` (N) from the restitution: ``1 - e^2 ~ 8 f / (u_0 sqrt(k mu))``."""
+    e = d.uf[idx] / d.u0[idx]
+    g = np.sqrt(k_cp * d.mu_slow[idx]) * d.u0[idx] * (1.0 - np.clip(e, 0.0, 1.0) ** 2) / 8.0
+    g = g[np.isfinite(g)]
+    lim = friction_limit(k_cp, d.u0[idx], d.mu_slow[idx])
+    f0 = float(np.median(g)) if g.size else 0.1 * lim
+    return float(np.clip(f0, 0.0, 0.5 * lim))
+
+
 # --- the fit --------------------------------------------------------------------------------
 
 
@@ -232,8 +265,10 @@ class _Fitter:
         simulate: bool,
         on_sim: Callable[[], None] | None,
         start: dict[float, FArr] | None = None,
+        loss: str = "viscous",
     ) -> None:
         self.d = d
+        self.loss = loss
         self.start = start or {}
         self.free_k_cp = free_k_cp
         self.simulate = simulate
@@ -244,7 +279,7 @@ class _Fitter:
         spring = np.zeros(len(d), dtype=np.intp)
         for s, idx in enumerate(self.cases):
             spring[idx] = s
-        self.model = PassiveModel(d, spring)
+        self.model = PassiveModel(d, spring, loss)
         self.meas = Measurements.of(d, spring)
         self.defect = defect if defect is not None else Defect.zero(len(d))
         self._setup_parameters()
@@ -278,6 +313,11 @@ class _Fitter:
             b_lim = damping_limit(k_lo, d.mu_slow[idx])
             if not has_u:
                 b0 = float(np.median(T.tip_critical_damping(d.m_pt[idx], k)))
+            if self.loss == "friction":
+                b_lim = friction_limit(k_lo, d.u0[idx], d.mu_slow[idx])
+                b0 = 0.0 if not has_u else _initial_friction(d, idx, k)
+                if k in self.start:
+                    b0 = float(self.start[k][IDX_B_C])
             x0[s] = (p0 if has_t else 0.0, min(b0, b_lim), k)
             if k in self.start:
                 x0[s] = np.clip(
@@ -286,7 +326,7 @@ class _Fitter:
             lo[s] = (0.0, 0.0, k_lo)
             hi[s] = (_P_MAX, b_lim, 3.0 * k if free_k else k)
             vary[s] = (has_t, has_u, free_k)
-            scale[s] = (1e-3, max(1.0, b0), k)
+            scale[s] = (1e-3, max(1.0, b0) if self.loss == "viscous" else max(0.01, b0), k)
         self.x0, self.lower, self.upper, self.vary, self.scale = x0, lo, hi, vary, scale
 
     def _setup_noise(self) -> None:
@@ -329,7 +369,7 @@ class _Fitter:
         sigma = effective_sigma(self.model, m, self.sig_base, x, defect_m)
         return Problem(
             self.model, m, use, sigma, defect_m, x, self.lower, self.upper, self.vary, self.scale,
-            parameter_names(PARAM_NAMES, self.k_nom),
+            parameter_names(param_names(self.loss), self.k_nom),
         )  # fmt: skip
 
     def solve(self, use: BArr, x: FArr) -> tuple[Problem, GroupFit]:
@@ -492,8 +532,9 @@ def fit_passive(
     simulate: bool = True,
     on_sim: Callable[[], None] | None = None,
     start: dict[float, FArr] | None = None,
+    loss: str = "viscous",
 ) -> PassiveFit:
-    """Identify ``p``, ``b_c`` (and ``k_cp``) of every spring of a campaign.
+    """Identify ``p``, the losses (and ``k_cp``) of every spring of a campaign.
 
     Parameters
     ----------
@@ -509,8 +550,11 @@ def fit_passive(
     on_sim : callable, optional
         Called after each simulation (progress).
     start : dict, optional
-        ``{k_cp: (p, b_c, k_cp)}``: where to start the fit of a spring (cross-validation folds
+        ``{k_cp: (p, loss, k_cp)}``: where to start the fit of a spring (cross-validation folds
         start from the full fit; the optimum does not depend on it).
+    loss : {"viscous", "friction"}, optional
+        The loss model: the probe damper ``b_c`` (default), or the Coulomb friction ``f_cp``
+        of the probe's guide (with ``b_c = 0``).
 
     Returns
     -------
@@ -518,5 +562,6 @@ def fit_passive(
         The solution with its noise model, outliers and round trip.
     """
     return _Fitter(
-        d, free_k_cp=free_k_cp, defect=defect, simulate=simulate, on_sim=on_sim, start=start
-    ).run()
+        d, free_k_cp=free_k_cp, defect=defect, simulate=simulate, on_sim=on_sim, start=start,
+        loss=loss,
+    ).run()  # fmt: skip

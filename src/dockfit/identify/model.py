@@ -1,7 +1,9 @@
 """The model that identification fits: the passive pretensioned spring that ``simulate`` solves.
 
-Per case, the spring's pretension ``p``, probe damping ``b_c`` and stiffness ``k_cp`` give the
-impact time and separation speed. The fast model is the exact slow-mode closed form
+Per case, the spring's pretension ``p``, its losses and stiffness ``k_cp`` give the impact
+time and separation speed. The losses are one parameter per spring, by the campaign's loss
+model (:data:`LOSS_MODELS`): the viscous probe damper ``b_c`` (``simulate --b-c``), or the
+Coulomb friction ``f_cp`` of the probe's guide (``simulate --f-cp``, with ``b_c = 0``). The fast model is the exact slow-mode closed form
 (:func:`dockfit.theory.pretensioned_spring_impact`: massless tip, rigid contact); its small
 bias against the full simulator (tip mass, Kelvin-Voigt contact ``k_i``, ``b_i``, the lift at
 contact start) is removed by a defect correction: at the current estimate each case is
@@ -28,19 +30,43 @@ from dockfit.warn import warn
 __all__ = [
     "IDX_B_C",
     "IDX_K_CP",
+    "IDX_LOSS",
     "IDX_P",
+    "LOSS_MODELS",
     "PARAM_NAMES",
     "Defect",
     "PassiveModel",
     "damping_limit",
+    "friction_limit",
+    "param_names",
 ]
 
 FArr = NDArray[np.float64]
 IArr = NDArray[np.intp]
 
-#: Columns of the per-spring parameter matrix.
+#: Columns of the per-spring parameter matrix (viscous loss model; see :func:`param_names`).
 PARAM_NAMES: tuple[str, str, str] = ("p", "b_c", "k_cp")
 IDX_P, IDX_B_C, IDX_K_CP = 0, 1, 2
+#: The loss column: ``b_c`` (N·s/m) in the viscous model, ``f_cp`` (N) in the friction model.
+IDX_LOSS = IDX_B_C
+#: The loss models and the simulate parameter each fits.
+LOSS_MODELS: dict[str, str] = {"viscous": "b_c", "friction": "f_cp"}
+
+
+def param_names(loss: str) -> tuple[str, str, str]:
+    """The parameter matrix's column names for a loss model.
+
+    Parameters
+    ----------
+    loss : {"viscous", "friction"}
+        The loss model.
+
+    Returns
+    -------
+    tuple of str
+        ``("p", "b_c", "k_cp")`` or ``("p", "f_cp", "k_cp")``.
+    """
+    return ("p", LOSS_MODELS[loss], "k_cp")
 
 
 @dataclass
@@ -101,10 +127,30 @@ class PassiveModel:
         The campaign.
     spring : ndarray of int
         Spring (row of the parameter matrix) of each case.
+    loss : {"viscous", "friction"}
+        What the loss column holds: ``b_c`` (N·s/m) or ``f_cp`` (N, with ``b_c = 0``).
     """
 
     d: CampaignArrays
     spring: IArr
+    loss: str = "viscous"
+
+    def dampers(self, x: FArr) -> tuple[FArr, FArr]:
+        """``b_c`` (N·s/m) and ``f_cp`` (N) of parameter rows ``x`` (..., 3).
+
+        Parameters
+        ----------
+        x : ndarray (..., 3)
+            Parameter rows.
+
+        Returns
+        -------
+        b_c, f_cp : ndarray
+            One of them is the loss column, the other 0.
+        """
+        v = np.asarray(x, dtype=float)[..., IDX_LOSS]
+        z = np.zeros_like(v)
+        return (z, v) if self.loss == "friction" else (v, z)
 
     def closed_form(
         self, X: FArr, u0: FArr | None = None, cases: IArr | None = None
@@ -128,12 +174,9 @@ class PassiveModel:
         ix = np.arange(len(self.d)) if cases is None else np.asarray(cases, dtype=np.intp)
         x = X[self.spring[ix]]
         uu = self.d.u0 if u0 is None else u0
+        b_c, f_cp = self.dampers(x)
         r = T.pretensioned_spring_impact(
-            x[:, IDX_K_CP],
-            x[:, IDX_P],
-            x[:, IDX_B_C],
-            uu[ix],
-            self.d.mu_slow[ix],
+            x[:, IDX_K_CP], x[:, IDX_P], b_c, uu[ix], self.d.mu_slow[ix], f_cp
         )
         return np.asarray(r.t_imp, dtype=float), np.asarray(r.u_rel_f, dtype=float)
 
@@ -170,19 +213,20 @@ class PassiveModel:
         return t, u
 
     def params(self, i: int, x: FArr) -> Params:
-        """The ``simulate`` parameters of case ``i`` for one spring's ``(p, b_c, k_cp)``.
+        """The ``simulate`` parameters of case ``i`` for one spring's ``(p, loss, k_cp)``.
 
         Parameters
         ----------
         i : int
             Case.
         x : ndarray (3,)
-            ``p``, ``b_c``, ``k_cp``.
+            ``p``, the loss (``b_c`` or ``f_cp``), ``k_cp``.
 
         Returns
         -------
         dockfit.params.Params
-            Masses, ``k_cp, p, b_c`` and the campaign's contact parameters where given.
+            Masses, ``k_cp, p, b_c`` (``f_cp`` in the friction model) and the campaign's
+            contact parameters where given.
         """
         d = self.d
         extra: dict[str, float] = {}
@@ -192,13 +236,17 @@ class PassiveModel:
                 extra[name] = v
         if "b_i" in extra:
             extra.pop("b_i_frac", None)
+        b_arr, f_arr = self.dampers(x)
+        b_c, f_cp = max(float(b_arr), 0.0), max(float(f_arr), 0.0)
+        if f_cp > 0:
+            extra["f_cp"] = f_cp
         return Params(
             m_c=float(d.m_c[i]),
             m_t=float(d.m_t[i]),
             m_pt=float(d.m_pt[i]),
             k_cp=float(x[IDX_K_CP]),
             p=float(max(x[IDX_P], 0.0)),
-            b_c=float(max(x[IDX_B_C], 0.0)),
+            b_c=b_c,
             **extra,
         )
 
@@ -245,3 +293,28 @@ def damping_limit(k_cp: float, mu: FArr) -> float:
     """
     m = float(np.min(mu)) if mu.size else math.nan
     return 0.9 * 2.0 * math.sqrt(k_cp * m)
+
+
+def friction_limit(k_cp: float, u0: FArr, mu: FArr) -> float:
+    """Largest friction the fit allows: 90 % of the smallest peak spring force, N.
+
+    A guide friction beyond the spring force at the peak deflection (``u_0 sqrt(k_cp mu)``
+    for the unpretensioned, undamped spring) would hold the probe compressed.
+
+    Parameters
+    ----------
+    k_cp : float
+        Spring stiffness, N/m.
+    u0 : ndarray
+        Closing speeds of the spring's cases, m/s.
+    mu : ndarray
+        Slow-mode masses of the spring's cases, kg.
+
+    Returns
+    -------
+    float
+        N.
+    """
+    f = u0 * np.sqrt(k_cp * mu)
+    f = f[np.isfinite(f)]
+    return 0.9 * float(np.min(f)) if f.size else math.nan

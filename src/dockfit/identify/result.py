@@ -45,6 +45,9 @@ _UNITS_SPRING = {
     "b_c": "N s/m",
     "b_c_stderr": "N s/m",
     "b_c_bound": "N s/m",
+    "f_cp": "N",
+    "f_cp_stderr": "N",
+    "f_cp_bound": "N",
     "p_eq13": "m",
     "p_eq13_stderr": "m",
     "p_eq13_k_c": "m",
@@ -263,7 +266,10 @@ class SpringFit:
     k_cp, p, b_c : ParameterEstimate
         The ``simulate`` parameters: spring stiffness (``"given"`` unless ``free_k_cp``),
         physical pretension (the preload length of ``simulate --mode passive --p``) and the
-        probe damping in parallel with the spring.
+        probe damping in parallel with the spring (``"given"`` 0 in the friction model).
+    f_cp : ParameterEstimate or None
+        The Coulomb friction of the probe's guide (``simulate --f-cp``), N: identified in the
+        friction loss model, ``"given"`` 0 in the viscous one.
     p_eq13, p_eq13_stderr : float or None
         The paper's describing-function pretension (eq. 13, the spec's amplitude), m.
     p_eq13_source : str or None
@@ -300,6 +306,7 @@ class SpringFit:
     k_cp: ParameterEstimate
     p: ParameterEstimate
     b_c: ParameterEstimate
+    f_cp: ParameterEstimate | None = None
     p_eq13: float | None = None
     p_eq13_stderr: float | None = None
     p_eq13_source: str | None = None
@@ -328,7 +335,7 @@ class SpringFit:
             NAME_bound``; ``covariance {names, matrix}``; the ``p_eq13*`` keys; counts.
         """
         out: dict[str, Any] = {"k_cp_nominal": self.k_cp_nominal, "cases": list(self.cases)}
-        for est in (self.k_cp, self.p, self.b_c):
+        for est in self._estimates():
             out.update(est.to_dict())
         out.update(
             {
@@ -350,6 +357,9 @@ class SpringFit:
             }
         )
         return out
+
+    def _estimates(self) -> list[ParameterEstimate]:
+        return [e for e in (self.k_cp, self.p, self.b_c, self.f_cp) if e is not None]
 
     def correlation(self) -> list[list[float]]:
         """The correlation matrix of :attr:`covariance`.
@@ -385,11 +395,16 @@ class SpringFit:
             "[[Variables]]",
             f"    p:     {self.p.text(1e3, 'mm')}  [{self.p.status}]",
             f"    b_c:   {self.b_c.text(1.0, 'N s/m')}  [{self.b_c.status}]",
+            *(
+                [f"    f_cp:  {self.f_cp.text(1.0, 'N')}  [{self.f_cp.status}]"]
+                if self.f_cp is not None
+                else []
+            ),
             f"    k_cp:  {self.k_cp.text(1.0, 'N/m')}  [{self.k_cp.status}]",
             f"    p_eq13 (eq. 13, from {self.p_eq13_source or 'no k_c column and no t_imp'}): "
             f"{_fmt(self.p_eq13, 1e3, 'mm', self.p_eq13_stderr)}",
         ]
-        for e in (self.p, self.b_c, self.k_cp):
+        for e in self._estimates():
             if e.note:
                 lines.append(f"    note ({e.name}): {e.note}")
         if len(self.covariance_names) > 1:
@@ -409,6 +424,7 @@ class SpringFit:
             for e, sc in (
                 (self.p, (1e3, "mm")),
                 (self.b_c, (1.0, "N s/m")),
+                *([(self.f_cp, (1.0, "N"))] if self.f_cp is not None else []),
                 (self.k_cp, (1.0, "N/m")),
             )
         )
@@ -735,6 +751,54 @@ class IdentifyFrames:
 
 
 @dataclass
+class LossChoice:
+    """Which loss model the springs were fitted with, and why.
+
+    Attributes
+    ----------
+    selected : str
+        ``"viscous"`` (the probe damper ``b_c``) or ``"friction"`` (the guide's ``f_cp``).
+    how : str
+        ``"auto"`` (the better fit of both) or ``"given"`` (asked for).
+    chi2 : dict of str to float
+        Chi-square of each model fitted, at the viscous fit's error scale.
+    rule : str
+        The selection rule, in words.
+    """
+
+    selected: str
+    how: str
+    chi2: dict[str, float]
+    rule: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON's ``loss_model`` object.
+
+        Returns
+        -------
+        dict
+            ``selected, how, chi2, rule``.
+        """
+        return {
+            "selected": self.selected,
+            "how": self.how,
+            "chi2": {k: _f(v) for k, v in self.chi2.items()},
+            "rule": self.rule,
+        }
+
+    def text(self) -> str:
+        """One line: the model and the chi-squares.
+
+        Returns
+        -------
+        str
+            E.g. ``friction (auto; chi2 viscous 17.0, friction 15.6)``.
+        """
+        c = ", ".join(f"{k} {v:.4g}" for k, v in self.chi2.items() if math.isfinite(v))
+        return f"{self.selected} ({self.how}" + (f"; chi2 {c})" if c else ")")
+
+
+@dataclass
 class IdentifyResult:
     """What :func:`dockfit.identify.identify_campaign` found.
 
@@ -768,6 +832,8 @@ class IdentifyResult:
         The outlier rule, in words.
     fit_record : dockfit.identify.solver.FitRecord or None
         The final fit of the springs as plain data (see :attr:`lmfit_result`).
+    loss_model : LossChoice or None
+        The springs' loss model (viscous ``b_c`` or friction ``f_cp``) and why.
     lmfit_result : lmfit.MinimizerResult or None
         lmfit's result of the final fit of the springs (all springs in one Parameters set,
         names in :attr:`SpringFit.lmfit_names`; parameters that ended on a bound held there);
@@ -790,6 +856,7 @@ class IdentifyResult:
     model: str = ""
     outlier_rule: str = ""
     fit_record: Any = field(default=None, repr=False, compare=False)
+    loss_model: LossChoice | None = None
 
     @property
     def lmfit_result(self) -> Any:
@@ -859,7 +926,7 @@ class IdentifyResult:
         -------
         dict
             ``springs, cases, d_dc, d_dc_stderr, d_dc_status, d_dc_outliers, noise,
-            round_trip, outlier_rule, model, free_k_cp, warnings, cv``.
+            round_trip, outlier_rule, model, loss_model, free_k_cp, warnings, cv``.
         """
         from dockfit._jsonutil import to_jsonable
 
@@ -874,6 +941,7 @@ class IdentifyResult:
                 "free_k_cp": self.free_k_cp,
                 "simulated": self.simulated,
                 "model": self.model,
+                "loss_model": self.loss_model.to_dict() if self.loss_model is not None else None,
                 "noise": {q: n.to_dict() for q, n in self.noise.items()},
                 "round_trip": {q: r.to_dict() for q, r in self.round_trip.items()},
                 "outlier_rule": self.outlier_rule,
@@ -902,6 +970,8 @@ class IdentifyResult:
             Multi-line text.
         """
         lines = [s.fit_report() for s in self.springs]
+        if self.loss_model is not None:
+            lines.append(f"[[Loss model]]\n    {self.loss_model.text()}")
         lines.append(
             "[[Cavity]]\n    d_dc: "
             + (

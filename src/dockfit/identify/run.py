@@ -16,12 +16,13 @@ from dockfit.identify.crossval import cross_validate_arrays
 from dockfit.identify.data import CampaignArrays, spring_groups
 from dockfit.identify.eq13 import Eq13Fit, fit_eq13_k_c, fit_eq13_t_imp, implied_stiffness
 from dockfit.identify.fit import OUTLIER_SIGMA, QUANTITIES, PassiveFit, fit_passive
-from dockfit.identify.model import IDX_B_C, IDX_K_CP, IDX_P, PARAM_NAMES
+from dockfit.identify.model import IDX_B_C, IDX_K_CP, IDX_LOSS, IDX_P, LOSS_MODELS, param_names
 from dockfit.identify.progress import Progress
 from dockfit.identify.result import (
     CaseFit,
     CrossValidation,
     IdentifyResult,
+    LossChoice,
     NoiseModel,
     ParameterEstimate,
     RoundTrip,
@@ -32,7 +33,7 @@ from dockfit.warn import collect, warn
 if TYPE_CHECKING:  # pragma: no cover
     from dockfit.campaign import Campaign
 
-__all__ = ["MODEL", "OUTLIER_RULE", "cross_validate", "identify_campaign"]
+__all__ = ["LOSS_RULE", "MODEL", "OUTLIER_RULE", "cross_validate", "identify_campaign"]
 
 FArr = NDArray[np.float64]
 
@@ -43,6 +44,19 @@ MODEL = (
     "estimate until converged; p, b_c (and k_cp with --free-k-cp) per spring from t_imp and u_rel_f; "
     "d_dc from t_tot, t_imp, u_rel_0, u_rel_f (eqs. 1, 3, 24). p_eq13: the paper's describing function."
 )
+#: The same with the friction loss model.
+MODEL_FRICTION = MODEL.replace("--b-c B", "--b-c 0 --f-cp F").replace(
+    "p, b_c (and", "p, the guide's Coulomb friction f_cp (and"
+)
+#: How the loss model is chosen, in words.
+LOSS_RULE = (
+    "each spring's losses are either the viscous probe damper b_c or the Coulomb friction f_cp "
+    "of the probe's guide (one parameter per spring either way); both are fitted and the one "
+    "with the smaller chi-square at the viscous fit's error scale (over the measurements both "
+    "keep) is used: equal parameter counts, so this is the likelihood (and AIC) comparison. "
+    "Viscous damping gives a restitution that does not rise with the closing speed; friction "
+    "takes a fixed share of a small impact's energy, so its restitution rises with speed"
+)
 #: The outlier rule, in words.
 OUTLIER_RULE = (
     f"deletion residual beyond {OUTLIER_SIGMA:g} sigma with given standard errors, or beyond the "
@@ -51,7 +65,7 @@ OUTLIER_RULE = (
     "left), and left out of the final fit; d_dc likewise about a weighted median"
 )
 
-_UNITS = {"p": "m", "b_c": "N s/m", "k_cp": "N/m"}
+_UNITS = {"p": "m", "b_c": "N s/m", "f_cp": "N", "k_cp": "N/m"}
 
 
 def _f(v: Any) -> float | None:
@@ -63,7 +77,8 @@ def _f(v: Any) -> float | None:
 
 
 def _estimate(pf: PassiveFit, s: int, j: int, free_k_cp: bool) -> ParameterEstimate:
-    name = PARAM_NAMES[j]
+    name = param_names(pf.loss)[j]
+    fric = pf.loss == "friction"
     unit = _UNITS[name]
     val = float(pf.x[s, j])
     k = pf.k_cp_nominal[s]
@@ -78,13 +93,16 @@ def _estimate(pf: PassiveFit, s: int, j: int, free_k_cp: bool) -> ParameterEstim
             )  # fmt: skip
         return ParameterEstimate(
             name, val, None, "not identifiable", unit,
-            note="no measured u_rel_f for this spring; eq. 20's b_c (simulate's default) was used",
+            note="no measured u_rel_f for this spring; "
+            + ("no friction (and no damper) was assumed" if fric
+               else "eq. 20's b_c (simulate's default) was used"),
         )  # fmt: skip
     if pf.lsq.at_lower[s, j]:
         bound = _f(profile_bound(pf, s, j))
         why = {
             IDX_P: "the measured t_imp are at or beyond what an unpretensioned spring gives",
-            IDX_B_C: "the measured restitution is at or above what an undamped probe gives",
+            IDX_B_C: "the measured restitution is at or above what "
+            + ("a frictionless" if fric else "an undamped") + " probe gives",
             IDX_K_CP: "k_cp at the lower limit of the fit",
         }[j]
         sc, u_txt = (1e3, "mm") if j == IDX_P else (1.0, unit)
@@ -100,7 +118,10 @@ def _estimate(pf: PassiveFit, s: int, j: int, free_k_cp: bool) -> ParameterEstim
         why = {
             IDX_P: "p at the upper limit of the fit",
             IDX_B_C: "the measured losses exceed what the probe damper produces below 90 % of the "
-            "slow mode's critical damping",
+            "slow mode's critical damping"
+            if not fric
+            else "the measured losses exceed what a guide friction below 90 % of the peak spring "
+            "force produces",
             IDX_K_CP: "k_cp at the upper limit of the fit",
         }[j]
         warn(f"spring k_cp = {k:g} N/m: {why}; {name} is a lower bound")
@@ -123,7 +144,7 @@ def _covariance(
     idx = [
         j for j, e in zip((IDX_P, IDX_B_C, IDX_K_CP), ests, strict=True) if e.status == "identified"
     ]
-    names = [PARAM_NAMES[j] for j in idx]
+    names = [param_names(pf.loss)[j] for j in idx]
     f = np.array([pf.widening(j) for j in idx])  # the stderrs' Student-t widening
     cov = np.asarray(pf.lsq.cov[s], dtype=float)[np.ix_(idx, idx)] * np.outer(f, f)
     d_ok = cav.identifiable and math.isfinite(cav.stderr)
@@ -190,8 +211,12 @@ def _springs(
     out: list[SpringFit] = []
     m = pf.meas
     for s, (k, idx) in enumerate(zip(pf.k_cp_nominal, pf.cases, strict=True)):
-        ests = [_estimate(pf, s, j, free_k_cp) for j in (IDX_P, IDX_B_C, IDX_K_CP)]
+        ests = [_estimate(pf, s, j, free_k_cp) for j in (IDX_P, IDX_LOSS, IDX_K_CP)]
         names, cov = _covariance(pf, s, ests, cav)
+        if pf.loss == "friction":
+            b_c, f_cp = _held("b_c", "friction"), ests[1]
+        else:
+            b_c, f_cp = ests[1], _held("f_cp", "viscous")
         sel = m.spring == s
         use = sel & pf.inlier
         r = pf.lsq.residual[pf.lsq_groups == s]
@@ -205,7 +230,8 @@ def _springs(
                 cases=[d.case[i] for i in idx],
                 k_cp=ests[2],
                 p=ests[0],
-                b_c=ests[1],
+                b_c=b_c,
+                f_cp=f_cp,
                 p_eq13=kc_val if kc_val is not None else t_val,
                 p_eq13_stderr=kc_se if kc_val is not None else t_se,
                 p_eq13_source=src,
@@ -224,12 +250,56 @@ def _springs(
                 n_u_rel_f=int((use & (m.kind == 1)).sum()),
                 chi2=float(np.sum(r**2)) if r.size else None,
                 dof=float(r.size - n_par) if r.size else None,
-                lmfit_names=dict(zip(PARAM_NAMES, pf.lsq.names[s], strict=True))
+                lmfit_names=dict(zip(param_names(pf.loss), pf.lsq.names[s], strict=True))
                 if pf.lsq.names
                 else {},
             )
         )
     return out
+
+
+def _held(name: str, loss: str) -> ParameterEstimate:
+    """The loss parameter the chosen loss model does not have: held at 0."""
+    note = (
+        "the friction model: the losses are the guide's friction f_cp, no viscous damper"
+        if loss == "friction"
+        else "the viscous model: the losses are the damper b_c, no guide friction"
+    )
+    return ParameterEstimate(name, 0.0, None, "given", _UNITS[name], note=note)
+
+
+def _fit_losses(
+    d: CampaignArrays, loss: str, *, free_k_cp: bool, simulate: bool, on_sim: Any
+) -> tuple[PassiveFit, LossChoice]:
+    """Fit the loss model(s) asked for; with ``"auto"`` both, and keep the better one."""
+    if loss != "auto":
+        if loss not in LOSS_MODELS:
+            raise AnalysisError(f"loss model {loss!r} is unknown; use auto, viscous or friction")
+        pf = fit_passive(d, free_k_cp=free_k_cp, simulate=simulate, on_sim=on_sim, loss=loss)
+        return pf, LossChoice(loss, "given", {loss: _chi2(pf, pf)}, LOSS_RULE)
+    with collect() as w_v:
+        pf_v = fit_passive(d, free_k_cp=free_k_cp, simulate=simulate, on_sim=on_sim)
+    with collect() as w_f:
+        pf_f = fit_passive(
+            d, free_k_cp=free_k_cp, simulate=simulate, on_sim=on_sim, loss="friction"
+        )
+    chi2 = {"viscous": _chi2(pf_v, pf_v), "friction": _chi2(pf_f, pf_v)}
+    both = pf_v.meas.kind.size > 0 and all(math.isfinite(v) for v in chi2.values())
+    pick = "friction" if both and chi2["friction"] < chi2["viscous"] else "viscous"
+    for msg in w_f if pick == "friction" else w_v:
+        warn(msg)
+    return (pf_f if pick == "friction" else pf_v), LossChoice(pick, "auto", chi2, LOSS_RULE)
+
+
+def _chi2(pf: PassiveFit, ref: PassiveFit) -> float:
+    """Chi-square of ``pf``'s fit at ``ref``'s error scale, over the inliers of both."""
+    m = pf.meas
+    use = pf.inlier & ref.inlier
+    if not use.any():
+        return math.nan
+    pred = pf.problem.predict(pf.x)
+    r = (m.y - pred) / ref.sigma
+    return float(np.sum(r[use] ** 2))
 
 
 def _paper_damping(d: CampaignArrays, i: int, k_c: float, e: float) -> dict[str, Any]:
@@ -345,8 +415,13 @@ def _cases(
         warn(
             f"eq. 19 (the paper's dampers in series with eq. 20's b_c) cannot produce the measured losses in "
             f"{len(unexplained)} of {len(d)} cases ({', '.join(unexplained)}): their restitution needs more "
-            "damping than b_c; b_i_eq19 is undefined there. The identified b_c (the probe damper of "
-            "simulate) reproduces them (see round_trip)"
+            "damping than b_c; b_i_eq19 is undefined there. The identified "
+            + (
+                "friction f_cp (the probe guide's, simulate's --f-cp)"
+                if pf.loss == "friction"
+                else "b_c (the probe damper of simulate)"
+            )
+            + " reproduces them (see round_trip)"
         )
     for flagged in eq_k.outliers:
         for i in flagged:
@@ -378,16 +453,25 @@ def _round_trip(cases: list[CaseFit], pf: PassiveFit) -> dict[str, RoundTrip]:
 
 
 def _identify(
-    d: CampaignArrays, *, free_k_cp: bool, cv: bool, simulate: bool, progress: bool | None
+    d: CampaignArrays,
+    *,
+    free_k_cp: bool,
+    cv: bool,
+    simulate: bool,
+    progress: bool | None,
+    loss: str = "auto",
 ) -> IdentifyResult:
     n = len(d)
     if n == 0:
         raise AnalysisError("the campaign has no cases to identify from")
     groups = spring_groups(d)
-    total = (7 * n if simulate else 0) + (2 * n if cv else 0)
+    n_fits = 2 if loss == "auto" else 1
+    total = (7 * n * n_fits if simulate else 0) + (2 * n if cv else 0)
     with Progress(total, enabled=progress) as bar:
         bar.describe("identifying: simulating the cases")
-        pf = fit_passive(d, free_k_cp=free_k_cp, simulate=simulate, on_sim=bar.advance)
+        pf, choice = _fit_losses(
+            d, loss, free_k_cp=free_k_cp, simulate=simulate, on_sim=bar.advance
+        )
         cav = fit_cavity(d, pf)
         eq_k = fit_eq13_k_c(d, groups)
         sig_t = np.full(n, np.nan)
@@ -412,6 +496,7 @@ def _identify(
                 simulate=simulate,
                 on_fold=lambda: bar.advance(2),
                 start={k: pf.x[s] for s, k in enumerate(pf.k_cp_nominal)},
+                loss=pf.loss,
             )
     noise = {
         q: NoiseModel(q, nz.source, _f(nz.scale), nz.factor, nz.dof, _f(nz.widening))
@@ -440,9 +525,10 @@ def _identify(
         cv=cvres,
         free_k_cp=free_k_cp,
         simulated=simulate,
-        model=MODEL,
+        model=MODEL_FRICTION if pf.loss == "friction" else MODEL,
         outlier_rule=OUTLIER_RULE,
         fit_record=pf.lsq.record,
+        loss_model=choice,
     )
 
 
@@ -453,6 +539,7 @@ def identify_campaign(
     cv: bool = True,
     simulate: bool = True,
     progress: bool | None = None,
+    loss: str = "auto",
 ) -> IdentifyResult:
     """Identify the pretension, damping and cavity length of a campaign, with LOO cross-validation.
 
@@ -469,6 +556,9 @@ def identify_campaign(
         simulation columns (default True; False: closed form only).
     progress : bool, optional
         Progress bar on stderr for runs longer than 2 s (default: when stderr is a terminal).
+    loss : {"auto", "viscous", "friction"}, optional
+        The springs' loss model: the probe damper ``b_c``, the guide's Coulomb friction
+        ``f_cp``, or (default) whichever fits the campaign better (:data:`LOSS_RULE`).
 
     Returns
     -------
@@ -479,13 +569,15 @@ def identify_campaign(
         for w in campaign.warnings:
             warn(w)
         d = CampaignArrays.from_campaign(campaign)
-        res = _identify(d, free_k_cp=free_k_cp, cv=cv, simulate=simulate, progress=progress)
+        res = _identify(
+            d, free_k_cp=free_k_cp, cv=cv, simulate=simulate, progress=progress, loss=loss
+        )
     res.warnings = list(msgs)
     return res
 
 
 def cross_validate(
-    campaign: Campaign, *, free_k_cp: bool = False, simulate: bool = True
+    campaign: Campaign, *, free_k_cp: bool = False, simulate: bool = True, loss: str = "viscous"
 ) -> CrossValidation:
     """Leave-one-out cross-validated prediction errors of ``t_imp``, ``u_rel_f`` and ``t_tot``.
 
@@ -497,6 +589,8 @@ def cross_validate(
         Fit ``k_cp`` too.
     simulate : bool, optional
         Simulate (each fold's defect correction, the held-out case, the paper's model).
+    loss : {"viscous", "friction"}, optional
+        The loss model every fold fits.
 
     Returns
     -------
@@ -505,4 +599,4 @@ def cross_validate(
     """
     with collect():
         d = CampaignArrays.from_campaign(campaign)
-        return cross_validate_arrays(d, free_k_cp=free_k_cp, simulate=simulate)
+        return cross_validate_arrays(d, free_k_cp=free_k_cp, simulate=simulate, loss=loss)

@@ -34,10 +34,17 @@ def format_summary(res: IdentifyResult) -> str:
             if s.p_eq13 is None
             else f"eq. 13's p_eq13 = {1e3 * s.p_eq13:.3g} mm (from {s.p_eq13_source})"
         )
+        loss = (
+            s.f_cp.labelled(1.0, "N")
+            if s.f_cp is not None and s.f_cp.status != "given"
+            else s.b_c.labelled(1.0, "N s/m")
+        )
         lines.append(
             f"spring k_cp = {s.k_cp.value:g} N/m ({', '.join(s.cases)}): {s.p.labelled(1e3, 'mm')}, "
-            f"{s.b_c.labelled(1.0, 'N s/m')}; {p13}{out}"
+            f"{loss}; {p13}{out}"
         )
+    if res.loss_model is not None:
+        lines.append(f"loss model: {res.loss_model.text()}")
     if res.d_dc_status == "identified" and res.d_dc is not None:
         se = f" ± {1e3 * res.d_dc_stderr:.2g} mm" if res.d_dc_stderr is not None else ""
         lines.append(f"d_dc = {1e3 * res.d_dc:.4g} mm{se}")
@@ -68,7 +75,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
     Parameters
     ----------
     args : argparse.Namespace
-        ``campaign``, ``free_k_cp``.
+        ``campaign``, ``free_k_cp``, ``loss_model``.
 
     Returns
     -------
@@ -83,5 +90,9 @@ def run(args: argparse.Namespace) -> CommandOutput:
         workers=getattr(args, "workers", None),
         scheduler=getattr(args, "scheduler", None),
     )
-    res = identify_campaign(camp, free_k_cp=bool(getattr(args, "free_k_cp", False)))
+    res = identify_campaign(
+        camp,
+        free_k_cp=bool(getattr(args, "free_k_cp", False)),
+        loss=str(getattr(args, "loss_model", "auto") or "auto"),
+    )
     return CommandOutput(data=res.to_dict(), text=format_summary(res), warnings=list(res.warnings))

@@ -316,12 +316,14 @@ def plot_round_trip(result: IdentifyResult, axes: Any = None) -> Figure:
                 axes[1].plot(u, c.u_rel_f_sim / c.u_rel_0, ".", color="k", ms=4)
         p = s.p.value if s.p.value is not None else 0.0
         b = s.b_c.value
+        f = s.f_cp.value if s.f_cp is not None and s.f_cp.value is not None else 0.0
         k = s.k_cp.value if s.k_cp.value is not None else s.k_cp_nominal
         if cs and b is not None:
             c0 = cs[0]
             uu = np.linspace(0.008, 0.052, 120)
-            imp = T.pretensioned_spring_impact(k, p, b, uu, c0.mu_slow)
-            lab = f"k_cp={k:g} N/m: p={1e3 * p:.3g} mm, b_c={b:.3g} N s/m"
+            imp = T.pretensioned_spring_impact(k, p, b, uu, c0.mu_slow, f)
+            loss = f"f_cp={f:.3g} N" if f > 0 else f"b_c={b:.3g} N s/m"
+            lab = f"k_cp={k:g} N/m: p={1e3 * p:.3g} mm, {loss}"
             axes[0].plot(uu * 1e3, imp.t_imp, "-", color=col, lw=1, label=lab)
             axes[1].plot(uu * 1e3, np.asarray(imp.u_rel_f) / uu, "-", color=col, lw=1)
     axes[0].plot([], [], "k.", label="simulated at the identified parameters")

@@ -1,7 +1,7 @@
 """The report's paragraphs (plain text; the renderers escape them).
 
 :func:`report_notes` gives them in report order: the campaign, the pretension (``p``
-beside eq. 13's ``p_eq13``), the round trip, the cross-validated errors and, when the
+beside eq. 13's ``p_eq13``), the losses, the round trip, the cross-validated errors and, when the
 campaign has printed values, how ours compare with them.
 """
 
@@ -19,6 +19,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "campaign_note",
     "cross_validation_note",
+    "loss_note",
     "pretension_note",
     "printed_note",
     "report_notes",
@@ -101,6 +102,48 @@ def pretension_note(result: IdentifyResult) -> str:
         f"simulate's impedance mode when no k_c is given), which falls back on p.{ratio} "
         + "; ".join(parts)
         + "."
+    )
+
+
+def loss_note(result: IdentifyResult) -> str:
+    """The paragraph on the springs' losses: viscous damper or guide friction, and why.
+
+    Parameters
+    ----------
+    result : IdentifyResult
+        The identification.
+
+    Returns
+    -------
+    str
+        The paragraph, with each spring's loss parameter.
+    """
+    lm = result.loss_model
+    sel = lm.selected if lm is not None else "viscous"
+    per = "; ".join(
+        f"k_cp = {s.k_cp_nominal:g} N/m: "
+        + (
+            s.f_cp.labelled(1.0, "N")
+            if sel == "friction" and s.f_cp is not None
+            else s.b_c.labelled(1.0, "N s/m")
+        )
+        for s in result.springs
+    )
+    if lm is None:
+        return f"Losses: the viscous probe damper b_c. {per}."
+    chi = ", ".join(f"{k} {v:.4g}" for k, v in lm.chi2.items())
+    how = (
+        f"Both were fitted and the better fit kept (chi-square at the viscous fit's error scale: {chi})"
+        if lm.how == "auto"
+        else f"The {sel} model was asked for (identify --loss-model {sel})"
+    )
+    return (
+        "Losses. A spring's losses are one parameter: either the viscous probe damper b_c "
+        "(simulate --b-c), whose restitution does not rise with the closing speed, or the Coulomb "
+        "friction f_cp of the probe's guide (simulate --f-cp, with b_c = 0), which takes a fixed "
+        "share of a small impact's energy, so that its restitution rises with speed. "
+        f"{how}: {sel}. The other model's loss is held at 0 in the output, so that simulate, design "
+        f"and montecarlo --identified take the same physics back. {per}."
     )
 
 
@@ -199,11 +242,12 @@ def report_notes(
     Returns
     -------
     list of str
-        Campaign, pretension, round trip, cross-validation, then the printed comparison.
+        Campaign, pretension, losses, round trip, cross-validation, then the printed comparison.
     """
     notes = [
         campaign_note(source, n_cases, result),
         pretension_note(result),
+        loss_note(result),
         round_trip_note(result),
         cross_validation_note(result.cv),
     ]

@@ -23,6 +23,8 @@ def _spring(sp: SpringFit) -> dict[str, Any]:
         "p_eq13_source": sp.p_eq13_source,
         "b_c": sp.b_c.value,
         "b_c_stderr": sp.b_c.stderr,
+        "f_cp": sp.f_cp.value if sp.f_cp is not None else None,
+        "f_cp_stderr": sp.f_cp.stderr if sp.f_cp is not None else None,
     }
 
 

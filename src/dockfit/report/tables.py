@@ -323,6 +323,9 @@ def identified_springs_table(result: IdentifyResult) -> ReportTable:
                 "b_c (N s/m)": s.b_c.value,
                 "b_c stderr (N s/m)": s.b_c.stderr,
                 "b_c status": s.b_c.status,
+                "f_cp (N)": s.f_cp.value if s.f_cp is not None else None,
+                "f_cp stderr (N)": s.f_cp.stderr if s.f_cp is not None else None,
+                "f_cp status": s.f_cp.status if s.f_cp is not None else "",
                 "p_eq13 (mm)": to_mm(s.p_eq13),
                 "p_eq13 stderr (mm)": to_mm(s.p_eq13_stderr),
                 "p_eq13 source": s.p_eq13_source or "",
@@ -340,13 +343,21 @@ def identified_springs_table(result: IdentifyResult) -> ReportTable:
         "Identified parameters per spring",
         sp,
         "p: the physical pretension (the preload length that simulate --mode passive --p takes), "
-        "b_c: the probe damping (simulate's --b-c), fitted jointly to the measured t_imp and u_rel_f "
+        "b_c: the probe damping (simulate's --b-c) or f_cp: the Coulomb friction of the probe's guide "
+        f"(simulate's --f-cp; loss model: {_loss_text(result)}), fitted jointly to the measured t_imp "
+        "and u_rel_f "
         "with the exact model of the pretensioned spring (bound: only the one-sided 95 % bound is "
         "known). p_eq13: the paper's describing-function value (eq. 13, the spec's amplitude), fitted "
         "to the campaign's k_c column where given, else to the measured t_imp; 'p_eq13 from t_imp' "
         f"always from the measured t_imp. d_dc = {fmt_mm(result.d_dc, result.d_dc_stderr)}. "
         f"Outliers: {result.outlier_rule}.{_widening_note(result)}",
     )
+
+
+def _loss_text(result: IdentifyResult) -> str:
+    """The loss model in a few words (the other model's loss is held at 0)."""
+    lm = result.loss_model
+    return "viscous" if lm is None else lm.text()
 
 
 def _widening_note(result: IdentifyResult) -> str:

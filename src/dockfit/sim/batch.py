@@ -65,7 +65,7 @@ MAX_BATCH_EVENTS = 400
 EV_START, EV_END, EV_LIFT, EV_HIT, EV_FINAL = 0, 1, 2, 3, 4
 EVENT_NAMES = ("contact_start", "contact_end", "stop_lift", "stop_hit", "final")
 
-_FIELDS = ("m_c", "m_pt", "m_t", "k_p", "k_d", "gamma", "preload", "k_i", "b_i")
+_FIELDS = ("m_c", "m_pt", "m_t", "k_p", "k_d", "gamma", "preload", "k_i", "b_i", "friction")
 
 
 @dataclass(frozen=True)
@@ -84,6 +84,9 @@ class ModelBatch:
         Spring preload ``k_cp p``, N (0: no pretension stop).
     k_i, b_i : ndarray
         Kelvin-Voigt contact stiffness (N/m) and damping (N·s/m).
+    friction : ndarray, optional
+        Coulomb friction of the probe's guide, N (default none). Samples with friction are
+        run by :func:`~dockfit.sim.core.run_exact` (stick and slip are not batched).
     """
 
     m_c: FArr
@@ -95,6 +98,11 @@ class ModelBatch:
     preload: FArr
     k_i: FArr
     b_i: FArr
+    friction: FArr = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self) -> None:
+        if self.friction.size != self.m_c.size:
+            object.__setattr__(self, "friction", np.zeros(self.m_c.size) + self.friction)
 
     @classmethod
     def from_models(cls, models: Sequence[Model]) -> ModelBatch:
@@ -1062,7 +1070,7 @@ def run_batch_exact(
     if events is not None:
         for i in np.flatnonzero(lift0):
             events[i].append((0.0, "stop_lift"))
-    need_fb |= ~np.isfinite(u0) | (u0 <= 0)
+    need_fb |= ~np.isfinite(u0) | (u0 <= 0) | (mb.friction > 0)
     running &= ~need_fb
     while running.any():
         # tip back on its stop with the separation proven: uniform motion from here on

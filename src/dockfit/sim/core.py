@@ -150,7 +150,12 @@ class Phase:
     contact : bool
         Probe-drogue contact.
     stuck : bool
-        Tip resting on its pretension stop (``s = s' = 0``).
+        Tip at rest on the base: on its pretension stop (``s = s' = 0``), or held by the
+        probe's friction at the deflection it had when it stopped sliding (``s' = 0``).
+    sigma : int, optional
+        Sliding direction of a tip that is not stuck, with friction: ``+1`` while ``s' > 0``,
+        ``-1`` while ``s' < 0`` (the friction adds ``sigma * friction`` to the probe force);
+        0 without friction or when stuck.
     t1 : float, optional
         End time, s (set when the next phase starts; ``inf`` for the last one).
     _prop : object, optional
@@ -162,6 +167,7 @@ class Phase:
     y0: FArr
     contact: bool
     stuck: bool
+    sigma: int = 0
     t1: float = math.inf
     _prop: _Prop2 | _PropN | None = field(default=None, repr=False)
 
@@ -174,20 +180,24 @@ class Phase:
         s0, sd0 = xc - xp, vc - vp
         d0, dd0 = xp - xt, vp - vt
         if self.stuck:
-            s0 = sd0 = 0.0
+            # on the stop s = 0; held by friction, the deflection stays what it was
+            s0 = s0 if m.friction > 0 else 0.0
+            sd0 = 0.0
         self.s0, self.sd0, self.d0, self.dd0 = s0, sd0, d0, dd0
         r = m.m_c / m.M_c
         self.g0 = d0 + r * s0  # Chaser-CM to Target gap
         self.gd = dd0 + r * sd0
+        P = m.preload + self.sigma * m.friction  # constant part of the probe force, N
+        self.P = P
         if self.contact and not self.stuck:
-            A, f = _contact_matrix(m)
+            A, f = _contact_matrix(m, P)
             self._prop = _PropN(A, f, np.array([s0, d0, sd0, dd0]))
         elif self.contact and self.stuck:
             A = np.array([[0.0, 1.0], [-m.k_i / m.mu_2, -m.b_i / m.mu_2]])
             self._prop = _Prop2(A, np.zeros(2), np.array([d0, dd0]))
         elif not self.stuck:
             A = np.array([[0.0, 1.0], [-m.k_p / m.mu_c, -m.k_d / m.mu_c]])
-            f = np.array([0.0, -m.preload / m.mu_c])
+            f = np.array([0.0, -P / m.mu_c])
             self._prop = _Prop2(A, f, np.array([s0, sd0]))
         else:
             self._prop = None
@@ -229,10 +239,10 @@ class Phase:
         if self.contact:
             assert self._prop is not None
             w = self._prop(tau)
-            return z, w[0], z, w[1]
+            return z + self.s0, w[0], z, w[1]
         gap = self.g0 + self.gd * tau
         if self.stuck:
-            return z, gap, z, z + self.gd
+            return z + self.s0, gap - r * self.s0, z, z + self.gd
         assert self._prop is not None
         w = self._prop(tau)
         return w[0], gap - r * w[0], w[1], self.gd - r * w[1]
@@ -249,14 +259,11 @@ class Phase:
         -------
         F_i, F_c : ndarray
             Contact force on the tip (N, pushes it back) and force of the base on the tip
-            (N, net of spring, damper and stop).
+            (N, net of spring, damper, friction and stop).
         """
         m = self.model
         Fi = m.k_i * d + m.b_i * dd if self.contact else np.zeros_like(d)
-        if self.stuck:
-            Fc = Fi * (m.m_c / m.M_c)
-        else:
-            Fc = m.k_p * s + m.k_d * sd + m.gamma * Fi + m.preload
+        Fc = Fi * (m.m_c / m.M_c) if self.stuck else m.k_p * s + m.k_d * sd + m.gamma * Fi + self.P
         return Fi, Fc
 
     def accel(self, s: FArr, d: FArr, sd: FArr, dd: FArr) -> tuple[FArr, FArr]:
@@ -338,8 +345,28 @@ def _ev_stop_lift(
     ph: Phase, s: FArr, d: FArr, sd: FArr, dd: FArr, sdd: FArr, ddd: FArr
 ) -> tuple[FArr, FArr]:
     m = ph.model
-    thr = m.preload * m.M_c / m.m_c
+    thr = (m.preload + m.friction) * m.M_c / m.m_c
     return m.k_i * d + m.b_i * dd - thr, m.k_i * dd + m.b_i * ddd
+
+
+def _ev_slide_end(
+    ph: Phase, s: FArr, d: FArr, sd: FArr, dd: FArr, sdd: FArr, ddd: FArr
+) -> tuple[FArr, FArr]:
+    return -ph.sigma * sd, -ph.sigma * sdd
+
+
+def _ev_slip(
+    ph: Phase, s: FArr, d: FArr, sd: FArr, dd: FArr, sdd: FArr, ddd: FArr
+) -> tuple[FArr, FArr]:
+    m = ph.model
+    a = m.m_c / m.M_c - m.gamma
+    D = a * (m.k_i * d + m.b_i * dd) - (m.k_p * s + m.preload)
+    sg = np.where(D >= 0, 1.0, -1.0)
+    return np.abs(D) - m.friction, sg * a * (m.k_i * dd + m.b_i * ddd)
+
+
+def _at_stop(ph: Phase) -> bool:
+    return ph.model.pretension and ph.s0 == 0.0
 
 
 def _events_for(ph: Phase) -> list[tuple[str, _EvFn]]:
@@ -348,12 +375,18 @@ def _events_for(ph: Phase) -> list[tuple[str, _EvFn]]:
         ev.append(("contact_end", _ev_contact_end))
     else:
         ev.append(("contact_start", _ev_contact_start))
-    if ph.model.pretension:
-        if ph.stuck:
-            if ph.contact:
+    m = ph.model
+    if ph.stuck:
+        if ph.contact:
+            if _at_stop(ph):
                 ev.append(("stop_lift", _ev_stop_lift))
-        else:
+            elif m.friction > 0:
+                ev.append(("slip", _ev_slip))
+    else:
+        if m.pretension:
             ev.append(("stop_hit", _ev_stop_hit))
+        if m.friction > 0:
+            ev.append(("slide_end", _ev_slide_end))
     return ev
 
 
@@ -472,7 +505,7 @@ def _scan(ph: Phase, scale: float, *, proven: bool = False) -> _ScanResult:
     """
     evs = _events_for(ph)
     if proven:
-        evs = [e for e in evs if e[0] == "stop_hit"]
+        evs = [e for e in evs if e[0] in ("stop_hit", "slide_end")]
     grid = _Grid(ph.eigenvalues, scale)
     lam_mag = np.abs(ph.eigenvalues)
     slow = float(lam_mag[lam_mag > 0].min()) if np.any(lam_mag > 0) else 1.0 / scale
@@ -653,10 +686,41 @@ def _merge(m: Model, y: FArr) -> FArr:
 
 
 def _lift_now(m: Model, y: FArr) -> bool:
-    """Whether a stuck tip in contact lifts off at once (force beyond the preload)."""
+    """Whether a stuck tip in contact lifts off at once (force beyond preload and friction)."""
     d, dd = y[2] - y[4], y[3] - y[5]
     Fi = m.k_i * d + m.b_i * dd
-    return bool(Fi * m.m_c / m.M_c > m.preload)
+    return bool(Fi * m.m_c / m.M_c > m.preload + m.friction)
+
+
+def _hold(m: Model, y: FArr, contact: bool) -> tuple[bool, int]:
+    """Coulomb's law for a tip at rest on the base: held (True, 0) or sliding (False, sign).
+
+    The friction must supply ``D = (m_c/M_c - gamma) F_i - k_p s - preload`` (N) to keep
+    the tip moving with the base; it holds while ``|D| <= friction`` (on the stop the stop
+    takes any ``D < 0``), else the tip slides the way ``D`` pushes it (``D > 0``: back).
+    """
+    s = y[0] - y[2]
+    on_stop = m.pretension and s == 0.0
+    D = _hold_force(m, y, contact)
+    f = m.friction
+    if abs(D) <= f or (on_stop and D < 0):
+        return True, 0
+    return False, (1 if D > 0 else -1)
+
+
+def _hold_force(m: Model, y: FArr, contact: bool) -> float:
+    """The force ``D`` (N) the friction must supply to hold a tip at rest (see :func:`_hold`)."""
+    s = y[0] - y[2]
+    Fi = m.k_i * (y[2] - y[4]) + m.b_i * (y[3] - y[5]) if contact else 0.0
+    return float((m.m_c / m.M_c - m.gamma) * Fi - (m.k_p * s + m.preload))
+
+
+def _stop_sliding(m: Model, y: FArr) -> FArr:
+    """Tip and base at one velocity (momentum kept), positions unchanged: ``s' = 0``."""
+    y = y.copy()
+    v = (m.m_c * y[1] + m.m_pt * y[3]) / m.M_c
+    y[1] = y[3] = v
+    return y
 
 
 def run_exact(model: Model, u0: float) -> Trajectory:
@@ -679,16 +743,21 @@ def run_exact(model: Model, u0: float) -> Trajectory:
     y = np.array([0.0, u0, 0.0, u0, 0.0, 0.0])
     contact = True
     stuck = m.pretension
+    sigma = 0
+    fric = m.friction > 0
     events: list[tuple[float, str]] = [(0.0, "contact_start")]
     if stuck and _lift_now(m, y):
         stuck = False
+        sigma = 1 if fric else 0
         events.append((0.0, "stop_lift"))
+    elif fric and not stuck:
+        stuck, sigma = _hold(m, y, contact)  # the tip starts at rest on the base
     t = 0.0
     phases: list[Phase] = []
     peak, peak_t = 0.0, 0.0
     proven = False
     while True:
-        ph = Phase(m, t, y, contact, stuck)
+        ph = Phase(m, t, y, contact, stuck, sigma)
         if phases:
             phases[-1].t1 = t
         phases.append(ph)
@@ -708,9 +777,10 @@ def run_exact(model: Model, u0: float) -> Trajectory:
                     if fp > peak:
                         peak, peak_t = fp, t + tp
         if res.kind == "final":
-            if m.pretension and not stuck:
+            if (m.pretension or fric) and not stuck:
                 # no contact is possible any more, but the lifted tip still returns to its
-                # stop: follow it there so the last phase is exact for all later times
+                # stop (or, with friction, comes to rest): follow it there so the last phase
+                # is exact for all later times
                 proven = True
                 phases.pop()
                 continue
@@ -726,15 +796,32 @@ def run_exact(model: Model, u0: float) -> Trajectory:
             contact = True
         elif kind == "stop_lift":
             stuck = False
+            sigma = 1 if fric else 0
+        elif kind == "slip":
+            stuck, sigma = _hold(m, y, contact)
+            if stuck:  # round-off at the threshold: it slips the way the force pushes
+                sigma = 1 if _hold_force(m, y, contact) >= 0 else -1
+                stuck = False
+        elif kind == "slide_end":
+            y = _stop_sliding(m, y)
+            stuck, sigma = _hold(m, y, contact)
         elif kind == "stop_hit":
             y = _merge(m, y)
             stuck = True
+            sigma = 0
             if contact and m.k_i * (y[2] - y[4]) + m.b_i * (y[3] - y[5]) < 0:
                 contact = False  # the merge reverses the tip: the contact ends at once
                 events.append((t, "contact_end"))
-        if stuck and contact and kind in ("stop_hit", "contact_start") and _lift_now(m, y):
-            stuck = False
-            events.append((t, "stop_lift"))
+        if stuck and contact and kind in ("stop_hit", "contact_start"):
+            if not fric or (m.pretension and y[0] - y[2] == 0.0):
+                if _lift_now(m, y):
+                    stuck = False
+                    sigma = 1 if fric else 0
+                    events.append((t, "stop_lift"))
+            elif fric:
+                stuck, sigma = _hold(m, y, contact)
+                if not stuck:
+                    events.append((t, "slip"))
         if len(events) > _MAX_EVENTS:
             raise AnalysisError(
                 f"the simulation switched modes more than {_MAX_EVENTS} times (endless chatter); "

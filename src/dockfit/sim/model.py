@@ -41,8 +41,10 @@ class Model:
     """Resolved linear model of one simulation (SI).
 
     The probe force on the tip (from the Chaser base) is
-    ``F_c = k_p s + k_d s' + gamma F_i + preload`` while the tip is free of its stop
-    (``preload = k_cp p`` only for the pretensioned passive spring), and the contact force is
+    ``F_c = k_p s + k_d s' + gamma F_i + preload + friction sign(s')`` while the tip slides,
+    free of its stop (``preload = k_cp p`` only for the pretensioned passive spring); a tip at
+    rest on the base (``s' = 0``) stays there while the force needed to hold it differs from
+    the rest of ``F_c`` by at most ``friction`` (Coulomb's law). The contact force is
     ``F_i = k_i delta + b_i delta'`` while in contact.
 
     Attributes
@@ -59,6 +61,8 @@ class Model:
         Spring preload ``k_cp p``, N (0: no pretension stop).
     k_i, b_i : float
         Kelvin–Voigt contact stiffness (N/m) and damping (N·s/m).
+    friction : float
+        Coulomb friction force between the tip and the base (the probe's guide), N (0: none).
     """
 
     m_c: float
@@ -70,6 +74,7 @@ class Model:
     preload: float
     k_i: float
     b_i: float
+    friction: float = 0.0
 
     @property
     def M_c(self) -> float:
@@ -107,6 +112,7 @@ SIM_RANGES: dict[str, tuple[float, float, str]] = {
     "mass": (1e-9, 1e9, "kg"),
     "stiffness": (1e-6, 1e13, "N/m"),
     "damping": (0.0, 1e13, "N·s/m"),
+    "force": (0.0, 1e9, "N"),
     "speed": (1e-9, 1e3, "m/s"),
 }
 
@@ -131,8 +137,8 @@ def _pos(name: str, v: float | None) -> None:
 #: Names that a resolution takes: the parameter keys, the closing speed and the impedance
 #: parameters (NaN = not given).
 RESOLVE_NAMES: tuple[str, ...] = (
-    "m_c", "m_t", "m_pt", "k_cp", "p", "p_eq13", "k_c", "b_c", "k_i", "b_i", "b_i_frac", "d_dc",
-    "t_d", "u0", "k_f", "b_f", "m_f",
+    "m_c", "m_t", "m_pt", "k_cp", "p", "p_eq13", "k_c", "b_c", "f_cp", "k_i", "b_i", "b_i_frac",
+    "d_dc", "t_d", "u0", "k_f", "b_f", "m_f",
 )  # fmt: skip
 
 #: Why a parameter set has no probe model (codes of ``resolve_arrays()["missing"]``).
@@ -158,7 +164,7 @@ def resolve_arrays(cols: Mapping[str, ArrayLike], mode: str) -> dict[str, FArr]:
     Returns
     -------
     dict of ndarray
-        ``k_p, k_d, gamma, preload, k_i, b_i`` (the :class:`Model`), ``k_c, b_c, k_f, b_f,
+        ``k_p, k_d, gamma, preload, k_i, b_i, friction`` (the :class:`Model`), ``k_c, b_c, k_f, b_f,
         m_f, b_i_frac, p, mu, mu_c_ef``, and ``missing`` (0, or the code of the missing
         probe parameter).
     """
@@ -179,6 +185,7 @@ def resolve_arrays(cols: Mapping[str, ArrayLike], mode: str) -> dict[str, FArr]:
         b_i_frac = np.where(given["b_i"], c["b_i"] / crit, frac_in)
         mu_c = np.asarray(theory.chaser_effective_mass(m_pt, m_c), dtype=float)
         p = np.where(given["p"], c["p"], 0.0)
+        friction = np.where(given["f_cp"], c["f_cp"], 0.0)
         missing = np.zeros(shape, np.int64)
         nan = np.full(shape, np.nan)
         if mode == "impedance":
@@ -227,6 +234,7 @@ def resolve_arrays(cols: Mapping[str, ArrayLike], mode: str) -> dict[str, FArr]:
         "preload": np.asarray(preload, dtype=float),
         "k_i": np.asarray(k_i, dtype=float),
         "b_i": np.asarray(b_i, dtype=float),
+        "friction": np.asarray(friction, dtype=float),
         "k_c": np.asarray(k_p, dtype=float),
         "b_c": np.asarray(k_d, dtype=float),
         "k_f": np.asarray(k_f_r, dtype=float),
@@ -282,8 +290,8 @@ def _rows_valid(c: Mapping[str, FArr], r: Mapping[str, FArr]) -> BArr:
     u0 = c["u0"]
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(u0) & (u0 > 0) & rng(u0, "speed")
-        for k in ("m_c", "m_t", "m_pt", "k_cp", "p", "p_eq13", "k_c", "b_c", "k_i", "b_i",
-                  "b_i_frac", "d_dc", "t_d"):  # fmt: skip
+        for k in ("m_c", "m_t", "m_pt", "k_cp", "p", "p_eq13", "k_c", "b_c", "f_cp", "k_i",
+                  "b_i", "b_i_frac", "d_dc", "t_d"):  # fmt: skip
             v = c[k]
             g = ~np.isnan(v)
             bad = g & ~np.isfinite(v)
@@ -300,6 +308,7 @@ def _rows_valid(c: Mapping[str, FArr], r: Mapping[str, FArr]) -> BArr:
             ok &= opt(c[k], "stiffness")
         for k in ("b_c", "b_i"):
             ok &= opt(c[k], "damping")
+        ok &= opt(c["f_cp"], "force")
         ok &= opt(c["m_f"], "mass") & opt(c["k_f"], "stiffness") & opt(c["b_f"], "damping")
         for k in ("k_f", "m_f"):
             v = c[k]
@@ -336,10 +345,10 @@ class ResolvedBatch:
         Returns
         -------
         dict of ndarray
-            ``m_c, m_pt, m_t, k_p, k_d, gamma, preload, k_i, b_i``.
+            ``m_c, m_pt, m_t, k_p, k_d, gamma, preload, k_i, b_i, friction``.
         """
         return {k: self.values[k] for k in ("m_c", "m_pt", "m_t", "k_p", "k_d", "gamma",
-                                            "preload", "k_i", "b_i")}  # fmt: skip
+                                            "preload", "k_i", "b_i", "friction")}  # fmt: skip
 
 
 def resolve_batch(cols: Mapping[str, ArrayLike], mode: str) -> ResolvedBatch:
@@ -459,6 +468,8 @@ def resolve_model(
     for nm in ("b_c", "b_i"):
         if getattr(params, nm) is not None:
             _in_range(nm, getattr(params, nm), "damping")
+    if params.f_cp is not None:
+        _in_range("f_cp", params.f_cp, "force")
     if m_f is not None:
         _in_range("m_f", m_f, "mass")
     if k_f is not None:
@@ -491,7 +502,7 @@ def resolve_model(
     _in_range("the contact damping b_i", b_i, "damping")
     model = Model(
         m_c=m_c, m_pt=m_pt, m_t=m_t, k_p=k_p, k_d=k_d, gamma=r["gamma"], preload=r["preload"],
-        k_i=r["k_i"], b_i=b_i,
+        k_i=r["k_i"], b_i=b_i, friction=r["friction"],
     )  # fmt: skip
     with np.errstate(all="ignore"):
         lam = np.abs(np.linalg.eigvals(_contact_matrix(model)[0]))
@@ -524,14 +535,19 @@ def resolve_model(
         "k_i": r["k_i"],
         "b_i": b_i,
         "b_i_frac": r["b_i_frac"],
+        "f_cp": r["friction"],
         "mu": r["mu"],
         "mu_c_ef": r["mu_c_ef"],
     }
     return model, resolved
 
 
-def _contact_matrix(m: Model) -> tuple[FArr, FArr]:
-    """4x4 matrix and affine term of ``(s, delta, s', delta')`` in contact (tip free)."""
+def _contact_matrix(m: Model, preload: float | None = None) -> tuple[FArr, FArr]:
+    """4x4 matrix and affine term of ``(s, delta, s', delta')`` in contact (tip free).
+
+    ``preload`` (N) is the constant part of the probe force (default ``m.preload``; a
+    sliding tip adds its friction to it).
+    """
     Fi = np.array([0.0, m.k_i, 0.0, m.b_i])
     Fc = np.array([m.k_p, 0.0, m.k_d, 0.0]) + m.gamma * Fi
     A = np.zeros((4, 4))
@@ -539,5 +555,6 @@ def _contact_matrix(m: Model) -> tuple[FArr, FArr]:
     A[1, 3] = 1.0
     A[2] = -Fc / m.mu_c + Fi / m.m_pt
     A[3] = Fc / m.m_pt - Fi * (1.0 / m.m_pt + 1.0 / m.m_t)
-    f = np.array([0.0, 0.0, -m.preload / m.mu_c, m.preload / m.m_pt])
+    P = m.preload if preload is None else preload
+    f = np.array([0.0, 0.0, -P / m.mu_c, P / m.m_pt])
     return A, f

@@ -1,7 +1,8 @@
 """Identified parameters as a distribution: one spring of ``dockfit identify --json``.
 
 The identify output has a ``springs`` list, one object per distinct ``k_cp``. Each spring
-gives, for each identified simulate parameter ``NAME`` (``p``, the damping ``b_c``), the
+gives, for each identified simulate parameter ``NAME`` (``p``, the damping ``b_c`` or the
+friction ``f_cp``), the
 value ``NAME``, its one-sigma ``NAME_stderr`` and ``NAME_status`` (``"identified"``,
 ``"bound"`` with ``NAME_bound``, or ``"not identifiable"``), and
 ``"covariance": {"names": [...], "matrix": [[...]]}`` over the identified names (SI). The
@@ -256,7 +257,7 @@ _HINT = "give the file 'dockfit identify CAMPAIGN --json FILE' wrote"
 
 #: The spring's keys that ``simulate`` and ``design`` take from ``--identified`` (and the
 #: campaign's ``d_dc``).
-POINT_KEYS: tuple[str, ...] = ("k_cp", "p", "p_eq13", "b_c", "b_i", "b_i_frac")
+POINT_KEYS: tuple[str, ...] = ("k_cp", "p", "p_eq13", "b_c", "f_cp", "b_i", "b_i_frac")
 
 
 def identified_point(path: str | Path, k_cp: float | None) -> tuple[dict[str, float], list[str]]:
@@ -468,8 +469,8 @@ def _the_rest(
         if n == "d_dc" and _num(doc.get("d_dc")) is not None:
             fixed[n] = float(doc["d_dc"])  # identified without a standard error
             continue
-        if status is None and n != "d_dc" and _num(spring.get(n)) is not None:
-            fixed[n] = float(spring[n])
+        if status in (None, "given") and n != "d_dc" and _num(spring.get(n)) is not None:
+            fixed[n] = float(spring[n])  # e.g. the loss model's b_c = 0 or f_cp = 0
             continue
         what = {"bound": f"only bounded ({n} <= {spring.get(f'{n}_bound')})"}.get(
             str(status), "not identifiable" if status else "not identified"
