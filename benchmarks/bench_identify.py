@@ -6,12 +6,15 @@ stderr columns given), written to a temporary file.
 
 Both are timed the way a user runs them, as a fresh process (start-up and imports included):
 
-* ``dockfit identify FILE --json /dev/null``: reading, the fit with the simulator's defect
+* ``dockfit identify FILE --loss-model viscous --json /dev/null`` (the baseline's model):
+  reading, the fit with the simulator's defect
   correction, noise model, outliers, one-sided bounds, d_dc, eq. 13, and the leave-one-out
   cross-validation with the paper's model beside it. Its fits are lmfit's ``least_squares``
   method without lmfit's import: scipy's ``least_squares`` with the arguments lmfit passes it,
   all springs of a problem in one parameter vector, a Jacobian from one perturbation per
-  parameter kind for all springs (lmfit's ``MinimizerResult`` is built on demand);
+  parameter kind for all springs (lmfit's ``MinimizerResult`` is built on demand); and the
+  default ``dockfit identify FILE --json /dev/null``, which fits both loss models (the
+  viscous damper and the guide friction) and keeps the better one, about twice the fitting;
 * the baseline, ``python bench_identify.py --baseline FILE``: what one would write with lmfit
   for the *same model*: per spring an ``lmfit.minimize`` (``least_squares``) of p and b_c on the
   slow-mode closed form plus the simulator's defect, refitted after each defect round (the
@@ -58,9 +61,10 @@ def wall_seconds(cmd: list[str], repeat: int) -> list[float]:
     return out
 
 
-def cli_seconds(path: Path, repeat: int) -> list[float]:
+def cli_seconds(path: Path, repeat: int, loss: str = "viscous") -> list[float]:
     exe = Path(sys.executable).with_name("dockfit")
-    return wall_seconds([str(exe), "identify", str(path), "--json", "/dev/null", "--quiet"], repeat)
+    cmd = [str(exe), "identify", str(path), "--loss-model", loss, "--json", "/dev/null", "--quiet"]
+    return wall_seconds(cmd, repeat)
 
 
 def baseline_seconds(path: Path, repeat: int) -> list[float]:
@@ -155,7 +159,7 @@ def ours(path: Path) -> tuple[float, dict[float, float]]:
     from dockfit.identify import identify_campaign
 
     t0 = time.perf_counter()
-    r = identify_campaign(load_campaign(path), progress=False)
+    r = identify_campaign(load_campaign(path), progress=False, loss="viscous")
     dt = time.perf_counter() - t0
     return dt, {
         s.k_cp_nominal: (s.p.value if s.p.value is not None else math.nan) for s in r.springs
@@ -182,6 +186,7 @@ def main() -> None:
         big_campaign(max(args.cases // 10, 1), 10, big)
         for name, path in (("paper (11 cases)", PAPER), (f"twin ({args.cases} cases)", big)):
             cli = statistics.median(cli_seconds(path, args.repeat))
+            cli_auto = statistics.median(cli_seconds(path, args.repeat, "auto"))
             base = statistics.median(baseline_seconds(path, args.repeat))
             t_ours, p_ours = ours(path)
             t_base, p_base = lmfit_loop(path)
@@ -191,7 +196,8 @@ def main() -> None:
                 f"{cli:.2f} s, plain lmfit loop {base:.2f} s, ratio {base / cli:.2f}x | in process "
                 f"(no start-up): dockfit {t_ours:.2f} s (does more: noise model, outliers, bounds, "
                 f"d_dc, eq. 13, paper columns), lmfit loop {t_base:.2f} s, ratio {t_base / t_ours:.2f}x "
-                f"| max |p_dockfit - p_lmfit| = {1e3 * dp:.2g} mm"
+                f"| max |p_dockfit - p_lmfit| = {1e3 * dp:.2g} mm | default (both loss models): "
+                f"dockfit identify {cli_auto:.2f} s, ratio {base / cli_auto:.2f}x"
             )
 
 

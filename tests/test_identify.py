@@ -241,16 +241,21 @@ def test_paper_campaign_identification():
     # the printed k_c of C-2 contradicts eq. 13 for spring C
     assert r.case("C-2").outlier_k_c and not r.case("C-1").outlier_k_c
     assert "C-2" in c.p_eq13_k_c_outliers
-    # eq. 19's dampers in series cannot produce the losses; the identified b_c can
+    # eq. 19's dampers in series cannot produce the losses; the identified ones can
     assert all(x.b_i_eq19 is None and x.b_i_eq19_explained is False for x in r.cases)
     assert any("eq. 19" in w for w in r.warnings)
     assert r.round_trip["u_rel_f"].n_within_2_sigma == r.round_trip["u_rel_f"].n == 11
     assert r.case("C-3").k_c is None and r.case("C-3").t_imp_sim is not None
     assert 0.009 < r.d_dc < 0.013
-    # leave-one-out errors: at least as good as the previous (eq. 13) model on t_imp (3.35 %);
-    # u_rel_f measured 6.89 % against its 6.79 % (see the report)
+    # the losses: the guide's friction fits the paper's restitution (rising with speed) better
+    # than a viscous damper, with the same number of parameters
+    assert r.loss_model.selected == "friction" and r.loss_model.how == "auto"
+    assert r.loss_model.chi2["friction"] < r.loss_model.chi2["viscous"]
+    assert all(x.f_cp.status == "identified" and x.b_c.value == 0.0 for x in r.springs)
+    # leave-one-out errors: at least as good as the previous (eq. 13) model's 3.3 % / 6.8 %
     assert r.cv.error("t_imp", "identified") <= 3.35
-    assert r.cv.error("u_rel_f", "identified") <= 6.9
+    assert r.cv.error("u_rel_f", "identified") <= 6.8
+    assert r.cv.error("t_tot", "identified") <= 5.0
     assert r.cv.error("u_rel_f", "theory") == pytest.approx(12.5, abs=0.05)
 
 
@@ -470,3 +475,86 @@ def test_simulate_and_design_take_an_identified_spring(tmp_path, capsys):
         assert main(["simulate", *masses, "--identified", str(ident), *extra, "--u0", "0.02"]) == 3
         err = capsys.readouterr().err
         assert err.startswith("dockfit: error:") and "--k-cp" in err and err.count("\n") == 1
+
+
+# ---------------------------------------------------------------------------------------
+# the loss model: viscous damper or guide friction
+# ---------------------------------------------------------------------------------------
+
+F_TRUE = {130.0: 0.05, 220.0: 0.08, 270.0: 0.03}
+
+
+def test_friction_twins_are_identified_with_their_friction():
+    """Twin campaigns whose probes have guide friction (no damper): auto chooses friction,
+    p and f_cp come back within their errors, and re-simulating reproduces the measurements."""
+    p_true = {130.0: 0.0008, 220.0: 0.0, 270.0: 0.0015}
+    zero = {k: 0.0 for k in p_true}
+    z_p, z_f = [], []
+    for seed in range(4):
+        c = make_twin_campaign(p=p_true, b_c=zero, d_dc=D_TRUE, seed=seed, f_cp=F_TRUE)
+        r = identify_campaign(c, cv=False)
+        assert r.loss_model.selected == "friction"
+        for s in r.springs:
+            k = s.k_cp_nominal
+            assert s.b_c.value == 0.0 and s.b_c.status == "given"
+            assert s.f_cp.status == "identified"
+            z_f.append((s.f_cp.value - F_TRUE[k]) / s.f_cp.stderr)
+            if s.p.status == "identified":
+                assert abs(s.p.value - p_true[k]) < 3 * s.p.stderr  # 10 ms noise on t_imp
+                z_p.append((s.p.value - p_true[k]) / s.p.stderr)
+            else:
+                assert s.p.status == "bound" and p_true[k] <= s.p.bound
+        assert r.round_trip["u_rel_f"].n_within_2_sigma >= 10
+    assert np.mean(np.abs(z_f) < 2) >= 0.8 and np.mean(np.abs(z_p) < 2) >= 0.8
+
+
+def test_viscous_twins_keep_the_viscous_model():
+    """Twin campaigns of the viscous probe: the friction model does not fit them as well."""
+    picks = []
+    for seed in range(6):
+        c = make_twin_campaign(p=P_TRUE, b_c=B_TRUE, d_dc=D_TRUE, seed=seed)
+        r = identify_campaign(c, cv=False)
+        picks.append(r.loss_model.selected)
+        if r.loss_model.selected == "viscous":
+            assert all(s.f_cp.value == 0.0 and s.f_cp.status == "given" for s in r.springs)
+    assert picks.count("viscous") == 6, picks
+
+
+def test_the_loss_model_can_be_chosen(capsys):
+    """identify --loss-model viscous|friction; the JSON says which and why."""
+    from dockfit.cli import main
+
+    for loss in ("viscous", "friction"):
+        assert main(["identify", str(PAPER), "--loss-model", loss, "--json", "-"]) == 0
+        doc = json.loads(capsys.readouterr().out)
+        assert doc["loss_model"]["selected"] == loss and doc["loss_model"]["how"] == "given"
+        key, other = ("b_c", "f_cp") if loss == "viscous" else ("f_cp", "b_c")
+        for sp in doc["springs"]:
+            assert sp[f"{other}_status"] == "given" and sp[other] == 0.0
+            assert sp[f"{key}_status"] == "identified" and sp[f"{key}_stderr"] > 0
+            assert key in sp["covariance"]["names"] and other not in sp["covariance"]["names"]
+    assert main(["identify", str(PAPER), "--loss-model", "dry"]) == 2
+    assert capsys.readouterr().err.startswith("dockfit: error:")
+
+
+def test_montecarlo_samples_an_identified_friction(tmp_path, capsys):
+    """montecarlo --identified with a friction spring draws f_cp (and never b_c) from the fit."""
+    import pandas as pd
+
+    from dockfit.cli import main
+
+    ident = tmp_path / "identified.json"
+    assert main(["identify", str(PAPER), "--json", str(ident)]) == 0
+    doc = json.loads(ident.read_text())
+    sp = doc["springs"][1]
+    draws = tmp_path / "draws.csv"
+    rc = main(["montecarlo", "--m-c", "23", "--m-t", "15.1", "--m-pt", "0.003", "--identified",
+               str(ident), "--k-cp", "220", "--u0", "0.02", "--t-d", "1.5", "--samples", "400",
+               "--samples-out", str(draws), "--json", "-"])  # fmt: skip
+    assert rc == 0
+    capsys.readouterr()
+    df = pd.read_csv(draws)
+    assert "f_cp" in df and df["f_cp"].min() >= 0
+    assert abs(df["f_cp"].mean() - sp["f_cp"]) < 4 * sp["f_cp_stderr"] / 20
+    assert df["f_cp"].std() == pytest.approx(sp["f_cp_stderr"], rel=0.2)
+    assert "b_c" not in df or (df["b_c"] == 0).all()

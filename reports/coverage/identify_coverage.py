@@ -131,7 +131,11 @@ def mcap_study(n: int, duration_s: float) -> dict[str, object]:
                         "b_c": s.b_c.value,
                         "b_c_stderr": s.b_c.stderr,
                         "b_c_status": s.b_c.status,
-                        "b_c_covered": covered(s.b_c, b_true[k]),
+                        "b_c_covered": covered(s.b_c, b_true[k])
+                        if res.loss_model is None or res.loss_model.selected == "viscous"
+                        else None,
+                        "loss_model": res.loss_model.selected if res.loss_model else "viscous",
+                        "f_cp": s.f_cp.value if s.f_cp is not None else None,
                         "speeds_mm_s": [round(u * 1e3, 2) for _, _, _, kk, u in design if kk == k],
                     }
                 )
@@ -146,7 +150,10 @@ def mcap_study(n: int, duration_s: float) -> dict[str, object]:
                         "p_covered": covered(s.p, p_true[k]),
                         "p_within_0.2mm": s.p.value is not None
                         and abs(s.p.value - p_true[k]) < 2e-4,
-                        "b_c_covered": covered(s.b_c, b_true[k]),
+                        "b_c_covered": covered(s.b_c, b_true[k])
+                        if ctl.loss_model is None or ctl.loss_model.selected == "viscous"
+                        else None,
+                        "loss_model": ctl.loss_model.selected if ctl.loss_model else "viscous",
                         "p_status": s.p.status,
                     }
                 )
@@ -163,9 +170,10 @@ def mcap_study(n: int, duration_s: float) -> dict[str, object]:
 
     def summary(sel: list[dict[str, object]]) -> dict[str, object]:
         pc = [bool(r["p_covered"]) for r in sel]
-        bc = [bool(r["b_c_covered"]) for r in sel]
+        bc = [bool(r["b_c_covered"]) for r in sel if r["b_c_covered"] is not None]
         return {
             "springs": len(sel),
+            "friction_selected": sum(r["loss_model"] == "friction" for r in sel),
             "p_within_0.2mm": frac([bool(r["p_within_0.2mm"]) for r in sel]),
             "p_within_2_sigma_or_bound": frac(pc),
             "p_within_2_sigma_or_bound_95ci": wilson(pc),
@@ -209,14 +217,17 @@ def mcap_study(n: int, duration_s: float) -> dict[str, object]:
 
 def csv_scenario(n: int, **kw: object) -> dict[str, object]:
     hit: dict[str, list[bool]] = {"p": [], "b_c": [], "d_dc": []}
-    flags = cases = 0
+    flags = cases = fric = 0
     for seed in range(n):
         c = make_twin_campaign(p=P, b_c=B, d_dc=D, seed=seed, **kw)  # type: ignore[arg-type]
         r = identify_campaign(c, cv=False)
+        viscous = r.loss_model is None or r.loss_model.selected == "viscous"
+        fric += not viscous
         for s in r.springs:
             k = s.k_cp_nominal
             hit["p"].append(covered(s.p, P[k]))
-            hit["b_c"].append(covered(s.b_c, B[k]))
+            if viscous:
+                hit["b_c"].append(covered(s.b_c, B[k]))
         hit["d_dc"].append(abs(r.d_dc - D) < 2 * r.d_dc_stderr)
         flags += sum(x.outlier for x in r.cases)
         cases += len(r.cases)
@@ -224,6 +235,7 @@ def csv_scenario(n: int, **kw: object) -> dict[str, object]:
     for k, v in hit.items():
         out[k] = {"within_2_sigma": frac(v), "n": len(v)}
     out["false_flag_rate"] = flags / cases
+    out["friction_selected"] = fric
     return out
 
 

@@ -43,8 +43,13 @@ FArr = np.ndarray
 def simulate(
     m_c: FArr, m_t: FArr, m_pt: FArr, k_cp: FArr, p: FArr, b_c: FArr, u0: FArr, k_i: FArr,
     b_i: FArr, *, k_stop: float = 3e6, b_stop: float = 20.0, dt: float = 4e-6, t_end: float = 1.6,
+    f_cp: FArr | None = None, v_eps: float = 2e-4,
 ) -> tuple[FArr, FArr]:  # fmt: skip
-    """Impact time (first to last step with contact force) and separation speed, per case."""
+    """Impact time (first to last step with contact force) and separation speed, per case.
+
+    ``f_cp`` (N): Coulomb friction in the probe's guide, regularised as ``f_cp tanh(s'/v_eps)``
+    (a smooth law, unlike dockfit's exact stick and slip).
+    """
     n = m_c.size
     s0 = -k_cp * p / k_stop  # the tip resting on its stop, the preload balanced
     y = np.stack([s0, u0, np.zeros(n), u0, np.zeros(n), np.zeros(n)])
@@ -53,6 +58,8 @@ def simulate(
         x_c, v_c, x_pt, v_pt, x_t, v_t = y
         s, sd = x_c - x_pt, v_c - v_pt  # probe deflection (> 0: tip pushed back)
         f_spring = k_cp * (s + p) + b_c * sd
+        if f_cp is not None:
+            f_spring = f_spring + f_cp * np.tanh(sd / v_eps)
         f_stop = np.where(s < 0, np.maximum(-k_stop * s - b_stop * sd, 0.0), 0.0)
         d = x_pt - x_t
         f_con = np.where(d > 0, np.maximum(k_i * d + b_i * (v_pt - v_t), 0.0), 0.0)
@@ -123,6 +130,7 @@ def main() -> None:
         rt_z: dict[str, list[float]] = {"t_imp": [], "u_rel_f": []}
         rt_all = []  # per campaign: every inlier measurement within 2 sigma of its re-simulation
         n_outliers = 0
+        n_friction = 0
         for c in range(n_camp):
             idx = [i for i, r in enumerate(rows) if r["c"] == c]
             camp = []
@@ -145,16 +153,20 @@ def main() -> None:
                     if z is not None and not cf.outlier:
                         rt_z[q].append(float(z))
             rt_all.append(ok)
+            fric = res.loss_model is not None and res.loss_model.selected == "friction"
+            n_friction += fric
             n_outliers += sum(bool(cf.outlier) for cf in res.cases)
             for sp in res.springs:
                 tr = next(rows[i] for i in idx if rows[i]["k"] == sp.k_cp_nominal)
-                springs.append((tr, sp))
-        summary: dict[str, Any] = {"springs": len(springs)}
+                springs.append((tr, sp, fric))
+        summary: dict[str, Any] = {"springs": len(springs), "campaigns_friction_chosen": n_friction}
         summary["p_within_0.2mm"] = float(np.mean([abs(sp.p.value - tr["p"]) < 2e-4
-                                                   for tr, sp in springs]))  # fmt: skip
+                                                   for tr, sp, _ in springs]))  # fmt: skip
         for key, truth_key in (("p", "p"), ("b_c", "b")):
             hits, z = [], []
-            for tr, sp in springs:
+            for tr, sp, fric in springs:
+                if key == "b_c" and fric:
+                    continue  # the friction model has no damper to compare
                 est = getattr(sp, key)
                 truth = tr[truth_key]
                 if est.status == "identified" and est.stderr:
@@ -169,7 +181,7 @@ def main() -> None:
             summary[f"{key}_within_2_sigma"] = {
                 "rate": k / n, "wilson_95": [round(lo, 4), round(hi, 4)],
                 "z_mean": round(float(np.mean(z)), 3), "z_sd": round(float(np.std(z)), 3),
-                "n_bound": sum(getattr(sp, key).status == "bound" for _, sp in springs),
+                "n_bound": sum(getattr(sp, key).status == "bound" for _, sp, _ in springs),
             }  # fmt: skip
         for q, zs in rt_z.items():
             a = np.abs(np.asarray(zs))

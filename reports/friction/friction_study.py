@@ -1,8 +1,10 @@
 """Would Coulomb friction in the probe explain the paper's rising restitution? (a study)
 
-Not part of dockfit: ``simulate`` has no friction, so ``identify`` cannot fit it (one
-parameter, one meaning). This script asks whether adding it would be worth it, on the paper's
-campaign (``data/paper/campaign.csv``), with one procedure applied to two models:
+Written before dockfit had friction; it is now the parameter ``f_cp`` of every command
+(``simulate --f-cp``, exact stick and slip) and a loss model of ``identify`` (which fits the
+damper b_c or the friction f_cp per spring and keeps the better fit). This script stays as an
+independent check: its own slow-mode integration (``solve_ivp``), on the paper's campaign
+(``data/paper/campaign.csv``), with one procedure applied to two models:
 
 * viscous: the passive preloaded spring of ``simulate --mode passive`` in its slow-mode limit
   (massless tip, rigid contact): per spring ``p`` and ``b_c``;

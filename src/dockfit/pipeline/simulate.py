@@ -151,6 +151,11 @@ def run(args: argparse.Namespace) -> CommandOutput:
             f", pretension p = {_fmt(r.get('p'), 'mm', 1e3)} (preload {_fmt(r.get('preload'), 'N')})"
             if (r.get("preload") or 0) > 0
             else ""
+        )
+        + (
+            f", guide friction f_cp = {_fmt(r.get('f_cp'), 'N')}"
+            if (r.get("f_cp") or 0) > 0
+            else ""
         ),
         f"  contact: k_i = {_fmt(r.get('k_i'), 'N/m')}, b_i = {_fmt(r.get('b_i'), 'N·s/m')}"
         f" ({_fmt(r.get('b_i_frac'), '', 100, 3)}% of eq. 21)",

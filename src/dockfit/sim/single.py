@@ -75,6 +75,12 @@ def simulate(
         from dockfit.sim.core import run_checked
         from dockfit.sim.reference import run_ivp
 
+        if model.friction > 0:
+            raise ParameterError(
+                "the solve_ivp reference has no guide friction (f_cp); use the exact solver "
+                "(--method exact) for a probe with friction"
+            )
+
         traj = run_checked(run_ivp, model, u0)
     m = model
     y = np.asarray(traj.final_state, dtype=float)

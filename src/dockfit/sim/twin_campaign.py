@@ -64,16 +64,18 @@ def _truth(
     *,
     simulator: bool,
     contact: Mapping[str, float],
+    f_cp: float = 0.0,
 ) -> tuple[float, float]:
     if simulator:
         from dockfit.params import Params
         from dockfit.sim.single import simulate
 
-        prm = Params(m_c=m_c, m_t=m_t, m_pt=m_pt, k_cp=k_cp, p=p, b_c=b_c, **contact)
+        fr = {"f_cp": f_cp} if f_cp > 0 else {}
+        prm = Params(m_c=m_c, m_t=m_t, m_pt=m_pt, k_cp=k_cp, p=p, b_c=b_c, **fr, **contact)
         r = simulate(prm, u0, mode="passive", dense=False)
         return float(r.t_imp), float(r.u_rel_f)
     mu = float(T.slow_mode_mass(m_c, m_t, m_pt))
-    imp = T.pretensioned_spring_impact(k_cp, p, b_c, u0, mu)
+    imp = T.pretensioned_spring_impact(k_cp, p, b_c, u0, mu, f_cp)
     return float(imp.t_imp), float(imp.u_rel_f)
 
 
@@ -92,6 +94,7 @@ def make_twin_campaign(
     outliers: Mapping[str, float] | None = None,
     simulator: bool = True,
     contact: Mapping[str, float] | None = None,
+    f_cp: Mapping[float, float] | None = None,
 ) -> Campaign:
     """A campaign table with known truth: the passive pretensioned spring plus Gaussian noise.
 
@@ -121,6 +124,9 @@ def make_twin_campaign(
     contact : mapping, optional
         Contact parameters for the simulator (``k_i``, ``b_i`` or ``b_i_frac``); default
         ``simulate``'s defaults (not written to the table).
+    f_cp : mapping, optional
+        True Coulomb friction of the probe's guide per spring ``{k_cp: f_cp}``, N (default
+        none).
 
     Returns
     -------
@@ -134,7 +140,7 @@ def make_twin_campaign(
     for case, m_c, m_t, k_cp, u0 in design:
         t_imp, uf = _truth(
             m_c, m_t, m_pt, k_cp, u0, p[k_cp], b_c[k_cp], simulator=simulator,
-            contact=dict(contact or {}),
+            contact=dict(contact or {}), f_cp=float((f_cp or {}).get(k_cp, 0.0)),
         )  # fmt: skip
         t_tot = float(T.total_time(T.entering_time(d_dc, u0), t_imp, T.exiting_time(d_dc, uf)))
         row: dict[str, Any] = {
@@ -242,6 +248,7 @@ def record_twin_campaign(
     t_d: float = 1.5,
     m_pt: float = 0.003,
     seed: int = 0,
+    f_cp: Mapping[float, float] | None = None,
     **twin_options: Any,
 ) -> TwinCampaign:
     """Record a campaign with the testbed twin: one MCAP per case and a campaign manifest.
@@ -266,6 +273,8 @@ def record_twin_campaign(
         Probe-tip mass, kg.
     seed : int, optional
         Seed of the first run (the others follow).
+    f_cp : mapping, optional
+        True Coulomb friction of the probe's guide per spring ``k_cp``, N (default none).
     **twin_options
         Further keyword arguments of :func:`dockfit.sim.twin.make_twin` (its settings:
         ``mocap``, ``ft``, ``frame``, ``approach``).
@@ -286,7 +295,8 @@ def record_twin_campaign(
     truth: dict[str, dict[str, Any]] = {}
     for i, (case, m_c, m_t, k_cp, u0) in enumerate(design):
         known = {"m_c": m_c, "m_t": m_t, "m_pt": m_pt, "k_cp": k_cp, "d_dc": d_dc, "t_d": t_d}
-        prm = Params(**known, p=p[k_cp], b_c=b_c[k_cp])
+        fr = float((f_cp or {}).get(k_cp, 0.0))
+        prm = Params(**known, p=p[k_cp], b_c=b_c[k_cp], f_cp=fr if fr > 0 else None)
         twin = make_twin(prm, u0, seed=seed + i, mode="passive", **twin_options)
         twin.params = Params(**known)
         name = f"run_{i:03d}.mcap"
