@@ -112,11 +112,15 @@ def draw(rng: np.random.Generator) -> tuple[Params, float, dict]:
     return params, u0, kw
 
 
-def draw_passive(rng: np.random.Generator, contact: bool = False) -> tuple[Params, float, dict]:
+def draw_passive(
+    rng: np.random.Generator, contact: bool = False, friction: bool = False
+) -> tuple[Params, float, dict]:
     """The passive pretensioned spring across the identification's range (issue 9).
 
     With ``contact`` the probe tip (2-10 g) and the probe-drogue contact (k_i log-uniform
     5e4-1e6 N/m, b_i 1-30 % of eq. 21) are drawn too; analyze is told the tip mass only.
+    With ``friction`` the probe's guide has Coulomb friction f_cp 0.02-0.12 N, and the
+    damper b_c is 0 in half the runs (0.5-3 N s/m in the others).
     """
     k = float(rng.uniform(100, 400))
     p = 0.0 if rng.uniform() < 0.15 else float(rng.uniform(0.0, 0.003))
@@ -127,9 +131,12 @@ def draw_passive(rng: np.random.Generator, contact: bool = False) -> tuple[Param
             "k_i": float(10 ** rng.uniform(math.log10(5e4), 6.0)),
             "b_i_frac": float(rng.uniform(0.01, 0.3)),
         }
+    b_c = float(rng.uniform(0.5, 6.0))
+    if friction:
+        extra["f_cp"] = float(rng.uniform(0.02, 0.12))
+        b_c = 0.0 if rng.uniform() < 0.5 else float(rng.uniform(0.5, 3.0))
     params = Params(
-        m_c=23.0, m_t=15.1, k_cp=k, p=p, b_c=float(rng.uniform(0.5, 6.0)), d_dc=0.0103, t_d=1.5,
-        **extra,
+        m_c=23.0, m_t=15.1, k_cp=k, p=p, b_c=b_c, d_dc=0.0103, t_d=1.5, **extra,
     )  # fmt: skip
     u0 = float(rng.uniform(0.010, 0.050))
     seed = int(rng.integers(1_000_000))
@@ -151,7 +158,7 @@ def passive(args: argparse.Namespace) -> int:
     rng = np.random.default_rng(args.seed)
     rows: list[dict] = []
     for i in range(args.n):
-        params, u0, kw = draw_passive(rng, contact=args.contact)
+        params, u0, kw = draw_passive(rng, contact=args.contact, friction=args.friction)
         tw = make_twin(params, u0, **kw)
         truth = tw.truth
         known = Params(
@@ -170,6 +177,7 @@ def passive(args: argparse.Namespace) -> int:
                 "p_mm": 1e3 * params.p,
                 "k_cp": params.k_cp,
                 "b_c": params.b_c,
+                "f_cp": params.f_cp or 0.0,
                 "u0_mm_s": 1e3 * u0,
                 "ft_hz": kw["ft"].rate_hz,
                 "mocap_hz": kw["mocap"].rate_hz,
@@ -187,9 +195,14 @@ def passive(args: argparse.Namespace) -> int:
     P = np.array([r["P_n"] for r in rows])
     classes = {"all": P >= 0, "P = 0": P == 0, "0 < P < 0.1 N": (P > 0) & (P < 0.1),
                "P >= 0.1 N": P >= 0.1}  # fmt: skip
-    summary: dict = {"scenario": "passive", "contact": args.contact, "seed": args.seed, "n": args.n,
-                     "classes": {}}  # fmt: skip
+    if args.friction:
+        F = np.array([r["f_cp"] for r in rows])
+        B = np.array([r["b_c"] for r in rows])
+        classes.update({"friction, b_c 0": (F > 0) & (B == 0), "friction + b_c": (F > 0) & (B > 0)})
+    summary: dict = {"scenario": "passive", "contact": args.contact, "friction": args.friction,
+                     "seed": args.seed, "n": args.n, "classes": {}}  # fmt: skip
     drawn = ", tip mass and contact drawn" if args.contact else ""
+    drawn += ", guide friction drawn" if args.friction else ""
     print(f"{args.n} passive twin runs (seed {args.seed}{drawn})")
     print(f"{'class':14s} {'n':>4s} {'bias ms':>8s} {'median':>7s} {'rms ms':>7s} "
           f"{'|z|<1':>6s} {'|z|<2':>6s} {'max|z|':>7s} {'u_rel_f |z|<2':>14s}")  # fmt: skip
@@ -216,7 +229,7 @@ def passive(args: argparse.Namespace) -> int:
     worst = sorted(rows, key=lambda r: -abs(r["t_imp_err_ms"] / r["t_imp_se_ms"]))[:8]
     print("largest |z|:")
     for r in worst:
-        print(f"  run {r['run']}: p {r['p_mm']:.2f} mm, k_cp {r['k_cp']:.0f}, b_c {r['b_c']:.1f}, "
+        print(f"  run {r['run']}: p {r['p_mm']:.2f} mm, k_cp {r['k_cp']:.0f}, b_c {r['b_c']:.1f}, f_cp {r.get('f_cp', 0):.3f}, "
               f"u0 {r['u0_mm_s']:.0f} mm/s, F/T {r['ft_hz']:.0f} Hz: t_imp {r['t_imp_err_ms']:+.2f} "
               f"+- {r['t_imp_se_ms']:.2f} ms ({r['model']})")  # fmt: skip
     summary["analyze_s_median"] = float(np.median([r["seconds"] for r in rows]))
@@ -243,6 +256,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--contact", action="store_true",
         help="passive scenario: draw the tip mass and the contact's k_i, b_i too",
+    )  # fmt: skip
+    ap.add_argument(
+        "--friction", action="store_true",
+        help="passive scenario: Coulomb friction f_cp 0.02-0.12 N in the probe's guide",
     )  # fmt: skip
     args = ap.parse_args(argv)
     if args.scenario == "passive":

@@ -341,3 +341,49 @@ def test_passive_twins_across_the_range_are_covered():
     assert np.mean(z_a < 2) >= 0.8, z
     assert np.max(z_a) < 5, z
     assert abs(np.mean(err)) < 2e-3 and np.sqrt(np.mean(np.square(err))) < 5e-3, err
+
+
+#: (omega, sigma, P, A, f) ranges of the friction model's end check (mu = 1 units).
+RANGES_FRICTION_END = ((3.0, 8.0), (0.0, 0.5), (0.0, 1.0), (0.1, 0.6), (0.0, 0.3))
+
+
+def test_friction_pulses_are_timed_by_their_own_model():
+    """Twin recordings of a probe with Coulomb friction in its guide (f_cp 0.03-0.12 N, no
+    damper in half of them): the force drops by 2 f_cp at the peak deflection, which the
+    damped-spring models cannot follow; the friction model takes them, and t_imp comes out
+    within its stated error (benchmarks/bench_analyze_accuracy.py --scenario passive
+    --friction, 100 runs: 93 % within 2 sigma, before the friction model 65 %)."""
+    from dockfit.params import Params
+    from dockfit.pulse import _friction_durations, _friction_end
+    from dockfit.sim.twin import make_twin
+    from dockfit.sim.twin_config import ApproachConfig, ForceSensorConfig, MocapConfig
+
+    rng = np.random.default_rng(21)
+    z, err, kinds = [], [], []
+    for i in range(10):
+        k = float(rng.uniform(100, 400))
+        p = 0.0 if i % 4 == 0 else float(rng.uniform(0.0, 0.002))
+        b_c = 0.0 if i % 2 else float(rng.uniform(0.5, 3.0))
+        f_cp = float(rng.uniform(0.03, 0.12))
+        prm = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=k, p=p, b_c=b_c, f_cp=f_cp)
+        u0 = float(rng.uniform(0.015, 0.045))
+        ft = ForceSensorConfig(rate_hz=float((1000, 2000, 7000)[i % 3]))
+        tw = make_twin(
+            prm, u0, mode="passive", seed=300 + i, mocap=MocapConfig(rate_hz=240.0), ft=ft,
+            approach=ApproachConfig(duration_s=8.0, t_contact_s=4.0),
+        )  # fmt: skip
+        r = detect_impact(tw.wrench.t_ns, tw.wrench.force_n)
+        assert r.model is not None
+        kinds.append(r.model.kind)
+        err.append(r.t_imp - tw.truth["t_imp"])
+        z.append(err[-1] / r.t_imp_stderr)
+    z_a = np.abs(np.array(z))
+    assert kinds.count("friction") >= 8, kinds
+    assert np.mean(z_a < 2) >= 0.8, z
+    assert np.max(z_a) < 4, z
+    assert abs(np.mean(err)) < 1.5e-3 and np.sqrt(np.mean(np.square(err))) < 3e-3, err
+    # the pulse model's end is theory's slow mode with friction (mu = 1), scalar and vectorised
+    for _ in range(50):
+        om, sg, P, A, f = (float(rng.uniform(lo, hi)) for lo, hi in RANGES_FRICTION_END)
+        ref = _friction_durations(*(np.array([q]) for q in (om, sg, P, A, f)))[0]
+        assert _friction_end(om, sg, P, A, f) == pytest.approx(float(ref), abs=1e-9)

@@ -11,8 +11,14 @@ zero first (large damping or small preload: a smooth end), whichever comes first
 (:func:`dockfit.theory.pretensioned_spring_impact` with ``mu = 1``). ``P = 0`` is the linear
 spring. This ``"spring"`` model has five parameters ``(ts, w, sigma, P, A)``; the end follows
 from them, so a small end jump or a smooth end is timed by the shape of the whole pulse, not
-by a few samples near the noise. A ``"pedestal"`` model with a free end time (no physics at
-the end) is the fallback for pulses the physics does not describe; it must beat the spring
+by a few samples near the noise. A ``"friction"`` model adds the Coulomb friction ``f`` of the
+probe's guide (``simulate --f-cp``): the compression is the spring model's with ``P + f`` for
+``P``, at the peak deflection the force drops by ``2 f`` (a ramp ``TURN_EDGE_S`` wide), and the
+extension is the free damped oscillator from rest, ending on the stop or at the force zero
+(:func:`dockfit.theory.pretensioned_spring_impact` with ``f_cp``); it is fitted from a grid of
+starts around the spring fits and enters with the Occam factor of ``f``. A ``"pedestal"``
+model with a free end time (no physics at the end) is the fallback for pulses the physics
+does not describe; it must beat the spring
 model clearly (BIC) and show both edge jumps.
 
 Both are fitted by Levenberg–Marquardt (numpy only, :func:`levenberg_marquardt`) with soft
@@ -68,6 +74,13 @@ R_SCAN_POINTS = 1200
 EDGE_GRID_STEP = 0.25
 EDGE_GRID_MAX = 1000
 EDGE_LOGLIK_SPAN = 40.0
+#: Width of the friction model's force drop at the peak deflection, s: the drop is spread
+#: over the probe's stick (and the contact's compliance) in the physics, and a ramp keeps the
+#: cost smooth in the turn time (centred, so unbiased).
+TURN_EDGE_S = 0.003
+#: The friction model is fitted where the spring fit's residuals step down across the peak
+#: deflection by more than this many standard errors (:func:`_turn_step`).
+TURN_STEP_SIGMAS = 2.0
 #: Model error of each edge time (the contact compliance rounds the jumps: the lift-off
 #: after the contact force has built up to the preload, the short contact after landing), s.
 EDGE_MODEL_ERR_S = 4.0e-5
@@ -87,7 +100,9 @@ class PulseModel:
         ``x = 0``; the pulse ends where the force returns to zero), ``"preloaded"``
         (pretensioned spring: a jump of the preload plus the damper force at lift-off; the
         end where the tip lands on its stop or the force returns to zero, from the same
-        physics) or ``"pedestal"`` (jumps at both edges, edge times free).
+        physics), ``"friction"`` (the preloaded spring with the Coulomb friction of the
+        probe's guide: the force drops by ``2 f`` at the peak deflection) or ``"pedestal"``
+        (jumps at both edges, edge times free).
     start, end : float
         Contact start and end, s (relative to the trace reference).
     t_anchor : float
@@ -102,6 +117,13 @@ class PulseModel:
         Width of the soft edges, s (the sample interval).
     preload_n : float
         The preload ``P = k_cp p`` of the spring models, N (NaN for the pedestal).
+    friction_n : float
+        The Coulomb friction ``f`` of the probe's guide of the ``"friction"`` model, N (0
+        for the others): the shape is ``c1, c2`` (with ``P + f`` for ``P``) up to the peak
+        deflection, where the force drops by ``2 f``.
+    turn_delay : float
+        The friction model's delay of that drop after the peak deflection, s (the probe's
+        stick: the contact's compliance unloads by ``2 f`` before the tip slides back).
     """
 
     kind: str
@@ -114,6 +136,8 @@ class PulseModel:
     c2: float
     dt: float
     preload_n: float = math.nan
+    friction_n: float = 0.0
+    turn_delay: float = 0.0
 
     def __call__(self, t: FloatArray) -> FloatArray:
         """Model force at times ``t`` (s), N.
@@ -129,7 +153,15 @@ class PulseModel:
             Force along the dominant axis, N (bias removed).
         """
         tt = np.asarray(t, dtype=float)
-        f = _shape(tt - self.t_anchor, self.omega, self.sigma, self.c1, self.c2)
+        if self.kind == "friction":
+            om, sg = self.omega, self.sigma
+            A = (self.c2 * om + sg * self.c1) / (om * om + sg * sg)
+            th = np.array(
+                [self.t_anchor, om, sg, self.preload_n, A, self.friction_n, self.turn_delay]
+            )
+            f = _friction_shape(tt, th, self.dt)
+        else:
+            f = _shape(tt - self.t_anchor, self.omega, self.sigma, self.c1, self.c2)
         w = _edge_weight(tt, self.start, self.dt, True) * _edge_weight(tt, self.end, self.dt, False)
         return np.asarray(f * w)
 
@@ -149,7 +181,8 @@ class PulseFit:
     rms : float
         RMS residual of the model's fit, N.
     weights : dict of str to float
-        Posterior weight of each candidate model (``"spring"``, ``"pedestal"``).
+        Posterior weight of each candidate model (``"linear"``, ``"preloaded"``,
+        ``"friction"`` where one is found, ``"pedestal"``).
     """
 
     model: PulseModel
@@ -294,6 +327,104 @@ def _force_zero(ts: float, omega: float, sigma: float, c1: float, c2: float) -> 
     if phi <= 0:
         phi += math.pi
     return ts + (math.pi - phi) / omega
+
+
+def _friction_turn(omega: float, sigma: float, P: float, A: float, f: float) -> tuple[float, float]:
+    """Time of the peak deflection after lift-off (s) and the force just before it (N).
+
+    The compression of the friction model is the spring model's with ``P + f`` for ``P``:
+    with ``Y = -a + e^{-sigma tau}(a cos w tau + b sin w tau)``, ``a = (P + f)/w0^2``,
+    ``b = (A + sigma a)/w``, ``Y' = 0`` at ``w tau_1 = atan2(A, sigma b + w a)``.
+    """
+    w0s = omega * omega + sigma * sigma
+    a = (P + f) / w0s
+    b = (abs(A) + sigma * a) / omega
+    tau1 = math.atan2(abs(A), sigma * b + omega * a) / omega
+    c1, c2 = _spring_coeffs(omega, sigma, P + f, abs(A))
+    e = math.exp(-sigma * tau1)
+    return tau1, e * (c1 * math.cos(omega * tau1) + c2 * math.sin(omega * tau1))
+
+
+def _friction_shape(t: FloatArray, th: FloatArray, dt: float) -> FloatArray:
+    """The friction model's force shape (no edges), ``th = (ts, w, sigma, P, A, f, d)``.
+
+    Compression: the spring model with ``P + f``; at the peak deflection the friction turns
+    and the force drops by ``2 f`` (a ramp ``TURN_EDGE_S`` wide, centred ``d`` after the
+    turn: the tip sticks while the contact unloads, and the force holds until then); the extension is the free
+    damped oscillator from rest, ``G e^{-sigma tau}(cos w tau - (sigma/w) sin w tau)`` with
+    ``G`` the force after the drop (a probe that the friction holds, ``G <= 0``, ends the
+    contact at the turn).
+    """
+    ts, omega, sigma, P, A, f, d = (float(v) for v in th)
+    omega = abs(omega) + 1e-9
+    c1, c2 = _spring_coeffs(omega, sigma, P + f, abs(A))
+    tau1, f_turn = _friction_turn(omega, sigma, P, A, f)
+    G = max(f_turn - 2.0 * f, 0.0)
+    tt = np.asarray(t, dtype=float)
+    before = _edge_weight(tt, ts + tau1 + max(d, 0.0), max(dt, TURN_EDGE_S), False)
+    after = np.maximum(tt - ts - tau1, 0.0)
+    f2 = _shape(after, omega, sigma, G, -G * sigma / omega)
+    return np.asarray(before * _shape(tt - ts, omega, sigma, c1, c2) + (1.0 - before) * f2)
+
+
+def _friction_durations(
+    omega: FloatArray, sigma: FloatArray, P: FloatArray, A: FloatArray, f: FloatArray
+) -> FloatArray:
+    """Contact durations of the friction model (theory's slow mode with ``mu = 1``), s."""
+    from dockfit.theory import pretensioned_spring_impact
+
+    w0s = omega * omega + sigma * sigma
+    res = pretensioned_spring_impact(
+        w0s, np.maximum(P, 0.0) / w0s, 2.0 * np.maximum(sigma, 0.0), np.abs(A), 1.0,
+        np.maximum(f, 0.0),
+    )  # fmt: skip
+    return np.asarray(res.t_imp, dtype=float)
+
+
+def _friction_end(omega: float, sigma: float, P: float, A: float, f: float) -> float:
+    """Contact duration of the friction model, s: the scalar form of
+    :func:`_friction_durations` (the same physics; the stop by safeguarded Newton)."""
+    omega = abs(omega) + 1e-9
+    w0s = omega * omega + sigma * sigma
+    tau1, f_turn = _friction_turn(omega, sigma, P, A, f)
+    G = f_turn - 2.0 * f
+    if not G > 0:  # the friction holds the probe: the contact ends at the turn
+        return tau1
+    lam = sigma / omega
+    z0, a2 = G / w0s, (P - f) / w0s
+    th_f = math.atan2(1.0, lam)
+
+    def gap(th: float) -> float:
+        return z0 * math.exp(-lam * th) * (math.cos(th) + lam * math.sin(th)) - a2
+
+    if not (P > 0 and gap(th_f) < 0):
+        return tau1 + th_f / omega
+    lo, hi = 0.0, th_f
+    th = 0.5 * th_f
+    for _ in range(100):
+        g = gap(th)
+        gp = -z0 * math.exp(-lam * th) * (1.0 + lam * lam) * math.sin(th)
+        if g > 0:
+            lo = th
+        else:
+            hi = th
+        new = th - g / (gp if gp != 0 else -1.0)
+        if not lo <= new <= hi:
+            new = 0.5 * (lo + hi)
+        step = abs(new - th)
+        th = new
+        if step <= 1e-13:
+            break
+    return tau1 + th / omega
+
+
+def _model_friction(t: FloatArray, th: FloatArray, dt: float) -> FloatArray:
+    """The friction model, ``th = (ts, w, sigma, P, A, f, d)``: a jump at ``ts``, the physical
+    end (the slow mode's: the stick at the turn shifts the drop, not the extension)."""
+    ts, omega, sigma, P, A, f, _ = (float(v) for v in th)
+    te = ts + _friction_end(omega, max(sigma, 0.0), max(P, 0.0), A, max(f, 0.0))
+    w = _edge_weight(t, ts, dt, True) * _edge_weight(t, te, dt, False)
+    return np.asarray(_friction_shape(t, th, dt) * w)
 
 
 # --- least squares ----------------------------------------------------------------------
@@ -687,6 +818,146 @@ def _fit_spring(
     return best
 
 
+@dataclass(frozen=True)
+class _FrictionFit:
+    """A friction-model fit: ``th = (ts, w, sigma, P, A, f, d)``, which are free, and its cost."""
+
+    th: FloatArray
+    free: BoolArray
+    cost: float
+
+
+def _turn_step(
+    tw: FloatArray, yw: FloatArray, keep: BoolArray, dt: float, fit: _SpringFit, noise: float
+) -> float:
+    """The step of the spring fit's residuals at its peak deflection, in standard errors.
+
+    A guide's friction drops the force by ``2 f`` there, which a damped spring cannot follow:
+    its residuals step from positive to negative across the turn. The mean residual over an
+    eighth of the pulse on each side (outside the ramp of the drop) is compared.
+    """
+    ts, om, sg, P, A = (float(v) for v in fit.th)
+    tau1, _ = _friction_turn(om, sg, P, A, 0.0)
+    dur = _spring_end(om, sg, P, A)
+    tk, yk = tw[keep], yw[keep]
+    r = yk - _model_spring(tk, fit.th, dt)
+    t1, h, gap = ts + tau1, dur / 8.0, 0.5 * TURN_EDGE_S
+    before = (tk > t1 - gap - h) & (tk < t1 - gap)
+    after = (tk > t1 + gap) & (tk < t1 + gap + h)
+    nb, na = int(before.sum()), int(after.sum())
+    if nb < 5 or na < 5:
+        return 0.0
+    s = max(_mad(r), noise)
+    return float((r[before].mean() - r[after].mean()) / (s * math.sqrt(1.0 / nb + 1.0 / na)))
+
+
+def _friction_starts(
+    tk: FloatArray, yk: FloatArray, dt: float, shapes: list[FloatArray]
+) -> list[FloatArray]:
+    """Starts of the friction fit, from a grid around each spring shape ``(ts, w, sigma, P, A)``.
+
+    The model is homogeneous of degree 1 in ``(P, A, f)`` (the turn and the end do not move
+    when all forces scale), so for each grid point the scale is linear least squares: the
+    grid is over ``w`` (+-12 %), the lift-off force against the momentum (x0.7-1.4), its share
+    of friction and the damper's share of the losses. On at most 1500 samples; the best three
+    points overall.
+    """
+    sub = max(1, tk.size // 1500)
+    tt, yy = tk[::sub], yk[::sub]
+    D0 = 0.5 * TURN_EDGE_S
+    cands: list[tuple[float, FloatArray]] = []
+    for th in shapes:
+        ts, om, sg, P, A = (float(v) for v in th)
+        jump = max(P, 0.0) + 2.0 * max(sg, 0.0) * A
+        if not (jump > 0 and A > 0 and om > 0):
+            continue
+        for wf in np.linspace(0.88, 1.12, 9):
+            w = om * wf
+            for rf in (0.7, 1.0, 1.4):
+                q = rf * jump / (om * A)  # lift-off force / (w A), kept as w moves
+                for d_share in (0.0, 0.5):
+                    sg0 = d_share * max(sg, 0.0)
+                    for f_share in np.linspace(0.1, 1.0, 10):
+                        Q = q * w  # for A = 1
+                        rest = max(Q - 2.0 * sg0, 1e-9)
+                        th0 = np.array(
+                            [ts, w, sg0, rest * (1.0 - f_share), 1.0, rest * f_share, D0]
+                        )
+                        g = _model_friction(tt, th0, dt)
+                        gg = float(g @ g)
+                        if not gg > 0:
+                            continue
+                        c = float(g @ yy) / gg
+                        if not c > 0:
+                            continue
+                        r = yy - c * g
+                        th0[3:6] *= c
+                        cands.append((float(r @ r), th0))
+    cands.sort(key=lambda c: c[0])
+    return [c[1] for c in cands[:3]]
+
+
+def _fit_friction(
+    tw: FloatArray,
+    yw: FloatArray,
+    keep: BoolArray,
+    dt: float,
+    springs: list[_SpringFit],
+    peak: float,
+    shapes: tuple[FloatArray, ...] = (),
+) -> _FrictionFit | None:
+    """Fit the friction model from the spring fits; None where no friction is found.
+
+    Starts (:func:`_friction_starts`): each spring fit's shape, and the further ``shapes``
+    ``(ts, w, sigma, P, A)`` (the pedestal's), with the force at lift-off split between the
+    preload and the friction by a scan. ``P`` and
+    ``sigma`` are held at 0 when they would go below; a fit whose friction is not positive,
+    or that fits no better than the spring models, is the spring model itself.
+    """
+    tk, yk = tw[keep], yw[keep]
+    om, A = float(springs[0].th[1]), float(springs[0].th[4])
+    a_sc = max(abs(A), peak / max(abs(om), 1e-6))
+    steps = np.array(
+        [0.2 * dt, 1e-4 * abs(om), 1e-3 * abs(om), 1e-4 * max(peak, 1e-6), 1e-4 * a_sc,
+         1e-4 * max(peak, 1e-6), 0.05 * TURN_EDGE_S]
+    )  # fmt: skip
+
+    def solve(th0: FloatArray, free: BoolArray) -> _FrictionFit:
+        def res(x: FloatArray) -> FloatArray:
+            th = th0.copy()
+            th[free] = x
+            return np.asarray(yk - _model_friction(tk, th, dt))
+
+        x, _, cost, _ = levenberg_marquardt(res, th0[free], steps=steps[free], max_iter=60)
+        th = th0.copy()
+        th[free] = x
+        th[1], th[4] = abs(th[1]), abs(th[4])
+        return _FrictionFit(th, free, cost)
+
+    def fit_from(th0: FloatArray) -> _FrictionFit:
+        free = np.ones(7, dtype=bool)
+        fit = solve(th0, free)
+        for i in (3, 2, 6):  # P, sigma, the delay: on their bound 0
+            if float(fit.th[i]) < 0.0:
+                th1 = fit.th.copy()
+                th1[i] = 0.0
+                free = free.copy()
+                free[i] = False
+                fit = solve(th1, free)
+        return fit
+
+    best: _FrictionFit | None = None
+    for th0 in _friction_starts(tk, yk, dt, [sp.th for sp in springs] + list(shapes)):
+        f = fit_from(th0)
+        if best is None or f.cost < best.cost:
+            best = f
+    if best is None or not float(best.th[5]) > 0:
+        return None
+    if not best.cost < min(sp.cost for sp in springs):
+        return None
+    return best
+
+
 def _zeta_residual(th: FloatArray, zeta_prior: tuple[float, float], noise: float) -> float:
     """The damping-ratio prior as one residual, in noise units."""
     om, sg = abs(float(th[1])) + 1e-9, float(th[2])
@@ -861,6 +1132,17 @@ class _EndDraws:
 _DRAW_SEED = 20261201
 
 
+def _start_draws(sd: _SpringData) -> FloatArray:
+    """Stratified draws of the start from its edge's own posterior (piecewise constant), s."""
+    gs, ls = _edge_support(sd.tk, sd.yk, sd.g, sd.s2, (float(sd.tk[0]), sd.mid), sd.dt, True)
+    ps = np.exp(ls - ls.max())
+    ps /= ps.sum()
+    u = (np.arange(N_DRAWS) + 0.5) / N_DRAWS
+    step = float(gs[1] - gs[0]) if gs.size > 1 else 0.0
+    jitter = np.random.default_rng(_DRAW_SEED + 1).uniform(-0.5, 0.5, N_DRAWS) * step
+    return np.asarray(np.interp(u, np.cumsum(ps) - 0.5 * ps, gs) + jitter)
+
+
 def _preloaded_draws(fit: _SpringFit, sd: _SpringData, p_range: float) -> _EndDraws:
     """The preloaded spring: the shape ``(omega, sigma, c1, c2)`` anchored at the fitted start
     (its covariance from the shape alone) and the start from its edge's own likelihood; the
@@ -878,14 +1160,7 @@ def _preloaded_draws(fit: _SpringFit, sd: _SpringData, p_range: float) -> _EndDr
     amp = max(abs(c1), abs(c2), 1e-9)
     steps = np.array([1e-6 * om, 1e-6 * om, 1e-6 * amp, 1e-6 * amp])
     cov = _shape_covariance(shape4, x, steps, sd.s2 * sd.infl2)
-    gs, ls = _edge_support(tk, sd.yk, sd.g, sd.s2, (float(tk[0]), sd.mid), sd.dt, True)
-    ps = np.exp(ls - ls.max())
-    ps /= ps.sum()
-    # stratified draws of the start from its edge's posterior (a piecewise-constant density)
-    u = (np.arange(N_DRAWS) + 0.5) / N_DRAWS
-    step = float(gs[1] - gs[0]) if gs.size > 1 else 0.0
-    jitter = np.random.default_rng(_DRAW_SEED + 1).uniform(-0.5, 0.5, N_DRAWS) * step
-    ts_d = np.interp(u, np.cumsum(ps) - 0.5 * ps, gs) + jitter
+    ts_d = _start_draws(sd)
     draws = _gaussian_draws(x, cov, N_DRAWS, _DRAW_SEED)
     te_d = _physical_ends(fit, draws, ts_d, ts)
     P_d, _ = _lift_state(ts_d, ts, np.abs(draws[:, 0]), draws[:, 1], draws[:, 2], draws[:, 3])
@@ -893,6 +1168,93 @@ def _preloaded_draws(fit: _SpringFit, sd: _SpringData, p_range: float) -> _EndDr
     width = math.sqrt(2.0 * math.pi) * float(np.std(P_d)) / max(p_range, 1e-12)
     log_occam = math.log(max(width, 1e-300)) + math.log(max(float(v.mean()), 1e-300))
     return _EndDraws(ts_d, te_d, v, log_occam)
+
+
+def _friction_draws(fit: _FrictionFit, sd: _SpringData, p_range: float) -> _EndDraws:
+    """The friction model, as :func:`_preloaded_draws`: the shape ``(w, sigma, c1, c2, f)``
+    anchored at the fitted start, the start from its edge; draws with ``P < 0`` or ``f < 0``
+    are unphysical. The log Occam factor has one term for ``P`` and one for ``f`` (each a
+    uniform prior over ``p_range``)."""
+    if not fit.free[3]:
+        return _friction_draws_unloaded(fit, sd, p_range)
+    ts, om, sg, P, A, f, dl = (float(v) for v in fit.th)
+    c1, c2 = _spring_coeffs(om, sg, P + f, A)
+    tk = sd.tk
+
+    def state(v: FloatArray, t_start: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``(P, A)`` at the starts of shape rows ``v``."""
+        Q, A_ = _lift_state(t_start, ts, np.abs(v[:, 0]), v[:, 1], v[:, 2], v[:, 3])
+        return np.asarray(Q - v[:, 4]), A_
+
+    def shape6(v: FloatArray) -> FloatArray:
+        P_, A_ = state(v[None, :], np.array([ts]))
+        th = np.array([ts, abs(v[0]), v[1], float(P_[0]), float(A_[0]), v[4], v[5]])
+        return np.asarray(_friction_shape(tk, th, sd.dt) * sd.wfix)
+
+    x = np.array([om, sg, c1, c2, f, dl])
+    amp = max(abs(c1), abs(c2), 1e-9)
+    steps = np.array([1e-6 * om, 1e-6 * om, 1e-6 * amp, 1e-6 * amp, 1e-6 * amp, 1e-3 * sd.dt])
+    cov = _shape_covariance(shape6, x, steps, sd.s2 * sd.infl2)
+    ts_d = _start_draws(sd)
+    draws = _gaussian_draws(x, cov, N_DRAWS, _DRAW_SEED)
+    P_d, A_d = state(draws, ts_d)
+    f_d = draws[:, 4]
+    om_d, sg_d = np.abs(draws[:, 0]) + 1e-9, draws[:, 1]
+    te_d = ts_d + _friction_durations(om_d, sg_d, P_d, A_d, f_d)
+    v = ((P_d >= 0.0) & (f_d >= 0.0) & (sg_d >= 0.0)).astype(float)
+    log_occam = math.log(max(float(v.mean()), 1e-300))
+    for q in (P_d, f_d):
+        log_occam += math.log(max(math.sqrt(2.0 * math.pi) * float(np.std(q)) / p_range, 1e-300))
+    return _EndDraws(ts_d, te_d, v, log_occam)
+
+
+def _friction_draws_unloaded(fit: _FrictionFit, sd: _SpringData, p_range: float) -> _EndDraws:
+    """The friction model without preload (``P`` held at 0), as :func:`_linear_draws`: the
+    start is tied to the shape (the force there is ``f`` plus the damper's), so ``(ts, w,
+    sigma, A, f)`` are drawn together, each weighted by the start edge's own likelihood."""
+    ts, om, sg, _, A, f, dl = (float(v) for v in fit.th)
+
+    def shape(v: FloatArray) -> FloatArray:
+        th = np.array([v[0], abs(v[1]), v[2], 0.0, v[3], v[4], v[5]])
+        return np.asarray(_friction_shape(sd.tk, th, sd.dt) * sd.wfix)
+
+    x = np.array([ts, om, sg, A, f, dl])
+    amp = max(abs(f), 1e-6 * max(float(np.max(np.abs(sd.g))), 1e-9))
+    steps = np.array([1e-3 * sd.dt, 1e-6 * om, 1e-6 * om, 1e-6 * A, 1e-6 * amp, 1e-3 * sd.dt])
+    cov = _shape_covariance(shape, x, steps, sd.s2 * sd.infl2)
+    d = _gaussian_draws(x, cov, N_DRAWS, _DRAW_SEED)
+    om_d, sg_d, f_d = np.abs(d[:, 1]) + 1e-9, d[:, 2], d[:, 4]
+    te_d = d[:, 0] + _friction_durations(om_d, sg_d, np.zeros(N_DRAWS), d[:, 3], f_d)
+    ls_d = -0.5 * _edge_cost(sd.tk, sd.yk, sd.g, d[:, 0], True) / sd.s2
+    ok = (f_d >= 0.0) & (sg_d >= 0.0)
+    weight = np.exp(ls_d - ls_d.max()) * ok
+    log_occam = math.log(max(float(ok.mean()), 1e-300)) + math.log(
+        max(math.sqrt(2.0 * math.pi) * float(np.std(f_d)) / p_range, 1e-300)
+    )
+    return _EndDraws(d[:, 0], te_d, weight, log_occam)
+
+
+def _friction_timing(
+    fit: _FrictionFit,
+    tw: FloatArray,
+    yw: FloatArray,
+    keep: BoolArray,
+    dt: float,
+    noise: float,
+    p_range: float,
+) -> tuple[_Timing, float]:
+    """Start, end and duration of the friction model (as :func:`_spring_timing`)."""
+    tk, yk = tw[keep], yw[keep]
+    ts, om, sg, P, A, f, _ = (float(v) for v in fit.th)
+    dur = _friction_end(om, sg, P, A, f)
+    s2, infl2 = _residual_scale(yk - _model_friction(tk, fit.th, dt), int(fit.free.sum()), noise)
+    wfix = _edge_weight(tk, ts, dt, True) * _edge_weight(tk, ts + dur, dt, False)
+    sd = _SpringData(tk, yk, _friction_shape(tk, fit.th, dt), wfix, s2, infl2, dt, ts, dur)
+    draws = _friction_draws(fit, sd, p_range)
+    timing = _end_posterior(draws, sd, False)
+    if timing is None:
+        return _Timing(ts, ts + dur, math.inf, math.inf, math.inf), -math.inf
+    return timing, draws.log_occam
 
 
 def _linear_draws(
@@ -1080,9 +1442,16 @@ def _spring_candidates(
         }
     m = int(keep.sum())
     ref = fits[True]
-    s2, infl2 = _residual_scale(
-        (yw - _model_spring(tw, ref.th, dt))[keep], int(ref.free.sum()), noise
+    fric = (
+        _fit_friction(tw, yw, keep, dt, [ref, fits[False]], peak, (st,))
+        if _turn_step(tw, yw, keep, dt, ref, noise) > TURN_STEP_SIGMAS
+        else None
     )
+    if fric is not None:
+        r_ref, n_ref = (yw - _model_friction(tw, fric.th, dt))[keep], int(fric.free.sum())
+    else:
+        r_ref, n_ref = (yw - _model_spring(tw, ref.th, dt))[keep], int(ref.free.sum())
+    s2, infl2 = _residual_scale(r_ref, n_ref, noise)
     out = []
     for pre, fit in fits.items():
         timing, log_occam = _spring_timing(
@@ -1097,8 +1466,36 @@ def _spring_candidates(
         )  # fmt: skip
         logw = -0.5 * fit.cost / (s2 * infl2) + log_occam
         out.append(_Candidate("preloaded" if pre else "linear", model, timing, fit.cost, m, logw))
-    bic = m * math.log(max(ref.cost, 1e-300) / m) + int(ref.free.sum()) * math.log(m)
+    if fric is not None:
+        out.append(_friction_candidate(fric, tw, yw, keep, dt, noise, peak, s2 * infl2))
+    # the pedestal is compared with the best-fitting physical model: the friction model
+    # where it fits better than the preloaded spring
+    best_fit: _SpringFit | _FrictionFit = fric if fric is not None else ref
+    cost, n_free = best_fit.cost, int(best_fit.free.sum())
+    bic = m * math.log(max(cost, 1e-300) / m) + n_free * math.log(m)
     return out, bic
+
+
+def _friction_candidate(
+    fit: _FrictionFit,
+    tw: FloatArray,
+    yw: FloatArray,
+    keep: BoolArray,
+    dt: float,
+    noise: float,
+    peak: float,
+    s2: float,
+) -> _Candidate:
+    """The friction model as a candidate: its timing and log evidence at the common ``s2``."""
+    timing, log_occam = _friction_timing(fit, tw, yw, keep, dt, noise, peak)
+    ts, om, sg, P, A, f, dl = (float(v) for v in fit.th)
+    c1, c2 = _spring_coeffs(om, sg, P + f, A)
+    model = PulseModel(
+        kind="friction", start=timing.start, end=timing.end, t_anchor=ts, omega=om, sigma=sg,
+        c1=c1, c2=c2, dt=dt, preload_n=max(P, 0.0), friction_n=f, turn_delay=max(dl, 0.0),
+    )  # fmt: skip
+    logw = -0.5 * fit.cost / s2 + log_occam
+    return _Candidate("friction", model, timing, fit.cost, int(keep.sum()), logw)
 
 
 def _pedestal_candidate(
