@@ -389,8 +389,8 @@ def test_the_twin_is_simulation_only_and_its_writers_live_in_io():
 # bit for bit
 
 
-def _bits(a, mantissa_bits: int = 30) -> bytes:
-    """Bytes of ``a``: integers as they are, floats rounded to ``mantissa_bits`` (~9 digits)."""
+def _bits(a, mantissa_bits: int = 20) -> bytes:
+    """Bytes of ``a``: integers as they are, floats rounded to ``mantissa_bits`` (~6 digits)."""
     a = np.ascontiguousarray(a)
     if a.dtype.kind != "f":
         return a.tobytes()
@@ -399,10 +399,13 @@ def _bits(a, mantissa_bits: int = 30) -> bytes:
 
 
 def _fingerprint(tw) -> str:
-    """sha256 of every array of a twin run and of its truth, floats to ~9 significant digits.
+    """sha256 of every array of a twin run and of its truth, floats to ~6 significant digits.
 
     (The floats are rounded because the simulator's last bits differ between numpy / scipy
-    builds; a changed setting, factor or order of random draws changes far more than that.)
+    builds and between CPUs; a changed setting, factor or order of random draws changes far
+    more than that. At ~9 digits one of the million values of a run crossed a rounding edge
+    on another machine with the same builds, 2026-12-22: at ~6 digits that is a thousand
+    times rarer.)
     """
     h = hashlib.sha256()
     arrays = []
@@ -423,7 +426,8 @@ def _fingerprint(tw) -> str:
 #: meaning changed in the split (a factor, the order of the random draws) shows here. The
 #: split was checked against full-precision digests; these were recomputed with
 #: :func:`_fingerprint`'s rounding on 2026-12-19, when a new numpy / scipy build changed the
-#: simulator's truth in its last bits (1e-15 relative) and nothing else.
+#: simulator's truth in its last bits (1e-15 relative) and nothing else, and again on
+#: 2026-12-22 at ~6 digits (the code of 2026-12-19, cca9ed2, gives the same digests).
 BEFORE_SPLIT = [
     (
         A3,
@@ -462,19 +466,19 @@ BEFORE_SPLIT = [
                 thrust_n=2.0,
             ),
         ),
-        "88bd2c90cfe135754fe3da4a2c5391dc01871e8df2b3a05be1d10325d501bb85",
+        "f976baaae43154503d62a5dc69dfea2ecf7fc5ce034e00bb4f9c729c4535d528",
     ),
     (
         IMP,
         0.038,
         dict(_small(2), mode="impedance", k_f=147.0192, b_f=1.32833),
-        "4c12167715c4a463cbcce3edeeffe72d4ed97c9d28ed0f7c36f95e23a9c1a4bc",
+        "d62aa6219989b88df7b53c74538de3f00fcd8090fc4624ebea448f32e2b65724",
     ),
     (
         A3,
         0.03,
         _small(1, frame=LabFrame(rotation=R90, offset_m=np.zeros(3))),
-        "3aec1d41273ac2dc8a9f0fb632106004091e3c7935f7ff32f8c0715c8ac96440",
+        "93dffc4c9cf080bc584df574879871d59faa6f33c9229f48bf5e840e55afa1a9",
     ),
     (
         LINEAR,
@@ -485,7 +489,7 @@ BEFORE_SPLIT = [
             ft=ForceSensorConfig(rate_hz=500),
             approach=ApproachConfig(duration_s=8.0, ripple_mps=0.0),
         ),
-        "7db999ebfeed346c4f7961c69cb89030fc9520f9389819f82a671de9041b6aba",
+        "ad893b44e50b3147ddd2c035f100ef3a82e2c48f9081fa750c3edbd20747e95b",
     ),
 ]
 
