@@ -730,9 +730,15 @@ class RunAnalysis:
         )
         if im.model is not None:
             m = im.model
+            fric = (
+                f", guide friction {m.friction_n:.4f} N (drop {1e3 * m.turn_delay:.1f} ms after "
+                "the turn)"
+                if m.kind == "friction"
+                else ""
+            )
             lines.append(
                 f"pulse model: {m.kind}, omega_d = {m.omega:.4f} rad/s, decay {m.sigma:.4f} 1/s,"
-                f" rms residual {im.fit_rms_n:.4f} N"
+                f" rms residual {im.fit_rms_n:.4f} N{fric}"
             )
         lines.append(
             f"t_imp = {im.t_imp:.4f} ± {im.t_imp_stderr:.4f} s (model), "

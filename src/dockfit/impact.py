@@ -214,6 +214,8 @@ class ImpactResult:
                 "c1_n": m.c1,
                 "c2_n": m.c2,
                 "preload_n": None if math.isnan(m.preload_n) else m.preload_n,
+                "friction_n": m.friction_n,
+                "turn_delay_s": m.turn_delay,
                 "fit_rms_n": self.fit_rms_n,
             },
         }
