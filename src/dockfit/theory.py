@@ -1066,21 +1066,39 @@ def _friction_impact(
     on_stop = ~held & (a > 0) & (gap(th_f) < 0)
     th2 = th_f.copy()
     if np.any(on_stop):
-        lo, hi = np.zeros(int(on_stop.sum())), th_f[on_stop]
-        z0s, lams, a2s = z0[on_stop], lam[on_stop], a2[on_stop]
-        for _ in range(200):
-            mid = 0.5 * (lo + hi)
-            g = z0s * np.exp(-lams * mid) * (np.cos(mid) + lams * np.sin(mid)) - a2s
-            lo = np.where(g > 0, mid, lo)
-            hi = np.where(g > 0, hi, mid)
-            if float(np.max(hi - lo)) <= 1e-15:
-                break
-        th2[on_stop] = 0.5 * (lo + hi)
+        th2[on_stop] = _extension_stop_phase(z0[on_stop], lam[on_stop], a2[on_stop], th_f[on_stop])
     uf = z0 * (w0s / wd) * np.exp(-lam * th2) * np.sin(th2)
     t = (th1 + th2) / wd
     t = np.where(held, th1 / wd, t)
     uf = np.where(held, 0.0, uf)
     return t, uf, on_stop
+
+
+def _extension_stop_phase(
+    z0: NDArray[np.float64],
+    lam: NDArray[np.float64],
+    a2: NDArray[np.float64],
+    th_f: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Phase of the stop during the extension: the root of ``z0 e^{-lam th}(cos th + lam sin
+    th) = a2`` on ``(0, th_f)``, where the left side falls monotonically (safeguarded Newton)."""
+    lo, hi = np.zeros_like(th_f), th_f.copy()
+    th = np.clip(np.arccos(np.clip(a2 / z0, -1.0, 1.0)), lo, hi)  # the undamped root
+    for _ in range(100):
+        e = np.exp(-lam * th)
+        sn = np.sin(th)
+        g = z0 * e * (np.cos(th) + lam * sn) - a2
+        gp = -z0 * (1.0 + lam * lam) * e * sn
+        pos = g > 0
+        lo = np.where(pos, th, lo)
+        hi = np.where(pos, hi, th)
+        new = th - g / np.where(gp != 0, gp, -1.0)
+        new = np.where((new >= lo) & (new <= hi), new, 0.5 * (lo + hi))
+        step = np.abs(new - th)
+        th = new
+        if float(np.max(step)) <= 1e-14:
+            break
+    return np.asarray(th)
 
 
 def _bool_out(x: NDArray[np.bool_]) -> bool | NDArray[np.bool_]:
