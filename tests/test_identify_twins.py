@@ -78,7 +78,9 @@ def test_two_sigma_coverage_without_given_errors():
             p=p, b_c=b, d_dc=0.011, seed=seed, design=design, with_stderr=False,
             simulator=False, sigma_t_imp=0.003, sigma_u_rel_f=0.0003,
         )  # fmt: skip
-        res = identify_campaign(c, cv=False, simulate=False, progress=False)
+        # the viscous truth's standard errors: the model imposed (how often the automatic
+        # choice finds it is tests/test_identify.py::test_viscous_twins_keep_the_viscous_model)
+        res = identify_campaign(c, cv=False, simulate=False, progress=False, loss="viscous")
         for s in res.springs:
             truth = {"p": p[s.k_cp_nominal], "b_c": b[s.k_cp_nominal]}
             for key in ("p", "b_c"):

@@ -284,24 +284,36 @@ def _spring_end(omega: float, sigma: float, P: float, A: float) -> float:
     if not (a > 0 and gap(th_f) < 0):
         return th_f / omega
     lo, hi = math.atan2(u0, d), th_f
-    th = min(max(2.0 * math.atan2(c, a), lo), hi)
-    for _ in range(100):
+
+    def slope(th: float) -> float:
         e = math.exp(-lam * th)
-        cs, sn = math.cos(th), math.sin(th)
-        g = e * (a * cs + c * sn) - a
-        gp = e * ((c - lam * a) * cs - (lam * c + a) * sn)
-        if g > 0:
-            lo = th
+        return e * ((c - lam * a) * math.cos(th) - (lam * c + a) * math.sin(th))
+
+    th0 = min(max(2.0 * math.atan2(c, a), lo), hi)
+    return _falling_root(gap, slope, lo, hi, th0) / omega
+
+
+def _falling_root(
+    g: Callable[[float], float], gp: Callable[[float], float], lo: float, hi: float, x0: float
+) -> float:
+    """The root of ``g`` on ``[lo, hi]`` where it falls through zero: safeguarded Newton
+    (a bisection step wherever Newton would leave the bracket)."""
+    x = x0
+    for _ in range(100):
+        gx = g(x)
+        if gx > 0:
+            lo = x
         else:
-            hi = th
-        new = th - g / (gp if gp != 0 else -1.0)
+            hi = x
+        d = gp(x)
+        new = x - gx / (d if d != 0 else -1.0)
         if not lo <= new <= hi:
             new = 0.5 * (lo + hi)
-        step = abs(new - th)
-        th = new
+        step = abs(new - x)
+        x = new
         if step <= 1e-13:
             break
-    return th / omega
+    return x
 
 
 def _spring_shape(t: FloatArray, th: FloatArray) -> FloatArray:
@@ -399,23 +411,10 @@ def _friction_end(omega: float, sigma: float, P: float, A: float, f: float) -> f
 
     if not (P > 0 and gap(th_f) < 0):
         return tau1 + th_f / omega
-    lo, hi = 0.0, th_f
-    th = 0.5 * th_f
-    for _ in range(100):
-        g = gap(th)
-        gp = -z0 * math.exp(-lam * th) * (1.0 + lam * lam) * math.sin(th)
-        if g > 0:
-            lo = th
-        else:
-            hi = th
-        new = th - g / (gp if gp != 0 else -1.0)
-        if not lo <= new <= hi:
-            new = 0.5 * (lo + hi)
-        step = abs(new - th)
-        th = new
-        if step <= 1e-13:
-            break
-    return tau1 + th / omega
+    def slope(th: float) -> float:
+        return -z0 * math.exp(-lam * th) * (1.0 + lam * lam) * math.sin(th)
+
+    return tau1 + _falling_root(gap, slope, 0.0, th_f, 0.5 * th_f) / omega
 
 
 def _model_friction(t: FloatArray, th: FloatArray, dt: float) -> FloatArray:

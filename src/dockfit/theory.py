@@ -10,6 +10,7 @@ they compute (:func:`kelvin_voigt_restitution`, :func:`equivalent_stiffness_self
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -1082,23 +1083,40 @@ def _extension_stop_phase(
 ) -> NDArray[np.float64]:
     """Phase of the stop during the extension: the root of ``z0 e^{-lam th}(cos th + lam sin
     th) = a2`` on ``(0, th_f)``, where the left side falls monotonically (safeguarded Newton)."""
-    lo, hi = np.zeros_like(th_f), th_f.copy()
-    th = np.clip(np.arccos(np.clip(a2 / z0, -1.0, 1.0)), lo, hi)  # the undamped root
+    lo = np.zeros_like(th_f)
+    th = np.clip(np.arccos(np.clip(a2 / z0, -1.0, 1.0)), lo, th_f)  # the undamped root
+
+    def g(th: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(z0 * np.exp(-lam * th) * (np.cos(th) + lam * np.sin(th)) - a2)
+
+    def gp(th: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(-z0 * (1.0 + lam * lam) * np.exp(-lam * th) * np.sin(th))
+
+    return _falling_roots(g, gp, lo, th_f.copy(), th)
+
+
+def _falling_roots(
+    g: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+    gp: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    x0: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Elementwise roots of ``g`` on ``[lo, hi]`` where it falls through zero: safeguarded
+    Newton (a bisection step wherever Newton would leave the bracket), vectorised."""
+    x = x0
     for _ in range(100):
-        e = np.exp(-lam * th)
-        sn = np.sin(th)
-        g = z0 * e * (np.cos(th) + lam * sn) - a2
-        gp = -z0 * (1.0 + lam * lam) * e * sn
-        pos = g > 0
-        lo = np.where(pos, th, lo)
-        hi = np.where(pos, hi, th)
-        new = th - g / np.where(gp != 0, gp, -1.0)
+        gx, d = g(x), gp(x)
+        pos = gx > 0
+        lo = np.where(pos, x, lo)
+        hi = np.where(pos, hi, x)
+        new = x - gx / np.where(d != 0, d, -1.0)
         new = np.where((new >= lo) & (new <= hi), new, 0.5 * (lo + hi))
-        step = np.abs(new - th)
-        th = new
-        if float(np.max(step)) <= 1e-14:
+        step = np.abs(new - x)
+        x = new
+        if float(np.max(step)) <= 1e-13:
             break
-    return np.asarray(th)
+    return np.asarray(x)
 
 
 def _bool_out(x: NDArray[np.bool_]) -> bool | NDArray[np.bool_]:
@@ -1120,23 +1138,13 @@ def _stop_phase(
 ) -> NDArray[np.float64]:
     """Phase of ``y = 0`` on the falling branch ``(theta_peak, theta_force_zero)``."""
     lo = np.arctan2(u0, d)  # y' = 0: the peak deflection
-    hi = th_f.copy()
-    th = np.clip(2.0 * np.arctan2(c, a), lo, hi)  # the undamped root
-    for _ in range(100):
+    th = np.clip(2.0 * np.arctan2(c, a), lo, th_f)  # the undamped root
+
+    def gp(th: NDArray[np.float64]) -> NDArray[np.float64]:
         e = np.exp(-lam * th)
-        cs, sn = np.cos(th), np.sin(th)
-        g = e * (a * cs + c * sn) - a
-        gp = e * ((c - lam * a) * cs - (lam * c + a) * sn)
-        pos = g > 0
-        lo = np.where(pos, th, lo)
-        hi = np.where(pos, hi, th)
-        new = th - g / np.where(gp != 0, gp, -1.0)
-        new = np.where((new >= lo) & (new <= hi), new, 0.5 * (lo + hi))
-        step = np.abs(new - th)
-        th = new
-        if float(np.max(step)) <= 1e-13:
-            break
-    return th
+        return np.asarray(e * ((c - lam * a) * np.cos(th) - (lam * c + a) * np.sin(th)))
+
+    return _falling_roots(lambda th: _stop_gap(th, a, c, lam), gp, lo, th_f.copy(), th)
 
 
 # --- composed predictions --------------------------------------------------------------
