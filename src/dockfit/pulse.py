@@ -1131,6 +1131,17 @@ class _EndDraws:
 _DRAW_SEED = 20261201
 
 
+def _log_occam(valid: FloatArray, p_range: float, *draws: FloatArray) -> float:
+    """Log Occam factor of force parameters drawn from their posterior: per parameter its
+    posterior width over ``p_range`` (a uniform prior from 0 to the peak force), times the
+    share of physical draws ``valid``."""
+    out = math.log(max(float(valid.mean()), 1e-300))
+    for q in draws:
+        width = math.sqrt(2.0 * math.pi) * float(np.std(q)) / max(p_range, 1e-12)
+        out += math.log(max(width, 1e-300))
+    return out
+
+
 def _start_draws(sd: _SpringData) -> FloatArray:
     """Stratified draws of the start from its edge's own posterior (piecewise constant), s."""
     gs, ls = _edge_support(sd.tk, sd.yk, sd.g, sd.s2, (float(sd.tk[0]), sd.mid), sd.dt, True)
@@ -1164,9 +1175,7 @@ def _preloaded_draws(fit: _SpringFit, sd: _SpringData, p_range: float) -> _EndDr
     te_d = _physical_ends(fit, draws, ts_d, ts)
     P_d, _ = _lift_state(ts_d, ts, np.abs(draws[:, 0]), draws[:, 1], draws[:, 2], draws[:, 3])
     v = (P_d >= 0.0).astype(float)
-    width = math.sqrt(2.0 * math.pi) * float(np.std(P_d)) / max(p_range, 1e-12)
-    log_occam = math.log(max(width, 1e-300)) + math.log(max(float(v.mean()), 1e-300))
-    return _EndDraws(ts_d, te_d, v, log_occam)
+    return _EndDraws(ts_d, te_d, v, _log_occam(v, p_range, P_d))
 
 
 def _friction_draws(fit: _FrictionFit, sd: _SpringData, p_range: float) -> _EndDraws:
@@ -1201,10 +1210,7 @@ def _friction_draws(fit: _FrictionFit, sd: _SpringData, p_range: float) -> _EndD
     om_d, sg_d = np.abs(draws[:, 0]) + 1e-9, draws[:, 1]
     te_d = ts_d + _friction_durations(om_d, sg_d, P_d, A_d, f_d)
     v = ((P_d >= 0.0) & (f_d >= 0.0) & (sg_d >= 0.0)).astype(float)
-    log_occam = math.log(max(float(v.mean()), 1e-300))
-    for q in (P_d, f_d):
-        log_occam += math.log(max(math.sqrt(2.0 * math.pi) * float(np.std(q)) / p_range, 1e-300))
-    return _EndDraws(ts_d, te_d, v, log_occam)
+    return _EndDraws(ts_d, te_d, v, _log_occam(v, p_range, P_d, f_d))
 
 
 def _friction_draws_unloaded(fit: _FrictionFit, sd: _SpringData, p_range: float) -> _EndDraws:
@@ -1227,10 +1233,7 @@ def _friction_draws_unloaded(fit: _FrictionFit, sd: _SpringData, p_range: float)
     ls_d = -0.5 * _edge_cost(sd.tk, sd.yk, sd.g, d[:, 0], True) / sd.s2
     ok = (f_d >= 0.0) & (sg_d >= 0.0)
     weight = np.exp(ls_d - ls_d.max()) * ok
-    log_occam = math.log(max(float(ok.mean()), 1e-300)) + math.log(
-        max(math.sqrt(2.0 * math.pi) * float(np.std(f_d)) / p_range, 1e-300)
-    )
-    return _EndDraws(d[:, 0], te_d, weight, log_occam)
+    return _EndDraws(d[:, 0], te_d, weight, _log_occam(ok.astype(float), p_range, f_d))
 
 
 def _friction_timing(
