@@ -3,6 +3,7 @@
 import json
 import math
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -204,7 +205,7 @@ def test_json_contract_for_montecarlo():
 def test_typed_results_and_frames():
     c = make_twin_campaign(p=P_TRUE, b_c=B_TRUE, d_dc=D_TRUE, seed=1)
     r = identify_campaign(c)
-    f = r.to_pandas()
+    f = SimpleNamespace(**{k: r.to_pandas(k) for k in ("springs", "cases", "cross_validation")})
     assert list(f.springs.index) == [130.0, 220.0, 270.0] and f.springs.index.name == "k_cp_nominal"
     assert list(f.cases.index) == c.cases and f.cases.index.name == "case"
     assert f.cross_validation is not None and list(f.cross_validation.index) == c.cases

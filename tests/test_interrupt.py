@@ -10,11 +10,13 @@ through start-up, imports, work and output. Every run must end with
 * no process of its group left (pool workers included), no temporary file beside the outputs,
   and any output either absent or complete.
 
-One window is outside dockfit's reach: the interpreter's own start-up (``site`` and the import
-of the ``dockfit`` package), the first milliseconds of a run, before the first line of dockfit
-runs and can install a handler (see :mod:`dockfit._interrupt`). An interrupt there gets Python's
-own traceback, which names no dockfit source file; such runs are counted and reported, and
-allowed. An interrupt at any later moment must be clean.
+One window is outside dockfit's reach: the interpreter's own start-up (``site``, the launcher
+script and the import of the ``dockfit`` package and of its console entry point), the first
+milliseconds of a run, before the entry point's first line installs a handler (see
+:mod:`dockfit._interrupt`; a library import installs none). An interrupt there gets Python's
+own traceback, whose frames are the interpreter's, the launcher's or those module bodies';
+such runs are counted and reported, and allowed. An interrupt at any later moment must be
+clean.
 """
 
 from __future__ import annotations
@@ -38,6 +40,10 @@ pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[1]
 PKG_DIR = str(Path(dockfit.__file__).resolve().parent)
+#: The modules that run before the console entry point installs its handler.
+PRE_HANDLER = tuple(
+    f'File "{Path(PKG_DIR) / name}", line ' for name in ("__init__.py", "_console.py")
+)
 DELAYS_S = (0.01, 0.02, 0.035, 0.06, 0.1, 0.17, 0.3, 0.5, 0.9, 1.6)
 
 
@@ -123,18 +129,25 @@ def _in_python_startup(err: str, code: int | None) -> bool:
     "Exception ignored" or "Failed checking if argv[0] is an import path entry" note (after
     which CPython goes on and the command completes). What marks them all: a
     KeyboardInterrupt in ``site`` (whatever its ``.pth`` files run), or one whose every frame
-    is the interpreter's (``<frozen ...>``) or the
-    launcher script's or a ``.pth`` line's (``<string>``), and none a dockfit source file's.
+    is the interpreter's (``<frozen ...>``), the launcher script's, a ``.pth`` line's
+    (``<string>``) or the body of the two modules that run before the handler is installed
+    (the package's ``__init__`` and its console entry point, at module level), and none
+    another dockfit source file's.
     """
     frames = [ln.strip() for ln in err.splitlines() if ln.strip().startswith('File "')]
     launcher = f'File "{_launcher()[0]}"'
+    early = ('File "<frozen', 'File "<string>"', launcher)
+
+    def before_handler(f: str) -> bool:
+        return f.startswith(early) or (f.startswith(PRE_HANDLER) and f.endswith("in <module>"))
+
     return (
         code in (0, 1, -signal.SIGINT)
         and "KeyboardInterrupt" in err
-        and PKG_DIR not in err
         and (
-            "Fatal Python error: init_import_site" in err  # anything run by site's .pth files
-            or all(f.startswith(('File "<frozen', 'File "<string>"', launcher)) for f in frames)
+            # anything run by site's .pth files
+            ("Fatal Python error: init_import_site" in err and PKG_DIR not in err)
+            or all(before_handler(f) for f in frames)
         )
     )
 

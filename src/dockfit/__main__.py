@@ -2,6 +2,6 @@
 
 import sys
 
-from dockfit.cli import main
+from dockfit._console import main
 
 sys.exit(main())

@@ -2,12 +2,11 @@
 
 The command line goes through three phases, each with its own SIGINT handler:
 
-1. **Start-up** (installed by ``dockfit/__init__.py`` itself, before any other import,
-   when the process is the command line; :func:`install_early` confirms it): while
-   modules are imported and arguments parsed, nothing has been written and no process has
-   been started, so an interrupt prints the line and leaves at once (``os._exit(130)``).
-   An interrupt in the middle of an import would otherwise print the import machinery's
-   traceback.
+1. **Start-up** (:func:`install_early`, called by the console entry point
+   :func:`dockfit._console.main` before it imports anything else): while modules are
+   imported and arguments parsed, nothing has been written and no process has been started,
+   so an interrupt prints the line and leaves at once (``os._exit(130)``). An interrupt in
+   the middle of an import would otherwise print the import machinery's traceback.
 2. **Work** (:func:`raise_on_interrupt`, once the command's module is loaded): the first
    interrupt raises :class:`KeyboardInterrupt` in the main thread, so that ``finally``
    blocks remove temporary files, pools terminate their workers and futures are cancelled;
@@ -20,9 +19,11 @@ The command line goes through three phases, each with its own SIGINT handler:
 Every handler acts only in the process that installed it: a forked child (a pool worker)
 inherits the handler and thereby ignores Ctrl-C, which its parent handles for it.
 
-Before the first line of dockfit runs (the interpreter's own start-up: ``site`` and the
-import of the ``dockfit`` package itself, the first few milliseconds of a run) Python's
-default handling applies; no package code can run earlier.
+Only the command line installs handlers: ``import dockfit`` (or any of its modules) changes no
+signal handler, and a program that calls :func:`dockfit.cli.main` itself keeps its own
+Ctrl-C handling. Before the console entry point's first line runs (the interpreter's own
+start-up: ``site`` and the import of the ``dockfit`` package, the first ~100 ms of a run)
+Python's default handling applies.
 
 This module imports nothing but :mod:`os`, :mod:`sys` and the C module ``_signal``, all of
 which the interpreter has loaded before any user code, so installing the first handler
@@ -33,8 +34,6 @@ from __future__ import annotations
 
 import os
 import sys
-
-import dockfit
 
 TYPE_CHECKING = False
 
@@ -57,12 +56,17 @@ __all__ = [
 ]
 
 #: The one line an interrupted command prints.
-MESSAGE = dockfit._INTERRUPTED
+MESSAGE = (
+    "dockfit: error: interrupted; outputs already written are complete, nothing partial was left"
+)
 _state = {"raised": False, "depth": 0, "pending": False}
+#: The command line's process id: 0 until :func:`install_early` ran in the console entry point
+#: (a forked worker inherits it and thereby knows that it is not the command line).
+_cli = {"pid": 0}
 
 
 def is_command_line() -> bool:
-    """Tell whether this process is the ``dockfit`` command (the script or ``-m dockfit``).
+    """Tell whether this process is the ``dockfit`` command (its console entry point ran).
 
     Only then are signal handlers installed: a program or notebook that imports dockfit, or
     calls :func:`dockfit.cli.main` itself, keeps its own Ctrl-C handling.
@@ -70,24 +74,35 @@ def is_command_line() -> bool:
     Returns
     -------
     bool
-        True for ``dockfit ...`` and ``python -m dockfit ...``.
+        True in the process whose ``dockfit ...`` or ``python -m dockfit ...`` entry point
+        installed the start-up handler; False elsewhere, forked workers included.
     """
-    return dockfit._is_command_line()
+    return _active() and _mine()
 
 
 def _active() -> bool:
-    return dockfit._CLI_PID > 0
+    return _cli["pid"] > 0
 
 
 def _mine() -> bool:
-    return os.getpid() == dockfit._CLI_PID
+    return os.getpid() == _cli["pid"]
+
+
+def _leave_on_interrupt(signum: int, frame: object) -> None:
+    """Start-up phase handler: print the line and exit 130 (a forked child ignores it)."""
+    if not _mine():
+        return
+    try:
+        os.write(2, (MESSAGE + "\n").encode())
+    finally:
+        os._exit(130)
 
 
 def _raise_once(signum: int, frame: object) -> None:
     if not _mine():
         return
     if _state["raised"]:
-        dockfit._leave_on_interrupt(signum, frame)
+        _leave_on_interrupt(signum, frame)
     if _state["depth"]:
         _state["pending"] = True  # raised when the deferred block ends
         return
@@ -98,12 +113,16 @@ def _raise_once(signum: int, frame: object) -> None:
 def install_early() -> None:
     """Start-up phase: an interrupt prints :data:`MESSAGE` and exits 130 at once.
 
-    ``dockfit/__init__.py`` installs this handler itself, first thing, when the process is
-    the command line (:func:`is_command_line`); this function only confirms it. Outside the
-    command line it does nothing, and the later phases do nothing either.
+    Called by the console entry point (:func:`dockfit._console.main`) before it imports the
+    command line, and only there: it marks this process as the command line, whose later
+    phases then install their handlers too. It takes over only Python's default handler (a
+    parent that made the process ignore SIGINT keeps it ignored). Elsewhere nothing calls it,
+    and the later phases do nothing.
     """
-    if _active() and _signal.getsignal(_signal.SIGINT) is not _signal.SIG_IGN:
-        _signal.signal(_signal.SIGINT, dockfit._leave_on_interrupt)
+    if _signal.getsignal(_signal.SIGINT) is not _signal.default_int_handler:
+        return
+    _cli["pid"] = os.getpid()
+    _signal.signal(_signal.SIGINT, _leave_on_interrupt)
 
 
 def _quiet_unraisable(unraisable: Any) -> None:

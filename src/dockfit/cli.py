@@ -9,15 +9,12 @@ inside the pipeline modules that use them, so start-up stays light.
 
 from __future__ import annotations
 
+import argparse
+import sys
+from collections.abc import Sequence
+
 from dockfit import _interrupt
-
-_interrupt.install_early()  # first: Ctrl-C during the imports below is one clean line
-
-import argparse  # noqa: E402
-import sys  # noqa: E402
-from collections.abc import Sequence  # noqa: E402
-
-from dockfit.errors import DockfitError, UsageError  # noqa: E402
+from dockfit.errors import DockfitError, UsageError
 
 __all__ = ["build_parser", "main"]
 

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
+from dockfit._result import ResultBase
 from dockfit.errors import ParameterError
 from dockfit.params import DEFAULT_B_I_FRAC, DEFAULT_K_I, Params
 from dockfit.warn import collect, warn
@@ -30,8 +31,12 @@ K_C_SEARCH_RANGE: tuple[float, float] = (1e-2, 1e5)
 
 
 @dataclass
-class DesignResult:
+class DesignResult(ResultBase):
     """Impedance design of one configuration (SI).
+
+    It has the shape of every dockfit result (:class:`dockfit._result.ResultBase`):
+    :meth:`to_dict`, :meth:`summary`, :meth:`fit_report`, ``_repr_html_`` and
+    ``to_pandas(kind)`` (``"design"``: one row); it draws no figures.
 
     Attributes
     ----------
@@ -105,7 +110,55 @@ class DesignResult:
         "k_c_max_sim_k_f": "N/m", "k_c_max_sim_b_f": "N·s/m",
     }  # fmt: skip
 
-    def to_pandas(self) -> pd.DataFrame:
+    table_kinds: ClassVar[dict[str, str]] = {"design": "_design_frame"}
+
+    def summary(self) -> dict[str, Any]:
+        """The spec's keys of ``dockfit design`` (the design and, when asked, ``k_c_max``).
+
+        Returns
+        -------
+        dict
+            ``mu_c_ef, k_c, b_c, k_p, k_d, m_f, k_f, b_f``, and ``u0, t_tot, docked,
+            k_c_max, k_c_max_k_f, k_c_max_b_f, k_c_max_sim`` where computed.
+        """
+        keys = ("mu_c_ef", "k_c", "b_c", "k_p", "k_d", "m_f", "k_f", "b_f")
+        extra = ("u0", "t_tot", "docked", "k_c_max", "k_c_max_k_f", "k_c_max_b_f", "k_c_max_sim")
+        d = self.to_dict()
+        return {k: d[k] for k in keys} | {k: d[k] for k in extra if d[k] is not None}
+
+    def fit_report(self) -> str:
+        """The text ``dockfit design`` prints: masses, gains, impedance, the design answer.
+
+        Returns
+        -------
+        str
+            Multi-line text.
+        """
+        lines = [
+            "dockfit design (impedance controller of eqs. 10-11 from the passive probe, eq. 12)",
+            f"  Chaser effective mass mu_c_ef (eq. 9)  {self.mu_c_ef:.6g} kg",
+            f"  probe k_c = {self.k_c:.6g} N/m ({self.k_c_source}), b_c = {self.b_c:.6g} N·s/m ({self.b_c_source})",
+            f"  gains k_p = {self.k_p:.6g} N/m, k_d = {self.k_d:.6g} N·s/m (eq. 12)",
+            f"  impedance m_f = {self.m_f:.6g} kg, k_f = {self.k_f:.7g} N/m, b_f = {self.b_f:.6g} N·s/m (eq. 25)",
+        ]
+        if self.t_tot is not None:
+            lines.append(
+                f"  at u0 = {self.u0 * 1e3 if self.u0 else float('nan'):.4g} mm/s: theory t_tot = "
+                f"{self.t_tot:.4g} s, docked: {'yes' if self.docked else 'NO'}"
+            )
+        if self.k_c_max is not None:
+            lines.append(
+                f"  largest k_c with t_tot >= t_d (theory):    {self.k_c_max:.5g} N/m "
+                f"(k_f = {self.k_c_max_k_f:.5g} N/m, b_f = {self.k_c_max_b_f:.5g} N·s/m)"
+            )
+        if self.k_c_max_sim is not None:
+            lines.append(
+                f"  largest k_c with t_tot >= t_d (simulated): {self.k_c_max_sim:.5g} N/m "
+                f"(k_f = {self.k_c_max_sim_k_f:.5g} N/m, b_f = {self.k_c_max_sim_b_f:.5g} N·s/m)"
+            )
+        return "\n".join(lines)
+
+    def _design_frame(self) -> pd.DataFrame:
         """One row: every field but the warnings (SI; the units in ``attrs["units"]``).
 
         Returns

@@ -1,7 +1,7 @@
 """Typed results of identification: parameters, springs, cases, cross-validation.
 
 Everything is SI inside; :meth:`IdentifyResult.to_dict` is the ``identify --json`` object of
-the spec, :meth:`IdentifyResult.to_pandas` gives the same as DataFrames (SI units, units in
+the spec, ``IdentifyResult.to_pandas(kind)`` gives the same as DataFrames (SI units, units in
 ``DataFrame.attrs["units"]``), :meth:`IdentifyResult.fit_report` a text report like lmfit's.
 """
 
@@ -10,7 +10,9 @@ from __future__ import annotations
 import html as _html
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
+
+from dockfit._result import ResultBase
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -22,7 +24,6 @@ __all__ = [
     "CaseFit",
     "CrossValidation",
     "ErrorSummary",
-    "IdentifyFrames",
     "IdentifyResult",
     "NoiseModel",
     "ParameterEstimate",
@@ -730,27 +731,6 @@ class RoundTrip:
 
 
 @dataclass
-class IdentifyFrames:
-    """The identification as DataFrames (:meth:`IdentifyResult.to_pandas`).
-
-    All columns SI, named as the JSON keys; units in each frame's ``attrs["units"]``.
-
-    Attributes
-    ----------
-    springs : pandas.DataFrame
-        One row per spring, indexed by ``k_cp_nominal``.
-    cases : pandas.DataFrame
-        One row per case, indexed by ``case``.
-    cross_validation : pandas.DataFrame or None
-        Leave-one-out predictions, indexed by ``case`` (None without cross-validation).
-    """
-
-    springs: pd.DataFrame
-    cases: pd.DataFrame
-    cross_validation: pd.DataFrame | None
-
-
-@dataclass
 class LossChoice:
     """Which loss model the springs were fitted with, and why.
 
@@ -799,8 +779,13 @@ class LossChoice:
 
 
 @dataclass
-class IdentifyResult:
+class IdentifyResult(ResultBase):
     """What :func:`dockfit.identify.identify_campaign` found.
+
+    It has the shape of every dockfit result (:class:`dockfit._result.ResultBase`):
+    :meth:`to_dict`, :meth:`summary`, :meth:`fit_report`, ``_repr_html_``,
+    ``to_pandas(kind)`` (``"springs"``, ``"cases"``, ``"cross_validation"``) and
+    ``plot(kind)`` (``"stiffness"``, ``"round_trip"``, ``"cv"``).
 
     Attributes
     ----------
@@ -857,6 +842,12 @@ class IdentifyResult:
     outlier_rule: str = ""
     fit_record: Any = field(default=None, repr=False, compare=False)
     loss_model: LossChoice | None = None
+
+    table_kinds: ClassVar[dict[str, str]] = {
+        "springs": "_springs_frame",
+        "cases": "_cases_frame",
+        "cross_validation": "_cv_frame",
+    }
 
     @property
     def lmfit_result(self) -> Any:
@@ -1001,16 +992,8 @@ class IdentifyResult:
         lines += [f"warning: {w}" for w in self.warnings]
         return "\n".join(lines)
 
-    def to_pandas(self) -> IdentifyFrames:
-        """The springs, cases and cross-validation as DataFrames (pandas imported here).
-
-        Returns
-        -------
-        IdentifyFrames
-            ``springs`` (index ``k_cp_nominal``), ``cases`` (index ``case``),
-            ``cross_validation`` (index ``case``, or None); SI columns named as the JSON keys,
-            units in ``attrs["units"]``.
-        """
+    def _springs_frame(self) -> pd.DataFrame:
+        """One row per spring, indexed by ``k_cp_nominal`` (SI, units in ``attrs["units"]``)."""
         import pandas as pd
 
         srows = []
@@ -1025,6 +1008,12 @@ class IdentifyResult:
         springs.attrs["units"] = {
             c: u for c, u in _UNITS_SPRING.items() if c in springs.columns or c == "k_cp_nominal"
         }
+        return springs
+
+    def _cases_frame(self) -> pd.DataFrame:
+        """One row per case, indexed by ``case`` (SI, units in ``attrs["units"]``)."""
+        import pandas as pd
+
         crows = []
         for c in self.cases:
             d = c.to_dict()
@@ -1032,12 +1021,20 @@ class IdentifyResult:
             crows.append(d)
         cases = pd.DataFrame(crows).set_index("case")
         cases.attrs["units"] = {c: u for c, u in _UNITS_CASE.items() if c in cases.columns}
-        cv = self.cv.to_pandas() if self.cv is not None else None
-        return IdentifyFrames(springs=springs, cases=cases, cross_validation=cv)
+        return cases
+
+    def _cv_frame(self) -> pd.DataFrame:
+        """Leave-one-out predictions, indexed by ``case``."""
+        from dockfit.errors import AnalysisError
+
+        if self.cv is None:
+            raise AnalysisError(
+                "no cross-validation in this result; call identify_campaign(..., cv=True)"
+            )
+        return self.cv.to_pandas()
 
     def _repr_html_(self) -> str:
-        frames = self.to_pandas()
-        parts = ["<h4>Springs</h4>", frames.springs.to_html(na_rep="")]
+        parts = ["<h4>Springs</h4>", self._springs_frame().to_html(na_rep="")]
         d_txt = (
             _fmt(self.d_dc, 1e3, "mm", self.d_dc_stderr)
             if self.d_dc_status == "identified"
@@ -1046,66 +1043,10 @@ class IdentifyResult:
         parts.append(f"<p>d_dc = {_html.escape(d_txt)}</p>")
         parts += [
             "<h4>Cases</h4>",
-            frames.cases.to_html(na_rep="", float_format=lambda v: f"{v:.4g}"),
+            self._cases_frame().to_html(na_rep="", float_format=lambda v: f"{v:.4g}"),
         ]
         if self.warnings:
             parts.append(
                 "<ul>" + "".join(f"<li>{_html.escape(w)}</li>" for w in self.warnings) + "</ul>"
             )
         return "\n".join(parts)
-
-    def plot_stiffness(self, ax: Any = None) -> Any:
-        """Per-case ``k_c`` implied by ``t_imp`` against ``u_rel_0``, with eq. 13 per spring.
-
-        Parameters
-        ----------
-        ax : matplotlib Axes, optional
-            Where to draw.
-
-        Returns
-        -------
-        matplotlib.figure.Figure
-            The figure.
-        """
-        from dockfit.plotting.campaign import plot_identified_stiffness
-
-        return plot_identified_stiffness(self, ax=ax)
-
-    def plot_round_trip(self, axes: Any = None) -> Any:
-        """Measured against re-simulated ``t_imp`` and ``u_rel_f``, with the error bars.
-
-        Parameters
-        ----------
-        axes : sequence of two matplotlib Axes, optional
-            Where to draw.
-
-        Returns
-        -------
-        matplotlib.figure.Figure
-            The figure.
-        """
-        from dockfit.plotting.campaign import plot_round_trip
-
-        return plot_round_trip(self, axes=axes)
-
-    def plot_cv(self, axes: Any = None) -> Any:
-        """Cross-validated predictions against measured values.
-
-        Parameters
-        ----------
-        axes : sequence of three matplotlib Axes, optional
-            Where to draw.
-
-        Returns
-        -------
-        matplotlib.figure.Figure
-            The figure.
-        """
-        from dockfit.errors import AnalysisError
-        from dockfit.plotting.campaign import plot_predicted_vs_measured
-
-        if self.cv is None:
-            raise AnalysisError(
-                "no cross-validation in this result; call identify_campaign(..., cv=True)"
-            )
-        return plot_predicted_vs_measured(self.cv, axes=axes)

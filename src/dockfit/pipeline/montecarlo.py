@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
         scheduler=getattr(args, "scheduler", None),
         samples_out=getattr(args, "samples_out", None),
     )
-    lines = [res.summary()]
+    lines = [res.fit_report()]
     csv_path = getattr(args, "csv", None)
     if csv_path:
         atomic_write_text(csv_path, res.to_pandas().to_csv(index=False, float_format="%.10g"))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -15,14 +14,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from dockfit.params import Params
 
 __all__ = ["record_twin", "run"]
-
-
-def _fmt(v: Any, unit: str, scale: float = 1.0, digits: int = 4) -> str:
-    if v is None:
-        return "n/a"
-    if isinstance(v, float) and not math.isfinite(v):
-        return "infinite"
-    return f"{v * scale:.{digits}g} {unit}".rstrip()
 
 
 def record_twin(
@@ -137,39 +128,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
         )  # fmt: skip
         data["record"] = truth
     data["warnings"] = warnings
-    r = res.resolved
-    lines = [
-        f"dockfit simulate ({res.mode} mode, {res.method} solver), u0 = {_fmt(res.u0, 'mm/s', 1e3)}",
-        f"  probe: k_c = {_fmt(r.get('k_c'), 'N/m')}, b_c = {_fmt(r.get('b_c'), 'N·s/m')}"
-        + (
-            f", k_f = {_fmt(r.get('k_f'), 'N/m')}, b_f = {_fmt(r.get('b_f'), 'N·s/m')}, "
-            f"m_f = {_fmt(r.get('m_f'), 'kg')}"
-            if res.mode == "impedance"
-            else ""
-        )
-        + (
-            f", pretension p = {_fmt(r.get('p'), 'mm', 1e3)} (preload {_fmt(r.get('preload'), 'N')})"
-            if (r.get("preload") or 0) > 0
-            else ""
-        )
-        + (
-            f", guide friction f_cp = {_fmt(r.get('f_cp'), 'N')}"
-            if (r.get("f_cp") or 0) > 0
-            else ""
-        ),
-        f"  contact: k_i = {_fmt(r.get('k_i'), 'N/m')}, b_i = {_fmt(r.get('b_i'), 'N·s/m')}"
-        f" ({_fmt(r.get('b_i_frac'), '', 100, 3)}% of eq. 21)",
-        f"  impact time t_imp    {_fmt(res.t_imp, 's', 1, 5)}  ({len(res.contact_intervals)} contact interval(s))",
-        f"  separation u_rel_f   {_fmt(res.u_rel_f, 'mm/s', 1e3, 5)}  (restitution {res.restitution:.4f})",
-        f"  peak contact force   {_fmt(res.peak_force, 'N')}",
-        f"  t_en / t_ex / t_tot  {_fmt(res.t_en, 's')} / {_fmt(res.t_ex, 's')} / {_fmt(res.t_tot, 's')}",
-    ]
-    if res.docked is not None:
-        lines.append(
-            f"  docked (t_tot >= t_d = {_fmt(params.t_d, 's')}): {'yes' if res.docked else 'NO'}"
-        )
-    elif params.d_dc is None:
-        lines.append("  (give --d-dc and --t-d for t_tot and the docking verdict)")
+    lines = [res.fit_report()]
     if record or record_csv:
         lines.append(f"  twin recording written: {', '.join(p for p in (record, record_csv) if p)}")
     return CommandOutput(data=data, text="\n".join(lines), warnings=warnings)

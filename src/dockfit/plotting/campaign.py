@@ -336,3 +336,32 @@ def plot_round_trip(result: IdentifyResult, axes: Any = None) -> Figure:
         "Identified pretensioned spring (simulate --mode passive) against the measurements"
     )
     return fig
+
+
+def plot_identify_cv(result: IdentifyResult, axes: Any = None) -> Figure:
+    """Cross-validated predictions of an identification against the measured values.
+
+    Parameters
+    ----------
+    result : IdentifyResult
+        An identification made with cross-validation.
+    axes : sequence of three matplotlib Axes, optional
+        Where to draw.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+
+    Raises
+    ------
+    AnalysisError
+        When the result has no cross-validation.
+    """
+    from dockfit.errors import AnalysisError
+
+    if result.cv is None:
+        raise AnalysisError(
+            "no cross-validation in this result; call identify_campaign(..., cv=True)"
+        )
+    return plot_predicted_vs_measured(result.cv, axes=axes)

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dockfit._result import ResultBase
+
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
-    from matplotlib.figure import Figure
 
 __all__ = ["SimResult"]
 
@@ -63,8 +64,12 @@ class _Evaluator(Protocol):
 
 
 @dataclass
-class SimResult:
+class SimResult(ResultBase):
     """One simulated impact (like python-control's ``TimeResponseData``).
+
+    It has the shape of every dockfit result (:class:`dockfit._result.ResultBase`):
+    :meth:`to_dict`, :meth:`summary`, :meth:`fit_report`, ``_repr_html_``,
+    ``to_pandas(kind)`` (``"history"``) and ``plot(kind)`` (``"forces"``, the paper's Fig. 7).
 
     Time zero is the first probe-drogue contact. Positions are deviations: at ``t = 0``
     ``x_c = x_pt = x_t = 0``, so ``x_c - x_pt`` is the probe deflection (positive when the
@@ -137,6 +142,8 @@ class SimResult:
     F_i: FArr = field(default_factory=lambda: np.zeros(0), repr=False)
     F_c: FArr = field(default_factory=lambda: np.zeros(0), repr=False)
     warnings: list[str] = field(default_factory=list)
+
+    table_kinds: ClassVar[dict[str, str]] = {"history": "_history_frame"}
 
     def __getattr__(self, name: str) -> Any:
         # resolved parameters as attributes (k_c, b_c, k_i, ...)
@@ -211,7 +218,48 @@ class SimResult:
         )
         return d
 
-    def to_pandas(self) -> pd.DataFrame:
+    def fit_report(self) -> str:
+        """Return the text ``dockfit simulate`` prints: parameters, times, verdict.
+
+        Returns
+        -------
+        str
+            Multi-line text.
+        """
+        from dockfit.printfuncs import format_quantity as q
+
+        r = self.resolved
+        lines = [
+            f"dockfit simulate ({self.mode} mode, {self.method} solver), u0 = {q(self.u0, 'mm/s', 1e3)}",
+            f"  probe: k_c = {q(r.get('k_c'), 'N/m')}, b_c = {q(r.get('b_c'), 'N·s/m')}"
+            + (
+                f", k_f = {q(r.get('k_f'), 'N/m')}, b_f = {q(r.get('b_f'), 'N·s/m')}, "
+                f"m_f = {q(r.get('m_f'), 'kg')}"
+                if self.mode == "impedance"
+                else ""
+            )
+            + (
+                f", pretension p = {q(r.get('p'), 'mm', 1e3)} (preload {q(r.get('preload'), 'N')})"
+                if (r.get("preload") or 0) > 0
+                else ""
+            )
+            + (f", guide friction f_cp = {q(r.get('f_cp'), 'N')}" if (r.get("f_cp") or 0) > 0 else ""),
+            f"  contact: k_i = {q(r.get('k_i'), 'N/m')}, b_i = {q(r.get('b_i'), 'N·s/m')}"
+            f" ({q(r.get('b_i_frac'), '', 100, 3)}% of eq. 21)",
+            f"  impact time t_imp    {q(self.t_imp, 's', 1, 5)}  ({len(self.contact_intervals)} contact interval(s))",
+            f"  separation u_rel_f   {q(self.u_rel_f, 'mm/s', 1e3, 5)}  (restitution {self.restitution:.4f})",
+            f"  peak contact force   {q(self.peak_force, 'N')}",
+            f"  t_en / t_ex / t_tot  {q(self.t_en, 's')} / {q(self.t_ex, 's')} / {q(self.t_tot, 's')}",
+        ]
+        if self.docked is not None:
+            lines.append(
+                f"  docked (t_tot >= t_d = {q(r.get('t_d'), 's')}): {'yes' if self.docked else 'NO'}"
+            )
+        elif r.get("d_dc") is None:
+            lines.append("  (give --d-dc and --t-d for t_tot and the docking verdict)")
+        return "\n".join(lines)
+
+    def _history_frame(self) -> pd.DataFrame:
         """Return the histories as a DataFrame indexed by time.
 
         Returns
@@ -224,25 +272,6 @@ class SimResult:
         df = pd.DataFrame({k: getattr(self, k) for k in HISTORY_NAMES}, index=self.t)
         df.index.name = "t"
         return df
-
-    def plot(self, ax: Any = None, **kwargs: Any) -> Figure:
-        """Plot contact and controller force (the paper's Fig. 7).
-
-        Parameters
-        ----------
-        ax : matplotlib Axes or sequence of two, optional
-            Where to draw; a new figure with two panels when omitted.
-        **kwargs
-            Passed to :func:`dockfit.plotting.sim.plot_forces`.
-
-        Returns
-        -------
-        matplotlib.figure.Figure
-            The figure drawn into (that of ``ax`` when given).
-        """
-        from dockfit.plotting.sim import plot_forces
-
-        return plot_forces(self, ax=ax, **kwargs)
 
     def _repr_html_(self) -> str:
         rows = []

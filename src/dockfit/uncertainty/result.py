@@ -5,11 +5,12 @@ from __future__ import annotations
 import html
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
+from dockfit._result import ResultBase
 from dockfit.uncertainty.sketch import ALPHA, LogSketch
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -36,8 +37,13 @@ def _f(v: float) -> float | None:
 
 
 @dataclass
-class MonteCarloResult:
+class MonteCarloResult(ResultBase):
     """P(docked) under uncertainty, per design point (eq. 2 over sampled parameters).
+
+    It has the shape of every dockfit result (:class:`dockfit._result.ResultBase`):
+    :meth:`to_dict`, :meth:`summary`, :meth:`fit_report`, ``_repr_html_``,
+    ``to_pandas(kind)`` (``"points"``) and ``plot(kind)`` (``"auto"``: the P(docked) map with
+    a grid, else the t_tot distribution; ``"p_docked"``, ``"t_tot"``).
 
     Attributes
     ----------
@@ -99,6 +105,8 @@ class MonteCarloResult:
     sketches: list[LogSketch] = field(default_factory=list, repr=False)
     warnings: list[str] = field(default_factory=list)
 
+    table_kinds: ClassVar[dict[str, str]] = {"points": "_points_frame"}
+
     @property
     def n_points(self) -> int:
         """Number of design points (1 without a grid)."""
@@ -154,7 +162,7 @@ class MonteCarloResult:
         d["warnings"] = list(self.warnings)
         return d
 
-    def to_pandas(self) -> pd.DataFrame:
+    def _points_frame(self) -> pd.DataFrame:
         """One row per design point.
 
         Returns
@@ -173,13 +181,45 @@ class MonteCarloResult:
             df["target_met"] = [i in met for i in range(self.n_points)]
         return df
 
-    def summary(self) -> str:
-        """A few lines for the terminal.
+    def summary(self) -> dict[str, Any]:
+        """The headline numbers: the study, and P(docked) of the point or of the best point.
+
+        Returns
+        -------
+        dict
+            ``samples, seed, mode, n_points, uncertain``; without a grid the spec's point keys;
+            with one, ``p_docked_min``, ``p_docked_max`` and ``best`` (the point with the
+            largest lower 95 % bound); with a target, ``target`` and ``n_target_met``;
+            ``n_failed`` (draws that could not be simulated).
+        """
+        out: dict[str, Any] = {
+            "samples": self.samples,
+            "seed": self.seed,
+            "mode": self.mode,
+            "n_points": self.n_points,
+            "uncertain": list(self.uncertain),
+        }
+        if not self.grid_names:
+            out.update({k: v for k, v in self.point(0).items() if k in POINT_KEYS})
+        else:
+            has = np.any(~np.isnan(self.p_docked_lo))
+            i = int(np.nanargmax(self.p_docked_lo)) if has else 0
+            out["p_docked_min"] = _f(float(np.nanmin(self.p_docked))) if has else None
+            out["p_docked_max"] = _f(float(np.nanmax(self.p_docked))) if has else None
+            out["best"] = self.point(i)
+        if self.target is not None:
+            out["target"] = self.target
+            out["n_target_met"] = len(self.target_met or [])
+        out["n_failed"] = int(self.n_failed.sum())
+        return out
+
+    def fit_report(self) -> str:
+        """A few lines for the terminal (what ``dockfit montecarlo`` prints).
 
         Returns
         -------
         str
-            The summary.
+            The report.
         """
         lines = [
             f"dockfit montecarlo ({self.mode} mode): {self.samples} draws per point, "
@@ -213,35 +253,6 @@ class MonteCarloResult:
         if nf:
             lines.append(f"  {nf} draw(s) could not be simulated (see the warnings)")
         return "\n".join(lines)
-
-    def fit_report(self) -> str:
-        """Same as :meth:`summary` (the lmfit-style name).
-
-        Returns
-        -------
-        str
-            The summary.
-        """
-        return self.summary()
-
-    def plot(self, ax: Any = None, **kwargs: Any) -> Any:
-        """Plot the P(docked) map with the target contour, or the t_tot distribution.
-
-        Parameters
-        ----------
-        ax : matplotlib Axes, optional
-            Where to draw (a new figure when omitted).
-        **kwargs
-            Passed to :func:`dockfit.plotting.montecarlo.plot_montecarlo`.
-
-        Returns
-        -------
-        matplotlib.figure.Figure
-            The figure drawn into.
-        """
-        from dockfit.plotting.montecarlo import plot_montecarlo
-
-        return plot_montecarlo(self, ax=ax, **kwargs)
 
     def _repr_html_(self) -> str:
         head = (
