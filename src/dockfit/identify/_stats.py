@@ -1,16 +1,16 @@
-"""The few distribution functions identification needs, in plain Python.
+"""The few distribution functions identification needs, from ``scipy.special``.
 
-``scipy.stats`` costs 0.7 s to import; identification needs the normal and Student-t
-quantiles (outlier thresholds), no more. The Student-t distribution is computed from the regularised incomplete beta function
-(continued fraction, Numerical Recipes section 6.4); quantiles by Brent's method.
-Checked against scipy in ``tests/test_identify_stats.py``.
+Identification imports :mod:`scipy.optimize`, which loads :mod:`scipy.special`; its ``ndtri``,
+``stdtr`` and ``stdtrit`` (Cephes) are therefore free, where :mod:`scipy.stats` would cost
+0.7 s to import. These wrappers give them the scalar signatures and argument checks the
+identification uses; ``tests/test_identify_stats.py`` holds them against ``scipy.stats``.
 """
 
 from __future__ import annotations
 
 import math
 
-from dockfit._roots import brent_root
+from scipy.special import ndtri, stdtr, stdtrit
 
 __all__ = ["norm_cdf", "norm_ppf", "student_t_cdf", "student_t_ppf", "t_widening"]
 
@@ -46,47 +46,7 @@ def norm_ppf(q: float) -> float:
     """
     if not 0.0 < q < 1.0:
         raise ValueError("q must lie in (0, 1)")
-    return brent_root(lambda x: norm_cdf(x) - q, -40.0, 40.0, xtol=1e-13)
-
-
-def _betacf(a: float, b: float, x: float) -> float:
-    tiny = 1e-300
-    qab, qap, qam = a + b, a + 1.0, a - 1.0
-    c, d = 1.0, 1.0 - qab * x / qap
-    d = 1.0 / (d if abs(d) > tiny else tiny)
-    h = d
-    for m in range(1, 400):
-        m2 = 2 * m
-        aa = m * (b - m) * x / ((qam + m2) * (a + m2))
-        d = 1.0 + aa * d
-        d = 1.0 / (d if abs(d) > tiny else tiny)
-        c = 1.0 + aa / c
-        c = c if abs(c) > tiny else tiny
-        h *= d * c
-        aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2))
-        d = 1.0 + aa * d
-        d = 1.0 / (d if abs(d) > tiny else tiny)
-        c = 1.0 + aa / c
-        c = c if abs(c) > tiny else tiny
-        de = d * c
-        h *= de
-        if abs(de - 1.0) < 1e-15:
-            break
-    return h
-
-
-def _betainc(a: float, b: float, x: float) -> float:
-    """Regularised incomplete beta function ``I_x(a, b)``."""
-    if x <= 0.0:
-        return 0.0
-    if x >= 1.0:
-        return 1.0
-    lbt = math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x)
-    lbt += b * math.log1p(-x)
-    bt = math.exp(lbt)
-    if x < (a + 1.0) / (a + b + 2.0):
-        return bt * _betacf(a, b, x) / a
-    return 1.0 - bt * _betacf(b, a, 1.0 - x) / b
+    return float(ndtri(q))
 
 
 def student_t_cdf(x: float, dof: float) -> float:
@@ -97,7 +57,7 @@ def student_t_cdf(x: float, dof: float) -> float:
     x : float
         Argument.
     dof : float
-        Degrees of freedom (> 0).
+        Degrees of freedom (> 0; may be fractional).
 
     Returns
     -------
@@ -106,8 +66,7 @@ def student_t_cdf(x: float, dof: float) -> float:
     """
     if dof <= 0:
         raise ValueError("dof must be positive")
-    tail = 0.5 * _betainc(0.5 * dof, 0.5, dof / (dof + x * x))
-    return 1.0 - tail if x > 0 else tail
+    return float(stdtr(dof, x))
 
 
 def student_t_ppf(q: float, dof: float) -> float:
@@ -118,7 +77,7 @@ def student_t_ppf(q: float, dof: float) -> float:
     q : float
         Probability in (0, 1).
     dof : float
-        Degrees of freedom (> 0).
+        Degrees of freedom (> 0; may be fractional).
 
     Returns
     -------
@@ -127,13 +86,9 @@ def student_t_ppf(q: float, dof: float) -> float:
     """
     if not 0.0 < q < 1.0:
         raise ValueError("q must lie in (0, 1)")
-    hi = 10.0
-    while student_t_cdf(hi, dof) < q:
-        hi *= 10.0
-    lo = -hi
-    while student_t_cdf(lo, dof) > q:
-        lo *= 10.0
-    return brent_root(lambda x: student_t_cdf(x, dof) - q, lo, hi, xtol=1e-12)
+    if dof <= 0:
+        raise ValueError("dof must be positive")
+    return float(stdtrit(dof, q))
 
 
 def t_widening(dof: float, sigmas: float = 2.0) -> float:
