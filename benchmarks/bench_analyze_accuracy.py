@@ -40,10 +40,10 @@ from pathlib import Path
 import numpy as np
 
 from dockfit.analysis import analyze
-from dockfit.io.mcap_writer import write_mcap
 from dockfit.io.recording import Recording
 from dockfit.params import Params
-from dockfit.sim.twin import (
+from dockfit.twin.mcap_writer import write_mcap
+from dockfit.twin.recording import (
     ApproachConfig,
     ForceSensorConfig,
     LabFrame,

@@ -30,7 +30,7 @@ from dockfit.analysis import analyze
 from dockfit.analysis_result import RunAnalysis
 from dockfit.io.recording import Recording
 from dockfit.params import DEFAULT_K_I, Params
-from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
+from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
 
 def naive_fit(res: RunAnalysis) -> tuple[float, float]:

@@ -72,7 +72,7 @@ def baseline_seconds(path: Path, repeat: int) -> list[float]:
 
 
 def big_campaign(n_springs: int, speeds: int, path: Path) -> None:
-    from dockfit.sim.twin_campaign import make_twin_campaign
+    from dockfit.twin.campaign import make_twin_campaign
 
     rng = np.random.default_rng(0)
     design, p, b = [], {}, {}

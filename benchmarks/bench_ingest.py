@@ -129,16 +129,16 @@ def _write_bags(twin, folder: Path) -> dict[str, Path]:
     from rosbags.rosbag2.enums import StoragePlugin
     from rosbags.typesys import Stores, get_typestore
 
-    from dockfit.io import _cdr
+    from dockfit.twin import _cdr_encode
 
     store2 = get_typestore(Stores.ROS2_HUMBLE)
     store1 = get_typestore(Stores.ROS1_NOETIC)
     streams = []
     for s, topic in ((twin.chaser, "/phasespace/chaser/pose"), (twin.target, "/phasespace/target/pose")):
-        msgs = _cdr.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, s.frame_id)
+        msgs = _cdr_encode.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, s.frame_id)
         streams.append((topic, "geometry_msgs/msg/PoseStamped", s.log_ns, msgs))
     w = twin.wrench
-    msgs = _cdr.encode_wrench_stamped(w.t_ns, w.force_n, w.torque_nm, w.frame_id)
+    msgs = _cdr_encode.encode_wrench_stamped(w.t_ns, w.force_n, w.torque_nm, w.frame_id)
     streams.append(("/ft_sensor/wrench", "geometry_msgs/msg/WrenchStamped", w.log_ns, msgs))
     rows = sorted(
         (int(lg), k, i) for k, st in enumerate(streams) for i, lg in enumerate(st[2].tolist())
@@ -218,9 +218,9 @@ def main() -> int:
     args = ap.parse_args()
 
     from dockfit.io import open_recording
-    from dockfit.io.mcap_writer import write_mcap
     from dockfit.params import load_params_toml
-    from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
+    from dockfit.twin.mcap_writer import write_mcap
+    from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
     tmp = tempfile.TemporaryDirectory()
     folder = args.keep or Path(tmp.name)

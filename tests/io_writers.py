@@ -365,7 +365,7 @@ TWIN_U0 = 0.03
 def base_twin() -> Any:
     """The shared twin run (paper spring A, 2 mm pretension, 30 mm/s)."""
     from dockfit.params import Params
-    from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
+    from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
     params = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.002, d_dc=0.0103, t_d=1.5)
     return make_twin(

@@ -17,10 +17,10 @@ import pytest
 from dockfit.analysis import SPEC_KEYS, analyze
 from dockfit.errors import AnalysisError, NoImpactError
 from dockfit.io import open_recording
-from dockfit.io.mcap_writer import write_mcap
 from dockfit.io.recording import PoseSeries, Recording, WrenchSeries
 from dockfit.params import Params
-from dockfit.sim.twin import (
+from dockfit.twin.mcap_writer import write_mcap
+from dockfit.twin.recording import (
     ApproachConfig,
     ForceSensorConfig,
     LabFrame,
@@ -237,7 +237,7 @@ def test_without_d_dc_times_are_null(twin_runs):
 def format_triples(tmp_path_factory):
     """The same twin runs as MCAP, CSV with the ATI export and CSV with a plain wrench file
     on an unsynchronised clock."""
-    from dockfit.io.csv_writer import write_csv_run
+    from dockfit.twin.csv_writer import write_csv_run
 
     root = tmp_path_factory.mktemp("formats")
     rng = np.random.default_rng(77)

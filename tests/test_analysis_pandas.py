@@ -16,9 +16,9 @@ import pytest
 from dockfit.analysis import SPEC_KEYS, analyze
 from dockfit.errors import AnalysisError
 from dockfit.io import open_recording
-from dockfit.io.mcap_writer import write_mcap
 from dockfit.params import Params
-from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
+from dockfit.twin.mcap_writer import write_mcap
+from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
 
 @pytest.fixture(scope="module")

@@ -11,10 +11,10 @@ from pathlib import Path
 import pytest
 
 from dockfit.cli import main
-from dockfit.io.mcap_writer import write_mcap
 from dockfit.params import Params
 from dockfit.pipeline.analyze import safe_stem
-from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
+from dockfit.twin.mcap_writer import write_mcap
+from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
 HEAVY = ("lmfit", "pandas", "matplotlib", "scipy.optimize", "scipy.signal")
 

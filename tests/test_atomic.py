@@ -381,7 +381,7 @@ def test_record_csv_killed_midway(tmp_path: Path) -> None:
     """``simulate --record-csv DIR`` killed between files: DIR is the old run or the new."""
     from corpus.make_corpus import _twin
 
-    from dockfit.io.csv_writer import write_csv_run
+    from dockfit.twin.csv_writer import write_csv_run
 
     old_twin, new_twin = _twin(seed=1), _twin(seed=2)
     ref_old, ref_new = tmp_path / "ref_old", tmp_path / "ref_new"

@@ -160,9 +160,9 @@ def test_manifest_errors(tmp_path, body, err):
 
 def test_manifest_of_twin_recordings(tmp_path):
     """Two real twin MCAPs analysed through the manifest: measured values near the truth."""
-    from dockfit.io.mcap_writer import write_mcap
     from dockfit.params import Params
-    from dockfit.sim.twin import make_twin
+    from dockfit.twin.mcap_writer import write_mcap
+    from dockfit.twin.recording import make_twin
 
     mu = float(T.two_body_mass(23.0, 15.1))
     lines = ["[defaults]", "t_d = 1.5", ""]

@@ -127,8 +127,8 @@ def cluster(tmp_path: Path) -> Iterator[_Cluster]:
 
 def _twin_manifest(tmp: Path, n: int = 3) -> Path:
     from dockfit import theory as T
-    from dockfit.io.mcap_writer import write_mcap
-    from dockfit.sim.twin import make_twin
+    from dockfit.twin.mcap_writer import write_mcap
+    from dockfit.twin.recording import make_twin
 
     mu = float(T.two_body_mass(23.0, 15.1))
     lines = ["[defaults]", "t_d = 1.5", ""]

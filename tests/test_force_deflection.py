@@ -19,7 +19,7 @@ from dockfit.errors import AnalysisError, DockfitError, NoImpactError
 from dockfit.force_deflection import GUARD_S, fit_force_deflection
 from dockfit.io.recording import PoseSeries, Recording, WrenchSeries
 from dockfit.params import DEFAULT_K_I, Params
-from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
+from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
 #: (k_cp N/m, p m): every preload with two stiffnesses across the range.
 CASES = [

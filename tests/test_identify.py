@@ -10,7 +10,7 @@ import pytest
 from dockfit import theory as T
 from dockfit.campaign import campaign_from_rows, load_campaign
 from dockfit.identify import cross_validate, identify_campaign
-from dockfit.sim.twin_campaign import PAPER_DESIGN, make_twin_campaign
+from dockfit.twin.campaign import PAPER_DESIGN, make_twin_campaign
 
 PAPER = Path(__file__).resolve().parents[1] / "data" / "paper" / "campaign.csv"
 P_TRUE = {130.0: 0.002, 220.0: 0.001, 270.0: 0.0012}

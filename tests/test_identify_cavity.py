@@ -7,7 +7,7 @@ import pytest
 
 from dockfit.identify import identify_campaign
 from dockfit.identify.cavity import _extra_sigma
-from dockfit.sim.twin_campaign import make_twin_campaign
+from dockfit.twin.campaign import make_twin_campaign
 
 
 def test_extra_sigma_solves_the_scatter_equation():

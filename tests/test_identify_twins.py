@@ -11,8 +11,8 @@ import pytest
 from dockfit.campaign import load_campaign
 from dockfit.identify import identify_campaign
 from dockfit.io import open_recording
-from dockfit.sim.twin import ApproachConfig
-from dockfit.sim.twin_campaign import record_twin_campaign
+from dockfit.twin.campaign import record_twin_campaign
+from dockfit.twin.recording import ApproachConfig
 
 DESIGN = [
     ("A-1", 23.0, 15.1, 150.0, 0.015),
@@ -60,7 +60,7 @@ def test_two_sigma_coverage_without_given_errors():
     import numpy as np
 
     from dockfit.identify._stats import t_widening
-    from dockfit.sim.twin_campaign import make_twin_campaign
+    from dockfit.twin.campaign import make_twin_campaign
 
     rng = np.random.default_rng(11)
     hits = {"p": [], "b_c": []}

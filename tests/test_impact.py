@@ -211,7 +211,7 @@ def test_drifting_bias_twin(k_c, k_cp, u0, drift, seed, ft_hz):
     """A slow F/T bias drift (an untared sensor warming up) leaves the timing at the truth,
     and the same run without the drift gets the same answer."""
     from dockfit.params import Params
-    from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
+    from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
     if k_c is None:
         prm = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=k_cp, p=0.002, d_dc=0.0103, t_d=1.5)
@@ -316,8 +316,8 @@ def test_passive_twins_across_the_range_are_covered():
     to within its stated error (the full study: benchmarks/bench_analyze_accuracy.py
     --scenario passive)."""
     from dockfit.params import Params
-    from dockfit.sim.twin import make_twin
-    from dockfit.sim.twin_config import ApproachConfig, ForceSensorConfig, MocapConfig
+    from dockfit.twin.config import ApproachConfig, ForceSensorConfig, MocapConfig
+    from dockfit.twin.recording import make_twin
 
     rng = np.random.default_rng(9)
     z, err = [], []
@@ -355,8 +355,8 @@ def test_friction_pulses_are_timed_by_their_own_model():
     --friction, 100 runs: 93 % within 2 sigma, before the friction model 65 %)."""
     from dockfit.params import Params
     from dockfit.pulse import _friction_durations, _friction_end
-    from dockfit.sim.twin import make_twin
-    from dockfit.sim.twin_config import ApproachConfig, ForceSensorConfig, MocapConfig
+    from dockfit.twin.config import ApproachConfig, ForceSensorConfig, MocapConfig
+    from dockfit.twin.recording import make_twin
 
     rng = np.random.default_rng(21)
     z, err, kinds = [], [], []

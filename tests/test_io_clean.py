@@ -115,6 +115,7 @@ def test_zero_header_stamps_fall_back_to_log_time(tmp_path):
 
     from dockfit.io import _cdr
     from dockfit.io.mcap import open_mcap
+    from dockfit.twin import _cdr_encode
 
     s = _series()
     n = len(s)
@@ -131,12 +132,12 @@ def test_zero_header_stamps_fall_back_to_log_time(tmp_path):
         )
         for topic in ("/chaser", "/target"):
             ch = w.register_channel(topic, "cdr", sid)
-            msgs = _cdr.encode_pose_stamped(np.zeros(n, np.int64), s.position_m, None, "lab")
+            msgs = _cdr_encode.encode_pose_stamped(np.zeros(n, np.int64), s.position_m, None, "lab")
             for t, m in zip(s.t_ns.tolist(), msgs, strict=True):
                 w.add_message(ch, log_time=t, publish_time=t, data=m)
         ch = w.register_channel("/ft", "cdr", wid)
         z = np.zeros((4 * n, 3))
-        for t, m in zip(tw.tolist(), _cdr.encode_wrench_stamped(tw, z, z, "ft"), strict=True):
+        for t, m in zip(tw.tolist(), _cdr_encode.encode_wrench_stamped(tw, z, z, "ft"), strict=True):
             w.add_message(ch, log_time=t, publish_time=t, data=m)
         w.finish()
     rec = open_mcap(path)
@@ -149,9 +150,9 @@ def test_corrupt_message_index_falls_back_to_walking(tmp_path):
 
     from dockfit.io import _mcap_fast as fast
     from dockfit.io.mcap import open_mcap
-    from dockfit.io.mcap_writer import write_mcap
     from dockfit.params import Params
-    from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
+    from dockfit.twin.mcap_writer import write_mcap
+    from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
     tw = make_twin(
         Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_c=200.0),

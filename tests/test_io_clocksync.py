@@ -9,7 +9,7 @@ from dockfit.errors import NoImpactError
 from dockfit.io.clocksync import estimate_clock_offset, force_pulse
 from dockfit.io.recording import WrenchSeries
 from dockfit.params import Params
-from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
+from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
 CASES = [
     # (m_c, m_t, k_cp, p, k_c, u0, mocap_hz, ft_hz, seed, drift)

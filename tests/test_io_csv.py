@@ -8,11 +8,11 @@ import pytest
 from dockfit.errors import InputError, ParameterError
 from dockfit.io import open_recording
 from dockfit.io.csv import open_csv_run, parse_pose_csv, parse_wrench_csv
-from dockfit.io.csv_writer import write_csv_run
 from dockfit.io.mcap import open_mcap
-from dockfit.io.mcap_writer import write_mcap
 from dockfit.params import Params
-from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
+from dockfit.twin.csv_writer import write_csv_run
+from dockfit.twin.mcap_writer import write_mcap
+from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 from dockfit.warn import collect
 
 PARAMS = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=220.0, p=0.002, d_dc=0.0103, t_d=1.5)

@@ -26,7 +26,7 @@ from mcap.writer import CompressionType, IndexType
 
 from dockfit.io import open_recording
 from dockfit.io.mcap import open_mcap
-from dockfit.io.mcap_writer import write_mcap
+from dockfit.twin.mcap_writer import write_mcap
 
 #: Words of the warnings that say a file is damaged.
 DAMAGE = ("corrupt", "truncat", "damaged", "inconsistent", "invalid", "no footer", "summary")

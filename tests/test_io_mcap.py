@@ -14,9 +14,9 @@ from dockfit.errors import FormatError, ParameterError, TopicError
 from dockfit.io import _mcap_fast as fast
 from dockfit.io import messages, open_recording
 from dockfit.io.mcap import list_sources, open_mcap
-from dockfit.io.mcap_writer import POSE_FORMATS, write_mcap
 from dockfit.params import Params
-from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
+from dockfit.twin.mcap_writer import POSE_FORMATS, write_mcap
+from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
 PARAMS = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.002, d_dc=0.0103, t_d=1.5)
 
@@ -112,6 +112,7 @@ def test_only_needed_channels_are_decoded(twin, folder):
     from mcap.writer import Writer
 
     from dockfit.io import _cdr
+    from dockfit.twin import _cdr_encode
 
     path = folder / "extra.mcap"
     base = open_mcap(write_mcap(twin, folder / "extra_base.mcap"))
@@ -131,14 +132,14 @@ def test_only_needed_channels_are_decoded(twin, folder):
         for s, ch in ((base.chaser, cc), (base.target, ct)):
             for t, m in zip(
                 s.t_ns.tolist(),
-                _cdr.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, "lab"),
+                _cdr_encode.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, "lab"),
                 strict=True,
             ):
                 w.add_message(ch, log_time=t, publish_time=t, data=m)
         ws = base.wrench
         for t, m in zip(
             ws.t_ns.tolist(),
-            _cdr.encode_wrench_stamped(ws.t_ns, ws.force_n, ws.torque_nm, "ft"),
+            _cdr_encode.encode_wrench_stamped(ws.t_ns, ws.force_n, ws.torque_nm, "ft"),
             strict=True,
         ):
             w.add_message(cw, log_time=t, publish_time=t, data=m)
@@ -196,6 +197,7 @@ def test_missing_wrench_or_poses(twin, folder):
     from mcap.writer import Writer
 
     from dockfit.io import _cdr
+    from dockfit.twin import _cdr_encode
 
     path = folder / "nowrench.mcap"
     s = twin.chaser
@@ -209,7 +211,7 @@ def test_missing_wrench_or_poses(twin, folder):
             ch = w.register_channel(topic, "cdr", sid)
             for t, m in zip(
                 s.t_ns[:100].tolist(),
-                _cdr.encode_pose_stamped(s.t_ns[:100], s.position_m[:100], None, "lab"),
+                _cdr_encode.encode_pose_stamped(s.t_ns[:100], s.position_m[:100], None, "lab"),
                 strict=True,
             ):
                 w.add_message(ch, log_time=t, publish_time=t, data=m)
@@ -275,6 +277,7 @@ def test_no_summary_is_scanned_linearly(twin, folder, index):
     from mcap.writer import IndexType, Writer
 
     from dockfit.io import _cdr
+    from dockfit.twin import _cdr_encode
 
     base = _full(write_mcap(twin, folder / "ns_base.mcap"))
     path = folder / f"nosummary_{index}.mcap"
@@ -302,14 +305,14 @@ def test_no_summary_is_scanned_linearly(twin, folder, index):
         for s, ch in ((base.chaser, cc), (base.target, ct)):
             for t, m in zip(
                 s.t_ns.tolist(),
-                _cdr.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, "lab"),
+                _cdr_encode.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, "lab"),
                 strict=True,
             ):
                 w.add_message(ch, log_time=t, publish_time=t, data=m)
         ws = base.wrench
         for t, m in zip(
             ws.t_ns.tolist(),
-            _cdr.encode_wrench_stamped(ws.t_ns, ws.force_n, ws.torque_nm, "ft"),
+            _cdr_encode.encode_wrench_stamped(ws.t_ns, ws.force_n, ws.torque_nm, "ft"),
             strict=True,
         ):
             w.add_message(cw, log_time=t, publish_time=t, data=m)
@@ -417,6 +420,7 @@ def test_unchunked_file_and_big_endian_cdr(twin, folder):
     import struct
 
     from dockfit.io import _cdr
+    from dockfit.twin import _cdr_encode
 
     def be_pose(t, p, q):
         out = []
@@ -432,7 +436,7 @@ def test_unchunked_file_and_big_endian_cdr(twin, folder):
     t, p, q = _tracked(twin.chaser)
     t2, p2, q2 = _tracked(twin.target)
     w = twin.wrench
-    wm = _cdr.encode_wrench_stamped(w.t_ns, w.force_n, w.torque_nm, "ft")
+    wm = _cdr_encode.encode_wrench_stamped(w.t_ns, w.force_n, w.torque_nm, "ft")
     streams = [
         ("/chaser", _cdr.POSE_STAMPED, list(zip(t.tolist(), be_pose(t, p, q), strict=True))),
         ("/target", _cdr.POSE_STAMPED, list(zip(t2.tolist(), be_pose(t2, p2, q2), strict=True))),
@@ -457,6 +461,7 @@ def test_mixed_layouts_in_one_channel(twin, folder, n_frames):
     """Frame ids that change between messages: bulk per layout group (up to MAX_LAYOUTS),
     the rest by the general decoder, merged back in message order."""
     from dockfit.io import _cdr
+    from dockfit.twin import _cdr_encode
 
     t, p, q = _tracked(twin.chaser)
     t2, p2, q2 = _tracked(twin.target)
@@ -465,7 +470,7 @@ def test_mixed_layouts_in_one_channel(twin, folder, n_frames):
     for i in range(t.size):
         fr = frames[i % n_frames]
         msgs.append(
-            (int(t[i]), _cdr.encode_pose_stamped(t[i : i + 1], p[i : i + 1], q[i : i + 1], fr)[0])
+            (int(t[i]), _cdr_encode.encode_pose_stamped(t[i : i + 1], p[i : i + 1], q[i : i + 1], fr)[0])
         )
     w = twin.wrench
     streams = [
@@ -473,7 +478,7 @@ def test_mixed_layouts_in_one_channel(twin, folder, n_frames):
         (
             "/target",
             _cdr.POSE_STAMPED,
-            list(zip(t2.tolist(), _cdr.encode_pose_stamped(t2, p2, q2, "lab"), strict=True)),
+            list(zip(t2.tolist(), _cdr_encode.encode_pose_stamped(t2, p2, q2, "lab"), strict=True)),
         ),
         (
             "/ft",
@@ -481,7 +486,7 @@ def test_mixed_layouts_in_one_channel(twin, folder, n_frames):
             list(
                 zip(
                     w.t_ns.tolist(),
-                    _cdr.encode_wrench_stamped(w.t_ns, w.force_n, w.torque_nm, "ft"),
+                    _cdr_encode.encode_wrench_stamped(w.t_ns, w.force_n, w.torque_nm, "ft"),
                     strict=True,
                 )
             ),

@@ -11,8 +11,8 @@ from io_writers import base_twin
 
 from dockfit.errors import DockfitError
 from dockfit.io import PoseSeries, Recording, WrenchSeries, open_recording
-from dockfit.io.mcap_writer import write_mcap
 from dockfit.io.recording import RecordingFrames
+from dockfit.twin.mcap_writer import write_mcap
 
 
 @pytest.fixture(scope="module")

@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from dockfit.errors import DockfitError, InputError
 from dockfit.io import _cdr
 from dockfit.io.csv import open_csv_run, parse_pose_csv, parse_wrench_csv
+from dockfit.twin import _cdr_encode
 
 finite = st.floats(min_value=-5000, max_value=5000, allow_nan=False, allow_infinity=False)
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -189,7 +190,7 @@ def test_cdr_encoders_round_trip_through_mcap_ros2(secs, vals):
     dec = generate_dynamic(_cdr.POSE_STAMPED, _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED])[
         _cdr.POSE_STAMPED
     ]
-    for k, m in enumerate(_cdr.encode_pose_stamped(t, pos, q, "frame")):
+    for k, m in enumerate(_cdr_encode.encode_pose_stamped(t, pos, q, "frame")):
         msg = dec(m)
         assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == t[k]
         assert msg.pose.orientation.w == q[k, 0]
@@ -237,9 +238,9 @@ def test_random_valid_mcap_round_trips(n, compression, chunk_size, frame_a, fram
             cc = w.register_channel("/x/Chaser", "cdr", sp)
             ct = w.register_channel("/x/target_pose", "cdr", sp)
             cw = w.register_channel("/ft", "cdr", sw)
-            mc = _cdr.encode_pose_stamped(t, pos[0], quat, frame_a)
-            mt = _cdr.encode_pose_stamped(t, pos[1], quat, frame_b)
-            mw = _cdr.encode_wrench_stamped(tw, force, torque, frame_b)
+            mc = _cdr_encode.encode_pose_stamped(t, pos[0], quat, frame_a)
+            mt = _cdr_encode.encode_pose_stamped(t, pos[1], quat, frame_b)
+            mw = _cdr_encode.encode_wrench_stamped(tw, force, torque, frame_b)
             ev = sorted(
                 [(x, 0, i) for i, x in enumerate(t.tolist())]
                 + [(x, 1, i) for i, x in enumerate(t.tolist())]

@@ -27,8 +27,8 @@ from io_writers import (
 
 from dockfit.errors import FormatError, InputError
 from dockfit.io import open_recording
-from dockfit.io.mcap_writer import write_mcap
 from dockfit.io.rosbag1 import open_rosbag1
+from dockfit.twin.mcap_writer import write_mcap
 
 
 @pytest.fixture(scope="module")

@@ -26,8 +26,8 @@ from io_writers import (
 
 from dockfit.errors import FormatError, InputError, ParameterError, TopicError
 from dockfit.io import open_recording
-from dockfit.io.mcap_writer import write_mcap
 from dockfit.io.rosbag2 import guess_can_open, open_rosbag2
+from dockfit.twin.mcap_writer import write_mcap
 
 STORAGE_COMPRESSION = [
     ("sqlite3", "none"),

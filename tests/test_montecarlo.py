@@ -241,7 +241,7 @@ def identified_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """
     from dockfit._jsonutil import to_jsonable
     from dockfit.identify import identify_campaign
-    from dockfit.sim.twin_campaign import make_twin_campaign
+    from dockfit.twin.campaign import make_twin_campaign
 
     camp = make_twin_campaign(p=P_TRUE, b_c=B_TRUE, d_dc=D_TRUE, seed=1)
     d = to_jsonable(identify_campaign(camp, cv=False).to_dict())

@@ -34,7 +34,7 @@ TEACHING = (
     "05_custom_post_processing",
 )
 #: Names a notebook must not use: the testbed twin's low-level faces (their signatures are
-#: changing; notebooks make twins through ``dockfit.sim.twin_campaign`` or ``simulate``).
+#: changing; notebooks make twins through ``dockfit.twin.campaign`` or ``simulate``).
 FORBIDDEN_NAMES = {"make_twin", "write_mcap"}
 CELL_ID = re.compile(r"^[a-zA-Z0-9_-]{1,64}$")
 #: HTML elements without an end tag.
@@ -167,7 +167,7 @@ def _private_uses(sources: list[str]) -> list[str]:
                 names = [a.name for a in node.names]
                 if any(p.startswith("_") for p in parts) or any(n.startswith("_") for n in names):
                     problems.append(f"cell {i}: from {node.module} import {names}")
-                if FORBIDDEN_NAMES & set(names) or node.module == "dockfit.sim.twin":
+                if FORBIDDEN_NAMES & set(names) or node.module == "dockfit.twin.recording":
                     problems.append(f"cell {i}: from {node.module} import {names}")
             elif isinstance(node, ast.Import):
                 for a in node.names:
@@ -192,7 +192,7 @@ def test_the_public_api_check_sees_private_uses():
     cells = [
         "%matplotlib inline\nimport dockfit",
         "from dockfit._atomic import atomic_write_text",
-        "from dockfit.sim.twin import make_twin",
+        "from dockfit.twin.recording import make_twin",
         "import dockfit.io._cdr",
         "x = run._require_recording('x')",
         "y = run.__class__",

@@ -13,7 +13,7 @@ from dockfit.errors import FeatureUnavailableError, OutputError
 from dockfit.report.builder import build_report
 from dockfit.report.latex import latex_escape
 from dockfit.report.writer import write_report
-from dockfit.sim.twin_campaign import make_twin_campaign
+from dockfit.twin.campaign import make_twin_campaign
 
 PAPER = Path(__file__).resolve().parents[1] / "data" / "paper" / "campaign.csv"
 TABLES = (
@@ -250,9 +250,9 @@ def test_identify_cli_json(capsys):
 def test_report_of_a_manifest_campaign_has_run_figures(tmp_path):
     """Twin MCAP recordings through a manifest: each run's Fig. 5 / Fig. 6 is in the report."""
     from dockfit import theory as T
-    from dockfit.io.mcap_writer import write_mcap
     from dockfit.params import Params
-    from dockfit.sim.twin import make_twin
+    from dockfit.twin.mcap_writer import write_mcap
+    from dockfit.twin.recording import make_twin
 
     mu = float(T.two_body_mass(23.0, 15.1))
     lines = []

@@ -30,7 +30,7 @@ from dockfit.report.figures import (
 from dockfit.report.notes import report_notes
 from dockfit.report.predictions import predict_cases
 from dockfit.report.printed import PrintedValues, compare_with_printed, printed_for
-from dockfit.sim.twin_campaign import make_twin_campaign
+from dockfit.twin.campaign import make_twin_campaign
 from dockfit.warn import collect
 
 ROOT = Path(__file__).resolve().parents[1]

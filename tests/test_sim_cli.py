@@ -55,7 +55,7 @@ def test_simulate_errors(capsys: pytest.CaptureFixture[str]) -> None:
 def test_record_without_twin_is_feature_unavailable(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    monkeypatch.setitem(sys.modules, "dockfit.sim.twin", None)  # import fails
+    monkeypatch.setitem(sys.modules, "dockfit.twin.recording", None)  # import fails
     out = tmp_path / "run.mcap"
     rc = main(["simulate", *PAPER, "--k-c", "147", "--u0", "0.03", "--record", str(out)])
     assert rc == 7

@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 
 from dockfit.errors import ParameterError
-from dockfit.io.mcap_writer import write_mcap
 from dockfit.params import Params
 from dockfit.pipeline.simulate import record_twin
-from dockfit.sim.twin import (
+from dockfit.twin.mcap_writer import write_mcap
+from dockfit.twin.recording import (
     ApproachConfig,
     ForceSensorConfig,
     LabFrame,
@@ -204,7 +204,7 @@ def test_csv_run_replaces_the_folder_whole(tmp_path):
     """write_csv_run over a previous run swaps the whole folder (no stale files, nothing
     left beside it) and refuses a folder holding other files."""
     from dockfit.errors import OutputError
-    from dockfit.io.csv_writer import write_csv_run
+    from dockfit.twin.csv_writer import write_csv_run
 
     old = make_twin(A3, 0.03, **_small(1, mocap_hz=240))
     new = make_twin(A3, 0.03, **_small(2, mocap_hz=240))
@@ -363,12 +363,12 @@ def test_making_a_twin_touches_no_file(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_the_twin_is_simulation_only_and_its_writers_live_in_io():
+def test_making_a_twin_loads_none_of_its_writers():
     """Making a twin loads no writer, no atomic-output helper and no container library."""
     code = (
         "import sys\n"
         "from dockfit.params import Params\n"
-        "from dockfit.sim.twin import ApproachConfig, make_twin\n"
+        "from dockfit.twin.recording import ApproachConfig, make_twin\n"
         "p = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.002)\n"
         "make_twin(p, 0.03, seed=1, approach=ApproachConfig(duration_s=6.0))\n"
         "print(' '.join(sorted(sys.modules)))\n"
@@ -376,11 +376,11 @@ def test_the_twin_is_simulation_only_and_its_writers_live_in_io():
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
     ).stdout.split()
-    assert "dockfit.sim.twin" in out
-    for mod in ("dockfit.io.mcap_writer", "dockfit.io.csv_writer", "dockfit._atomic", "mcap"):
+    assert "dockfit.twin.recording" in out
+    for mod in ("dockfit.twin.mcap_writer", "dockfit.twin.csv_writer", "dockfit._atomic", "mcap"):
         assert mod not in out, mod
-    import dockfit.io.csv_writer as cw
-    import dockfit.io.mcap_writer as mw
+    import dockfit.twin.csv_writer as cw
+    import dockfit.twin.mcap_writer as mw
 
     assert callable(mw.write_mcap) and callable(cw.write_csv_run)
 

@@ -12,11 +12,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from dockfit.io.csv_writer import write_csv_run
-from dockfit.io.mcap_writer import write_mcap
-from dockfit.io.testbed import TOPIC_CHASER, TOPIC_TARGET, TOPIC_WRENCH
 from dockfit.params import Params, load_params_toml
-from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
+from dockfit.twin.csv_writer import write_csv_run
+from dockfit.twin.mcap_writer import write_mcap
+from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
+from dockfit.twin.topics import TOPIC_CHASER, TOPIC_TARGET, TOPIC_WRENCH
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
@@ -74,18 +74,18 @@ def write_bag(tw: Any, folder: Path) -> None:
     from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
     from rosbags.typesys import Stores, get_typestore
 
-    from dockfit.io import _cdr
+    from dockfit.twin import _cdr_encode
 
     store = get_typestore(Stores.ROS2_JAZZY)
     streams: list[tuple[str, str, list[int], list[bytes]]] = []
     for s, topic in ((tw.chaser, TOPIC_CHASER), (tw.target, TOPIC_TARGET)):
-        msgs = _cdr.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, s.frame_id)
+        msgs = _cdr_encode.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, s.frame_id)
         streams.append((topic, "geometry_msgs/msg/PoseStamped", s.log_ns.tolist(), msgs))
     w = tw.wrench
-    msgs = _cdr.encode_wrench_stamped(w.t_ns, w.force_n, w.torque_nm, w.frame_id)
+    msgs = _cdr_encode.encode_wrench_stamped(w.t_ns, w.force_n, w.torque_nm, w.frame_id)
     streams.append((TOPIC_WRENCH, "geometry_msgs/msg/WrenchStamped", w.log_ns.tolist(), msgs))
     t0 = int(w.t_ns[0])
-    tip = _cdr.encode_tf_message(
+    tip = _cdr_encode.encode_tf_message(
         [np.array([t0])], [np.array([[0.3, 0.0, 0.0]])], [None], "chaser", ["chaser_probe_tip"]
     )
     streams.append(("/tf_static", "tf2_msgs/msg/TFMessage", [t0], tip))

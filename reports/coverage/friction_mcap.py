@@ -37,8 +37,8 @@ from identify_coverage import D, _with_true_t_imp, covered, frac, wilson
 from dockfit._atomic import atomic_write_text
 from dockfit.campaign import load_campaign
 from dockfit.identify import identify_campaign
-from dockfit.sim.twin import ApproachConfig
-from dockfit.sim.twin_campaign import random_design, record_twin_campaign
+from dockfit.twin.campaign import random_design, record_twin_campaign
+from dockfit.twin.recording import ApproachConfig
 
 OUT = Path(__file__).with_name("friction_mcap.json")
 

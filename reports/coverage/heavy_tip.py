@@ -17,7 +17,7 @@ import warnings
 import numpy as np
 
 from dockfit.identify import identify_campaign
-from dockfit.sim.twin_campaign import make_twin_campaign
+from dockfit.twin.campaign import make_twin_campaign
 
 P = {130.0: 0.002, 220.0: 0.001, 270.0: 0.0012}
 B = {130.0: 3.0, 220.0: 6.0, 270.0: 5.0}

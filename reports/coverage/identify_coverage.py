@@ -7,7 +7,7 @@ Run from the repository root:
 Writes ``reports/coverage/coverage.json``.
 
 Main study (``mcap``): N campaigns recorded through MCAP the way ``dockfit simulate --mode passive
---record`` writes them (``dockfit.sim.twin_campaign.record_twin_campaign``: the testbed twin with
+--record`` writes them (``dockfit.twin.campaign.record_twin_campaign``: the testbed twin with
 mocap and F/T noise, dropouts, clock jitter), analysed run by run (``analyze``) through a campaign
 manifest and identified (``identify_campaign``). Each campaign: 2 springs x 3 closing speeds, the
 truth drawn uniformly (``random_design``): k_cp 100-400 N/m, p 0-3 mm (15 % of springs without
@@ -38,8 +38,8 @@ import numpy as np
 from dockfit._atomic import atomic_write_text
 from dockfit.campaign import load_campaign
 from dockfit.identify import identify_campaign
-from dockfit.sim.twin import ApproachConfig
-from dockfit.sim.twin_campaign import make_twin_campaign, random_design, record_twin_campaign
+from dockfit.twin.campaign import make_twin_campaign, random_design, record_twin_campaign
+from dockfit.twin.recording import ApproachConfig
 
 P = {130.0: 0.002, 220.0: 0.001, 270.0: 0.0012}
 B = {130.0: 3.0, 220.0: 6.0, 270.0: 5.0}

@@ -1,6 +1,6 @@
 """Write the corpus of bad inputs of issue 5 into a folder, and list each case's answer.
 
-Every file is generated here, from the testbed twin (:mod:`dockfit.sim.twin`) and from
+Every file is generated here, from the testbed twin (:mod:`dockfit.twin.recording`) and from
 small hand-written texts, so nothing large is committed. :func:`build` writes the files
 (deterministic: fixed seeds) and :data:`CASES` holds one :class:`Case` per command to run
 on them, with the clean answer dockfit must give: the exit status, a fragment of the
@@ -766,7 +766,7 @@ def _params() -> Any:
 
 def _twin(seed: int = 11, **ft: Any) -> Any:
     """The corpus twin (mocap 240 Hz, F/T 1 kHz); ``ft`` changes ForceSensorConfig fields."""
-    from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
+    from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
     return make_twin(
         _params(),
@@ -787,7 +787,7 @@ def _pose(s: Any, **kw: Any) -> Any:
 
 
 def _write(twin: Any, path: Path, **kw: Any) -> Path:
-    from dockfit.io.mcap_writer import write_mcap
+    from dockfit.twin.mcap_writer import write_mcap
 
     kw.setdefault("write_truth", False)
     write_mcap(twin, path, **kw)
@@ -888,7 +888,7 @@ def _rewrite(
 
 
 def _csv_run(twin: Any, folder: Path, **kw: Any) -> Path:
-    from dockfit.io.csv_writer import write_csv_run
+    from dockfit.twin.csv_writer import write_csv_run
 
     kw.setdefault("write_truth", False)
     write_csv_run(twin, folder, **kw)
@@ -987,7 +987,7 @@ def build(folder: str | Path) -> Path:
         (out / f"{name}.mcap").write_bytes(bytes(b))
 
     # -- topics
-    from dockfit.io.testbed import TOPIC_CHASER, TOPIC_TARGET, TOPIC_WRENCH
+    from dockfit.twin.topics import TOPIC_CHASER, TOPIC_TARGET, TOPIC_WRENCH
 
     _rewrite(good, out / "no_wrench.mcap", drop=(TOPIC_WRENCH,))
     _rewrite(good, out / "no_pose.mcap", drop=(TOPIC_CHASER, TOPIC_TARGET))

@@ -49,7 +49,7 @@ def make_bag_seeds(folder: Path) -> list[tuple[str, str, bytes]]:
     from io_writers import twin_streams, write_rosbag1, write_rosbag2
 
     from dockfit.params import Params
-    from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
+    from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
     params = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.002, d_dc=0.0103, t_d=1.5)
     tw = make_twin(

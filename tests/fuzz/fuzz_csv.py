@@ -67,9 +67,9 @@ def make_seed_runs(folder: Path) -> list[Path]:
     list of Path
         ``run.toml`` of each seed run.
     """
-    from dockfit.io.csv_writer import write_csv_run
     from dockfit.params import Params
-    from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
+    from dockfit.twin.csv_writer import write_csv_run
+    from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
     p = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.002, d_dc=0.0103, t_d=1.5)
     out = []

@@ -157,9 +157,9 @@ def make_seeds(folder: Path) -> list[tuple[str, Path]]:
     list of (str, Path)
         Pose format and file of each seed.
     """
-    from dockfit.io.mcap_writer import write_mcap
     from dockfit.params import Params
-    from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
+    from dockfit.twin.mcap_writer import write_mcap
+    from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
     cases = [
         (Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.002, d_dc=0.0103, t_d=1.5), 0.038),

@@ -57,8 +57,8 @@ def record_twin(
     k_f, b_f, m_f : float, optional
         Impedance parameters (impedance mode).
     **twin_options
-        The settings of :func:`dockfit.sim.twin.make_twin` (``mocap``, ``ft``, ``frame``,
-        ``approach``).
+        The settings of :func:`dockfit.twin.recording.make_twin` (``mocap``, ``ft``,
+        ``frame``, ``approach``).
 
     Returns
     -------
@@ -71,12 +71,12 @@ def record_twin(
         When the testbed twin or its writers are not installed.
     """
     try:
-        from dockfit.io.csv_writer import CSV_RUN_FILES, write_csv_run
-        from dockfit.io.mcap_writer import write_mcap
-        from dockfit.sim.twin import make_twin
+        from dockfit.twin.csv_writer import CSV_RUN_FILES, write_csv_run
+        from dockfit.twin.mcap_writer import write_mcap
+        from dockfit.twin.recording import make_twin
     except ImportError:
         raise FeatureUnavailableError(
-            "--record/--record-csv need the testbed twin (dockfit.sim.twin), which is not "
+            "--record/--record-csv need the testbed twin (dockfit.twin), which is not "
             "available in this installation; run without them"
         ) from None
     twin = make_twin(params, u0, seed=seed, mode=mode, k_f=k_f, b_f=b_f, m_f=m_f, **twin_options)

@@ -6,8 +6,9 @@ reference), :func:`sweep` evaluates a grid of them, :class:`SimResult` holds one
 The modules form floors, each importing only those below it (never this package):
 ``model`` (parameters -> linear model) < ``core`` (exact solver) < ``reference``
 (solve_ivp), ``batch`` (vectorised exact solver) < ``result`` < ``single`` (one run) <
-``grid`` (sweeps); ``twin_config`` < ``twin`` (what the testbed logs, from ``single``) <
-``twin_campaign`` (campaigns with known truth).
+``grid`` (sweeps). Physics only: nothing here reads or writes files, and nothing here imports
+``io``, ``twin``, ``campaign`` or anything above them (the testbed twin, which turns
+simulations into recordings, is :mod:`dockfit.twin`).
 """
 
 from __future__ import annotations

@@ -19,10 +19,10 @@ recording bit for bit):
   sign, cross-axis coupling, bias and its drift, noise);
 - :func:`_truth` -- the ground truth with the analyze JSON's key names.
 
-The settings are frozen dataclasses (:mod:`dockfit.sim.twin_config`): :class:`MocapConfig`,
+The settings are frozen dataclasses (:mod:`dockfit.twin.config`): :class:`MocapConfig`,
 :class:`ForceSensorConfig`, :class:`LabFrame`, :class:`ApproachConfig`. Writing is a separate
-call, beside the readers: :func:`dockfit.io.mcap_writer.write_mcap` and
-:func:`dockfit.io.csv_writer.write_csv_run`.
+call, in this package: :func:`dockfit.twin.mcap_writer.write_mcap` and
+:func:`dockfit.twin.csv_writer.write_csv_run`.
 """
 
 from __future__ import annotations
@@ -36,9 +36,9 @@ from numpy.typing import NDArray
 
 from dockfit.errors import ParameterError
 from dockfit.io.recording import PoseSeries, WrenchSeries
-from dockfit.io.testbed import FRAME_FT, FRAME_MOCAP, TOPIC_CHASER, TOPIC_TARGET, TOPIC_WRENCH
 from dockfit.params import Params
-from dockfit.sim.twin_config import ApproachConfig, ForceSensorConfig, LabFrame, MocapConfig
+from dockfit.twin.config import ApproachConfig, ForceSensorConfig, LabFrame, MocapConfig
+from dockfit.twin.topics import FRAME_FT, FRAME_MOCAP, TOPIC_CHASER, TOPIC_TARGET, TOPIC_WRENCH
 
 if TYPE_CHECKING:  # pragma: no cover
     from dockfit.sim.result import SimResult

@@ -1,7 +1,7 @@
 """The names the NTUA testbed's recorder uses: its topics and frame ids.
 
-The testbed twin (:mod:`dockfit.sim.twin`) labels its series with them and the writers
-(:mod:`dockfit.io.mcap_writer`) take them as defaults; the readers never rely on them (they
+The testbed twin (:mod:`dockfit.twin.recording`) labels its series with them and the writers
+(:mod:`dockfit.twin.mcap_writer`) take them as defaults; the readers never rely on them (they
 find topics by type and by name, :mod:`dockfit.io.sources`).
 """
 

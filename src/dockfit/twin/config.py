@@ -3,7 +3,7 @@
 Each class checks its values when it is made and raises a one-line
 :class:`~dockfit.errors.ParameterError` naming the field for an impossible one (a negative
 noise, a rate below 1 Hz, a coupling above 1, ...). The defaults are those of the NTUA
-testbed that :func:`dockfit.sim.twin.make_twin` has always used: a PhaseSpace system at
+testbed that :func:`dockfit.twin.recording.make_twin` has always used: a PhaseSpace system at
 960 Hz with 0.5 mm noise, an ATI F/T sensor at 7 kHz with 0.05 N noise, a randomly rotated and
 offset lab frame, and a 20 s recording with the impact near its middle.
 """

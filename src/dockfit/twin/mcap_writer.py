@@ -1,12 +1,12 @@
-"""Write a logged run (the testbed twin's :class:`~dockfit.sim.twin.TwinRun`) as MCAP.
+"""Write a logged run (the testbed twin's :class:`~dockfit.twin.recording.TwinRun`) as MCAP.
 
 :func:`write_mcap` writes the two pose series, the wrench and the ``dockfit.experiment``
 metadata record: poses as ROS 2 CDR (``PoseStamped``, ``TransformStamped``, ``TFMessage``)
 or foxglove ``PoseInFrame`` / ``FrameTransform`` as JSON or protobuf, the wrench as
 ``WrenchStamped``; messages in log-time order; atomically, with the truth beside it as
-``OUT.truth.json``. The default topics are the testbed's (:mod:`dockfit.io.testbed`,
-re-exported here). The bulk CDR encoders live in :mod:`dockfit.io._cdr`; the reader is
-:mod:`dockfit.io.mcap`. ``mcap``, ``mcap_ros2`` and protobuf are imported when writing.
+``OUT.truth.json``. The default topics are the testbed's (:mod:`dockfit.twin.topics`,
+re-exported here). The bulk CDR encoders live in :mod:`dockfit.twin._cdr_encode` (the type
+names and schemas in :mod:`dockfit.io._cdr`); the reader is :mod:`dockfit.io.mcap`. ``mcap``, ``mcap_ros2`` and protobuf are imported when writing.
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ from numpy.typing import NDArray
 from dockfit._atomic import atomic_path, atomic_write_json
 from dockfit.errors import ParameterError
 from dockfit.io.recording import PoseSeries, WrenchSeries
-from dockfit.io.testbed import TOPIC_CHASER, TOPIC_TARGET, TOPIC_WRENCH
 from dockfit.params import Params
+from dockfit.twin.topics import TOPIC_CHASER, TOPIC_TARGET, TOPIC_WRENCH
 
 __all__ = [
     "POSE_FORMATS",
@@ -54,7 +54,7 @@ _COMPRESSIONS = ("zstd", "lz4", "none")
 class _LoggedRun(Protocol):
     """What the MCAP writer needs of a run: its series, parameters and truth.
 
-    :class:`dockfit.sim.twin.TwinRun` is one.
+    :class:`dockfit.twin.recording.TwinRun` is one.
 
     Attributes
     ----------
@@ -165,17 +165,18 @@ def _cdr_pose_payloads(
 ) -> tuple[str, str, str, bytes, list[bytes]]:
     """CDR formats (pose, transform, tf_split): the schema and the bulk-encoded payloads."""
     from dockfit.io import _cdr
+    from dockfit.twin import _cdr_encode
 
     q = s.quat_wxyz
     if fmt == "pose":
         name = _cdr.POSE_STAMPED
-        out = _cdr.encode_pose_stamped(s.t_ns, s.position_m, q, s.frame_id)
+        out = _cdr_encode.encode_pose_stamped(s.t_ns, s.position_m, q, s.frame_id)
     elif fmt == "transform":
         name = _cdr.TRANSFORM_STAMPED
-        out = _cdr.encode_transform_stamped(s.t_ns, s.position_m, q, s.frame_id, child)
+        out = _cdr_encode.encode_transform_stamped(s.t_ns, s.position_m, q, s.frame_id, child)
     else:
         name = _cdr.TF_MESSAGE
-        out = _cdr.encode_tf_message([s.t_ns], [s.position_m], [q], s.frame_id, [child])
+        out = _cdr_encode.encode_tf_message([s.t_ns], [s.position_m], [q], s.frame_id, [child])
     return name, "ros2msg", "cdr", _cdr.ROS2_MSGDEFS[name].encode(), out
 
 
@@ -279,6 +280,7 @@ def _tf_stream(c: PoseSeries, t: PoseSeries) -> _Stream:
     """Both bodies in one TFMessage per tick on ``/tf`` (the union of ticks; a missing
     body's transform is written NaN so every message keeps the fixed layout)."""
     from dockfit.io import _cdr
+    from dockfit.twin import _cdr_encode
 
     ticks = np.union1d(c.t_ns, t.t_ns)
 
@@ -296,7 +298,7 @@ def _tf_stream(c: PoseSeries, t: PoseSeries) -> _Stream:
     log = np.maximum(
         np.interp(ticks, c.t_ns, _log_or_stamp(c)), np.interp(ticks, t.t_ns, _log_or_stamp(t))
     ).astype(np.int64)
-    payloads = _cdr.encode_tf_message(
+    payloads = _cdr_encode.encode_tf_message(
         [ticks, ticks], [pc, pt], [qc, qt], c.frame_id, ["chaser", "target"]
     )
     schema = _cdr.ROS2_MSGDEFS[_cdr.TF_MESSAGE].encode()
@@ -312,6 +314,7 @@ def _pose_stream(fmt: str, s: PoseSeries, topic: str, child: str) -> _Stream:
 
 def _wrench_stream(w: WrenchSeries, topic: str) -> _Stream:
     from dockfit.io import _cdr
+    from dockfit.twin import _cdr_encode
 
     tq = w.torque_nm if w.torque_nm is not None else np.zeros_like(w.force_n)
     return _Stream(
@@ -320,7 +323,7 @@ def _wrench_stream(w: WrenchSeries, topic: str) -> _Stream:
         "ros2msg",
         "cdr",
         _cdr.ROS2_MSGDEFS[_cdr.WRENCH_STAMPED].encode(),
-        _cdr.encode_wrench_stamped(w.t_ns, w.force_n, tq, w.frame_id),
+        _cdr_encode.encode_wrench_stamped(w.t_ns, w.force_n, tq, w.frame_id),
         w.t_ns,
         _log_or_stamp(w),
     )
@@ -454,7 +457,7 @@ def write_mcap(
     Parameters
     ----------
     twin : TwinRun or alike
-        The run: a :class:`dockfit.sim.twin.TwinRun`, or any object with its ``chaser``,
+        The run: a :class:`dockfit.twin.recording.TwinRun`, or any object with its ``chaser``,
         ``target``, ``wrench``, ``params`` and ``truth``.
     path : path-like
         Output ``.mcap``; the truth goes to ``<path>.truth.json`` (suffix replaced).

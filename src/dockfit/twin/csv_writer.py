@@ -1,4 +1,4 @@
-"""Write a logged run (the testbed twin's :class:`~dockfit.sim.twin.TwinRun`) as CSV files.
+"""Write a logged run (the testbed twin's :class:`~dockfit.twin.recording.TwinRun`) as CSV files.
 
 :func:`write_csv_run` writes what the lab's exporters leave: a PhaseSpace rigid-body CSV
 per body (mm), the ATI Net F/T demo export (counts, RDT sequence, its own clock) or a plain
@@ -34,7 +34,7 @@ CSV_RUN_FILES = ("chaser.csv", "target.csv", "ft.csv", "run.toml", "run.truth.js
 class _CsvRun(Protocol):
     """What the CSV writer needs of a run: series, tracking conditions, clock, rate, truth.
 
-    :class:`dockfit.sim.twin.TwinRun` is one.
+    :class:`dockfit.twin.recording.TwinRun` is one.
 
     Attributes
     ----------
@@ -226,7 +226,7 @@ def write_csv_run(
     Parameters
     ----------
     twin : TwinRun or alike
-        The run: a :class:`dockfit.sim.twin.TwinRun`, or any object with its ``chaser``,
+        The run: a :class:`dockfit.twin.recording.TwinRun`, or any object with its ``chaser``,
         ``target``, ``chaser_cond``, ``target_cond``, ``wrench``, ``params``, ``truth``,
         ``ft_rate_hz`` and ``time_origin_ns``.
     folder : path-like

@@ -7,8 +7,8 @@ solves:
   simulator's (or the slow-mode closed form's) ``t_imp``, ``u_rel_f`` and ``t_tot`` plus
   Gaussian noise of stated size, with the noise as the ``*_stderr`` columns;
 * :func:`record_twin_campaign`: a campaign *manifest* of MCAP recordings made by the testbed
-  twin (:func:`dockfit.sim.twin.make_twin` and :func:`dockfit.io.mcap_writer.write_mcap`, what
-  ``dockfit simulate --record`` writes), to be analysed run by run like a lab's. The truth
+  twin (:func:`dockfit.twin.recording.make_twin` and :func:`dockfit.twin.mcap_writer.write_mcap`,
+  what ``dockfit simulate --record`` writes), to be analysed run by run like a lab's. The truth
   (``p``, ``b_c``) is kept out of the recordings' embedded parameters.
 """
 
@@ -276,7 +276,7 @@ def record_twin_campaign(
     f_cp : mapping, optional
         True Coulomb friction of the probe's guide per spring ``k_cp``, N (default none).
     **twin_options
-        Further keyword arguments of :func:`dockfit.sim.twin.make_twin` (its settings:
+        Further keyword arguments of :func:`dockfit.twin.recording.make_twin` (its settings:
         ``mocap``, ``ft``, ``frame``, ``approach``).
 
     Returns
@@ -285,9 +285,9 @@ def record_twin_campaign(
         The manifest path and the truth.
     """
     from dockfit._atomic import atomic_write_text
-    from dockfit.io.mcap_writer import write_mcap
     from dockfit.params import Params
-    from dockfit.sim.twin import make_twin
+    from dockfit.twin.mcap_writer import write_mcap
+    from dockfit.twin.recording import make_twin
 
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
