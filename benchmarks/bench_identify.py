@@ -92,9 +92,9 @@ def lmfit_loop(path: Path) -> tuple[float, dict[float, float]]:
     import lmfit
 
     from dockfit import theory as T
-    from dockfit.campaign import load_campaign
     from dockfit.identify.data import CampaignArrays, spring_groups
     from dockfit.identify.model import PassiveModel
+    from dockfit.pipeline.manifest import load_campaign
 
     t0 = time.perf_counter()
     d = CampaignArrays.from_table(load_campaign(path).table)
@@ -155,8 +155,8 @@ def lmfit_loop(path: Path) -> tuple[float, dict[float, float]]:
 def ours(path: Path) -> tuple[float, dict[float, float]]:
     import lmfit  # noqa: F401  (imported before the clock starts, as in the baseline)
 
-    from dockfit.campaign import load_campaign
     from dockfit.identify import identify_campaign
+    from dockfit.pipeline.manifest import load_campaign
 
     t0 = time.perf_counter()
     r = identify_campaign(load_campaign(path), progress=False, loss="viscous")

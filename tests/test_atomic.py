@@ -135,7 +135,7 @@ _EPOCH = "1800000000"
 @pytest.fixture(scope="module")
 def built(corpus: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     """One report built in-process, and its complete reference folder (without PDF)."""
-    from dockfit.campaign import load_campaign
+    from dockfit.pipeline.manifest import load_campaign
     from dockfit.report.builder import build_report
     from dockfit.report.writer import write_report
 

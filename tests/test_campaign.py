@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from dockfit import theory as T
-from dockfit.campaign import REQUIRED, campaign_from_rows, load_campaign, read_campaign_manifest
+from dockfit.campaign import REQUIRED, campaign_from_rows
 from dockfit.errors import CampaignError, InputError, ParameterError
+from dockfit.pipeline.manifest import load_campaign, read_campaign_manifest
 
 PAPER = Path(__file__).resolve().parents[1] / "data" / "paper" / "campaign.csv"
 HEADER = "case,m_c,m_t,m_pt,k_cp,u_rel_0,u_rel_f,t_imp,t_tot\n"

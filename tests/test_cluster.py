@@ -149,7 +149,7 @@ def _twin_manifest(tmp: Path, n: int = 3) -> Path:
 
 @pytest.mark.slow
 def test_manifest_runs_analysed_in_parallel_give_the_same_campaign(tmp_path: Path) -> None:
-    from dockfit.campaign import load_campaign
+    from dockfit.pipeline.manifest import load_campaign
 
     m = _twin_manifest(tmp_path)
     one = load_campaign(m, progress=False, workers=1)

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from dockfit import theory as T
-from dockfit.campaign import campaign_from_rows, load_campaign
+from dockfit.campaign import campaign_from_rows
 from dockfit.identify import cross_validate, identify_campaign
+from dockfit.pipeline.manifest import load_campaign
 from dockfit.twin.campaign import PAPER_DESIGN, make_twin_campaign
 
 PAPER = Path(__file__).resolve().parents[1] / "data" / "paper" / "campaign.csv"
@@ -267,7 +268,7 @@ def test_identify_does_not_import_lmfit_until_asked():
 
     script = f"""
 import sys
-from dockfit.campaign import load_campaign
+from dockfit.pipeline.manifest import load_campaign
 from dockfit.identify import identify_campaign
 r = identify_campaign(load_campaign({str(PAPER)!r}))
 print("lmfit" in sys.modules, "pandas" in sys.modules)

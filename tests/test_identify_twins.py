@@ -8,9 +8,9 @@ t_d), not p or b_c. The coverage over 100 such campaigns is measured by
 
 import pytest
 
-from dockfit.campaign import load_campaign
 from dockfit.identify import identify_campaign
 from dockfit.io import open_recording
+from dockfit.pipeline.manifest import load_campaign
 from dockfit.twin.campaign import record_twin_campaign
 from dockfit.twin.recording import ApproachConfig
 

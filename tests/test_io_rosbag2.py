@@ -337,7 +337,7 @@ def test_campaign_manifest_runs_may_be_bags(folder, streams, tmp_path):
     from io_writers import twin_streams as ts
     from io_writers import write_rosbag1
 
-    from dockfit.campaign import read_campaign_manifest
+    from dockfit.pipeline.manifest import read_campaign_manifest
 
     bag = _bag(folder, streams, "sqlite3", "none")
     ros1 = write_rosbag1(ts(base_twin(), "pose", ros1=True), tmp_path / "run.bag")

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from dockfit import theory as T
-from dockfit.campaign import load_campaign
+from dockfit.pipeline.manifest import load_campaign
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data" / "paper"

@@ -7,8 +7,8 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from dockfit.campaign import read_campaign_manifest
 from dockfit.io import open_recording
+from dockfit.pipeline.manifest import read_campaign_manifest
 
 ROOT = Path(__file__).resolve().parents[1]
 

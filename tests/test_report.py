@@ -7,9 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from dockfit.campaign import campaign_from_rows, load_campaign
+from dockfit.campaign import campaign_from_rows
 from dockfit.cli import main
 from dockfit.errors import FeatureUnavailableError, OutputError
+from dockfit.pipeline.manifest import load_campaign
 from dockfit.report.builder import build_report
 from dockfit.report.latex import latex_escape
 from dockfit.report.writer import write_report

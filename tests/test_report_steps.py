@@ -15,8 +15,9 @@ import pandas as pd
 import pytest
 
 from dockfit import theory as T
-from dockfit.campaign import campaign_from_rows, load_campaign
+from dockfit.campaign import campaign_from_rows
 from dockfit.identify import identify_campaign
+from dockfit.pipeline.manifest import load_campaign
 from dockfit.report import tables as tb
 from dockfit.report.builder import build_report
 from dockfit.report.figures import (
@@ -185,7 +186,7 @@ def test_tables_draw_nothing_and_write_nothing(tmp_path):
     """build_report without figures in a fresh interpreter: no matplotlib, no file written."""
     script = f"""
 import os, sys
-from dockfit.campaign import load_campaign
+from dockfit.pipeline.manifest import load_campaign
 from dockfit.identify import identify_campaign
 from dockfit.report.builder import build_report
 from dockfit.report.writer import write_report

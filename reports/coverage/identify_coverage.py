@@ -36,8 +36,8 @@ from pathlib import Path
 import numpy as np
 
 from dockfit._atomic import atomic_write_text
-from dockfit.campaign import load_campaign
 from dockfit.identify import identify_campaign
+from dockfit.pipeline.manifest import load_campaign
 from dockfit.twin.campaign import make_twin_campaign, random_design, record_twin_campaign
 from dockfit.twin.recording import ApproachConfig
 

@@ -47,7 +47,7 @@ from independent_physics import draw, simulate  # noqa: E402
 OLD_RUNNER = r"""
 import json, sys, warnings
 warnings.simplefilter("ignore")
-from dockfit.campaign import load_campaign
+from dockfit.pipeline.manifest import load_campaign
 from dockfit.identify import cross_validate
 out = {}
 for path in sys.argv[1:]:
@@ -92,8 +92,8 @@ def _campaign_csvs(n_camp: int, seed: int, tmp: Path) -> dict[str, list[Path]]:
 
 
 def _new(paths: list[Path]) -> dict[str, Any]:
-    from dockfit.campaign import load_campaign
     from dockfit.identify import cross_validate
+    from dockfit.pipeline.manifest import load_campaign
 
     out = {}
     for path in paths:

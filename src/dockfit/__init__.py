@@ -80,7 +80,7 @@ _LAZY = {
     "SimResult": "dockfit.sim",
     "analyze": "dockfit.analysis",
     "RunAnalysis": "dockfit.analysis",
-    "load_campaign": "dockfit.campaign",
+    "load_campaign": "dockfit.pipeline.manifest",
     "identify_campaign": "dockfit.identify",
     "montecarlo": "dockfit.uncertainty",
     "MonteCarloResult": "dockfit.uncertainty",

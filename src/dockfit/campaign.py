@@ -21,9 +21,12 @@ Two inputs give the same :class:`Campaign`:
       k_cp = 130.0
       # chaser_topic / target_topic / wrench_topic: optional topic names
 
-  Each run is opened with :func:`dockfit.io.open_recording` and analysed with
-  :func:`dockfit.analysis.analyze`; its measured ``u_rel_0, u_rel_f, t_imp, t_tot`` and their
-  standard errors become the row.
+  :func:`parse_campaign_manifest` reads it into its runs (:class:`ManifestRun`) and
+  :func:`campaign_row` turns one run's analysis into its row (measured ``u_rel_0, u_rel_f,
+  t_imp, t_tot`` and their standard errors). Opening and analysing the runs is the
+  pipeline's (:func:`dockfit.pipeline.manifest.read_campaign_manifest`, and
+  :func:`dockfit.pipeline.manifest.load_campaign` for either kind of file): this module
+  reads and validates data only.
 """
 
 from __future__ import annotations
@@ -32,8 +35,7 @@ import csv
 import io
 import math
 import re
-import sys
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -41,7 +43,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from dockfit._files import read_input_bytes
-from dockfit.errors import CampaignError, DockfitError
+from dockfit.errors import CampaignError
 from dockfit.params import PARAM_KEYS, PARAM_UNITS, Params, parse_params_mapping, read_toml
 from dockfit.warn import collect, warn, warn_all
 
@@ -53,9 +55,11 @@ __all__ = [
     "OPTIONAL",
     "REQUIRED",
     "Campaign",
+    "ManifestRun",
     "campaign_from_rows",
+    "campaign_row",
     "column_unit",
-    "load_campaign",
+    "parse_campaign_manifest",
     "read_campaign_csv",
 ]
 
@@ -448,58 +452,48 @@ def _read_campaign_csv(p: Path) -> Campaign:
     return camp
 
 
-def _default_progress() -> bool:
-    try:
-        return sys.stderr.isatty()
-    except (AttributeError, ValueError):
-        return False
+@dataclass(frozen=True)
+class ManifestRun:
+    """One ``[[run]]`` of a campaign manifest, parsed (not yet opened or analysed).
+
+    Attributes
+    ----------
+    case : str
+        The run's label (unique in the manifest).
+    file : Path
+        The recording (MCAP file, bag or CSV run manifest), resolved against the manifest's
+        folder.
+    params : Params
+        ``[defaults]`` merged with the run's own parameter keys.
+    options : dict
+        The run's other keys (``chaser_topic``, ``target_topic``, ``wrench_topic``).
+    """
+
+    case: str
+    file: Path
+    params: Params
+    options: dict[str, Any] = field(default_factory=dict)
 
 
-def read_campaign_manifest(
-    path: str | Path,
-    *,
-    progress: bool | None = None,
-    analyze_run: Callable[[Path, Params, Mapping[str, Any]], Any] | None = None,
-    workers: int | None = 1,
-    scheduler: str | None = None,
-) -> Campaign:
-    """Read a campaign manifest TOML and analyse its runs (in parallel with ``workers``).
+def parse_campaign_manifest(path: str | Path) -> list[ManifestRun]:
+    """Read a campaign manifest TOML into its runs (the files are not opened).
 
     Parameters
     ----------
     path : str or Path
         The manifest.
-    progress : bool, optional
-        Show a rich progress bar on stderr (default: when stderr is a terminal).
-    analyze_run : callable, optional
-        ``analyze_run(file, params, options) -> RunAnalysis``; default opens the file with
-        :func:`dockfit.io.open_recording` and calls :func:`dockfit.analysis.analyze`.
-        With more than one worker it must be picklable (a module-level function).
-    workers : int, optional
-        Local worker processes analysing runs at once (1: in this process; None: the
-        machine's cores). The campaign is the same for any number.
-    scheduler : str, optional
-        A running Dask scheduler, ``tcp://HOST:PORT``, to analyse the runs on.
 
     Returns
     -------
-    Campaign
-        The campaign table (measured values and their standard errors from the analyses)
-        and ``runs`` (``case -> RunAnalysis``).
+    list of ManifestRun
+        The runs, in the manifest's order.
+
+    Raises
+    ------
+    CampaignError
+        For unknown top-level keys, a malformed ``[defaults]`` or ``[[run]]`` table, a
+        missing ``case`` or ``file``, or a duplicate label.
     """
-    with collect() as msgs:
-        camp = _read_campaign_manifest(Path(path), progress, analyze_run, workers, scheduler)
-    camp.warnings = msgs
-    return camp
-
-
-def _read_campaign_manifest(
-    path: Path,
-    progress: bool | None,
-    analyze_run: Callable[[Path, Params, Mapping[str, Any]], Any] | None,
-    workers: int | None,
-    scheduler: str | None,
-) -> Campaign:
     p = Path(path)
     doc = read_toml(p, what="campaign manifest")
     unknown_top = set(doc) - {"defaults", "run", "title"}
@@ -517,12 +511,7 @@ def _read_campaign_manifest(
         raise CampaignError(
             f"campaign manifest {str(p)!r} lists no runs; add [[run]] tables with case and file"
         )
-    if analyze_run is None:
-        analyze_run = _analyze_file
-    show = _default_progress() if progress is None else progress
-    rows: list[dict[str, Any]] = []
-    runs: dict[str, Any] = {}
-    specs: list[tuple[str, Path, Params, dict[str, Any]]] = []
+    specs: list[ManifestRun] = []
     for i, entry in enumerate(runs_raw, start=1):
         where = f"{p.name}: run {i}"
         if not isinstance(entry, dict):
@@ -532,7 +521,7 @@ def _read_campaign_manifest(
             raise CampaignError(f"{where}: 'case' (the label) is missing")
         if "file" not in entry:
             raise CampaignError(f"{where} ({case}): 'file' (MCAP or CSV run manifest) is missing")
-        if any(s[0] == case for s in specs):
+        if any(s.case == case for s in specs):
             raise CampaignError(f"{where}: duplicate case label {case!r}; labels must be unique")
         pr, extra = parse_params_mapping(
             {k: v for k, v in entry.items() if k not in ("case", "file")},
@@ -542,82 +531,36 @@ def _read_campaign_manifest(
         f = Path(str(entry["file"]))
         if not f.is_absolute():
             f = p.parent / f
-        specs.append((case, f, defaults.merged(pr), extra))
-
-    def _one(case: str, f: Path, prm: Params, opts: dict[str, Any], ana: Any) -> None:
-        runs[case] = ana
-        d = ana.to_dict()
-        se = d.get("stderr") or {}
-        used = getattr(ana, "params", None)
-        known = used.known() if isinstance(used, Params) else prm.known()
-        row: dict[str, Any] = {"case": case, **known}
-        for k in ("u_rel_0", *MEASURED):
-            row[k] = d.get(k)
-            row[f"{k}_stderr"] = se.get(k)
-        warn_all(d.get("warnings") or [], prefix=f"{case}: ")
-        rows.append(row)
-
-    from dockfit.parallel import run_tasks
-
-    tasks = [(analyze_run, *s) for s in specs]
-    done: list[Any] = [None] * len(specs)
-    for i, ana in run_tasks(
-        _analyze_task, tasks, workers=workers, scheduler=scheduler, progress=show,
-        label="analysing runs",
-    ):  # fmt: skip
-        done[i] = ana
-    for s, ana in zip(specs, done, strict=True):
-        _one(*s, ana)
-    camp = campaign_from_rows(rows, source=f"campaign manifest {p.name}")
-    camp.source = p
-    camp.runs = runs
-    return camp
+        specs.append(ManifestRun(case, f, defaults.merged(pr), extra))
+    return specs
 
 
-def _analyze_task(task: tuple[Any, ...]) -> Any:
-    """One run of a manifest (in this process or a worker): its analysis, errors labelled."""
-    analyze_run, case, f, prm, opts = task
-    try:
-        return analyze_run(f, prm, opts)
-    except DockfitError as exc:
-        raise type(exc)(f"campaign run {case!r} ({f.name}): {exc.message}") from exc
-
-
-def _analyze_file(f: Path, prm: Params, opts: Mapping[str, Any]) -> Any:
-    from dockfit.analysis import analyze
-    from dockfit.io import open_recording
-
-    kw = {k: str(v) for k, v in opts.items() if k.endswith("_topic")}
-    rec = open_recording(str(f), **kw)
-    embedded = getattr(rec, "params", None)
-    merged = embedded.merged(prm) if isinstance(embedded, Params) else prm
-    return analyze(rec, merged)
-
-
-def load_campaign(
-    path: str | Path,
-    *,
-    progress: bool | None = None,
-    workers: int | None = 1,
-    scheduler: str | None = None,
-) -> Campaign:
-    """Load a campaign CSV or a campaign manifest TOML (by extension ``.toml``).
+def campaign_row(case: str, analysis: Any, params: Params) -> dict[str, Any]:
+    """The campaign row of one analysed run: its parameters and measured values.
 
     Parameters
     ----------
-    path : str or Path
-        The campaign file.
-    progress : bool, optional
-        Progress bar for manifests (default: when stderr is a terminal).
-    workers, scheduler : optional
-        Where a manifest's runs are analysed (see :func:`read_campaign_manifest`).
+    case : str
+        The run's label.
+    analysis : RunAnalysis or alike
+        Anything with ``to_dict()`` giving ``u_rel_0``, the measured keys, ``stderr`` and
+        ``warnings`` (and, optionally, the ``params`` it used).
+    params : Params
+        The manifest's parameters of the run (used when the analysis has none).
 
     Returns
     -------
-    Campaign
-        The validated campaign.
+    dict
+        ``case``, the known parameters, ``u_rel_0`` and :data:`MEASURED` with their
+        ``*_stderr``. The analysis's warnings are re-issued with the case as prefix.
     """
-    p = Path(path)
-    if p.suffix.lower() == ".toml":
-        return read_campaign_manifest(p, progress=progress, workers=workers, scheduler=scheduler)
-    return read_campaign_csv(p)
+    d = analysis.to_dict()
+    se = d.get("stderr") or {}
+    used = getattr(analysis, "params", None)
+    known = used.known() if isinstance(used, Params) else params.known()
+    row: dict[str, Any] = {"case": case, **known}
+    for k in ("u_rel_0", *MEASURED):
+        row[k] = d.get(k)
+        row[f"{k}_stderr"] = se.get(k)
+    warn_all(d.get("warnings") or [], prefix=f"{case}: ")
+    return row

@@ -546,7 +546,7 @@ def identify_campaign(
     Parameters
     ----------
     campaign : Campaign
-        The campaign (see :func:`dockfit.campaign.load_campaign`).
+        The campaign (see :func:`dockfit.pipeline.manifest.load_campaign`).
     free_k_cp : bool, optional
         Fit each spring's ``k_cp`` too (default: ``k_cp`` as given).
     cv : bool, optional

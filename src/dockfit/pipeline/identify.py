@@ -82,8 +82,8 @@ def run(args: argparse.Namespace) -> CommandOutput:
     CommandOutput
         The spec's JSON (``springs, cases, d_dc, d_dc_stderr, warnings``, plus ``cv``).
     """
-    from dockfit.campaign import load_campaign
     from dockfit.identify import identify_campaign
+    from dockfit.pipeline.manifest import load_campaign
 
     camp = load_campaign(
         args.campaign,

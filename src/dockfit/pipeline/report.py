@@ -26,7 +26,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
     import os
 
     os.environ.setdefault("MPLBACKEND", "Agg")
-    from dockfit.campaign import load_campaign
+    from dockfit.pipeline.manifest import load_campaign
     from dockfit.report.builder import build_report
     from dockfit.report.writer import write_report
 

@@ -222,7 +222,7 @@ class TwinCampaign:
     Attributes
     ----------
     manifest : Path
-        The campaign manifest TOML (load it with :func:`dockfit.campaign.load_campaign`).
+        The campaign manifest TOML (load it with :func:`dockfit.pipeline.manifest.load_campaign`).
     p, b_c : dict
         True pretension (m) and probe damping (N·s/m) per spring ``k_cp``.
     d_dc : float

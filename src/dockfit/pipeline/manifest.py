@@ -1,0 +1,151 @@
+"""Campaign manifests analysed run by run: where a campaign's I/O and analysis meet.
+
+:func:`dockfit.campaign.parse_campaign_manifest` reads a manifest into its runs (data only);
+:func:`read_campaign_manifest` opens each run with :func:`dockfit.io.open_recording`,
+analyses it with :func:`dockfit.analysis.analyze` (in parallel with ``workers`` or on a Dask
+``scheduler``, :func:`dockfit.parallel.run_tasks`) and turns the analyses into the
+:class:`~dockfit.campaign.Campaign` table. :func:`load_campaign` takes either kind of
+campaign file.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from dockfit.campaign import (
+    Campaign,
+    campaign_from_rows,
+    campaign_row,
+    parse_campaign_manifest,
+    read_campaign_csv,
+)
+from dockfit.errors import DockfitError
+from dockfit.params import Params
+from dockfit.warn import collect
+
+__all__ = ["load_campaign", "read_campaign_manifest"]
+
+
+def _default_progress() -> bool:
+    import sys
+
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):
+        return False
+
+
+def read_campaign_manifest(
+    path: str | Path,
+    *,
+    progress: bool | None = None,
+    analyze_run: Callable[[Path, Params, Mapping[str, Any]], Any] | None = None,
+    workers: int | None = 1,
+    scheduler: str | None = None,
+) -> Campaign:
+    """Read a campaign manifest TOML and analyse its runs (in parallel with ``workers``).
+
+    Parameters
+    ----------
+    path : str or Path
+        The manifest.
+    progress : bool, optional
+        Show a rich progress bar on stderr (default: when stderr is a terminal).
+    analyze_run : callable, optional
+        ``analyze_run(file, params, options) -> RunAnalysis``; default opens the file with
+        :func:`dockfit.io.open_recording` and calls :func:`dockfit.analysis.analyze`.
+        With more than one worker it must be picklable (a module-level function).
+    workers : int, optional
+        Local worker processes analysing runs at once (1: in this process; None: the
+        machine's cores). The campaign is the same for any number.
+    scheduler : str, optional
+        A running Dask scheduler, ``tcp://HOST:PORT``, to analyse the runs on.
+
+    Returns
+    -------
+    Campaign
+        The campaign table (measured values and their standard errors from the analyses)
+        and ``runs`` (``case -> RunAnalysis``).
+    """
+    with collect() as msgs:
+        camp = _read_campaign_manifest(Path(path), progress, analyze_run, workers, scheduler)
+    camp.warnings = msgs
+    return camp
+
+
+def _read_campaign_manifest(
+    p: Path,
+    progress: bool | None,
+    analyze_run: Callable[[Path, Params, Mapping[str, Any]], Any] | None,
+    workers: int | None,
+    scheduler: str | None,
+) -> Campaign:
+    from dockfit.parallel import run_tasks
+
+    specs = parse_campaign_manifest(p)
+    if analyze_run is None:
+        analyze_run = _analyze_file
+    show = _default_progress() if progress is None else progress
+    tasks = [(analyze_run, s.case, s.file, s.params, s.options) for s in specs]
+    done: list[Any] = [None] * len(specs)
+    for i, ana in run_tasks(
+        _analyze_task, tasks, workers=workers, scheduler=scheduler, progress=show,
+        label="analysing runs",
+    ):  # fmt: skip
+        done[i] = ana
+    rows = [campaign_row(s.case, ana, s.params) for s, ana in zip(specs, done, strict=True)]
+    camp = campaign_from_rows(rows, source=f"campaign manifest {p.name}")
+    camp.source = p
+    camp.runs = {s.case: ana for s, ana in zip(specs, done, strict=True)}
+    return camp
+
+
+def _analyze_task(task: tuple[Any, ...]) -> Any:
+    """One run of a manifest (in this process or a worker): its analysis, errors labelled."""
+    analyze_run, case, f, prm, opts = task
+    try:
+        return analyze_run(f, prm, opts)
+    except DockfitError as exc:
+        raise type(exc)(f"campaign run {case!r} ({f.name}): {exc.message}") from exc
+
+
+def _analyze_file(f: Path, prm: Params, opts: Mapping[str, Any]) -> Any:
+    from dockfit.analysis import analyze
+    from dockfit.io import open_recording
+
+    kw = {k: str(v) for k, v in opts.items() if k.endswith("_topic")}
+    rec = open_recording(str(f), **kw)
+    embedded = getattr(rec, "params", None)
+    merged = embedded.merged(prm) if isinstance(embedded, Params) else prm
+    return analyze(rec, merged)
+
+
+def load_campaign(
+    path: str | Path,
+    *,
+    progress: bool | None = None,
+    workers: int | None = 1,
+    scheduler: str | None = None,
+) -> Campaign:
+    """Load a campaign CSV or a campaign manifest TOML (by extension ``.toml``).
+
+    Parameters
+    ----------
+    path : str or Path
+        The campaign file.
+    progress : bool, optional
+        Progress bar for manifests (default: when stderr is a terminal).
+    workers, scheduler : optional
+        Where a manifest's runs are analysed (see :func:`read_campaign_manifest`).
+
+    Returns
+    -------
+    Campaign
+        The validated campaign.
+    """
+    p = Path(path)
+    if p.suffix.lower() == ".toml":
+        return read_campaign_manifest(p, progress=progress, workers=workers, scheduler=scheduler)
+    return read_campaign_csv(p)
