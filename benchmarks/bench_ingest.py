@@ -273,7 +273,8 @@ def main() -> int:
     t_a = min(r[0] for r in runs)
     rss_a = max(r[2] for r in runs)
     base_code = (
-        "import numpy, dockfit.cli, dockfit.io, dockfit.io.mcap, dockfit.io._mcap_fast, zstandard\n"
+        "import numpy, dockfit.cli, dockfit.io, dockfit.io.mcap_, dockfit.io._mcap_fast\n"
+        "import zstandard\n"
         "try:\n import dockfit.analysis, dockfit.pipeline.analyze\nexcept ImportError:\n pass"
     )
     base = [_child(base_code, []) for _ in range(args.repeat)]

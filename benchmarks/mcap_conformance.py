@@ -10,7 +10,7 @@ every record's known fields) by a port of the suite's own generator
 (``tests/conformance/scripts/generate-inputs.ts``); the regenerated data section's CRC is
 checked against the one the ``.json`` records, so the bytes are the suite's.
 
-For each file this script opens it with :class:`dockfit.io.mcap.McapContainer`, reads
+For each file this script opens it with :class:`dockfit.io.mcap_.McapContainer`, reads
 every message of every channel through the same batches the analysis uses, and checks
 that
 
@@ -226,7 +226,7 @@ def _data_crc(data: bytes) -> int:
 def check(path: Path) -> str | None:
     """Return None when ``path`` reads as its ``.json`` says, else what differs."""
     from dockfit.errors import DockfitError
-    from dockfit.io.mcap import McapContainer
+    from dockfit.io.mcap_ import McapContainer
     from dockfit.warn import collect
 
     js = json.loads(path.with_suffix(".json").read_text())

@@ -114,7 +114,7 @@ def test_zero_header_stamps_fall_back_to_log_time(tmp_path):
     from mcap.writer import Writer
 
     from dockfit.io import _cdr
-    from dockfit.io.mcap import open_mcap
+    from dockfit.io.mcap_ import open_mcap
     from dockfit.twin import _cdr_encode
 
     s = _series()
@@ -137,7 +137,8 @@ def test_zero_header_stamps_fall_back_to_log_time(tmp_path):
                 w.add_message(ch, log_time=t, publish_time=t, data=m)
         ch = w.register_channel("/ft", "cdr", wid)
         z = np.zeros((4 * n, 3))
-        for t, m in zip(tw.tolist(), _cdr_encode.encode_wrench_stamped(tw, z, z, "ft"), strict=True):
+        wrench = _cdr_encode.encode_wrench_stamped(tw, z, z, "ft")
+        for t, m in zip(tw.tolist(), wrench, strict=True):
             w.add_message(ch, log_time=t, publish_time=t, data=m)
         w.finish()
     rec = open_mcap(path)
@@ -149,7 +150,7 @@ def test_corrupt_message_index_falls_back_to_walking(tmp_path):
     import os
 
     from dockfit.io import _mcap_fast as fast
-    from dockfit.io.mcap import open_mcap
+    from dockfit.io.mcap_ import open_mcap
     from dockfit.params import Params
     from dockfit.twin.mcap_writer import write_mcap
     from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin

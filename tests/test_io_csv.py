@@ -7,8 +7,8 @@ import pytest
 
 from dockfit.errors import InputError, ParameterError
 from dockfit.io import open_recording
-from dockfit.io.csv import open_csv_run, parse_pose_csv, parse_wrench_csv
-from dockfit.io.mcap import open_mcap
+from dockfit.io.csv_ import open_csv_run, parse_pose_csv, parse_wrench_csv
+from dockfit.io.mcap_ import open_mcap
 from dockfit.params import Params
 from dockfit.twin.csv_writer import write_csv_run
 from dockfit.twin.mcap_writer import write_mcap

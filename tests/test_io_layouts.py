@@ -25,7 +25,7 @@ from io_writers import (
 from mcap.writer import CompressionType, IndexType
 
 from dockfit.io import open_recording
-from dockfit.io.mcap import open_mcap
+from dockfit.io.mcap_ import open_mcap
 from dockfit.twin.mcap_writer import write_mcap
 
 #: Words of the warnings that say a file is damaged.

@@ -13,7 +13,7 @@ import pytest
 from dockfit.errors import FormatError, ParameterError, TopicError
 from dockfit.io import _mcap_fast as fast
 from dockfit.io import messages, open_recording
-from dockfit.io.mcap import list_sources, open_mcap
+from dockfit.io.mcap_ import list_sources, open_mcap
 from dockfit.params import Params
 from dockfit.twin.mcap_writer import POSE_FORMATS, write_mcap
 from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
@@ -242,7 +242,7 @@ def test_metadata_unknown_key_is_an_error(twin, folder):
         open_mcap(path)  # no channels at all
     good = open_mcap(folder / "run.mcap") if (folder / "run.mcap").exists() else None
     assert good is None or good.params.m_c == 23.0
-    from dockfit.io.mcap import _params_from_metadata
+    from dockfit.io.mcap_ import _params_from_metadata
 
     cat = fast.Catalog(size=0, metadata=[("dockfit.experiment", {"m_c": "23", "m_tt": "15"})])
     with pytest.raises(ParameterError, match="m_tt"):
@@ -470,7 +470,10 @@ def test_mixed_layouts_in_one_channel(twin, folder, n_frames):
     for i in range(t.size):
         fr = frames[i % n_frames]
         msgs.append(
-            (int(t[i]), _cdr_encode.encode_pose_stamped(t[i : i + 1], p[i : i + 1], q[i : i + 1], fr)[0])
+            (
+                int(t[i]),
+                _cdr_encode.encode_pose_stamped(t[i : i + 1], p[i : i + 1], q[i : i + 1], fr)[0],
+            )
         )
     w = twin.wrench
     streams = [

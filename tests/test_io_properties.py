@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from dockfit.errors import DockfitError, InputError
 from dockfit.io import _cdr
-from dockfit.io.csv import open_csv_run, parse_pose_csv, parse_wrench_csv
+from dockfit.io.csv_ import open_csv_run, parse_pose_csv, parse_wrench_csv
 from dockfit.twin import _cdr_encode
 
 finite = st.floats(min_value=-5000, max_value=5000, allow_nan=False, allow_infinity=False)
@@ -166,7 +166,7 @@ def test_cdr_layout_walker_never_crashes(data, type_name):
 @SETTINGS
 @given(st.binary(max_size=300))
 def test_mcap_parser_on_random_bytes_after_magic(tail):
-    from dockfit.io.mcap import open_mcap
+    from dockfit.io.mcap_ import open_mcap
 
     with tempfile.TemporaryDirectory() as d:
         p = Path(d) / "x.mcap"
@@ -211,7 +211,7 @@ def test_random_valid_mcap_round_trips(n, compression, chunk_size, frame_a, fram
     """Any chunking, compression and frame-id length (CDR alignment) decodes exactly."""
     from mcap.writer import CompressionType, Writer
 
-    from dockfit.io.mcap import open_mcap
+    from dockfit.io.mcap_ import open_mcap
 
     rng = np.random.default_rng(seed)
     comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}

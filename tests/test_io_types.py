@@ -27,7 +27,7 @@ from io_writers import (
 
 from dockfit.errors import TopicError
 from dockfit.io import open_recording
-from dockfit.io.mcap import list_sources, open_mcap
+from dockfit.io.mcap_ import list_sources, open_mcap
 from dockfit.twin.mcap_writer import write_mcap
 
 

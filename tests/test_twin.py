@@ -172,7 +172,7 @@ def test_impedance_mode_twin(tmp_path):
 
 
 def test_untracked_dropped_in_mcap(tmp_path):
-    from dockfit.io.mcap import open_mcap
+    from dockfit.io.mcap_ import open_mcap
 
     tw = make_twin(A3, 0.03, **_small(8))
     rec = open_mcap(write_mcap(tw, tmp_path / "d.mcap", untracked="drop"))

@@ -1,10 +1,10 @@
 """Loaders: one backend module per container behind :func:`open_recording`.
 
-- :mod:`dockfit.io.mcap` -- MCAP (ROS 2 and ROS 1 profiles, foxglove JSON/protobuf).
+- :mod:`dockfit.io.mcap_` -- MCAP (ROS 2 and ROS 1 profiles, foxglove JSON/protobuf).
 - :mod:`dockfit.io.rosbag2` -- rosbag2 bags: folder, ``metadata.yaml``, ``.db3`` / ``.mcap``
   files, split and compressed bags.
 - :mod:`dockfit.io.rosbag1` -- ROS 1 ``.bag`` files.
-- :mod:`dockfit.io.csv` -- PhaseSpace / ATI Net F/T CSV exports through a run manifest TOML.
+- :mod:`dockfit.io.csv_` -- PhaseSpace / ATI Net F/T CSV exports through a run manifest TOML.
 
 :mod:`dockfit.io.registry` picks the backend (each says whether it can open a path);
 :mod:`dockfit.io.messages` decodes messages for every container and

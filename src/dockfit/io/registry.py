@@ -1,7 +1,7 @@
 """The backend registry: which container module opens a given path.
 
-Each backend module (:mod:`dockfit.io.csv`, :mod:`dockfit.io.rosbag2`,
-:mod:`dockfit.io.rosbag1`, :mod:`dockfit.io.mcap`) offers ``guess_can_open(path) -> bool``
+Each backend module (:mod:`dockfit.io.csv_`, :mod:`dockfit.io.rosbag2`,
+:mod:`dockfit.io.rosbag1`, :mod:`dockfit.io.mcap_`) offers ``guess_can_open(path) -> bool``
 (as xarray's backends do) and ``open_path(path, **topics) -> Recording``. The registry asks
 them in order and opens the path with the first that says yes. Backend modules are
 imported only when asked, so ``import dockfit.io`` stays light.
@@ -63,10 +63,10 @@ class Backend:
 
 #: The backends, in the order they are asked.
 BACKENDS: tuple[Backend, ...] = (
-    Backend("csv", "dockfit.io.csv", "a CSV run manifest TOML"),
+    Backend("csv", "dockfit.io.csv_", "a CSV run manifest TOML"),
     Backend("rosbag2", "dockfit.io.rosbag2", "a rosbag2 bag (folder, metadata.yaml, .db3)"),
     Backend("rosbag1", "dockfit.io.rosbag1", "a ROS 1 .bag file"),
-    Backend("mcap", "dockfit.io.mcap", "an MCAP file"),
+    Backend("mcap", "dockfit.io.mcap_", "an MCAP file"),
 )
 
 

@@ -494,7 +494,7 @@ def _rows_batch(rows: list[Any]) -> Batch:
 
 
 def _mcap_container(path: Path, name: str) -> Container:
-    from dockfit.io.mcap import McapContainer
+    from dockfit.io.mcap_ import McapContainer
 
     if path.name.lower().endswith(".zstd"):
         try:

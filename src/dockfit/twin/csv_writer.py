@@ -3,7 +3,7 @@
 :func:`write_csv_run` writes what the lab's exporters leave: a PhaseSpace rigid-body CSV
 per body (mm), the ATI Net F/T demo export (counts, RDT sequence, its own clock) or a plain
 ``time, fx, fy, fz, tx, ty, tz`` wrench file, and the run manifest TOML that
-:mod:`dockfit.io.csv` (the reader) opens. The folder is replaced as a whole, atomically.
+:mod:`dockfit.io.csv_` (the reader) opens. The folder is replaced as a whole, atomically.
 """
 
 from __future__ import annotations

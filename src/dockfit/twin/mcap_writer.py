@@ -6,7 +6,8 @@ or foxglove ``PoseInFrame`` / ``FrameTransform`` as JSON or protobuf, the wrench
 ``WrenchStamped``; messages in log-time order; atomically, with the truth beside it as
 ``OUT.truth.json``. The default topics are the testbed's (:mod:`dockfit.twin.topics`,
 re-exported here). The bulk CDR encoders live in :mod:`dockfit.twin._cdr_encode` (the type
-names and schemas in :mod:`dockfit.io._cdr`); the reader is :mod:`dockfit.io.mcap`. ``mcap``, ``mcap_ros2`` and protobuf are imported when writing.
+names and schemas in :mod:`dockfit.io._cdr`); the reader is :mod:`dockfit.io.mcap_`.
+``mcap``, ``mcap_ros2`` and protobuf are imported when writing.
 """
 
 from __future__ import annotations
