@@ -26,7 +26,7 @@ from io_writers import (
 
 from dockfit.errors import FormatError, InputError, ParameterError, TopicError
 from dockfit.io import open_recording
-from dockfit.io.rosbag2 import guess_can_open, open_rosbag2
+from dockfit.io.rosbag2 import Rosbag2Backend, open_rosbag2
 from dockfit.twin.mcap_writer import write_mcap
 
 STORAGE_COMPRESSION = [
@@ -95,7 +95,7 @@ def test_bag_analyses_like_the_mcap(folder, reference, streams, storage, compres
 def test_every_form_of_the_path(folder, reference, streams, form):
     bag = _bag(folder, streams, "sqlite3", "none")
     arg = {"folder": bag, "metadata": bag / "metadata.yaml", "file": bag / f"{bag.name}.db3"}[form]
-    assert guess_can_open(arg)
+    assert Rosbag2Backend().guess_can_open(arg)
     rec = open_recording(str(arg))
     _same_arrays(rec, reference[1])
     # a lone storage file has no metadata.yaml beside it only when copied out

@@ -1,4 +1,4 @@
-"""Loaders: one backend module per container behind :func:`open_recording`.
+"""Readers: one backend per container behind :func:`open_recording`.
 
 - :mod:`dockfit.io.mcap_` -- MCAP (ROS 2 and ROS 1 profiles, foxglove JSON/protobuf).
 - :mod:`dockfit.io.rosbag2` -- rosbag2 bags: folder, ``metadata.yaml``, ``.db3`` / ``.mcap``
@@ -6,7 +6,8 @@
 - :mod:`dockfit.io.rosbag1` -- ROS 1 ``.bag`` files.
 - :mod:`dockfit.io.csv_` -- PhaseSpace / ATI Net F/T CSV exports through a run manifest TOML.
 
-:mod:`dockfit.io.registry` picks the backend (each says whether it can open a path);
+Each is a :class:`~dockfit.io.backend.BackendEntrypoint` subclass (as xarray's backends);
+:mod:`dockfit.io.registry` lists them and picks the one that says it can open a path;
 :mod:`dockfit.io.messages` decodes messages for every container and
 :mod:`dockfit.io.sources` finds the topics. Every backend returns a
 :class:`~dockfit.io.recording.Recording`.
@@ -46,25 +47,8 @@ def open_recording(
     dockfit.errors.InputError
         When the path cannot be read or lacks what is needed.
     """
-    from pathlib import Path
+    from dockfit.io.registry import open_recording as _open
 
-    from dockfit.errors import InputError
-    from dockfit.io.registry import BACKENDS, backend_for
-
-    p = Path(path)
-    if not p.exists():
-        raise InputError(f"run file {path!r} does not exist; check the path")
-    b = backend_for(p)
-    if b is None:
-        if p.is_dir():
-            raise InputError(
-                f"{path!r} is a folder but not a rosbag2 bag (no metadata.yaml, .db3 or .mcap "
-                "file in it); give a bag folder, an MCAP, .db3 or .bag file, or a run "
-                "manifest TOML"
-            )
-        b = BACKENDS[-1]  # MCAP says what it expected
-    if b.name == "csv":
-        return b.load().open_path(p)  # type: ignore[no-any-return]
-    return b.load().open_path(  # type: ignore[no-any-return]
-        p, chaser_topic=chaser_topic, target_topic=target_topic, wrench_topic=wrench_topic
+    return _open(
+        path, chaser_topic=chaser_topic, target_topic=target_topic, wrench_topic=wrench_topic
     )

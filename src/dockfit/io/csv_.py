@@ -54,12 +54,14 @@ from numpy.typing import NDArray
 from dockfit._files import read_input_bytes
 from dockfit.errors import InputError, ParameterError
 from dockfit.io._clean import clean_pose, clean_wrench
+from dockfit.io.backend import BackendEntrypoint
 from dockfit.io.recording import PoseSeries, Recording, WrenchSeries
 from dockfit.params import parse_params_mapping, read_toml
 from dockfit.warn import collect, warn
 
 __all__ = [
     "MANIFEST_KEYS",
+    "CsvBackend",
     "open_csv_run",
     "parse_pose_csv",
     "parse_wrench_csv",
@@ -136,36 +138,49 @@ def _parse_rows(
     return np.asarray(vals, dtype=np.float64), kept
 
 
-def guess_can_open(path: Path) -> bool:
-    """Whether ``path`` is a CSV run manifest (a ``.toml`` file).
+class CsvBackend(BackendEntrypoint):
+    """The CSV backend (the registry's entry point): a run manifest naming the lab's exports.
 
-    Parameters
-    ----------
-    path : Path
-        A file.
-
-    Returns
-    -------
-    bool
-        True for ``.toml``.
+    It takes none of the reader's options: the manifest names the files (no topics).
     """
-    return path.suffix.lower() == ".toml"
 
+    name = "csv"
+    description = "a CSV run manifest TOML"
+    open_parameters = ()
 
-def open_path(path: Path) -> Recording:
-    """Open a CSV run (the registry's entry point); see :func:`open_csv_run`.
+    def guess_can_open(self, path: Path) -> bool:
+        """Whether ``path`` is a CSV run manifest (a ``.toml`` file).
 
-    Parameters
-    ----------
-    path : Path
-        The run manifest.
+        Parameters
+        ----------
+        path : Path
+            A file.
 
-    Returns
-    -------
-    Recording
-        The run.
-    """
-    return open_csv_run(path)
+        Returns
+        -------
+        bool
+            True for ``.toml``.
+        """
+        return path.suffix.lower() == ".toml"
+
+    def open_recording(self, path: str | os.PathLike[str], **options: Any) -> Recording:
+        """Open a CSV run; see :func:`open_csv_run`.
+
+        Parameters
+        ----------
+        path : path-like
+            The run manifest.
+        **options
+            Reader options (:data:`~dockfit.io.backend.OPEN_OPTIONS`); a CSV run takes none
+            (its manifest names the files), so they are checked and dropped.
+
+        Returns
+        -------
+        Recording
+            The run.
+        """
+        self.resolve_options(options)
+        return open_csv_run(path)
 
 
 def _fast_rows(block: str, usecols: list[int]) -> NDArray[np.float64] | None:

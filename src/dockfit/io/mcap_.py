@@ -17,40 +17,17 @@ from typing import IO, Any
 
 from dockfit.errors import InputError
 from dockfit.io import _mcap_fast as fast
+from dockfit.io.backend import BackendEntrypoint, file_starts_with
 from dockfit.io.messages import ChannelInfo
 from dockfit.io.recording import Recording
-from dockfit.io.sources import Batch, Container, list_container_sources, open_container
+from dockfit.io.sources import Batch, Container, list_container_sources
 from dockfit.params import Params, parse_params_mapping
 from dockfit.warn import collect
 
-__all__ = ["METADATA_NAME", "McapContainer", "guess_can_open", "list_sources", "open_mcap"]
+__all__ = ["METADATA_NAME", "McapBackend", "McapContainer", "list_sources", "open_mcap"]
 
 #: Name of the MCAP metadata record holding the experiment parameters.
 METADATA_NAME = "dockfit.experiment"
-
-
-def guess_can_open(path: Path) -> bool:
-    """Whether ``path`` looks like an MCAP file (its magic bytes, or the ``.mcap`` suffix).
-
-    Parameters
-    ----------
-    path : Path
-        A file.
-
-    Returns
-    -------
-    bool
-        True for MCAP.
-    """
-    if path.suffix.lower() == ".mcap":
-        return True
-    if not path.is_file():
-        return False  # never sniff a FIFO or a device (a read could block)
-    try:
-        with path.open("rb") as f:
-            return f.read(8) == fast.MAGIC
-    except OSError:
-        return False
 
 
 def _params_from_metadata(cat: fast.Catalog, name: str) -> Params:
@@ -186,30 +163,41 @@ class McapContainer(Container):
         self.close()
 
 
-def open_path(
-    path: Path,
-    *,
-    chaser_topic: str | None = None,
-    target_topic: str | None = None,
-    wrench_topic: str | None = None,
-) -> Recording:
-    """Open an MCAP recording (the registry's entry point); see :func:`open_mcap`.
+class McapBackend(BackendEntrypoint):
+    """The MCAP backend (the registry's entry point); see :func:`open_mcap`."""
 
-    Parameters
-    ----------
-    path : Path
-        The MCAP file.
-    chaser_topic, target_topic, wrench_topic : str, optional
-        Topic flags (see :func:`open_mcap`).
+    name = "mcap"
+    description = "an MCAP file"
 
-    Returns
-    -------
-    Recording
-        The run.
-    """
-    return open_mcap(
-        path, chaser_topic=chaser_topic, target_topic=target_topic, wrench_topic=wrench_topic
-    )
+    def guess_can_open(self, path: Path) -> bool:
+        """Whether ``path`` looks like an MCAP file (its magic bytes, or the ``.mcap`` suffix).
+
+        Parameters
+        ----------
+        path : Path
+            A file.
+
+        Returns
+        -------
+        bool
+            True for MCAP.
+        """
+        return path.suffix.lower() == ".mcap" or file_starts_with(path, fast.MAGIC)
+
+    def open_container(self, path: Path) -> Container:
+        """Open the MCAP file.
+
+        Parameters
+        ----------
+        path : Path
+            The file.
+
+        Returns
+        -------
+        Container
+            A :class:`McapContainer`.
+        """
+        return McapContainer(path)
 
 
 def list_sources(path: str | os.PathLike[str]) -> dict[str, list[str]]:
@@ -266,9 +254,8 @@ def open_mcap(
     InputError
         If a series is empty or implausible after cleaning.
     """
-    return open_container(
-        lambda: McapContainer(path),
-        str(path),
+    return McapBackend().open_recording(
+        path,
         chaser_topic=chaser_topic,
         target_topic=target_topic,
         wrench_topic=wrench_topic,

@@ -28,12 +28,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit.errors import FormatError, InputError
+from dockfit.io.backend import BackendEntrypoint, file_starts_with
 from dockfit.io.messages import ChannelInfo, SchemaInfo
 from dockfit.io.recording import Recording
-from dockfit.io.sources import Batch, Container, open_container
+from dockfit.io.sources import Batch, Container
 from dockfit.warn import warn
 
-__all__ = ["MAGIC", "Bag1Container", "guess_can_open", "open_path", "open_rosbag1"]
+__all__ = ["MAGIC", "Bag1Container", "Rosbag1Backend", "open_rosbag1"]
 
 MAGIC = b"#ROSBAG V2.0\n"
 
@@ -46,32 +47,6 @@ OP_CONNECTION = 0x07
 
 #: Largest record header dockfit accepts (bytes); longer ones are garbled.
 MAX_HEADER = 1 << 20
-
-
-def guess_can_open(path: Path) -> bool:
-    """Whether ``path`` is a ROS 1 bag (the ``.bag`` suffix, or its magic line).
-
-    Parameters
-    ----------
-    path : Path
-        A file.
-
-    Returns
-    -------
-    bool
-        True for a ROS 1 bag.
-    """
-    if path.is_dir():
-        return False
-    if path.suffix.lower() == ".bag":
-        return True
-    if not path.is_file():
-        return False  # never sniff a FIFO or a device (a read could block)
-    try:
-        with path.open("rb") as f:
-            return f.read(len(MAGIC)) == MAGIC
-    except OSError:
-        return False
 
 
 def parse_header(raw: bytes) -> dict[str, bytes]:
@@ -575,10 +550,8 @@ def open_rosbag1(
         For a file that is not a bag, a damaged one with nothing readable, or missing
         topics.
     """
-    p = Path(path)
-    return open_container(
-        lambda: Bag1Container(p),
-        str(p),
+    return Rosbag1Backend().open_recording(
+        Path(path),
         chaser_topic=chaser_topic,
         target_topic=target_topic,
         wrench_topic=wrench_topic,
@@ -586,27 +559,40 @@ def open_rosbag1(
     )
 
 
-def open_path(
-    path: Path,
-    *,
-    chaser_topic: str | None = None,
-    target_topic: str | None = None,
-    wrench_topic: str | None = None,
-) -> Recording:
-    """Open a ROS 1 bag (the registry's entry point); see :func:`open_rosbag1`.
+class Rosbag1Backend(BackendEntrypoint):
+    """The ROS 1 bag backend (the registry's entry point); see :func:`open_rosbag1`."""
 
-    Parameters
-    ----------
-    path : Path
-        The ``.bag`` file.
-    chaser_topic, target_topic, wrench_topic : str, optional
-        Topic flags.
+    name = "rosbag1"
+    description = "a ROS 1 .bag file"
 
-    Returns
-    -------
-    Recording
-        The run.
-    """
-    return open_rosbag1(
-        path, chaser_topic=chaser_topic, target_topic=target_topic, wrench_topic=wrench_topic
-    )
+    def guess_can_open(self, path: Path) -> bool:
+        """Whether ``path`` is a ROS 1 bag (the ``.bag`` suffix, or its magic line).
+
+        Parameters
+        ----------
+        path : Path
+            A file.
+
+        Returns
+        -------
+        bool
+            True for a ROS 1 bag.
+        """
+        if path.is_dir():
+            return False
+        return path.suffix.lower() == ".bag" or file_starts_with(path, MAGIC)
+
+    def open_container(self, path: Path) -> Container:
+        """Open the bag's structure.
+
+        Parameters
+        ----------
+        path : Path
+            The ``.bag`` file.
+
+        Returns
+        -------
+        Container
+            A :class:`Bag1Container`.
+        """
+        return Bag1Container(path)

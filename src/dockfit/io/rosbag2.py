@@ -37,9 +37,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit.errors import FormatError, InputError, ParameterError
+from dockfit.io.backend import BackendEntrypoint, file_starts_with
 from dockfit.io.messages import ChannelInfo, SchemaInfo
 from dockfit.io.recording import Recording
-from dockfit.io.sources import Batch, Container, open_container
+from dockfit.io.sources import Batch, Container
 from dockfit.params import Params, parse_params_mapping
 from dockfit.warn import warn
 
@@ -47,8 +48,7 @@ __all__ = [
     "BagInfo",
     "Db3Container",
     "MultiContainer",
-    "guess_can_open",
-    "open_path",
+    "Rosbag2Backend",
     "open_rosbag2",
     "read_metadata",
 ]
@@ -78,41 +78,6 @@ def _storage_files(folder: Path) -> list[Path]:
 def _listed_in(meta: Path, file: Path) -> bool:
     try:
         return file.name in meta.read_text(encoding="utf-8", errors="replace")
-    except OSError:
-        return False
-
-
-def guess_can_open(path: Path) -> bool:
-    """Whether ``path`` is a rosbag2 bag: its folder, ``metadata.yaml`` or a storage file.
-
-    A ``.mcap`` file counts only when a ``metadata.yaml`` beside it lists it (else the
-    MCAP backend reads it).
-
-    Parameters
-    ----------
-    path : Path
-        A file or folder.
-
-    Returns
-    -------
-    bool
-        True for a bag.
-    """
-    if path.is_dir():
-        return (path / "metadata.yaml").is_file() or bool(_storage_files(path))
-    name = path.name.lower()
-    if name in ("metadata.yaml", "metadata.yml"):
-        return True
-    if name.endswith((".db3", ".db3.zstd", ".mcap.zstd")):
-        return True
-    if name.endswith(".mcap"):
-        meta = path.parent / "metadata.yaml"
-        return meta.is_file() and _listed_in(meta, path)
-    if not path.is_file():
-        return False  # never sniff a FIFO or a device (a read could block)
-    try:
-        with path.open("rb") as f:
-            return f.read(16) == _SQLITE_MAGIC
     except OSError:
         return False
 
@@ -835,10 +800,8 @@ def open_rosbag2(
         For a folder that is not a bag, missing files, damaged or locked storage,
         or missing topics.
     """
-    p = Path(path)
-    return open_container(
-        lambda: _open_bag(p),
-        str(p),
+    return Rosbag2Backend().open_recording(
+        Path(path),
         chaser_topic=chaser_topic,
         target_topic=target_topic,
         wrench_topic=wrench_topic,
@@ -846,27 +809,51 @@ def open_rosbag2(
     )
 
 
-def open_path(
-    path: Path,
-    *,
-    chaser_topic: str | None = None,
-    target_topic: str | None = None,
-    wrench_topic: str | None = None,
-) -> Recording:
-    """Open a rosbag2 bag (the registry's entry point); see :func:`open_rosbag2`.
+class Rosbag2Backend(BackendEntrypoint):
+    """The rosbag2 backend (the registry's entry point); see :func:`open_rosbag2`."""
 
-    Parameters
-    ----------
-    path : Path
-        The bag folder, ``metadata.yaml`` or a storage file.
-    chaser_topic, target_topic, wrench_topic : str, optional
-        Topic flags.
+    name = "rosbag2"
+    description = "a rosbag2 bag (folder, metadata.yaml, .db3)"
 
-    Returns
-    -------
-    Recording
-        The run.
-    """
-    return open_rosbag2(
-        path, chaser_topic=chaser_topic, target_topic=target_topic, wrench_topic=wrench_topic
-    )
+    def guess_can_open(self, path: Path) -> bool:
+        """Whether ``path`` is a rosbag2 bag: its folder, ``metadata.yaml`` or a storage file.
+
+        A ``.mcap`` file counts only when a ``metadata.yaml`` beside it lists it (else the
+        MCAP backend reads it).
+
+        Parameters
+        ----------
+        path : Path
+            A file or folder.
+
+        Returns
+        -------
+        bool
+            True for a bag.
+        """
+        if path.is_dir():
+            return (path / "metadata.yaml").is_file() or bool(_storage_files(path))
+        name = path.name.lower()
+        if name in ("metadata.yaml", "metadata.yml"):
+            return True
+        if name.endswith((".db3", ".db3.zstd", ".mcap.zstd")):
+            return True
+        if name.endswith(".mcap"):
+            meta = path.parent / "metadata.yaml"
+            return meta.is_file() and _listed_in(meta, path)
+        return file_starts_with(path, _SQLITE_MAGIC)
+
+    def open_container(self, path: Path) -> Container:
+        """Open the bag: every storage file it names (or the one file given), as one.
+
+        Parameters
+        ----------
+        path : Path
+            The bag folder, its ``metadata.yaml``, or one storage file.
+
+        Returns
+        -------
+        Container
+            The bag's files joined (:class:`MultiContainer`).
+        """
+        return _open_bag(path)

@@ -1,0 +1,89 @@
+"""The io backends: one base class, one instance per format in the registry, options per backend."""
+
+from __future__ import annotations
+
+import ast
+import os
+from pathlib import Path
+
+import pytest
+
+from dockfit.errors import FormatError, InputError
+from dockfit.io import open_recording
+from dockfit.io.backend import OPEN_OPTIONS, BackendEntrypoint, file_starts_with
+from dockfit.io.csv_ import CsvBackend
+from dockfit.io.mcap_ import McapBackend
+from dockfit.io.registry import BACKENDS, backend_for
+
+ROOT = Path(__file__).resolve().parents[1]
+IO = ROOT / "src" / "dockfit" / "io"
+CSV_RUN = ROOT / "data" / "runs" / "A3_passive_csv" / "run.toml"
+MCAP_RUN = ROOT / "data" / "runs" / "A3_passive.mcap"
+
+
+def test_the_registry_lists_one_instance_of_each_backend_in_order() -> None:
+    assert [b.name for b in BACKENDS] == ["csv", "rosbag2", "rosbag1", "mcap"]
+    assert all(isinstance(b, BackendEntrypoint) for b in BACKENDS)
+    assert len({type(b) for b in BACKENDS}) == len(BACKENDS)
+    # each backend is a subclass in its own module, named after the format (mcap_, csv_)
+    modules = [type(b).__module__ for b in BACKENDS]
+    assert modules == [f"dockfit.io.{m}" for m in ("csv_", "rosbag2", "rosbag1", "mcap_")]
+    assert all(b.description for b in BACKENDS)
+
+
+def test_no_backend_module_defines_its_own_open_path() -> None:
+    for f in IO.glob("*.py"):
+        tree = ast.parse(f.read_text(encoding="utf-8"))
+        names = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
+        assert not names & {"open_path", "guess_can_open"}, f.name
+
+
+def test_backend_for_asks_in_order(tmp_path: Path) -> None:
+    assert type(backend_for(CSV_RUN)) is CsvBackend
+    assert type(backend_for(MCAP_RUN)) is McapBackend
+    junk = tmp_path / "junk.txt"
+    junk.write_bytes(b"hello")
+    assert backend_for(junk) is None
+
+
+def test_options_go_to_the_backends_that_take_them() -> None:
+    topics = {"chaser_topic": "/a", "target_topic": None, "wrench_topic": "/w"}
+    assert CsvBackend().resolve_options(topics) == {}
+    assert McapBackend().resolve_options({**topics, "fast_path": False}) == {
+        "chaser_topic": "/a",
+        "wrench_topic": "/w",
+        "fast_path": False,
+    }
+    assert set(OPEN_OPTIONS) >= set(topics)
+    with pytest.raises(TypeError, match="chaser"):
+        McapBackend().resolve_options({"chaser": "/a"})
+
+
+def test_a_csv_run_ignores_topic_flags() -> None:
+    plain = open_recording(str(CSV_RUN))
+    flagged = open_recording(str(CSV_RUN), chaser_topic="/nowhere")
+    assert (plain.chaser.t_ns == flagged.chaser.t_ns).all()
+
+
+def test_a_file_no_backend_knows_gets_the_last_backends_message(tmp_path: Path) -> None:
+    junk = tmp_path / "junk.txt"
+    junk.write_bytes(b"hello")
+    with pytest.raises(FormatError, match="is not an MCAP file"):
+        open_recording(str(junk))
+    with pytest.raises(InputError, match="is a folder but not a rosbag2 bag"):
+        open_recording(str(tmp_path))
+    with pytest.raises(InputError, match="does not exist"):
+        open_recording(str(tmp_path / "missing.mcap"))
+
+
+def test_file_starts_with_never_reads_what_is_not_a_regular_file(tmp_path: Path) -> None:
+    f = tmp_path / "f.bin"
+    f.write_bytes(b"MAGICrest")
+    assert file_starts_with(f, b"MAGIC")
+    assert not file_starts_with(f, b"OTHER")
+    assert not file_starts_with(tmp_path, b"MAGIC")
+    assert not file_starts_with(tmp_path / "missing", b"MAGIC")
+    if hasattr(os, "mkfifo"):
+        fifo = tmp_path / "pipe"
+        os.mkfifo(fifo)
+        assert not file_starts_with(fifo, b"MAGIC")  # would block if it were read
