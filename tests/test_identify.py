@@ -336,11 +336,12 @@ def test_eq13_from_t_imp_is_eq14_inverted():
 
 
 def test_progress_bar_appears_only_after_two_seconds(monkeypatch):
-    from dockfit.identify import progress as P
+    from dockfit import _progress as P
 
+    assert P.DELAY_S == 2.0  # identify's bars wait this long
     clock = [0.0]
     monkeypatch.setattr(P.time, "monotonic", lambda: clock[0])
-    bar = P.Progress(10, enabled=True)
+    bar = P.Progress(10, enabled=True, delay_s=P.DELAY_S)
     bar.advance()
     assert not bar.shown
     clock[0] = 2.5
@@ -348,7 +349,7 @@ def test_progress_bar_appears_only_after_two_seconds(monkeypatch):
     assert bar.shown
     bar.close()
     assert not bar.shown
-    quiet = P.Progress(10, enabled=False)
+    quiet = P.Progress(10, enabled=False, delay_s=P.DELAY_S)
     clock[0] = 10.0
     quiet.advance()
     assert not quiet.shown

@@ -30,10 +30,10 @@ from __future__ import annotations
 import contextlib
 import os
 import re
-import sys
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
+from dockfit._progress import Progress, progress_enabled
 from dockfit.errors import FeatureUnavailableError, SchedulerError, UsageError
 
 __all__ = [
@@ -123,36 +123,9 @@ def check_scheduler_address(address: str) -> str:
     return a
 
 
-def _show_progress(progress: bool | None) -> bool:
-    if progress is not None:
-        return progress
-    try:
-        return bool(sys.stderr is not None and sys.stderr.isatty())
-    except (AttributeError, ValueError):
-        return False
-
-
-class _Bar:
-    """A rich progress bar on stderr (or nothing)."""
-
-    def __init__(self, show: bool, total: int, label: str) -> None:
-        self.bar: Any = None
-        if show and total > 1:
-            from rich.console import Console
-            from rich.progress import Progress
-
-            self.bar = Progress(console=Console(stderr=True), transient=True)
-            self.bar.start()
-            self.task = self.bar.add_task(label or "working", total=total)
-
-    def advance(self) -> None:
-        if self.bar is not None:
-            self.bar.advance(self.task)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.stop()
-            self.bar = None
+def _bar(show: bool, total: int, label: str) -> Progress:
+    """The engine's bar: drawn at once, when shown and there is more than one task."""
+    return Progress(total, enabled=show and total > 1, description=label or "working")
 
 
 def run_tasks(
@@ -206,13 +179,13 @@ def run_tasks(
     n = len(tasks)
     if scheduler is not None:
         addr = check_scheduler_address(scheduler)
-        yield from _run_dask(fn, tasks, addr, _show_progress(progress), label, window, ordered)
+        yield from _run_dask(fn, tasks, addr, progress_enabled(progress), label, window, ordered)
         return
     w = default_workers() if workers is None else int(workers)
     if w < 1:
         raise UsageError(f"--workers {w} must be at least 1")
     if w == 1 or n <= 1:
-        bar = _Bar(_show_progress(progress), n, label)
+        bar = _bar(progress_enabled(progress), n, label)
         try:
             for i, t in enumerate(tasks):
                 yield i, fn(t)
@@ -220,7 +193,7 @@ def run_tasks(
         finally:
             bar.close()
         return
-    yield from _run_local(fn, tasks, min(w, n), _show_progress(progress), label, window, ordered)
+    yield from _run_local(fn, tasks, min(w, n), progress_enabled(progress), label, window, ordered)
 
 
 class _Order:
@@ -265,7 +238,7 @@ def _run_local(
     order = _Order(ordered, win)
     todo = list(range(n))  # sorted: the next task is todo[0]
     tries = [0] * n
-    bar: _Bar | None = None
+    bar: Progress | None = None
     ex: Any = None
 
     def stop(pool: Any) -> None:
@@ -286,7 +259,7 @@ def _run_local(
                     i = todo.pop(0)
                     running[ex.submit(_call, fn, tasks[i])] = i
             if bar is None:  # after the first submit: the processes fork before this thread
-                bar = _Bar(show, n, label)
+                bar = _bar(show, n, label)
             done, _ = wait(list(running), return_when=FIRST_COMPLETED)
             broken = False
             for f in done:
@@ -372,7 +345,7 @@ def _run_dask(
     order = _Order(ordered, win)
     tag = uuid.uuid4().hex[:12]
     futures: dict[Any, int] = {}
-    bar = _Bar(show, n, label)
+    bar = _bar(show, n, label)
     nxt = 0
     ac = as_completed(loop=client.loop)  # this client's loop: never a default client
 

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit import theory as T  # noqa: N812
+from dockfit._progress import DELAY_S, Progress
 from dockfit.errors import AnalysisError
 from dockfit.identify.bounds import profile_bound
 from dockfit.identify.cavity import CavityFit, fit_cavity
@@ -17,7 +18,6 @@ from dockfit.identify.data import CampaignArrays, spring_groups
 from dockfit.identify.eq13 import Eq13Fit, fit_eq13_k_c, fit_eq13_t_imp, implied_stiffness
 from dockfit.identify.fit import OUTLIER_SIGMA, QUANTITIES, PassiveFit, fit_passive
 from dockfit.identify.model import IDX_B_C, IDX_K_CP, IDX_LOSS, IDX_P, LOSS_MODELS, param_names
-from dockfit.identify.progress import Progress
 from dockfit.identify.result import (
     CaseFit,
     CrossValidation,
@@ -467,7 +467,7 @@ def _identify(
     groups = spring_groups(d)
     n_fits = 2 if loss == "auto" else 1
     total = (7 * n * n_fits if simulate else 0) + (2 * n if cv else 0)
-    with Progress(total, enabled=progress) as bar:
+    with Progress(total, enabled=progress, description="identifying", delay_s=DELAY_S) as bar:
         bar.describe("identifying: simulating the cases")
         pf, choice = _fit_losses(
             d, loss, free_k_cp=free_k_cp, simulate=simulate, on_sim=bar.advance

@@ -28,15 +28,6 @@ from dockfit.warn import collect
 __all__ = ["load_campaign", "read_campaign_manifest"]
 
 
-def _default_progress() -> bool:
-    import sys
-
-    try:
-        return sys.stderr.isatty()
-    except (AttributeError, ValueError):
-        return False
-
-
 def read_campaign_manifest(
     path: str | Path,
     *,
@@ -87,11 +78,10 @@ def _read_campaign_manifest(
     specs = parse_campaign_manifest(p)
     if analyze_run is None:
         analyze_run = _analyze_file
-    show = _default_progress() if progress is None else progress
     tasks = [(analyze_run, s.case, s.file, s.params, s.options) for s in specs]
     done: list[Any] = [None] * len(specs)
     for i, ana in run_tasks(
-        _analyze_task, tasks, workers=workers, scheduler=scheduler, progress=show,
+        _analyze_task, tasks, workers=workers, scheduler=scheduler, progress=progress,
         label="analysing runs",
     ):  # fmt: skip
         done[i] = ana

@@ -1,7 +1,10 @@
-"""A progress bar on a terminal for identifications that take longer than 2 s.
+"""Progress bars on stderr: one terminal check and one bar for every long computation.
 
-The bar (rich, on stderr) appears only once the work has run for :data:`DELAY_S` and only
-when enabled (by default: stderr is a terminal); shorter runs print nothing.
+:func:`stderr_is_terminal` is the one test of whether a bar may be shown (by default only on
+a terminal, so that piped or captured output never holds one); :class:`Progress` counts
+units of work and draws a rich bar on stderr, at once or after ``delay_s`` seconds of work
+(so that short runs print nothing). rich is imported only when a bar is drawn, so this
+module is light to import.
 """
 
 from __future__ import annotations
@@ -11,42 +14,75 @@ import time
 from types import TracebackType
 from typing import Any
 
-__all__ = ["DELAY_S", "Progress"]
+__all__ = ["DELAY_S", "Progress", "progress_enabled", "stderr_is_terminal"]
 
-#: Seconds of work before the bar appears.
+#: Seconds of work before a delayed bar appears (identify's; the engine's bars have none).
 DELAY_S = 2.0
 
 
-def _is_tty() -> bool:
+def stderr_is_terminal() -> bool:
+    """Whether stderr is a terminal (False when it is missing, closed or redirected).
+
+    Returns
+    -------
+    bool
+        True on a terminal.
+    """
     try:
-        return bool(sys.stderr.isatty())
+        return bool(sys.stderr is not None and sys.stderr.isatty())
     except (AttributeError, ValueError):
         return False
 
 
+def progress_enabled(progress: bool | None) -> bool:
+    """Whether to show a bar: ``progress`` when given, else :func:`stderr_is_terminal`.
+
+    Parameters
+    ----------
+    progress : bool or None
+        The caller's choice; None for the default.
+
+    Returns
+    -------
+    bool
+        Show a bar.
+    """
+    return stderr_is_terminal() if progress is None else progress
+
+
 class Progress:
-    """Count units of work; show a bar after :data:`DELAY_S` when enabled.
+    """Count units of work; show a bar on stderr when enabled (after ``delay_s`` of work).
 
     Parameters
     ----------
     total : int
-        Expected units of work.
+        Expected units of work (it grows when more are done).
     enabled : bool, optional
         Show a bar (default: when stderr is a terminal).
     description : str, optional
         Label.
+    delay_s : float, optional
+        Seconds of work before the bar appears; 0 (default) draws it at once.
     """
 
     def __init__(
-        self, total: int, *, enabled: bool | None = None, description: str = "identifying"
+        self,
+        total: int,
+        *,
+        enabled: bool | None = None,
+        description: str = "working",
+        delay_s: float = 0.0,
     ) -> None:
         self.total = max(int(total), 1)
-        self.enabled = _is_tty() if enabled is None else enabled
+        self.enabled = progress_enabled(enabled)
         self.description = description
+        self.delay_s = float(delay_s)
         self.done = 0
         self.started = time.monotonic()
         self._bar: Any = None
         self._task: Any = None
+        if self.enabled and self.delay_s <= 0:
+            self._start()
 
     def __enter__(self) -> Progress:
         return self
@@ -66,7 +102,7 @@ class Progress:
         Returns
         -------
         bool
-            True once it appeared.
+            True once it appeared (until :meth:`close`).
         """
         return self._bar is not None
 
@@ -93,7 +129,11 @@ class Progress:
         self.done += n
         if self.done > self.total:
             self.total = self.done
-        if self._bar is None and self.enabled and time.monotonic() - self.started >= DELAY_S:
+        if (
+            self._bar is None
+            and self.enabled
+            and time.monotonic() - self.started >= self.delay_s
+        ):
             self._start()
         if self._bar is not None:
             self._bar.update(self._task, completed=self.done, total=self.total)
@@ -107,7 +147,8 @@ class Progress:
         self._task = self._bar.add_task(self.description, total=self.total, completed=self.done)
 
     def close(self) -> None:
-        """Remove the bar."""
+        """Remove the bar (for good: a closed bar does not come back)."""
         if self._bar is not None:
             self._bar.stop()
             self._bar = None
+        self.enabled = False
