@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import ast
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -13,7 +15,7 @@ from dockfit.io import open_recording
 from dockfit.io.backend import OPEN_OPTIONS, BackendEntrypoint, file_starts_with
 from dockfit.io.csv_ import CsvBackend
 from dockfit.io.mcap_ import McapBackend
-from dockfit.io.registry import BACKENDS, backend_for
+from dockfit.io.registry import ENTRIES, backend_for, backends
 
 ROOT = Path(__file__).resolve().parents[1]
 IO = ROOT / "src" / "dockfit" / "io"
@@ -22,7 +24,10 @@ MCAP_RUN = ROOT / "data" / "runs" / "A3_passive.mcap"
 
 
 def test_the_registry_lists_one_instance_of_each_backend_in_order() -> None:
+    BACKENDS = list(backends())
     assert [b.name for b in BACKENDS] == ["csv", "rosbag2", "rosbag1", "mcap"]
+    assert [type(b).__name__ for b in BACKENDS] == [c for _, c in ENTRIES]
+    assert all(a is b for a, b in zip(BACKENDS, backends(), strict=True))  # made once
     assert all(isinstance(b, BackendEntrypoint) for b in BACKENDS)
     assert len({type(b) for b in BACKENDS}) == len(BACKENDS)
     # each backend is a subclass in its own module, named after the format (mcap_, csv_)
@@ -87,3 +92,17 @@ def test_file_starts_with_never_reads_what_is_not_a_regular_file(tmp_path: Path)
         fifo = tmp_path / "pipe"
         os.mkfifo(fifo)
         assert not file_starts_with(fifo, b"MAGIC")  # would block if it were read
+
+
+def test_opening_a_csv_run_loads_no_container_reader() -> None:
+    code = (
+        "import sys\n"
+        "from dockfit.io import open_recording\n"
+        f"open_recording({str(CSV_RUN)!r})\n"
+        "print(sorted(m for m in sys.modules if m.startswith('dockfit.io.')))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    loaded = out.stdout.strip()
+    assert "dockfit.io.csv_" in loaded
+    for m in ("mcap_", "rosbag1", "rosbag2", "sources", "messages", "_mcap_fast"):
+        assert f"'dockfit.io.{m}'" not in loaded, m

@@ -1,37 +1,60 @@
 """The backend registry: which backend opens a given path, and :func:`open_recording`.
 
-:data:`BACKENDS` lists one instance of each backend (:class:`~dockfit.io.backend.BackendEntrypoint`
+:data:`ENTRIES` lists the backends (:class:`~dockfit.io.backend.BackendEntrypoint`
 subclasses: :class:`~dockfit.io.csv_.CsvBackend`, :class:`~dockfit.io.rosbag2.Rosbag2Backend`,
 :class:`~dockfit.io.rosbag1.Rosbag1Backend`, :class:`~dockfit.io.mcap_.McapBackend`) in the
-order they are asked: the first whose ``guess_can_open(path)`` says yes opens the path (as
-xarray guesses an engine). A file that none recognises goes to the last one, so that its
-error says what it expected. This module is imported by :func:`dockfit.io.open_recording`
-when a run is opened, so ``import dockfit.io`` stays light.
+order they are asked; :func:`backends` gives their instances, each made (and its module
+imported) when first reached, so that opening a CSV run loads none of the container readers.
+The first whose ``guess_can_open(path)`` says yes opens the path (as xarray guesses an
+engine). A file that none recognises goes to the last one, so that its error says what it
+expected. This module is imported by :func:`dockfit.io.open_recording` when a run is
+opened, so ``import dockfit.io`` stays light.
 """
 
 from __future__ import annotations
 
+import functools
+import importlib
 import os
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 from dockfit.errors import InputError
 from dockfit.io.backend import BackendEntrypoint
-from dockfit.io.csv_ import CsvBackend
-from dockfit.io.mcap_ import McapBackend
 from dockfit.io.recording import Recording
-from dockfit.io.rosbag1 import Rosbag1Backend
-from dockfit.io.rosbag2 import Rosbag2Backend
 
-__all__ = ["BACKENDS", "backend_for", "open_recording"]
+__all__ = ["ENTRIES", "backend_for", "backends", "open_recording"]
 
-#: The backends, in the order they are asked (a rosbag2 bag's ``.mcap`` file before MCAP).
-BACKENDS: tuple[BackendEntrypoint, ...] = (
-    CsvBackend(),
-    Rosbag2Backend(),
-    Rosbag1Backend(),
-    McapBackend(),
+#: The backends in the order they are asked, as (module, class): a rosbag2 bag's ``.mcap``
+#: file goes to rosbag2 before MCAP, and MCAP, the most general, is last.
+ENTRIES: tuple[tuple[str, str], ...] = (
+    ("dockfit.io.csv_", "CsvBackend"),
+    ("dockfit.io.rosbag2", "Rosbag2Backend"),
+    ("dockfit.io.rosbag1", "Rosbag1Backend"),
+    ("dockfit.io.mcap_", "McapBackend"),
 )
+
+
+@functools.cache
+def _instance(i: int) -> BackendEntrypoint:
+    module, name = ENTRIES[i]
+    cls = getattr(importlib.import_module(module), name)
+    if not (isinstance(cls, type) and issubclass(cls, BackendEntrypoint)):
+        raise TypeError(f"{module}.{name} is not a BackendEntrypoint")
+    return cls()
+
+
+def backends() -> Iterator[BackendEntrypoint]:
+    """The backend instances, in the order they are asked (each imported when reached).
+
+    Yields
+    ------
+    BackendEntrypoint
+        One instance per entry of :data:`ENTRIES`.
+    """
+    for i in range(len(ENTRIES)):
+        yield _instance(i)
 
 
 def backend_for(path: Path) -> BackendEntrypoint | None:
@@ -47,7 +70,7 @@ def backend_for(path: Path) -> BackendEntrypoint | None:
     BackendEntrypoint or None
         None when no backend recognises it.
     """
-    for b in BACKENDS:
+    for b in backends():
         if b.guess_can_open(path):
             return b
     return None
@@ -85,5 +108,5 @@ def open_recording(path: str | os.PathLike[str], **options: Any) -> Recording:
                 "file in it); give a bag folder, an MCAP, .db3 or .bag file, or a run "
                 "manifest TOML"
             )
-        b = BACKENDS[-1]  # the most general: its error says what it expected
+        b = _instance(len(ENTRIES) - 1)  # the most general: its error says what it expected
     return b.open_recording(p, **options)
