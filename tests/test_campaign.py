@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from dockfit import theory as T
-from dockfit.campaign import REQUIRED, campaign_from_rows, load_campaign, read_campaign_manifest
+from dockfit.campaign import REQUIRED, campaign_from_rows
 from dockfit.errors import CampaignError, InputError, ParameterError
+from dockfit.pipeline.manifest import load_campaign, read_campaign_manifest
 
 PAPER = Path(__file__).resolve().parents[1] / "data" / "paper" / "campaign.csv"
 HEADER = "case,m_c,m_t,m_pt,k_cp,u_rel_0,u_rel_f,t_imp,t_tot\n"
@@ -160,9 +161,9 @@ def test_manifest_errors(tmp_path, body, err):
 
 def test_manifest_of_twin_recordings(tmp_path):
     """Two real twin MCAPs analysed through the manifest: measured values near the truth."""
-    from dockfit.io.mcap_writer import write_mcap
     from dockfit.params import Params
-    from dockfit.sim.twin import make_twin
+    from dockfit.twin.mcap_writer import write_mcap
+    from dockfit.twin.recording import make_twin
 
     mu = float(T.two_body_mass(23.0, 15.1))
     lines = ["[defaults]", "t_d = 1.5", ""]

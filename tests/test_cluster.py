@@ -127,8 +127,8 @@ def cluster(tmp_path: Path) -> Iterator[_Cluster]:
 
 def _twin_manifest(tmp: Path, n: int = 3) -> Path:
     from dockfit import theory as T
-    from dockfit.io.mcap_writer import write_mcap
-    from dockfit.sim.twin import make_twin
+    from dockfit.twin.mcap_writer import write_mcap
+    from dockfit.twin.recording import make_twin
 
     mu = float(T.two_body_mass(23.0, 15.1))
     lines = ["[defaults]", "t_d = 1.5", ""]
@@ -149,7 +149,7 @@ def _twin_manifest(tmp: Path, n: int = 3) -> Path:
 
 @pytest.mark.slow
 def test_manifest_runs_analysed_in_parallel_give_the_same_campaign(tmp_path: Path) -> None:
-    from dockfit.campaign import load_campaign
+    from dockfit.pipeline.manifest import load_campaign
 
     m = _twin_manifest(tmp_path)
     one = load_campaign(m, progress=False, workers=1)

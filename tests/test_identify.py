@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 from dockfit import theory as T
-from dockfit.campaign import campaign_from_rows, load_campaign
+from dockfit.campaign import campaign_from_rows
 from dockfit.identify import cross_validate, identify_campaign
-from dockfit.sim.twin_campaign import PAPER_DESIGN, make_twin_campaign
+from dockfit.pipeline.manifest import load_campaign
+from dockfit.twin.campaign import PAPER_DESIGN, make_twin_campaign
 
 PAPER = Path(__file__).resolve().parents[1] / "data" / "paper" / "campaign.csv"
 P_TRUE = {130.0: 0.002, 220.0: 0.001, 270.0: 0.0012}
@@ -268,7 +269,7 @@ def test_identify_does_not_import_lmfit_until_asked():
 
     script = f"""
 import sys
-from dockfit.campaign import load_campaign
+from dockfit.pipeline.manifest import load_campaign
 from dockfit.identify import identify_campaign
 r = identify_campaign(load_campaign({str(PAPER)!r}))
 print("lmfit" in sys.modules, "pandas" in sys.modules)
@@ -336,11 +337,12 @@ def test_eq13_from_t_imp_is_eq14_inverted():
 
 
 def test_progress_bar_appears_only_after_two_seconds(monkeypatch):
-    from dockfit.identify import progress as P
+    from dockfit import _progress as P
 
+    assert P.DELAY_S == 2.0  # identify's bars wait this long
     clock = [0.0]
     monkeypatch.setattr(P.time, "monotonic", lambda: clock[0])
-    bar = P.Progress(10, enabled=True)
+    bar = P.Progress(10, enabled=True, delay_s=P.DELAY_S)
     bar.advance()
     assert not bar.shown
     clock[0] = 2.5
@@ -348,7 +350,7 @@ def test_progress_bar_appears_only_after_two_seconds(monkeypatch):
     assert bar.shown
     bar.close()
     assert not bar.shown
-    quiet = P.Progress(10, enabled=False)
+    quiet = P.Progress(10, enabled=False, delay_s=P.DELAY_S)
     clock[0] = 10.0
     quiet.advance()
     assert not quiet.shown

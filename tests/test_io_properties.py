@@ -14,7 +14,8 @@ from hypothesis import strategies as st
 
 from dockfit.errors import DockfitError, InputError
 from dockfit.io import _cdr
-from dockfit.io.csv import open_csv_run, parse_pose_csv, parse_wrench_csv
+from dockfit.io.csv_ import open_csv_run, parse_pose_csv, parse_wrench_csv
+from dockfit.twin import _cdr_encode
 
 finite = st.floats(min_value=-5000, max_value=5000, allow_nan=False, allow_infinity=False)
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -165,7 +166,7 @@ def test_cdr_layout_walker_never_crashes(data, type_name):
 @SETTINGS
 @given(st.binary(max_size=300))
 def test_mcap_parser_on_random_bytes_after_magic(tail):
-    from dockfit.io.mcap import open_mcap
+    from dockfit.io.mcap_ import open_mcap
 
     with tempfile.TemporaryDirectory() as d:
         p = Path(d) / "x.mcap"
@@ -189,7 +190,7 @@ def test_cdr_encoders_round_trip_through_mcap_ros2(secs, vals):
     dec = generate_dynamic(_cdr.POSE_STAMPED, _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED])[
         _cdr.POSE_STAMPED
     ]
-    for k, m in enumerate(_cdr.encode_pose_stamped(t, pos, q, "frame")):
+    for k, m in enumerate(_cdr_encode.encode_pose_stamped(t, pos, q, "frame")):
         msg = dec(m)
         assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == t[k]
         assert msg.pose.orientation.w == q[k, 0]
@@ -210,7 +211,7 @@ def test_random_valid_mcap_round_trips(n, compression, chunk_size, frame_a, fram
     """Any chunking, compression and frame-id length (CDR alignment) decodes exactly."""
     from mcap.writer import CompressionType, Writer
 
-    from dockfit.io.mcap import open_mcap
+    from dockfit.io.mcap_ import open_mcap
 
     rng = np.random.default_rng(seed)
     comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
@@ -237,9 +238,9 @@ def test_random_valid_mcap_round_trips(n, compression, chunk_size, frame_a, fram
             cc = w.register_channel("/x/Chaser", "cdr", sp)
             ct = w.register_channel("/x/target_pose", "cdr", sp)
             cw = w.register_channel("/ft", "cdr", sw)
-            mc = _cdr.encode_pose_stamped(t, pos[0], quat, frame_a)
-            mt = _cdr.encode_pose_stamped(t, pos[1], quat, frame_b)
-            mw = _cdr.encode_wrench_stamped(tw, force, torque, frame_b)
+            mc = _cdr_encode.encode_pose_stamped(t, pos[0], quat, frame_a)
+            mt = _cdr_encode.encode_pose_stamped(t, pos[1], quat, frame_b)
+            mw = _cdr_encode.encode_wrench_stamped(tw, force, torque, frame_b)
             ev = sorted(
                 [(x, 0, i) for i, x in enumerate(t.tolist())]
                 + [(x, 1, i) for i, x in enumerate(t.tolist())]
