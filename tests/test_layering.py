@@ -75,6 +75,8 @@ LAYERS: dict[str, Layer] = {
             "dockfit.warn",
             "dockfit._roots",
             "dockfit.parallel",
+            "dockfit._result",
+            "dockfit.printfuncs",
         ),
         forbidden=ABOVE_PHYSICS,
     ),
@@ -137,9 +139,10 @@ LAYERS: dict[str, Layer] = {
 
 #: Imports that break the rule on purpose, each with its reason (and each must still exist).
 EXCEPTIONS: dict[tuple[str, str], str] = {
-    ("dockfit.sim.result", "dockfit.plotting.sim"): (
-        "SimResult.plot(), the notebooks' one-call figure: a lazy import inside the method, "
-        "made only when it is called"
+    ("dockfit._result", "dockfit.plotting"): (
+        "every result's plot(kind) forwards to dockfit.plotting.plot_result (as python-control's "
+        "TimeResponseData.plot does): a lazy import inside the method, made only when it is "
+        "called"
     ),
 }
 
