@@ -27,7 +27,7 @@ import time
 import numpy as np
 
 from dockfit.analysis import analyze
-from dockfit.analysis_result import RunAnalysis
+from dockfit.analysis.result import RunAnalysis
 from dockfit.io.recording import Recording
 from dockfit.params import DEFAULT_K_I, Params
 from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin

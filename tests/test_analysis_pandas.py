@@ -1,4 +1,4 @@
-"""pandas faces of :class:`~dockfit.analysis_result.RunAnalysis`: columns, units, index, and
+"""pandas faces of :class:`~dockfit.analysis.result.RunAnalysis`: columns, units, index, and
 the round trip against the typed fields."""
 
 from __future__ import annotations

@@ -151,7 +151,7 @@ def test_p_eq13_reaches_eq13_everywhere_and_the_passive_spring_never() -> None:
     b = simulate(with_eq13, u0, mode="passive", dense=False)
     assert (a.t_imp, a.u_rel_f) == (b.t_imp, b.u_rel_f)
     # the theory beside analyze: eq. 14 with eq. 13's k_c from p_eq13
-    from dockfit.analysis import _theory
+    from dockfit.analysis.steps import _theory
 
     th = _theory(with_eq13, u0)
     k_c = float(theory.equivalent_stiffness_self_consistent(130.0, 0.002, u0, mu))

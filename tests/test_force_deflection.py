@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from dockfit.analysis import analyze
+from dockfit.analysis.force_deflection import GUARD_S, fit_force_deflection
 from dockfit.errors import AnalysisError, DockfitError, NoImpactError
-from dockfit.force_deflection import GUARD_S, fit_force_deflection
 from dockfit.io.recording import PoseSeries, Recording, WrenchSeries
 from dockfit.params import DEFAULT_K_I, Params
 from dockfit.sim.twin import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from dockfit.analysis.kinematics import approach_axis, body_velocities, fit_line, select_window
 from dockfit.errors import AnalysisError
-from dockfit.kinematics import approach_axis, body_velocities, fit_line, select_window
 
 
 def test_fit_line_recovers_slope_and_error():

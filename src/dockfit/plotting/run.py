@@ -15,8 +15,8 @@ import numpy as np
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
-    from dockfit.analysis_result import RunAnalysis
-    from dockfit.force_deflection import ForceDeflectionFit
+    from dockfit.analysis.force_deflection import ForceDeflectionFit
+    from dockfit.analysis.result import RunAnalysis
 
 __all__ = ["plot_cross_axis", "plot_force", "plot_force_deflection", "plot_pose"]
 

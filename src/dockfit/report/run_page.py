@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from dockfit.analysis_result import RunAnalysis
+    from dockfit.analysis.result import RunAnalysis
 
 __all__ = ["render_run_page", "write_run_page"]
 

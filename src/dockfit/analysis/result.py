@@ -19,11 +19,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dockfit.analysis.force_deflection import ForceDeflectionFit
+from dockfit.analysis.impact import ImpactResult
+from dockfit.analysis.kinematics import BodyKinematics, Window, usable_pose_mask
 from dockfit.errors import AnalysisError
-from dockfit.force_deflection import ForceDeflectionFit
-from dockfit.impact import ImpactResult
 from dockfit.io.recording import PoseSeries, Recording
-from dockfit.kinematics import BodyKinematics, Window, usable_pose_mask
 from dockfit.params import Params
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -842,7 +842,7 @@ class RunAnalysis:
         F/T stamps. The first and last ``guard_s`` (at least 15 ms) of the contact are not
         fitted: the tip rings and the contact's ``b_i u0`` jump at the start, a
         pretensioned tip lands on its stop at the end. Details in
-        :mod:`dockfit.force_deflection`.
+        :mod:`dockfit.analysis.force_deflection`.
 
         Parameters
         ----------

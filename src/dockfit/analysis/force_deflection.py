@@ -60,8 +60,8 @@ import numpy as np
 from numpy.polynomial import chebyshev as C  # noqa: N812
 from numpy.typing import NDArray
 
+from dockfit.analysis.kinematics import BodyKinematics, LineFit
 from dockfit.errors import AnalysisError, NoImpactError
-from dockfit.kinematics import BodyKinematics, LineFit
 
 __all__ = ["GUARD_S", "MAX_DEGREE", "ForceDeflectionFit", "fit_force_deflection"]
 

@@ -1,16 +1,16 @@
 """Analysis of one recorded docking run: velocities, impact time, docking time, verdict.
 
 :func:`analyze` is pure: a :class:`~dockfit.io.recording.Recording` and
-:class:`~dockfit.params.Params` in, a :class:`~dockfit.analysis_result.RunAnalysis` out.
+:class:`~dockfit.params.Params` in, a :class:`~dockfit.analysis.result.RunAnalysis` out.
 It runs these steps, each a function here:
 
 - :func:`_usable_inputs` -- untracked or out-of-order pose samples dropped, enough data;
-- :func:`dockfit.impact.detect_impact` -- contact interval from the F/T trace (threshold
+- :func:`dockfit.analysis.impact.detect_impact` -- contact interval from the F/T trace (threshold
   method and model fit);
 - :func:`_pose_clock`, :func:`_check_position_units` -- the impact inside the pose record,
   positions plausibly in metres;
 - :func:`_fit_motion` -- approach axis and straight-line fits before/after the impact
-  (:mod:`dockfit.kinematics`);
+  (:mod:`dockfit.analysis.kinematics`);
 - :func:`_relative_speeds`, :func:`_check_windows` -- the paper's eq. 23 speeds, the
   restitution, sanity of the windows;
 - :func:`_momentum` -- the momentum balance (with the masses);
@@ -20,7 +20,7 @@ It runs these steps, each a function here:
   speeds and ``t_imp`` with the given ``d_dc``) and eq. 2 (the verdict);
 - :func:`_theory` -- :func:`dockfit.theory.predict` for the theory column;
 - :func:`_force_deflection` -- the preloaded spring and damper through the contact
-  (:mod:`dockfit.force_deflection`).
+  (:mod:`dockfit.analysis.force_deflection`).
 
 Warnings go through :func:`dockfit.warn.warn`; :func:`analyze` collects them on the result.
 Only numpy is imported on this path (no scipy, pandas, matplotlib).
@@ -34,39 +34,29 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from dockfit.analysis_result import (
-    SPEC_KEYS,
+from dockfit.analysis.force_deflection import ForceDeflectionFit, fit_force_deflection
+from dockfit.analysis.impact import ImpactResult, detect_impact
+from dockfit.analysis.kinematics import (
+    BodyKinematics,
+    approach_axis,
+    body_velocities,
+    usable_pose_mask,
+)
+from dockfit.analysis.result import (
     ApproachAxis,
-    FitWindow,
     Measurements,
     Momentum,
     RunAnalysis,
     SampleCounts,
     StandardErrors,
     TheoryPrediction,
-    format_table,
 )
 from dockfit.errors import AnalysisError, DockfitError, ParameterError
-from dockfit.force_deflection import ForceDeflectionFit, fit_force_deflection
-from dockfit.impact import ImpactResult, detect_impact
 from dockfit.io.recording import PoseSeries, Recording, WrenchSeries
-from dockfit.kinematics import BodyKinematics, approach_axis, body_velocities, usable_pose_mask
 from dockfit.params import DEFAULT_B_I_FRAC, DEFAULT_K_I, Params
 from dockfit.warn import collect, warn, warn_all
 
-__all__ = [
-    "SPEC_KEYS",
-    "ApproachAxis",
-    "FitWindow",
-    "Measurements",
-    "Momentum",
-    "RunAnalysis",
-    "SampleCounts",
-    "StandardErrors",
-    "TheoryPrediction",
-    "analyze",
-    "format_table",
-]
+__all__ = ["analyze"]
 
 #: Faster than this (m/s) is impossible on an air-bearing testbed: wrong position units.
 MAX_PLAUSIBLE_SPEED = 2.0

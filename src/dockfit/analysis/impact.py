@@ -10,7 +10,7 @@ Two estimates of the contact interval are produced:
 - a model-based estimate that removes that bias (the best ``t_imp``): the slow two-body mode
   of §IV fitted to the bias-removed pulse, with the contact's end where the physics puts
   it (the tip back on its stop, or the force back at zero), and the edge times' errors from
-  their posterior on a grid (:mod:`dockfit.pulse`).
+  their posterior on a grid (:mod:`dockfit.analysis.pulse`).
 
 Times inside are float seconds relative to the first wrench stamp; results are returned as
 int ns on the wrench stamp clock (the header clock).
@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dockfit.analysis.pulse import PulseModel, fit_pulse, levenberg_marquardt
 from dockfit.errors import AnalysisError, NoImpactError
-from dockfit.pulse import PulseModel, fit_pulse, levenberg_marquardt
 from dockfit.warn import collect, warn
 
 __all__ = ["ImpactResult", "PulseModel", "detect_impact", "levenberg_marquardt"]

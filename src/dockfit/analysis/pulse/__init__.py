@@ -1,0 +1,7 @@
+"""The model-based fit of the contact force pulse and the edge times with their errors."""
+
+from __future__ import annotations
+
+from dockfit.analysis.pulse.fit import PulseFit, PulseModel, fit_pulse, levenberg_marquardt
+
+__all__ = ["PulseFit", "PulseModel", "fit_pulse", "levenberg_marquardt"]
