@@ -180,7 +180,7 @@ def k_c_max_search(
     note : str or None
         Why there is no answer.
     """
-    from dockfit._roots import brent_root
+    from dockfit._optimize import brent_root
 
     ks = np.geomspace(k_lo, k_hi, n)
     tt = np.array([t_tot_of_k(float(k)) for k in ks])

@@ -703,7 +703,7 @@ def damping_ratio_from_restitution(e: float) -> float:
         ``zeta`` (0 for ``e >= 1``; NaN when ``e`` is not finite, ``<= 0`` or below what
         ``zeta < 0.999`` gives).
     """
-    from dockfit._roots import brent_root
+    from dockfit._optimize import brent_root
 
     if not np.isfinite(e) or e <= 0:
         return float("nan")

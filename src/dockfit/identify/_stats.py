@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from dockfit._roots import brent_root
+from dockfit._optimize import brent_root
 
 __all__ = ["norm_cdf", "norm_ppf", "student_t_cdf", "student_t_ppf", "t_widening"]
 

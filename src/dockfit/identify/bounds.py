@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dockfit._roots import brent_root
+from dockfit._optimize import brent_root
 from dockfit.identify._stats import student_t_ppf
 from dockfit.identify.problem import Problem
 

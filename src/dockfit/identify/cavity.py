@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit import theory as T  # noqa: N812
-from dockfit._roots import brent_root
+from dockfit._optimize import brent_root
 from dockfit.identify._stats import norm_cdf, student_t_ppf, t_widening
 from dockfit.identify.data import CampaignArrays
 from dockfit.identify.fit import OUTLIER_SIGMA, PassiveFit

@@ -459,7 +459,7 @@ class _Grid:
 
 
 def _refine(ph: Phase, fn: _EvFn, a: float, b: float) -> float:
-    from dockfit._roots import brent_root
+    from dockfit._optimize import brent_root
 
     def g(t: float) -> float:
         ta = np.array([t])
@@ -881,7 +881,7 @@ def run_exact_checked(model: Model, u0: float) -> Trajectory:
 
 
 def _refine_peak(ph: Phase, tau: FArr, k: int, tau_end: float) -> tuple[float, float]:
-    from dockfit._roots import golden_minimize
+    from dockfit._optimize import golden_minimize
 
     lo = tau[k - 1] if k > 0 else 0.0
     hi = min(tau[k + 1] if k + 1 < tau.size else tau[k], tau_end)

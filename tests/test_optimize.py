@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq, minimize_scalar
 
-from dockfit._roots import brent_root, golden_minimize
+from dockfit._optimize import brent_root, golden_minimize
 
 FUNCS = [
     (lambda x: x**3 - 2 * x - 5, 2.0, 3.0),

@@ -4,7 +4,7 @@ The simulator and the design search need a bracketed root (Brent's method) and a
 1-D maximum many times, but not the rest of :mod:`scipy.optimize`, whose import alone costs
 0.3-0.5 s of every ``dockfit simulate`` / ``design`` / ``sweep`` start-up. These are the
 classic algorithms (Brent 1973, "Algorithms for Minimization without Derivatives"), tested
-against scipy in ``tests/test_roots.py``.
+against scipy in ``tests/test_optimize.py``.
 """
 
 from __future__ import annotations
