@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from dockfit.analysis.impact import detect_impact, levenberg_marquardt
+from dockfit.analysis.impact import detect_impact
 from dockfit.errors import NoImpactError
 
 T0_NS = 1_700_000_000_000_000_000
@@ -150,19 +150,6 @@ def test_spike_and_chatter():
     r = detect_impact(t_ns, F)
     assert r.n_pulses == 1
     assert abs(r.t_imp - d) < 0.01 * d
-
-
-def test_levenberg_marquardt_exponential():
-    t = np.linspace(0, 1, 50)
-    y = 2.0 * np.exp(-3.0 * t)
-
-    def f(x):
-        return y - x[0] * np.exp(-x[1] * t)
-
-    x, J, cost, ok = levenberg_marquardt(f, np.array([1.0, 1.0]), steps=np.array([1e-6, 1e-6]))
-    assert ok and cost < 1e-12
-    assert np.allclose(x, [2.0, 3.0], atol=1e-5)
-    assert J.shape == (50, 2)
 
 
 def test_damping_prior_tightens_low_snr_fit():

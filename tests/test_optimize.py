@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq, minimize_scalar
 
-from dockfit._optimize import brent_root, golden_minimize
+from dockfit._optimize import brent_root, golden_minimize, levenberg_marquardt
 
 FUNCS = [
     (lambda x: x**3 - 2 * x - 5, 2.0, 3.0),
@@ -63,3 +63,16 @@ def test_golden_matches_scipy(f, lo, hi):
     ref = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12}).x
     assert abs(x - ref) < 1e-6 * max(1.0, abs(ref)) or f(x) <= f(ref) + 1e-15
     assert lo <= x <= hi
+
+
+def test_levenberg_marquardt_exponential():
+    t = np.linspace(0, 1, 50)
+    y = 2.0 * np.exp(-3.0 * t)
+
+    def f(x):
+        return y - x[0] * np.exp(-x[1] * t)
+
+    x, J, cost, ok = levenberg_marquardt(f, np.array([1.0, 1.0]), steps=np.array([1e-6, 1e-6]))
+    assert ok and cost < 1e-12
+    assert np.allclose(x, [2.0, 3.0], atol=1e-5)
+    assert J.shape == (50, 2)

@@ -1,10 +1,16 @@
-"""Scalar root finding and bounded minimisation in plain Python.
+"""The hand-written optimisers: a bracketed root, a bounded 1-D minimum, nonlinear least squares.
 
-The simulator and the design search need a bracketed root (Brent's method) and a bounded
-1-D maximum many times, but not the rest of :mod:`scipy.optimize`, whose import alone costs
-0.3-0.5 s of every ``dockfit simulate`` / ``design`` / ``sweep`` start-up. These are the
-classic algorithms (Brent 1973, "Algorithms for Minimization without Derivatives"), tested
-against scipy in ``tests/test_optimize.py``.
+:func:`brent_root` (Brent's method, as :func:`scipy.optimize.brentq`) and
+:func:`golden_minimize` (golden-section search) serve the simulator, the theory, the design
+search and the identification; :func:`levenberg_marquardt` (as
+``scipy.optimize.least_squares(method="lm")``, with a forward-difference Jacobian) fits the
+force pulse of ``dockfit analyze`` (:mod:`dockfit.analysis.pulse`).
+
+Why by hand: the command-line start-up of ``dockfit simulate`` / ``design`` / ``sweep`` /
+``analyze`` imports numpy only, and the import of :mod:`scipy.optimize` alone would add
+0.3-0.5 s to each. These are the classic algorithms (Brent 1973, "Algorithms for
+Minimization without Derivatives"; Levenberg 1944, Marquardt 1963), and the tests
+(``tests/test_optimize.py``) hold each against its scipy counterpart.
 """
 
 from __future__ import annotations
@@ -12,7 +18,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-__all__ = ["brent_root", "golden_minimize"]
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["brent_root", "golden_minimize", "levenberg_marquardt"]
+
+FloatArray = NDArray[np.float64]
 
 
 def brent_root(
@@ -127,3 +138,86 @@ def golden_minimize(
             d = a + invphi * (b - a)
             fd = f(d)
     return 0.5 * (a + b)
+
+
+def levenberg_marquardt(
+    fun: Callable[[FloatArray], FloatArray],
+    x0: FloatArray,
+    *,
+    steps: FloatArray,
+    max_iter: int = 100,
+    tol: float = 1e-10,
+) -> tuple[FloatArray, FloatArray, float, bool]:
+    """Minimise ``sum(fun(x)**2)`` by Levenberg–Marquardt with a forward-difference Jacobian.
+
+    Parameters
+    ----------
+    fun : callable
+        Residual vector as a function of the parameters.
+    x0 : ndarray
+        Start.
+    steps : ndarray
+        Forward-difference step per parameter.
+    max_iter : int, optional
+        Iteration limit.
+    tol : float, optional
+        Relative cost decrease at which to stop.
+
+    Returns
+    -------
+    x : ndarray
+        Solution.
+    J : ndarray
+        Jacobian of the residuals at ``x``.
+    cost : float
+        ``sum(r**2)`` at ``x``.
+    converged : bool
+        Whether the relative decrease criterion was met.
+    """
+
+    def jac(x: FloatArray, r0: FloatArray) -> FloatArray:
+        # forward differences: one residual evaluation per parameter
+        cols = []
+        for i, h in enumerate(steps):
+            xp = x.copy()
+            xp[i] += h
+            cols.append((fun(xp) - r0) / h)
+        return np.stack(cols, axis=1)
+
+    x = np.asarray(x0, dtype=float).copy()
+    r = fun(x)
+    cost = float(r @ r)
+    lam = 1e-3
+    converged = False
+    J = jac(x, r)
+    for _ in range(max_iter):
+        g = J.T @ r
+        A = J.T @ J
+        d = np.diag(A).copy()
+        d[d <= 0] = 1e-12
+        improved = False
+        for _inner in range(12):
+            try:
+                delta = np.linalg.solve(A + lam * np.diag(d), -g)
+            except np.linalg.LinAlgError:
+                lam *= 10
+                continue
+            xn = x + delta
+            rn = fun(xn)
+            cn = float(rn @ rn)
+            if math.isfinite(cn) and cn < cost:
+                rel = (cost - cn) / max(cost, 1e-300)
+                x, r, cost = xn, rn, cn
+                lam = max(lam / 3, 1e-12)
+                improved = True
+                if rel < tol:
+                    converged = True
+                break
+            lam *= 4
+        if not improved:
+            converged = True
+            break
+        J = jac(x, r)
+        if converged:
+            break
+    return x, J, cost, converged

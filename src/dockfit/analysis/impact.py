@@ -25,11 +25,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dockfit.analysis.pulse import PulseModel, fit_pulse, levenberg_marquardt
+from dockfit.analysis.pulse import PulseModel, fit_pulse
 from dockfit.errors import AnalysisError, NoImpactError
 from dockfit.warn import collect, warn
 
-__all__ = ["ImpactResult", "PulseModel", "detect_impact", "levenberg_marquardt"]
+__all__ = ["ImpactResult", "PulseModel", "detect_impact"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

@@ -2,6 +2,6 @@
 
 from __future__ import annotations
 
-from dockfit.analysis.pulse.fit import PulseFit, PulseModel, fit_pulse, levenberg_marquardt
+from dockfit.analysis.pulse.fit import PulseFit, PulseModel, fit_pulse
 
-__all__ = ["PulseFit", "PulseModel", "fit_pulse", "levenberg_marquardt"]
+__all__ = ["PulseFit", "PulseModel", "fit_pulse"]

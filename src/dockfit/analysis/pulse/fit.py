@@ -21,7 +21,7 @@ model with a free end time (no physics at the end) is the fallback for pulses th
 does not describe; it must beat the spring
 model clearly (BIC) and show both edge jumps.
 
-Both are fitted by Levenberg–Marquardt (numpy only, :func:`levenberg_marquardt`) with soft
+Both are fitted by Levenberg–Marquardt (numpy only, :func:`dockfit._optimize.levenberg_marquardt`) with soft
 edges one sample interval wide, from several starts (the linear-spring and the pedestal fits,
 and a scan over ``P / A`` at fixed ``(ts, w, sigma)``, which finds the right end when two
 ends, a stop landing and a force zero, fit nearly as well).
@@ -48,9 +48,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from dockfit._optimize import levenberg_marquardt
 from dockfit.errors import AnalysisError
 
-__all__ = ["PulseFit", "PulseModel", "fit_pulse", "levenberg_marquardt"]
+__all__ = ["PulseFit", "PulseModel", "fit_pulse"]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -424,92 +425,6 @@ def _model_friction(t: FloatArray, th: FloatArray, dt: float) -> FloatArray:
     te = ts + _friction_end(omega, max(sigma, 0.0), max(P, 0.0), A, max(f, 0.0))
     w = _edge_weight(t, ts, dt, True) * _edge_weight(t, te, dt, False)
     return np.asarray(_friction_shape(t, th, dt) * w)
-
-
-# --- least squares ----------------------------------------------------------------------
-
-
-def levenberg_marquardt(
-    fun: Callable[[FloatArray], FloatArray],
-    x0: FloatArray,
-    *,
-    steps: FloatArray,
-    max_iter: int = 100,
-    tol: float = 1e-10,
-) -> tuple[FloatArray, FloatArray, float, bool]:
-    """Minimise ``sum(fun(x)**2)`` by Levenberg–Marquardt with a forward-difference Jacobian.
-
-    Parameters
-    ----------
-    fun : callable
-        Residual vector as a function of the parameters.
-    x0 : ndarray
-        Start.
-    steps : ndarray
-        Forward-difference step per parameter.
-    max_iter : int, optional
-        Iteration limit.
-    tol : float, optional
-        Relative cost decrease at which to stop.
-
-    Returns
-    -------
-    x : ndarray
-        Solution.
-    J : ndarray
-        Jacobian of the residuals at ``x``.
-    cost : float
-        ``sum(r**2)`` at ``x``.
-    converged : bool
-        Whether the relative decrease criterion was met.
-    """
-
-    def jac(x: FloatArray, r0: FloatArray) -> FloatArray:
-        # forward differences: one residual evaluation per parameter
-        cols = []
-        for i, h in enumerate(steps):
-            xp = x.copy()
-            xp[i] += h
-            cols.append((fun(xp) - r0) / h)
-        return np.stack(cols, axis=1)
-
-    x = np.asarray(x0, dtype=float).copy()
-    r = fun(x)
-    cost = float(r @ r)
-    lam = 1e-3
-    converged = False
-    J = jac(x, r)
-    for _ in range(max_iter):
-        g = J.T @ r
-        A = J.T @ J
-        d = np.diag(A).copy()
-        d[d <= 0] = 1e-12
-        improved = False
-        for _inner in range(12):
-            try:
-                delta = np.linalg.solve(A + lam * np.diag(d), -g)
-            except np.linalg.LinAlgError:
-                lam *= 10
-                continue
-            xn = x + delta
-            rn = fun(xn)
-            cn = float(rn @ rn)
-            if math.isfinite(cn) and cn < cost:
-                rel = (cost - cn) / max(cost, 1e-300)
-                x, r, cost = xn, rn, cn
-                lam = max(lam / 3, 1e-12)
-                improved = True
-                if rel < tol:
-                    converged = True
-                break
-            lam *= 4
-        if not improved:
-            converged = True
-            break
-        J = jac(x, r)
-        if converged:
-            break
-    return x, J, cost, converged
 
 
 def _mad(x: FloatArray) -> float:
