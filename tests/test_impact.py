@@ -264,7 +264,7 @@ def test_bias_step_is_not_an_impact():
 
 def test_spring_end_is_the_theorys_closed_form():
     """The scalar end of the pulse model is theory's pretensioned_spring_impact (mu = 1)."""
-    from dockfit.analysis.pulse.fit import _spring_end
+    from dockfit.analysis.pulse.models import _spring_end
     from dockfit.theory import pretensioned_spring_impact
 
     rng = np.random.default_rng(4)
@@ -340,7 +340,7 @@ def test_friction_pulses_are_timed_by_their_own_model():
     damped-spring models cannot follow; the friction model takes them, and t_imp comes out
     within its stated error (benchmarks/bench_analyze_accuracy.py --scenario passive
     --friction, 100 runs: 93 % within 2 sigma, before the friction model 65 %)."""
-    from dockfit.analysis.pulse.fit import _friction_durations, _friction_end
+    from dockfit.analysis.pulse.models import _friction_durations, _friction_end
     from dockfit.params import Params
     from dockfit.sim.twin import make_twin
     from dockfit.sim.twin_config import ApproachConfig, ForceSensorConfig, MocapConfig
