@@ -60,6 +60,7 @@ import numpy as np
 from numpy.polynomial import chebyshev as C  # noqa: N812
 from numpy.typing import NDArray
 
+from dockfit._robust import mad_sigma
 from dockfit.analysis.kinematics import BodyKinematics, LineFit
 from dockfit.errors import AnalysisError, NoImpactError
 
@@ -271,10 +272,6 @@ def _inflation2(rho: float) -> float:
     return (1 + rho) / (1 - rho) if rho < 0.99 else 100.0
 
 
-def _mad(x: FloatArray) -> float:
-    return float(1.4826 * np.median(np.abs(x - np.median(x)))) if x.size else 0.0
-
-
 def _edge_rows(fit: LineFit, t: float, acc_var: float) -> tuple[FloatArray, FloatArray]:
     """Position and velocity of a free-flight line at ``t`` and their 2x2 covariance.
 
@@ -318,7 +315,7 @@ def _axial_series(
     d_max = int(min(MAX_DEGREE, max(MIN_DEGREE, tt.size // 4)))
     coef, *_ = np.linalg.lstsq(C.chebvander(x, d_max), ss, rcond=None)
     r = ss - C.chebval(x, coef)
-    sig = _mad(r)
+    sig = mad_sigma(r)
     keep = np.abs(r) <= 5.0 * sig if sig > 0 else np.ones(tt.size, dtype=bool)
     if int(keep.sum()) >= MIN_POSE_SAMPLES:
         x, ss, r = x[keep], ss[keep], r[keep]

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dockfit._robust import mad_sigma
 from dockfit.analysis.pulse import PulseModel, fit_pulse
 from dockfit.errors import AnalysisError, NoImpactError
 from dockfit.warn import collect, warn
@@ -224,12 +225,6 @@ class ImpactResult:
 # --- helpers --------------------------------------------------------------------------
 
 
-def _mad(x: FloatArray) -> float:
-    if x.size == 0:
-        return 0.0
-    return float(1.4826 * np.median(np.abs(x - np.median(x))))
-
-
 def _boxcar(x: FloatArray, n: int) -> FloatArray:
     """Centred moving average of ``n`` samples (edges padded with the end values)."""
     if n <= 1:
@@ -295,7 +290,7 @@ def _robust_line(x: FloatArray, y: FloatArray, floor: float) -> tuple[float, flo
     a = y1 - b * x1
     for _ in range(4):
         r = y - (a + b * x)
-        s = max(_mad(r), floor)
+        s = max(mad_sigma(r), floor)
         keep = np.abs(r - np.median(r)) <= 4.0 * s
         if int(keep.sum()) < 4:
             break
@@ -493,7 +488,7 @@ def _coarse_pulses(tr: _Trace) -> _Coarse:
     """
     t, F, dt, n = tr.t, tr.F, tr.dt, tr.n
     sub = max(1, n // 50000)  # robust statistics on a subsample: enough, and fast
-    sig_c = np.array([_mad(np.diff(F[:, k])[::sub]) / math.sqrt(2.0) for k in range(3)])
+    sig_c = np.array([mad_sigma(np.diff(F[:, k])[::sub]) / math.sqrt(2.0) for k in range(3)])
     dev = F - _slow_baseline(t, F, dt, sig_c)
     sig_tot = float(np.sqrt((sig_c**2).sum()))
     if sig_tot <= 0:
@@ -624,7 +619,7 @@ def _dominant_axis(
     if float((P @ axis).sum()) < 0:
         axis = -axis
     f = np.asarray((tr.F - base) @ axis)
-    noise = _mad(f[bl.quiet])
+    noise = mad_sigma(f[bl.quiet])
     if noise <= 0:
         noise = max(1e-9, 1e-6 * float(np.abs(f).max()))
     return axis, f, noise
@@ -642,7 +637,7 @@ def _threshold_method(
     t, n, dt = tr.t, tr.n, tr.dt
     nsm = max(1, round(SMOOTH_S / dt))
     fs = _boxcar(f, nsm)
-    noise_s = _mad(fs[quiet])
+    noise_s = mad_sigma(fs[quiet])
     if noise_s <= 0:
         noise_s = noise / math.sqrt(nsm)
     low, high = RELEASE_SIGMA * noise_s, TRIGGER_SIGMA * noise_s

@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dockfit._robust import mad_sigma
 from dockfit.errors import AnalysisError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -170,12 +171,6 @@ def usable_pose_mask(s: PoseSeries) -> NDArray[np.bool_]:
     return np.asarray(ok, dtype=bool)
 
 
-def _mad_sigma(x: FloatArray) -> float:
-    if x.size == 0:
-        return 0.0
-    return float(1.4826 * np.median(np.abs(x - np.median(x))))
-
-
 def fit_line(
     t: FloatArray,
     s: FloatArray,
@@ -240,7 +235,7 @@ def fit_line(
         slope = float((ww * (dt - tm) * (ss - sm)).sum() / sxx)
         intercept = sm - slope * tm
         r_all = s - (intercept + slope * (t - tr))
-        sig = _mad_sigma(r_all[keep] * np.sqrt(w[keep] / w[keep].mean()))
+        sig = mad_sigma(r_all[keep] * np.sqrt(w[keep] / w[keep].mean()))
         if sig <= 0:
             break
         new_keep = keep & (np.abs(r_all) * np.sqrt(w / w[keep].mean()) <= clip * sig)
@@ -327,7 +322,7 @@ def _noise_from_differences(s: FloatArray) -> float:
     if s.size < 5:
         return 0.0
     d2 = s[2:] - 2 * s[1:-1] + s[:-2]
-    return _mad_sigma(d2) / math.sqrt(6.0)
+    return mad_sigma(d2) / math.sqrt(6.0)
 
 
 def select_window(

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from dockfit import theory as T  # noqa: N812
 from dockfit._optimize import brent_root
+from dockfit._robust import mad_sigma
 from dockfit.identify._stats import norm_cdf, student_t_ppf, t_widening
 from dockfit.identify.data import CampaignArrays
 from dockfit.identify.fit import OUTLIER_SIGMA, PassiveFit
@@ -171,7 +172,7 @@ def fit_cavity(d: CampaignArrays, pf: PassiveFit | None = None) -> CavityFit:
         dof = float(have.sum() - 1)
         med = float(np.median(di[have]))
         yres = ((di - med) * x)[have]
-        s0 = 1.4826 * float(np.median(np.abs(yres - np.median(yres))))
+        s0 = mad_sigma(yres)
         keep = np.abs(yres) <= 4.0 * s0 if s0 > 0 else np.ones(yres.size, dtype=bool)
         s_tt = _extra_sigma(((di - med) * x)[have][keep], (known * x**2)[have][keep])
         if s_tt is None:

@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit import theory as T  # noqa: N812
+from dockfit._robust import mad_sigma
 from dockfit.identify._stats import t_widening
 from dockfit.identify.data import CampaignArrays
 from dockfit.identify.solver import parameter_names, solve_groups
@@ -230,8 +231,7 @@ def fit_eq13_k_c(d: CampaignArrays, springs: list[tuple[float, list[int]]]) -> E
         out: list[int] = []
         if ok.sum() >= 3:
             med = float(np.median(pc[ok]))
-            mad = float(np.median(np.abs(pc[ok] - med)))
-            sc = max(1.4826 * mad, 0.1 * abs(med), 1e-6)
+            sc = max(mad_sigma(pc[ok]), 0.1 * abs(med), 1e-6)
             out = [
                 i
                 for i, v in zip(idx, pc, strict=True)

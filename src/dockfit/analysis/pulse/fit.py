@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit._optimize import levenberg_marquardt
+from dockfit._robust import mad_sigma
 from dockfit.analysis.pulse.models import (
     TURN_EDGE_S,
     _friction_turn,
@@ -36,12 +37,6 @@ BoolArray = NDArray[np.bool_]
 
 #: Points of the scan over ``P / A``.
 R_SCAN_POINTS = 1200
-
-
-def _mad(x: FloatArray) -> float:
-    if x.size == 0:
-        return 0.0
-    return float(1.4826 * np.median(np.abs(x - np.median(x))))
 
 
 def _scan_edge(
@@ -366,7 +361,7 @@ def _turn_step(
     nb, na = int(before.sum()), int(after.sum())
     if nb < 5 or na < 5:
         return 0.0
-    s = max(_mad(r), noise)
+    s = max(mad_sigma(r), noise)
     return float((r[before].mean() - r[after].mean()) / (s * math.sqrt(1.0 / nb + 1.0 / na)))
 
 

@@ -14,13 +14,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from dockfit._robust import mad_sigma
 from dockfit.analysis.pulse.fit import (
     _fit_friction,
     _fit_linear,
     _fit_pedestal,
     _fit_spring,
     _FrictionFit,
-    _mad,
     _spring_from_shape,
     _spring_matching_end,
     _SpringFit,
@@ -101,7 +101,7 @@ class _Candidate:
 
 def _robust_keep(resid: FloatArray, noise: float) -> BoolArray | None:
     """Samples within 6 robust sigmas of the fit (None when nothing is dropped)."""
-    keep = np.abs(resid) <= 6.0 * max(_mad(resid), noise)
+    keep = np.abs(resid) <= 6.0 * max(mad_sigma(resid), noise)
     if keep.all() or keep.sum() <= 20:
         return None
     return np.asarray(keep)
