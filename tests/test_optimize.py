@@ -1,10 +1,10 @@
-"""The plain-Python root finder and minimiser against scipy's."""
+"""The hand-written optimisers (root finder, 1-D minimiser, Levenberg-Marquardt) against scipy's."""
 
 import math
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq, minimize_scalar
+from scipy.optimize import brentq, least_squares, minimize_scalar
 
 from dockfit._optimize import brent_root, golden_minimize, levenberg_marquardt
 
@@ -76,3 +76,89 @@ def test_levenberg_marquardt_exponential():
     assert ok and cost < 1e-12
     assert np.allclose(x, [2.0, 3.0], atol=1e-5)
     assert J.shape == (50, 2)
+
+
+def _lm_problems():
+    """Least-squares problems ``(name, residuals, start)`` with scipy's ``lm`` as reference."""
+    rng = np.random.default_rng(11)
+    A = rng.normal(size=(20, 3))
+    b = rng.normal(size=20)
+    t = np.linspace(0.0, 2.0, 60)
+    y = 2.5 * np.exp(-1.3 * t) + 0.3 + rng.normal(0.0, 0.02, t.size)
+    t5 = np.linspace(0.0, 4.0, 80)
+    y5 = (
+        1.5 * np.exp(-0.7 * t5) + 0.8 * np.exp(-3.0 * t5) * np.cos(2.2 * t5) + 0.1
+        + rng.normal(0.0, 0.01, t5.size)
+    )  # fmt: skip
+
+    def rosenbrock(x):
+        return np.concatenate([10.0 * (x[1::2] - x[::2] ** 2), 1.0 - x[::2]])
+
+    def decay(x):
+        return x[0] * np.exp(-x[1] * t) + x[2] - y
+
+    return [
+        ("linear", lambda x: A @ x - b, np.zeros(3)),
+        ("rosenbrock", rosenbrock, np.array([-1.2, 1.0])),
+        ("rosenbrock-6", rosenbrock, np.tile([-1.2, 1.0], 3)),
+        ("exp-decay-noise", decay, np.array([1.0, 0.5, 0.0])),
+        (
+            "five-parameters",
+            lambda x: x[0] * np.exp(-x[1] * t5) + x[2] * np.exp(-x[3] * t5) * np.cos(2.2 * t5)
+            + x[4] - y5,
+            np.array([1.0, 0.5, 1.0, 2.0, 0.0]),
+        ),
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize(("name", "fun", "x0"), _lm_problems(), ids=[p[0] for p in _lm_problems()])
+def test_levenberg_marquardt_matches_scipy_least_squares(name, fun, x0):
+    x, J, cost, ok = levenberg_marquardt(fun, x0, steps=np.full(x0.size, 1e-7), max_iter=200)
+    ref = least_squares(fun, x0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    ref_cost = float(ref.fun @ ref.fun)  # scipy's cost is half of it
+    assert ok, name
+    assert cost == pytest.approx(ref_cost, rel=1e-9, abs=1e-20)
+    assert np.allclose(x, ref.x, rtol=1e-6, atol=1e-6)
+    r = fun(x)
+    assert cost == float(r @ r)
+    assert J.shape == (r.size, x0.size)
+    assert np.allclose(J, ref.jac, rtol=1e-4, atol=1e-4 * float(np.abs(ref.jac).max()))
+
+
+def test_levenberg_marquardt_stall_is_not_convergence():
+    """At a kink no step lowers the cost, but the (forward-difference) gradient is not zero
+    and the linear model promises a decrease: a stall, reported as not converged (it was
+    reported converged before); the best point found is returned."""
+
+    def kink(x):
+        return np.array([1.0 + abs(x[0])])
+
+    x, _, cost, ok = levenberg_marquardt(kink, np.array([0.0]), steps=np.array([1e-3]))
+    assert not ok
+    assert x[0] == 0.0 and cost == 1.0
+
+
+def test_levenberg_marquardt_iteration_limit_is_not_convergence():
+    fun = _lm_problems()[1][1]
+    x0 = np.array([-1.2, 1.0])
+    x, _, cost, ok = levenberg_marquardt(fun, x0, steps=np.full(2, 1e-7), max_iter=3)
+    assert not ok
+    assert cost == float(fun(x) @ fun(x)) < float(fun(x0) @ fun(x0))  # the best point so far
+
+
+def test_levenberg_marquardt_minimum_to_rounding_is_convergence():
+    """Where no step lowers the cost because the minimum is reached to rounding (a zero
+    residual to 1e-15, or a start at scipy's solution), the flag says converged."""
+
+    def root2(x):
+        return np.array([x[0] ** 2 - 2.0, 3.0 * (x[0] ** 2 - 2.0)])
+
+    x, _, cost, ok = levenberg_marquardt(root2, np.array([1.0]), steps=np.array([1e-8]))
+    assert ok and cost < 1e-28 and x[0] == pytest.approx(math.sqrt(2.0), rel=1e-15)
+    _, fun, x0 = _lm_problems()[3]
+    ref = least_squares(fun, x0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    x, _, cost, ok = levenberg_marquardt(fun, ref.x, steps=np.full(3, 1e-7))
+    assert ok and cost <= float(ref.fun @ ref.fun) * (1 + 1e-12)
+    assert np.allclose(x, ref.x, rtol=1e-9, atol=1e-12)
+    _, _, cost0, ok0 = levenberg_marquardt(lambda v: fun(v) * 0.0, x0, steps=np.full(3, 1e-7))
+    assert ok0 and cost0 == 0.0  # a zero residual from the start

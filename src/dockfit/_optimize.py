@@ -25,6 +25,10 @@ __all__ = ["brent_root", "golden_minimize", "levenberg_marquardt"]
 
 FloatArray = NDArray[np.float64]
 
+#: A step below this, relative to ``x`` in the Jacobian's column norms (MINPACK's scaling),
+#: does not move ``x`` beyond rounding (the square root of the machine epsilon).
+_XTOL = float(np.finfo(float).eps) ** 0.5
+
 
 def brent_root(
     f: Callable[[float], float],
@@ -150,6 +154,11 @@ def levenberg_marquardt(
 ) -> tuple[FloatArray, FloatArray, float, bool]:
     """Minimise ``sum(fun(x)**2)`` by Levenberg–Marquardt with a forward-difference Jacobian.
 
+    Each iteration tries up to 12 damped Gauss-Newton steps, raising the damping after each
+    one that does not lower the cost, and takes the first that does. It stops when a step
+    lowers the cost by less than ``tol`` (relative), when no step tried lowers it (a stall),
+    or after ``max_iter`` iterations; in every case it returns the best point found.
+
     Parameters
     ----------
     fun : callable
@@ -161,7 +170,7 @@ def levenberg_marquardt(
     max_iter : int, optional
         Iteration limit.
     tol : float, optional
-        Relative cost decrease at which to stop.
+        Relative cost decrease at which to stop: converged.
 
     Returns
     -------
@@ -172,7 +181,11 @@ def levenberg_marquardt(
     cost : float
         ``sum(r**2)`` at ``x``.
     converged : bool
-        Whether the relative decrease criterion was met.
+        True when a step lowered the cost by less than ``tol`` (relative), or when no step
+        lowers it and the linear model promises no more than that either, or its step does
+        not move ``x`` beyond rounding (the minimum, to rounding; a zero residual). False when
+        ``max_iter`` is reached, and at a stall short of a minimum (no step tried lowers the
+        cost although the linear model promises a decrease): a stall is not convergence.
     """
 
     def jac(x: FloatArray, r0: FloatArray) -> FloatArray:
@@ -196,12 +209,18 @@ def levenberg_marquardt(
         d = np.diag(A).copy()
         d[d <= 0] = 1e-12
         improved = False
+        promised, tiny = math.nan, False  # what the linear model says of the first step
         for _inner in range(12):
             try:
                 delta = np.linalg.solve(A + lam * np.diag(d), -g)
             except np.linalg.LinAlgError:
                 lam *= 10
                 continue
+            if math.isnan(promised):
+                rl = r + J @ delta
+                promised = (cost - float(rl @ rl)) / max(cost, 1e-300)
+                D = np.sqrt(d)
+                tiny = float(np.linalg.norm(D * delta)) <= _XTOL * float(np.linalg.norm(D * x))
             xn = x + delta
             rn = fun(xn)
             cn = float(rn @ rn)
@@ -214,8 +233,8 @@ def levenberg_marquardt(
                     converged = True
                 break
             lam *= 4
-        if not improved:
-            converged = True
+        if not improved:  # a stall: converged only if no decrease or no step was to be had
+            converged = promised < tol or tiny
             break
         J = jac(x, r)
         if converged:

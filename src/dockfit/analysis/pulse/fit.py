@@ -7,6 +7,13 @@ spring model from several starts, with a scan over ``P / A`` that proposes a fur
 (:func:`_fit_friction`), fitted where the spring fit's residuals step at the peak
 deflection (:func:`_turn_step`). All by Levenberg–Marquardt
 (:func:`dockfit._optimize.levenberg_marquardt`) with soft edges one sample interval wide.
+
+Each fit takes the best point that Levenberg–Marquardt finds, whether or not it reports
+convergence: the cost is not smooth in the edge times (jumps on a sampled trace, soft edges
+piecewise linear), so the iteration often ends in a stall (no step tried lowers the cost,
+reported as not converged) or at its iteration limit. The several starts and the scans, not
+that flag, guard against a poor basin; the edge times' errors come from their posterior
+(:mod:`dockfit.analysis.pulse.timing`), not from the fit's curvature.
 """
 
 from __future__ import annotations
