@@ -12,8 +12,8 @@ import math
 import numpy as np
 import pytest
 
+from dockfit.analysis.impact import detect_impact
 from dockfit.errors import NoImpactError
-from dockfit.impact import detect_impact, levenberg_marquardt
 
 T0_NS = 1_700_000_000_000_000_000
 
@@ -152,19 +152,6 @@ def test_spike_and_chatter():
     assert abs(r.t_imp - d) < 0.01 * d
 
 
-def test_levenberg_marquardt_exponential():
-    t = np.linspace(0, 1, 50)
-    y = 2.0 * np.exp(-3.0 * t)
-
-    def f(x):
-        return y - x[0] * np.exp(-x[1] * t)
-
-    x, J, cost, ok = levenberg_marquardt(f, np.array([1.0, 1.0]), steps=np.array([1e-6, 1e-6]))
-    assert ok and cost < 1e-12
-    assert np.allclose(x, [2.0, 3.0], atol=1e-5)
-    assert J.shape == (50, 2)
-
-
 def test_damping_prior_tightens_low_snr_fit():
     """A prior on zeta (from the measured restitution) narrows a noisy linear-pulse fit
     without biasing it: the errors stay honest over several noisy traces."""
@@ -277,7 +264,7 @@ def test_bias_step_is_not_an_impact():
 
 def test_spring_end_is_the_theorys_closed_form():
     """The scalar end of the pulse model is theory's pretensioned_spring_impact (mu = 1)."""
-    from dockfit.pulse import _spring_end
+    from dockfit.analysis.pulse.models import _spring_end
     from dockfit.theory import pretensioned_spring_impact
 
     rng = np.random.default_rng(4)
@@ -353,8 +340,8 @@ def test_friction_pulses_are_timed_by_their_own_model():
     damped-spring models cannot follow; the friction model takes them, and t_imp comes out
     within its stated error (benchmarks/bench_analyze_accuracy.py --scenario passive
     --friction, 100 runs: 93 % within 2 sigma, before the friction model 65 %)."""
+    from dockfit.analysis.pulse.models import _friction_durations, _friction_end
     from dockfit.params import Params
-    from dockfit.pulse import _friction_durations, _friction_end
     from dockfit.twin.config import ApproachConfig, ForceSensorConfig, MocapConfig
     from dockfit.twin.recording import make_twin
 

@@ -63,7 +63,7 @@ class Layer:
 #: The layers checked, by package prefix.
 LAYERS: dict[str, Layer] = {
     "dockfit.theory": Layer(
-        allowed=("dockfit.theory", "dockfit.errors", "dockfit._roots"),
+        allowed=("dockfit.theory", "dockfit.errors", "dockfit._optimize"),
         forbidden=ABOVE_PHYSICS,
     ),
     "dockfit.sim": Layer(
@@ -73,7 +73,7 @@ LAYERS: dict[str, Layer] = {
             "dockfit.params",
             "dockfit.errors",
             "dockfit.warn",
-            "dockfit._roots",
+            "dockfit._optimize",
             "dockfit.parallel",
             "dockfit._result",
             "dockfit.printfuncs",
