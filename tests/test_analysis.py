@@ -444,13 +444,14 @@ def test_plots_draw(twin_runs):
     import matplotlib.pyplot as plt
 
     _, _, res, _ = twin_runs[11]
-    for fn in (res.plot_pose, res.plot_cross_axis, res.plot_force, res.plot_force_deflection):
-        fig = fn()
+    assert type(res).plot_kinds() == ("pose", "force", "cross_axis", "force_deflection")
+    for kind in type(res).plot_kinds():
+        fig = res.plot(kind)
         assert isinstance(fig, matplotlib.figure.Figure)
         assert fig.axes[0].has_data()
         plt.close(fig)
         _, ax = plt.subplots()
-        assert fn(ax=ax) is ax.figure  # draws into the given axes
+        assert res.plot(kind, ax=ax) is ax.figure  # draws into the given axes
         assert ax.has_data()
         plt.close(ax.figure)
     # without orientations (PhaseSpace CSV without quaternions) the panel still draws
@@ -461,7 +462,7 @@ def test_plots_draw(twin_runs):
         rec.wrench,
         params=rec.params,
     )
-    fig = analyze(bare).plot_cross_axis()
+    fig = analyze(bare).plot("cross_axis")
     assert fig.axes[0].has_data()
     plt.close(fig)
 

@@ -82,7 +82,7 @@ def test_missing_values_are_nan(run):
 
 def test_windows_table(run):
     res, _, _ = run
-    df = res.windows_to_pandas()
+    df = res.to_pandas("windows")
     assert list(df.index) == [
         ("chaser", "pre"),
         ("chaser", "post"),
@@ -113,7 +113,7 @@ def test_windows_table(run):
 
 def test_pose_series_on_the_approach_axis(run):
     res, truth, _ = run
-    df = res.poses_to_pandas()
+    df = res.to_pandas("poses")
     assert df.index.name == "t_s"
     assert list(df.columns) == [
         "t_ns",
@@ -144,7 +144,7 @@ def test_pose_series_on_the_approach_axis(run):
 
 def test_force_series_on_the_ft_clock(run):
     res, _, _ = run
-    df = res.force_to_pandas()
+    df = res.to_pandas("force")
     assert df.index.name == "t_s"
     assert list(df.columns) == ["t_ns", "force_n", "model_force_n", "in_contact"]
     assert len(df) == res.counts.wrench
@@ -172,11 +172,11 @@ def test_series_need_the_recording(run):
     res, _, _ = run
     bare = dataclasses.replace(res, recording=None)
     with pytest.raises(AnalysisError, match="recording"):
-        bare.poses_to_pandas()
+        bare.to_pandas("poses")
     with pytest.raises(AnalysisError, match="recording"):
-        bare.force_to_pandas()
+        bare.to_pandas("force")
     assert bare.to_pandas().shape[0] == 1  # the values need no recording
-    assert bare.windows_to_pandas().shape[0] == 4
+    assert bare.to_pandas("windows").shape[0] == 4
 
 
 def test_analyze_and_json_load_no_pandas(run):
@@ -198,8 +198,8 @@ def test_analyze_and_json_load_no_pandas(run):
 def test_fit_windows_give_their_lines_in_the_projected_coordinates(run):
     """position_m + slope (t - t_ref_s) runs through poses_to_pandas's series in each window."""
     a, _, _ = run
-    poses = a.poses_to_pandas()
-    for (body, _side), w in a.windows_to_pandas().iterrows():
+    poses = a.to_pandas("poses")
+    for (body, _side), w in a.to_pandas("windows").iterrows():
         inside = (poses.index >= w["start_s"]) & (poses.index <= w["end_s"])
         x = poses.loc[inside, f"{body}_along_m"].to_numpy()
         t = poses.index[inside].to_numpy()

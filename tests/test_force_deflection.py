@@ -204,7 +204,7 @@ def test_no_contact_is_a_dockfit_error(passive_runs):
     # a run whose analysis holds no fit: the methods say why, never an empty figure
     none = dataclasses.replace(res, force_deflection=None, force_deflection_error="no poses")
     with pytest.raises(AnalysisError, match="no poses"):
-        none.plot_force_deflection()
+        none.plot("force_deflection")
     assert none.to_dict()["force_deflection"] is None
     # an empty recording, or one without a contact, never gets that far
     empty_pose = PoseSeries(np.zeros(0, dtype=np.int64), np.zeros((0, 3)))
@@ -233,7 +233,7 @@ def test_no_poses_in_the_contact_gives_a_warning_not_a_fit(passive_runs):
     assert r.to_dict()["force_deflection"] is None
     assert r.measured.u_rel_0 == pytest.approx(res.measured.u_rel_0, rel=1e-3)
     with pytest.raises(AnalysisError, match="force-deflection"):
-        r.plot_force_deflection()
+        r.plot("force_deflection")
 
 
 def test_plot_draws_the_samples_and_the_model(passive_runs):
@@ -245,7 +245,7 @@ def test_plot_draws_the_samples_and_the_model(passive_runs):
 
     _, _, res, _ = passive_runs[3]
     fd = res.force_deflection
-    fig = res.plot_force_deflection()
+    fig = res.plot("force_deflection")
     assert isinstance(fig, matplotlib.figure.Figure)
     ax = fig.axes[0]
     model = [ln for ln in ax.get_lines() if ln.get_label().startswith("F = P")]
@@ -255,5 +255,5 @@ def test_plot_draws_the_samples_and_the_model(passive_runs):
     assert np.allclose(model[0].get_xdata(), fd.y[u] * 1e3)  # mm
     plt.close(fig)
     _, ax2 = plt.subplots()
-    assert res.plot_force_deflection(ax=ax2) is ax2.figure
+    assert res.plot("force_deflection", ax=ax2) is ax2.figure
     plt.close(ax2.figure)

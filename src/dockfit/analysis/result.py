@@ -1,9 +1,9 @@
 """The result of analysing one run: :class:`RunAnalysis` and the typed records it holds.
 
 :func:`dockfit.analysis.analyze` computes it; this module presents it: the spec's JSON
-(:meth:`RunAnalysis.to_dict`), text and HTML summaries, the figures (``plot_*``, drawn by
-:mod:`dockfit.plotting.run`) and pandas tables (``*to_pandas``; pandas is imported inside
-those methods only, so ``import dockfit`` and ``analyze --json`` never load it).
+(:meth:`RunAnalysis.to_dict`), text and HTML summaries, the figures (``plot(kind)``, drawn by
+:mod:`dockfit.plotting.run`) and pandas tables (``to_pandas(kind)``; pandas is imported
+inside those methods only, so ``import dockfit`` and ``analyze --json`` never load it).
 
 Units are SI throughout: m, s, m/s, N; event stamps are int ns on the recording's header
 clock; "s from the recording start" counts from the first stamp of any of the three
@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
+from dockfit._result import ResultBase
 from dockfit.analysis.force_deflection import ForceDeflectionFit
 from dockfit.analysis.impact import ImpactResult
 from dockfit.analysis.kinematics import BodyKinematics, Window, usable_pose_mask
@@ -28,7 +29,6 @@ from dockfit.params import Params
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
-    from matplotlib.figure import Figure
 
 __all__ = [
     "SPEC_KEYS",
@@ -363,7 +363,7 @@ class FitWindow:
         Reference time of the line, s from the recording start.
     position_m, position_stderr_m : float
         The line's position along the approach axis at ``t_ref_s`` (the same coordinate as
-        :meth:`RunAnalysis.poses_to_pandas`), and its standard error, m: the line is
+        ``RunAnalysis.to_pandas("poses")``), and its standard error, m: the line is
         ``position_m + slope * (t - t_ref_s)``.
     """
 
@@ -469,8 +469,15 @@ _SUMMARY_KEYS: tuple[str, ...] = (
 
 
 @dataclass(frozen=True)
-class RunAnalysis:
+class RunAnalysis(ResultBase):
     """Result of :func:`dockfit.analysis.analyze` (like lmfit's ``ModelResult``).
+
+    It has the shape of every dockfit result (:class:`dockfit._result.ResultBase`):
+    :meth:`to_dict`, :meth:`summary`, :meth:`fit_report`, ``_repr_html_``,
+    ``to_pandas(kind)`` (``"summary"``: one row; ``"windows"``: the four line fits;
+    ``"poses"``: both bodies along and across the axis; ``"force"``: the F/T trace) and
+    ``plot(kind)`` (``"pose"``: the paper's Fig. 5; ``"force"``: Fig. 6; ``"cross_axis"``;
+    ``"force_deflection"``).
 
     Attributes
     ----------
@@ -531,6 +538,13 @@ class RunAnalysis:
     recording: Recording | None = field(default=None, repr=False)
     t_ref_ns: int = 0
     recording_start_ns: int = 0
+
+    table_kinds: ClassVar[dict[str, str]] = {
+        "summary": "_summary_frame",
+        "windows": "_windows_frame",
+        "poses": "_poses_frame",
+        "force": "_force_frame",
+    }
 
     # --- times ---------------------------------------------------------------------------
 
@@ -776,93 +790,6 @@ class RunAnalysis:
             f"<p>{html.escape(self.verdict())}</p>" + (f"<ul>{warn}</ul>" if warn else "")
         )
 
-    # --- figures -------------------------------------------------------------------------
-
-    def plot_pose(self, ax: Any = None) -> Figure:
-        """The paper's Fig. 5: positions along the axis with the fitted lines.
-
-        Parameters
-        ----------
-        ax : matplotlib Axes, optional
-            Where to draw; a new figure if omitted.
-
-        Returns
-        -------
-        matplotlib.figure.Figure
-            The figure drawn on (``ax.figure`` when ``ax`` is given).
-        """
-        from dockfit.plotting.run import plot_pose
-
-        return plot_pose(self, ax=ax)
-
-    def plot_cross_axis(self, ax: Any = None) -> Figure:
-        """Companion of Fig. 5: motion across the approach axis and the Chaser's yaw.
-
-        Parameters
-        ----------
-        ax : matplotlib Axes, optional
-            Where to draw; a new figure if omitted.
-
-        Returns
-        -------
-        matplotlib.figure.Figure
-            The figure drawn on.
-        """
-        from dockfit.plotting.run import plot_cross_axis
-
-        return plot_cross_axis(self, ax=ax)
-
-    def plot_force(self, ax: Any = None) -> Figure:
-        """The paper's Fig. 6: F/T trace with the detected contact and the fitted pulse.
-
-        Parameters
-        ----------
-        ax : matplotlib Axes, optional
-            Where to draw; a new figure if omitted.
-
-        Returns
-        -------
-        matplotlib.figure.Figure
-            The figure drawn on.
-        """
-        from dockfit.plotting.run import plot_force
-
-        return plot_force(self, ax=ax)
-
-    def plot_force_deflection(self, ax: Any = None) -> Figure:
-        """Probe force against deflection through the contact, with ``F = P + k y + b y'``.
-
-        The force is the F/T reading along the impact axis (bias and its drift removed),
-        on the F/T clock. The deflection ``y`` is the change of the Chaser-CoM-minus-
-        Target-CoM distance along the approach axis since the contact start. The mocap
-        (120-960 Hz, 0.2-0.5 mm noise: 5-10 % of the deflection, and far more than the
-        closing speed once differentiated) is not interpolated sample by sample: each
-        body's axial position over the contact is a least-squares Chebyshev series pinned
-        to its free-flight lines at the contact edges, evaluated with its derivative at the
-        F/T stamps. The first and last ``guard_s`` (at least 15 ms) of the contact are not
-        fitted: the tip rings and the contact's ``b_i u0`` jump at the start, a
-        pretensioned tip lands on its stop at the end. Details in
-        :mod:`dockfit.analysis.force_deflection`.
-
-        Parameters
-        ----------
-        ax : matplotlib Axes, optional
-            Where to draw; a new figure if omitted.
-
-        Returns
-        -------
-        matplotlib.figure.Figure
-            The figure drawn on.
-
-        Raises
-        ------
-        AnalysisError
-            When the run has no force-deflection fit (the reason is in the message).
-        """
-        from dockfit.plotting.run import plot_force_deflection
-
-        return plot_force_deflection(self.require_force_deflection(), ax=ax)
-
     def require_force_deflection(self) -> ForceDeflectionFit:
         """The force-deflection fit, or the error that says why there is none.
 
@@ -885,7 +812,7 @@ class RunAnalysis:
 
     # --- pandas --------------------------------------------------------------------------
 
-    def to_pandas(self) -> pd.DataFrame:
+    def _summary_frame(self) -> pd.DataFrame:
         """One row: the spec's keys, their standard errors, and the force-deflection fit.
 
         Columns are the :data:`SPEC_KEYS` (SI: m/s, s, int ns, bool), each estimated one
@@ -920,7 +847,7 @@ class RunAnalysis:
         df["docked"] = df["docked"].astype("boolean")
         return df
 
-    def windows_to_pandas(self) -> pd.DataFrame:
+    def _windows_frame(self) -> pd.DataFrame:
         """The four straight-line fit windows, one row each.
 
         Index ``(body, side)``: ``("chaser" | "target", "pre" | "post")``. Columns:
@@ -929,7 +856,7 @@ class RunAnalysis:
         ``n_used, n_total`` (samples), ``noise_m`` (residual scatter), ``limited_by``, and
         the line itself: ``t_ref_s`` (s from the recording start), ``position_m`` and
         ``position_stderr_m`` (along the axis at ``t_ref_s``), so that the fitted line is
-        ``position_m + slope_m_s * (t_s - t_ref_s)`` in :meth:`poses_to_pandas`'s coordinates.
+        ``position_m + slope_m_s * (t_s - t_ref_s)`` in ``to_pandas("poses")``'s coordinates.
 
         Returns
         -------
@@ -968,7 +895,7 @@ class RunAnalysis:
             )
         return self.recording
 
-    def poses_to_pandas(self) -> pd.DataFrame:
+    def _poses_frame(self) -> pd.DataFrame:
         """Both bodies' positions projected on the approach axis, on the pose clock.
 
         One row per pose stamp of either body (the two are joined on the stamp; a body
@@ -1010,7 +937,7 @@ class RunAnalysis:
         t_ns = np.asarray(s.t_ns, dtype=np.int64)[ok]
         return t_ns, pos @ self.approach.vector, pos @ self.approach.lateral
 
-    def force_to_pandas(self) -> pd.DataFrame:
+    def _force_frame(self) -> pd.DataFrame:
         """The probe force along the impact axis, on the F/T clock.
 
         Index ``t_s`` (s from the recording start); columns ``t_ns`` (header clock),

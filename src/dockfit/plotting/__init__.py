@@ -21,7 +21,7 @@ PLOTS: dict[str, dict[str, tuple[str, str]]] = {
         "pose": ("dockfit.plotting.run:plot_pose", "ax"),
         "force": ("dockfit.plotting.run:plot_force", "ax"),
         "cross_axis": ("dockfit.plotting.run:plot_cross_axis", "ax"),
-        "force_deflection": ("dockfit.plotting.run:plot_force_deflection", "ax"),
+        "force_deflection": ("dockfit.plotting.run:plot_run_force_deflection", "ax"),
     },
     "IdentifyResult": {
         "stiffness": ("dockfit.plotting.campaign:plot_identified_stiffness", "ax"),

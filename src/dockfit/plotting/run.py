@@ -18,7 +18,13 @@ if TYPE_CHECKING:  # pragma: no cover
     from dockfit.analysis.force_deflection import ForceDeflectionFit
     from dockfit.analysis.result import RunAnalysis
 
-__all__ = ["plot_cross_axis", "plot_force", "plot_force_deflection", "plot_pose"]
+__all__ = [
+    "plot_cross_axis",
+    "plot_force",
+    "plot_force_deflection",
+    "plot_pose",
+    "plot_run_force_deflection",
+]
 
 _TIME_LABEL = "time from the recording start (s)"
 
@@ -234,3 +240,38 @@ def plot_force_deflection(fit: ForceDeflectionFit, ax: Any = None) -> Figure:
     )
     ax.legend(loc="best", fontsize=7)
     return ax.figure  # type: ignore[no-any-return]
+
+
+def plot_run_force_deflection(res: RunAnalysis, ax: Any = None) -> Figure:
+    """Probe force against deflection through a run's contact, with ``F = P + k y + b y'``.
+
+    The force is the F/T reading along the impact axis (bias and its drift removed),
+    on the F/T clock. The deflection ``y`` is the change of the Chaser-CoM-minus-
+    Target-CoM distance along the approach axis since the contact start. The mocap
+    (120-960 Hz, 0.2-0.5 mm noise: 5-10 % of the deflection, and far more than the
+    closing speed once differentiated) is not interpolated sample by sample: each
+    body's axial position over the contact is a least-squares Chebyshev series pinned
+    to its free-flight lines at the contact edges, evaluated with its derivative at the
+    F/T stamps. The first and last ``guard_s`` (at least 15 ms) of the contact are not
+    fitted: the tip rings and the contact's ``b_i u0`` jump at the start, a
+    pretensioned tip lands on its stop at the end. Details in
+    :mod:`dockfit.analysis.force_deflection`.
+
+    Parameters
+    ----------
+    res : RunAnalysis
+        The analysed run.
+    ax : matplotlib Axes, optional
+        Where to draw; a new figure if omitted.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on.
+
+    Raises
+    ------
+    AnalysisError
+        When the run has no force-deflection fit (the reason is in the message).
+    """
+    return plot_force_deflection(res.require_force_deflection(), ax=ax)

@@ -9,12 +9,10 @@ from __future__ import annotations
 
 import base64
 import io
-from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from matplotlib.figure import Figure
 
     from dockfit.analysis.result import RunAnalysis
 
@@ -36,17 +34,13 @@ def _figures(res: RunAnalysis) -> dict[str, str]:
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    makers: list[tuple[str, Callable[..., Figure]]] = [
-        ("pose", res.plot_pose),
-        ("cross", res.plot_cross_axis),
-        ("force", res.plot_force),
-    ]
+    makers: list[tuple[str, str]] = [("pose", "pose"), ("cross", "cross_axis"), ("force", "force")]
     if res.force_deflection is not None:
-        makers.append(("force_deflection", res.plot_force_deflection))
+        makers.append(("force_deflection", "force_deflection"))
     out = {}
-    for key, fn in makers:
+    for key, kind in makers:
         _, ax = plt.subplots(figsize=(8, 4.2))
-        fig = fn(ax=ax)
+        fig = res.plot(kind, ax=ax)
         try:
             out[key] = _png(fig)
         finally:
