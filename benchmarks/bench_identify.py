@@ -92,8 +92,8 @@ def lmfit_loop(path: Path) -> tuple[float, dict[float, float]]:
     import lmfit
 
     from dockfit import theory as T
-    from dockfit.identify.data import CampaignArrays, spring_groups
-    from dockfit.identify.model import PassiveModel
+    from dockfit.identification.data import CampaignArrays, spring_groups
+    from dockfit.identification.model import PassiveModel
     from dockfit.pipeline.manifest import load_campaign
 
     t0 = time.perf_counter()
@@ -155,7 +155,7 @@ def lmfit_loop(path: Path) -> tuple[float, dict[float, float]]:
 def ours(path: Path) -> tuple[float, dict[float, float]]:
     import lmfit  # noqa: F401  (imported before the clock starts, as in the baseline)
 
-    from dockfit.identify import identify_campaign
+    from dockfit.identification import identify_campaign
     from dockfit.pipeline.manifest import load_campaign
 
     t0 = time.perf_counter()

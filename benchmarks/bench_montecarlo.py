@@ -60,7 +60,7 @@ def _cpu() -> float:
 
 
 def _run(samples: int, workers: int, out: Path | None = None) -> tuple[float, object, float]:
-    from dockfit.uncertainty import montecarlo
+    from dockfit.probability import montecarlo
 
     c0 = _cpu()
     t0 = time.perf_counter()

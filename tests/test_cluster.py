@@ -26,9 +26,9 @@ import pytest
 
 from dockfit import parallel
 from dockfit.params import Params
+from dockfit.probability import engine as engine_mod
+from dockfit.probability import montecarlo
 from dockfit.sim import sweep
-from dockfit.uncertainty import engine as engine_mod
-from dockfit.uncertainty import montecarlo
 
 BASE = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_c=147.0, d_dc=0.0103, t_d=1.5)
 DASK = Path(sys.executable).parent / "dask"

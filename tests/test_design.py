@@ -11,8 +11,8 @@ import pytest
 
 from dockfit import theory
 from dockfit.cli import main
-from dockfit.design import design, k_c_max_search
 from dockfit.errors import ParameterError
+from dockfit.impedance import design, k_c_max_search
 from dockfit.params import Params
 from dockfit.sim import simulate
 
@@ -110,7 +110,7 @@ def test_design_cli_text_and_k_c_max(capsys: pytest.CaptureFixture[str]) -> None
 
 def test_design_result_pandas_and_html_faces() -> None:
     """The design as a one-row table (SI, units in attrs) and as an HTML table."""
-    from dockfit.design import design
+    from dockfit.impedance import design
 
     r = design(Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_c=147.0))
     df = r.to_pandas()

@@ -10,7 +10,7 @@ import pytest
 
 from dockfit import theory as T
 from dockfit.campaign import campaign_from_rows
-from dockfit.identify import cross_validate, identify_campaign
+from dockfit.identification import cross_validate, identify_campaign
 from dockfit.pipeline.manifest import load_campaign
 from dockfit.twin.campaign import PAPER_DESIGN, make_twin_campaign
 
@@ -270,7 +270,7 @@ def test_identify_does_not_import_lmfit_until_asked():
     script = f"""
 import sys
 from dockfit.pipeline.manifest import load_campaign
-from dockfit.identify import identify_campaign
+from dockfit.identification import identify_campaign
 r = identify_campaign(load_campaign({str(PAPER)!r}))
 print("lmfit" in sys.modules, "pandas" in sys.modules)
 r.lmfit_report()
@@ -379,7 +379,7 @@ def test_one_speed_per_spring():
 
 def test_a_fit_out_of_budget_says_so(monkeypatch):
     """A fit stopped by lmfit's evaluation budget before converging is a warning, not silence."""
-    from dockfit.identify import solver
+    from dockfit.identification import solver
 
     c = make_twin_campaign(p={130.0: 0.002, 220.0: 0.001, 270.0: 0.0015},
                            b_c={130.0: 2.0, 220.0: 3.0, 270.0: 4.0}, d_dc=D_TRUE, seed=3)  # fmt: skip
@@ -424,7 +424,7 @@ def test_the_campaigns_p_is_compared_not_used():
 def test_identified_p_and_p_eq13_go_back_in_as_parameters():
     """identify -> simulate / design: the spring's p drives the passive simulation (round trip
     to the measurements), its p_eq13 eq. 13 (design reproduces the campaign's k_c column)."""
-    from dockfit.design import design
+    from dockfit.impedance import design
     from dockfit.params import Params
     from dockfit.sim import simulate
 

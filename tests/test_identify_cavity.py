@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from dockfit.identify import identify_campaign
-from dockfit.identify.cavity import _extra_sigma
+from dockfit.identification import identify_campaign
+from dockfit.identification.cavity import _extra_sigma
 from dockfit.twin.campaign import make_twin_campaign
 
 

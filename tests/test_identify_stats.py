@@ -5,13 +5,13 @@ import numpy as np
 import pytest
 from scipy import optimize, stats
 
-from dockfit.identify._stats import (
+from dockfit.identification._stats import (
     norm_cdf,
     norm_ppf,
     student_t_cdf,
     student_t_ppf,
 )
-from dockfit.identify.solver import covariance_agrees, parameter_names, solve_groups
+from dockfit.identification.solver import covariance_agrees, parameter_names, solve_groups
 
 
 @pytest.mark.parametrize("dof", [1, 2, 3, 4.5, 7, 12.3, 30, 200])
@@ -141,7 +141,7 @@ def test_the_fit_is_lmfits_and_names_its_parameters():
 
 @pytest.mark.parametrize("dof", [1, 2, 4, 8.83, 30, 1000])
 def test_t_widening_is_the_student_t_interval_in_standard_errors(dof):
-    from dockfit.identify._stats import t_widening
+    from dockfit.identification._stats import t_widening
 
     want = stats.t.ppf(stats.norm.cdf(2.0), dof) / 2.0
     assert t_widening(dof) == pytest.approx(want, rel=1e-9)
@@ -150,7 +150,7 @@ def test_t_widening_is_the_student_t_interval_in_standard_errors(dof):
 
 
 def test_t_widening_limits():
-    from dockfit.identify._stats import t_widening
+    from dockfit.identification._stats import t_widening
 
     assert t_widening(1e6) == pytest.approx(1.0, abs=1e-5)
     assert t_widening(4) > t_widening(8) > t_widening(100) > 1.0

@@ -8,7 +8,7 @@ t_d), not p or b_c. The coverage over 100 such campaigns is measured by
 
 import pytest
 
-from dockfit.identify import identify_campaign
+from dockfit.identification import identify_campaign
 from dockfit.io import open_recording
 from dockfit.pipeline.manifest import load_campaign
 from dockfit.twin.campaign import record_twin_campaign
@@ -59,7 +59,7 @@ def test_two_sigma_coverage_without_given_errors():
 
     import numpy as np
 
-    from dockfit.identify._stats import t_widening
+    from dockfit.identification._stats import t_widening
     from dockfit.twin.campaign import make_twin_campaign
 
     rng = np.random.default_rng(11)

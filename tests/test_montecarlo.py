@@ -17,12 +17,12 @@ import dockfit
 from dockfit.cli import main
 from dockfit.errors import ParameterError, UsageError
 from dockfit.params import Params
+from dockfit.probability import engine as engine_mod
+from dockfit.probability import montecarlo
+from dockfit.probability.dists import Distribution, parse_dist
+from dockfit.probability.identified import IdentifiedDistribution
+from dockfit.probability.sketch import ALPHA, LogSketch, wilson_interval
 from dockfit.sim import simulate
-from dockfit.uncertainty import engine as engine_mod
-from dockfit.uncertainty import montecarlo
-from dockfit.uncertainty.dists import Distribution, parse_dist
-from dockfit.uncertainty.identified import IdentifiedDistribution
-from dockfit.uncertainty.sketch import ALPHA, LogSketch, wilson_interval
 
 BASE = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_c=147.0, d_dc=0.0103, t_d=1.5)
 NAMES = (*BASE.to_dict(), "u0", "k_f", "b_f", "m_f")
@@ -240,7 +240,7 @@ def identified_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
     (the shape identify gives a "not identifiable" parameter) to test that refusal.
     """
     from dockfit._jsonutil import to_jsonable
-    from dockfit.identify import identify_campaign
+    from dockfit.identification import identify_campaign
     from dockfit.twin.campaign import make_twin_campaign
 
     camp = make_twin_campaign(p=P_TRUE, b_c=B_TRUE, d_dc=D_TRUE, seed=1)

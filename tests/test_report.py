@@ -341,7 +341,7 @@ def test_design_map_uses_the_identified_d_dc():
     fig = next(f for f in rep.figures if f.name == "design_map")
     assert "identified from the measured t_tot" in fig.caption
     assert not any("design map skipped" in w for w in rep.warnings)
-    from dockfit.identify import identify_campaign
+    from dockfit.identification import identify_campaign
     from dockfit.report.figures import design_map_figure
     from dockfit.warn import collect
 

@@ -16,7 +16,7 @@ import pytest
 
 from dockfit import theory as T
 from dockfit.campaign import campaign_from_rows
-from dockfit.identify import identify_campaign
+from dockfit.identification import identify_campaign
 from dockfit.pipeline.manifest import load_campaign
 from dockfit.report import tables as tb
 from dockfit.report.builder import build_report
@@ -187,7 +187,7 @@ def test_tables_draw_nothing_and_write_nothing(tmp_path):
     script = f"""
 import os, sys
 from dockfit.pipeline.manifest import load_campaign
-from dockfit.identify import identify_campaign
+from dockfit.identification import identify_campaign
 from dockfit.report.builder import build_report
 from dockfit.report.writer import write_report
 camp = load_campaign({str(PAPER)!r})

@@ -11,7 +11,6 @@ import pandas as pd
 import pytest
 
 import dockfit
-from dockfit.design import design
 
 ROOT = Path(__file__).resolve().parents[1]
 SPRING = dockfit.Params(
@@ -27,8 +26,8 @@ def results() -> dict[str, object]:
         "MonteCarloResult": dockfit.montecarlo(
             SPRING, {"u0": "truncnormal:0.025:0.005:0.005:inf"}, samples=500, workers=1
         ),
-        "DesignResult": design(SPRING, u0=0.025),
-        "IdentifyResult": dockfit.identify_campaign(camp),
+        "DesignResult": dockfit.design(SPRING, u0=0.025),
+        "IdentifyResult": dockfit.identify(camp),
     }
 
 

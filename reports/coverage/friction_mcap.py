@@ -35,7 +35,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from identify_coverage import D, _with_true_t_imp, covered, frac, wilson
 
 from dockfit._atomic import atomic_write_text
-from dockfit.identify import identify_campaign
+from dockfit.identification import identify_campaign
 from dockfit.pipeline.manifest import load_campaign
 from dockfit.twin.campaign import random_design, record_twin_campaign
 from dockfit.twin.recording import ApproachConfig

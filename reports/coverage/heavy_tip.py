@@ -16,7 +16,7 @@ import warnings
 
 import numpy as np
 
-from dockfit.identify import identify_campaign
+from dockfit.identification import identify_campaign
 from dockfit.twin.campaign import make_twin_campaign
 
 P = {130.0: 0.002, 220.0: 0.001, 270.0: 0.0012}

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from dockfit._atomic import atomic_write_text
-from dockfit.identify import identify_campaign
+from dockfit.identification import identify_campaign
 from dockfit.pipeline.manifest import load_campaign
 from dockfit.twin.campaign import make_twin_campaign, random_design, record_twin_campaign
 from dockfit.twin.recording import ApproachConfig

@@ -63,7 +63,7 @@ def covered(est: Any, truth: float) -> bool:
 
 def study(n: int, rng: np.random.Generator, mixed: bool) -> dict[str, Any]:
     from dockfit.campaign import campaign_from_rows
-    from dockfit.identify import identify_campaign
+    from dockfit.identification import identify_campaign
 
     rows = draw(n, rng, mixed)
     col = {k: np.array([r[k] for r in rows]) for k in rows[0]}

@@ -110,7 +110,7 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
 
 def main() -> None:
     from dockfit.campaign import campaign_from_rows
-    from dockfit.identify import identify_campaign
+    from dockfit.identification import identify_campaign
 
     n_camp = int(sys.argv[1]) if len(sys.argv) > 1 else 100
     seed = int(sys.argv[2]) if len(sys.argv) > 2 else 3

@@ -48,7 +48,7 @@ OLD_RUNNER = r"""
 import json, sys, warnings
 warnings.simplefilter("ignore")
 from dockfit.pipeline.manifest import load_campaign
-from dockfit.identify import cross_validate
+from dockfit.identification import cross_validate
 out = {}
 for path in sys.argv[1:]:
     cv = cross_validate(load_campaign(path))
@@ -92,7 +92,7 @@ def _campaign_csvs(n_camp: int, seed: int, tmp: Path) -> dict[str, list[Path]]:
 
 
 def _new(paths: list[Path]) -> dict[str, Any]:
-    from dockfit.identify import cross_validate
+    from dockfit.identification import cross_validate
     from dockfit.pipeline.manifest import load_campaign
 
     out = {}

@@ -85,7 +85,7 @@ def _identified_point(args: argparse.Namespace) -> dict[str, float]:
     path = getattr(args, "identified", None)
     if not path or getattr(args, "command", None) not in ("simulate", "design"):
         return {}
-    from dockfit.uncertainty.identified import identified_point
+    from dockfit.probability.identified import identified_point
     from dockfit.warn import warn
 
     values, notes = identified_point(path, getattr(args, "k_cp", None))

@@ -23,7 +23,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
         JSON ``mu_c_ef, k_c, b_c, k_p, k_d, m_f, k_f, b_f`` (and ``k_c_max`` ... with
         ``--u0 --d-dc --t-d``) and a text summary.
     """
-    from dockfit.design import design
+    from dockfit.impedance import design
     from dockfit.warn import collect
 
     with collect() as notes:  # what --identified could not give

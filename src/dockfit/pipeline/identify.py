@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 from dockfit.pipeline import CommandOutput
 
 if TYPE_CHECKING:  # pragma: no cover
-    from dockfit.identify import IdentifyResult
+    from dockfit.identification import IdentifyResult
 
 __all__ = ["format_summary", "run"]
 
@@ -61,7 +61,7 @@ def format_summary(res: IdentifyResult) -> str:
             for m in ("theory", "sim", "identified"):
                 v = per[m].mean_abs_pct
                 vals.append("     -" if v is None else f"{v:6.2f}")
-            from dockfit.identify import PAPER_MEAN_ERRORS
+            from dockfit.identification import PAPER_MEAN_ERRORS
 
             lines.append(
                 f"  {q:8s}                        {'  '.join(vals)}      ({PAPER_MEAN_ERRORS[q]:.1f})"
@@ -82,7 +82,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
     CommandOutput
         The spec's JSON (``springs, cases, d_dc, d_dc_stderr, warnings``, plus ``cv``).
     """
-    from dockfit.identify import identify_campaign
+    from dockfit.identification import identify_campaign
     from dockfit.pipeline.manifest import load_campaign
 
     camp = load_campaign(

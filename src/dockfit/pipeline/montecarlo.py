@@ -29,7 +29,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
 
     from dockfit._atomic import atomic_write_text, protect_inputs
     from dockfit.pipeline.sweep import parse_vary
-    from dockfit.uncertainty import montecarlo
+    from dockfit.probability import montecarlo
 
     protect_inputs(getattr(args, "identified", None))
     params = params_from_args(args)

@@ -17,7 +17,7 @@ from dockfit import theory as T  # noqa: N812
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
-    from dockfit.identify.result import CrossValidation, IdentifyResult
+    from dockfit.identification.result import CrossValidation, IdentifyResult
 
 __all__ = [
     "plot_design_map",
@@ -94,7 +94,7 @@ def plot_predicted_vs_measured(cv: CrossValidation, *, axes: Any = None) -> Figu
     Parameters
     ----------
     cv : CrossValidation
-        :func:`dockfit.identify.cross_validate` output (or ``IdentifyResult.cv``).
+        :func:`dockfit.identification.cross_validate` output (or ``IdentifyResult.cv``).
     axes : sequence of three matplotlib Axes, optional
         Where to draw.
 

@@ -9,7 +9,7 @@ import numpy as np
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
-    from dockfit.uncertainty.result import MonteCarloResult
+    from dockfit.probability.result import MonteCarloResult
 
 __all__ = ["plot_montecarlo", "plot_p_docked", "plot_t_tot"]
 

@@ -21,7 +21,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
     from dockfit.campaign import Campaign
-    from dockfit.identify import IdentifyResult
+    from dockfit.identification import IdentifyResult
     from dockfit.report.predictions import Predictions
     from dockfit.report.printed import PrintedDifference, PrintedValues
 
@@ -85,7 +85,7 @@ def build_report(
     Report
         The report; its ``warnings`` hold the identification's and those of this build.
     """
-    from dockfit.identify import identify_campaign
+    from dockfit.identification import identify_campaign
     from dockfit.report.figures import figure_specs, report_figures
     from dockfit.report.notes import report_notes
     from dockfit.report.predictions import predict_cases

@@ -25,7 +25,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
     from dockfit.campaign import Campaign
-    from dockfit.identify import CrossValidation, IdentifyResult
+    from dockfit.identification import CrossValidation, IdentifyResult
     from dockfit.report.predictions import Predictions
 
 __all__ = [

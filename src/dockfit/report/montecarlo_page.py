@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # pragma: no cover
-    from dockfit.uncertainty.result import MonteCarloResult
+    from dockfit.probability.result import MonteCarloResult
 
 __all__ = ["render_montecarlo_page", "write_montecarlo_page"]
 
@@ -48,8 +48,8 @@ def render_montecarlo_page(res: MonteCarloResult) -> str:
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
+    from dockfit.probability.sketch import ALPHA
     from dockfit.report import template
-    from dockfit.uncertainty.sketch import ALPHA
 
     fig = res.plot()
     try:

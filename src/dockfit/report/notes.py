@@ -13,7 +13,7 @@ from dockfit.report._numbers import fmt_mm, fmt_pct
 from dockfit.report.tables import cv_stat
 
 if TYPE_CHECKING:  # pragma: no cover
-    from dockfit.identify import CrossValidation, IdentifyResult
+    from dockfit.identification import CrossValidation, IdentifyResult
     from dockfit.report.printed import PrintedDifference
 
 __all__ = [
@@ -184,7 +184,7 @@ def cross_validation_note(cv: CrossValidation | None) -> str:
     str
         The sentence.
     """
-    from dockfit.identify import PAPER_MEAN_ERRORS
+    from dockfit.identification import PAPER_MEAN_ERRORS
 
     parts = [
         f"{q}: identified {fmt_pct(cv_stat(cv, q, 'identified', 'mean_abs_pct'))}, paper model "

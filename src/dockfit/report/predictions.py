@@ -18,7 +18,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
     from dockfit.campaign import Campaign
-    from dockfit.identify import CVCase, IdentifyResult
+    from dockfit.identification import CVCase, IdentifyResult
     from dockfit.sim import SimResult
 
 __all__ = ["CasePrediction", "Predictions", "campaign_rows", "predict_cases", "simulate_case"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # pragma: no cover
-    from dockfit.identify import IdentifyResult, SpringFit
+    from dockfit.identification import IdentifyResult, SpringFit
     from dockfit.report.model import ReportFigure, ReportTable
 
 __all__ = ["report_summary"]
@@ -53,7 +53,7 @@ def report_summary(
         ``source, d_dc, d_dc_stderr, cv_errors, springs, round_trip, paper_mean_errors,
         tables`` and, with figures, ``figures`` (SI units).
     """
-    from dockfit.identify import PAPER_MEAN_ERRORS
+    from dockfit.identification import PAPER_MEAN_ERRORS
 
     out: dict[str, Any] = {
         "source": source,

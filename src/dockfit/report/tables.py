@@ -14,7 +14,7 @@ from dockfit.report.model import ReportTable
 
 if TYPE_CHECKING:  # pragma: no cover
     from dockfit.campaign import Campaign
-    from dockfit.identify import CrossValidation, IdentifyResult
+    from dockfit.identification import CrossValidation, IdentifyResult
     from dockfit.report.predictions import CasePrediction, Predictions
     from dockfit.report.printed import PrintedDifference, PrintedValues
 
@@ -509,7 +509,7 @@ def cv_errors_table(cv: CrossValidation | None) -> ReportTable:
     """
     import pandas as pd
 
-    from dockfit.identify import PAPER_MEAN_ERRORS
+    from dockfit.identification import PAPER_MEAN_ERRORS
 
     cvt = pd.DataFrame(
         [

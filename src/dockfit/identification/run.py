@@ -11,14 +11,21 @@ from numpy.typing import NDArray
 from dockfit import theory as T  # noqa: N812
 from dockfit._progress import DELAY_S, Progress
 from dockfit.errors import AnalysisError
-from dockfit.identify.bounds import profile_bound
-from dockfit.identify.cavity import CavityFit, fit_cavity
-from dockfit.identify.crossval import cross_validate_arrays
-from dockfit.identify.data import CampaignArrays, spring_groups
-from dockfit.identify.eq13 import Eq13Fit, fit_eq13_k_c, fit_eq13_t_imp, implied_stiffness
-from dockfit.identify.fit import OUTLIER_SIGMA, QUANTITIES, PassiveFit, fit_passive
-from dockfit.identify.model import IDX_B_C, IDX_K_CP, IDX_LOSS, IDX_P, LOSS_MODELS, param_names
-from dockfit.identify.result import (
+from dockfit.identification.bounds import profile_bound
+from dockfit.identification.cavity import CavityFit, fit_cavity
+from dockfit.identification.crossval import cross_validate_arrays
+from dockfit.identification.data import CampaignArrays, spring_groups
+from dockfit.identification.eq13 import Eq13Fit, fit_eq13_k_c, fit_eq13_t_imp, implied_stiffness
+from dockfit.identification.fit import OUTLIER_SIGMA, QUANTITIES, PassiveFit, fit_passive
+from dockfit.identification.model import (
+    IDX_B_C,
+    IDX_K_CP,
+    IDX_LOSS,
+    IDX_P,
+    LOSS_MODELS,
+    param_names,
+)
+from dockfit.identification.result import (
     CaseFit,
     CrossValidation,
     IdentifyResult,

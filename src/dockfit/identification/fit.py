@@ -2,8 +2,8 @@
 
 Per spring (one distinct nominal ``k_cp``) the parameters ``p`` and the loss (``b_c``, or the
 friction ``f_cp`` in the friction model; and ``k_cp`` with ``free_k_cp``) are fitted jointly to the spring's measured ``t_imp`` and ``u_rel_f`` with the
-model of :mod:`dockfit.identify.model`; all springs are solved in lockstep
-(:func:`dockfit.identify.solver.solve_groups`, lmfit's least_squares).
+model of :mod:`dockfit.identification.model`; all springs are solved in lockstep
+(:func:`dockfit.identification.solver.solve_groups`, lmfit's least_squares).
 
 Noise model, per measured quantity (``t_imp``, ``u_rel_f``): the campaign's ``*_stderr`` column
 where given, scaled up by the campaign's scale factor ``S = max(1, sqrt(chi2 / nu))`` when the
@@ -26,8 +26,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit import theory as T  # noqa: N812
-from dockfit.identify.data import CampaignArrays, spring_groups
-from dockfit.identify.model import (
+from dockfit.identification.data import CampaignArrays, spring_groups
+from dockfit.identification.model import (
     IDX_B_C,
     IDX_P,
     Defect,
@@ -36,7 +36,7 @@ from dockfit.identify.model import (
     friction_limit,
     param_names,
 )
-from dockfit.identify.noise import (
+from dockfit.identification.noise import (
     OUTLIER_SIGMA,
     QUANTITIES,
     Measurements,
@@ -45,8 +45,8 @@ from dockfit.identify.noise import (
     outlier_threshold,
     robust_scale,
 )
-from dockfit.identify.problem import Problem, deletion_residuals
-from dockfit.identify.solver import GroupFit, parameter_names
+from dockfit.identification.problem import Problem, deletion_residuals
+from dockfit.identification.solver import GroupFit, parameter_names
 from dockfit.warn import warn
 
 __all__ = [
@@ -206,7 +206,7 @@ class PassiveFit:
         Returns
         -------
         float
-            See :attr:`dockfit.identify.noise.NoiseEstimate.widening`.
+            See :attr:`dockfit.identification.noise.NoiseEstimate.widening`.
         """
         return self.noise[self.quantity(j)].widening
 

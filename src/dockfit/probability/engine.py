@@ -26,10 +26,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from dockfit.errors import FeatureUnavailableError, ParameterError, UsageError
 from dockfit.params import PARAM_KEYS, Params
-from dockfit.uncertainty.dists import Distribution, parse_dist
-from dockfit.uncertainty.identified import IdentifiedDistribution, load_identified
-from dockfit.uncertainty.result import MonteCarloResult
-from dockfit.uncertainty.sketch import LogSketch, wilson_interval
+from dockfit.probability.dists import Distribution, parse_dist
+from dockfit.probability.identified import IdentifiedDistribution, load_identified
+from dockfit.probability.result import MonteCarloResult
+from dockfit.probability.sketch import LogSketch, wilson_interval
 
 __all__ = ["CHUNK_SAMPLES", "TASK_SIMULATIONS", "montecarlo"]
 
@@ -286,7 +286,7 @@ def montecarlo(
         (given here, sampled, or varied).
     dists : mapping or sequence, optional
         Uncertain quantities: ``{"u0": "truncnormal:0.038:0.004:0:inf"}``, a list of
-        ``"NAME=KIND:ARGS"`` strings, or :class:`~dockfit.uncertainty.dists.Distribution`
+        ``"NAME=KIND:ARGS"`` strings, or :class:`~dockfit.probability.dists.Distribution`
         objects (kinds ``normal, uniform, lognormal, truncnormal``).
     samples : int, optional
         Draws per design point (default 2000).

@@ -8,11 +8,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dockfit._optimize import brent_root
-from dockfit.identify._stats import student_t_ppf
-from dockfit.identify.problem import Problem
+from dockfit.identification._stats import student_t_ppf
+from dockfit.identification.problem import Problem
 
 if TYPE_CHECKING:  # pragma: no cover
-    from dockfit.identify.fit import PassiveFit
+    from dockfit.identification.fit import PassiveFit
 
 __all__ = ["ONE_SIDED_95", "profile_bound"]
 

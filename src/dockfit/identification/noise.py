@@ -20,9 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from dockfit.identify._stats import norm_cdf, student_t_ppf, t_widening
-from dockfit.identify.data import CampaignArrays
-from dockfit.identify.model import PassiveModel
+from dockfit.identification._stats import norm_cdf, student_t_ppf, t_widening
+from dockfit.identification.data import CampaignArrays
+from dockfit.identification.model import PassiveModel
 
 __all__ = [
     "OUTLIER_SIGMA",
@@ -135,7 +135,7 @@ class NoiseEstimate:
         """Factor on the standard errors of the parameters resting on this quantity.
 
         1 when the errors are the campaign's (``"stderr"``); with a scale estimated from the
-        scatter, :func:`dockfit.identify._stats.t_widening` of its degrees of freedom, so that
+        scatter, :func:`dockfit.identification._stats.t_widening` of its degrees of freedom, so that
         two standard errors stay a 95 % interval with few cases.
 
         Returns

@@ -21,11 +21,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit import theory as T  # noqa: N812
-from dockfit.identify.cavity import fit_cavity
-from dockfit.identify.data import CampaignArrays
-from dockfit.identify.fit import PassiveFit, fit_passive
-from dockfit.identify.model import IDX_B_C, IDX_K_CP, IDX_P, Defect, PassiveModel
-from dockfit.identify.result import CrossValidation, CVCase, ErrorSummary
+from dockfit.identification.cavity import fit_cavity
+from dockfit.identification.data import CampaignArrays
+from dockfit.identification.fit import PassiveFit, fit_passive
+from dockfit.identification.model import IDX_B_C, IDX_K_CP, IDX_P, Defect, PassiveModel
+from dockfit.identification.result import CrossValidation, CVCase, ErrorSummary
 from dockfit.warn import collect, warn
 
 __all__ = ["cross_validate_arrays", "paper_prediction"]

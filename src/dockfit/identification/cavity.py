@@ -25,9 +25,9 @@ from numpy.typing import NDArray
 from dockfit import theory as T  # noqa: N812
 from dockfit._optimize import brent_root
 from dockfit._robust import mad_sigma
-from dockfit.identify._stats import norm_cdf, student_t_ppf, t_widening
-from dockfit.identify.data import CampaignArrays
-from dockfit.identify.fit import OUTLIER_SIGMA, PassiveFit
+from dockfit.identification._stats import norm_cdf, student_t_ppf, t_widening
+from dockfit.identification.data import CampaignArrays
+from dockfit.identification.fit import OUTLIER_SIGMA, PassiveFit
 from dockfit.warn import warn
 
 __all__ = ["CavityFit", "fit_cavity"]
@@ -59,7 +59,7 @@ class CavityFit:
         Per spring, the covariance of ``d_dc`` with that spring's parameters (p, b_c, k_cp).
     widening : float
         Student-t widening of ``stderr`` when the error was estimated from the scatter
-        (:func:`dockfit.identify._stats.t_widening` of ``n - 1``), else 1.
+        (:func:`dockfit.identification._stats.t_widening` of ``n - 1``), else 1.
     """
 
     d_dc: float

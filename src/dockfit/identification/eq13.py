@@ -25,9 +25,9 @@ from numpy.typing import NDArray
 
 from dockfit import theory as T  # noqa: N812
 from dockfit._robust import mad_sigma
-from dockfit.identify._stats import t_widening
-from dockfit.identify.data import CampaignArrays
-from dockfit.identify.solver import parameter_names, solve_groups
+from dockfit.identification._stats import t_widening
+from dockfit.identification.data import CampaignArrays
+from dockfit.identification.solver import parameter_names, solve_groups
 
 __all__ = [
     "Eq13Fit",
@@ -207,7 +207,7 @@ def fit_eq13_k_c(d: CampaignArrays, springs: list[tuple[float, list[int]]]) -> E
     (``max(1.4826 MAD, 10 % of the median)``) from the spring's median are outliers. The
     error of the column is estimated from its scatter about the fit (``n - 1`` degrees of
     freedom; the standard error widened by their Student-t factor,
-    :func:`dockfit.identify._stats.t_widening`); one case gives ``p_eq13`` without a standard
+    :func:`dockfit.identification._stats.t_widening`); one case gives ``p_eq13`` without a standard
     error.
 
     Parameters

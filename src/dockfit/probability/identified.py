@@ -143,7 +143,7 @@ class IdentifiedDistribution:
         ParameterError
             When fewer than 1 in 1000 draws fall in the physical range.
         """
-        from dockfit.uncertainty.dists import lower_bound
+        from dockfit.probability.dists import lower_bound
 
         out = self._sample_normal(rng, n, lower_bound)
         for nm, (lo, hi) in self.bounded.items():

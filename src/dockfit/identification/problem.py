@@ -7,9 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from dockfit.identify.model import PassiveModel
-from dockfit.identify.noise import Measurements
-from dockfit.identify.solver import GroupFit, solve_groups
+from dockfit.identification.model import PassiveModel
+from dockfit.identification.noise import Measurements
+from dockfit.identification.solver import GroupFit, solve_groups
 
 __all__ = ["Problem", "deletion_residuals", "leverages"]
 

@@ -228,7 +228,7 @@ class FitRecord:
     The fits run scipy's ``least_squares`` directly, with the arguments lmfit's
     ``least_squares`` method passes it (so that the command line does not pay for importing
     lmfit); :meth:`to_lmfit` builds lmfit's own result from this record when a user asks for
-    it (:attr:`GroupFit.result`, :attr:`~dockfit.identify.result.IdentifyResult.lmfit_result`).
+    it (:attr:`GroupFit.result`, :attr:`~dockfit.identification.result.IdentifyResult.lmfit_result`).
 
     Attributes
     ----------

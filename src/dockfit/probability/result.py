@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit._result import ResultBase
-from dockfit.uncertainty.sketch import ALPHA, LogSketch
+from dockfit.probability.sketch import ALPHA, LogSketch
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -62,7 +62,7 @@ class MonteCarloResult(ResultBase):
     p_docked, p_docked_lo, p_docked_hi : ndarray
         P(t_tot >= t_d) among the simulated draws and its 95 % Wilson interval, per point.
     t_tot_q05, t_tot_q50, t_tot_q95 : ndarray
-        Quantiles of t_tot (s; within relative accuracy :data:`~dockfit.uncertainty.sketch.ALPHA`;
+        Quantiles of t_tot (s; within relative accuracy :data:`~dockfit.probability.sketch.ALPHA`;
         ``inf`` when the probe never leaves the drogue).
     n_valid, n_docked, n_failed : ndarray of int
         Simulated draws, docked draws, draws that could not be simulated, per point.

@@ -780,7 +780,7 @@ class LossChoice:
 
 @dataclass
 class IdentifyResult(ResultBase):
-    """What :func:`dockfit.identify.identify_campaign` found.
+    """What :func:`dockfit.identification.identify_campaign` found.
 
     It has the shape of every dockfit result (:class:`dockfit._result.ResultBase`):
     :meth:`to_dict`, :meth:`summary`, :meth:`fit_report`, ``_repr_html_``,
@@ -815,7 +815,7 @@ class IdentifyResult(ResultBase):
         The model, in words.
     outlier_rule : str
         The outlier rule, in words.
-    fit_record : dockfit.identify.solver.FitRecord or None
+    fit_record : dockfit.identification.solver.FitRecord or None
         The final fit of the springs as plain data (see :attr:`lmfit_result`).
     loss_model : LossChoice or None
         The springs' loss model (viscous ``b_c`` or friction ``f_cp``) and why.
@@ -853,7 +853,7 @@ class IdentifyResult(ResultBase):
     def lmfit_result(self) -> Any:
         """lmfit's ``MinimizerResult`` of the final spring fit, or None (lmfit imported here).
 
-        Built from :attr:`fit_record` (:class:`dockfit.identify.solver.FitRecord`): the
+        Built from :attr:`fit_record` (:class:`dockfit.identification.solver.FitRecord`): the
         Parameters (named as :attr:`SpringFit.lmfit_names` says) with bounds, ``vary``,
         ``stderr`` and ``correl``, and lmfit's fit statistics.
         """

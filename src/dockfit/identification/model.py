@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dockfit import theory as T  # noqa: N812
-from dockfit.identify.data import CampaignArrays
+from dockfit.identification.data import CampaignArrays
 from dockfit.params import Params
 from dockfit.warn import warn
 
