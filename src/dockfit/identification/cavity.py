@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.optimize import brentq
 
 from dockfit import theory as T  # noqa: N812
-from dockfit._optimize import brent_root
 from dockfit._robust import mad_sigma
 from dockfit.identification._stats import norm_cdf, student_t_ppf, t_widening
 from dockfit.identification.data import CampaignArrays
@@ -134,7 +134,7 @@ def _extra_sigma(resid: FArr, known: FArr) -> float | None:
     while excess(hi) > 0:
         hi *= 4.0
     lo = 0.0 if all_known else 1e-300  # a case with no other error: s > 0
-    return math.sqrt(brent_root(excess, lo, hi, xtol=1e-18))
+    return math.sqrt(brentq(excess, lo, hi, xtol=1e-18, rtol=1e-15))
 
 
 def fit_cavity(d: CampaignArrays, pf: PassiveFit | None = None) -> CavityFit:

@@ -11,6 +11,7 @@ import contextlib
 import math
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -359,13 +360,8 @@ def _run_figures(runs: dict[str, Any]) -> Iterator[FigureSpec]:
     """Fig. 5 (pose) and Fig. 6 (force) of each analysed run of a manifest campaign."""
     stems = run_stems(list(runs))
     for case, ana in runs.items():
-        for kind, fn, lab in (
-            ("pose", "plot_pose", "Fig. 5: Chaser/Target pose"),
-            ("force", "plot_force", "Fig. 6: F/T force"),
-        ):
-            meth = getattr(ana, fn, None)
-            if meth is not None:
-                yield FigureSpec(f"{stems[case]}_{kind}", f"{lab}, run {case}", meth)
+        for kind, lab in (("pose", "Fig. 5: Chaser/Target pose"), ("force", "Fig. 6: F/T force")):
+            yield FigureSpec(f"{stems[case]}_{kind}", f"{lab}, run {case}", partial(ana.plot, kind))
 
 
 def figure_specs(
