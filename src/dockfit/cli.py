@@ -60,6 +60,13 @@ def _add_params(
     p: argparse.ArgumentParser, *, file_help: str = "experiment parameters TOML"
 ) -> None:
     p.add_argument("--params", metavar="FILE", help=file_help)
+    p.add_argument(
+        "--no-unit-check",
+        dest="no_unit_check",
+        action="store_true",
+        help="accept parameter values outside the plausible ranges of an air-bearing docking "
+        "run (by default such a value is refused with the likely unit mistake named)",
+    )
     g = p.add_argument_group("experiment parameters (override --params and embedded metadata)")
     for flag, key, help_ in _PARAM_FLAGS:
         g.add_argument(flag, dest=key, type=float, metavar="X", help=help_)

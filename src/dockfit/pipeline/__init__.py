@@ -63,14 +63,24 @@ def params_from_args(args: argparse.Namespace, embedded: Params | None = None) -
     Params
         The validated, merged parameters.
     """
+    check = not getattr(args, "no_unit_check", False)
     params = embedded or Params()
+    if check:
+        _check_source(params.known(), "the recording's parameters")
     path = getattr(args, "params", None)
     if path:
-        params = params.merged(load_params_toml(path))
+        from_file = load_params_toml(path)
+        if check:
+            _check_source(from_file.known(), str(path))
+        params = params.merged(from_file)
     ident = _identified_point(args)
     if ident:
         params = params.merged(ident)
     flags = {k: getattr(args, k, None) for k in PARAM_KEYS}
+    if check:
+        _check_source({f"--{k.replace('_', '-')}": v for k, v in flags.items()}, None)
+        _check_source({"--u0": getattr(args, "u0", None)}, None)
+        _check_ranges(args)
     try:
         params = params.merged(flags)
     except ValueError as exc:  # pragma: no cover - argparse already typed them
@@ -78,6 +88,40 @@ def params_from_args(args: argparse.Namespace, embedded: Params | None = None) -
     if "k_cp" in ident:  # --k-cp names the spring; its identified k_cp (--free-k-cp) counts
         params = params.merged({"k_cp": ident["k_cp"]})
     return params.validate()
+
+
+def _check_source(values: dict[str, float | None], source: str | None) -> None:
+    """Refuse implausible values of one source (a flag names itself when ``source`` is None)."""
+    from dockfit.plausible import check_plausible
+
+    for key, v in values.items():
+        name = key.lstrip("-").replace("-", "_")
+        check_plausible(name, v, source or key)
+
+
+def _check_ranges(args: argparse.Namespace) -> None:
+    """Refuse ``--vary`` ends and ``--dist`` locations no docking run can have."""
+    from dockfit.plausible import RANGES, check_plausible
+
+    for spec in getattr(args, "vary", None) or []:
+        name, _, rng = str(spec).partition("=")
+        parts = rng.split(":")
+        if name.strip() in RANGES and len(parts) == 3:
+            for end in parts[:2]:
+                try:
+                    check_plausible(name.strip(), float(end), f"--vary {spec}")
+                except ValueError:
+                    pass  # the grid parser says what is wrong with the syntax
+    for spec in getattr(args, "dist", None) or []:
+        name, _, rest = str(spec).partition("=")
+        kind, _, nums = rest.partition(":")
+        try:
+            first = float(nums.split(":")[0])
+        except ValueError:
+            continue  # parse_dist says what is wrong with the syntax
+        # the location: a normal's mean, a lognormal's median, a uniform's low end
+        if name.strip() in RANGES and kind in ("normal", "truncnormal", "lognormal", "uniform"):
+            check_plausible(name.strip(), first, f"--dist {spec}")
 
 
 def _identified_point(args: argparse.Namespace) -> dict[str, float]:
