@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -90,7 +91,7 @@ def params_from_args(args: argparse.Namespace, embedded: Params | None = None) -
     return params.validate()
 
 
-def _check_source(values: dict[str, float | None], source: str | None) -> None:
+def _check_source(values: Mapping[str, float | None], source: str | None) -> None:
     """Refuse implausible values of one source (a flag names itself when ``source`` is None)."""
     from dockfit.plausible import check_plausible
 
@@ -109,9 +110,10 @@ def _check_ranges(args: argparse.Namespace) -> None:
         if name.strip() in RANGES and len(parts) == 3:
             for end in parts[:2]:
                 try:
-                    check_plausible(name.strip(), float(end), f"--vary {spec}")
+                    value = float(end)
                 except ValueError:
-                    pass  # the grid parser says what is wrong with the syntax
+                    continue  # the grid parser says what is wrong with the syntax
+                check_plausible(name.strip(), value, f"--vary {spec}")
     for spec in getattr(args, "dist", None) or []:
         name, _, rest = str(spec).partition("=")
         kind, _, nums = rest.partition(":")
