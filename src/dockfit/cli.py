@@ -77,8 +77,10 @@ def _add_sim_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--mode",
         choices=("impedance", "passive"),
-        default="impedance",
-        help="impedance controller (eqs. 10-11, 7-8) or passive spring-damper (section IV)",
+        default=None,
+        help="impedance controller (eqs. 10-11, 7-8) or passive spring-damper (section IV); "
+        "default: what the parameters describe: passive for a spring given by k_cp without "
+        "k_c or impedance gains (and with --identified), impedance otherwise",
     )
     p.add_argument("--k-f", dest="k_f", type=float, metavar="X", help="impedance stiffness, N/m")
     p.add_argument("--b-f", dest="b_f", type=float, metavar="X", help="impedance damping, N·s/m")
@@ -151,7 +153,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="exact piecewise solution (default) or the solve_ivp reference",
     )
     _add_identified_point(s)
-    s.set_defaults(mode=None)  # impedance; passive with --identified
     _add_common(s)
 
     d = sub.add_parser("design", help="impedance design (eqs. 8-12, 25) and the k_c_max question")
@@ -180,7 +181,6 @@ def build_parser() -> argparse.ArgumentParser:
     mc = sub.add_parser("montecarlo", help="P(docked) under uncertainty (sampled parameters)")
     _add_params(mc)
     _add_sim_flags(mc)
-    mc.set_defaults(mode=None)
     mc.add_argument(
         "--dist",
         action="append",

@@ -103,7 +103,13 @@ def run(args: argparse.Namespace) -> CommandOutput:
 
     with collect() as notes:  # what --identified could not give
         params = params_from_args(args)
-    mode = args.mode or ("passive" if getattr(args, "identified", None) else "impedance")
+    from dockfit.sim.model import default_mode
+
+    mode = args.mode or default_mode(
+        params,
+        gains=any(getattr(args, k, None) is not None for k in ("k_f", "b_f", "m_f")),
+        identified=bool(getattr(args, "identified", None)),
+    )
     if getattr(args, "u0", None) is None:
         raise ParameterError("simulate needs the closing speed; give --u0 in m/s (e.g. --u0 0.038)")
     kw = {"k_f": getattr(args, "k_f", None), "b_f": getattr(args, "b_f", None),

@@ -88,10 +88,17 @@ def run(args: argparse.Namespace) -> CommandOutput:
     n_pts = int(np.prod([len(v) for v in axes.values()]))
     if n_pts > 2_000_000:
         raise ParameterError(f"the grid has {n_pts} points; keep it below 2,000,000")
+    from dockfit.sim.model import default_mode
+
+    mode = args.mode or default_mode(
+        params,
+        gains=any(getattr(args, k, None) is not None for k in ("k_f", "b_f", "m_f")),
+        varied=list(axes),
+    )
     df = sweep(
         params,
         axes,
-        mode=args.mode,
+        mode=mode,
         u0=getattr(args, "u0", None),
         workers=getattr(args, "workers", None),
         scheduler=getattr(args, "scheduler", None),
@@ -108,10 +115,10 @@ def run(args: argparse.Namespace) -> CommandOutput:
     if csv_path:
         atomic_write_text(csv_path, df.to_csv(index=False, float_format="%.10g"))
     rows = df.to_dict(orient="records")
-    data = {"rows": rows, "n_points": len(df), "varied": list(axes), "mode": args.mode,
+    data = {"rows": rows, "n_points": len(df), "varied": list(axes), "mode": mode,
             "warnings": warnings}  # fmt: skip
     lines = [
-        f"dockfit sweep ({args.mode} mode): {len(df)} points over "
+        f"dockfit sweep ({mode} mode): {len(df)} points over "
         + " x ".join(f"{k} [{v[0]:.6g} .. {v[-1]:.6g}] ({len(v)})" for k, v in axes.items())
     ]
     ok = df["t_imp"].notna()

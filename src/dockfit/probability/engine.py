@@ -293,7 +293,9 @@ def montecarlo(
     seed : int, optional
         Seed (default 0); the result depends only on the inputs and the seed.
     mode : {"impedance", "passive"}, optional
-        Probe model (default: passive with ``identified``, else impedance).
+        Probe model (default: what the parameters describe,
+        :func:`dockfit.sim.model.default_mode`: passive with ``identified`` or for a spring
+        given by ``k_cp`` without ``k_c`` or impedance gains, else impedance).
     u0 : float, optional
         Closing speed (m/s) when it is not sampled or varied.
     grid : mapping of name to array, optional
@@ -339,7 +341,14 @@ def montecarlo(
         names, axes, pts = _grid_points(grid)
         _refuse_overlap(names, dd, "sampled (--dist)")
         if mode is None:
-            mode = "passive" if identified is not None else "impedance"
+            from dockfit.sim.model import default_mode
+
+            mode = default_mode(
+                params,
+                gains=any(v is not None for v in (k_f, b_f, m_f)),
+                varied=[*names, *dd],
+                identified=identified is not None,
+            )
         ident = _identified(identified, mode, params, dd)
         if ident is not None:
             _refuse_overlap(names, ident.sampled, "sampled from --identified")

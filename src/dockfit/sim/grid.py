@@ -227,7 +227,7 @@ def sweep(
     base: Params,
     grid: Mapping[str, ArrayLike] | Sequence[Mapping[str, float]],
     *,
-    mode: str = "impedance",
+    mode: str | None = None,
     u0: float | None = None,
     workers: int | None = 1,
     scheduler: str | None = None,
@@ -246,7 +246,8 @@ def sweep(
         Axes of a Cartesian grid (names: parameter keys, ``u0``, ``k_f``, ``b_f``,
         ``m_f``), or explicit points.
     mode : {"impedance", "passive"}, optional
-        Probe model.
+        Probe model (default: what the parameters describe,
+        :func:`dockfit.sim.model.default_mode`; varying ``k_c`` or a gain means impedance).
     u0 : float, optional
         Closing speed (m/s) when ``u0`` is not varied.
     workers : int, optional
@@ -273,11 +274,15 @@ def sweep(
     import pandas as pd
 
     from dockfit.parallel import run_tasks
-    from dockfit.sim.model import resolve_model
+    from dockfit.sim.model import default_mode, resolve_model
 
     names, points = expand_grid(grid)
     if not points:
         raise ParameterError("the sweep grid is empty; give at least one point")
+    if mode is None:
+        mode = default_mode(
+            base, gains=any(v is not None for v in (k_f, b_f, m_f)), varied=names
+        )
     if workers is not None and workers < 1:
         raise ParameterError(f"--workers {workers} must be at least 1")
     imp = {"k_f": k_f, "b_f": b_f, "m_f": m_f}

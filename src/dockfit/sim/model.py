@@ -13,13 +13,17 @@ All quantities are SI.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dockfit.errors import ParameterError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from dockfit.params import Params
 
 __all__ = [
     "MAX_SCALE_RATIO",
@@ -27,6 +31,7 @@ __all__ = [
     "SIM_RANGES",
     "Model",
     "ResolvedBatch",
+    "default_mode",
     "resolve_arrays",
     "resolve_batch",
     "resolve_model",
@@ -558,3 +563,39 @@ def _contact_matrix(m: Model, preload: float | None = None) -> tuple[FArr, FArr]
     P = m.preload if preload is None else preload
     f = np.array([0.0, 0.0, -P / m.mu_c, P / m.m_pt])
     return A, f
+
+
+#: Names whose presence (given or varied) means an impedance controller.
+IMPEDANCE_NAMES: frozenset[str] = frozenset({"k_c", "k_f", "b_f", "m_f"})
+
+
+def default_mode(
+    params: Params, *, gains: bool = False, varied: Iterable[str] = (), identified: bool = False
+) -> str:
+    """The probe model the parameters describe, when no mode is given (the spec's rule).
+
+    Passive when they describe a passive spring: ``k_cp`` given, no ``k_c`` and no
+    impedance gains (given or varied), or a spring of ``identify``'s output; impedance
+    otherwise.
+
+    Parameters
+    ----------
+    params : Params
+        The base parameters.
+    gains : bool, optional
+        Whether impedance parameters (``k_f``, ``b_f``, ``m_f``) were given.
+    varied : iterable of str, optional
+        Names a grid varies or a study samples (varying ``k_c`` or a gain means impedance).
+    identified : bool, optional
+        Whether the parameters are a spring of ``identify``'s output (always passive).
+
+    Returns
+    -------
+    str
+        ``"passive"`` or ``"impedance"``.
+    """
+    if identified:
+        return "passive"
+    if gains or IMPEDANCE_NAMES & set(varied):
+        return "impedance"
+    return "passive" if params.k_cp is not None and params.k_c is None else "impedance"

@@ -21,7 +21,7 @@ def simulate(
     params: Params,
     u0: float,
     *,
-    mode: str = "impedance",
+    mode: str | None = None,
     k_f: float | None = None,
     b_f: float | None = None,
     m_f: float | None = None,
@@ -40,7 +40,9 @@ def simulate(
     mode : {"impedance", "passive"}, optional
         ``impedance``: controller of eqs. 10-11 (eq. 8 when ``m_f != m_pt``), gains from
         ``k_f, b_f`` (eq. 11) or ``k_p = k_c, k_d = b_c`` (eq. 12); ``passive``: the
-        spring-damper of section IV with the pretension stop when ``p > 0``.
+        spring-damper of section IV with the pretension stop when ``p > 0``. Default: what
+        the parameters describe (:func:`dockfit.sim.model.default_mode`: passive for a
+        spring given by ``k_cp`` without ``k_c`` or impedance gains, else impedance).
     k_f, b_f, m_f : float, optional
         Impedance stiffness (N/m), damping (N·s/m) and mass (kg, default ``m_pt``).
     method : {"exact", "ivp"}, optional
@@ -62,8 +64,10 @@ def simulate(
     from dockfit import theory
     from dockfit.errors import ParameterError
     from dockfit.sim.core import run_exact_checked
-    from dockfit.sim.model import resolve_model
+    from dockfit.sim.model import default_mode, resolve_model
 
+    if mode is None:
+        mode = default_mode(params, gains=any(v is not None for v in (k_f, b_f, m_f)))
     if method not in ("exact", "ivp"):
         raise ParameterError(f"method {method!r} is unknown; use 'exact' or 'ivp'")
     model, resolved = resolve_model(params, u0, mode=mode, k_f=k_f, b_f=b_f, m_f=m_f)
