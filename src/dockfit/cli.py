@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from dockfit import _interrupt
 from dockfit.errors import DockfitError, UsageError
@@ -29,21 +30,91 @@ _PARAM_FLAGS: tuple[tuple[str, str, str], ...] = (
     ("--k-c", "k_c", "equivalent probe stiffness, N/m (default: eq. 13)"),
     ("--b-c", "b_c", "probe damping, N·s/m (default: eq. 20)"),
     ("--f-cp", "f_cp", "Coulomb friction force of the probe's guide, N (default: none)"),
-    ("--k-i", "k_i", "probe-drogue contact stiffness, N/m"),
-    ("--b-i", "b_i", "probe-drogue contact damping, N·s/m"),
-    ("--b-i-frac", "b_i_frac", "contact damping as a fraction of eq. 21"),
-    ("--d-dc", "d_dc", "drogue cavity length, m"),
-    ("--t-d", "t_d", "required docking time, s"),
+    ("--k-i", "k_i", "probe-drogue contact stiffness, N/m (default: 1e5)"),
+    ("--b-i", "b_i", "probe-drogue contact damping, N·s/m (default: from --b-i-frac)"),
+    ("--b-i-frac", "b_i_frac", "contact damping as a fraction of eq. 21 (default: 0.05)"),
+    ("--d-dc", "d_dc", "drogue cavity length, m (the paper's 10.3 mm = 0.0103; default: none)"),
+    ("--t-d", "t_d", "required docking time, s (default: none)"),
 )
 
 
+#: The exit codes, listed once (the top-level help's epilog; README "Errors and exit codes").
+EXIT_CODES = """exit codes:
+  0  success
+  1  internal error (a bug; please report it with --debug)
+  2  usage error (bad flags)
+  3  bad parameters (TOML, flags, metadata, a unit mistake)
+  4  unreadable or malformed input file (format, topics, campaign)
+  5  the data cannot answer (no impact found, a fit that cannot converge)
+  6  output cannot be written
+  7  optional feature unavailable (PDF without reportlab, --scheduler without Dask, ...)
+  130  interrupted (Ctrl-C)"""
+
+#: Where a run can come from (the spec's Inputs), for analyze's help.
+RUN_INPUTS = (
+    "a recording: MCAP (ROS 2 or ROS 1 profile, foxglove poses), a rosbag2 bag folder, its "
+    "metadata.yaml or one of its files (.mcap or .db3), a ROS 1 .bag, or a run manifest TOML "
+    "naming CSV exports (chaser, target, wrench)"
+)
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Help that shows each option's default (when it has one) and keeps the examples' layout."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if (
+            "%(default)" not in text
+            and "default" not in text
+            and action.option_strings
+            and default not in (None, False, [], argparse.SUPPRESS)
+        ):
+            text += " (default: %(default)s)"
+        return text
+
+
+def _close_flags(parser: argparse.ArgumentParser, token: str) -> list[str]:
+    """The options of ``parser`` and its sub-commands that a mistyped ``token`` resembles."""
+    import difflib
+
+    flags: set[str] = set()
+    todo = [parser]
+    while todo:
+        p = todo.pop()
+        for action in p._actions:
+            flags.update(o for o in action.option_strings if o.startswith("--"))
+            if isinstance(action, argparse._SubParsersAction):
+                todo += list(action.choices.values())
+    return difflib.get_close_matches(token.split("=", 1)[0], sorted(flags), n=2, cutoff=0.75)
+
+
 class _Parser(argparse.ArgumentParser):
-    """ArgumentParser whose errors become :class:`UsageError` (one line, exit 2)."""
+    """ArgumentParser whose errors become :class:`UsageError` (one line, exit 2).
+
+    A mistyped flag or command gets a suggestion (``--ouput``: did you mean ``--out``?).
+    """
 
     def error(self, message: str) -> None:  # type: ignore[override]
+        import difflib
+        import re
+
         words = self.prog.split()
         cmd = " ".join(["dockfit", *words[1:]])
-        raise UsageError(f"{message} (see '{cmd} --help')")
+        hint = ""
+        if message.startswith("unrecognized arguments: "):
+            for token in message.removeprefix("unrecognized arguments: ").split():
+                close = _close_flags(self, token) if token.startswith("--") else []
+                if close:
+                    hint = f"; did you mean {' or '.join(close)} (for {token})?"
+                    break
+        m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if m:
+            choices = [c.strip(" '") for c in m.group(2).split(",")]
+            close = difflib.get_close_matches(m.group(1), choices, n=1, cutoff=0.6)
+            if close:
+                hint = f"; did you mean '{close[0]}'?"
+        raise UsageError(f"{message}{hint} (see '{cmd} --help')")
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
@@ -73,7 +144,9 @@ def _add_params(
 
 
 def _add_sim_flags(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--u0", type=float, metavar="M/S", help="closing speed at first contact, m/s")
+    p.add_argument(
+        "--u0", type=float, metavar="M/S", help="closing speed at first contact, m/s (38 mm/s = 0.038)"
+    )
     p.add_argument(
         "--mode",
         choices=("impedance", "passive"),
@@ -82,10 +155,16 @@ def _add_sim_flags(p: argparse.ArgumentParser) -> None:
         "default: what the parameters describe: passive for a spring given by k_cp without "
         "k_c or impedance gains (and with --identified), impedance otherwise",
     )
-    p.add_argument("--k-f", dest="k_f", type=float, metavar="X", help="impedance stiffness, N/m")
-    p.add_argument("--b-f", dest="b_f", type=float, metavar="X", help="impedance damping, N·s/m")
     p.add_argument(
-        "--m-f", dest="m_f", type=float, metavar="X", help="impedance mass, kg (default m_pt)"
+        "--k-f", dest="k_f", type=float, metavar="X",
+        help="impedance stiffness, N/m (default: eq. 25 from k_c)",
+    )
+    p.add_argument(
+        "--b-f", dest="b_f", type=float, metavar="X",
+        help="impedance damping, N·s/m (default: eq. 25 from b_c)",
+    )
+    p.add_argument(
+        "--m-f", dest="m_f", type=float, metavar="X", help="impedance mass, kg (default: m_pt)"
     )
 
 
@@ -113,34 +192,133 @@ def _add_scale(p: argparse.ArgumentParser) -> None:
     )
 
 
+#: Examples per command (run from the repository root; every path is bundled).
+EXAMPLES: dict[str, tuple[str, ...]] = {
+    "analyze": (
+        "dockfit analyze data/runs/A3_passive.mcap",
+        "dockfit analyze data/runs/A3_passive_bag --json -",
+        "dockfit analyze data/runs/A3_passive_csv/run.toml --out run_page",
+    ),
+    "simulate": (
+        "dockfit simulate --params data/paper/spring_A.toml --u0 0.038",
+        "dockfit simulate --params data/paper/spring_A.toml --u0 0.038 --k-c 147",
+        "dockfit simulate --params data/paper/spring_A.toml --u0 0.025 --record run.mcap",
+    ),
+    "design": (
+        "dockfit design --params data/paper/spring_A.toml --u0 0.025",
+        "dockfit design --params data/paper/spring_A.toml --u0 0.038 --t-d 1.2 --json -",
+    ),
+    "sweep": (
+        "dockfit sweep --params data/paper/spring_A.toml --vary u0=0.015:0.04:26",
+        "dockfit sweep --params data/paper/spring_A.toml --u0 0.025 --vary k_c=130:400:28 "
+        "--csv sweep.csv",
+    ),
+    "montecarlo": (
+        "dockfit montecarlo --params data/paper/spring_A.toml "
+        "--dist u0=truncnormal:0.025:0.005:0.005:inf",
+        "dockfit montecarlo --params data/paper/spring_A.toml "
+        "--dist u0=truncnormal:0.025:0.005:0.005:inf --vary k_c=60:300:9 --vary b_c=0.5:5:4 "
+        "--target 0.95 --samples 1000 --out mc",
+    ),
+    "identify": (
+        "dockfit identify data/paper/campaign.csv",
+        "dockfit identify data/paper/campaign.csv --json identified.json",
+        "dockfit identify data/paper/campaign.csv --loss-model viscous",
+    ),
+    "report": (
+        "dockfit report data/paper/campaign.csv --out report",
+        "dockfit report data/paper/campaign.csv --out report --no-pdf",
+    ),
+}
+
+
+def _command(
+    sub: Any, name: str, help_: str, description: str
+) -> argparse.ArgumentParser:
+    """One sub-command's parser, with its description, examples and the exit-code pointer."""
+    import textwrap
+
+    examples = "\n".join(f"  {e}" for e in EXAMPLES[name])
+    parser: argparse.ArgumentParser = sub.add_parser(
+        name,
+        help=help_,
+        description=textwrap.fill(description, 88),
+        epilog=f"examples:\n{examples}\n\nexit codes: see 'dockfit --help'",
+        formatter_class=_Formatter,
+    )
+    return parser
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the ``dockfit`` argument parser.
 
     Returns
     -------
     argparse.ArgumentParser
-        The parser with one sub-parser per command.
+        The parser with one sub-parser per command; each shows its defaults and examples.
     """
+    import textwrap
+
     parser = _Parser(
         prog="dockfit",
-        description="Analyse robotic impact-docking runs and design impedance controllers "
-        "(Mitros, Rekleitis, Patsiaouras, Papadopoulos).",
+        description=textwrap.fill(
+            "Analyse robotic impact-docking runs and design impedance controllers (Mitros, "
+            "Rekleitis, Patsiaouras, Papadopoulos). All values are SI: kg, m, s, N, N/m, "
+            "N·s/m (give 38 mm/s as 0.038).",
+            88,
+        ),
+        epilog="run 'dockfit COMMAND --help' for a command's options and examples\n\n"
+        + EXIT_CODES,
+        formatter_class=_Formatter,
     )
     from dockfit import __version__
 
     parser.add_argument("--version", action="version", version=f"dockfit {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub = parser.add_subparsers(
+        dest="command", metavar="COMMAND", parser_class=_Parser, title="commands"
+    )
 
-    a = sub.add_parser("analyze", help="analyse one recorded run (MCAP or CSV run manifest)")
-    a.add_argument("run", metavar="RUN", help="MCAP file, or run manifest TOML naming CSV files")
+    a = _command(
+        sub,
+        "analyze",
+        "analyse one recorded run: velocities, t_imp, t_tot, the docking verdict",
+        "Analyse one recorded docking run: the velocities before and after the impact (line "
+        "fits with standard errors), t_imp (model-based fit of the force pulse, and the "
+        "paper's threshold method), t_en, t_ex, t_tot (eqs. 3, 24, 1), eq. 2's verdict, and "
+        "the paper's theory beside them.",
+    )
+    a.add_argument("run", metavar="RUN", help=RUN_INPUTS)
     _add_params(a)
-    a.add_argument("--chaser-topic", metavar="T")
-    a.add_argument("--target-topic", metavar="T")
-    a.add_argument("--wrench-topic", metavar="T")
+    a.add_argument(
+        "--chaser-topic",
+        metavar="T",
+        help="the Chaser's pose source: a topic, TOPIC:NAME (a TF child frame or a mocap body "
+        "inside a multi-body topic) or a body name (default: the one pose source whose name "
+        "contains 'chaser')",
+    )
+    a.add_argument(
+        "--target-topic",
+        metavar="T",
+        help="the Target's pose source, as --chaser-topic (default: the one whose name "
+        "contains 'target')",
+    )
+    a.add_argument(
+        "--wrench-topic",
+        metavar="T",
+        help="the F/T topic, of any supported wrench type (default: the recording's one "
+        "wrench topic)",
+    )
     a.add_argument("--out", metavar="DIR", help="write a per-run HTML report with figures")
     _add_common(a)
 
-    s = sub.add_parser("simulate", help="simulate one impact (eqs. 4-7, Kelvin-Voigt contact)")
+    s = _command(
+        sub,
+        "simulate",
+        "simulate one impact (eqs. 4-7, Kelvin-Voigt contact)",
+        "Simulate the 1-D Chaser / probe tip / Target impact (eqs. 4-7) with Kelvin-Voigt "
+        "probe-drogue contact, solved exactly phase by phase, from first contact (Target at "
+        "rest, closing speed --u0) to final separation.",
+    )
     _add_params(s)
     _add_sim_flags(s)
     s.add_argument("--record", metavar="OUT.mcap", help="also write the testbed twin recording")
@@ -150,21 +328,34 @@ def build_parser() -> argparse.ArgumentParser:
         "--method",
         choices=("exact", "ivp"),
         default="exact",
-        help="exact piecewise solution (default) or the solve_ivp reference",
+        help="exact piecewise solution, or the solve_ivp reference",
     )
     _add_identified_point(s)
     _add_common(s)
 
-    d = sub.add_parser("design", help="impedance design (eqs. 8-12, 25) and the k_c_max question")
+    d = _command(
+        sub,
+        "design",
+        "impedance design (eqs. 8-12, 25) and the largest k_c that docks",
+        "Impedance design from the passive probe: mu_c,ef (eq. 9), the gains k_p, k_d (eq. "
+        "12) and the impedance parameters k_f, b_f (eq. 25); with --u0, d_dc and t_d, the "
+        "largest k_c (and its k_f, b_f) with t_tot >= t_d, by the theory and by simulation.",
+    )
     _add_params(d)
     d.add_argument("--u0", type=float, metavar="M/S", help="closing speed, m/s")
     d.add_argument(
-        "--m-f", dest="m_f", type=float, metavar="X", help="impedance mass, kg (default m_pt)"
+        "--m-f", dest="m_f", type=float, metavar="X", help="impedance mass, kg (default: m_pt)"
     )
     _add_identified_point(d)
     _add_common(d)
 
-    w = sub.add_parser("sweep", help="evaluate a parameter grid")
+    w = _command(
+        sub,
+        "sweep",
+        "evaluate a parameter grid (t_imp, u_rel_f, t_tot, docked per point)",
+        "Simulate every point of a grid over any parameter and u0, and tabulate t_imp, "
+        "u_rel_f, t_tot and the verdict per point.",
+    )
     _add_params(w)
     _add_sim_flags(w)
     w.add_argument(
@@ -178,7 +369,14 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scale(w)
     _add_common(w)
 
-    mc = sub.add_parser("montecarlo", help="P(docked) under uncertainty (sampled parameters)")
+    mc = _command(
+        sub,
+        "montecarlo",
+        "P(docked) under uncertainty (sampled parameters, every draw simulated)",
+        "Docking probability under uncertainty: eq. 2 over sampled parameters, every draw "
+        "simulated; P(docked) with its 95 % Wilson interval and the t_tot quantiles, per "
+        "point of an optional design grid.",
+    )
     _add_params(mc)
     _add_sim_flags(mc)
     mc.add_argument(
@@ -217,7 +415,14 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scale(mc)
     _add_common(mc)
 
-    i = sub.add_parser("identify", help="identify model parameters from a campaign")
+    i = _command(
+        sub,
+        "identify",
+        "identify model parameters from a campaign (p, losses, d_dc, with standard errors)",
+        "Identify the parameters a campaign determines: per spring the physical pretension p "
+        "(and eq. 13's p_eq13), the losses (probe damping b_c or the guide's friction f_cp), "
+        "the cavity length d_dc, with standard errors; outlying cases flagged.",
+    )
     i.add_argument("campaign", metavar="CAMPAIGN", help="campaign CSV or campaign manifest TOML")
     i.add_argument("--free-k-cp", action="store_true", help="fit k_cp too (eq. 13)")
     i.add_argument(
@@ -225,12 +430,19 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("auto", "viscous", "friction"),
         default="auto",
         help="the springs' losses: the probe damper b_c, the guide's Coulomb friction f_cp, or "
-        "(default) the one that fits the campaign better",
+        "auto: the one that fits the campaign better (default: auto)",
     )
     _add_scale(i)
     _add_common(i)
 
-    r = sub.add_parser("report", help="campaign report: HTML, PDF, tables as CSV and LaTeX")
+    r = _command(
+        sub,
+        "report",
+        "campaign report: the paper's Tables 1-3 and figures as HTML, PDF, CSV and LaTeX",
+        "Write the campaign report: the theory / experiment / simulation error tables (the "
+        "paper's Tables 1-3), the identified parameters and the figures, as report.html, "
+        "report.pdf and each table as CSV and LaTeX.",
+    )
     r.add_argument("campaign", metavar="CAMPAIGN", help="campaign CSV or campaign manifest TOML")
     r.add_argument("--out", metavar="DIR", required=True, help="output folder")
     r.add_argument("--no-pdf", action="store_true", help="skip the PDF")
