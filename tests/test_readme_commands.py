@@ -1,0 +1,76 @@
+"""Every command the README shows runs as written, from the repository root, in order.
+
+A command with a placeholder in capitals (``RUN``, ``BAG``, ``FILE.mcap``, ``HEAD``) is an
+illustration, not a command, and is left out. The set-up and development lines (virtualenv,
+pip, pytest, ruff, the notebook renderer) are what ``.ci/run`` itself runs, and are left out
+here too; every ``dockfit`` command runs, in a folder holding the repository's ``data/``.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PLACEHOLDER = re.compile(r"\b[A-Z][A-Z0-9_]{2,}\b")
+
+
+def readme_commands(text: str) -> list[str]:
+    """The shell commands of the README's code blocks (continuations joined, comments cut)."""
+    out = []
+    for lang, block in re.findall(r"```([a-z]*)\n(.*?)```", text, flags=re.S):
+        if lang in ("toml", "text", "python"):
+            continue
+        for line in re.sub(r"\\\n\s*", " ", block).splitlines():
+            cmd = line.split("  #")[0].strip()
+            if cmd:
+                out.append(cmd)
+    return out
+
+
+COMMANDS = readme_commands((ROOT / "README.md").read_text(encoding="utf-8"))
+RUNNABLE = [
+    c for c in COMMANDS
+    if c.startswith("dockfit ") and not PLACEHOLDER.search(c.replace("--", " "))
+]  # fmt: skip
+
+
+def test_the_readme_shows_runnable_commands_and_names_its_placeholders():
+    assert len(RUNNABLE) >= 8, RUNNABLE
+    for c in COMMANDS:  # every command is runnable, a placeholder example, or set-up
+        assert (
+            c in RUNNABLE
+            or PLACEHOLDER.search(c)
+            or c.startswith(("python3 -m venv", ".venv/bin/", "dask "))
+        ), c
+
+
+def test_placeholders_are_in_capitals():
+    """No lower-case stand-in (run.mcap, campaign.csv) that looks like a real path."""
+    for c in RUNNABLE:
+        for tok in shlex.split(c)[1:]:
+            if "/" in tok or tok.endswith((".mcap", ".bag", ".csv", ".toml", ".json", ".db3")):
+                written = tok in ("identified.json",) or tok.endswith((".csv", "/")) and (
+                    "--csv" in c or "--out" in c
+                )
+                assert written or (ROOT / tok).exists() or tok.startswith(("/", "mc/", "tcp:")), (
+                    c, tok
+                )
+
+
+@pytest.mark.slow
+def test_every_readme_command_runs_in_order(tmp_path):
+    (tmp_path / "data").symlink_to(ROOT / "data")
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    for c in RUNNABLE:
+        argv = shlex.split(c)
+        r = subprocess.run([sys.executable, "-m", "dockfit", *argv[1:]], cwd=tmp_path,
+                           capture_output=True, text=True, env=env)  # fmt: skip
+        assert r.returncode == 0, (c, r.stderr[-2000:])
+        assert "Traceback" not in r.stderr, c
