@@ -29,7 +29,8 @@ class ReportTable:
     title : str
         Heading.
     frame : pandas.DataFrame
-        The values (numbers unrounded; units in the column names).
+        The values (units in the column names), rounded to 12 significant digits on
+        construction so that floating point's last bits never flip a printed digit.
     caption : str
         Explanation under the table.
     """
@@ -38,6 +39,11 @@ class ReportTable:
     title: str
     frame: pd.DataFrame
     caption: str = ""
+
+    def __post_init__(self) -> None:
+        from dockfit.report._numbers import stable_frame
+
+        self.frame = stable_frame(self.frame)
 
     def to_pandas(self) -> pd.DataFrame:
         """The table's values as a new DataFrame (a copy; units in the column names).
@@ -136,7 +142,10 @@ class Report:
         dict
             JSON-able (``source, d_dc, ..., tables, figures, warnings``).
         """
-        return {**self.summary, "warnings": self.warnings}
+        from dockfit.report._numbers import stable
+
+        out: dict[str, Any] = stable({**self.summary, "warnings": self.warnings})
+        return out
 
     def to_pandas(self) -> dict[str, pd.DataFrame]:
         """Every table as a DataFrame (copies), by table name, in report order.

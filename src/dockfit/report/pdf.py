@@ -181,6 +181,7 @@ def render_pdf(report: Report) -> bytes:
         bottomMargin=12 * mm,
         title=report.title,
         author="dockfit",
+        invariant=1,  # no creation date or random id in the file: the same report, the same bytes
     )
     lay = _layout(page)
     story = _front(report, lay)
