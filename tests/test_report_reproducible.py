@@ -53,12 +53,14 @@ def test_stable_rounding_absorbs_last_bit_noise():
     rng = np.random.default_rng(4)
     x = rng.uniform(1e-6, 1e3, 2000)
     noisy = x * (1 + rng.uniform(-2e-14, 2e-14, x.size))
-    for fmt in ("%.6g", "%.4g", "%.3f"):
-        assert [fmt % stable(float(a)) for a in x] == [fmt % stable(float(b)) for b in noisy]
+    for spec in (".6g", ".4g", ".3f"):
+        assert [format(stable(float(a)), spec) for a in x] == [
+            format(stable(float(b)), spec) for b in noisy
+        ]
     # an edge on purpose: 0.0744045(5) from both sides
     edge = 0.07440455
     lo, hi = edge * (1 - 3e-15), edge * (1 + 3e-15)
-    assert "%.6g" % stable(lo) == "%.6g" % stable(hi)  # the stable value prints one way
+    assert f"{stable(lo):.6g}" == f"{stable(hi):.6g}"  # the stable value prints one way
     assert stable({"a": [1.0 / 3.0, None, "x", True]}) == {"a": [float(f"{1/3:.{STABLE_DIGITS}g}"), None, "x", True]}
 
 
