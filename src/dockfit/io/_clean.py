@@ -14,7 +14,18 @@ from dockfit.errors import InputError
 from dockfit.io.recording import PoseSeries, WrenchSeries
 from dockfit.warn import warn
 
-__all__ = ["clean_pose", "clean_wrench"]
+__all__ = ["ROUTINE_NOTES", "clean_pose", "clean_wrench"]
+
+#: The routine data-quality notes of the cleaning (untracked samples, duplicated stamps,
+#: gaps): messages a user can read but not act on. The command line folds them into one line
+#: per run (:func:`dockfit.pipeline.fold_data_notes`); the JSON's ``warnings`` keep them whole.
+#: Each pattern names the series (``who``) and what was seen.
+ROUTINE_NOTES: tuple[str, ...] = (
+    r"^(?P<who>[^:]+): dropped (?P<n>\d+) of (?P<of>\d+) untracked or NaN pose sample\(s\)$",
+    r"^(?P<who>[^:]+): dropped (?P<dup>\d+) sample\(s\) with duplicated timestamps$",
+    r"^(?P<who>[^:]+): (?P<gaps>\d+) gap\(s\) in the timestamps, the longest "
+    r"(?P<longest>[0-9.e+-]+) s \(median step [0-9.e+-]+ ms\)$",
+)
 
 #: A sample farther than this from the median of its neighbours is a mocap glitch (m).
 JUMP_M = 0.02

@@ -17,7 +17,7 @@ from typing import Any
 from dockfit.errors import ParameterError
 from dockfit.params import PARAM_KEYS, Params, load_params_toml
 
-__all__ = ["CommandOutput", "dispatch", "emit", "params_from_args"]
+__all__ = ["CommandOutput", "dispatch", "emit", "fold_data_notes", "params_from_args"]
 
 _COMMANDS = {
     "analyze": "dockfit.pipeline.analyze",
@@ -197,8 +197,53 @@ def emit(out: CommandOutput, args: argparse.Namespace) -> None:
     # Every output is complete: a Ctrl-C from here on changes nothing, so it is ignored and
     # the warnings are printed whole (an interrupted run prints only the one error line).
     _interrupt.ignore_from_now()
-    for w in out.warnings:
+    for w in fold_data_notes(out.warnings):
         print(f"dockfit: warning: {w}", file=sys.stderr)
+
+
+def fold_data_notes(warnings: list[str]) -> list[str]:
+    """The warnings for the terminal: the routine data-quality notes folded into one line.
+
+    Untracked samples, duplicated stamps and gaps (:data:`dockfit.io._clean.ROUTINE_NOTES`)
+    are facts about the recording that the user cannot act on; one line says them all, per
+    series, and points to the JSON, whose ``warnings`` keep every note whole. Every other
+    warning is printed as it is, in order.
+
+    Parameters
+    ----------
+    warnings : list of str
+        The command's warnings.
+
+    Returns
+    -------
+    list of str
+        The lines to print: the data-quality line first (when there are such notes), then
+        the others.
+    """
+    import re
+
+    from dockfit.io._clean import ROUTINE_NOTES
+
+    patterns = [re.compile(p) for p in ROUTINE_NOTES]
+    per: dict[str, list[str]] = {}
+    rest: list[str] = []
+    for w in warnings:
+        m = next((m for p in patterns if (m := p.match(w))), None)
+        if m is None:
+            rest.append(w)
+            continue
+        g = m.groupdict()
+        if g.get("n"):
+            said = f"{g['n']} of {g['of']} samples untracked"
+        elif g.get("dup"):
+            said = f"{g['dup']} duplicated stamps"
+        else:
+            said = f"{g['gaps']} gap(s) up to {g['longest']} s"
+        per.setdefault(g["who"], []).append(said)
+    if not per:
+        return rest
+    body = "; ".join(f"{who}: {', '.join(said)}" for who, said in per.items())
+    return [f"data quality: {body} (dropped and bridged; details in the JSON's warnings)", *rest]
 
 
 def _write_stdout(text: str, *, what: str) -> None:
