@@ -127,8 +127,8 @@ def test_committed_report_has_the_round_trip_and_p_eq13():
     with (REPORT / "round_trip.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert [r["case"] for r in rows] == list(pd.read_csv(DATA / "campaign.csv")["case"])
-    assert {"t_imp exp (s)", "t_imp sim (s)", "z t_imp", "u_rel_f exp (mm/s)"} <= set(rows[0])
-    zs = [abs(float(r["z u_rel_f"])) for r in rows]
+    assert {"t_imp exp (s)", "t_imp sim (s)", "z t_imp (1)", "u_rel_f exp (mm/s)"} <= set(rows[0])
+    zs = [abs(float(r["z u_rel_f (1)"])) for r in rows]
     assert max(zs) < 3
     with (REPORT / "identified_cases.csv").open() as fh:
         cases = {r["case"]: r for r in csv.DictReader(fh)}

@@ -318,7 +318,7 @@ def test_round_trip_table_and_pretension_note(paper_report):
         z = (float(r["u_rel_f exp (mm/s)"]) - float(r["u_rel_f sim (mm/s)"])) / float(
             r["sigma u_rel_f (mm/s)"]
         )
-        assert z == pytest.approx(float(r["z u_rel_f"]), rel=1e-4, abs=1e-4)
+        assert z == pytest.approx(float(r["z u_rel_f (1)"]), rel=1e-4, abs=1e-4)
         assert abs(z) < 3
     assert rows["C-3"]["t_imp exp (s)"] == "" and float(rows["C-3"]["t_imp sim (s)"]) > 0
     with (paper_report / "identified_springs.csv").open() as fh:
