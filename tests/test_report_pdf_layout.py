@@ -47,7 +47,7 @@ def test_every_number_of_every_table_is_whole_in_the_pdf(built: tuple[object, Pa
     page_w = words.pop()[1]["width"]
     texts = {w["text"] for _, w in words}
     for _, w in words:  # nothing runs off the page
-        assert 0 <= w["x0"] and w["x1"] <= page_w, w
+        assert w["x0"] >= 0 and w["x1"] <= page_w, w
     missing, seen = [], 0
     for t in rep.tables:
         for row in t.frame.itertuples(index=False):
@@ -61,19 +61,18 @@ def test_every_number_of_every_table_is_whole_in_the_pdf(built: tuple[object, Pa
     assert not missing, missing[:20]  # a number split over two lines would be missing here
 
 
-def test_the_widest_table_is_laid_out_within_the_page(paper_report: Path) -> None:
-    from reportlab.lib.pagesizes import A4, landscape
-
-    from dockfit.report.pdf import _chunks, _layout  # the layout under test
-    from dockfit.report import format_cell
-
-    lay = _layout(landscape(A4))
-    with (paper_report / "identified_springs.csv").open(newline="") as fh:
-        rows = list(csv.reader(fh))
-    assert len(rows[0]) >= 18
-    blocks, _ = _chunks([rows[0], *[[format_cell(v) for v in r] for r in rows[1:]]], lay)
-    for _cells, widths in blocks:
-        assert sum(widths) <= lay.width + 1e-6
+def test_the_widest_table_is_on_one_page_width(built: tuple[object, Path]) -> None:
+    """Identified parameters per spring (18 columns): every header word and value is in the PDF."""
+    rep, out = built
+    words = _pdf_words(out / "report.pdf")
+    page_w = words.pop()[1]["width"]
+    page = next(i for i, w in words if w["text"] == "Identified")
+    on_page = [w for i, w in words if i == page]
+    assert max(w["x1"] for w in on_page) <= page_w
+    texts = {w["text"] for w in on_page}
+    for header in rep.table("identified_springs").frame.columns:
+        for word in str(header).split():
+            assert word in texts, word  # no header word broken either
 
 
 def test_headers_carry_units(paper_report: Path) -> None:
