@@ -66,13 +66,19 @@ def test_the_widest_table_is_on_one_page_width(built: tuple[object, Path]) -> No
     rep, out = built
     words = _pdf_words(out / "report.pdf")
     page_w = words.pop()[1]["width"]
-    page = next(i for i, w in words if w["text"] == "Identified")
+    pages = sorted({i for i, _ in words})
+    header_words = [w for h in rep.table("identified_springs").frame.columns for w in str(h).split()]
+
+    def score(i: int) -> int:
+        t = {w["text"] for j, w in words if j == i}
+        return sum(w in t for w in header_words)
+
+    page = max(pages, key=score)  # the page the table is on
     on_page = [w for i, w in words if i == page]
     assert max(w["x1"] for w in on_page) <= page_w
     texts = {w["text"] for w in on_page}
-    for header in rep.table("identified_springs").frame.columns:
-        for word in str(header).split():
-            assert word in texts, word  # no header word broken either
+    for word in header_words:
+        assert word in texts, word  # no header word broken either
 
 
 def test_headers_carry_units(paper_report: Path) -> None:
