@@ -6,6 +6,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from dockfit.probability.result import labelled
+
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
@@ -73,18 +75,26 @@ def plot_p_docked(result: MonteCarloResult, ax: Any = None, *, target: float | N
         P = result.p_docked.reshape(x.size, y.size).T
         LO = result.p_docked_lo.reshape(x.size, y.size).T
         mesh = ax.pcolormesh(x, y, P, shading="nearest", vmin=0.0, vmax=1.0, cmap="viridis")
-        ax.figure.colorbar(mesh, ax=ax, label="P(docked)")
+        ax.figure.colorbar(mesh, ax=ax, label="P(docked) (1)")
         if x.size > 1 and y.size > 1:
-            for Z, ls in ((P, "-"), (LO, "--")):
+            # the design criterion (lower 95 % bound = target) in red, thick: it must stand out
+            # on every colour of the map; P = target itself thin and dashed beside it
+            for Z, style in ((LO, {"colors": "red", "linewidths": 2.5, "linestyles": "-"}),
+                             (P, {"colors": "white", "linewidths": 1.2, "linestyles": "--"})):
                 if np.nanmin(Z) < tgt < np.nanmax(Z):
-                    ax.contour(x, y, Z, levels=[tgt], colors="white", linestyles=ls, linewidths=1.5)
-        ax.set_xlabel(names[0])
-        ax.set_ylabel(names[1])
-        ax.set_title(f"P(docked), contour P = {tgt:g} (dashed: lower 95 % bound)")
+                    ax.contour(x, y, Z, levels=[tgt], **style)  # fmt: skip
+        answer = [r for r in result.design_answer(tgt) if r.get(f"{names[0]}_max") is not None]
+        if answer:  # the stiffest setting that meets the target, per value of the other name
+            ax.plot([r[f"{names[0]}_max"] for r in answer], [r[names[1]] for r in answer], "o",
+                    ms=7, mfc="red", mec="white", label="design answer")  # fmt: skip
+            ax.legend(loc="upper right", fontsize=8)
+        ax.set_xlabel(labelled(names[0]))
+        ax.set_ylabel(labelled(names[1]))
+        ax.set_title(f"P(docked): red, lower 95 % bound = {tgt:g}; dashed, P = {tgt:g}")
     else:
         if len(names) == 1:
             x = result.grid[:, 0]
-            ax.set_xlabel(names[0])
+            ax.set_xlabel(labelled(names[0]))
         else:
             x = np.arange(result.n_points, dtype=float)
             ax.set_xlabel("grid point")
@@ -92,7 +102,7 @@ def plot_p_docked(result: MonteCarloResult, ax: Any = None, *, target: float | N
         ax.plot(x, result.p_docked, "o-", ms=3, label="P(docked)")
         ax.axhline(tgt, color="k", ls="--", lw=1, label=f"target {tgt:g}")
         ax.set_ylim(-0.02, 1.02)
-        ax.set_ylabel("P(docked)")
+        ax.set_ylabel("P(docked) (1)")
         ax.legend(loc="best")
     fig: Figure = ax.figure
     return fig
@@ -142,7 +152,7 @@ def plot_t_tot(result: MonteCarloResult, ax: Any = None, *, point: int = 0) -> F
     if result.t_d is not None:
         ax.axvline(result.t_d, color="C3", lw=2, label=f"t_d = {result.t_d:g} s")
     ax.set_xlabel("t_tot (s)")
-    ax.set_ylabel("fraction of draws")
+    ax.set_ylabel("fraction of draws (1)")
     ax.set_title(
         f"P(docked) = {result.p_docked[point]:.4f} "
         f"[{result.p_docked_lo[point]:.4f}, {result.p_docked_hi[point]:.4f}]"

@@ -164,6 +164,7 @@ def plot_cross_axis(res: RunAnalysis, ax: Any = None) -> Figure:
     lat = res.approach.lateral
     normal = res.approach.plane_normal
     t_start, t_end = _contact_s(res)
+    extra: tuple[list[Any], list[str]] = ([], [])
     if rec is not None:
         for name, s, col in (("Chaser", rec.chaser, "C0"), ("Target", rec.target, "C1")):
             ok = np.all(np.isfinite(s.position_m), axis=1)
@@ -187,11 +188,18 @@ def plot_cross_axis(res: RunAnalysis, ax: Any = None) -> Figure:
             step = max(1, t.size // 4000)
             ax2.plot(t[::step], yaw[::step], "-", lw=0.8, color="C2", label="Chaser yaw")
             ax2.set_ylabel("Chaser yaw change (deg)", color="C2")
+            extra = ax2.get_legend_handles_labels()
     ax.axvspan(t_start, t_end, color="0.85")
     ax.set_xlabel(_TIME_LABEL)
     ax.set_ylabel("position across the axis (mm)")
     ax.set_title("Cross-axis motion and Chaser yaw (cf. paper Fig. 5, y and rotation)")
-    ax.legend(loc="upper left", fontsize=8)
+    handles, labels = ax.get_legend_handles_labels()
+    handles, labels = handles + extra[0], labels + extra[1]
+    # below the time axis, outside the data: it never covers the curves (the yaw included)
+    ax.legend(
+        handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, fontsize=8,
+        frameon=False, markerscale=4,
+    )  # fmt: skip
     return ax.figure  # type: ignore[no-any-return]
 
 

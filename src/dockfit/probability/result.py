@@ -32,6 +32,34 @@ POINT_KEYS: tuple[str, ...] = (
 )
 
 
+#: SI unit of each name a study may vary or sample, for axes and table headers.
+NAME_UNITS: dict[str, str] = {
+    "m_c": "kg", "m_t": "kg", "m_pt": "kg", "k_cp": "N/m", "p": "m", "p_eq13": "m",
+    "k_c": "N/m", "b_c": "N·s/m", "f_cp": "N", "k_i": "N/m", "b_i": "N·s/m", "b_i_frac": "1",
+    "d_dc": "m", "t_d": "s", "u0": "m/s", "k_f": "N/m", "b_f": "N·s/m", "m_f": "kg",
+}  # fmt: skip
+
+#: The stiffness names the design answer maximises (the paper's k_c, or the controller's k_f).
+STIFFNESS_NAMES: tuple[str, ...] = ("k_c", "k_f", "k_cp")
+
+
+def labelled(name: str) -> str:
+    """A varied or sampled name with its SI unit, for an axis or a column (``k_c (N/m)``).
+
+    Parameters
+    ----------
+    name : str
+        A parameter key, ``u0`` or an impedance parameter.
+
+    Returns
+    -------
+    str
+        ``name (unit)``, or the name alone when it has no unit.
+    """
+    unit = NAME_UNITS.get(name)
+    return f"{name} ({unit})" if unit else name
+
+
 def _f(v: float) -> float | None:
     return None if math.isnan(v) else float(v)
 
@@ -134,6 +162,46 @@ class MonteCarloResult(ResultBase):
         d["n_failed"] = int(self.n_failed[i])
         return d
 
+    def design_answer(self, target: float | None = None) -> list[dict[str, Any]]:
+        """The design answer: per setting of the other varied names, the stiffest that docks.
+
+        For a grid that varies a stiffness (``k_c``, else ``k_f`` or ``k_cp``): for each
+        combination of the other varied names (each ``b_c``, say), the largest stiffness
+        whose lower 95 % bound of P(docked) is at least ``target``: the stiffest probe that
+        still docks with that confidence (t_tot falls as the stiffness rises, eqs. 1, 14).
+
+        Parameters
+        ----------
+        target : float, optional
+            The probability (default: the study's ``--target``, else 0.95).
+
+        Returns
+        -------
+        list of dict
+            One row per combination: the other names' values, ``<stiffness>_max`` (None when
+            no grid value meets the target) and its ``p_docked_lo``; empty when the grid
+            varies no stiffness.
+        """
+        tgt = target if target is not None else (self.target if self.target is not None else 0.95)
+        stiff = next((n for n in STIFFNESS_NAMES if n in self.grid_names), None)
+        if stiff is None:
+            return []
+        j = self.grid_names.index(stiff)
+        others = [n for n in self.grid_names if n != stiff]
+        groups: dict[tuple[float, ...], list[int]] = {}
+        for i in range(self.n_points):
+            key = tuple(float(self.grid[i, self.grid_names.index(n)]) for n in others)
+            groups.setdefault(key, []).append(i)
+        rows = []
+        for key, idx in groups.items():
+            ok = [i for i in idx if np.isfinite(self.p_docked_lo[i]) and self.p_docked_lo[i] >= tgt]
+            best = max(ok, key=lambda i: self.grid[i, j]) if ok else None
+            row: dict[str, Any] = dict(zip(others, key, strict=True))
+            row[f"{stiff}_max"] = None if best is None else float(self.grid[best, j])
+            row["p_docked_lo"] = None if best is None else _f(float(self.p_docked_lo[best]))
+            rows.append(row)
+        return rows
+
     def to_dict(self) -> dict[str, Any]:
         """Return the JSON object of ``dockfit montecarlo``.
 
@@ -155,6 +223,8 @@ class MonteCarloResult(ResultBase):
         if self.target is not None:
             d["target"] = self.target
             d["target_met"] = list(self.target_met or [])
+        if self.grid_names and self.design_answer():
+            d["design_answer"] = self.design_answer()
         d["mode"] = self.mode
         d["uncertain"] = list(self.uncertain)
         d["t_tot_accuracy"] = ALPHA
@@ -237,13 +307,42 @@ class MonteCarloResult(ResultBase):
                 f"q95 {self.t_tot_q95[0]:.4g} s" + (f"  (t_d = {self.t_d:g} s)" if self.t_d else "")
             )
         else:
-            i = int(np.nanargmax(self.p_docked_lo)) if np.any(~np.isnan(self.p_docked_lo)) else 0
             lines.append(
-                f"  P(docked) {np.nanmin(self.p_docked):.4f} .. {np.nanmax(self.p_docked):.4f}; "
-                "best lower bound at "
-                + ", ".join(f"{n} = {self.grid[i, j]:.6g}" for j, n in enumerate(self.grid_names))
-                + f": {self.p_docked_lo[i]:.4f}"
+                f"  P(docked) {np.nanmin(self.p_docked):.4f} .. {np.nanmax(self.p_docked):.4f} "
+                "over the grid"
             )
+            answer = self.design_answer()
+            if answer:
+                tgt = self.target if self.target is not None else 0.95
+                stiff = next(k for k in answer[0] if k.endswith("_max"))
+                name = stiff.removesuffix("_max")
+                per = [k for k in answer[0] if k not in (stiff, "p_docked_lo")]
+                lines.append(
+                    f"  design answer: the largest {name} whose lower 95 % bound of P(docked) "
+                    f"is >= {tgt:g}" + (f", per {', '.join(per)}" if per else "")
+                )
+                unit = NAME_UNITS.get(name, "")
+                for row in answer:
+                    at = ", ".join(
+                        f"{k} = {v:.4g} {NAME_UNITS.get(k, '')}".rstrip()
+                        for k, v in row.items()
+                        if k not in (stiff, "p_docked_lo")
+                    )
+                    got = (
+                        "none of the grid docks"
+                        if row[stiff] is None
+                        else f"{name} = {row[stiff]:.4g} {unit} (lower bound {row['p_docked_lo']:.4f})"
+                    )
+                    lines.append(f"    {at + ': ' if at else ''}{got}")
+            else:
+                i = int(np.nanargmax(self.p_docked_lo)) if np.any(~np.isnan(self.p_docked_lo)) else 0
+                lines.append(
+                    "  largest lower bound at "
+                    + ", ".join(
+                        f"{n} = {self.grid[i, j]:.6g}" for j, n in enumerate(self.grid_names)
+                    )
+                    + f": {self.p_docked_lo[i]:.4f}"
+                )
         if self.target is not None:
             lines.append(
                 f"  target P >= {self.target:g} (lower 95 % bound): met at "

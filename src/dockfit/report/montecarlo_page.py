@@ -68,7 +68,28 @@ def render_montecarlo_page(res: MonteCarloResult) -> str:
         if res.target is not None:
             row.append("yes" if i in met else "no")
         rows.append(row)
+    from dockfit.probability.result import labelled
+
+    units = {"p_docked": "1", "p_docked_lo": "1", "p_docked_hi": "1", "t_tot_q05": "s",
+             "t_tot_q50": "s", "t_tot_q95": "s", "n_valid": "count", "n_failed": "count"}  # fmt: skip
+    headers = [
+        f"{c} ({units[c]})" if c in units else (labelled(c) if c != "target_met" else c)
+        for c in columns
+    ]
+    answer = res.design_answer() if res.grid_names else []
+    answer_cols = list(answer[0]) if answer else []
+    answer_rows = [[_fmt(r[c]) if r[c] is not None else "none docks" for c in answer_cols]
+                   for r in answer]  # fmt: skip
+    answer_headers = [
+        "lower 95 % bound of P(docked) (1)"
+        if c == "p_docked_lo"
+        else (f"largest {labelled(c.removesuffix('_max'))}" if c.endswith("_max") else labelled(c))
+        for c in answer_cols
+    ]
     return template(_TEMPLATE).render(
+        answer_headers=answer_headers,
+        answer_rows=answer_rows,
+        answer_target=res.target if res.target is not None else 0.95,
         mode=res.mode,
         samples=res.samples,
         seed=res.seed,
@@ -78,7 +99,7 @@ def render_montecarlo_page(res: MonteCarloResult) -> str:
         figure=png,
         target=res.target,
         n_met=len(met),
-        columns=columns,
+        columns=headers,
         rows=rows,
         truncated=max(0, res.n_points - _MAX_ROWS),
         warnings=res.warnings,

@@ -48,6 +48,15 @@ def _figures(res: RunAnalysis) -> dict[str, str]:
     return out
 
 
+#: SI unit of each theory key shown on the page (eqs. 1-24; ``1`` for ratios).
+THEORY_UNITS: dict[str, str] = {
+    "t_imp": "s", "u_rel_f": "m/s", "restitution": "1", "t_en": "s", "t_ex": "s",
+    "t_tot": "s", "k_c": "N/m", "b_c": "N·s/m", "k_i": "N/m", "b_i": "N·s/m", "k": "N/m",
+    "b": "N·s/m", "zeta": "1", "omega_0": "rad/s", "omega_d": "rad/s", "mu": "kg",
+    "u_rel_0_used": "m/s", "p_eq13": "m", "A": "m", "mu_c_ef": "kg",
+}  # fmt: skip
+
+
 def render_run_page(res: RunAnalysis, *, run_label: str = "") -> str:
     """Render the HTML page of one analysed run.
 
@@ -70,9 +79,13 @@ def render_run_page(res: RunAnalysis, *, run_label: str = "") -> str:
     if rec is not None:
         for role, s in (("Chaser", rec.chaser), ("Target", rec.target), ("F/T", rec.wrench)):
             topics.append((role, s.topic, s.frame_id, len(s)))
-    params = [(k, v) for k, v in res.params.to_dict().items() if v is not None]
+    from dockfit.params import PARAM_UNITS
+
+    params = [
+        (k, v, PARAM_UNITS.get(k, "")) for k, v in res.params.to_dict().items() if v is not None
+    ]
     theo = [
-        (k, v)
+        (k, v, THEORY_UNITS.get(k, ""))
         for k, v in res.theory.to_dict().items()
         if k != "missing" and isinstance(v, (int, float)) and not isinstance(v, bool)
     ]
