@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import re
 import sys
 import time
 from collections.abc import Sequence
@@ -118,6 +119,48 @@ def execute(path: Path) -> Any:
     return nb
 
 
+#: Inline ``$...$`` and display ``$$...$$`` math in a rendered markdown cell, and the code
+#: spans and elements to leave alone.
+_MATH = re.compile(r"(<code>.*?</code>|<pre>.*?</pre>)|\$\$(.+?)\$\$|\$([^$\n]+?)\$", flags=re.S)
+#: A rendered markdown cell of nbconvert's lab template.
+_MARKDOWN_CELL = re.compile(
+    r'(<div class="[^"]*jp-MarkdownOutput[^"]*"[^>]*>)(.*?)(</div>)', flags=re.S
+)
+#: The CDN MathJax block nbconvert's template adds (the page must work offline).
+_MATHJAX = re.compile(r"<!-- Load mathjax -->.*?<!-- End of mathjax configuration -->", flags=re.S)
+#: The template's require.js from a CDN (for widgets, which these notebooks do not use).
+_REQUIRE_JS = re.compile(r'<script src="https://[^"]*/require(\.min)?\.js"></script>\s*')
+
+
+def math_to_mathml(html_text: str) -> str:
+    """Typeset the TeX math of rendered markdown as MathML (browsers render it natively).
+
+    Parameters
+    ----------
+    html_text : str
+        HTML of a rendered markdown cell, its ``$...$`` / ``$$...$$`` left as text (as
+        nbconvert leaves them for MathJax).
+
+    Returns
+    -------
+    str
+        The same HTML with every math span outside ``<code>`` and ``<pre>`` replaced by a
+        ``<math>`` element (latex2mathml).
+    """
+    import html
+
+    from latex2mathml.converter import convert
+
+    def one(m: re.Match[str]) -> str:
+        if m.group(1):
+            return m.group(1)
+        display = m.group(2) is not None
+        tex = html.unescape(m.group(2) if display else m.group(3)).strip()
+        return str(convert(tex, display="block" if display else "inline"))
+
+    return _MATH.sub(one, html_text)
+
+
 def to_html(nb: Any, digest: str) -> str:
     """The executed notebook as one self-contained HTML page.
 
@@ -137,6 +180,9 @@ def to_html(nb: Any, digest: str) -> str:
 
     exporter = HTMLExporter(template_name="lab", embed_images=True)  # type: ignore[no-untyped-call]
     body, _ = exporter.from_notebook_node(nb)
+    body = _MARKDOWN_CELL.sub(lambda m: m.group(1) + math_to_mathml(m.group(2)) + m.group(3), body)
+    body = _MATHJAX.sub("<!-- math typeset as MathML at build time: no script, works offline -->", body)
+    body = _REQUIRE_JS.sub("", body)
     meta = f'<meta name="{DIGEST_META}" content="{digest}">'
     return body.replace("<head>", "<head>\n" + meta, 1)
 

@@ -212,6 +212,32 @@ def test_page_shows_the_stored_notebook(path):
     _check_page(PAGES / f"{path.stem}.html", path)
 
 
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_page_works_offline_with_its_math_typeset(path):
+    """Math is MathML made at build time: no MathJax, no script from a CDN, no raw TeX."""
+    page = (PAGES / f"{path.stem}.html").read_text(encoding="utf-8")
+    assert "mathjax" not in page.lower()
+    assert not re.search(r'<script[^>]+src="https?://', page), "a script from the network"
+    nb = nbformat.read(path, as_version=4)
+    has_math = any(
+        c.cell_type == "markdown" and re.search(r"\$[^$\n]+\$", c.source) for c in nb.cells
+    )
+    if has_math:
+        assert "<math " in page
+    for m in re.finditer(r'<div class="[^"]*jp-MarkdownOutput[^"]*"[^>]*>(.*?)</div>', page, re.S):
+        text = re.sub(r"<code>.*?</code>|<pre>.*?</pre>", "", m.group(1), flags=re.S)
+        assert not re.search(r"\$[^$\s][^$\n]*\$", text), text[:200]
+
+
+def test_math_is_typeset_outside_code_only():
+    spec = importlib.util.spec_from_file_location("render", ROOT / "notebooks" / "render.py")
+    render = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(render)
+    out = render.math_to_mathml("a <code>$x$</code> b $t_{tot} \\ge t_d$ c $$k = 1$$")
+    assert "<code>$x$</code>" in out
+    assert out.count("<math ") == 2 and 'display="block"' in out and "<msub>" in out
+
+
 def test_page_check_catches_a_stale_page(tmp_path):
     nb = nbformat.read(NOTEBOOKS[0], as_version=4)
     first = next(c for c in nb.cells if c.cell_type == "code")
