@@ -20,7 +20,7 @@ from dockfit.cli import main
 from dockfit.params import Params
 from dockfit.sim import simulate
 from dockfit.sim.batch import ModelBatch, run_batch_exact
-from dockfit.sim.core import run_exact
+from dockfit.sim.core import Model, run_exact
 from dockfit.sim.model import resolve_model
 
 MASSES = {"m_c": 23.0, "m_t": 15.1, "m_pt": 0.003}
@@ -194,12 +194,145 @@ def test_batch_runs_friction_samples_exactly():
         models.append(m)
         us.append(0.02)
     res = run_batch_exact(ModelBatch.from_models(models), np.array(us))
-    assert res.n_fallback == 2  # stick / slip are run by the exact per-sample solver
+    assert res.n_fallback == 0  # stick and slip are batched
     for i, m in enumerate(models):
         tr = run_exact(m, us[i])
         ci = tr.contact_intervals
-        assert res.t_imp[i] == pytest.approx(ci[-1, 1] - ci[0, 0], rel=1e-12)
+        assert res.t_imp[i] == pytest.approx(ci[-1, 1] - ci[0, 0], rel=1e-9)
     assert res.u_rel_f[0] > res.u_rel_f[1] > res.u_rel_f[2]
+
+
+# -- the batched stick-slip against run_exact and an event-based solve_ivp -------------------
+
+
+def _friction_models(seed: int, n: int) -> tuple[list[Model], np.ndarray]:
+    """Passive springs with and without pretension and the impedance probe (some eq. 8
+    feed-through), with guide friction 0-0.15 N: m_pt 3 g-3 kg, k 100-400 N/m, b_c 0-4,
+    u0 5-50 mm/s, k_i 1e4-1e7 N/m, b_i_frac 0.01-0.1."""
+    rng = np.random.default_rng(seed)
+    models, u0s = [], []
+    for _ in range(n):
+        kind = str(rng.choice(["pretension", "passive", "impedance"]))
+        m_pt = float(10 ** rng.uniform(math.log10(0.003), math.log10(3.0)))
+        common = dict(m_c=23.0, m_t=15.1, m_pt=m_pt, k_i=float(10 ** rng.uniform(4, 7)),
+                      b_i_frac=float(rng.uniform(0.01, 0.1)), f_cp=float(rng.uniform(0.0, 0.15)),
+                      b_c=float(rng.uniform(0.0, 4.0)))  # fmt: skip
+        k = float(rng.uniform(100.0, 400.0))
+        u0 = float(rng.uniform(0.005, 0.05))
+        if kind == "pretension":
+            prm = Params(**common, k_cp=k, p=float(rng.uniform(0.0, 0.003)))
+            m, _ = resolve_model(prm, u0, mode="passive")
+        elif kind == "passive":
+            m, _ = resolve_model(Params(**common, k_cp=k), u0, mode="passive")
+        else:
+            m_f = m_pt * float(rng.uniform(0.5, 3)) if rng.random() < 0.3 else None
+            m, _ = resolve_model(Params(**common, k_c=k), u0, m_f=m_f)
+        models.append(m)
+        u0s.append(u0)
+    return models, np.array(u0s)
+
+
+#: After the last contact the reference solvers may report more of the tip's sliding to rest
+#: (run_exact follows it; solve_ivp checks the separation bound only at its window ends).
+_AFTER = {"slide_end", "stop_hit"}
+
+
+def _same_events(got: list[tuple[float, str]], ref: list[tuple[float, str]], scale: float,
+                 rtol: float) -> None:  # fmt: skip
+    kg = [k for _, k in got]
+    kr = [k for _, k in ref]
+    last = max(i for i, k in enumerate(kr) if k == "contact_end")
+    assert len(kg) > last and kg == kr[: len(kg)], (kg, kr)
+    assert set(kr[len(kg) :]) <= _AFTER and set(kg[last + 1 :]) <= _AFTER, (kg, kr)
+    tg = np.array([t for t, _ in got])
+    tr = np.array([t for t, _ in ref])[: len(kg)]
+    assert np.max(np.abs(tg - tr)) <= rtol * scale, (kg, np.max(np.abs(tg - tr)) / scale)
+
+
+def _u_rel_f(m: Model, y: np.ndarray) -> float:
+    return float(y[5] - (m.m_c * y[1] + m.m_pt * y[3]) / m.M_c)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_batch_stick_slip_is_run_exact_event_by_event(seed: int) -> None:
+    models, u0 = _friction_models(seed, 150)
+    b = run_batch_exact(models, u0, record_events=True)
+    assert b.n_fallback == 0 and b.ok.all()
+    seen = {k for ev in b.events or [] for _, k in ev}
+    assert {"slip", "slide_end", "stop_lift", "stop_hit", "contact_start", "contact_end"} <= seen
+    assert (b.n_contacts > 1).any() and (b.n_contacts == 1).any()
+    for i, (m, u) in enumerate(zip(models, u0, strict=True)):
+        tr = run_exact(m, float(u))
+        ci = tr.contact_intervals
+        assert b.events is not None
+        _same_events(b.events[i], tr.events, float(ci[-1, 1]), 1e-9)
+        assert b.t_imp[i] == pytest.approx(ci[-1, 1], rel=1e-9)
+        assert b.u_rel_f[i] == pytest.approx(_u_rel_f(m, tr.final_state), rel=1e-9, abs=1e-12)
+        assert b.peak_force[i] == pytest.approx(tr.peak_force, rel=1e-9)
+        assert b.n_contacts[i] == len(ci)
+
+
+@pytest.mark.parametrize("seed", [pytest.param(2), pytest.param(3, marks=pytest.mark.slow)])
+def test_batch_stick_slip_is_an_event_based_solve_ivp(seed: int) -> None:
+    """The same switching rules written on the physical state and integrated by Radau with
+    terminal events (dockfit.sim.reference): events, t_imp and u_rel_f to 1e-8."""
+    from dockfit.sim.reference import run_ivp
+
+    models, u0 = _friction_models(seed, 14 if seed == 2 else 60)
+    b = run_batch_exact(models, u0, record_events=True)
+    assert b.n_fallback == 0
+    for i, (m, u) in enumerate(zip(models, u0, strict=True)):
+        ref = run_ivp(m, float(u))
+        ci = ref.contact_intervals
+        assert b.events is not None
+        _same_events(b.events[i], ref.events, float(ci[-1, 1]), 1e-8)
+        assert b.t_imp[i] == pytest.approx(ci[-1, 1], rel=1e-8)
+        assert b.u_rel_f[i] == pytest.approx(_u_rel_f(m, ref.final_state), abs=1e-8 * float(u))
+
+
+FRICTION_CASES = {
+    # no pretension: the tip slides, sticks, slips and slides again
+    "held-then-slip": (Params(**MASSES, k_cp=220.0, b_c=0.5, f_cp=0.08), 0.015, "passive"),
+    # pretension and friction: the lift needs preload + friction
+    "pretension-lift": (Params(**MASSES, k_cp=130.0, p=0.002, b_c=0.3, f_cp=0.05), 0.02,
+                        "passive"),
+    # friction beyond the spring force at the peak: held compressed, no spring-back
+    "held-compressed": (Params(**MASSES, k_cp=150.0, b_c=0.0, f_cp=0.3), 0.01, "passive"),
+    "heavy-tip": (Params(m_c=23.0, m_t=15.1, m_pt=2.0, k_cp=200.0, p=0.001, b_c=1.0, f_cp=0.1),
+                  0.03, "passive"),
+    "impedance": (Params(**MASSES, k_c=147.0, b_c=0.2, f_cp=0.06), 0.025, "impedance"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(FRICTION_CASES))
+def test_named_friction_cases_match_run_exact_and_solve_ivp(name: str) -> None:
+    from dockfit.sim.reference import run_ivp
+
+    p, u0, mode = FRICTION_CASES[name]
+    m, _ = resolve_model(p, u0, mode=mode)
+    b = run_batch_exact([m], np.array([u0]), record_events=True)
+    assert b.n_fallback == 0 and b.events is not None
+    tr = run_exact(m, u0)
+    ci = tr.contact_intervals
+    _same_events(b.events[0], tr.events, float(ci[-1, 1]), 1e-9)
+    assert b.u_rel_f[0] == pytest.approx(_u_rel_f(m, tr.final_state), rel=1e-9, abs=1e-12)
+    ref = run_ivp(m, u0)
+    _same_events(b.events[0], ref.events, float(ci[-1, 1]), 1e-8)
+    kinds = [k for _, k in b.events[0]]
+    if name == "held-then-slip":
+        assert {"slip", "slide_end"} <= set(kinds)
+    if name == "pretension-lift":
+        assert "stop_lift" in kinds
+    if name == "held-compressed":
+        assert b.u_rel_f[0] == pytest.approx(0.0, abs=1e-12) or b.u_rel_f[0] < 0.2 * u0
+
+
+def test_a_friction_sample_does_not_depend_on_its_batch() -> None:
+    models, u0 = _friction_models(5, 30)
+    full = run_batch_exact(models, u0)
+    for i in (0, 7, 29):
+        one = run_batch_exact([models[i]], u0[i : i + 1])
+        assert (one.t_imp[0], one.u_rel_f[0]) == (full.t_imp[i], full.u_rel_f[i])
 
 
 def test_cli_takes_f_cp_and_refuses_a_negative_one(capsys):

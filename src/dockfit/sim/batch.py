@@ -17,7 +17,16 @@ F     free flight, tip free        2x2 ``(s, s')`` closed form, Chaser-Target ga
 FS    free flight, tip on stop     uniform motion
 ====  ===========================  =====================================================
 
-and each group is scanned for its next switching-function root on a per-sample grid with
+With the guide's Coulomb friction (``friction > 0``) a sliding tip is in group C or F with
+``sigma * friction`` added to the constant probe force (its equilibrium moves; the modes do
+not) and ends its slide where ``s'`` returns to zero (``slide_end``); a tip at rest on the
+base (group CS or FS, held at the deflection it stopped at) slips where the force the
+friction must supply leaves ``[-friction, friction]`` (``slip``), or lifts off its stop
+beyond ``preload + friction``: Coulomb's law as :func:`~dockfit.sim.core.run_exact` applies
+it. With friction a run ends at the proof of final separation (the tip's later sliding to
+rest changes no output); run_exact's trajectory also follows it there.
+
+Each group is scanned for its next switching-function root on a per-sample grid with
 the step rule of :class:`dockfit.sim.core._Grid` (bounded by the periods and time
 constants of the modes still significant, growing geometrically from the phase start),
 with the same cubic-Hermite guard against near-grazing, the same back-off when a switch
@@ -62,8 +71,8 @@ _LOG_TINY = math.log(1e-17)
 MAX_BATCH_EVENTS = 400
 
 # event kinds (codes) and their names
-EV_START, EV_END, EV_LIFT, EV_HIT, EV_FINAL = 0, 1, 2, 3, 4
-EVENT_NAMES = ("contact_start", "contact_end", "stop_lift", "stop_hit", "final")
+EV_START, EV_END, EV_LIFT, EV_HIT, EV_FINAL, EV_SLIP, EV_SLIDE = 0, 1, 2, 3, 4, 5, 6
+EVENT_NAMES = ("contact_start", "contact_end", "stop_lift", "stop_hit", "final", "slip", "slide_end")
 
 _FIELDS = ("m_c", "m_pt", "m_t", "k_p", "k_d", "gamma", "preload", "k_i", "b_i", "friction")
 
@@ -85,8 +94,7 @@ class ModelBatch:
     k_i, b_i : ndarray
         Kelvin-Voigt contact stiffness (N/m) and damping (N·s/m).
     friction : ndarray, optional
-        Coulomb friction of the probe's guide, N (default none). Samples with friction are
-        run by :func:`~dockfit.sim.core.run_exact` (stick and slip are not batched).
+        Coulomb friction of the probe's guide, N (default none): exact stick and slip.
     """
 
     m_c: FArr
@@ -210,11 +218,15 @@ class _Pre:
     thr_lift: FArr
     scale: FArr
     pret: BArr
+    fric: BArr
+    a_hold: FArr
     # contact, tip free (4x4)
     lam: CArr
     V: CArr
     Vinv: CArr
     weq: FArr
+    weq_p: FArr
+    weq_m: FArr
     good4: BArr
     wt: FArr
     n_slots: IArr
@@ -257,6 +269,17 @@ def _precompute(mb: ModelBatch) -> _Pre:
         if np.any(pl & good):
             sel = np.flatnonzero(pl & good)
             weq[sel] = -np.linalg.solve(A_[sel], f[sel][:, :, None])[:, :, 0]
+        # a sliding tip adds sigma * friction to the constant probe force
+        weq_p = np.zeros((n, 4))
+        weq_m = np.zeros((n, 4))
+        fr = (mb.friction > 0) & good
+        if np.any(fr):
+            sel = np.flatnonzero(fr)
+            for P, out in ((mb.preload + mb.friction, weq_p), (mb.preload - mb.friction, weq_m)):
+                fP = np.zeros((sel.size, 4))
+                fP[:, 2] = -P[sel] / mu_c[sel]
+                fP[:, 3] = P[sel] / mb.m_pt[sel]
+                out[sel] = -np.linalg.solve(A_[sel], fP[:, :, None])[:, :, 0]
     good4 = good & np.isfinite(cond) & (cond < _COND_MAX) & np.all(np.isfinite(lam), axis=1)
     # modes in real form: one slot per real eigenvalue and per conjugate pair (the member
     # with positive imaginary part, weight 2), those slots first; the rest get weight 0
@@ -270,10 +293,12 @@ def _precompute(mb: ModelBatch) -> _Pre:
     n_slots = np.sum(wt > 0, axis=1)
     return _Pre(
         mb=mb, M_c=M_c, mu_c=mu_c, mu_2=mu_2, r=r,
-        thr_lift=mb.preload * M_c / mb.m_c,
+        thr_lift=(mb.preload + mb.friction) * M_c / mb.m_c,
         scale=math.pi * np.sqrt(mu_2 / mb.k_p),
         pret=mb.preload > 0,
-        lam=lam, V=V, Vinv=Vinv, weq=weq, good4=good4, wt=wt, n_slots=n_slots,
+        fric=mb.friction > 0,
+        a_hold=mb.m_c / M_c - mb.gamma,
+        lam=lam, V=V, Vinv=Vinv, weq=weq, weq_p=weq_p, weq_m=weq_m, good4=good4, wt=wt, n_slots=n_slots,
         cs_a=-mb.b_i / (2.0 * mu_2), cs_det=mb.k_i / mu_2,
         f_a=-mb.k_d / (2.0 * mu_c), f_det=mb.k_p / mu_c,
         f_seq=np.where(pl, -mb.preload / mb.k_p, 0.0),
@@ -346,11 +371,17 @@ class _Group:
     contact: bool = False
     k_first: int = _K  # grid points of the first scan chunk
 
-    def __init__(self, pre: _Pre, idx: IArr, w0: FArr) -> None:
+    def __init__(self, pre: _Pre, idx: IArr, w0: FArr, sig: FArr | None = None) -> None:
         self.pre = pre
         self.idx = idx
         self.n = idx.size
         self.w0 = w0  # (n, 4): s, d, sd, dd at the phase start
+        # sliding direction (+1, -1; 0 without friction or stuck) and the constant part of
+        # the probe force, N: preload + sigma * friction
+        self.sgn = np.zeros(self.n) if sig is None else sig
+        self.fric = pre.fric[idx]
+        self.fric_any = bool(self.fric.any())
+        self.P = pre.mb.preload[idx] + self.sgn * pre.mb.friction[idx]
         self.k_i = pre.mb.k_i[idx]
         self.b_i = pre.mb.b_i[idx]
         self.enabled = np.ones((len(self.kinds), self.n), bool)
@@ -441,6 +472,18 @@ class _Group:
             elif kind == EV_LIFT:
                 G[j] = ki * d + bi * dd - self.pre.thr_lift[self.idx[rows]][:, None]
                 Gd[j] = ki * dd + bi * ddd
+            elif kind == EV_SLIDE:
+                sg = self.sgn[rows][:, None]
+                G[j], Gd[j] = -sg * sd, -sg * _sdd
+            elif kind == EV_SLIP:
+                # |D| - friction, D the force the friction must supply to hold the tip
+                ii = self.idx[rows]
+                mb = self.pre.mb
+                a = self.pre.a_hold[ii][:, None]
+                D = a * (ki * d + bi * dd) - (mb.k_p[ii][:, None] * s + mb.preload[ii][:, None])
+                sg = np.where(D >= 0, 1.0, -1.0)
+                G[j] = np.abs(D) - mb.friction[ii][:, None]
+                Gd[j] = sg * a * (ki * dd + bi * ddd)
             off = ~self.enabled[j, rows]
             if off.any():
                 G[j][off] = -np.inf
@@ -482,15 +525,20 @@ class _Group:
 class _GroupC(_Group):
     """Contact with the tip free of its stop: the 4x4 affine system (modal, real form)."""
 
-    kinds = (EV_END, EV_HIT)
+    kinds = (EV_END, EV_HIT, EV_SLIDE)
     contact = True
     k_first = 96
 
-    def __init__(self, pre: _Pre, idx: IArr, w0: FArr) -> None:
-        super().__init__(pre, idx, w0)
+    def __init__(self, pre: _Pre, idx: IArr, w0: FArr, sig: FArr | None = None) -> None:
+        super().__init__(pre, idx, w0, sig)
         lam = pre.lam[idx]
         self.lam = lam
         weq = pre.weq[idx]
+        if self.fric_any:
+            weq = np.where(
+                (self.sgn > 0)[:, None], pre.weq_p[idx], np.where((self.sgn < 0)[:, None],
+                                                                  pre.weq_m[idx], weq)
+            )  # fmt: skip
         self.weq = weq
         u = (w0 - weq).astype(complex)
         Vinv = pre.Vinv[idx]
@@ -507,18 +555,22 @@ class _GroupC(_Group):
         self.max_slots = int(self.slots.max()) if self.n else 0
         self.pret_any = bool(pre.pret[idx].any())
         self.enabled[1] = pre.pret[idx]
+        self.enabled[2] = self.sgn != 0
         wt = pre.wt[idx]
         aF = self.k_i[:, None] * Vc[:, 1, :] + self.b_i[:, None] * Vc[:, 3, :]
         funcs = [aF, aF * lam]
-        if self.pret_any:
+        if self.pret_any or self.fric_any:
             funcs += [Vc[:, 0, :], Vc[:, 0, :] * lam]
+        if self.fric_any:
+            funcs += [Vc[:, 0, :] * lam * lam]
         # f(tau) = f_eq + sum_slots exp(sig tau) (A cos(om tau) - B sin(om tau))
         self.cA = [wt * a.real for a in funcs]
         self.cB = [wt * a.imag for a in funcs]
         self.F_eq = self.k_i * weq[:, 1] + self.b_i * weq[:, 3]
         # a slot's share of each functional's magnitude: on the scan grid a slot decayed
         # below 1e-17 of it (far under the sum's own rounding) is left out
-        consts = [np.abs(self.F_eq), np.zeros(self.n), np.abs(weq[:, 0]), np.zeros(self.n)]
+        consts = [np.abs(self.F_eq), np.zeros(self.n), np.abs(weq[:, 0]), np.zeros(self.n),
+                  np.zeros(self.n)]  # fmt: skip
         rel = np.zeros((self.n, 4))
         for A, B, c0 in zip(self.cA, self.cB, consts, strict=False):
             amp = np.abs(A) + np.abs(B)
@@ -532,7 +584,7 @@ class _GroupC(_Group):
     def _funcs(
         self, tau: FArr, rows: IArr, which: Sequence[int], *, scan: bool = False
     ) -> list[FArr]:
-        """Functionals ``which`` (0: F_i, 1: F_i', 2: s, 3: s') minus their constant part.
+        """Functionals ``which`` (0: F_i, 1: F_i', 2: s, 3: s', 4: s'') minus their constant part.
 
         With ``scan`` (grid values, used only to bracket roots) a slot whose contribution
         is below 1e-17 of the functional's magnitude from the chunk start on is skipped.
@@ -567,21 +619,32 @@ class _GroupC(_Group):
         return out
 
     def switching(self, tau: FArr, rows: IArr) -> tuple[FArr, FArr, FArr | None, FArr | None]:
-        fs = self._funcs(tau, rows, (0, 1, 2, 3) if self.pret_any else (0, 1), scan=True)
+        which = [0, 1] + ([2, 3] if self.pret_any else []) + ([3, 4] if self.fric_any else [])
+        which = sorted(set(which))
+        got = self._funcs(tau, rows, which, scan=True)
+        fs = dict(zip(which, got, strict=True))
         F = fs[0] + self.F_eq[rows][:, None]
-        G = np.empty((2, *tau.shape))
+        G = np.empty((3, *tau.shape))
         Gd = np.empty_like(G)
         G[0], Gd[0] = -F, -fs[1]
         if self.pret_any:
             G[1] = -(fs[2] + self.weq[rows, 0][:, None])
             Gd[1] = -fs[3]
-            off = ~self.enabled[1, rows]
-            if off.any():
-                G[1][off] = -np.inf
-                Gd[1][off] = 0.0
         else:
             G[1] = -np.inf
             Gd[1] = 0.0
+        if self.fric_any:
+            sg = self.sgn[rows][:, None]
+            G[2] = -sg * fs[3]
+            Gd[2] = -sg * fs[4]
+        else:
+            G[2] = -np.inf
+            Gd[2] = 0.0
+        for j in (1, 2):
+            off = ~self.enabled[j, rows]
+            if off.any():
+                G[j][off] = -np.inf
+                Gd[j][off] = 0.0
         return G, Gd, None, F
 
     def event_g(self, j: int, tau: FArr, rows: IArr) -> FArr:
@@ -589,6 +652,10 @@ class _GroupC(_Group):
         if j == 0:
             fs = self._funcs(tau[:, None], rows, (0,))
             return -(fs[0][:, 0] + self.F_eq[rows])
+        if j == 2:
+            fs = self._funcs(tau[:, None], rows, (3,))
+            g = -self.sgn[rows] * fs[0][:, 0]
+            return np.where(self.enabled[2, rows], g, -np.inf)
         fs = self._funcs(tau[:, None], rows, (2,))
         g = -(fs[0][:, 0] + self.weq[rows, 0])
         return np.where(self.enabled[1, rows], g, -np.inf)
@@ -618,12 +685,17 @@ class _GroupC(_Group):
 class _GroupCS(_Group):
     """Contact with the tip on its stop: the 2x2 system of ``delta`` on the two-body mass."""
 
-    kinds = (EV_END, EV_LIFT)
+    kinds = (EV_END, EV_LIFT, EV_SLIP)
     contact = True
     k_first = 64
 
-    def __init__(self, pre: _Pre, idx: IArr, w0: FArr) -> None:
-        super().__init__(pre, idx, w0)
+    def __init__(self, pre: _Pre, idx: IArr, w0: FArr, sig: FArr | None = None) -> None:
+        super().__init__(pre, idx, w0, sig)
+        # on its pretension stop the tip lifts; held by friction elsewhere, it slips
+        self.s0 = w0[:, 0]
+        at_stop = pre.pret[idx] & (self.s0 == 0.0)
+        self.enabled[1] = at_stop | ~self.fric
+        self.enabled[2] = self.fric & ~at_stop
         self.a = pre.cs_a[idx]
         self.det = pre.cs_det[idx]
         self.disc, self.q, self.mags, self.rates = _modes2(self.a, self.det)
@@ -641,22 +713,22 @@ class _GroupCS(_Group):
         F = self.k_i[rows][col] * d + self.b_i[rows][col] * dd
         ddd = -F / self.pre.mu_2[ii][col]
         z = np.zeros_like(d)
-        return z, d, z, dd, z, ddd
+        return z + self.s0[rows][col], d, z, dd, z, ddd
 
 
 class _GroupF(_Group):
     """Free flight with the tip free: the 2x2 probe oscillator, the gap linear in time."""
 
-    kinds = (EV_START, EV_HIT)
+    kinds = (EV_START, EV_HIT, EV_SLIDE)
     contact = False
     k_first = 32
 
-    def __init__(self, pre: _Pre, idx: IArr, w0: FArr) -> None:
-        super().__init__(pre, idx, w0)
+    def __init__(self, pre: _Pre, idx: IArr, w0: FArr, sig: FArr | None = None) -> None:
+        super().__init__(pre, idx, w0, sig)
         self.a = pre.f_a[idx]
         self.det = pre.f_det[idx]
         self.disc, self.q, self.mags, self.rates = _modes2(self.a, self.det)
-        self.seq = pre.f_seq[idx]
+        self.seq = np.where(self.sgn != 0, -self.P / pre.mb.k_p[idx], pre.f_seq[idx])
         r = pre.r[idx]
         s0, d0, sd0, dd0 = w0.T
         self.g0 = d0 + r * s0
@@ -665,6 +737,7 @@ class _GroupF(_Group):
         self.v0 = -self.a * self.u0 + self.u1
         self.v1 = -self.det * self.u0 + self.a * self.u1
         self.enabled[1] = pre.pret[idx]
+        self.enabled[2] = self.sgn != 0
         self.grid_setup()
 
     def rel(self, tau: FArr, rows: IArr) -> tuple[FArr, FArr, FArr, FArr, FArr, FArr]:
@@ -679,7 +752,7 @@ class _GroupF(_Group):
         d = self.g0[rows][col] + gd * tau - r * s
         dd = gd - r * sd
         sdd = (
-            -(pre.mb.k_p[ii][col] * s + pre.mb.k_d[ii][col] * sd + pre.mb.preload[ii][col])
+            -(pre.mb.k_p[ii][col] * s + pre.mb.k_d[ii][col] * sd + self.P[rows][col])
             / (pre.mu_c[ii][col])
         )
         ddd = -r * sdd
@@ -693,8 +766,9 @@ class _GroupFS(_Group):
     contact = False
     k_first = 32
 
-    def __init__(self, pre: _Pre, idx: IArr, w0: FArr) -> None:
-        super().__init__(pre, idx, w0)
+    def __init__(self, pre: _Pre, idx: IArr, w0: FArr, sig: FArr | None = None) -> None:
+        super().__init__(pre, idx, w0, sig)
+        self.s0 = w0[:, 0]  # on the stop 0; held by friction, the deflection it stopped at
         self.g0 = w0[:, 1]
         self.gd = w0[:, 3]
         self.mags = np.zeros((self.n, 0))
@@ -706,7 +780,7 @@ class _GroupFS(_Group):
         gd = self.gd[rows][col] + np.zeros_like(tau)
         d = self.g0[rows][col] + self.gd[rows][col] * tau
         z = np.zeros_like(d)
-        return z, d, z, gd, z, z
+        return z + self.s0[rows][col], d, z, gd, z, z
 
 
 # --------------------------------------------------------------------------------------
@@ -1063,14 +1137,22 @@ def run_batch_exact(
     events: list[list[tuple[float, str]]] | None = (
         [[(0.0, "contact_start")] for _ in range(n)] if record_events else None
     )
-    # the instant lift at contact start: b_i u0 beyond the preload
-    lift0 = stuck & (mb.b_i * u0 * mb.m_c / pre.M_c > mb.preload)
+    sigma = np.zeros(n)
+    # the instant lift at contact start: b_i u0 beyond the preload (and the friction)
+    lift0 = stuck & (mb.b_i * u0 * mb.m_c / pre.M_c > mb.preload + mb.friction)
     stuck[lift0] = False
+    sigma[lift0 & pre.fric] = 1.0
     n_ev[lift0] += 1
     if events is not None:
         for i in np.flatnonzero(lift0):
             events[i].append((0.0, "stop_lift"))
-    need_fb |= ~np.isfinite(u0) | (u0 <= 0) | (mb.friction > 0)
+    # without pretension a tip with friction starts at rest on the base (Coulomb's law)
+    h0 = np.flatnonzero(pre.fric & ~pre.pret)
+    if h0.size:
+        held, sg, _ = _hold(pre, h0, w, contact)
+        stuck[h0] = held
+        sigma[h0] = sg
+    need_fb |= ~np.isfinite(u0) | (u0 <= 0)
     running &= ~need_fb
     while running.any():
         # tip back on its stop with the separation proven: uniform motion from here on
@@ -1087,7 +1169,7 @@ def run_batch_exact(
         for c_, cls, idx in members:
             if not idx.size:
                 continue
-            grp = cls(pre, idx, w[idx])
+            grp = cls(pre, idx, w[idx], sigma[idx])
             if not c_:
                 grp.final_on = (grp.gd <= 0) & ~proven[idx]  # type: ignore[attr-defined]
                 if cls is _GroupF:
@@ -1110,7 +1192,11 @@ def run_batch_exact(
             fl = okl[fin]
             if fl.size:
                 gi = idx[fl]
-                lifted = ~stuck[gi] & pre.pret[gi]
+                # a lifted tip is followed back to its stop (run_exact's last phase); with
+                # friction the tip's later sliding to rest changes no output (the gap rate is
+                # fixed in free flight) and its end can be a round-off matter (an over-damped
+                # tip creeps towards the edge of its stick band), so the run ends here
+                lifted = ~stuck[gi] & pre.pret[gi] & ~pre.fric[gi]
                 proven[gi[lifted]] = True
                 running[gi[~lifted]] = False
             ev = okl[~fin]
@@ -1121,7 +1207,7 @@ def run_batch_exact(
             ws = grp.state(sc.tau[ev], ev)
             t[gi] = t[gi] + sc.tau[ev]
             _apply_events(
-                pre, gi, kd, ws, t, w, contact, stuck, n_ev, n_contacts, t_last_end, events
+                pre, gi, kd, ws, t, w, contact, stuck, sigma, n_ev, n_contacts, t_last_end, events
             )
             over = n_ev[gi] > MAX_BATCH_EVENTS
             need_fb[gi[over]] = True
@@ -1148,9 +1234,26 @@ def run_batch_exact(
     return res
 
 
+def _hold(pre: _Pre, rows: IArr, w: FArr, contact: BArr) -> tuple[BArr, FArr, FArr]:
+    """Coulomb's law for tips at rest on the base (``core._hold``, vectorised).
+
+    Returns whether each tip is held, its sliding direction where not (``+1``, ``-1``; 0
+    where held) and the force ``D`` (N) the friction must supply to hold it.
+    """
+    mb = pre.mb
+    s, d, dd = w[rows, 0], w[rows, 1], w[rows, 3]
+    Fi = np.where(contact[rows], mb.k_i[rows] * d + mb.b_i[rows] * dd, 0.0)
+    D = pre.a_hold[rows] * Fi - (mb.k_p[rows] * s + mb.preload[rows])
+    on_stop = pre.pret[rows] & (s == 0.0)
+    held = (np.abs(D) <= mb.friction[rows]) | (on_stop & (D < 0))
+    sg = np.where(held, 0.0, np.where(D > 0, 1.0, -1.0))
+    return held, sg, D
+
+
 def _apply_events(
     pre: _Pre, gi: IArr, kind: IArr, ws: FArr, t: FArr, w: FArr, contact: BArr, stuck: BArr,
-    n_ev: IArr, n_contacts: IArr, t_last_end: FArr, events: list[list[tuple[float, str]]] | None,
+    sigma: FArr, n_ev: IArr, n_contacts: IArr, t_last_end: FArr,
+    events: list[list[tuple[float, str]]] | None,
 ) -> None:  # fmt: skip
     """Switch the mode of samples ``gi`` at their event (the rules of :func:`run_exact`)."""
     mb = pre.mb
@@ -1165,7 +1268,23 @@ def _apply_events(
     e_st = gi[kind == EV_START]
     contact[e_st] = True
     n_contacts[e_st] += 1
-    stuck[gi[kind == EV_LIFT]] = False
+    e_lift = gi[kind == EV_LIFT]
+    stuck[e_lift] = False
+    sigma[e_lift] = np.where(pre.fric[e_lift], 1.0, 0.0)
+    e_slip = gi[kind == EV_SLIP]
+    if e_slip.size:
+        # it slips the way the force pushes (also at the threshold's round-off)
+        _, _, D = _hold(pre, e_slip, w, contact)
+        stuck[e_slip] = False
+        sigma[e_slip] = np.where(D >= 0, 1.0, -1.0)
+    e_sl = gi[kind == EV_SLIDE]
+    if e_sl.size:
+        # the tip stops on the base: one velocity (momentum kept), positions unchanged
+        w[e_sl, 3] += pre.r[e_sl] * w[e_sl, 2]
+        w[e_sl, 2] = 0.0
+        held, sg, _ = _hold(pre, e_sl, w, contact)
+        stuck[e_sl] = held
+        sigma[e_sl] = sg
     e_hit = gi[kind == EV_HIT]
     if e_hit.size:
         # perfectly plastic tip-stop impact: s, s' -> 0, the gap and its rate kept
@@ -1173,6 +1292,7 @@ def _apply_events(
         s, d, sd, dd = w[e_hit].T
         w[e_hit] = np.stack([np.zeros_like(s), d + r * s, np.zeros_like(s), dd + r * sd], 1)
         stuck[e_hit] = True
+        sigma[e_hit] = 0.0
         c = e_hit[contact[e_hit]]
         if c.size:
             F = mb.k_i[c] * w[c, 1] + mb.b_i[c] * w[c, 3]
@@ -1183,17 +1303,31 @@ def _apply_events(
             if events is not None:
                 for i in rev:
                     events[int(i)].append((float(t[i]), "contact_end"))
-    # a stuck tip in contact lifts at once when the force exceeds the preload
+    # a stuck tip in contact lifts at once when the force exceeds the preload (and the
+    # friction); held by friction off its stop, it slips at once when Coulomb's law says so
     cand = gi[((kind == EV_HIT) | (kind == EV_START))]
     cand = cand[stuck[cand] & contact[cand]]
     if cand.size:
-        F = mb.k_i[cand] * w[cand, 1] + mb.b_i[cand] * w[cand, 3]
-        lift = cand[F * mb.m_c[cand] / pre.M_c[cand] > mb.preload[cand]]
+        on_stop = ~pre.fric[cand] | (pre.pret[cand] & (w[cand, 0] == 0.0))
+        c1 = cand[on_stop]
+        F = mb.k_i[c1] * w[c1, 1] + mb.b_i[c1] * w[c1, 3]
+        lift = c1[F * mb.m_c[c1] / pre.M_c[c1] > mb.preload[c1] + mb.friction[c1]]
         stuck[lift] = False
+        sigma[lift] = np.where(pre.fric[lift], 1.0, 0.0)
         n_ev[lift] += 1
         if events is not None:
             for i in lift:
                 events[int(i)].append((float(t[i]), "stop_lift"))
+        c2 = cand[~on_stop]
+        if c2.size:
+            held, sg, _ = _hold(pre, c2, w, contact)
+            slip = c2[~held]
+            stuck[slip] = False
+            sigma[slip] = sg[~held]
+            n_ev[slip] += 1
+            if events is not None:
+                for i in slip:
+                    events[int(i)].append((float(t[i]), "slip"))
 
 
 def _run_fallback(mb: ModelBatch, u0: FArr, res: BatchResult, rows: IArr, peak: bool) -> None:

@@ -5,6 +5,13 @@ physical 6-state ``(x_c, v_c, x_pt, v_pt, x_t, v_t)``: each mode is integrated w
 (tight tolerances, the mode's constant Jacobian) until a terminal event, then restarted in
 the next mode. Free flight after a contact ends is integrated in growing windows until the
 same final-separation bound as the exact solver proves that no further contact is possible.
+
+The guide's Coulomb friction (``Model.friction``) is integrated event by event too: a sliding
+tip carries ``sigma * friction`` (``sigma`` the sign of ``s'``) in its probe force until ``s'``
+returns to zero (``slide_end``); a tip at rest on the base moves with it while the force the
+friction must supply to hold it stays within the friction (``slip`` when it leaves). With
+friction the integration ends at the proof of final separation (the tip's later sliding to
+rest changes no output).
 """
 
 from __future__ import annotations
@@ -28,7 +35,7 @@ _RTOL = 1e-11
 _ATOL_POS = 1e-14
 
 
-def _forces(m: Model, y: FArr, contact: bool, stuck: bool) -> tuple[Any, Any]:
+def _forces(m: Model, y: FArr, contact: bool, stuck: bool, sigma: int = 0) -> tuple[Any, Any]:
     d = y[2] - y[4]
     dd = y[3] - y[5]
     Fi = (m.k_i * d + m.b_i * dd) if contact else 0.0 * d
@@ -37,13 +44,20 @@ def _forces(m: Model, y: FArr, contact: bool, stuck: bool) -> tuple[Any, Any]:
     else:
         s = y[0] - y[2]
         sd = y[1] - y[3]
-        Fc = m.k_p * s + m.k_d * sd + m.gamma * Fi + m.preload
+        Fc = m.k_p * s + m.k_d * sd + m.gamma * Fi + m.preload + sigma * m.friction
     return Fi, Fc
 
 
-def _rhs(m: Model, contact: bool, stuck: bool) -> Callable[[float, FArr], FArr]:
+def _hold_force(m: Model, y: FArr, contact: bool) -> float:
+    """Force (N) the friction must supply to keep a tip at rest on the base."""
+    Fi, _ = _forces(m, y, contact, True)
+    s = y[0] - y[2]
+    return float((m.m_c / (m.m_c + m.m_pt) - m.gamma) * Fi - (m.k_p * s + m.preload))
+
+
+def _rhs(m: Model, contact: bool, stuck: bool, sigma: int = 0) -> Callable[[float, FArr], FArr]:
     def f(t: float, y: FArr) -> FArr:
-        Fi, Fc = _forces(m, y, contact, stuck)
+        Fi, Fc = _forces(m, y, contact, stuck, sigma)
         if stuck:
             a = -Fi / (m.m_c + m.m_pt)
             a_c = a_pt = a
@@ -55,8 +69,8 @@ def _rhs(m: Model, contact: bool, stuck: bool) -> Callable[[float, FArr], FArr]:
     return f
 
 
-def _jac(m: Model, contact: bool, stuck: bool) -> FArr:
-    f = _rhs(m, contact, stuck)
+def _jac(m: Model, contact: bool, stuck: bool, sigma: int = 0) -> FArr:
+    f = _rhs(m, contact, stuck, sigma)
     J = np.zeros((6, 6))
     y0 = np.zeros(6)
     base = f(0.0, y0)
@@ -74,6 +88,7 @@ class _Segment:
     contact: bool
     stuck: bool
     sol: Any  # OdeSolution
+    sigma: int = 0
 
 
 @dataclass
@@ -152,7 +167,7 @@ class IvpTrajectory:
                 y[:, far] = ph.states(tt[far] - seg.t1)
             else:
                 y = seg.sol(tt)
-            Fi, Fc = _forces(m, y, seg.contact, seg.stuck)
+            Fi, Fc = _forces(m, y, seg.contact, seg.stuck, seg.sigma)
             out[:6, sel] = y
             out[6, sel] = Fi
             out[7, sel] = Fc
@@ -197,15 +212,30 @@ def run_ivp(model: Model, u0: float, *, rtol: float = _RTOL) -> IvpTrajectory:
     y = np.array([0.0, u0, 0.0, u0, 0.0, 0.0])
     t = 0.0
     contact, stuck = True, m.pretension
+    fric = m.friction > 0
+    sigma = 0
     traj.events.append((0.0, "contact_start"))
 
     def lift_now(yy: FArr) -> bool:
         Fi, _ = _forces(m, yy, True, True)
-        return bool(Fi * m.m_c / (m.m_c + m.m_pt) > m.preload)
+        return bool(Fi * m.m_c / (m.m_c + m.m_pt) > m.preload + m.friction)
+
+    def on_stop(yy: FArr) -> bool:
+        return m.pretension and yy[0] - yy[2] == 0.0
+
+    def coulomb(yy: FArr, cont: bool) -> tuple[bool, int]:
+        """Held (True, 0) or sliding (False, direction) by Coulomb's law."""
+        D = _hold_force(m, yy, cont)
+        if abs(D) <= m.friction or (on_stop(yy) and D < 0):
+            return True, 0
+        return False, (1 if D > 0 else -1)
 
     if stuck and lift_now(y):
         stuck = False
+        sigma = 1 if fric else 0
         traj.events.append((0.0, "stop_lift"))
+    elif fric and not stuck:
+        stuck, sigma = coulomb(y, True)
     window = 0.05 * T
     n_ev = 0
     while True:
@@ -235,9 +265,23 @@ def run_ivp(model: Model, u0: float, *, rtol: float = _RTOL) -> IvpTrajectory:
                 )
             )
             kinds.append("contact_start")
+        if fric and not stuck:
+
+            def slide_end(yy: FArr, sg: float = float(sigma)) -> float:
+                return -sg * float(yy[1] - yy[3])
+
+            evs.append(mk(slide_end))
+            kinds.append("slide_end")
+        if fric and stuck and contact and not on_stop(y):
+
+            def slip(yy: FArr) -> float:
+                return abs(_hold_force(m, yy, True)) - m.friction
+
+            evs.append(mk(slip))
+            kinds.append("slip")
         if m.pretension:
-            if stuck and contact:
-                thr = m.preload * (m.m_c + m.m_pt) / m.m_c
+            if stuck and contact and (not fric or on_stop(y)):
+                thr = (m.preload + m.friction) * (m.m_c + m.m_pt) / m.m_c
 
                 def lift(yy: FArr, thr: float = thr) -> float:
                     return float(m.k_i * (yy[2] - yy[4]) + m.b_i * (yy[3] - yy[5]) - thr)
@@ -255,11 +299,11 @@ def run_ivp(model: Model, u0: float, *, rtol: float = _RTOL) -> IvpTrajectory:
         # once (a marginal stop lift-off), the segment is redone with the default first step.
         for first in (1e-9 * T, None):
             sol = solve_ivp(
-                _rhs(m, contact, stuck),
+                _rhs(m, contact, stuck, sigma),
                 (t, t_stop),
                 y,
                 method="Radau",
-                jac=_jac(m, contact, stuck),
+                jac=_jac(m, contact, stuck, sigma),
                 rtol=rtol,
                 atol=atol,
                 events=evs,
@@ -279,7 +323,7 @@ def run_ivp(model: Model, u0: float, *, rtol: float = _RTOL) -> IvpTrajectory:
             if Fi_steps[k] > traj.peak_force:
                 traj.peak_force, traj.peak_force_time = float(Fi_steps[k]), float(sol.t[k])
         fired = [(float(te[0]), j) for j, te in enumerate(sol.t_events or []) if len(te)]
-        traj.segments.append(_Segment(t, float(sol.t[-1]), contact, stuck, sol.sol))
+        traj.segments.append(_Segment(t, float(sol.t[-1]), contact, stuck, sol.sol, sigma))
         if not fired:
             y = sol.y[:, -1].copy()
             t = float(sol.t[-1])
@@ -288,7 +332,8 @@ def run_ivp(model: Model, u0: float, *, rtol: float = _RTOL) -> IvpTrajectory:
             if (
                 _final_bound(m, y) < 0
                 and (y[3] - y[5]) + (m.m_c / (m.m_c + m.m_pt)) * (y[1] - y[3]) <= 0
-                and (stuck or not m.pretension)  # a lifted tip still returns to its stop
+                # a lifted tip still returns to its stop (with friction: the run ends)
+                and (stuck or not m.pretension or fric)
             ):
                 break
             window *= 2.0
@@ -309,20 +354,36 @@ def run_ivp(model: Model, u0: float, *, rtol: float = _RTOL) -> IvpTrajectory:
             contact = True
         elif kind == "stop_lift":
             stuck = False
+            sigma = 1 if fric else 0
+        elif kind == "slip":
+            stuck = False
+            sigma = 1 if _hold_force(m, y, contact) >= 0 else -1
+        elif kind == "slide_end":
+            v = (m.m_c * y[1] + m.m_pt * y[3]) / (m.m_c + m.m_pt)
+            y[1] = y[3] = v
+            stuck, sigma = coulomb(y, contact)
         else:  # stop_hit: perfectly plastic
             v = (m.m_c * y[1] + m.m_pt * y[3]) / (m.m_c + m.m_pt)
             xcm = (m.m_c * y[0] + m.m_pt * y[2]) / (m.m_c + m.m_pt)
             y[0] = y[2] = xcm
             y[1] = y[3] = v
             stuck = True
+            sigma = 0
             if contact:
                 Fi, _ = _forces(m, y, True, True)
                 if Fi < 0:
                     contact = False
                     traj.events.append((t, "contact_end"))
-        if stuck and contact and kind in ("stop_hit", "contact_start") and lift_now(y):
-            stuck = False
-            traj.events.append((t, "stop_lift"))
+        if stuck and contact and kind in ("stop_hit", "contact_start"):
+            if not fric or on_stop(y):
+                if lift_now(y):
+                    stuck = False
+                    sigma = 1 if fric else 0
+                    traj.events.append((t, "stop_lift"))
+            else:
+                stuck, sigma = coulomb(y, contact)
+                if not stuck:
+                    traj.events.append((t, "slip"))
         if n_ev > 20000:
             raise AnalysisError("the reference integration switched modes too often")
     traj.final_state = y
