@@ -465,3 +465,58 @@ def test_distribution_objects() -> None:
         Distribution("m_c", "uniform", (0.0, 10.0))  # a mass of 0 is not physical
     with pytest.raises(UsageError):
         parse_dist("u0=", NAMES)
+
+
+# ---------------------------------------------------------------------------------------
+# the friction spring of the paper's campaign: batched stick-slip, no fallback
+# ---------------------------------------------------------------------------------------
+
+
+def test_identified_friction_spring_is_batched_and_equals_the_exact_per_draw_path(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """identify on the paper's campaign picks the guide's friction for spring A; montecarlo
+    --identified then runs every draw in the batch (n_fallback 0), and P(docked) equals the
+    one-by-one exact solver's on the same draws (within the binomial error; in fact draw by
+    draw)."""
+    from dockfit.params import load_params_toml
+    from dockfit.sim.core import run_exact
+    from dockfit.sim.model import resolve_model
+
+    root = Path(__file__).resolve().parents[1]
+    ident = tmp_path / "identified.json"
+    assert main(["identify", str(root / "data/paper/campaign.csv"), "--json", str(ident)]) == 0
+    capsys.readouterr()
+    doc = json.loads(ident.read_text())
+    spring = next(s for s in doc["springs"] if s["k_cp"] == 130.0)
+    assert spring["f_cp"] > 0 and not spring["b_c"]  # the friction model
+    draws = tmp_path / "draws.csv"
+    out = tmp_path / "mc.json"
+    n = 600
+    args = ["montecarlo", "--params", str(root / "data/paper/spring_A.toml"), "--t-d", "1.5",
+            "--identified", str(ident), "--k-cp", "130", "--samples", str(n), "--workers", "1",
+            "--dist", "u0=truncnormal:0.025:0.005:0.005:inf", "--samples-out", str(draws),
+            "--json", str(out), "--quiet"]  # fmt: skip
+    assert main(args) == 0
+    res = json.loads(out.read_text())
+    assert res["n_fallback"] == 0
+    df = pd.read_csv(draws)
+    assert len(df) == n and (df["f_cp"] > 0).all()
+    # (--params' b_c stays in the model: montecarlo lets a --params value win over the
+    # spring's loss-model b_c = 0, unlike simulate --identified)
+    base = load_params_toml(root / "data/paper/spring_A.toml").merged({"t_d": 1.5})
+    docked = []
+    for row in df.itertuples():
+        prm = base.merged({"p": row.p, "f_cp": row.f_cp, "d_dc": row.d_dc})
+        m, _ = resolve_model(prm, row.u0, mode="passive")
+        tr = run_exact(m, row.u0)
+        ci = tr.contact_intervals
+        assert row.t_imp == pytest.approx(ci[-1, 1] - ci[0, 0], rel=1e-9)
+        s = simulate(prm, row.u0, mode="passive", dense=False)
+        assert row.t_tot == pytest.approx(s.t_tot, rel=1e-9)
+        docked.append(bool(s.docked))
+    p_exact = float(np.mean(docked))
+    p = res["p_docked"]
+    assert 0.5 < p < 1.0
+    assert abs(p - p_exact) <= 3.0 * math.sqrt(max(p * (1 - p), 1.0 / n) / n)
+    assert p == pytest.approx(p_exact, abs=1.0 / n)  # draw by draw (a t_d tie at most)
