@@ -103,12 +103,60 @@ def _command(samples: int) -> tuple[float, float]:
     return wall, peak / 2**20
 
 
+#: The identified spring A of the paper's campaign (identify's two loss models): the same
+#: draws of u0, p and d_dc, the loss either the guide's friction or the viscous damper.
+FRICTION_DISTS = [
+    "u0=truncnormal:0.025:0.005:0.005:inf",
+    "p=truncnormal:0.00082:0.00017:0:inf",
+    "d_dc=truncnormal:0.0114:0.00044:0:inf",
+]
+
+
+def bench_friction(samples: int) -> tuple[float, int]:
+    """montecarlo throughput with the friction spring against the viscous one (1 worker).
+
+    Returns (friction time / viscous time, draws via the one-by-one solver).
+    """
+    from dockfit.probability import montecarlo
+
+    base = _params()
+    runs = {
+        "viscous": (base, [*FRICTION_DISTS, "b_c=truncnormal:2.98:0.85:0:inf"]),
+        "friction": (base.merged({"b_c": 0.0}), [*FRICTION_DISTS,
+                                                 "f_cp=truncnormal:0.0617:0.016:0:inf"]),
+    }  # fmt: skip
+    best: dict[str, float] = {}
+    n_fb = 0
+    for name, (prm, dists) in runs.items():
+        montecarlo(prm, dists, samples=500, seed=0, mode="passive", workers=1, progress=False)
+        times = []
+        for _ in range(2):
+            t0 = time.perf_counter()
+            r = montecarlo(prm, dists, samples=samples, seed=0, mode="passive", workers=1,
+                           progress=False)  # fmt: skip
+            times.append(time.perf_counter() - t0)
+        best[name] = min(times)
+        n_fb += int(r.n_fallback)
+        print(f"[{name}] {samples} draws in {best[name]:.2f} s = {samples / best[name]:,.0f} "
+              f"samples/s (1 worker, best of 2); P(docked) = {r.p_docked[0]:.4f}, "
+              f"{r.n_fallback} draws via the one-by-one solver")  # fmt: skip
+    ratio = best["friction"] / best["viscous"]
+    print(f"friction / viscous time per draw: {ratio:.2f}x  (target <= 3x)")
+    return ratio, n_fb
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=65536, help="draws per throughput run")
     ap.add_argument("--baseline", type=int, default=20, help="draws timed with solve_ivp")
     ap.add_argument("--million", action="store_true", help="also the 10^6-sample command")
+    ap.add_argument("--friction", action="store_true", help="only the friction/viscous ratio")
     a = ap.parse_args()
+    if a.friction:
+        fr, fb = bench_friction(a.samples)
+        ok_f = fr <= 3.0 and fb == 0
+        print("PASS" if ok_f else "FAIL")
+        return 0 if ok_f else 1
 
     _run(500, 1)  # warm-up (imports)
     t1, r1, c1 = _run(a.samples, 1)
@@ -157,6 +205,8 @@ def main() -> int:
         print(f"dockfit montecarlo --samples 1000000 --workers 2: {w6:.1f} s, peak RSS {m6:.0f} MiB "
               f"(process tree; {1e6 / w6:,.0f} samples/s)")  # fmt: skip
         ok &= m6 < 1.5 * m5 + 100
+    fr, fb = bench_friction(a.samples)
+    ok &= fr <= 3.0 and fb == 0
     print("PASS" if ok else "FAIL")
     return 0 if ok else 1
 

@@ -138,15 +138,54 @@ def bench_mode(mode: str, sample: int, seed: int) -> tuple[float, float, float, 
     return ratio, t_exact, max(errs_t), max(errs_u), n
 
 
+def bench_friction() -> float:
+    """The passive spring A grid with the guide's Coulomb friction against the viscous damper.
+
+    Same grid, same process, best of three each: p = 0.82 mm, either ``b_c = 0, f_cp =
+    0.062 N`` (identify's friction model of spring A) or ``b_c = 2.98 N·s/m`` (its viscous
+    model). Returns friction time / viscous time.
+    """
+    from dockfit.params import Params
+    from dockfit.sim import sweep
+
+    ks = np.linspace(130.0, 400.0, 31)
+    u0 = np.linspace(0.015, 0.040, 41)
+    base = Params(m_c=M_C, m_t=M_T, m_pt=M_PT, k_i=K_I, b_i_frac=B_I_FRAC, p=0.00082)
+    cases = {"viscous": base.merged({"b_c": 2.98}),
+             "friction": base.merged({"b_c": 0.0, "f_cp": 0.062})}  # fmt: skip
+    best: dict[str, float] = {}
+    for name, prm in cases.items():
+        sweep(prm, {"k_cp": ks[:2], "u0": u0[:2]}, mode="passive")  # warm-up
+        times = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            df = sweep(prm, {"k_cp": ks, "u0": u0}, mode="passive", workers=1)
+            times.append(time.perf_counter() - t0)
+        best[name] = min(times)
+        assert not df["t_imp"].isna().any()
+    n = ks.size * u0.size
+    ratio = best["friction"] / best["viscous"]
+    print(f"[friction] passive grid {n} points, p = 0.82 mm: viscous b_c = 2.98 "
+          f"{best['viscous']:.3f} s, friction f_cp = 0.062 N {best['friction']:.3f} s "
+          f"-> friction / viscous time {ratio:.2f}x (target <= 3x)")  # fmt: skip
+    return ratio
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sample", type=int, default=40, help="baseline points timed per mode")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--mode", choices=("both", "impedance", "passive"), default="both")
     ap.add_argument("--cli", action="store_true", help="also time the dockfit sweep command")
+    ap.add_argument("--friction", action="store_true", help="only the friction/viscous ratio")
     a = ap.parse_args()
     modes = ("impedance", "passive") if a.mode == "both" else (a.mode,)
     ok = True
+    fr = bench_friction()
+    ok &= fr <= 3.0
+    if a.friction:
+        print("PASS" if ok else "FAIL")
+        return 0 if ok else 1
     for mode in modes:
         ratio, _t, e_t, e_u, _n = bench_mode(mode, a.sample, a.seed)
         tol_t, tol_u = (0.015, 0.005) if mode == "impedance" else (0.05, 0.05)
