@@ -172,3 +172,75 @@ def test_bundled_spring_A_is_the_papers_case_A3() -> None:
     assert r.t_tot == pytest.approx(1.363, rel=0.005)
     for u0, k_c in ((0.019, 168.0), (0.025, 157.0), (0.038, 147.0)):
         assert abs(design(a, u0=u0).k_c - k_c) < 1.0
+
+
+# -- the friction spring: equivalent damping, its amplitude, the simulated check ------------
+
+
+def test_design_with_friction_states_its_equivalent_damping_and_checks_it() -> None:
+    """Losses that are the guide's friction (b_c = 0): b_c = 4 f / (pi omega a) with a = u0 /
+    omega, and the answer checked on the friction spring by the exact stick-slip solver."""
+    import math
+
+    from dockfit import theory
+    from dockfit.impedance import design
+    from dockfit.params import Params
+    from dockfit.sim import simulate
+
+    prm = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.00082, p_eq13=0.002,
+                 b_c=0.0, f_cp=0.0617, d_dc=0.0114, t_d=1.5)  # fmt: skip
+    u0 = 0.025
+    r = design(prm, u0=u0, sources={"f_cp": "identified", "b_c": "identified"})
+    mu = 23.0 * 15.1 / 38.1
+    omega = math.sqrt(r.k_c / mu)
+    assert r.friction_amplitude == pytest.approx(u0 / omega, rel=1e-12)
+    assert r.b_c == pytest.approx(4 * 0.0617 / (math.pi * u0), rel=1e-12)  # = 4 f/(pi u0)
+    assert r.k_d == r.b_c and r.b_f > 0
+    assert "friction equivalent" in r.b_c_source and "identified" in r.b_c_source
+    assert f"{r.friction_amplitude * 1e3:.4g} mm" in r.b_c_source
+    c = r.friction_check
+    assert c is not None and c["holds"] and abs(c["rel_diff"]) <= 0.05
+    # the check is the friction spring simulated independently here
+    fr = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=c["k_c"], p=0.0, b_c=0.0, f_cp=0.0617,
+                d_dc=0.0114, t_d=1.5)  # fmt: skip
+    s = simulate(fr, u0, mode="passive", dense=False)
+    assert c["t_tot_friction"] == pytest.approx(s.t_tot, rel=1e-12)
+    assert c["t_tot_equivalent"] == pytest.approx(1.5, rel=1e-6)
+    k_own = c["k_c_max_friction"]
+    assert simulate(fr.merged({"k_cp": 0.999 * k_own}), u0, mode="passive", dense=False).docked
+    assert not simulate(fr.merged({"k_cp": 1.001 * k_own}), u0, mode="passive", dense=False).docked
+    d = r.to_dict()
+    for k in ("mu_c_ef", "k_c", "b_c", "k_p", "k_d", "m_f", "k_f", "b_f", "k_c_max"):
+        assert d[k] is not None
+    assert "check on the friction spring" in r.fit_report() and "holds" in r.fit_report()
+    assert float(theory.friction_equivalent_damping(1.0, 2.0, 0.5)) == pytest.approx(4 / math.pi)
+
+
+def test_design_with_friction_and_no_u0_refuses_with_a_reason() -> None:
+    from dockfit.impedance import design
+    from dockfit.params import Params
+
+    prm = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_c=150.0, f_cp=0.06)
+    with pytest.raises(ParameterError, match=r"friction.*--u0"):
+        design(prm)
+
+
+def test_design_cli_labels_identified_values(tmp_path, capsys) -> None:
+    import json
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    ident = tmp_path / "identified.json"
+    assert main(["identify", str(root / "data/paper/campaign.csv"), "--json", str(ident)]) == 0
+    capsys.readouterr()
+    assert main(["design", "--params", str(root / "data/paper/spring_A.toml"), "--identified",
+                 str(ident), "--k-cp", "130", "--u0", "0.025", "--json", "-"]) == 0  # fmt: skip
+    d = json.loads(capsys.readouterr().out)
+    assert d["b_c"] > 0 and d["k_d"] > 0 and d["b_f"] > 0
+    assert d["b_c_source"].startswith("friction equivalent") and "identified" in d["b_c_source"]
+    assert "identified" in d["k_c_source"]
+    assert d["friction_check"]["holds"]
+    assert main(["design", "--params", str(root / "data/paper/spring_A.toml"), "--u0", "0.025",
+                 "--json", "-"]) == 0  # fmt: skip
+    d = json.loads(capsys.readouterr().out)
+    assert d["b_c_source"] == "from the parameter file" and d["friction_check"] is None

@@ -10,7 +10,7 @@ stiffness ``k_c`` for which ``t_tot >= t_d`` (eq. 2), both with the closed-form 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -45,7 +45,10 @@ class DesignResult(ResultBase):
     k_c, b_c : float
         Probe stiffness (given or eq. 13, N/m) and damping (given or eq. 20, N·s/m).
     k_c_source, b_c_source : str
-        Where they came from.
+        Where they came from: ``given`` (a flag or the Python call), ``from the parameter
+        file``, ``identified`` (``--identified``), an equation, or for a probe whose losses
+        are the guide's Coulomb friction ``friction equivalent (describing function at
+        A = ... mm)``.
     k_p, k_d : float
         Controller gains, eq. 12 (``k_p = k_c``, ``k_d = b_c``).
     m_f, k_f, b_f : float
@@ -63,6 +66,19 @@ class DesignResult(ResultBase):
         Description of the models used.
     t_tot_monotone : bool or None
         Whether the theory ``t_tot(k_c)`` was found monotone over the search range.
+    f_cp : float or None
+        The guide's Coulomb friction the design replaced by ``b_c``, N.
+    friction_amplitude : float or None
+        The slow mode's deflection amplitude ``a = u0 / omega = u0 sqrt(mu / k_c)`` (half of
+        eq. 13's peak-to-peak ``A = 2 u0 sqrt(mu/k_c)``) at which ``b_c = 4 f_cp / (pi omega
+        a)`` is the friction's describing function, m.
+    friction_check : dict or None
+        The answer checked on the friction spring itself (passive mode, exact solver, ``b_c
+        = 0``, ``f_cp``, no pretension, stiffness ``k_c``): ``k_c`` (the simulated
+        ``k_c_max``), ``t_tot_equivalent`` / ``u_rel_f_equivalent`` (the design's viscous
+        equivalent there), ``t_tot_friction`` / ``u_rel_f_friction``, ``k_c_max_friction``
+        (the friction spring's own largest ``k_c`` with ``t_tot >= t_d``), ``rel_diff``
+        (of the two ``k_c_max``), ``tolerance`` and ``holds``.
     warnings : list of str
         Notes (no solution, non-monotone ``t_tot``, ...), collected from
         :func:`dockfit.warn.warn` by :func:`design`.
@@ -89,6 +105,9 @@ class DesignResult(ResultBase):
     k_c_max_sim_b_f: float | None = None
     k_c_max_model: str | None = None
     t_tot_monotone: bool | None = None
+    f_cp: float | None = None
+    friction_amplitude: float | None = None
+    friction_check: dict[str, Any] | None = None
     warnings: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
@@ -107,7 +126,8 @@ class DesignResult(ResultBase):
         "mu_c_ef": "kg", "k_c": "N/m", "b_c": "N·s/m", "k_p": "N/m", "k_d": "N·s/m",
         "m_f": "kg", "k_f": "N/m", "b_f": "N·s/m", "u0": "m/s", "t_tot": "s",
         "k_c_max": "N/m", "k_c_max_k_f": "N/m", "k_c_max_b_f": "N·s/m", "k_c_max_sim": "N/m",
-        "k_c_max_sim_k_f": "N/m", "k_c_max_sim_b_f": "N·s/m",
+        "k_c_max_sim_k_f": "N/m", "k_c_max_sim_b_f": "N·s/m", "f_cp": "N",
+        "friction_amplitude": "m",
     }  # fmt: skip
 
     table_kinds: ClassVar[dict[str, str]] = {"design": "_design_frame"}
@@ -155,6 +175,24 @@ class DesignResult(ResultBase):
             lines.append(
                 f"  largest k_c with t_tot >= t_d (simulated): {self.k_c_max_sim:.5g} N/m "
                 f"(k_f = {self.k_c_max_sim_k_f:.5g} N/m, b_f = {self.k_c_max_sim_b_f:.5g} N·s/m)"
+            )
+        if self.f_cp is not None and self.friction_amplitude is not None:
+            lines.append(
+                f"  the losses are the guide's friction f_cp = {self.f_cp:.4g} N: b_c = "
+                f"4 f_cp / (pi omega a) = {self.b_c:.4g} N·s/m, its describing function at the "
+                f"slow mode's amplitude a = u0/omega = {self.friction_amplitude * 1e3:.4g} mm"
+            )
+        c = self.friction_check
+        if c is not None:
+            kf = c.get("k_c_max_friction")
+            lines.append(
+                f"  check on the friction spring (passive, exact, b_c = 0, f_cp): at k_c = "
+                f"{c['k_c']:.5g} N/m t_tot = {c['t_tot_friction']:.4g} s "
+                f"(viscous equivalent {c['t_tot_equivalent']:.4g} s); its own largest k_c "
+                + (f"{kf:.5g} N/m, " if kf is not None else "none found, ")
+                + (f"{c['rel_diff'] * 100:+.2g} % " if c.get("rel_diff") is not None else "")
+                + f"-> {'holds' if c['holds'] else 'DOES NOT HOLD'} "
+                f"(tolerance {c['tolerance'] * 100:.3g} %)"
             )
         return "\n".join(lines)
 
@@ -276,16 +314,61 @@ def _probe_stiffness(params: Params, u0: float | None) -> tuple[float, str]:
     return k_c, "eq. 13 (self-consistent amplitude)"
 
 
-def _gains(params: Params, u0: float | None, m_f: float | None) -> DesignResult:
+def _friction_losses(params: Params) -> bool:
+    """The probe's losses are the guide's friction: ``f_cp > 0`` and no viscous ``b_c``."""
+    return bool(params.f_cp) and not params.b_c
+
+
+def _friction_equivalent(params: Params, k_c: float, u0: float | None) -> tuple[float, float]:
+    """``b_eq = 4 f / (pi omega a)`` at the slow mode's amplitude ``a = u0 / omega`` and ``a``.
+
+    ``omega = sqrt(k_c / mu)`` (eq. 16, two-body ``mu`` as in eq. 13); a free undamped slow
+    mode entered at ``u0`` deflects as ``(u0/omega) sin(omega t)``, so ``a = u0 / omega`` is
+    half eq. 13's peak-to-peak ``A = 2 u0 sqrt(mu / k_c)`` and ``b_eq = 4 f / (pi u0)``.
+    """
+    from dockfit import theory
+
+    assert params.f_cp is not None
+    if u0 is None or params.m_t is None:
+        raise ParameterError(
+            f"the probe's losses are the guide's friction f_cp = {params.f_cp:g} N; its "
+            "equivalent viscous damping (the describing function at the slow mode's "
+            "amplitude) needs the closing speed and the Target mass; give --u0 and --m-t "
+            "(or give --b-c)"
+        )
+    assert params.m_c is not None
+    mu = float(theory.two_body_mass(params.m_c, params.m_t))
+    omega = float(theory.natural_frequency(k_c, mu))
+    a = u0 / omega
+    return float(theory.friction_equivalent_damping(params.f_cp, omega, a)), a
+
+
+def _gains(
+    params: Params, u0: float | None, m_f: float | None, sources: Mapping[str, str] | None = None
+) -> DesignResult:
     """Eqs. 9, 12, 20, 25: the gains and impedance parameters of the probe."""
     from dockfit import theory
 
     assert params.m_c is not None and params.m_pt is not None
     m_c, m_pt = params.m_c, params.m_pt
     mf = m_f if m_f is not None else m_pt
+    src = dict(sources or {})
     k_c, k_src = _probe_stiffness(params, u0)
-    if params.b_c is not None:
-        b_c, b_src = float(params.b_c), "given"
+    if params.k_c is not None:
+        k_src = src.get("k_c", k_src)
+    elif k_src.startswith("eq. 13") and "k_cp" in src:
+        k_src = f"{k_src}, k_cp {src['k_cp']}"
+    a_fric = None
+    if _friction_losses(params):
+        b_c, a_fric = _friction_equivalent(params, k_c, u0)
+        b_src = (
+            f"friction equivalent (describing function at amplitude A/2 = u0/omega = "
+            f"{a_fric * 1e3:.4g} mm)"
+        )
+        if "f_cp" in src:
+            b_src += f"; f_cp {src['f_cp']}"
+    elif params.b_c is not None:
+        b_c, b_src = float(params.b_c), src.get("b_c", "given")
     else:
         b_c, b_src = float(theory.tip_critical_damping(m_pt, k_c)), "eq. 20"
     mu_c = float(theory.chaser_effective_mass(m_pt, m_c))
@@ -294,6 +377,8 @@ def _gains(params: Params, u0: float | None, m_f: float | None) -> DesignResult:
     return DesignResult(
         mu_c_ef=mu_c, k_c=k_c, b_c=b_c, k_c_source=k_src, b_c_source=b_src, k_p=k_p,
         k_d=k_d, m_f=mf, k_f=k_f, b_f=b_f, u0=u0,
+        f_cp=float(params.f_cp) if a_fric is not None and params.f_cp else None,
+        friction_amplitude=a_fric,
     )  # fmt: skip
 
 
@@ -329,7 +414,11 @@ def _answer_question(params: Params, res: DesignResult, u0: float) -> None:
     k_i = params.k_i if params.k_i is not None else DEFAULT_K_I
     b_i = _contact_damping(params, mu, k_i)
 
+    fric = res.friction_amplitude is not None
+
     def bc_of(k: float) -> float:
+        if fric:  # 4 f / (pi omega a) with a = u0 / omega: the same at every k_c
+            return _friction_equivalent(params, k, u0)[0]
         return b_c if params.b_c is not None else float(theory.tip_critical_damping(m_pt, k))
 
     def t_tot_theory(k: float) -> float:
@@ -349,7 +438,13 @@ def _answer_question(params: Params, res: DesignResult, u0: float) -> None:
         warn("t_tot(k_c) is not monotone; k_c_max is the largest crossing")
     if note:
         warn(f"no theory k_c_max: {note}")
-    bc_rule = "given b_c" if params.b_c is not None else "b_c from eq. 20 at each k_c"
+    bc_rule = (
+        "b_c the friction's describing function at each k_c"
+        if fric
+        else "given b_c"
+        if params.b_c is not None
+        else "b_c from eq. 20 at each k_c"
+    )
     res.k_c_max_model = (
         "theory: t_tot = d_dc/u0 + t_imp (eq. 14, series k and b of eqs. 18-19) + "
         "d_dc/(e u0) with the Kelvin-Voigt force-zero restitution e; sim: exact simulator, "
@@ -386,9 +481,77 @@ def _answer_question(params: Params, res: DesignResult, u0: float) -> None:
         res.k_c_max_sim_k_f, res.k_c_max_sim_b_f = (
             float(x) for x in theory.impedance_parameters(ksim, bc_of(ksim), mf, m_pt, m_c)
         )
+    if fric:
+        _friction_check(params, res, u0, k_i, b_i)
 
 
-def design(params: Params, *, u0: float | None = None, m_f: float | None = None) -> DesignResult:
+#: How far the friction spring's own k_c_max may lie from the viscous-equivalent design's.
+FRICTION_CHECK_RTOL = 0.05
+
+
+def _friction_check(
+    params: Params, res: DesignResult, u0: float, k_i: float, b_i: float,
+) -> None:  # fmt: skip
+    """Check the design on the friction spring itself (passive, exact, ``b_c = 0``)."""
+    from dockfit.sim import simulate
+
+    assert params.m_c is not None and params.m_pt is not None and params.m_t is not None
+    assert params.t_d is not None and params.f_cp is not None
+    k = res.k_c_max_sim if res.k_c_max_sim is not None else res.k_c_max
+    if k is None:
+        warn("no friction check: the design question has no k_c_max")
+        return
+    t_d = params.t_d
+
+    def fric_params(kk: float) -> Params:
+        return Params(
+            m_c=params.m_c, m_t=params.m_t, m_pt=params.m_pt, k_cp=kk, p=0.0, b_c=0.0,
+            f_cp=params.f_cp, k_i=k_i, b_i=b_i, d_dc=params.d_dc, t_d=t_d,
+        )  # fmt: skip
+
+    def t_tot_friction(kk: float) -> float:
+        r = simulate(fric_params(kk), u0, mode="passive", dense=False)
+        return float(r.t_tot) if r.t_tot is not None else math.nan
+
+    r_f = simulate(fric_params(k), u0, mode="passive", dense=False)
+    base = Params(
+        m_c=params.m_c, m_t=params.m_t, m_pt=params.m_pt, k_c=k, b_c=res.b_c, k_i=k_i,
+        b_i=b_i, d_dc=params.d_dc, t_d=t_d,
+    )  # fmt: skip
+    r_e = simulate(base, u0, mode="impedance", dense=False)
+    lo, hi = max(K_C_SEARCH_RANGE[0], k / 4.0), min(K_C_SEARCH_RANGE[1], k * 4.0, k_i)
+    kf, _mono, note = k_c_max_search(t_tot_friction, t_d, lo, hi, n=25, rtol=1e-9)
+    rel = (kf - k) / k if kf is not None else None
+    holds = rel is not None and abs(rel) <= FRICTION_CHECK_RTOL
+    res.friction_check = {
+        "k_c": k,
+        "t_tot_equivalent": float(r_e.t_tot) if r_e.t_tot is not None else math.nan,
+        "u_rel_f_equivalent": float(r_e.u_rel_f),
+        "t_tot_friction": float(r_f.t_tot) if r_f.t_tot is not None else math.nan,
+        "u_rel_f_friction": float(r_f.u_rel_f),
+        "k_c_max_friction": kf,
+        "rel_diff": rel,
+        "tolerance": FRICTION_CHECK_RTOL,
+        "holds": holds,
+        "model": "passive spring k_cp = k_c, p = 0, b_c = 0, f_cp, exact stick-slip solver",
+    }
+    if note:
+        warn(f"friction check: no k_c_max of the friction spring: {note}")
+    if not holds:
+        warn(
+            "the friction spring's own largest k_c differs from the viscous-equivalent design's "
+            f"by more than {FRICTION_CHECK_RTOL:.0%}; the describing function is a poor "
+            "equivalent here"
+        )
+
+
+def design(
+    params: Params,
+    *,
+    u0: float | None = None,
+    m_f: float | None = None,
+    sources: Mapping[str, str] | None = None,
+) -> DesignResult:
     """Impedance design and, with ``u0``, ``d_dc`` and ``t_d``, the largest admissible ``k_c``.
 
     Parameters
@@ -400,6 +563,9 @@ def design(params: Params, *, u0: float | None = None, m_f: float | None = None)
         Closing speed, m/s.
     m_f : float, optional
         Impedance mass, kg (default ``m_pt``).
+    sources : mapping of str to str, optional
+        Where given parameters came from (``{"k_c": "identified"}``), for the labels
+        (default ``given``).
 
     Returns
     -------
@@ -419,7 +585,7 @@ def design(params: Params, *, u0: float | None = None, m_f: float | None = None)
     if m_f is not None and (not math.isfinite(m_f) or m_f <= 0):
         raise ParameterError(f"--m-f {m_f} must be a positive mass in kg")
     with collect() as messages:
-        res = _gains(params, u0, m_f)
+        res = _gains(params, u0, m_f, sources)
         missing = _question_inputs_missing(params, u0)
         if not missing:
             assert u0 is not None

@@ -496,6 +496,30 @@ def natural_frequency(k: ArrayLike, mu: ArrayLike) -> FloatOrArray:
     return _out(np.sqrt(_a(k) / _a(mu)))
 
 
+def friction_equivalent_damping(f: ArrayLike, omega: ArrayLike, a: ArrayLike) -> FloatOrArray:
+    """Describing function of Coulomb friction as a viscous damper: ``b_eq = 4 f / (pi omega a)``.
+
+    A friction ``f`` on a sinusoidal motion of amplitude ``a`` and frequency ``omega``
+    dissipates ``2 f a`` per half cycle, as much as a damper ``b_eq`` (``b_eq omega a**2 pi
+    / 2``) does.
+
+    Parameters
+    ----------
+    f : array_like
+        Coulomb friction force, N.
+    omega : array_like
+        Frequency of the motion, rad/s.
+    a : array_like
+        Amplitude of the motion (half its peak-to-peak), m.
+
+    Returns
+    -------
+    float or ndarray
+        Equivalent viscous damping, N·s/m.
+    """
+    return _out(4.0 * _a(f) / (np.pi * _a(omega) * _a(a)))
+
+
 def damping_ratio(b: ArrayLike, k: ArrayLike, mu: ArrayLike) -> FloatOrArray:
     """Damping ratio, eq. 17: ``zeta = b / (2 sqrt(k mu))``.
 
