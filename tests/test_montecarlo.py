@@ -520,3 +520,34 @@ def test_identified_friction_spring_is_batched_and_equals_the_exact_per_draw_pat
     assert 0.5 < p < 1.0
     assert abs(p - p_exact) <= 3.0 * math.sqrt(max(p * (1 - p), 1.0 / n) / n)
     assert p == pytest.approx(p_exact, abs=1.0 / n)  # draw by draw (a t_d tie at most)
+
+
+def test_identified_spring_wins_over_the_parameter_file_as_in_simulate(tmp_path):
+    """One precedence everywhere: --params < the identified spring < flags."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    ident = tmp_path / "identified.json"
+    subprocess.run([sys.executable, "-m", "dockfit", "identify", str(root / "data/paper/campaign.csv"),
+                    "--json", str(ident), "-q"], check=True, capture_output=True)  # fmt: skip
+    spring = (root / "data/paper/spring_A.toml").read_text()
+    assert "b_c = 2.98" in spring
+    bare = tmp_path / "bare.toml"
+    bare.write_text("\n".join(ln for ln in spring.splitlines() if not ln.startswith(("b_c", "p ", "p_eq13", "d_dc"))))
+
+    def mc(params: Path, *extra: str) -> dict:
+        r = subprocess.run([sys.executable, "-m", "dockfit", "montecarlo", "--params", str(params),
+                            "--t-d", "1.5", "--identified", str(ident), "--k-cp", "130",
+                            "--dist", "u0=truncnormal:0.025:0.005:0.005:inf", "--samples", "3000",
+                            "--workers", "1", "--json", "-", *extra],
+                           check=True, capture_output=True, text=True)  # fmt: skip
+        return json.loads(r.stdout)
+
+    with_file, without = mc(root / "data/paper/spring_A.toml"), mc(bare)
+    assert with_file["p_docked"] == without["p_docked"]  # the file's viscous b_c does not leak in
+    assert with_file["n_fallback"] == 0
+    damped = mc(root / "data/paper/spring_A.toml", "--b-c", "2.98")  # a flag wins over both
+    assert damped["p_docked"] > with_file["p_docked"]

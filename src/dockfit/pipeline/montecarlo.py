@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from dockfit.pipeline import CommandOutput, params_from_args
 
@@ -33,6 +34,8 @@ def run(args: argparse.Namespace) -> CommandOutput:
 
     protect_inputs(getattr(args, "identified", None))
     params = params_from_args(args)
+    if getattr(args, "identified", None):
+        params = _identified_over_file(params, args)
     axes = parse_vary(list(getattr(args, "vary", []) or []))
     res = montecarlo(
         params,
@@ -66,3 +69,21 @@ def run(args: argparse.Namespace) -> CommandOutput:
     if getattr(args, "samples_out", None):
         lines.append(f"  every draw written to {args.samples_out}")
     return CommandOutput(data=res.to_dict(), text="\n".join(lines), warnings=list(res.warnings))
+
+
+#: The keys ``identify`` determines for a spring (what ``--identified`` provides).
+IDENTIFIED_KEYS: tuple[str, ...] = ("p", "p_eq13", "b_c", "f_cp", "d_dc")
+
+
+def _identified_over_file(params: Any, args: argparse.Namespace) -> Any:
+    """One precedence for every command: the identified spring over ``--params``, flags over both.
+
+    ``simulate`` / ``design --identified`` merge the spring's values between the parameter
+    file and the flags; so here the keys the identification determines are cleared from
+    the file's parameters (a flag keeps its value), and ``montecarlo`` samples them from
+    the identified spring (a friction spring's ``b_c`` is its identified 0, not the file's).
+    """
+    from dataclasses import replace
+
+    flagged = {k for k in IDENTIFIED_KEYS if getattr(args, k, None) is not None}
+    return replace(params, **{k: None for k in IDENTIFIED_KEYS if k not in flagged})
