@@ -502,9 +502,9 @@ def test_identified_friction_spring_is_batched_and_equals_the_exact_per_draw_pat
     assert res["n_fallback"] == 0
     df = pd.read_csv(draws)
     assert len(df) == n and (df["f_cp"] > 0).all()
-    # (--params' b_c stays in the model: montecarlo lets a --params value win over the
-    # spring's loss-model b_c = 0, unlike simulate --identified)
-    base = load_params_toml(root / "data/paper/spring_A.toml").merged({"t_d": 1.5})
+    # the identified spring wins over --params (as in simulate --identified): its friction
+    # model's b_c = 0 replaces spring_A.toml's viscous 2.98
+    base = load_params_toml(root / "data/paper/spring_A.toml").merged({"t_d": 1.5, "b_c": 0.0})
     docked = []
     for row in df.itertuples():
         prm = base.merged({"p": row.p, "f_cp": row.f_cp, "d_dc": row.d_dc})
