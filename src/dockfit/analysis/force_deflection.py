@@ -279,7 +279,7 @@ def _edge_rows(fit: LineFit, t: float, acc_var: float) -> tuple[FloatArray, Floa
     """
     dt = t - fit.t_ref
     vs = fit.slope_stderr**2
-    val = np.array([float(fit(t)), fit.slope])
+    val = np.array([float(fit(t)), fit.velocity(t)])
     cov = np.array([[fit.intercept_stderr**2 + dt * dt * vs, dt * vs], [dt * vs, vs + acc_var]])
     # a floor (1 nm, 1 nm/s) keeps a noise-free line's covariance invertible
     return val, cov + np.diag([1e-18, 1e-18])

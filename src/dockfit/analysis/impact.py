@@ -723,9 +723,7 @@ def _model_timing(
     win = (tr.t >= lo) & (tr.t <= hi)
     t_thr = thr.end - thr.start
     try:
-        fit = fit_pulse(
-            tr.t[win], f[win], tr.dt, (thr.start, thr.end, thr.peak), noise, zeta_prior
-        )
+        fit = fit_pulse(tr.t[win], f[win], tr.dt, (thr.start, thr.end, thr.peak), noise, zeta_prior)
         start, end = fit.start, fit.end
         if not (lo <= start < end <= hi) or not (0.3 * t_thr <= end - start <= 3.0 * t_thr + 0.1):
             raise AnalysisError("model fit out of range")

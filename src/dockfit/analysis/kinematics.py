@@ -35,10 +35,14 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "BodyKinematics",
     "LineFit",
+    "SharedAccelFit",
     "Window",
     "approach_axis",
     "body_velocities",
     "fit_line",
+    "fit_shared_accel",
+    "lateral_axis",
+    "window_structure",
     "point_at",
     "select_window",
     "usable_pose_mask",
@@ -76,6 +80,12 @@ class LineFit:
         Time span of the window, s.
     rho : float
         Lag-1 autocorrelation of the residuals (used to inflate the standard errors).
+    accel : float
+        Constant acceleration of the motion model, m/s² (0 for a straight line): the
+        model is ``intercept + slope * (t - t_ref) + accel * (t - t_ref)**2 / 2``, so
+        ``slope`` is the velocity at ``t_ref``.
+    accel_stderr : float
+        Its standard error, m/s² (0 for a straight line).
     """
 
     slope: float
@@ -89,9 +99,11 @@ class LineFit:
     t_start: float
     t_end: float
     rho: float = 0.0
+    accel: float = 0.0
+    accel_stderr: float = 0.0
 
     def __call__(self, t: FloatArray | float) -> FloatArray:
-        """Evaluate the line.
+        """Evaluate the line (the parabola when ``accel`` is not zero).
 
         Parameters
         ----------
@@ -103,7 +115,23 @@ class LineFit:
         ndarray
             Positions, m.
         """
-        return np.asarray(self.intercept + self.slope * (np.asarray(t, dtype=float) - self.t_ref))
+        dt = np.asarray(t, dtype=float) - self.t_ref
+        return np.asarray(self.intercept + self.slope * dt + 0.5 * self.accel * dt * dt)
+
+    def velocity(self, t: float) -> float:
+        """Velocity of the model at ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time, s (same reference as the fit).
+
+        Returns
+        -------
+        float
+            ``slope + accel * (t - t_ref)``, m/s.
+        """
+        return float(self.slope + self.accel * (t - self.t_ref))
 
 
 @dataclass(frozen=True)
@@ -582,6 +610,7 @@ def body_velocities(
     margin_s: float,
     min_len_s: float = 0.3,
     post_limit: float | None = None,
+    accel: float = 0.0,
 ) -> BodyKinematics:
     """Velocities of one body along ``axis`` before and after the impact.
 
@@ -601,6 +630,11 @@ def body_velocities(
         Minimum window length, s.
     post_limit : float, optional
         The post-impact window ends before this time, s (e.g. a second impact).
+    accel : float, optional
+        A uniform acceleration along ``axis`` (a table that is not level), m/s²: the windows
+        grow while the motion is this parabola within the noise (0: a straight line). The
+        window fits are still straight lines of the detrended positions; the velocities
+        at the impact instants come from :func:`fit_shared_accel`.
 
     Returns
     -------
@@ -610,11 +644,259 @@ def body_velocities(
     mean = pos.mean(axis=0)
     s = (pos - mean) @ axis
     noise = _noise_from_differences(s)
+    s_sel = s - 0.5 * accel * (t - impact_start) ** 2 if accel != 0.0 else s
     pre = select_window(
-        t, s, anchor=impact_start - margin_s, direction=-1, min_len_s=min_len_s, noise_m=noise
+        t, s_sel, anchor=impact_start - margin_s, direction=-1, min_len_s=min_len_s, noise_m=noise
     )
     m = t <= post_limit if post_limit is not None else np.ones(t.size, dtype=bool)
     post = select_window(
-        t[m], s[m], anchor=impact_end + margin_s, direction=+1, min_len_s=min_len_s, noise_m=noise
+        t[m],
+        s_sel[m],
+        anchor=impact_end + margin_s,
+        direction=+1,
+        min_len_s=min_len_s,
+        noise_m=noise,
     )
     return BodyKinematics(pre=pre, post=post, s_t=t, s_m=s, origin_m=float(mean @ axis))
+
+
+# --- free flight with a shared uniform acceleration (a table that is not level) ----------
+
+#: False-alarm probability of the tilt test on a level table (chi-square, 2 dof).
+TILT_ALPHA = 0.003
+#: The chi-square (2 dof: along and across the axis) above which the tilt is significant;
+#: the 2-dof survival function is ``exp(-x / 2)``, so no scipy is needed.
+TILT_CHI2 = -2.0 * math.log(TILT_ALPHA)
+#: |z| of a window's own acceleration (beyond the model's) that rejects the model there.
+OWN_ACCEL_Z = 3.5
+
+
+@dataclass(frozen=True)
+class SharedAccelFit:
+    """Free-flight segments fitted jointly: own position and velocity, one acceleration.
+
+    Attributes
+    ----------
+    fits : tuple of LineFit
+        One per segment, ``t_ref`` at its anchor (the impact instant), so ``slope`` is the
+        velocity there and ``slope_stderr`` includes the acceleration's uncertainty.
+    accel : float
+        The shared acceleration, m/s² (0 when fitted without it).
+    accel_stderr : float
+        Its standard error, m/s².
+    """
+
+    fits: tuple[LineFit, ...]
+    accel: float
+    accel_stderr: float
+
+    @property
+    def z(self) -> float:
+        """``accel / accel_stderr`` (0 without an acceleration)."""
+        return self.accel / self.accel_stderr if self.accel_stderr > 0 else 0.0
+
+
+def _lag1(r: FloatArray) -> float:
+    if r.size <= 10:
+        return 0.0
+    rc = r - r.mean()
+    den = float((rc * rc).sum())
+    return float((rc[1:] * rc[:-1]).sum() / den) if den > 0 else 0.0
+
+
+def _inflation2(rho: float) -> float:
+    if rho >= 0.99:
+        return 100.0
+    return (1 + rho) / (1 - rho) if rho > 0 else 1.0
+
+
+def fit_shared_accel(
+    segments: list[tuple[FloatArray, FloatArray, float]],
+    *,
+    with_accel: bool = True,
+    own_accel: bool = False,
+    clip: float = 4.0,
+    max_iter: int = 6,
+) -> SharedAccelFit:
+    """Weighted least squares of free-flight segments sharing one constant acceleration.
+
+    Segment ``k`` is ``s = p_k + v_k (t - anchor_k) + a (t - anchor_k)**2 / 2``: each has
+    its own position and velocity at its anchor, the acceleration ``a`` is common (a
+    uniform field: a tilted table acts alike on both floating bodies before and after the
+    impact). Each segment is weighted by its own residual variance, inflated for serial
+    correlation; samples beyond ``clip`` robust sigmas are dropped.
+
+    Parameters
+    ----------
+    segments : list of (t, s, anchor)
+        Sample times (s), positions (m) and the instant (s) the velocity is wanted at.
+    with_accel : bool, optional
+        Fit the acceleration (else straight lines).
+    own_accel : bool, optional
+        Give each segment an acceleration of its own (only sensible with one segment).
+    clip : float, optional
+        Clipping threshold, robust sigmas.
+    max_iter : int, optional
+        Maximum clipping iterations.
+
+    Returns
+    -------
+    SharedAccelFit
+        Per-segment fits at their anchors and the acceleration with its standard error.
+
+    Raises
+    ------
+    AnalysisError
+        When a segment has fewer than 4 usable samples.
+    """
+    K = len(segments)
+    ts = [np.asarray(t, dtype=float) for t, _, _ in segments]
+    ss = [np.asarray(s, dtype=float) for _, s, _ in segments]
+    anchors = [float(a) for _, _, a in segments]
+    for t in ts:
+        if t.size < 4:
+            raise AnalysisError(f"only {t.size} samples in a free-flight window; too short")
+    keeps = [np.isfinite(t) & np.isfinite(s) for t, s in zip(ts, ss, strict=True)]
+    sig2 = [max(_noise_from_differences(s[k]) ** 2, 1e-18) for s, k in zip(ss, keeps, strict=True)]
+    infl2 = [1.0] * K
+    n_acc = 1 if (with_accel and not own_accel) else 0
+    n_par = 2 * K + n_acc + (K if own_accel else 0)
+
+    def design(k: int, dt: FloatArray) -> FloatArray:
+        A = np.zeros((dt.size, n_par))
+        A[:, 2 * k] = 1.0
+        A[:, 2 * k + 1] = dt
+        if n_acc:
+            A[:, 2 * K] = 0.5 * dt * dt
+        if own_accel:
+            A[:, 2 * K + k] = 0.5 * dt * dt
+        return A
+
+    full = [design(k, ts[k] - anchors[k]) for k in range(K)]
+    coef = np.zeros(n_par)
+    cov = np.eye(n_par)
+    for it in range(max_iter + 1):
+        rows, rhs = [], []
+        for k in range(K):
+            w = 1.0 / math.sqrt(sig2[k] * infl2[k])
+            rows.append(full[k][keeps[k]] * w)
+            rhs.append(ss[k][keeps[k]] * w)
+        Aw, yw = np.concatenate(rows), np.concatenate(rhs)
+        coef, *_ = np.linalg.lstsq(Aw, yw, rcond=None)
+        cov = np.linalg.pinv(Aw.T @ Aw)
+        changed = False
+        for k in range(K):
+            r = ss[k] - full[k] @ coef
+            rk = r[keeps[k]]
+            nu = max(int(keeps[k].sum()) - 2 - (1 if own_accel else 0), 1)
+            sig2[k] = max(float(rk @ rk) / nu, 1e-18)
+            infl2[k] = _inflation2(_lag1(rk))
+            if it < max_iter:
+                sg = mad_sigma(rk)
+                new = keeps[k] & ~(np.abs(r) > clip * sg) if sg > 0 else keeps[k]
+                if int(new.sum()) >= 4 and not np.array_equal(new, keeps[k]):
+                    keeps[k] = new
+                    changed = True
+        if not changed and it > 0:
+            # one more solve with the final variances happened at the top of this pass
+            break
+    fits = []
+    for k in range(K):
+        ia, iv = 2 * k, 2 * k + 1
+        acc_idx = 2 * K if n_acc else (2 * K + k if own_accel else None)
+        acc = float(coef[acc_idx]) if acc_idx is not None else 0.0
+        acc_se = math.sqrt(max(float(cov[acc_idx, acc_idx]), 0.0)) if acc_idx is not None else 0.0
+        t = ts[k]
+        fits.append(
+            LineFit(
+                slope=float(coef[iv]),
+                slope_stderr=math.sqrt(max(float(cov[iv, iv]), 0.0)),
+                intercept=float(coef[ia]),
+                intercept_stderr=math.sqrt(max(float(cov[ia, ia]), 0.0)),
+                t_ref=anchors[k],
+                sigma=math.sqrt(sig2[k]),
+                n_used=int(keeps[k].sum()),
+                n_total=int(t.size),
+                t_start=float(np.nanmin(t)),
+                t_end=float(np.nanmax(t)),
+                rho=_lag1((ss[k] - full[k] @ coef)[keeps[k]]),
+                accel=acc,
+                accel_stderr=acc_se,
+            )
+        )
+    if n_acc:
+        a, se_a = float(coef[2 * K]), math.sqrt(max(float(cov[2 * K, 2 * K]), 0.0))
+    else:
+        a, se_a = 0.0, 0.0
+    return SharedAccelFit(tuple(fits), a, se_a)
+
+
+def window_structure(t: FloatArray, s: FloatArray, fit: LineFit) -> tuple[float, float]:
+    """What a window's residuals from its model still hold.
+
+    Parameters
+    ----------
+    t, s : ndarray
+        The window's samples: times (s) and positions (m).
+    fit : LineFit
+        Its model (a line, or a parabola with the shared acceleration).
+
+    Returns
+    -------
+    z_accel : float
+        z-value of an acceleration of the window's own in the residuals (a drag, a touch).
+    block_ratio : float
+        Chi-square per degree of freedom of the residuals' block means (8 blocks, in units
+        of the noise inflated for serial correlation): about 1 for white residuals, large
+        for structured ones (a runs-test-like check).
+    """
+    t = np.asarray(t, dtype=float)
+    r = np.asarray(s, dtype=float) - fit(t)
+    ok = np.isfinite(r)
+    t, r = t[ok], r[ok]
+    if t.size < 24:
+        return 0.0, 1.0
+    sg = mad_sigma(r)
+    if sg > 0:
+        m = np.abs(r) <= 4.0 * sg
+        t, r = t[m], r[m]
+    noise2 = max(float(r @ r) / max(r.size - 3, 1), 1e-18)
+    span = max(float(t.max() - t.min()), 1e-12)
+    x = (t - float(t.mean())) / span
+    A = np.stack([np.ones(x.size), x, x * x - float((x * x).mean())], axis=1)
+    coef, *_ = np.linalg.lstsq(A, r, rcond=None)
+    res = r - A @ coef
+    infl2 = _inflation2(_lag1(res))
+    cov = np.linalg.pinv(A.T @ A) * noise2 * infl2
+    z = float(coef[2] / math.sqrt(max(float(cov[2, 2]), 1e-300)))
+    nb = min(8, r.size // 6)
+    edges = np.linspace(0, r.size, nb + 1).astype(np.int64)
+    sums = np.add.reduceat(r, edges[:-1])
+    counts = np.diff(edges).astype(float)
+    z2 = float(((sums / counts) ** 2 / (noise2 * infl2 / counts)).sum())
+    return z, z2 / max(nb - 2, 1)
+
+
+def lateral_axis(axis: FloatArray, normal: FloatArray | None) -> FloatArray:
+    """Unit vector across ``axis`` in the plane of motion (a horizontal guess without it).
+
+    Parameters
+    ----------
+    axis : ndarray, shape (3,)
+        Approach axis, unit vector.
+    normal : ndarray, shape (3,), optional
+        Normal of the plane of motion.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        Unit vector.
+    """
+    axis = np.asarray(axis, dtype=float)
+    if normal is not None:
+        lat = np.cross(np.asarray(normal, dtype=float), axis)
+    else:
+        lat = np.cross(np.array([0.0, 0.0, 1.0]), axis)
+        if np.linalg.norm(lat) < 1e-6:
+            lat = np.cross(np.array([0.0, 1.0, 0.0]), axis)
+    return np.asarray(lat / np.linalg.norm(lat), dtype=float)

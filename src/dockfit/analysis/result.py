@@ -40,6 +40,7 @@ __all__ = [
     "RunAnalysis",
     "SampleCounts",
     "StandardErrors",
+    "TableAccel",
     "TheoryPrediction",
     "format_table",
 ]
@@ -389,6 +390,88 @@ class FitWindow:
         return f"{self.body}_{self.side}"
 
 
+#: Standard gravity, m/s² (the tilt of a table from the acceleration it gives).
+G_STANDARD = 9.80665
+
+
+@dataclass(frozen=True)
+class TableAccel:
+    """The free-flight acceleration both bodies share (a table that is not level).
+
+    Attributes
+    ----------
+    along, across : float
+        Along and across the approach axis (in the plane of motion), m/s².
+    along_stderr, across_stderr : float
+        Their standard errors, m/s².
+    chi2 : float
+        ``(along / se)**2 + (across / se)**2``, chi-square with 2 dof on a level table.
+    significant : bool
+        ``chi2`` above the threshold of false-alarm probability ``alpha``: the velocities
+        at the impact instants then come from the parabolas with this acceleration.
+    alpha : float
+        False-alarm probability of the test on a level table.
+    """
+
+    along: float
+    across: float
+    along_stderr: float
+    across_stderr: float
+    chi2: float
+    significant: bool
+    alpha: float
+
+    @property
+    def tilt_urad(self) -> float:
+        """The table's tilt that gives this acceleration, ``|a| / g``, µrad."""
+        return math.hypot(self.along, self.across) / G_STANDARD * 1e6
+
+    @property
+    def tilt_stderr_urad(self) -> float:
+        """Standard error of :attr:`tilt_urad` (linearised; the larger one near zero), µrad."""
+        a = math.hypot(self.along, self.across)
+        if a <= 0:
+            return max(self.along_stderr, self.across_stderr) / G_STANDARD * 1e6
+        v = (self.along * self.along_stderr) ** 2 + (self.across * self.across_stderr) ** 2
+        return math.sqrt(v) / a / G_STANDARD * 1e6
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON's ``table_accel`` object.
+
+        Returns
+        -------
+        dict
+            ``along``, ``across`` (m/s²), ``stderr`` (``along``, ``across``), ``significant``,
+            ``tilt_urad``, ``tilt_stderr_urad``, ``chi2``, ``alpha``.
+        """
+        return {
+            "along": self.along,
+            "across": self.across,
+            "stderr": {"along": self.along_stderr, "across": self.across_stderr},
+            "significant": self.significant,
+            "tilt_urad": self.tilt_urad,
+            "tilt_stderr_urad": self.tilt_stderr_urad,
+            "chi2": self.chi2,
+            "alpha": self.alpha,
+        }
+
+    def sentence(self) -> str:
+        """One line for the text report.
+
+        Returns
+        -------
+        str
+            The acceleration along and across, and the tilt when significant.
+        """
+        head = (
+            f"table acceleration: along {self.along * 1e6:+.1f} ± {self.along_stderr * 1e6:.1f}, "
+            f"across {self.across * 1e6:+.1f} ± {self.across_stderr * 1e6:.1f} µm/s²"
+        )
+        if self.significant:
+            return head + f": the table is not level by about {self.tilt_urad:.0f} µrad"
+        return head + " (not significant: straight-line fits)"
+
+
 @dataclass(frozen=True)
 class SampleCounts:
     """Samples analysed (after dropping untracked or out-of-order ones).
@@ -518,6 +601,8 @@ class RunAnalysis(ResultBase):
     recording_start_ns : int
         First stamp of any series of the recording (the origin of "s from the recording
         start"), ns.
+    table_accel : TableAccel or None
+        The free-flight acceleration both bodies share (a table that is not level).
     """
 
     measured: Measurements
@@ -538,6 +623,7 @@ class RunAnalysis(ResultBase):
     recording: Recording | None = field(default=None, repr=False)
     t_ref_ns: int = 0
     recording_start_ns: int = 0
+    table_accel: TableAccel | None = None
 
     table_kinds: ClassVar[dict[str, str]] = {
         "summary": "_summary_frame",
@@ -620,7 +706,8 @@ class RunAnalysis(ResultBase):
         -------
         dict
             Spec keys, ``stderr``, ``theory``, ``warnings``, then the extras: ``axis``,
-            ``separation_m``, ``plane_normal``, ``plane_normal_from``, ``clock_offset_ns``,
+            ``separation_m``, ``plane_normal``, ``plane_normal_from``, ``table_accel``,
+            ``clock_offset_ns``,
             ``clock_offset_stderr_ns``, ``recording_start_ns`` (the origin of "s from the
             recording start"), ``windows_ns``, ``window_limits``, ``n_samples``,
             ``position_noise_m``, ``impact``, ``momentum``, ``force_deflection``.
@@ -629,6 +716,7 @@ class RunAnalysis(ResultBase):
         out["stderr"] = self.stderr.to_dict()
         out["theory"] = self.theory.to_dict()
         out["warnings"] = list(self.warnings)
+        out["table_accel"] = None if self.table_accel is None else self.table_accel.to_dict()
         out.update(self.approach.to_dict())
         out["clock_offset_ns"] = self.clock_offset_ns
         out["clock_offset_stderr_ns"] = self.clock_offset_stderr_ns
@@ -733,9 +821,12 @@ class RunAnalysis(ResultBase):
                 lines.append(
                     f"{name} {side}: window {w.t_start:8.3f} .. {w.t_end:8.3f} s "
                     f"({f.n_used}/{f.n_total} samples, stopped by {w.limited_by}), "
-                    f"v = {f.slope * 1e3:+.4f} ± {f.slope_stderr * 1e3:.4f} mm/s, "
-                    f"noise {f.sigma * 1e3:.3f} mm"
+                    f"v = {f.slope * 1e3:+.4f} ± {f.slope_stderr * 1e3:.4f} mm/s"
+                    + (" (at the impact instant)" if f.accel != 0.0 else "")
+                    + f", noise {f.sigma * 1e3:.3f} mm"
                 )
+        if self.table_accel is not None:
+            lines.append(self.table_accel.sentence())
         im = self.impact
         lines.append(
             f"force: axis [{', '.join(f'{a:+.3f}' for a in im.axis)}] (sensor frame), bias "

@@ -28,6 +28,7 @@ Only numpy is imported on this path (no scipy, pandas, matplotlib).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -37,10 +38,19 @@ from numpy.typing import NDArray
 from dockfit.analysis.force_deflection import ForceDeflectionFit, fit_force_deflection
 from dockfit.analysis.impact import ImpactResult, detect_impact
 from dockfit.analysis.kinematics import (
+    OWN_ACCEL_Z,
+    TILT_ALPHA,
+    TILT_CHI2,
     BodyKinematics,
+    LineFit,
+    SharedAccelFit,
+    Window,
     approach_axis,
     body_velocities,
+    fit_shared_accel,
+    lateral_axis,
     usable_pose_mask,
+    window_structure,
 )
 from dockfit.analysis.result import (
     ApproachAxis,
@@ -49,6 +59,7 @@ from dockfit.analysis.result import (
     RunAnalysis,
     SampleCounts,
     StandardErrors,
+    TableAccel,
     TheoryPrediction,
 )
 from dockfit.errors import AnalysisError, DockfitError, ParameterError
@@ -103,6 +114,7 @@ class _Motion:
     chaser: BodyKinematics
     target: BodyKinematics
     margin_s: float
+    table_accel: TableAccel | None = None
 
 
 @dataclass(frozen=True)
@@ -240,26 +252,149 @@ def _fit_motion(
     post_limit = None
     if len(imp.pulses_ns) > 1:
         post_limit = (imp.pulses_ns[1][0] - clock.t_ref_ns) * 1e-9 - margin
-    kin = [
-        body_velocities(
-            t,
-            s.position_m,
-            axis,
-            impact_start=clock.contact_start,
-            impact_end=clock.contact_end,
-            margin_s=margin,
-            post_limit=post_limit,
-        )
-        for t, s in ((tc, inp.chaser), (tt, inp.target))
-    ]
+    bodies = ((tc, inp.chaser.position_m), (tt, inp.target.position_m))
+
+    def windows(accel: float) -> list[BodyKinematics]:
+        return [
+            body_velocities(
+                t,
+                pos,
+                axis,
+                impact_start=clock.contact_start,
+                impact_end=clock.contact_end,
+                margin_s=margin,
+                post_limit=post_limit,
+                accel=accel,
+            )
+            for t, pos in bodies
+        ]
+
     normal = info["plane_normal"]
+    lateral = lateral_axis(axis, None if normal is None else np.asarray(normal, dtype=float))
+    kin = windows(0.0)
+    along, across, tilt = _table_accel(kin, bodies, lateral, clock)
+    if tilt.significant:
+        # the windows grow while the motion is the table's parabola; twice, so that the
+        # acceleration and the windows agree
+        for _ in range(2):
+            kin = windows(along.accel)
+            along, across, tilt = _table_accel(kin, bodies, lateral, clock)
+        if not tilt.significant:
+            kin = windows(0.0)
+            along, across, tilt = _table_accel(kin, bodies, lateral, clock)
+    if tilt.significant:
+        warn(
+            f"the table is not level by about {tilt.tilt_urad:.0f} µrad (both bodies accelerate "
+            f"by {tilt.along * 1e6:+.0f} µm/s² along and {tilt.across * 1e6:+.0f} µm/s² across "
+            "the axis in free flight); the velocities are those of the parabolas at the "
+            "impact instants"
+        )
+        fits = along.fits
+        kin = [
+            dataclasses.replace(
+                k, pre=_with_fit(k.pre, fits[2 * i]), post=_with_fit(k.post, fits[2 * i + 1])
+            )
+            for i, k in enumerate(kin)
+        ]
+    kin = [
+        _checked_windows(k, name, clock) for k, name in zip(kin, ("Chaser", "Target"), strict=True)
+    ]
     approach = ApproachAxis(
         axis=(float(axis[0]), float(axis[1]), float(axis[2])),
         separation_m=info["separation_m"],
         plane_normal=None if normal is None else (normal[0], normal[1], normal[2]),
         plane_normal_from=info["plane_normal_from"],
     )
-    return _Motion(approach, kin[0], kin[1], margin)
+    return _Motion(approach, kin[0], kin[1], margin, tilt)
+
+
+def _with_fit(w: Window, fit: LineFit) -> Window:
+    return dataclasses.replace(w, fit=fit)
+
+
+def _window_samples(k: BodyKinematics, w: Window) -> NDArray[np.bool_]:
+    return np.asarray((k.s_t >= w.t_start) & (k.s_t <= w.t_end), dtype=bool)
+
+
+def _table_accel(
+    kin: list[BodyKinematics],
+    bodies: tuple[tuple[FloatArray, FloatArray], ...],
+    lateral: FloatArray,
+    clock: _Clock,
+) -> tuple[SharedAccelFit, SharedAccelFit, TableAccel]:
+    """The acceleration the four free-flight windows share, along and across the axis.
+
+    Nested models: straight lines (8 parameters) against lines with one common
+    acceleration (9), in each direction; the two drops in chi-square add to a 2-dof
+    chi-square on a level table, compared with :data:`TILT_CHI2`.
+    """
+    seg_al: list[tuple[FloatArray, FloatArray, float]] = []
+    seg_ac: list[tuple[FloatArray, FloatArray, float]] = []
+    for k, (_t, pos) in zip(kin, bodies, strict=True):
+        s_lat = (pos - pos.mean(axis=0)) @ lateral
+        for w, anchor in ((k.pre, clock.contact_start), (k.post, clock.contact_end)):
+            m = _window_samples(k, w)
+            seg_al.append((k.s_t[m], k.s_m[m], anchor))
+            seg_ac.append((k.s_t[m], s_lat[m], anchor))
+    along = fit_shared_accel(seg_al)
+    across = fit_shared_accel(seg_ac)
+    chi2 = along.z**2 + across.z**2
+    tilt = TableAccel(
+        along=along.accel,
+        across=across.accel,
+        along_stderr=along.accel_stderr,
+        across_stderr=across.accel_stderr,
+        chi2=chi2,
+        significant=bool(chi2 > TILT_CHI2),
+        alpha=TILT_ALPHA,
+    )
+    return along, across, tilt
+
+
+#: Block chi-square per dof (8 blocks, 6 dof) above which a window's residuals have
+#: structure: the threshold of the window-growth test (dof + 4 sqrt(2 dof) + 4) per dof.
+BLOCK_RATIO_MAX = (6 + 4.0 * math.sqrt(12.0) + 4.0) / 6.0
+
+
+def _checked_windows(k: BodyKinematics, name: str, clock: _Clock) -> BodyKinematics:
+    """Each window's residuals against its model: when neither a line nor the table's
+    parabola fits, say so and widen the velocity's error honestly.
+
+    A significant acceleration of the window's own (a drag, a hose, a touch) gives the
+    window a parabola of its own (its velocity at the instant and a wider error); residual
+    structure left after that (a block-means chi-square above :data:`BLOCK_RATIO_MAX`)
+    multiplies the error by the square root of that chi-square per degree of freedom.
+    """
+    out = {}
+    for side, w, anchor in (
+        ("before", k.pre, clock.contact_start),
+        ("after", k.post, clock.contact_end),
+    ):
+        m = _window_samples(k, w)
+        t, s = k.s_t[m], k.s_m[m]
+        fit = w.fit
+        z, _ratio = window_structure(t, s, fit)
+        if abs(z) > OWN_ACCEL_Z:
+            own = fit_shared_accel([(t, s, anchor)], own_accel=True).fits[0]
+            warn(
+                f"the {name} {side} the impact moves neither in a straight line nor with the "
+                f"table's acceleration (its own: {own.accel * 1e6:+.0f} ± "
+                f"{own.accel_stderr * 1e6:.0f} µm/s², z = {z:+.1f}: a drag, a hose or a touch?); "
+                "its velocity at the impact is that of its own parabola, with a wider error"
+            )
+            fit = own
+        _z2, ratio = window_structure(t, s, fit)
+        if ratio > BLOCK_RATIO_MAX:
+            f = math.sqrt(ratio)
+            warn(
+                f"the {name}'s residuals {side} the impact have structure (block chi-square "
+                f"{ratio:.1f} per dof); its velocity's standard error is widened {f:.1f}x"
+            )
+            fit = dataclasses.replace(
+                fit, slope_stderr=fit.slope_stderr * f, intercept_stderr=fit.intercept_stderr * f
+            )
+        out[side] = _with_fit(w, fit) if fit is not w.fit else w
+    return dataclasses.replace(k, pre=out["before"], post=out["after"])
 
 
 def _relative_speeds(motion: _Motion) -> _Speeds:
@@ -665,4 +800,5 @@ def _analyze(recording: Recording, params: Params | None) -> RunAnalysis:
         recording=recording,
         t_ref_ns=clock.t_ref_ns,
         recording_start_ns=_recording_start_ns(recording),
+        table_accel=motion.table_accel,
     )

@@ -325,6 +325,7 @@ def _friction_end(omega: float, sigma: float, P: float, A: float, f: float) -> f
 
     if not (P > 0 and gap(th_f) < 0):
         return tau1 + th_f / omega
+
     def slope(th: float) -> float:
         return -z0 * math.exp(-lam * th) * (1.0 + lam * lam) * math.sin(th)
 
