@@ -329,9 +329,7 @@ def atomic_folder(
                 elif swap(tmp, out):
                     pass  # tmp now holds the previous folder, removed below
                 else:  # no renameat2 (not Linux, or the file system refuses): two renames
-                    old = Path(
-                        tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=parent)
-                    )
+                    old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=parent))
                     old.rmdir()
                     out.rename(old)
                     tmp.rename(out)

@@ -129,11 +129,7 @@ class Progress:
         self.done += n
         if self.done > self.total:
             self.total = self.done
-        if (
-            self._bar is None
-            and self.enabled
-            and time.monotonic() - self.started >= self.delay_s
-        ):
+        if self._bar is None and self.enabled and time.monotonic() - self.started >= self.delay_s:
             self._start()
         if self._bar is not None:
             self._bar.update(self._task, completed=self.done, total=self.total)

@@ -334,7 +334,9 @@ def campaign_from_rows(
         out.append({"case": label_s, **vals})
     if not out:
         raise CampaignError(f"{source}: the campaign has no rows; add one row per experiment")
-    columns: dict[str, np.ndarray[Any, Any]] = {"case": np.array([r["case"] for r in out], dtype=object)}
+    columns: dict[str, np.ndarray[Any, Any]] = {
+        "case": np.array([r["case"] for r in out], dtype=object)
+    }
     for col in COLUMNS[1:]:
         columns[col] = np.array([r[col] for r in out], dtype=float)
     return Campaign(columns=columns)

@@ -80,7 +80,9 @@ def _flat(summary: Mapping[str, Any]) -> list[tuple[str, Any]]:
     return rows
 
 
-def dict_report(title: str, summary: Mapping[str, Any], units: Mapping[str, str] | None = None) -> str:
+def dict_report(
+    title: str, summary: Mapping[str, Any], units: Mapping[str, str] | None = None
+) -> str:
     """A summary as aligned text lines under a ``[[title]]`` header.
 
     Parameters
@@ -106,7 +108,9 @@ def dict_report(title: str, summary: Mapping[str, Any], units: Mapping[str, str]
     return "\n".join(lines)
 
 
-def dict_html(title: str, summary: Mapping[str, Any], units: Mapping[str, str] | None = None) -> str:
+def dict_html(
+    title: str, summary: Mapping[str, Any], units: Mapping[str, str] | None = None
+) -> str:
     """A summary as an HTML table with a bold title (a notebook's ``_repr_html_``).
 
     Parameters

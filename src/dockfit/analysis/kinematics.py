@@ -890,11 +890,15 @@ def lateral_axis(axis: FloatArray, normal: FloatArray | None) -> FloatArray:
     Returns
     -------
     ndarray, shape (3,)
-        Unit vector.
+        Unit vector, ``normal x axis`` with the normal taken upwards (positive lab z), so
+        that (axis, lateral, normal) is right-handed.
     """
     axis = np.asarray(axis, dtype=float)
     if normal is not None:
-        lat = np.cross(np.asarray(normal, dtype=float), axis)
+        n = np.asarray(normal, dtype=float)
+        if n[2] < 0:  # the normal's sign is arbitrary: take it upwards in the lab
+            n = -n
+        lat = np.cross(n, axis)
     else:
         lat = np.cross(np.array([0.0, 0.0, 1.0]), axis)
         if np.linalg.norm(lat) < 1e-6:

@@ -271,17 +271,20 @@ def _fit_motion(
 
     normal = info["plane_normal"]
     lateral = lateral_axis(axis, None if normal is None else np.asarray(normal, dtype=float))
-    kin = windows(0.0)
+    kin = line_kin = windows(0.0)
     along, across, tilt = _table_accel(kin, bodies, lateral, clock)
-    if tilt.significant:
-        # the windows grow while the motion is the table's parabola; twice, so that the
-        # acceleration and the windows agree
-        for _ in range(2):
-            kin = windows(along.accel)
-            along, across, tilt = _table_accel(kin, bodies, lateral, clock)
-        if not tilt.significant:
-            kin = windows(0.0)
-            along, across, tilt = _table_accel(kin, bodies, lateral, clock)
+    line_fit = (along, across, tilt)
+    # the windows grow while the motion is the table's parabola (a straight line of the
+    # positions less the acceleration's share), until the acceleration and the windows agree
+    for _ in range(MAX_TILT_ITER):
+        kin = windows(along.accel)
+        prev = along.accel
+        along, across, tilt = _table_accel(kin, bodies, lateral, clock)
+        if abs(along.accel - prev) < 0.2 * max(along.accel_stderr, 1e-12):
+            break
+    if not tilt.significant:
+        kin = line_kin
+        along, across, tilt = line_fit
     if tilt.significant:
         warn(
             f"the table is not level by about {tilt.tilt_urad:.0f} µrad (both bodies accelerate "
@@ -350,6 +353,9 @@ def _table_accel(
     )
     return along, across, tilt
 
+
+#: Rounds of window growth with the estimated acceleration.
+MAX_TILT_ITER = 4
 
 #: Block chi-square per dof (8 blocks, 6 dof) above which a window's residuals have
 #: structure: the threshold of the window-growth test (dof + 4 sqrt(2 dof) + 4) per dof.

@@ -225,7 +225,13 @@ def fit_cavity(d: CampaignArrays, pf: PassiveFit | None = None) -> CavityFit:
             "(eqs. 1, 3, 24); one d_dc does not explain every t_tot"
         )
     res = CavityFit(
-        mean, se, di, sig * factor, [int(i) for i in np.flatnonzero(have & ~ok)], source, factor,
+        mean,
+        se,
+        di,
+        sig * factor,
+        [int(i) for i in np.flatnonzero(have & ~ok)],
+        source,
+        factor,
         widening=widening,
     )
     if pf is not None:

@@ -109,7 +109,8 @@ def _estimate(pf: PassiveFit, s: int, j: int, free_k_cp: bool) -> ParameterEstim
         why = {
             IDX_P: "the measured t_imp are at or beyond what an unpretensioned spring gives",
             IDX_B_C: "the measured restitution is at or above what "
-            + ("a frictionless" if fric else "an undamped") + " probe gives",
+            + ("a frictionless" if fric else "an undamped")
+            + " probe gives",
             IDX_K_CP: "k_cp at the lower limit of the fit",
         }[j]
         sc, u_txt = (1e3, "mm") if j == IDX_P else (1.0, unit)
@@ -247,9 +248,7 @@ def _springs(
                 p_eq13_k_c_outliers=[d.case[i] for i in eq_k.outliers[s]],
                 p_eq13_t_imp=t_val,
                 p_eq13_t_imp_stderr=t_se,
-                p_campaign=_campaign_p(
-                    d, idx, k, ests[0], kc_val if kc_val is not None else t_val
-                ),
+                p_campaign=_campaign_p(d, idx, k, ests[0], kc_val if kc_val is not None else t_val),
                 covariance_names=names,
                 covariance=cov,
                 outliers=sorted({d.case[int(i)] for i in m.case[sel & ~pf.inlier]}),

@@ -131,7 +131,10 @@ _TOPS: dict[str, tuple[str, list[str]]] = {
         "std_msgs/Header header\ngeometry_msgs/Wrench wrench\n",
         [*_H, "geometry_msgs/Wrench", "geometry_msgs/Vector3"],
     ),
-    WRENCH: ("geometry_msgs/Vector3 force\ngeometry_msgs/Vector3 torque\n", ["geometry_msgs/Vector3"]),
+    WRENCH: (
+        "geometry_msgs/Vector3 force\ngeometry_msgs/Vector3 torque\n",
+        ["geometry_msgs/Vector3"],
+    ),
 }
 
 #: ROS 2 ``.msg`` definitions (the concatenated form MCAP's ``ros2msg`` schemas carry).
@@ -139,9 +142,7 @@ ROS2_MSGDEFS: dict[str, str] = {t: _msgdef(top, deps) for t, (top, deps) in _TOP
 
 #: ROS 1 definitions (the concatenated form of a bag connection's ``message_definition``),
 #: keyed by the ROS 2 spelling of the type.
-ROS1_MSGDEFS: dict[str, str] = {
-    t: _msgdef(top, deps, _DEFS1) for t, (top, deps) in _TOPS.items()
-}
+ROS1_MSGDEFS: dict[str, str] = {t: _msgdef(top, deps, _DEFS1) for t, (top, deps) in _TOPS.items()}
 
 
 def normalize_type(name: str) -> str:

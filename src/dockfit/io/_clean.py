@@ -134,9 +134,7 @@ def _order(t: NDArray[np.int64], what: str) -> NDArray[np.int64]:
     if (d < 0).any():
         back = int((d < 0).sum())
         idx = idx[np.argsort(t, kind="stable")]
-        warn(
-            f"{what}: timestamps are not monotonic ({back} step(s) back); sorted the samples"
-        )
+        warn(f"{what}: timestamps are not monotonic ({back} step(s) back); sorted the samples")
         t = np.sort(t, kind="stable")
         d = np.diff(t)
     dup = d == 0
@@ -185,9 +183,7 @@ def clean_pose(s: PoseSeries, what: str) -> PoseSeries:
     if s.quat_wxyz is not None:
         ok &= np.isfinite(s.quat_wxyz).all(axis=1)
     if not ok.all():
-        warn(
-            f"{what}: dropped {int((~ok).sum())} of {n0} untracked or NaN pose sample(s)"
-        )
+        warn(f"{what}: dropped {int((~ok).sum())} of {n0} untracked or NaN pose sample(s)")
     if not ok.any():
         raise InputError(f"{what}: every pose sample is untracked or NaN; nothing to analyse")
     t = s.t_ns[ok]

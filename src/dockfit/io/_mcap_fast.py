@@ -58,7 +58,6 @@ _U64 = struct.Struct("<Q")
 MSG_PREFIX = 31
 
 
-
 class _Buf:
     """Little-endian field reader over bytes (MCAP record contents)."""
 
@@ -341,7 +340,9 @@ def _incomplete_summary(cat: Catalog) -> bool:
 
 
 def _missing_schemas(cat: Catalog) -> bool:
-    return any(ch.schema_id != 0 and ch.schema_id not in cat.schemas for ch in cat.channels.values())
+    return any(
+        ch.schema_id != 0 and ch.schema_id not in cat.schemas for ch in cat.channels.values()
+    )
 
 
 def _missing_records(cat: Catalog) -> bool:
@@ -841,8 +842,6 @@ def _index_by_walking(
     return {
         k: (np.array(v[0], dtype=np.int64), np.array(v[1], dtype=np.int64)) for k, v in per.items()
     }
-
-
 
 
 def record_spans(

@@ -42,7 +42,9 @@ _COLUMNS = re.compile(
 Spans = dict[int, tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]]
 
 
-def _varints(arr: NDArray[np.uint8], pos: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+def _varints(
+    arr: NDArray[np.uint8], pos: NDArray[np.int64]
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Decode SQLite varints (1-9 bytes, big-endian 7-bit groups) at each position.
 
     Only the still-continuing varints are visited for each further byte, so the usual
@@ -79,7 +81,9 @@ def _varint_len(arr: NDArray[np.uint8], pos: NDArray[np.int64]) -> NDArray[np.in
     return length
 
 
-def _be_int(arr: NDArray[np.uint8], pos: NDArray[np.int64], size: NDArray[np.int64]) -> NDArray[np.int64]:
+def _be_int(
+    arr: NDArray[np.uint8], pos: NDArray[np.int64], size: NDArray[np.int64]
+) -> NDArray[np.int64]:
     """Big-endian two's-complement integers of 0-8 bytes (per element) at ``pos``.
 
     Built from one 1-D byte gather per byte (much cheaper than a gather of 2-D windows);

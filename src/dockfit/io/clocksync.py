@@ -193,7 +193,9 @@ def estimate_clock_offset(
     base_ns = tp0 - int(wrench.t_ns[0])
 
     def window(tau: float) -> NDArray[np.bool_]:
-        sel: NDArray[np.bool_] = (xp >= pulse.t0 + tau - before_s) & (xp <= pulse.t1 + tau + after_s)
+        sel: NDArray[np.bool_] = (xp >= pulse.t0 + tau - before_s) & (
+            xp <= pulse.t1 + tau + after_s
+        )
         return sel
 
     sel = window(tau0)

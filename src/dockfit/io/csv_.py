@@ -328,9 +328,7 @@ def parse_pose_csv(
     if has_cond:
         tracked = arr[:, -1] > 0
         if not (tracked | ~keep).all():
-            warn(
-                f"{what}: dropped {int((~tracked & keep).sum())} untracked row(s) (cond <= 0)"
-            )
+            warn(f"{what}: dropped {int((~tracked & keep).sum())} untracked row(s) (cond <= 0)")
         keep &= tracked
     if not keep.any():
         raise InputError(f"{what}: no tracked row with a valid time; check the export")

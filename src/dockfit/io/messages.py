@@ -431,7 +431,14 @@ def generic_bodies(kind: str, msg: Any) -> list[Body]:
             out.extend(generic_bodies("transform", tr))
         return out
     if kind == "wrench_raw":
-        return [("", "", None, _vec(_g(msg, "force", None), "xyz") + _vec(_g(msg, "torque", None), "xyz"))]
+        return [
+            (
+                "",
+                "",
+                None,
+                _vec(_g(msg, "force", None), "xyz") + _vec(_g(msg, "torque", None), "xyz"),
+            )
+        ]
     strict = isinstance(msg, dict)  # JSON: every needed field must be there, as numbers
     vec = _json_vec if strict else _vec
     header = _g(msg, "header", None)
@@ -553,7 +560,9 @@ def frames_of(ch: ChannelInfo, kind: str, datas: Iterable[bytes]) -> dict[str, B
                 pass
             else:
                 e = "<" if lay.little_endian else ">"
-                for child, frame, vo in zip(lay.child_frame_ids, lay.frame_ids, lay.values, strict=True):
+                for child, frame, vo in zip(
+                    lay.child_frame_ids, lay.frame_ids, lay.values, strict=True
+                ):
                     body = seen.setdefault(child, BodyFrame(frame))
                     body.see(list(struct.unpack_from(e + "3d", data, vo)))
                 continue

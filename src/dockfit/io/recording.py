@@ -284,8 +284,7 @@ class Recording:
         for what, s in series.items():
             if len(s) == 0:
                 raise InputError(
-                    f"the recording's {what} series holds no samples; nothing to put in a "
-                    "DataFrame"
+                    f"the recording's {what} series holds no samples; nothing to put in a DataFrame"
                 )
         start = min(int(s.t_ns.min()) for s in series.values())
         return RecordingFrames(

@@ -179,7 +179,9 @@ class Bag1Container(Container):
         self._f.seek(offset)
         return self._f.read(min(n, self.size - offset))
 
-    def _record(self, pos: int, *, with_data: bool = True) -> tuple[dict[str, bytes], int, int, int] | None:
+    def _record(
+        self, pos: int, *, with_data: bool = True
+    ) -> tuple[dict[str, bytes], int, int, int] | None:
         """Parse the record at ``pos``: (header, data offset, data length, next position)."""
         hl = self._read(pos, 4)
         if len(hl) < 4:
@@ -214,7 +216,11 @@ class Bag1Container(Container):
         if 0 < index_pos < self.size:
             lay = self._from_index(index_pos)
         if lay is None:
-            why = "has no index (the recorder did not close it)" if index_pos == 0 else "has a damaged index"
+            why = (
+                "has no index (the recorder did not close it)"
+                if index_pos == 0
+                else "has a damaged index"
+            )
             lay = self._scan(start=rec[3] if rec is not None else len(MAGIC))
             warn(f"{self.name}: the bag {why}; scanned it linearly")
         return lay
@@ -309,7 +315,9 @@ class Bag1Container(Container):
                     if cid in known:
                         continue
                     known.add(cid)
-                    ch = ChannelInfo(cid, (fields.get("topic") or b"").decode("utf-8", "replace"), "ros1", cid)
+                    ch = ChannelInfo(
+                        cid, (fields.get("topic") or b"").decode("utf-8", "replace"), "ros1", cid
+                    )
                     ch.schema = SchemaInfo(
                         cid,
                         (fields.get("type") or b"").decode("utf-8", "replace"),
@@ -352,12 +360,16 @@ class Bag1Container(Container):
         except Exception as exc:  # bz2 / lz4 raise their own error types on garbage
             if not quiet:
                 self._skipped += 1
-                warn(f"{self.name}: skipped a corrupt chunk at byte {c.pos} ({exc}); its messages are lost")
+                warn(
+                    f"{self.name}: skipped a corrupt chunk at byte {c.pos} ({exc}); its messages are lost"
+                )
             return None
         c.data_end = nxt
         return buf, self._index_after(c)
 
-    def _index_after(self, c: _Chunk) -> dict[int, tuple[NDArray[np.int64], NDArray[np.int64]]] | None:
+    def _index_after(
+        self, c: _Chunk
+    ) -> dict[int, tuple[NDArray[np.int64], NDArray[np.int64]]] | None:
         region = self._read(c.data_end, max(0, c.limit - c.data_end))
         out: dict[int, tuple[list[NDArray[np.int64]], list[NDArray[np.int64]]]] = {}
         p = 0

@@ -144,7 +144,9 @@ def read_metadata(meta: Path) -> BagInfo:
         doc = YAML(typ="safe").load(text)
     except (YAMLError, ValueError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise FormatError(f"{str(meta)!r} is not valid YAML ({first}); is it a bag's metadata?") from None
+        raise FormatError(
+            f"{str(meta)!r} is not valid YAML ({first}); is it a bag's metadata?"
+        ) from None
     info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
     if not isinstance(info, dict):
         raise FormatError(
@@ -210,7 +212,9 @@ def _zstd_decompress(data: bytes, what: str) -> bytes:
         with zstandard.ZstdDecompressor().stream_reader(io.BytesIO(data)) as r:
             return bytes(r.read())
     except zstandard.ZstdError as exc:
-        raise FormatError(f"{what}: the zstd compression is damaged ({exc}); re-copy the bag") from None
+        raise FormatError(
+            f"{what}: the zstd compression is damaged ({exc}); re-copy the bag"
+        ) from None
 
 
 # ---------------------------------------------------------------------------
@@ -761,7 +765,8 @@ def _open_bag(path: Path) -> Container:
     multi.meta.update(
         {
             "format": "rosbag2",
-            "storage": info.storage or ("mcap" if files[0].name.lower().endswith((".mcap", ".mcap.zstd")) else "sqlite3"),
+            "storage": info.storage
+            or ("mcap" if files[0].name.lower().endswith((".mcap", ".mcap.zstd")) else "sqlite3"),
             "compression_mode": info.compression_mode,
             "compression_format": info.compression_format,
             "bag": str(info.folder),

@@ -268,7 +268,9 @@ def _odom_child(c: Container, ch: msgs.ChannelInfo) -> str:
     """The ``child_frame_id`` (body frame) of an odometry topic's first message."""
     for data in c.peek(ch.id, 1):
         try:
-            return _cdr.walk_layout(ch.type_name, data, ros1=ch.message_encoding == "ros1").odom_child
+            return _cdr.walk_layout(
+                ch.type_name, data, ros1=ch.message_encoding == "ros1"
+            ).odom_child
         except _cdr.LayoutError:
             pass
         try:
@@ -360,7 +362,9 @@ def pick_pose(flag: str | None, role: str, s: Sources, name: str) -> PoseSource:
         return by_child[0]
     why = _excluded_hit(flag, s.excluded)
     if why is not None:
-        raise TopicError(f"{name}: {opt} {flag!r} cannot be a body: {why}; pose topics are {_names(srcs)}")
+        raise TopicError(
+            f"{name}: {opt} {flag!r} cannot be a body: {why}; pose topics are {_names(srcs)}"
+        )
     raise TopicError(
         f"{name}: {opt} {flag!r} is not a pose topic of this file; pose topics are {_names(srcs)}"
     )
@@ -552,7 +556,11 @@ def read_recording(
         t, log, (pos, quat) = body.trimmed()
         t = _stamps(t, log, role)
         raw = PoseSeries(
-            t_ns=t, position_m=pos, quat_wxyz=quat, log_ns=log, topic=src.label,
+            t_ns=t,
+            position_m=pos,
+            quat_wxyz=quat,
+            log_ns=log,
+            topic=src.label,
             frame_id=body.frame_id,
         )
         return clean_pose(raw, role)
@@ -575,7 +583,11 @@ def read_recording(
     wt = _stamps(wt, wlog, "wrench")
     w_series = clean_wrench(
         WrenchSeries(
-            t_ns=wt, force_n=force, torque_nm=torque, log_ns=wlog, topic=wrench.topic,
+            t_ns=wt,
+            force_n=force,
+            torque_nm=torque,
+            log_ns=wlog,
+            topic=wrench.topic,
             frame_id=wbody.frame_id,
         ),
         "wrench",

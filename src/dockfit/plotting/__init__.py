@@ -85,7 +85,9 @@ def plot_result(result: Any, kind: str | None = None, ax: Any = None, **kwargs: 
         raise ValueError(f"{name} has no figures")
     chosen = next(iter(kinds)) if kind is None else kind
     if chosen not in kinds:
-        raise ValueError(f"unknown plot kind {chosen!r} of {name}; choose one of {', '.join(kinds)}")
+        raise ValueError(
+            f"unknown plot kind {chosen!r} of {name}; choose one of {', '.join(kinds)}"
+        )
     target, ax_name = kinds[chosen]
     module, func = target.split(":")
     fn = getattr(importlib.import_module(module), func)

@@ -44,7 +44,9 @@ def plot_montecarlo(result: MonteCarloResult, ax: Any = None, **kwargs: Any) -> 
     return plot_t_tot(result, ax=ax, **kwargs)
 
 
-def plot_p_docked(result: MonteCarloResult, ax: Any = None, *, target: float | None = None) -> Figure:
+def plot_p_docked(
+    result: MonteCarloResult, ax: Any = None, *, target: float | None = None
+) -> Figure:
     """P(docked) over the design grid, with the contour of the target probability.
 
     Two varied names: a colour map of P(docked) with the contour ``P = target`` (solid)

@@ -244,9 +244,7 @@ def load_identified(
     cand = _reported_names(spring)
     names, mean, C = _add_independent(doc, spring, cand, names, mean, C)
     _check_covariance(C, names, source)
-    fixed, bounded = _the_rest(
-        doc, spring, cand, names, source, needed_from_elsewhere, dist_names
-    )
+    fixed, bounded = _the_rest(doc, spring, cand, names, source, needed_from_elsewhere, dist_names)
     return IdentifiedDistribution(
         names=tuple(names), mean=np.asarray(mean, dtype=float), cov=C, k_cp=float(k_cp),
         source=source, fixed=fixed, bounded=bounded,

@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-
     from dockfit.analysis.result import RunAnalysis
 
 __all__ = ["render_run_page", "write_run_page"]

@@ -243,7 +243,11 @@ class SimResult(ResultBase):
                 if (r.get("preload") or 0) > 0
                 else ""
             )
-            + (f", guide friction f_cp = {q(r.get('f_cp'), 'N')}" if (r.get("f_cp") or 0) > 0 else ""),
+            + (
+                f", guide friction f_cp = {q(r.get('f_cp'), 'N')}"
+                if (r.get("f_cp") or 0) > 0
+                else ""
+            ),
             f"  contact: k_i = {q(r.get('k_i'), 'N/m')}, b_i = {q(r.get('b_i'), 'N·s/m')}"
             f" ({q(r.get('b_i_frac'), '', 100, 3)}% of eq. 21)",
             f"  impact time t_imp    {q(self.t_imp, 's', 1, 5)}  ({len(self.contact_intervals)} contact interval(s))",

@@ -285,6 +285,17 @@ class ApproachConfig:
         Velocity ripple amplitude of the on-off thruster PD approach, m/s (>= 0).
     thrust_n : float
         Thruster force, N (> 0; sets the ripple period with the Chaser mass ``m_c``).
+    table_accel_mps2 : sequence of 2 float
+        Uniform acceleration of a table that is not level, ``(along, across)`` the
+        approach axis in the table plane, m/s² (a tilt of ``theta`` rad gives ``g theta``).
+        It acts alike on both floating bodies (and the probe tip) over the whole
+        recording (the Chaser's approach controller regulates the motion relative to the
+        Target), so the impact itself is unchanged (equivalence principle) while the free
+        flights become parabolas. Default ``(0, 0)``: a level table.
+    drag_per_s : float
+        Velocity-proportional drag of the free flights, 1/s (>= 0; each body's velocity
+        relative to the table decays as ``exp(-drag_per_s t)`` after the impact). Default
+        0; a non-zero drag is an error case of the analysis (a body-specific deceleration).
     """
 
     duration_s: float = 20.0
@@ -295,6 +306,8 @@ class ApproachConfig:
     yaw_rate_rps: float = 0.002
     ripple_mps: float = 0.8e-3
     thrust_n: float = 1.2
+    table_accel_mps2: tuple[float, float] = (0.0, 0.0)
+    drag_per_s: float = 0.0
 
     def __post_init__(self) -> None:
         """Check every field; raise ParameterError for an impossible value."""
@@ -333,3 +346,14 @@ class ApproachConfig:
             self.thrust_n,
             "must be a thruster force > 0 N",
         )
+        acc = _array(self.table_accel_mps2)
+        _require(
+            acc is not None and acc.shape == (2,) and bool(np.isfinite(acc).all()),
+            own,
+            "table_accel_mps2",
+            self.table_accel_mps2,
+            "must be two finite accelerations (along, across) in m/s²",
+        )
+        assert acc is not None
+        object.__setattr__(self, "table_accel_mps2", (float(acc[0]), float(acc[1])))
+        _at_least(own, "drag_per_s", self.drag_per_s, 0.0, "a drag rate in 1/s")

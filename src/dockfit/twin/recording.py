@@ -298,6 +298,7 @@ def _table_motion(
     m_c: float,
     t_true: FArr,
     rng: np.random.Generator,
+    m_pt: float = 0.0,
 ) -> _TableMotion:
     """Both bodies at the true mocap times ``t_true`` (s from the start) in the table frame."""
     v_lat_c = rng.normal(0.0, approach.cross_drift_mps)
@@ -312,10 +313,36 @@ def _table_motion(
     height = np.full(t_true.size, HEIGHT_M)
     pos_c = np.column_stack([-SEPARATION_M + x_c + vt0 * ts, v_lat_c * ts, height])
     pos_t = np.column_stack([x_t + vt0 * ts, np.where(ts > 0, v_lat_t * ts, 0.0), height])
+    ax, ay = approach.table_accel_mps2
+    if ax != 0.0 or ay != 0.0:
+        # a uniform field over the whole recording, alike for both bodies (the Chaser's
+        # approach controller regulates the motion relative to the Target)
+        tau = t_true
+        shift = 0.5 * tau * tau
+        for pos in (pos_c, pos_t):
+            pos[:, 0] += ax * shift
+            pos[:, 1] += ay * shift
+    if approach.drag_per_s > 0.0:
+        # after the impact each body's velocity relative to the table decays: the
+        # displacement beyond the contact end is (1 - exp(-k tau)) / k instead of tau
+        t_end = when.contact_s + impact.end_s
+        tau = np.maximum(t_true - t_end, 0.0)
+        k = float(approach.drag_per_s)
+        lost = tau - (1.0 - np.exp(-k * tau)) / k
+        v_end = _post_velocities(impact, vt0, m_c, m_pt)
+        for pos, v in zip((pos_c, pos_t), v_end, strict=True):
+            pos[:, 0] -= v * lost
     yaw = approach.yaw_rate_rps
     psi_c = 0.01 * np.sin(2 * math.pi * t_true / 3.7) * pd + rng.normal(0, yaw) * ts
     psi_t = math.pi + rng.uniform(-0.05, 0.05) + np.where(ts > 0, rng.normal(0, yaw) * ts, 0.0)
     return _TableMotion(pos_c, pos_t, psi_c, psi_t, (v_lat_c, v_lat_t))
+
+
+def _post_velocities(impact: _Impact, vt0: float, m_c: float, m_pt: float) -> tuple[float, float]:
+    """Chaser (with its probe tip: the CoM) and Target velocities after the impact, m/s."""
+    ev = impact.sim.evaluate(np.array([impact.end_s + 0.5]))
+    v_cm = (m_c * ev["v_c"] + m_pt * ev["v_pt"]) / max(m_c + m_pt, 1e-12)
+    return float(v_cm[-1]) + vt0, float(ev["v_t"][-1]) + vt0
 
 
 def _in_lab(pos: FArr, psi: FArr, R: FArr, off: FArr) -> tuple[FArr, FArr]:
@@ -551,6 +578,17 @@ def _truth(
     ap, ft = setup.approach, setup.ft
     vt0 = float(ap.target_drift_mps)
     truth = _impact_truth(impact, when, setup.params, u0, vt0)
+    ax, ay = ap.table_accel_mps2
+    if ax != 0.0 or ay != 0.0 or ap.drag_per_s > 0.0:
+        # the velocities at the impact's start and end instants (the field acts from
+        # the recording's start on; the drag from the contact end on)
+        t0 = when.contact_s + impact.start_s
+        tf = when.contact_s + impact.end_s
+        for key, dt in (("xdot_c_0", t0), ("xdot_t_0", t0), ("xdot_c_f", tf), ("xdot_t_f", tf)):
+            truth[key] = float(truth[key]) + ax * dt
+        truth["table_accel_mps2"] = [ax, ay]
+        truth["table_accel_lab_mps2"] = (R @ np.array([ax, ay, 0.0])).tolist()
+        truth["drag_per_s"] = ap.drag_per_s
     truth |= {
         "mode": setup.mode,
         "params": setup.params.known(),
@@ -648,7 +686,9 @@ def make_twin(
     when = _schedule(approach, impact.duration_s, rng)
     lab = _lab_transform(frame, rng)
     t_true = np.arange(int(approach.duration_s * mocap.rate_hz)) / mocap.rate_hz
-    motion = _table_motion(impact, when, approach, u0, params.m_c, t_true, rng)
+    motion = _table_motion(
+        impact, when, approach, u0, params.m_c, t_true, rng, m_pt=float(params.m_pt or 0.0)
+    )
     protect_s = (when.contact_s - 0.3, when.contact_s + impact.duration_s + 0.3)
     view = _sample_mocap(_lab_poses(motion, lab), t_true, protect_s, mocap, rng)
     trace = _ft_trace(impact, when, ft, approach.duration_s, rng)
