@@ -61,6 +61,8 @@ def run(args: argparse.Namespace) -> CommandOutput:
     res = analyze(rec, params)
     data = res.to_dict()
     lines = [f"dockfit analyze: {args.run}", "", format_table(res), "", res.verdict()]
+    if res.table_accel is not None:
+        lines.append(res.table_accel.sentence())
     out_dir = getattr(args, "out", None)
     if out_dir:
         from dockfit.report.run_page import write_run_page

@@ -96,6 +96,8 @@ def render_run_page(res: RunAnalysis, *, run_label: str = "") -> str:
         clock_offset_ns=res.clock_offset_ns,
         force_deflection=None if fd is None else fd.summary(),
         force_deflection_error=res.force_deflection_error,
+        table_accel=None if res.table_accel is None else res.table_accel.sentence(),
+        table_accel_significant=res.table_accel is not None and res.table_accel.significant,
     )
 
 

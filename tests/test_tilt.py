@@ -1,0 +1,143 @@
+"""Issue #24: velocities at the impact instants on a table that is not level.
+
+Twin runs with a table acceleration (along, across, diagonal; with and without pretension)
+against the twin's truth at the impact instants; level runs report no significant tilt; a
+post-impact drag is named in the warnings. The long coverage loop is ``slow``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dockfit.analysis import analyze
+from dockfit.errors import ParameterError
+from dockfit.io.recording import Recording
+from dockfit.params import Params
+from dockfit.twin.recording import ApproachConfig, MocapConfig, make_twin
+
+VEL = ("xdot_c_0", "xdot_c_f", "xdot_t_0", "xdot_t_f", "u_rel_0", "u_rel_f")
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run(acc, *, p=0.0, u0=0.025, seed=1, drift=0.0, drag=0.0):
+    params = Params(m_c=21.0, m_t=16.0, m_pt=0.003, k_cp=250.0, p=p, d_dc=0.02, t_d=1.5)
+    tw = make_twin(
+        params,
+        u0,
+        seed=seed,
+        mocap=MocapConfig(rate_hz=480.0, noise_m=0.4e-3),
+        approach=ApproachConfig(
+            duration_s=14.0, target_drift_mps=drift, table_accel_mps2=acc, drag_per_s=drag
+        ),
+    )
+    rec = Recording(chaser=tw.chaser, target=tw.target, wrench=tw.wrench, params=tw.params)
+    res = analyze(rec)
+    return tw.truth, res.to_dict(), res
+
+
+TILTS = [
+    ((2.5e-4, 0.0), 0.0, 0.02, 11),
+    ((0.0, -3e-4), 0.002, 0.03, 12),
+    ((-1.5e-4, 1.5e-4), 0.003, 0.018, 13),
+]
+
+
+@pytest.mark.parametrize(("acc", "p", "u0", "seed"), TILTS)
+def test_tilted_twin_velocities_at_the_instants(acc, p, u0, seed):
+    truth, d, _ = _run(acc, p=p, u0=u0, seed=seed)
+    ta = d["table_accel"]
+    assert ta["significant"]
+    for key, true in zip(("along", "across"), acc, strict=True):
+        assert abs(ta[key] - true) < 4 * ta["stderr"][key] + 1e-6, (key, ta[key], true)
+    assert ta["tilt_urad"] == pytest.approx(math.hypot(*acc) / 9.80665 * 1e6, rel=0.1)
+    assert any("not level by about" in w for w in d["warnings"])
+    for k in VEL:
+        err = d[k] - truth[k]
+        assert abs(err) < max(0.01 * abs(truth[k]), 1e-4), (k, d[k], truth[k])
+        assert abs(err) < 4 * d["stderr"][k], (k, err, d["stderr"][k])
+
+
+def test_along_tilt_moves_the_absolute_velocities_by_a_t():
+    # the truth itself: a tilt along the axis changes each velocity by a * t_instant
+    acc = 2e-4
+    t_lv, _, _ = _run((0.0, 0.0), seed=21)
+    t_tl, d, _ = _run((acc, 0.0), seed=21)
+    t0 = (t_tl["impact_start_ns"] - 1_796_083_200_000_000_000) * 1e-9
+    assert t_tl["xdot_t_0"] - t_lv["xdot_t_0"] == pytest.approx(acc * t0, rel=1e-6)
+    assert t_tl["u_rel_0"] == pytest.approx(t_lv["u_rel_0"], rel=1e-12)
+    # and the analysis follows the shifted truth, not the level one
+    assert abs(d["xdot_t_0"] - t_tl["xdot_t_0"]) < 3 * d["stderr"]["xdot_t_0"]
+    assert abs(d["xdot_t_0"] - t_lv["xdot_t_0"]) > 5 * d["stderr"]["xdot_t_0"]
+
+
+@pytest.mark.parametrize("seed", [31, 32, 33, 34])
+def test_level_twin_reports_no_tilt(seed):
+    truth, d, res = _run((0.0, 0.0), p=0.002 if seed % 2 else 0.0, seed=seed, drift=1e-3)
+    ta = d["table_accel"]
+    assert set(ta) >= {"along", "across", "stderr", "significant", "tilt_urad"}
+    assert set(ta["stderr"]) == {"along", "across"}
+    assert ta["significant"] is False
+    assert not any("not level" in w for w in d["warnings"])
+    # straight lines: the velocity of each window is its slope, at any instant
+    assert all(w.fit.accel == 0.0 for w in (res.chaser.pre, res.chaser.post))
+    for k in VEL:
+        assert abs(d[k] - truth[k]) < 4 * d["stderr"][k], k
+    assert "table acceleration" in res.fit_report()
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known gap (#24): a post-impact drag cuts the straight-line windows by curvature "
+    "before the window's own-acceleration test reaches its threshold, so the drag is neither "
+    "named nor its error widened",
+)
+def test_drag_is_named_and_widened():
+    truth, d, _ = _run((0.0, 0.0), seed=41, u0=0.035, drag=0.05)
+    assert any("neither in a straight line" in w or "structure" in w for w in d["warnings"])
+    for k in ("xdot_c_f", "xdot_t_f"):
+        assert abs(d[k] - truth[k]) < 4 * d["stderr"][k], (k, d[k], truth[k], d["stderr"][k])
+
+
+def test_table_accel_config_is_checked():
+    with pytest.raises(ParameterError, match="table_accel_mps2"):
+        ApproachConfig(table_accel_mps2=(1e-4,))  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match="drag_per_s"):
+        ApproachConfig(drag_per_s=-1.0)
+    assert ApproachConfig(table_accel_mps2=[1e-4, 0]).table_accel_mps2 == (1e-4, 0.0)
+
+
+def test_bundled_run_text_names_the_table():
+    out = subprocess.run(
+        [sys.executable, "-m", "dockfit", "analyze", str(ROOT / "data/runs/A3_passive.mcap")],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert "table acceleration" in out.stdout
+
+
+@pytest.mark.slow
+def test_coverage_over_100_tilted_and_level_runs(tmp_path):
+    sys.path.insert(0, str(ROOT / "reports/coverage"))
+    try:
+        import tilt_coverage
+    finally:
+        sys.path.pop(0)
+    tilted = tilt_coverage.run(100, True, 7)
+    level = tilt_coverage.run(100, False, 7)
+    assert tilted["failed"] == 0 and level["failed"] == 0
+    assert tilted["tilt_test_fired"] > 0.95
+    assert level["tilt_test_fired"] < 0.05
+    for r in (tilted, level):
+        for k in VEL:
+            assert r[k]["within_2sigma"] > 0.88, (k, r[k])
+            assert r[k]["max_err_over_tolerance"] < 1.0, (k, r[k])
+    json.dumps(tilted)
+    assert np.isfinite(tilted["xdot_c_0"]["max_abs_z"])
