@@ -94,9 +94,9 @@ def test_level_twin_reports_no_tilt(seed):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="known gap (#24): a post-impact drag cuts the straight-line windows by curvature "
-    "before the window's own-acceleration test reaches its threshold, so the drag is neither "
-    "named nor its error widened",
+    reason="known gap (#24): a post-impact drag cuts the straight-line windows by curvature; "
+    "the window's own-acceleration test catches it in some runs (named, own parabola) but not "
+    "in this one, where the Target's velocity after the impact is 14 sigma off",
 )
 def test_drag_is_named_and_widened():
     truth, d, _ = _run((0.0, 0.0), seed=41, u0=0.035, drag=0.05)

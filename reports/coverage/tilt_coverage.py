@@ -73,7 +73,7 @@ def run(n: int, tilted: bool, seed: int) -> dict:
         rec = Recording(chaser=tw.chaser, target=tw.target, wrench=tw.wrench, params=tw.params)
         try:
             d = analyze(rec).to_dict()
-        except Exception as exc:  # noqa: BLE001 - counted and reported
+        except Exception as exc:
             failed += 1
             print(f"run {i}: {exc}", file=sys.stderr)
             continue

@@ -42,10 +42,10 @@ __all__ = [
     "fit_line",
     "fit_shared_accel",
     "lateral_axis",
-    "window_structure",
     "point_at",
     "select_window",
     "usable_pose_mask",
+    "window_structure",
 ]
 
 FloatArray = NDArray[np.float64]

@@ -354,6 +354,11 @@ def _table_accel(
     return along, across, tilt
 
 
+#: |z| of a window's own acceleration that rejects the model in a window that stopped
+#: growing at a curvature (a gradual change such as a drag leaves about 2-3 there, the
+#: window having backed off one growth step from the failing test).
+OWN_ACCEL_Z_CUT = 2.0
+
 #: Rounds of window growth with the estimated acceleration.
 MAX_TILT_ITER = 4
 
@@ -366,7 +371,10 @@ def _checked_windows(k: BodyKinematics, name: str, clock: _Clock) -> BodyKinemat
     """Each window's residuals against its model: when neither a line nor the table's
     parabola fits, say so and widen the velocity's error honestly.
 
-    A significant acceleration of the window's own (a drag, a hose, a touch) gives the
+    A significant acceleration of the window's own (a drag, a hose, a touch: ``|z|`` above
+    :data:`OWN_ACCEL_Z`, or above :data:`OWN_ACCEL_Z_CUT` in a post-impact window that
+    stopped growing at a curvature, where a gradual change shows as a smaller ``z``; before
+    the impact that stop is the thrusters' phase, an abrupt change) gives the
     window a parabola of its own (its velocity at the instant and a wider error); residual
     structure left after that (a block-means chi-square above :data:`BLOCK_RATIO_MAX`)
     multiplies the error by the square root of that chi-square per degree of freedom.
@@ -380,7 +388,8 @@ def _checked_windows(k: BodyKinematics, name: str, clock: _Clock) -> BodyKinemat
         t, s = k.s_t[m], k.s_m[m]
         fit = w.fit
         z, _ratio = window_structure(t, s, fit)
-        if abs(z) > OWN_ACCEL_Z:
+        cut = side == "after" and w.limited_by == "curvature"
+        if abs(z) > OWN_ACCEL_Z or (cut and abs(z) > OWN_ACCEL_Z_CUT):
             own = fit_shared_accel([(t, s, anchor)], own_accel=True).fits[0]
             warn(
                 f"the {name} {side} the impact moves neither in a straight line nor with the "
