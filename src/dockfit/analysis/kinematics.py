@@ -345,6 +345,39 @@ def _is_straight(t: FloatArray, s: FloatArray, noise: float, n_blocks: int = 8) 
     return z2 <= dof + LINEARITY_Z * math.sqrt(2.0 * dof) + 4.0
 
 
+def _is_parabola(t: FloatArray, s: FloatArray, noise: float, n_blocks: int = 8) -> bool:
+    """Return True when ``s(t)`` is a parabola (any constant acceleration) within ``noise``.
+
+    The counterpart of :func:`_is_straight` one degree up: the t-statistic of a cubic term
+    and the block means of the parabola's residuals.
+    """
+    n = t.size
+    if n < 12:
+        return True
+    span = max(float(t.max() - t.min()), 1e-12)
+    x = (t - float(t.mean())) / span
+    A = np.stack([np.ones(n), x, x * x, x * x * x], axis=1)
+    G = A.T @ A
+    try:
+        Gi = np.linalg.inv(G)
+    except np.linalg.LinAlgError:
+        return True
+    coef = Gi @ (A.T @ s)
+    if abs(coef[3]) / (noise * math.sqrt(max(float(Gi[3, 3]), 1e-300))) > LINEARITY_Z:
+        return False
+    c2 = np.linalg.solve(G[:3, :3], A[:, :3].T @ s)
+    r = s - A[:, :3] @ c2
+    nb = min(n_blocks, n // 6)
+    if nb < 4:
+        return True
+    edges = np.linspace(0, n, nb + 1).astype(np.int64)
+    sums = np.add.reduceat(r, edges[:-1])
+    counts = np.diff(edges).astype(float)
+    z2 = float((((sums / counts) / (noise / np.sqrt(counts))) ** 2).sum())
+    dof = nb - 3
+    return z2 <= dof + LINEARITY_Z * math.sqrt(2.0 * dof) + 4.0
+
+
 def _noise_from_differences(s: FloatArray) -> float:
     """Per-sample white noise from second differences (robust, insensitive to a slope)."""
     if s.size < 5:
@@ -363,6 +396,7 @@ def select_window(
     max_len_s: float = 30.0,
     growth: float = 1.25,
     noise_m: float | None = None,
+    parabola: bool = False,
 ) -> Window:
     """Grow a straight-line window away from ``anchor`` while the motion stays a line.
 
@@ -385,6 +419,9 @@ def select_window(
         Length ratio between successive candidate windows.
     noise_m : float, optional
         Per-sample position noise, m; estimated from second differences if omitted.
+    parabola : bool, optional
+        Grow while the motion is a parabola of any constant acceleration (a first look
+        for a table's tilt, free of the straight-line windows' bias towards no curvature).
 
     Returns
     -------
@@ -427,11 +464,13 @@ def select_window(
             limited_by = "max"
             break
         nxt = min(length * growth, avail, max_len_s)
-        if not _straight_window(ts, ss, anchor, nxt, direction, noise):
+        if not _straight_window(ts, ss, anchor, nxt, direction, noise, parabola):
             # a change of motion persists into every longer window; a single failure
             # followed by a pass is a false alarm of the test
             nxt2 = min(nxt * growth, avail, max_len_s)
-            if nxt2 <= nxt or not _straight_window(ts, ss, anchor, nxt2, direction, noise):
+            if nxt2 <= nxt or not _straight_window(
+                ts, ss, anchor, nxt2, direction, noise, parabola
+            ):
                 limited_by = "curvature"
                 break
             nxt = nxt2
@@ -448,9 +487,17 @@ def select_window(
 
 
 def _straight_window(
-    ts: FloatArray, ss: FloatArray, anchor: float, length: float, direction: int, noise: float
+    ts: FloatArray,
+    ss: FloatArray,
+    anchor: float,
+    length: float,
+    direction: int,
+    noise: float,
+    parabola: bool = False,
 ) -> bool:
     m = (ts >= anchor - length) if direction < 0 else (ts <= anchor + length)
+    if parabola:
+        return _is_parabola(ts[m], ss[m], noise)
     return _is_straight(ts[m], ss[m], noise)
 
 
@@ -611,6 +658,7 @@ def body_velocities(
     min_len_s: float = 0.3,
     post_limit: float | None = None,
     accel: float = 0.0,
+    parabola: bool = False,
 ) -> BodyKinematics:
     """Velocities of one body along ``axis`` before and after the impact.
 
@@ -635,6 +683,8 @@ def body_velocities(
         grow while the motion is this parabola within the noise (0: a straight line). The
         window fits are still straight lines of the detrended positions; the velocities
         at the impact instants come from :func:`fit_shared_accel`.
+    parabola : bool, optional
+        Grow the windows while the motion is a parabola of any acceleration instead.
 
     Returns
     -------
@@ -646,7 +696,13 @@ def body_velocities(
     noise = _noise_from_differences(s)
     s_sel = s - 0.5 * accel * (t - impact_start) ** 2 if accel != 0.0 else s
     pre = select_window(
-        t, s_sel, anchor=impact_start - margin_s, direction=-1, min_len_s=min_len_s, noise_m=noise
+        t,
+        s_sel,
+        anchor=impact_start - margin_s,
+        direction=-1,
+        min_len_s=min_len_s,
+        noise_m=noise,
+        parabola=parabola,
     )
     m = t <= post_limit if post_limit is not None else np.ones(t.size, dtype=bool)
     post = select_window(
@@ -656,6 +712,7 @@ def body_velocities(
         direction=+1,
         min_len_s=min_len_s,
         noise_m=noise,
+        parabola=parabola,
     )
     return BodyKinematics(pre=pre, post=post, s_t=t, s_m=s, origin_m=float(mean @ axis))
 

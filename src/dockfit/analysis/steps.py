@@ -254,7 +254,7 @@ def _fit_motion(
         post_limit = (imp.pulses_ns[1][0] - clock.t_ref_ns) * 1e-9 - margin
     bodies = ((tc, inp.chaser.position_m), (tt, inp.target.position_m))
 
-    def windows(accel: float) -> list[BodyKinematics]:
+    def windows(accel: float, parabola: bool = False) -> list[BodyKinematics]:
         return [
             body_velocities(
                 t,
@@ -265,6 +265,7 @@ def _fit_motion(
                 margin_s=margin,
                 post_limit=post_limit,
                 accel=accel,
+                parabola=parabola,
             )
             for t, pos in bodies
         ]
@@ -274,8 +275,11 @@ def _fit_motion(
     kin = line_kin = windows(0.0)
     along, across, tilt = _table_accel(kin, bodies, lateral, clock)
     line_fit = (along, across, tilt)
+    # a first estimate from windows grown on parabolas of any acceleration (the straight
+    # windows stop where a curvature shows, so they under-estimate it); then
     # the windows grow while the motion is the table's parabola (a straight line of the
     # positions less the acceleration's share), until the acceleration and the windows agree
+    along, _, _ = _table_accel(windows(0.0, parabola=True), bodies, lateral, clock)
     for _ in range(MAX_TILT_ITER):
         kin = windows(along.accel)
         prev = along.accel
