@@ -463,9 +463,10 @@ class TableAccel:
         str
             The acceleration along and across, and the tilt when significant.
         """
-        head = (
-            f"table acceleration: along {self.along * 1e6:+.1f} ± {self.along_stderr * 1e6:.1f}, "
-            f"across {self.across * 1e6:+.1f} ± {self.across_stderr * 1e6:.1f} µm/s²"
+        along, across = round(self.along * 1e6, 1) + 0.0, round(self.across * 1e6, 1) + 0.0
+        head = (  # (+ 0.0: a value that rounds to zero prints as +0.0, never -0.0)
+            f"table acceleration: along {along:+.1f} ± {self.along_stderr * 1e6:.1f}, "
+            f"across {across:+.1f} ± {self.across_stderr * 1e6:.1f} µm/s²"
         )
         if self.significant:
             return head + f": the table is not level by about {self.tilt_urad:.0f} µrad"
