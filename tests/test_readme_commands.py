@@ -19,6 +19,16 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PLACEHOLDER = re.compile(r"\b[A-Z][A-Z0-9_]{2,}\b")
+#: An environment assignment before a command (``SOURCE_DATE_EPOCH=... dockfit report ...``).
+ENV_PREFIX = re.compile(r"^((?:[A-Z][A-Z0-9_]*=\S+\s+)*)(.*)$")
+
+
+def split_env(cmd: str) -> tuple[dict[str, str], str]:
+    """The environment assignments before a command, and the command."""
+    m = ENV_PREFIX.match(cmd)
+    assert m is not None
+    env = dict(a.split("=", 1) for a in m.group(1).split())
+    return env, m.group(2)
 
 
 def readme_commands(text: str) -> list[str]:
@@ -37,7 +47,8 @@ def readme_commands(text: str) -> list[str]:
 COMMANDS = readme_commands((ROOT / "README.md").read_text(encoding="utf-8"))
 RUNNABLE = [
     c for c in COMMANDS
-    if c.startswith("dockfit ") and not PLACEHOLDER.search(c.replace("--", " "))
+    if split_env(c)[1].startswith("dockfit ")
+    and not PLACEHOLDER.search(split_env(c)[1].replace("--", " "))
 ]  # fmt: skip
 
 
@@ -54,7 +65,7 @@ def test_the_readme_shows_runnable_commands_and_names_its_placeholders():
 def test_placeholders_are_in_capitals():
     """No lower-case stand-in (run.mcap, campaign.csv) that looks like a real path."""
     for c in RUNNABLE:
-        for tok in shlex.split(c)[1:]:
+        for tok in shlex.split(split_env(c)[1])[1:]:
             if "/" in tok or tok.endswith((".mcap", ".bag", ".csv", ".toml", ".json", ".db3")):
                 written = tok in ("identified.json",) or (tok.endswith((".csv", "/")) and (
                     "--csv" in c or "--out" in c
@@ -69,8 +80,9 @@ def test_every_readme_command_runs_in_order(tmp_path):
     (tmp_path / "data").symlink_to(ROOT / "data")
     env = {**os.environ, "MPLBACKEND": "Agg"}
     for c in RUNNABLE:
-        argv = shlex.split(c)
+        extra, cmd = split_env(c)
+        argv = shlex.split(cmd)
         r = subprocess.run([sys.executable, "-m", "dockfit", *argv[1:]], cwd=tmp_path,
-                           capture_output=True, text=True, env=env)  # fmt: skip
+                           capture_output=True, text=True, env={**env, **extra})  # fmt: skip
         assert r.returncode == 0, (c, r.stderr[-2000:])
         assert "Traceback" not in r.stderr, c

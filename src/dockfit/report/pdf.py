@@ -217,8 +217,9 @@ def _table(t: ReportTable, lay: _Layout) -> list[Any]:
     return out
 
 
-def _figure(f: ReportFigure, lay: _Layout) -> Any:
-    """One figure, scaled into the page, with its title and caption kept together."""
+def _figure(f: ReportFigure, lay: _Layout, heading: str | None = None) -> Any:
+    """One figure, scaled into the page, with its title and caption (and a section heading
+    before it, when given) kept together."""
     from reportlab.lib.units import mm
     from reportlab.lib.utils import ImageReader
     from reportlab.platypus import Image, KeepTogether, Paragraph
@@ -228,6 +229,8 @@ def _figure(f: ReportFigure, lay: _Layout) -> Any:
     scale = min(lay.width / iw, lay.max_height / ih, 1.0 * mm * 0.35)
     img = Image(io.BytesIO(f.png), width=iw * scale, height=ih * scale)
     parts = [Paragraph(_esc(f.title), lay.styles["Heading3"]), img]
+    if heading:
+        parts.insert(0, Paragraph(_esc(heading), lay.styles["Heading2"]))
     if f.caption:
         parts.append(Paragraph(_esc(f.caption), lay.small))
     return KeepTogether(parts)
@@ -254,7 +257,7 @@ def render_pdf(report: Report) -> bytes:
     _require_reportlab()
     from reportlab.lib.pagesizes import A4, landscape
     from reportlab.lib.units import mm
-    from reportlab.platypus import PageBreak, Paragraph, SimpleDocTemplate
+    from reportlab.platypus import PageBreak, SimpleDocTemplate
 
     buf = io.BytesIO()
     page = landscape(A4)
@@ -273,7 +276,7 @@ def render_pdf(report: Report) -> bytes:
     story = _front(report, lay)
     for t in report.tables:
         story += _table(t, lay)
-    story += [PageBreak(), Paragraph("Figures", lay.styles["Heading2"])]
-    story += [_figure(f, lay) for f in report.figures]
+    story.append(PageBreak())
+    story += [_figure(f, lay, "Figures" if i == 0 else None) for i, f in enumerate(report.figures)]
     doc.build(story)
     return buf.getvalue()
