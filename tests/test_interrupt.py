@@ -40,9 +40,10 @@ pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[1]
 PKG_DIR = str(Path(dockfit.__file__).resolve().parent)
-#: The modules that run before the console entry point installs its handler.
+#: The modules whose bodies run before the console entry point installs its handler.
 PRE_HANDLER = tuple(
-    f'File "{Path(PKG_DIR) / name}", line ' for name in ("__init__.py", "_console.py")
+    f'File "{Path(PKG_DIR) / name}", line '
+    for name in ("__init__.py", "_console.py", "_interrupt.py")
 )
 DELAYS_S = (0.01, 0.02, 0.035, 0.06, 0.1, 0.17, 0.3, 0.5, 0.9, 1.6)
 
@@ -139,7 +140,14 @@ def _in_python_startup(err: str, code: int | None) -> bool:
     early = ('File "<frozen', 'File "<string>"', launcher)
 
     def before_handler(f: str) -> bool:
-        return f.startswith(early) or (f.startswith(PRE_HANDLER) and f.endswith("in <module>"))
+        # module bodies run before the handler, and the entry point's first statement itself
+        # (``_interrupt.install_early()``, microseconds) until the handler is in place
+        return (
+            f.startswith(early)
+            or (f.startswith(PRE_HANDLER) and f.endswith("in <module>"))
+            or (f.startswith(PRE_HANDLER[1]) and f.endswith("in main"))
+            or (f.startswith(PRE_HANDLER[2]) and f.endswith("in install_early"))
+        )
 
     return (
         code in (0, 1, -signal.SIGINT)

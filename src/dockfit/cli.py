@@ -484,12 +484,50 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         Exit status (see :mod:`dockfit.errors`); 130 when interrupted (Ctrl-C).
     """
+    held, restore = _hold_python_warnings()
     try:
-        return _main(list(sys.argv[1:] if argv is None else argv))
+        code = _main(list(sys.argv[1:] if argv is None else argv))
     except KeyboardInterrupt:
         _interrupt.ignore_from_now()
-        _print_line(_interrupt.MESSAGE)
+        _print_line(_interrupt.MESSAGE)  # and nothing else: the held warnings are dropped
         return _interrupt.leave_interrupted()
+    finally:
+        restore()
+    for w in held:
+        _print_line(w.rstrip("\n"))
+    return code
+
+
+def _hold_python_warnings() -> tuple[list[str], Any]:
+    """Hold the libraries' Python warnings until the command has ended (restored after).
+
+    A Ctrl-C that lands inside a library's import can come back as that library's own
+    warning (matplotlib's "Unable to import Axes3D" when the interrupt cut its optional
+    import short); printed at once, it would stand beside the one interrupted line. Held,
+    they are printed after the command's output, or dropped when it was interrupted.
+
+    Returns
+    -------
+    held : list of str
+        The formatted warnings, filled while the command runs.
+    restore : callable
+        Puts the previous ``warnings.showwarning`` back.
+    """
+    import warnings
+
+    held: list[str] = []
+    previous = warnings.showwarning
+
+    def show(message: Any, category: Any, filename: str, lineno: int, file: Any = None,
+             line: str | None = None) -> None:  # fmt: skip
+        held.append(warnings.formatwarning(message, category, filename, lineno, line))
+
+    warnings.showwarning = show
+
+    def restore() -> None:
+        warnings.showwarning = previous
+
+    return held, restore
 
 
 def _print_line(line: str) -> None:
