@@ -53,7 +53,9 @@ def test_import_changes_no_signal_handler(modules: list[str]) -> None:
 def test_lazy_top_level_names_install_nothing() -> None:
     """Touching the top-level names (which import their modules) installs nothing either."""
     code = (
-        "import signal, dockfit\n"
+        "import signal\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal\n"
+        "import dockfit\n"
         "h = signal.getsignal(signal.SIGINT)\n"
         "dockfit.Params, dockfit.open_recording, dockfit.simulate, dockfit.analyze\n"
         "assert signal.getsignal(signal.SIGINT) is h is signal.default_int_handler, h\n"
@@ -65,6 +67,7 @@ def test_console_entry_point_installs_the_start_up_handler() -> None:
     """The console entry point (and only it) takes over Ctrl-C, before importing the CLI."""
     code = (
         "import signal, sys\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal\n"
         "import dockfit._interrupt as I\n"
         "import dockfit.cli\n"
         "assert signal.getsignal(signal.SIGINT) is signal.default_int_handler\n"
