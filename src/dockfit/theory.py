@@ -1110,27 +1110,31 @@ def _extension_stop_phase(
     lo = np.zeros_like(th_f)
     th = np.clip(np.arccos(np.clip(a2 / z0, -1.0, 1.0)), lo, th_f)  # the undamped root
 
-    def g(th: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.asarray(z0 * np.exp(-lam * th) * (np.cos(th) + lam * np.sin(th)) - a2)
+    zl = -z0 * (1.0 + lam * lam)
 
-    def gp(th: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.asarray(-z0 * (1.0 + lam * lam) * np.exp(-lam * th) * np.sin(th))
+    def g_gp(th: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        # the gap and its derivative, sharing the exponential and the circular functions
+        e, co, si = np.exp(-lam * th), np.cos(th), np.sin(th)
+        return z0 * e * (co + lam * si) - a2, zl * e * si
 
-    return _falling_roots(g, gp, lo, th_f.copy(), th)
+    return _falling_roots(g_gp, lo, th_f.copy(), th)
 
 
 def _falling_roots(
-    g: Callable[[NDArray[np.float64]], NDArray[np.float64]],
-    gp: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+    g_gp: Callable[[NDArray[np.float64]], tuple[NDArray[np.float64], NDArray[np.float64]]],
     lo: NDArray[np.float64],
     hi: NDArray[np.float64],
     x0: NDArray[np.float64],
 ) -> NDArray[np.float64]:
     """Elementwise roots of ``g`` on ``[lo, hi]`` where it falls through zero: safeguarded
-    Newton (a bisection step wherever Newton would leave the bracket), vectorised."""
+    Newton (a bisection step wherever Newton would leave the bracket), vectorised.
+
+    ``g_gp(x)`` returns ``g(x)`` and ``g'(x)`` together (they share their exponential and
+    circular functions).
+    """
     x = x0
     for _ in range(100):
-        gx, d = g(x), gp(x)
+        gx, d = g_gp(x)
         pos = gx > 0
         lo = np.where(pos, x, lo)
         hi = np.where(pos, hi, x)
@@ -1138,7 +1142,7 @@ def _falling_roots(
         new = np.where((new >= lo) & (new <= hi), new, 0.5 * (lo + hi))
         step = np.abs(new - x)
         x = new
-        if float(np.max(step)) <= 1e-13:
+        if float(step.max()) <= 1e-13:
             break
     return np.asarray(x)
 
@@ -1163,12 +1167,14 @@ def _stop_phase(
     """Phase of ``y = 0`` on the falling branch ``(theta_peak, theta_force_zero)``."""
     lo = np.arctan2(u0, d)  # y' = 0: the peak deflection
     th = np.clip(2.0 * np.arctan2(c, a), lo, th_f)  # the undamped root
+    ca, cb = c - lam * a, lam * c + a
 
-    def gp(th: NDArray[np.float64]) -> NDArray[np.float64]:
-        e = np.exp(-lam * th)
-        return np.asarray(e * ((c - lam * a) * np.cos(th) - (lam * c + a) * np.sin(th)))
+    def g_gp(th: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        # _stop_gap and its derivative, sharing the exponential and the circular functions
+        e, co, si = np.exp(-lam * th), np.cos(th), np.sin(th)
+        return e * (a * co + c * si) - a, e * (ca * co - cb * si)
 
-    return _falling_roots(lambda th: _stop_gap(th, a, c, lam), gp, lo, th_f.copy(), th)
+    return _falling_roots(g_gp, lo, th_f.copy(), th)
 
 
 # --- composed predictions --------------------------------------------------------------

@@ -342,16 +342,26 @@ class _Problem:
         self.nfev = 0
         self._last: tuple[FArr, FArr] | None = None
         self._last_jac: tuple[FArr, FArr] | None = None
+        #: the last (M, P) Jacobian, with the point and the varied parameters it was taken for
+        self._grouped: tuple[FArr, BArr, FArr] | None = None
+
+    def _jac_at(self, X: FArr, r0: FArr, vary: BArr) -> FArr:
+        """The (M, P) Jacobian at ``X`` for ``vary`` (the last one again when it is the same)."""
+        g = self._grouped
+        if g is not None and np.array_equal(g[0], X) and np.array_equal(g[1], vary):
+            return g[2]
+        step = _FD_STEP * np.maximum(np.abs(X), self.scale)
+        jac, n = _grouped_jacobian(self.fun, X, r0, self.group, vary, step)
+        self.nfev += n
+        self._grouped = (X.copy(), vary.copy(), jac)
+        return jac
 
     def at(self, X: FArr, vary: BArr) -> tuple[FArr, FArr]:
         """Residuals and the (M, P) Jacobian at ``X`` (reusing the solver's last ones)."""
         r = self.residual(X)
         if self._last_jac is not None and np.array_equal(self._last_jac[0], X):
             return r, self._last_jac[1]
-        step = _FD_STEP * np.maximum(np.abs(X), self.scale)
-        jac, n = _grouped_jacobian(self.fun, X, r, self.group, vary, step)
-        self.nfev += n
-        return r, jac
+        return r, self._jac_at(X, r, vary)
 
     def residual(self, X: FArr) -> FArr:
         """Whitened residuals at ``X`` (the last evaluation is reused)."""
@@ -365,12 +375,16 @@ class _Problem:
     def jacobian(self, X: FArr, vary: BArr, var: list[tuple[int, int]]) -> FArr:
         """Jacobian with respect to the parameters ``var`` (in that order): (M, len(var))."""
         r0 = self.residual(X)  # the point the solver just evaluated
-        step = _FD_STEP * np.maximum(np.abs(X), self.scale)
-        jac, n = _grouped_jacobian(self.fun, X, r0, self.group, vary, step)
-        self.nfev += n
+        jac = self._jac_at(X, r0, vary)  # the start's, computed by the bound test, is reused
         self._last_jac = (X.copy(), jac)
-        cols = [jac[:, j] * (self.group == g) for g, j in var]
-        return np.stack(cols, axis=1) if cols else np.zeros((r0.size, 0))
+        out = np.zeros((r0.size, len(var)))
+        if var:
+            gi = np.array([g for g, _ in var], dtype=np.intp)
+            ji = np.array([j for _, j in var], dtype=np.intp)
+            # column c holds jac[:, ji[c]] on the rows of group gi[c], zeros elsewhere
+            mask = self.group[:, None] == gi[None, :]
+            out = np.where(mask, jac[:, ji], 0.0)
+        return out
 
 
 def _fit(
