@@ -137,7 +137,9 @@ def _extra_sigma(resid: FArr, known: FArr) -> float | None:
     return math.sqrt(brentq(excess, lo, hi, xtol=1e-18, rtol=1e-15))
 
 
-def fit_cavity(d: CampaignArrays, pf: PassiveFit | None = None) -> CavityFit:
+def fit_cavity(
+    d: CampaignArrays, pf: PassiveFit | None = None, *, cross: bool = True
+) -> CavityFit:
     """Identify ``d_dc`` across the campaign.
 
     Parameters
@@ -146,6 +148,9 @@ def fit_cavity(d: CampaignArrays, pf: PassiveFit | None = None) -> CavityFit:
         The campaign.
     pf : PassiveFit, optional
         The spring fit, for the covariance of ``d_dc`` with the spring parameters.
+    cross : bool, optional
+        Compute that covariance (:attr:`CavityFit.cross`; default True; the
+        cross-validation's folds need ``d_dc`` only).
 
     Returns
     -------
@@ -228,7 +233,7 @@ def fit_cavity(d: CampaignArrays, pf: PassiveFit | None = None) -> CavityFit:
         mean, se, di, sig * factor, [int(i) for i in np.flatnonzero(have & ~ok)], source, factor,
         widening=widening,
     )
-    if pf is not None:
+    if pf is not None and cross:
         res.cross = _cross_covariance(d, pf, di, x, wk)
     return res
 

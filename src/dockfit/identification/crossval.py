@@ -215,8 +215,9 @@ def cross_validate_arrays(
                     simulate=simulate and defect is None,
                     start=start,
                     loss=loss,
+                    report=False,  # a fold's lmfit record is not read
                 )
-                cav = fit_cavity(train, pf)
+                cav = fit_cavity(train, pf, cross=False)  # only its d_dc is used
             d_train = _f(cav.d_dc)
             x = _fold_parameters(pf, float(d.k_cp[i]))
             if not math.isfinite(x[IDX_B_C]):

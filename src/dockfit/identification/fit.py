@@ -55,6 +55,7 @@ __all__ = [
     "Measurements",
     "NoiseEstimate",
     "PassiveFit",
+    "add_report",
     "fit_passive",
 ]
 
@@ -266,9 +267,11 @@ class _Fitter:
         on_sim: Callable[[], None] | None,
         start: dict[float, FArr] | None = None,
         loss: str = "viscous",
+        report: bool = True,
     ) -> None:
         self.d = d
         self.loss = loss
+        self.report = report
         self.start = start or {}
         self.free_k_cp = free_k_cp
         self.simulate = simulate
@@ -496,9 +499,8 @@ class _Fitter:
             # the round trip: the simulator at exactly the reported parameters
             self.defect, self.t_sim, self.u_sim = self.model.defect(fit.x, on_case=self.on_sim)
             prob = self.problem(use, fit.x)
-        if (fit.at_lower | fit.at_upper).any():
-            # the fit with the bound parameters held (lmfit's fit_report, stderr)
-            fit.record = prob.solve(fit.x, report=True).record
+        if self.report:
+            add_report(fit, prob)
         z, _ = deletion_residuals(prob, fit)
         t_c, u_c = self.model.closed_form(fit.x)
         return PassiveFit(
@@ -524,6 +526,25 @@ class _Fitter:
         )
 
 
+def add_report(fit: GroupFit, prob: Problem) -> None:
+    """Give ``fit`` lmfit's record of the fit with its bound parameters held.
+
+    Only needed where a parameter ended on a bound (lmfit's ``fit_report`` and ``stderr`` then
+    describe the free ones); otherwise the solve's own record is that. Every number of the
+    identification comes from ``fit`` itself, so fits whose record nobody reads (the
+    cross-validation's folds, the loss model not chosen) skip this extra solve.
+
+    Parameters
+    ----------
+    fit : GroupFit
+        The final solution (its ``record`` is replaced).
+    prob : Problem
+        Its problem.
+    """
+    if (fit.at_lower | fit.at_upper).any():
+        fit.record = prob.solve(fit.x, report=True).record
+
+
 def fit_passive(
     d: CampaignArrays,
     *,
@@ -533,6 +554,7 @@ def fit_passive(
     on_sim: Callable[[], None] | None = None,
     start: dict[float, FArr] | None = None,
     loss: str = "viscous",
+    report: bool = True,
 ) -> PassiveFit:
     """Identify ``p``, the losses (and ``k_cp``) of every spring of a campaign.
 
@@ -555,6 +577,9 @@ def fit_passive(
     loss : {"viscous", "friction"}, optional
         The loss model: the probe damper ``b_c`` (default), or the Coulomb friction ``f_cp``
         of the probe's guide (with ``b_c = 0``).
+    report : bool, optional
+        Make lmfit's record of the final fit with its bound parameters held (default True;
+        :func:`add_report` later gives it; no number of the result depends on it).
 
     Returns
     -------
@@ -563,5 +588,5 @@ def fit_passive(
     """
     return _Fitter(
         d, free_k_cp=free_k_cp, defect=defect, simulate=simulate, on_sim=on_sim, start=start,
-        loss=loss,
+        loss=loss, report=report,
     ).run()  # fmt: skip

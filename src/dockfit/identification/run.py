@@ -16,7 +16,13 @@ from dockfit.identification.cavity import CavityFit, fit_cavity
 from dockfit.identification.crossval import cross_validate_arrays
 from dockfit.identification.data import CampaignArrays, spring_groups
 from dockfit.identification.eq13 import Eq13Fit, fit_eq13_k_c, fit_eq13_t_imp, implied_stiffness
-from dockfit.identification.fit import OUTLIER_SIGMA, QUANTITIES, PassiveFit, fit_passive
+from dockfit.identification.fit import (
+    OUTLIER_SIGMA,
+    QUANTITIES,
+    PassiveFit,
+    add_report,
+    fit_passive,
+)
 from dockfit.identification.model import (
     IDX_B_C,
     IDX_K_CP,
@@ -284,18 +290,23 @@ def _fit_losses(
             raise AnalysisError(f"loss model {loss!r} is unknown; use auto, viscous or friction")
         pf = fit_passive(d, free_k_cp=free_k_cp, simulate=simulate, on_sim=on_sim, loss=loss)
         return pf, LossChoice(loss, "given", {loss: _chi2(pf, pf)}, LOSS_RULE)
+    # lmfit's record of the fit with bound parameters held: only for the model kept
     with collect() as w_v:
-        pf_v = fit_passive(d, free_k_cp=free_k_cp, simulate=simulate, on_sim=on_sim)
+        pf_v = fit_passive(d, free_k_cp=free_k_cp, simulate=simulate, on_sim=on_sim, report=False)
     with collect() as w_f:
         pf_f = fit_passive(
-            d, free_k_cp=free_k_cp, simulate=simulate, on_sim=on_sim, loss="friction"
-        )
+            d, free_k_cp=free_k_cp, simulate=simulate, on_sim=on_sim, loss="friction",
+            report=False,
+        )  # fmt: skip
     chi2 = {"viscous": _chi2(pf_v, pf_v), "friction": _chi2(pf_f, pf_v)}
     both = pf_v.meas.kind.size > 0 and all(math.isfinite(v) for v in chi2.values())
     pick = "friction" if both and chi2["friction"] < chi2["viscous"] else "viscous"
-    for msg in w_f if pick == "friction" else w_v:
+    pf, msgs = (pf_f, w_f) if pick == "friction" else (pf_v, w_v)
+    with collect() as w_r:
+        add_report(pf.lsq, pf.problem)
+    for msg in [*msgs, *w_r]:
         warn(msg)
-    return (pf_f if pick == "friction" else pf_v), LossChoice(pick, "auto", chi2, LOSS_RULE)
+    return pf, LossChoice(pick, "auto", chi2, LOSS_RULE)
 
 
 def _chi2(pf: PassiveFit, ref: PassiveFit) -> float:
