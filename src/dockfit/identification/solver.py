@@ -381,9 +381,9 @@ class _Problem:
         if var:
             gi = np.array([g for g, _ in var], dtype=np.intp)
             ji = np.array([j for _, j in var], dtype=np.intp)
-            # column c holds jac[:, ji[c]] on the rows of group gi[c], zeros elsewhere
-            mask = self.group[:, None] == gi[None, :]
-            out = np.where(mask, jac[:, ji], 0.0)
+            # column c holds jac[:, ji[c]] on the rows of group gi[c], zeros elsewhere (a
+            # product, not np.where: the zeros keep their signs, which LAPACK's reflections see)
+            out = jac[:, ji] * (self.group[:, None] == gi[None, :])
         return out
 
 
