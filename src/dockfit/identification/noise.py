@@ -83,20 +83,19 @@ class Measurements:
         Measurements
             Ordered by case, ``t_imp`` before ``u_rel_f``.
         """
-        case, kind, y, se = [], [], [], []
-        for i in range(len(d)):
-            for k, (v, s) in enumerate(((d.t_imp[i], d.se_t_imp[i]), (d.uf[i], d.se_uf[i]))):
-                if math.isfinite(float(v)):
-                    case.append(i)
-                    kind.append(k)
-                    y.append(float(v))
-                    se.append(float(s) if math.isfinite(float(s)) and s > 0 else math.nan)
-        c = np.asarray(case, dtype=np.intp)
+        n = len(d)
+        # (case, quantity) in row-major order: by case, t_imp before u_rel_f
+        v = np.column_stack([d.t_imp, d.uf]).astype(float).reshape(n, 2)
+        s = np.column_stack([d.se_t_imp, d.se_uf]).astype(float).reshape(n, 2)
+        keep = np.isfinite(v).ravel()
+        with np.errstate(invalid="ignore"):
+            se = np.where(np.isfinite(s) & (s > 0), s, math.nan).ravel()
+        c = np.repeat(np.arange(n, dtype=np.intp), 2)[keep]
         return cls(
             case=c,
-            kind=np.asarray(kind, dtype=np.intp),
-            y=np.asarray(y, dtype=float),
-            se=np.asarray(se, dtype=float),
+            kind=np.tile(np.arange(2, dtype=np.intp), n)[keep],
+            y=v.ravel()[keep],
+            se=se[keep],
             spring=np.asarray(spring_of_case, dtype=np.intp)[c] if c.size else c,
         )
 
