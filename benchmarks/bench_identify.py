@@ -27,6 +27,12 @@ estimates of p, and the time of ``python -c "import lmfit"`` alone (both pay it)
 interpreter with dockfit's CLI imported (the rest of the start-up), measured in the same run.
 
 Run: ``python benchmarks/bench_identify.py [--cases 200] [--repeat 3]``
+
+Profile (issue 22.3; figures in ``reports/README.md``): on the 200-case twin the default spends
+about 45 % in the two loss models' fits (nearly all of it the simulator's defect rounds and round
+trip, nothing shareable between the models) and 55 % in the leave-one-out folds (each a joint fit
+of every spring on the closed form, the noise model coupling them); the lmfit loop refits only
+the held-out case's spring, which is why it scales better.
 """
 
 from __future__ import annotations
