@@ -249,6 +249,204 @@ def _command(
     return parser
 
 
+def _analyze_parser(sub: Any) -> None:
+    """The ``analyze`` sub-command's options."""
+    p = _command(
+        sub,
+        "analyze",
+        "analyse one recorded run: velocities, t_imp, t_tot, the docking verdict",
+        "Analyse one recorded docking run: the velocities before and after the impact (line "
+        "fits with standard errors), t_imp (model-based fit of the force pulse, and the "
+        "paper's threshold method), t_en, t_ex, t_tot (eqs. 3, 24, 1), eq. 2's verdict, and "
+        "the paper's theory beside them.",
+    )
+    p.add_argument("run", metavar="RUN", help=RUN_INPUTS)
+    _add_params(p)
+    p.add_argument(
+        "--chaser-topic",
+        metavar="T",
+        help="the Chaser's pose source: a topic, TOPIC:NAME (a TF child frame or a mocap body "
+        "inside a multi-body topic) or a body name (default: the one pose source whose name "
+        "contains 'chaser')",
+    )
+    p.add_argument(
+        "--target-topic",
+        metavar="T",
+        help="the Target's pose source, as --chaser-topic (default: the one whose name "
+        "contains 'target')",
+    )
+    p.add_argument(
+        "--wrench-topic",
+        metavar="T",
+        help="the F/T topic, of any supported wrench type (default: the recording's one "
+        "wrench topic)",
+    )
+    p.add_argument("--out", metavar="DIR", help="write a per-run HTML report with figures")
+    _add_common(p)
+
+
+
+def _simulate_parser(sub: Any) -> None:
+    """The ``simulate`` sub-command's options."""
+    p = _command(
+        sub,
+        "simulate",
+        "simulate one impact (eqs. 4-7, Kelvin-Voigt contact)",
+        "Simulate the 1-D Chaser / probe tip / Target impact (eqs. 4-7) with Kelvin-Voigt "
+        "probe-drogue contact, solved exactly phase by phase, from first contact (Target at "
+        "rest, closing speed --u0) to final separation.",
+    )
+    _add_params(p)
+    _add_sim_flags(p)
+    p.add_argument("--record", metavar="OUT.mcap", help="also write the testbed twin recording")
+    p.add_argument("--record-csv", metavar="DIR", help="also write the twin as CSV + run manifest")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the twin's noise")
+    p.add_argument(
+        "--method",
+        choices=("exact", "ivp"),
+        default="exact",
+        help="exact piecewise solution, or the solve_ivp reference",
+    )
+    _add_identified_point(p)
+    _add_common(p)
+
+
+
+def _design_parser(sub: Any) -> None:
+    """The ``design`` sub-command's options."""
+    p = _command(
+        sub,
+        "design",
+        "impedance design (eqs. 8-12, 25) and the largest k_c that docks",
+        "Impedance design from the passive probe: mu_c,ef (eq. 9), the gains k_p, k_d (eq. "
+        "12) and the impedance parameters k_f, b_f (eq. 25); with --u0, d_dc and t_d, the "
+        "largest k_c (and its k_f, b_f) with t_tot >= t_d, by the theory and by simulation.",
+    )
+    _add_params(p)
+    p.add_argument("--u0", type=float, metavar="M/S", help="closing speed, m/s")
+    p.add_argument(
+        "--m-f", dest="m_f", type=float, metavar="X", help="impedance mass, kg (default: m_pt)"
+    )
+    _add_identified_point(p)
+    _add_common(p)
+
+
+
+def _sweep_parser(sub: Any) -> None:
+    """The ``sweep`` sub-command's options."""
+    p = _command(
+        sub,
+        "sweep",
+        "evaluate a parameter grid (t_imp, u_rel_f, t_tot, docked per point)",
+        "Simulate every point of a grid over any parameter and u0, and tabulate t_imp, "
+        "u_rel_f, t_tot and the verdict per point.",
+    )
+    _add_params(p)
+    _add_sim_flags(p)
+    p.add_argument(
+        "--vary",
+        action="append",
+        default=[],
+        metavar="NAME=START:STOP:N",
+        help="grid axis (repeatable); NAME a parameter key or u0",
+    )
+    p.add_argument("--csv", metavar="PATH", help="write the table as CSV")
+    _add_scale(p)
+    _add_common(p)
+
+
+
+def _montecarlo_parser(sub: Any) -> None:
+    """The ``montecarlo`` sub-command's options."""
+    p = _command(
+        sub,
+        "montecarlo",
+        "P(docked) under uncertainty (sampled parameters, every draw simulated)",
+        "Docking probability under uncertainty: eq. 2 over sampled parameters, every draw "
+        "simulated; P(docked) with its 95 % Wilson interval and the t_tot quantiles, per "
+        "point of an optional design grid.",
+    )
+    _add_params(p)
+    _add_sim_flags(p)
+    p.add_argument(
+        "--dist",
+        action="append",
+        default=[],
+        metavar="NAME=KIND:ARGS",
+        help="uncertain parameter (repeatable): normal:MEAN:SD, uniform:LO:HI, "
+        "lognormal:MEDIAN:SIGMA, truncnormal:MEAN:SD:LO:HI",
+    )
+    p.add_argument(
+        "--identified",
+        metavar="FILE",
+        help="sample the spring --k-cp K of this 'identify --json' output (p, damping, d_dc)",
+    )
+    p.add_argument("--samples", type=int, default=2000, metavar="N", help="draws per point")
+    p.add_argument("--seed", type=int, default=0, help="random seed (results depend on it only)")
+    p.add_argument(
+        "--vary",
+        action="append",
+        default=[],
+        metavar="NAME=START:STOP:N",
+        help="design grid axis (repeatable); every point uses the same draws",
+    )
+    p.add_argument(
+        "--target", type=float, metavar="P", help="name the points with lower 95 %% bound >= P"
+    )
+    p.add_argument("--csv", metavar="PATH", help="write one row per grid point as CSV")
+    p.add_argument("--out", metavar="DIR", help="write an HTML page (map or t_tot distribution)")
+    p.add_argument(
+        "--samples-out",
+        dest="samples_out",
+        metavar="FILE",
+        help="keep every draw: FILE.parquet (needs pyarrow) or FILE.csv",
+    )
+    _add_scale(p)
+    _add_common(p)
+
+
+
+def _identify_parser(sub: Any) -> None:
+    """The ``identify`` sub-command's options."""
+    p = _command(
+        sub,
+        "identify",
+        "identify model parameters from a campaign (p, losses, d_dc, with standard errors)",
+        "Identify the parameters a campaign determines: per spring the physical pretension p "
+        "(and eq. 13's p_eq13), the losses (probe damping b_c or the guide's friction f_cp), "
+        "the cavity length d_dc, with standard errors; outlying cases flagged.",
+    )
+    p.add_argument("campaign", metavar="CAMPAIGN", help="campaign CSV or campaign manifest TOML")
+    p.add_argument("--free-k-cp", action="store_true", help="fit k_cp too (eq. 13)")
+    p.add_argument(
+        "--loss-model",
+        choices=("auto", "viscous", "friction"),
+        default="auto",
+        help="the springs' losses: the probe damper b_c, the guide's Coulomb friction f_cp, or "
+        "auto: the one that fits the campaign better (default: auto)",
+    )
+    _add_scale(p)
+    _add_common(p)
+
+
+
+def _report_parser(sub: Any) -> None:
+    """The ``report`` sub-command's options."""
+    p = _command(
+        sub,
+        "report",
+        "campaign report: the paper's Tables 1-3 and figures as HTML, PDF, CSV and LaTeX",
+        "Write the campaign report: the theory / experiment / simulation error tables (the "
+        "paper's Tables 1-3), the identified parameters and the figures, as report.html, "
+        "report.pdf and each table as CSV and LaTeX.",
+    )
+    p.add_argument("campaign", metavar="CAMPAIGN", help="campaign CSV or campaign manifest TOML")
+    p.add_argument("--out", metavar="DIR", required=True, help="output folder")
+    p.add_argument("--no-pdf", action="store_true", help="skip the PDF")
+    _add_scale(p)
+    _add_common(p)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the ``dockfit`` argument parser.
 
@@ -278,176 +476,13 @@ def build_parser() -> argparse.ArgumentParser:
         dest="command", metavar="COMMAND", parser_class=_Parser, title="commands"
     )
 
-    a = _command(
-        sub,
-        "analyze",
-        "analyse one recorded run: velocities, t_imp, t_tot, the docking verdict",
-        "Analyse one recorded docking run: the velocities before and after the impact (line "
-        "fits with standard errors), t_imp (model-based fit of the force pulse, and the "
-        "paper's threshold method), t_en, t_ex, t_tot (eqs. 3, 24, 1), eq. 2's verdict, and "
-        "the paper's theory beside them.",
-    )
-    a.add_argument("run", metavar="RUN", help=RUN_INPUTS)
-    _add_params(a)
-    a.add_argument(
-        "--chaser-topic",
-        metavar="T",
-        help="the Chaser's pose source: a topic, TOPIC:NAME (a TF child frame or a mocap body "
-        "inside a multi-body topic) or a body name (default: the one pose source whose name "
-        "contains 'chaser')",
-    )
-    a.add_argument(
-        "--target-topic",
-        metavar="T",
-        help="the Target's pose source, as --chaser-topic (default: the one whose name "
-        "contains 'target')",
-    )
-    a.add_argument(
-        "--wrench-topic",
-        metavar="T",
-        help="the F/T topic, of any supported wrench type (default: the recording's one "
-        "wrench topic)",
-    )
-    a.add_argument("--out", metavar="DIR", help="write a per-run HTML report with figures")
-    _add_common(a)
-
-    s = _command(
-        sub,
-        "simulate",
-        "simulate one impact (eqs. 4-7, Kelvin-Voigt contact)",
-        "Simulate the 1-D Chaser / probe tip / Target impact (eqs. 4-7) with Kelvin-Voigt "
-        "probe-drogue contact, solved exactly phase by phase, from first contact (Target at "
-        "rest, closing speed --u0) to final separation.",
-    )
-    _add_params(s)
-    _add_sim_flags(s)
-    s.add_argument("--record", metavar="OUT.mcap", help="also write the testbed twin recording")
-    s.add_argument("--record-csv", metavar="DIR", help="also write the twin as CSV + run manifest")
-    s.add_argument("--seed", type=int, default=0, help="random seed of the twin's noise")
-    s.add_argument(
-        "--method",
-        choices=("exact", "ivp"),
-        default="exact",
-        help="exact piecewise solution, or the solve_ivp reference",
-    )
-    _add_identified_point(s)
-    _add_common(s)
-
-    d = _command(
-        sub,
-        "design",
-        "impedance design (eqs. 8-12, 25) and the largest k_c that docks",
-        "Impedance design from the passive probe: mu_c,ef (eq. 9), the gains k_p, k_d (eq. "
-        "12) and the impedance parameters k_f, b_f (eq. 25); with --u0, d_dc and t_d, the "
-        "largest k_c (and its k_f, b_f) with t_tot >= t_d, by the theory and by simulation.",
-    )
-    _add_params(d)
-    d.add_argument("--u0", type=float, metavar="M/S", help="closing speed, m/s")
-    d.add_argument(
-        "--m-f", dest="m_f", type=float, metavar="X", help="impedance mass, kg (default: m_pt)"
-    )
-    _add_identified_point(d)
-    _add_common(d)
-
-    w = _command(
-        sub,
-        "sweep",
-        "evaluate a parameter grid (t_imp, u_rel_f, t_tot, docked per point)",
-        "Simulate every point of a grid over any parameter and u0, and tabulate t_imp, "
-        "u_rel_f, t_tot and the verdict per point.",
-    )
-    _add_params(w)
-    _add_sim_flags(w)
-    w.add_argument(
-        "--vary",
-        action="append",
-        default=[],
-        metavar="NAME=START:STOP:N",
-        help="grid axis (repeatable); NAME a parameter key or u0",
-    )
-    w.add_argument("--csv", metavar="PATH", help="write the table as CSV")
-    _add_scale(w)
-    _add_common(w)
-
-    mc = _command(
-        sub,
-        "montecarlo",
-        "P(docked) under uncertainty (sampled parameters, every draw simulated)",
-        "Docking probability under uncertainty: eq. 2 over sampled parameters, every draw "
-        "simulated; P(docked) with its 95 % Wilson interval and the t_tot quantiles, per "
-        "point of an optional design grid.",
-    )
-    _add_params(mc)
-    _add_sim_flags(mc)
-    mc.add_argument(
-        "--dist",
-        action="append",
-        default=[],
-        metavar="NAME=KIND:ARGS",
-        help="uncertain parameter (repeatable): normal:MEAN:SD, uniform:LO:HI, "
-        "lognormal:MEDIAN:SIGMA, truncnormal:MEAN:SD:LO:HI",
-    )
-    mc.add_argument(
-        "--identified",
-        metavar="FILE",
-        help="sample the spring --k-cp K of this 'identify --json' output (p, damping, d_dc)",
-    )
-    mc.add_argument("--samples", type=int, default=2000, metavar="N", help="draws per point")
-    mc.add_argument("--seed", type=int, default=0, help="random seed (results depend on it only)")
-    mc.add_argument(
-        "--vary",
-        action="append",
-        default=[],
-        metavar="NAME=START:STOP:N",
-        help="design grid axis (repeatable); every point uses the same draws",
-    )
-    mc.add_argument(
-        "--target", type=float, metavar="P", help="name the points with lower 95 %% bound >= P"
-    )
-    mc.add_argument("--csv", metavar="PATH", help="write one row per grid point as CSV")
-    mc.add_argument("--out", metavar="DIR", help="write an HTML page (map or t_tot distribution)")
-    mc.add_argument(
-        "--samples-out",
-        dest="samples_out",
-        metavar="FILE",
-        help="keep every draw: FILE.parquet (needs pyarrow) or FILE.csv",
-    )
-    _add_scale(mc)
-    _add_common(mc)
-
-    i = _command(
-        sub,
-        "identify",
-        "identify model parameters from a campaign (p, losses, d_dc, with standard errors)",
-        "Identify the parameters a campaign determines: per spring the physical pretension p "
-        "(and eq. 13's p_eq13), the losses (probe damping b_c or the guide's friction f_cp), "
-        "the cavity length d_dc, with standard errors; outlying cases flagged.",
-    )
-    i.add_argument("campaign", metavar="CAMPAIGN", help="campaign CSV or campaign manifest TOML")
-    i.add_argument("--free-k-cp", action="store_true", help="fit k_cp too (eq. 13)")
-    i.add_argument(
-        "--loss-model",
-        choices=("auto", "viscous", "friction"),
-        default="auto",
-        help="the springs' losses: the probe damper b_c, the guide's Coulomb friction f_cp, or "
-        "auto: the one that fits the campaign better (default: auto)",
-    )
-    _add_scale(i)
-    _add_common(i)
-
-    r = _command(
-        sub,
-        "report",
-        "campaign report: the paper's Tables 1-3 and figures as HTML, PDF, CSV and LaTeX",
-        "Write the campaign report: the theory / experiment / simulation error tables (the "
-        "paper's Tables 1-3), the identified parameters and the figures, as report.html, "
-        "report.pdf and each table as CSV and LaTeX.",
-    )
-    r.add_argument("campaign", metavar="CAMPAIGN", help="campaign CSV or campaign manifest TOML")
-    r.add_argument("--out", metavar="DIR", required=True, help="output folder")
-    r.add_argument("--no-pdf", action="store_true", help="skip the PDF")
-    _add_scale(r)
-    _add_common(r)
+    _analyze_parser(sub)
+    _simulate_parser(sub)
+    _design_parser(sub)
+    _sweep_parser(sub)
+    _montecarlo_parser(sub)
+    _identify_parser(sub)
+    _report_parser(sub)
     return parser
 
 
