@@ -1,7 +1,7 @@
 """Every legal MCAP layout reads the same: the official writer's options, one by one and
 combined.
 
-The twin run of :func:`io_writers.base_twin` is serialised by rosbags (CDR) and written by
+The twin run of :func:`helpers.writers.base_twin` is serialised by rosbags (CDR) and written by
 ``mcap.writer.Writer`` with each of its options (chunk size from one message to 1 MB,
 compression none / lz4 / zstd, no chunking, statistics, summary offsets, message and
 chunk indexes, repeated schemas and channels, CRCs). Every file must give the twin's
@@ -14,17 +14,11 @@ import itertools
 
 import numpy as np
 import pytest
-from io_writers import (
-    analyze_json,
-    assert_same_numbers,
-    base_twin,
-    params_metadata,
-    twin_streams,
-    write_mcap_official,
-)
+from helpers.cli import analyze_json
+from helpers.compare import assert_same_numbers, assert_same_series
+from helpers.writers import base_twin, params_metadata, twin_streams, write_mcap_official
 from mcap.writer import CompressionType, IndexType
 
-from dockfit.io import open_recording
 from dockfit.io.mcap_ import open_mcap
 from dockfit.twin.mcap_writer import write_mcap
 
@@ -97,22 +91,12 @@ LAYOUTS = {**ONE_AT_A_TIME, **_combinations()}
 
 
 @pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    return tmp_path_factory.mktemp("layouts")
-
-
-@pytest.fixture(scope="module")
-def reference(folder):
-    return open_recording(str(write_mcap(base_twin(), folder / "reference.mcap")))
-
-
-@pytest.fixture(scope="module")
 def streams():
     return twin_streams(base_twin(), "tf")
 
 
 @pytest.mark.parametrize("name", sorted(LAYOUTS))
-def test_every_writer_layout_reads_the_same(folder, reference, streams, name):
+def test_every_writer_layout_reads_the_same(folder, base_twin_recording, streams, name):
     opts = {**DEFAULT, **LAYOUTS[name]}
     path = write_mcap_official(
         streams, folder / f"{name}.mcap", metadata=params_metadata(base_twin().params), **opts
@@ -120,35 +104,16 @@ def test_every_writer_layout_reads_the_same(folder, reference, streams, name):
     rec = open_mcap(path)
     damaged = [w for w in rec.warnings if any(k in w.lower() for k in DAMAGE)]
     assert damaged == [], damaged
-    for a, b in ((rec.chaser, reference.chaser), (rec.target, reference.target)):
-        np.testing.assert_array_equal(a.t_ns, b.t_ns)
-        np.testing.assert_array_equal(a.position_m, b.position_m)
-        np.testing.assert_array_equal(a.quat_wxyz, b.quat_wxyz)
-    np.testing.assert_array_equal(rec.wrench.t_ns, reference.wrench.t_ns)
-    np.testing.assert_array_equal(rec.wrench.force_n, reference.wrench.force_n)
+    assert_same_series(rec, base_twin_recording)  # poses and wrench, exactly
     assert rec.params == base_twin().params  # the metadata record, indexed or not
     # the bulk path whatever the layout
     assert all(v["general"] == 0 for v in rec.meta["decoded"].values()), rec.meta["decoded"]
     # the warnings are the data's own (dropouts), the same for every layout
-    assert rec.warnings == reference.warnings
-
-
-@pytest.fixture(scope="module")
-def reference_json(folder):
-    import contextlib
-    import io
-    import json
-
-    from dockfit.cli import main
-
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(io.StringIO()):
-        assert main(["analyze", str(folder / "reference.mcap"), "--json", "-"]) == 0
-    return json.loads(buf.getvalue())
+    assert rec.warnings == base_twin_recording.warnings
 
 
 @pytest.mark.parametrize("name", sorted(ONE_AT_A_TIME))
-def test_every_writer_option_analyses_to_the_same_numbers(folder, reference, reference_json, name, capsys):
+def test_every_writer_option_analyses_to_the_same_numbers(folder, base_twin_json, name, capsys):
     """``analyze --json`` on each one-option layout gives the twin MCAP's numbers."""
     path = folder / f"{name}.mcap"
     if not path.exists():
@@ -156,14 +121,14 @@ def test_every_writer_option_analyses_to_the_same_numbers(folder, reference, ref
             twin_streams(base_twin(), "tf"), path, metadata=params_metadata(base_twin().params),
             **{**DEFAULT, **ONE_AT_A_TIME[name]},
         )
-    assert_same_numbers(analyze_json(path, capsys), reference_json)
+    assert_same_numbers(analyze_json(path, capsys), base_twin_json)
 
 
-def test_mcap_ros2_writer_layout(folder, reference, reference_json, capsys):
+def test_mcap_ros2_writer_layout(folder, base_twin_recording, base_twin_json, capsys):
     """mcap_ros2's own writer (schemas and CDR from its own serialiser, its chunking)."""
     path = write_mcap(base_twin(), folder / "ros2writer.mcap", use_ros2_writer=True, chunk_size=4096)
     rec = open_mcap(path)
-    np.testing.assert_array_equal(rec.chaser.position_m, reference.chaser.position_m)
-    np.testing.assert_array_equal(rec.wrench.force_n, reference.wrench.force_n)
-    assert rec.warnings == reference.warnings
-    assert_same_numbers(analyze_json(path, capsys), reference_json)
+    np.testing.assert_array_equal(rec.chaser.position_m, base_twin_recording.chaser.position_m)
+    np.testing.assert_array_equal(rec.wrench.force_n, base_twin_recording.wrench.force_n)
+    assert rec.warnings == base_twin_recording.warnings
+    assert_same_numbers(analyze_json(path, capsys), base_twin_json)

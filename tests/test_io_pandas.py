@@ -7,21 +7,14 @@ import sys
 
 import numpy as np
 import pytest
-from io_writers import base_twin
 
 from dockfit.errors import DockfitError
-from dockfit.io import PoseSeries, Recording, WrenchSeries, open_recording
+from dockfit.io import PoseSeries, Recording, WrenchSeries
 from dockfit.io.recording import RecordingFrames
-from dockfit.twin.mcap_writer import write_mcap
 
 
-@pytest.fixture(scope="module")
-def rec(tmp_path_factory):
-    path = write_mcap(base_twin(), tmp_path_factory.mktemp("pd") / "run.mcap")
-    return open_recording(str(path))
-
-
-def test_columns_units_and_index(rec):
+def test_columns_units_and_index(base_twin_recording):
+    rec = base_twin_recording
     fr = rec.to_pandas()
     assert isinstance(fr, RecordingFrames)
     assert list(fr.chaser.columns) == ["t_ns", "x_m", "y_m", "z_m", "qw", "qx", "qy", "qz", "log_ns"]
@@ -35,7 +28,8 @@ def test_columns_units_and_index(rec):
     assert fr.start_ns == min(int(rec.chaser.t_ns[0]), int(rec.target.t_ns[0]), int(rec.wrench.t_ns[0]))
 
 
-def test_round_trip_values_equal_the_arrays(rec):
+def test_round_trip_values_equal_the_arrays(base_twin_recording):
+    rec = base_twin_recording
     fr = rec.to_pandas()
     np.testing.assert_array_equal(fr.chaser["t_ns"].to_numpy(), rec.chaser.t_ns)
     np.testing.assert_array_equal(fr.chaser[["x_m", "y_m", "z_m"]].to_numpy(), rec.chaser.position_m)
@@ -61,8 +55,8 @@ def test_empty_recording_is_a_clear_error():
         empty.to_pandas()
 
 
-def test_pandas_is_not_loaded_by_import_or_analyze_json(tmp_path):
-    path = write_mcap(base_twin(), tmp_path / "run.mcap")
+def test_pandas_is_not_loaded_by_import_or_analyze_json(base_twin_mcap):
+    path = base_twin_mcap
     code = (
         "import sys, io, contextlib\n"
         "import dockfit, dockfit.io\n"

@@ -1,6 +1,6 @@
 """ROS 1 bags written by rosbags' rosbag1 Writer, and ros1-profile MCAP (official writer).
 
-The twin run of :func:`io_writers.base_twin` in ROS 1 serialisation; ``dockfit analyze
+The twin run of :func:`helpers.writers.base_twin` in ROS 1 serialisation; ``dockfit analyze
 --json`` must give the numbers of the twin's own MCAP recording (to 1e-9). A ROS 1 bag
 holds no parameters, so they come with ``--params``; the ros1 MCAP carries the
 ``dockfit.experiment`` record.
@@ -12,13 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import tomli_w
-from io_writers import (
+from helpers.cli import analyze_json
+from helpers.compare import assert_same_numbers, assert_same_series, count_numbers
+from helpers.inputs import write_params_toml
+from helpers.writers import (
     VARIANTS,
-    analyze_json,
-    assert_same_numbers,
     base_twin,
-    count_numbers,
     params_metadata,
     twin_streams,
     write_mcap_official,
@@ -28,25 +27,11 @@ from io_writers import (
 from dockfit.errors import FormatError, InputError
 from dockfit.io import open_recording
 from dockfit.io.rosbag1 import open_rosbag1
-from dockfit.twin.mcap_writer import write_mcap
-
-
-@pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    return tmp_path_factory.mktemp("rosbag1")
-
-
-@pytest.fixture(scope="module")
-def reference(folder):
-    path = write_mcap(base_twin(), folder / "reference.mcap")
-    return path, open_recording(str(path))
 
 
 @pytest.fixture(scope="module")
 def params_file(folder):
-    p = folder / "params.toml"
-    p.write_text(tomli_w.dumps(base_twin().params.known()))
-    return p
+    return write_params_toml(folder / "params.toml", base_twin().params)
 
 
 @pytest.fixture(scope="module")
@@ -54,58 +39,47 @@ def streams():
     return {v: twin_streams(base_twin(), v, ros1=True) for v in ("pose", "tf")}
 
 
-def _same_arrays(rec, ref):
-    for a, b in ((rec.chaser, ref.chaser), (rec.target, ref.target)):
-        np.testing.assert_array_equal(a.t_ns, b.t_ns)
-        np.testing.assert_array_equal(a.position_m, b.position_m)
-        np.testing.assert_array_equal(a.quat_wxyz, b.quat_wxyz)
-    np.testing.assert_array_equal(rec.wrench.t_ns, ref.wrench.t_ns)
-    np.testing.assert_array_equal(rec.wrench.force_n, ref.wrench.force_n)
-    np.testing.assert_array_equal(rec.wrench.torque_nm, ref.wrench.torque_nm)
-
-
 @pytest.mark.parametrize("compression", ["none", "bz2", "lz4"])
-def test_bag_analyses_like_the_mcap(folder, reference, params_file, streams, compression, capsys):
+def test_bag_analyses_like_the_mcap(folder, base_twin_recording, base_twin_json, params_file, streams, compression, capsys):
     bag = write_rosbag1(streams["pose"], folder / f"run_{compression}.bag", compression=compression)
-    want = analyze_json(reference[0], capsys)
     got = analyze_json(bag, capsys, "--params", str(params_file))
-    assert count_numbers(want) > 30
-    assert_same_numbers(got, want)
+    assert count_numbers(base_twin_json) > 30
+    assert_same_numbers(got, base_twin_json)
     rec = open_recording(str(bag))
-    _same_arrays(rec, reference[1])
+    assert_same_series(rec, base_twin_recording)
     assert rec.meta["format"] == "rosbag1"
     assert all(v["general"] == 0 for v in rec.meta["decoded"].values())  # the bulk path
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
-def test_every_pose_type_in_ros1(folder, reference, variant):
+def test_every_pose_type_in_ros1(folder, base_twin_recording, variant):
     st = twin_streams(base_twin(), variant, ros1=True)
     bag = write_rosbag1(st, folder / f"{variant}.bag", compression="lz4")
     fast = open_recording(str(bag))
-    _same_arrays(fast, reference[1])
-    _same_arrays(open_rosbag1(bag, fast_path=False), reference[1])
+    assert_same_series(fast, base_twin_recording)
+    assert_same_series(open_rosbag1(bag, fast_path=False), base_twin_recording)
 
 
-def test_small_chunks_and_many_connections(folder, reference, streams):
+def test_small_chunks_and_many_connections(folder, base_twin_recording, streams):
     bag = write_rosbag1(streams["tf"], folder / "small.bag", chunk_threshold=2048)
     rec = open_recording(str(bag))
-    _same_arrays(rec, reference[1])
+    assert_same_series(rec, base_twin_recording)
     assert rec.meta["chunks"] > 100
 
 
 @pytest.mark.parametrize("variant", ["pose", "tf"])
-def test_ros1_profile_mcap(folder, reference, variant, capsys):
+def test_ros1_profile_mcap(folder, base_twin_recording, base_twin_json, variant, capsys):
     st = twin_streams(base_twin(), variant, ros1=True)
     path = write_mcap_official(
         st, folder / f"ros1_{variant}.mcap", ros1=True, metadata=params_metadata(base_twin().params)
     )
-    assert_same_numbers(analyze_json(path, capsys), analyze_json(reference[0], capsys))
+    assert_same_numbers(analyze_json(path, capsys), base_twin_json)
     rec = open_recording(str(path))
-    _same_arrays(rec, reference[1])
+    assert_same_series(rec, base_twin_recording)
     assert rec.meta["profile"] == "ros1"
 
 
-def test_unindexed_bag_is_scanned(folder, reference, streams):
+def test_unindexed_bag_is_scanned(folder, base_twin_recording, streams):
     """A bag whose recorder was killed: no index section (index_pos 0)."""
     import struct
 
@@ -119,11 +93,11 @@ def test_unindexed_bag_is_scanned(folder, reference, streams):
     cut.write_bytes(bytes(data[:index_pos]))
     rec = open_recording(str(cut))
     assert any("no index" in w for w in rec.warnings)
-    _same_arrays(rec, reference[1])
+    assert_same_series(rec, base_twin_recording)
 
 
 @pytest.mark.parametrize("frac", [0.6, 0.95])
-def test_truncated_bag_yields_its_complete_chunks(folder, reference, streams, frac):
+def test_truncated_bag_yields_its_complete_chunks(folder, base_twin_recording, streams, frac):
     full = write_rosbag1(streams["pose"], folder / f"trunc_src_{frac}.bag", compression="lz4")
     data = full.read_bytes()
     cut = folder / f"trunc_{frac}.bag"
@@ -131,11 +105,11 @@ def test_truncated_bag_yields_its_complete_chunks(folder, reference, streams, fr
     rec = open_recording(str(cut))
     assert any("truncated" in w or "index" in w for w in rec.warnings), rec.warnings
     n = len(rec.wrench)
-    assert 0 < n <= len(reference[1].wrench)
-    np.testing.assert_array_equal(rec.wrench.force_n, reference[1].wrench.force_n[:n])
+    assert 0 < n <= len(base_twin_recording.wrench)
+    np.testing.assert_array_equal(rec.wrench.force_n, base_twin_recording.wrench.force_n[:n])
 
 
-def test_corrupt_chunk_is_skipped(folder, reference, streams):
+def test_corrupt_chunk_is_skipped(folder, base_twin_recording, streams):
     full = write_rosbag1(streams["pose"], folder / "crc_src.bag", compression="bz2", chunk_threshold=64 * 1024)
     data = bytearray(full.read_bytes())
     starts = [i for i in range(len(data)) if data.startswith(b"compression=bz2", i)]
@@ -146,7 +120,7 @@ def test_corrupt_chunk_is_skipped(folder, reference, streams):
     bad.write_bytes(bytes(data))
     rec = open_recording(str(bad))
     assert any("corrupt chunk" in w for w in rec.warnings)
-    assert 0 < len(rec.wrench) < len(reference[1].wrench)
+    assert 0 < len(rec.wrench) < len(base_twin_recording.wrench)
 
 
 @pytest.mark.parametrize(
@@ -196,8 +170,8 @@ def test_bag_without_definitions_of_an_unknown_type(tmp_path):
     assert ei.value.exit_code == 4 and "lab_msgs" in str(ei.value)
 
 
-def test_path_suffix_is_not_required(folder, streams, reference, tmp_path):
+def test_path_suffix_is_not_required(folder, streams, base_twin_recording, tmp_path):
     src = write_rosbag1(streams["pose"], folder / "named.bag")
     other = Path(tmp_path / "recording.dat")
     other.write_bytes(src.read_bytes())
-    _same_arrays(open_recording(str(other)), reference[1])
+    assert_same_series(open_recording(str(other)), base_twin_recording)

@@ -1,6 +1,6 @@
 """rosbag2 bags written by rosbags' Writer: every storage, compression and form of the path.
 
-Each bag holds the twin run of :func:`io_writers.base_twin` (plus topics of other types and
+Each bag holds the twin run of :func:`helpers.writers.base_twin` (plus topics of other types and
 a ``/tf_static`` frame); ``dockfit analyze --json`` on it must give the numbers of the
 twin's own MCAP recording of the same run (to 1e-9), with the parameters from the bag's
 ``custom_data``.
@@ -14,20 +14,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from io_writers import (
-    analyze_json,
-    assert_same_numbers,
-    base_twin,
-    count_numbers,
-    custom_data,
-    twin_streams,
-    write_rosbag2,
-)
+from helpers.cli import analyze_json, run_cli
+from helpers.compare import assert_same_numbers, assert_same_series, count_numbers
+from helpers.inputs import write_run_manifest
+from helpers.paths import A3_BAG, A3_MCAP
+from helpers.writers import base_twin, custom_data, twin_streams, write_rosbag2
 
 from dockfit.errors import FormatError, InputError, ParameterError, TopicError
 from dockfit.io import open_recording
 from dockfit.io.rosbag2 import Rosbag2Backend, open_rosbag2
-from dockfit.twin.mcap_writer import write_mcap
 
 STORAGE_COMPRESSION = [
     ("sqlite3", "none"),
@@ -38,18 +33,6 @@ STORAGE_COMPRESSION = [
     ("mcap", "file"),
     ("mcap", "message"),
 ]
-
-
-@pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    return tmp_path_factory.mktemp("rosbag2")
-
-
-@pytest.fixture(scope="module")
-def reference(folder):
-    """The twin's own MCAP recording and its analyze JSON."""
-    path = write_mcap(base_twin(), folder / "reference.mcap")
-    return path, open_recording(str(path))
 
 
 @pytest.fixture(scope="module")
@@ -67,48 +50,38 @@ def _bag(folder: Path, streams, storage: str, compression: str, name: str | None
     return dst
 
 
-def _same_arrays(rec, ref):
-    for a, b in ((rec.chaser, ref.chaser), (rec.target, ref.target)):
-        np.testing.assert_array_equal(a.t_ns, b.t_ns)
-        np.testing.assert_array_equal(a.position_m, b.position_m)
-        np.testing.assert_array_equal(a.quat_wxyz, b.quat_wxyz)
-    np.testing.assert_array_equal(rec.wrench.t_ns, ref.wrench.t_ns)
-    np.testing.assert_array_equal(rec.wrench.force_n, ref.wrench.force_n)
-    np.testing.assert_array_equal(rec.wrench.torque_nm, ref.wrench.torque_nm)
-
-
 @pytest.mark.parametrize(("storage", "compression"), STORAGE_COMPRESSION)
-def test_bag_analyses_like_the_mcap(folder, reference, streams, storage, compression, capsys):
+def test_bag_analyses_like_the_mcap(folder, base_twin_recording, base_twin_json, streams, storage, compression, capsys):
     bag = _bag(folder, streams, storage, compression)
-    want = analyze_json(reference[0], capsys)
+    want = base_twin_json
     got = analyze_json(bag, capsys)
     assert count_numbers(want) > 30
     assert_same_numbers(got, want)
     rec = open_recording(str(bag))
-    _same_arrays(rec, reference[1])
+    assert_same_series(rec, base_twin_recording)
     assert rec.params == base_twin().params  # from custom_data
     assert rec.meta["format"] == "rosbag2"
     assert rec.meta["decoded"]["/ft_sensor/wrench"]["general"] == 0  # the bulk path
 
 
 @pytest.mark.parametrize("form", ["folder", "metadata", "file"])
-def test_every_form_of_the_path(folder, reference, streams, form):
+def test_every_form_of_the_path(folder, base_twin_recording, streams, form):
     bag = _bag(folder, streams, "sqlite3", "none")
     arg = {"folder": bag, "metadata": bag / "metadata.yaml", "file": bag / f"{bag.name}.db3"}[form]
     assert Rosbag2Backend().guess_can_open(arg)
     rec = open_recording(str(arg))
-    _same_arrays(rec, reference[1])
+    assert_same_series(rec, base_twin_recording)
     # a lone storage file has no metadata.yaml beside it only when copied out
     if form != "file":
         assert rec.params == base_twin().params
 
 
-def test_a_lone_db3_without_metadata(folder, reference, streams, tmp_path):
+def test_a_lone_db3_without_metadata(folder, base_twin_recording, streams, tmp_path):
     bag = _bag(folder, streams, "sqlite3", "none")
     lone = tmp_path / "copied.db3"
     shutil.copy(bag / f"{bag.name}.db3", lone)
     rec = open_recording(str(lone))
-    _same_arrays(rec, reference[1])
+    assert_same_series(rec, base_twin_recording)
 
 
 def _split(folder: Path, streams, storage: str) -> Path:
@@ -143,15 +116,15 @@ def _split(folder: Path, streams, storage: str) -> Path:
 
 
 @pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
-def test_split_bag_is_one_run(folder, reference, streams, storage, capsys):
+def test_split_bag_is_one_run(folder, base_twin_recording, base_twin_json, streams, storage, capsys):
     bag = _split(folder, streams, storage)
-    assert_same_numbers(analyze_json(bag, capsys), analyze_json(reference[0], capsys))
-    _same_arrays(open_recording(str(bag)), reference[1])
+    assert_same_numbers(analyze_json(bag, capsys), base_twin_json)
+    assert_same_series(open_recording(str(bag)), base_twin_recording)
     # one file alone: analysed, with a warning naming the folder
     one = sorted(p for p in bag.iterdir() if p.name != "metadata.yaml")[0]
     rec = open_recording(str(one))
     assert any("split bag" in w and str(bag) in w for w in rec.warnings), rec.warnings
-    assert len(rec.wrench) < len(reference[1].wrench)
+    assert len(rec.wrench) < len(base_twin_recording.wrench)
 
 
 def test_custom_data_parameters_and_typos(folder, streams, tmp_path):
@@ -175,15 +148,15 @@ def test_extra_topics_of_other_types_are_ignored(folder, streams):
     }
 
 
-def test_humble_db3_without_message_definitions(folder, reference, streams, tmp_path):
+def test_humble_db3_without_message_definitions(folder, base_twin_recording, streams, tmp_path):
     """Humble's .db3 stores no message definitions: known types still decode, both ways."""
     bag = tmp_path / "humble"
     shutil.copytree(_bag(folder, streams, "sqlite3", "none"), bag)
     db = next(bag.glob("*.db3"))
     with sqlite3.connect(db) as con:
         con.execute("DROP TABLE message_definitions")
-    _same_arrays(open_rosbag2(bag), reference[1])
-    _same_arrays(open_rosbag2(bag, fast_path=False), reference[1])
+    assert_same_series(open_rosbag2(bag), base_twin_recording)
+    assert_same_series(open_rosbag2(bag, fast_path=False), base_twin_recording)
 
 
 # ---------------------------------------------------------------------------
@@ -191,11 +164,10 @@ def test_humble_db3_without_message_definitions(folder, reference, streams, tmp_
 
 
 def test_folder_that_is_not_a_bag(tmp_path, capsys):
-    from dockfit.cli import main
-
     (tmp_path / "notes.txt").write_text("hello")
-    assert main(["analyze", str(tmp_path), "--json", "-"]) == 4
-    err = capsys.readouterr().err.strip().splitlines()
+    code, _, err_text = run_cli(capsys, "analyze", tmp_path, "--json", "-")
+    assert code == 4
+    err = err_text.strip().splitlines()
     assert len(err) == 1 and "not a rosbag2 bag" in err[0]
 
 
@@ -308,7 +280,7 @@ def test_page_reader_equals_sql(folder, streams, tmp_path, monkeypatch):
         monkeypatch.setattr(rosbag2, "BULK_PAGES", False)
         slow = open_rosbag2(path)
         monkeypatch.setattr(rosbag2, "BULK_PAGES", True)
-        _same_arrays(fast, slow)
+        assert_same_series(fast, slow)
         np.testing.assert_array_equal(fast.wrench.log_ns, slow.wrench.log_ns)
         np.testing.assert_array_equal(fast.chaser.log_ns, slow.chaser.log_ns)
 
@@ -330,28 +302,21 @@ def test_page_reader_declines_what_it_does_not_know(folder, streams):
     assert read_messages(data[: len(data) // 2], sql, root, n, {1, 2, 3}) is None
 
 
-def test_campaign_manifest_runs_may_be_bags(folder, streams, tmp_path):
+def test_campaign_manifest_runs_may_be_bags(folder, streams, base_twin_mcap, tmp_path):
     """A campaign manifest's run ``file`` may be a bag folder or a ROS 1 .bag; each run is
     analysed like the MCAP."""
-    import tomli_w
-    from io_writers import twin_streams as ts
-    from io_writers import write_rosbag1
+    from helpers.writers import write_rosbag1
 
     from dockfit.pipeline.manifest import read_campaign_manifest
 
     bag = _bag(folder, streams, "sqlite3", "none")
-    ros1 = write_rosbag1(ts(base_twin(), "pose", ros1=True), tmp_path / "run.bag")
-    ref = write_mcap(base_twin(), tmp_path / "ref.mcap")
+    ros1 = write_rosbag1(twin_streams(base_twin(), "pose", ros1=True), tmp_path / "run.bag")
     # (the other forms of a bag path open alike: test_every_form_of_the_path)
-    files = {"folder": str(bag), "ros1": str(ros1), "mcap": str(ref)}
-    man = tmp_path / "campaign.toml"
-    man.write_text(
-        tomli_w.dumps(
-            {
-                "defaults": base_twin().params.known(),
-                "run": [{"case": k, "file": v} for k, v in files.items()],
-            }
-        )
+    files = {"folder": str(bag), "ros1": str(ros1), "mcap": str(base_twin_mcap)}
+    man = write_run_manifest(
+        tmp_path / "campaign.toml",
+        [{"case": k, "file": v} for k, v in files.items()],
+        defaults=base_twin().params.known(),
     )
     camp = read_campaign_manifest(man, progress=False)
     want = camp.runs["mcap"].to_dict()
@@ -359,19 +324,18 @@ def test_campaign_manifest_runs_may_be_bags(folder, streams, tmp_path):
         assert_same_numbers(camp.runs[case].to_dict(), want, case)
 
 
-def test_bundled_example_bag_is_the_bundled_mcap(capsys):
+def test_bundled_example_bag_is_the_bundled_mcap(a3_recording, capsys):
     """data/runs/A3_passive_bag (rosbags, mcap storage, zstd) = data/runs/A3_passive.mcap."""
-    runs = Path(__file__).resolve().parents[1] / "data" / "runs"
-    bag = runs / "A3_passive_bag"
-    got = analyze_json(bag, capsys)
-    want = analyze_json(runs / "A3_passive.mcap", capsys)
+    got = analyze_json(A3_BAG, capsys)
+    want = analyze_json(A3_MCAP, capsys)
     assert_same_numbers(got, want)
-    assert open_recording(str(bag)).meta["storage"] == "mcap"
+    rec = open_recording(str(A3_BAG))
+    assert rec.meta["storage"] == "mcap"
+    assert_same_series(rec, a3_recording)
 
 
 def test_a_single_static_frame_named_by_flag_is_refused():
     """The bundled bag's one /tf_static frame: named by a flag, a clear refusal."""
-    bag = Path(__file__).resolve().parents[1] / "data" / "runs" / "A3_passive_bag"
     for flag in ("/tf_static:chaser_probe_tip", "chaser_probe_tip", "/tf_static"):
         with pytest.raises(TopicError, match="static frames, which never move"):
-            open_recording(str(bag), chaser_topic=flag)
+            open_recording(str(A3_BAG), chaser_topic=flag)

@@ -11,13 +11,13 @@ import math
 
 import numpy as np
 import pytest
-from io_writers import (
+from helpers.cli import analyze_json
+from helpers.compare import assert_same_numbers, assert_same_series
+from helpers.writers import (
     VARIANTS,
     Stream,
     _ser,
     _tstamped,
-    analyze_json,
-    assert_same_numbers,
     base_twin,
     params_metadata,
     twin_streams,
@@ -26,29 +26,7 @@ from io_writers import (
 )
 
 from dockfit.errors import TopicError
-from dockfit.io import open_recording
 from dockfit.io.mcap_ import list_sources, open_mcap
-from dockfit.twin.mcap_writer import write_mcap
-
-
-@pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    return tmp_path_factory.mktemp("types")
-
-
-@pytest.fixture(scope="module")
-def reference(folder):
-    path = write_mcap(base_twin(), folder / "reference.mcap")
-    return path, open_recording(str(path))
-
-
-def _same_arrays(rec, ref):
-    for a, b in ((rec.chaser, ref.chaser), (rec.target, ref.target)):
-        np.testing.assert_array_equal(a.t_ns, b.t_ns)
-        np.testing.assert_array_equal(a.position_m, b.position_m)
-        np.testing.assert_array_equal(a.quat_wxyz, b.quat_wxyz)
-    np.testing.assert_array_equal(rec.wrench.t_ns, ref.wrench.t_ns)
-    np.testing.assert_array_equal(rec.wrench.force_n, ref.wrench.force_n)
 
 
 def _write(folder, name, streams):
@@ -58,15 +36,15 @@ def _write(folder, name, streams):
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
-def test_every_pose_type(folder, reference, variant, capsys):
+def test_every_pose_type(folder, base_twin_recording, base_twin_json, variant, capsys):
     path = _write(folder, variant, twin_streams(base_twin(), variant))
     fast = open_mcap(path)
     general = open_mcap(path, fast_path=False)
-    _same_arrays(fast, reference[1])
-    _same_arrays(general, reference[1])
+    assert_same_series(fast, base_twin_recording)
+    assert_same_series(general, base_twin_recording)
     assert all(v["general"] == 0 for v in fast.meta["decoded"].values())
     assert all(v["fast"] == 0 for v in general.meta["decoded"].values())
-    assert_same_numbers(analyze_json(path, capsys), analyze_json(reference[0], capsys))
+    assert_same_numbers(analyze_json(path, capsys), base_twin_json)
 
 
 def test_rigid_bodies_are_named_sources(folder):
@@ -99,7 +77,7 @@ def _tf_with_frames(folder, name, extra_children):
     return _write(folder, name, st)
 
 
-def test_tf_static_and_attached_frames_are_never_candidates(folder, reference):
+def test_tf_static_and_attached_frames_are_never_candidates(folder, base_twin_recording):
     # a static /tf_static:chaser_probe_tip (in the extras) and a moving chaser_probe_tip
     # attached to the Chaser: neither makes "chaser" ambiguous
     path = _tf_with_frames(folder, "attached", [("chaser", "chaser_probe_tip")])
@@ -108,7 +86,7 @@ def test_tf_static_and_attached_frames_are_never_candidates(folder, reference):
     assert not any("probe" in p for p in poses), poses
     rec = open_mcap(path)
     assert rec.meta["topics"]["chaser"] == "/tf:chaser"
-    _same_arrays(rec, reference[1])
+    assert_same_series(rec, base_twin_recording)
     with pytest.raises(TopicError, match="static"):
         open_mcap(path, chaser_topic="/tf_static:chaser_probe_tip")
     with pytest.raises(TopicError, match="attached to the moving frame 'chaser'"):
@@ -124,14 +102,14 @@ def test_a_second_lab_frame_body_is_still_ambiguous(folder):
     assert rec.meta["topics"]["chaser"] == "/tf:chaser"
 
 
-def test_wrench_without_header_uses_the_log_time(folder, reference):
+def test_wrench_without_header_uses_the_log_time(folder, base_twin_recording):
     st = twin_streams(base_twin(), "pose", stamped_wrench=False)
     path = _write(folder, "rawwrench", st)
     rec = open_mcap(path)
     assert any("no header" in w and "log" in w for w in rec.warnings), rec.warnings
-    np.testing.assert_array_equal(rec.wrench.force_n, reference[1].wrench.force_n)
-    # (io_writers logs a headerless wrench at its sample time)
-    np.testing.assert_array_equal(rec.wrench.t_ns, reference[1].wrench.t_ns)
+    np.testing.assert_array_equal(rec.wrench.force_n, base_twin_recording.wrench.force_n)
+    # (helpers.writers logs a headerless wrench at its sample time)
+    np.testing.assert_array_equal(rec.wrench.t_ns, base_twin_recording.wrench.t_ns)
     gen = open_mcap(path, fast_path=False)
     np.testing.assert_array_equal(gen.wrench.t_ns, rec.wrench.t_ns)
 
@@ -160,17 +138,17 @@ def test_odometry_and_covariance_poses_by_topic(folder):
     assert ref.meta["types"]["chaser"] == "nav_msgs/msg/Odometry"
 
 
-def test_odometry_body_frame_names_the_body(folder, reference):
+def test_odometry_body_frame_names_the_body(folder, base_twin_recording):
     """Odometry on neutral topics: the child_frame_id (the body frame) names the body."""
     st = twin_streams(base_twin(), "odom")
     st = [Stream("/odom_a" if "chaser" in s.topic else "/odom_b" if "target" in s.topic else s.topic, s.msgtype, s.messages) for s in st]
     path = _write(folder, "odom_neutral", st)
     rec = open_mcap(path)  # child frames chaser_base / target_base
     assert rec.meta["topics"] == {"chaser": "/odom_a", "target": "/odom_b", "wrench": "/ft_sensor/wrench"}
-    _same_arrays(rec, reference[1])
+    assert_same_series(rec, base_twin_recording)
 
 
-def test_bodies_under_a_constant_dynamic_frame_stay_candidates(folder, reference):
+def test_bodies_under_a_constant_dynamic_frame_stay_candidates(folder, base_twin_recording):
     """A calibration transform re-published on /tf with constant values (world -> the
     mocap frame) does not move: the bodies under it are still the Chaser and Target; a
     frame under the moving Chaser is still refused."""
@@ -188,5 +166,5 @@ def test_bodies_under_a_constant_dynamic_frame_stay_candidates(folder, reference
     path = _write(folder, "constant_calibration", st)
     rec = open_mcap(path)
     assert rec.meta["topics"]["chaser"] == "/tf:chaser"
-    _same_arrays(rec, reference[1])
+    assert_same_series(rec, base_twin_recording)
     assert "/tf:probe_tip" not in list_sources(path)["poses"]  # attached to the moving Chaser

@@ -1361,7 +1361,7 @@ def _bags(tw: Any, out: Path) -> None:
     here = str(Path(__file__).resolve().parents[1])
     if here not in sys.path:
         sys.path.insert(0, here)
-    from io_writers import custom_data, twin_streams, write_rosbag1, write_rosbag2
+    from helpers.writers import custom_data, twin_streams, write_rosbag1, write_rosbag2
 
     params = _params()
     st = twin_streams(tw, "pose")

@@ -46,7 +46,7 @@ def make_bag_seeds(folder: Path) -> list[tuple[str, str, bytes]]:
     list of tuple
         The seeds.
     """
-    from io_writers import twin_streams, write_rosbag1, write_rosbag2
+    from helpers.writers import twin_streams, write_rosbag1, write_rosbag2
 
     from dockfit.params import Params
     from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin

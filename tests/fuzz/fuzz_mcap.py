@@ -273,7 +273,8 @@ def _where(exc: BaseException) -> str:
 
 
 def run_one(path: Path, *, timeout_s: float) -> str:
-    """Open and analyse one file as ``dockfit analyze --json -`` does.
+    """Open and analyse one file as ``dockfit analyze --json -`` does (its JSON object
+    serialised as the result shape promises: plain JSON types, NaN allowed).
 
     Parameters
     ----------
@@ -287,7 +288,8 @@ def run_one(path: Path, *, timeout_s: float) -> str:
     str
         ``"ok"`` or ``"dockfit-error:<class>"``; anything else raises.
     """
-    from dockfit._jsonutil import dumps
+    import json
+
     from dockfit.analysis import analyze
     from dockfit.io import open_recording
 
@@ -297,7 +299,7 @@ def run_one(path: Path, *, timeout_s: float) -> str:
         rec = open_recording(str(path))
         params = rec.params.validate()
         res = analyze(rec, params)
-        dumps(res.to_dict())
+        json.dumps(res.to_dict(), allow_nan=True)
         return "ok"
     except DockfitError as exc:
         msg = exc.message
