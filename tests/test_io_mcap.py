@@ -1,4 +1,9 @@
-"""MCAP loader: round trips of every message type, fast path vs fallback, topics, damage."""
+"""MCAP loader: round trips of every message type, fast path vs fallback, topics, damage.
+
+Files no dockfit writer makes are written with the tests' own CDR encoder and the official
+``mcap`` writer (:mod:`helpers.cdr`); where a test needs the file's layout (chunk offsets,
+message indexes) it reads it with the ``mcap`` package's reader, not dockfit's.
+"""
 
 from __future__ import annotations
 
@@ -9,16 +14,24 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.cdr import (
+    POSE_STAMPED,
+    WRENCH_STAMPED,
+    encode_pose_stamped,
+    encode_wrench_stamped,
+    stamped,
+    write_cdr_mcap,
+)
+from helpers.params import SPRING_A_TWIN
 
 from dockfit.errors import FormatError, ParameterError, TopicError
-from dockfit.io import _mcap_fast as fast
 from dockfit.io import messages, open_recording
 from dockfit.io.mcap_ import list_sources, open_mcap
 from dockfit.params import Params
 from dockfit.twin.mcap_writer import POSE_FORMATS, write_mcap
 from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfig, make_twin
 
-PARAMS = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.002, d_dc=0.0103, t_d=1.5)
+PARAMS = SPRING_A_TWIN
 
 
 @pytest.fixture(scope="module")
@@ -34,11 +47,6 @@ def twin():
 
 
 @pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    return tmp_path_factory.mktemp("mcap")
-
-
-@pytest.fixture(scope="module")
 def pose_file(twin, folder):
     return write_mcap(twin, folder / "run.mcap", chunk_size=64 * 1024)
 
@@ -46,6 +54,51 @@ def pose_file(twin, folder):
 def _tracked(s):
     ok = np.isfinite(s.position_m).all(axis=1)
     return s.t_ns[ok], s.position_m[ok], s.quat_wxyz[ok]
+
+
+def _summary(path):
+    """The file's summary as the ``mcap`` package reads it (chunk indexes, statistics)."""
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        return make_reader(f).get_summary()
+
+
+def _pose_stream(topic, s, frame="lab"):
+    return (topic, POSE_STAMPED, stamped(s.t_ns, encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, frame)))
+
+
+def _wrench_stream(topic, w, frame="ft"):
+    return (topic, WRENCH_STAMPED, stamped(w.t_ns, encode_wrench_stamped(w.t_ns, w.force_n, w.torque_nm, frame)))
+
+
+@pytest.mark.parametrize("frame", ["", "lab", "abcd", "a_longer_frame_id"])
+def test_the_tests_cdr_encoder_is_rosbags_cdr(frame):
+    """helpers.cdr writes the bytes rosbags' serialiser writes (every frame-id alignment)."""
+    from helpers.writers import typestore
+
+    st = typestore(False)
+    ty = st.types
+    t = np.array([0, 1_796_083_200_123_456_789, 5 * 10**9 + 7], dtype=np.int64)
+    rng = np.random.default_rng(len(frame))
+    p, q, f, tq = (rng.normal(size=(3, k)) for k in (3, 4, 3, 3))
+    poses = encode_pose_stamped(t, p, q, frame)
+    wrenches = encode_wrench_stamped(t, f, tq, frame)
+    V = ty["geometry_msgs/msg/Vector3"]
+    for i, ti in enumerate(t.tolist()):
+        h = ty["std_msgs/msg/Header"](
+            stamp=ty["builtin_interfaces/msg/Time"](sec=ti // 10**9, nanosec=ti % 10**9), frame_id=frame
+        )
+        pose = ty["geometry_msgs/msg/Pose"](
+            position=ty["geometry_msgs/msg/Point"](x=p[i, 0], y=p[i, 1], z=p[i, 2]),
+            orientation=ty["geometry_msgs/msg/Quaternion"](x=q[i, 1], y=q[i, 2], z=q[i, 3], w=q[i, 0]),
+        )
+        m = ty[POSE_STAMPED](header=h, pose=pose)
+        assert poses[i] == bytes(st.serialize_cdr(m, POSE_STAMPED))
+        wr = ty["geometry_msgs/msg/Wrench"](force=V(x=f[i, 0], y=f[i, 1], z=f[i, 2]), torque=V(x=tq[i, 0], y=tq[i, 1], z=tq[i, 2]))
+        assert wrenches[i] == bytes(st.serialize_cdr(ty[WRENCH_STAMPED](header=h, wrench=wr), WRENCH_STAMPED))
+    ident = encode_pose_stamped(t[:1], p[:1], None, frame)[0]
+    assert ident == encode_pose_stamped(t[:1], p[:1], np.array([[1.0, 0, 0, 0]]), frame)[0]
 
 
 @pytest.mark.parametrize("fmt", POSE_FORMATS)
@@ -109,43 +162,17 @@ def test_truth_json_beside_file(pose_file, twin):
 
 def test_only_needed_channels_are_decoded(twin, folder):
     # an extra heavy channel that is never requested must not be decoded
-    from mcap.writer import Writer
-
-    from dockfit.io import _cdr
-    from dockfit.twin import _cdr_encode
-
-    path = folder / "extra.mcap"
     base = open_mcap(write_mcap(twin, folder / "extra_base.mcap"))
-    with path.open("wb") as fh:
-        w = Writer(fh)
-        w.start(profile="ros2", library="test")
-        sid = w.register_schema(
-            _cdr.POSE_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED].encode()
-        )
-        wid = w.register_schema(
-            _cdr.WRENCH_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.WRENCH_STAMPED].encode()
-        )
-        cc = w.register_channel("/chaser", "cdr", sid)
-        ct = w.register_channel("/target", "cdr", sid)
-        cw = w.register_channel("/ft", "cdr", wid)
-        junk = w.register_channel("/camera/garbage", "cdr", sid)
-        for s, ch in ((base.chaser, cc), (base.target, ct)):
-            for t, m in zip(
-                s.t_ns.tolist(),
-                _cdr_encode.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, "lab"),
-                strict=True,
-            ):
-                w.add_message(ch, log_time=t, publish_time=t, data=m)
-        ws = base.wrench
-        for t, m in zip(
-            ws.t_ns.tolist(),
-            _cdr_encode.encode_wrench_stamped(ws.t_ns, ws.force_n, ws.torque_nm, "ft"),
-            strict=True,
-        ):
-            w.add_message(cw, log_time=t, publish_time=t, data=m)
-        for i in range(200):
-            w.add_message(junk, log_time=i, publish_time=i, data=b"\xff" * 7)  # undecodable
-        w.finish()
+    junk = [(i, b"\xff" * 7) for i in range(200)]  # undecodable
+    path = write_cdr_mcap(
+        folder / "extra.mcap",
+        [
+            _pose_stream("/chaser", base.chaser),
+            _pose_stream("/target", base.target),
+            _wrench_stream("/ft", base.wrench),
+            ("/camera/garbage", POSE_STAMPED, junk),
+        ],
+    )
     rec = open_mcap(path)
     assert "/camera/garbage" not in rec.meta["decoded"]
     assert not rec.warnings or all("garbage" not in x for x in rec.warnings)
@@ -194,28 +221,12 @@ def test_tf_child_frames_select_bodies(twin, folder):
 
 
 def test_missing_wrench_or_poses(twin, folder):
-    from mcap.writer import Writer
-
-    from dockfit.io import _cdr
-    from dockfit.twin import _cdr_encode
-
-    path = folder / "nowrench.mcap"
     s = twin.chaser
-    with path.open("wb") as fh:
-        w = Writer(fh)
-        w.start(profile="ros2", library="test")
-        sid = w.register_schema(
-            _cdr.POSE_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED].encode()
-        )
-        for topic in ("/chaser", "/target"):
-            ch = w.register_channel(topic, "cdr", sid)
-            for t, m in zip(
-                s.t_ns[:100].tolist(),
-                _cdr_encode.encode_pose_stamped(s.t_ns[:100], s.position_m[:100], None, "lab"),
-                strict=True,
-            ):
-                w.add_message(ch, log_time=t, publish_time=t, data=m)
-        w.finish()
+    msgs = stamped(s.t_ns[:100], encode_pose_stamped(s.t_ns[:100], s.position_m[:100], None, "lab"))
+    path = write_cdr_mcap(
+        folder / "nowrench.mcap",
+        [("/chaser", POSE_STAMPED, msgs), ("/target", POSE_STAMPED, msgs)],
+    )
     with pytest.raises(TopicError, match="WrenchStamped"):
         open_mcap(path)
 
@@ -242,11 +253,20 @@ def test_metadata_unknown_key_is_an_error(twin, folder):
         open_mcap(path)  # no channels at all
     good = open_mcap(folder / "run.mcap") if (folder / "run.mcap").exists() else None
     assert good is None or good.params.m_c == 23.0
-    from dockfit.io.mcap_ import _params_from_metadata
-
-    cat = fast.Catalog(size=0, metadata=[("dockfit.experiment", {"m_c": "23", "m_tt": "15"})])
+    # the same record in a file with every channel: a parameter error naming the typo
+    full = write_cdr_mcap(
+        folder / "typo_full.mcap",
+        [
+            _pose_stream("/chaser", rec.chaser),
+            _pose_stream("/target", rec.target),
+            _wrench_stream("/ft", rec.wrench),
+        ],
+        metadata={"m_c": "23", "m_tt": "15"},
+    )
     with pytest.raises(ParameterError, match="m_tt"):
-        _params_from_metadata(cat, "x.mcap")
+        open_mcap(full)
+    with pytest.raises(ParameterError, match="m_tt"):
+        open_recording(str(full))
 
 
 # ---------------------------------------------------------------------------
@@ -274,49 +294,24 @@ def test_truncated_file_yields_readable_prefix(pose_file, folder, frac):
 
 @pytest.mark.parametrize("index", ["none", "message"])
 def test_no_summary_is_scanned_linearly(twin, folder, index):
-    from mcap.writer import IndexType, Writer
-
-    from dockfit.io import _cdr
-    from dockfit.twin import _cdr_encode
+    from mcap.writer import IndexType
 
     base = _full(write_mcap(twin, folder / "ns_base.mcap"))
-    path = folder / f"nosummary_{index}.mcap"
-    with path.open("wb") as fh:
-        w = Writer(
-            fh,
-            use_summary_offsets=False,
-            repeat_channels=False,
-            repeat_schemas=False,
-            use_statistics=False,
-            use_chunking=True,
-            chunk_size=32 * 1024,
-            index_types=IndexType.NONE if index == "none" else IndexType.MESSAGE,
-        )
-        w.start(profile="ros2", library="test")
-        sid = w.register_schema(
-            _cdr.POSE_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED].encode()
-        )
-        wid = w.register_schema(
-            _cdr.WRENCH_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.WRENCH_STAMPED].encode()
-        )
-        cc = w.register_channel("/chaser/pose", "cdr", sid)
-        ct = w.register_channel("/target/pose", "cdr", sid)
-        cw = w.register_channel("/ft", "cdr", wid)
-        for s, ch in ((base.chaser, cc), (base.target, ct)):
-            for t, m in zip(
-                s.t_ns.tolist(),
-                _cdr_encode.encode_pose_stamped(s.t_ns, s.position_m, s.quat_wxyz, "lab"),
-                strict=True,
-            ):
-                w.add_message(ch, log_time=t, publish_time=t, data=m)
-        ws = base.wrench
-        for t, m in zip(
-            ws.t_ns.tolist(),
-            _cdr_encode.encode_wrench_stamped(ws.t_ns, ws.force_n, ws.torque_nm, "ft"),
-            strict=True,
-        ):
-            w.add_message(cw, log_time=t, publish_time=t, data=m)
-        w.finish()
+    path = write_cdr_mcap(
+        folder / f"nosummary_{index}.mcap",
+        [
+            _pose_stream("/chaser/pose", base.chaser),
+            _pose_stream("/target/pose", base.target),
+            _wrench_stream("/ft", base.wrench),
+        ],
+        use_summary_offsets=False,
+        repeat_channels=False,
+        repeat_schemas=False,
+        use_statistics=False,
+        use_chunking=True,
+        chunk_size=32 * 1024,
+        index_types=IndexType.NONE if index == "none" else IndexType.MESSAGE,
+    )
     rec = open_mcap(path)
     # a complete file without a summary is valid: nothing is said to be damaged
     assert not any("corrupt" in w or "truncat" in w or "footer" in w for w in rec.warnings)
@@ -325,8 +320,7 @@ def test_no_summary_is_scanned_linearly(twin, folder, index):
 
 
 def _chunks(path):
-    with open(path, "rb") as f:
-        return fast.read_catalog(f, os.path.getsize(path), "x").chunks
+    return _summary(path).chunk_indexes
 
 
 @pytest.mark.parametrize("how", ["crc", "garbage"])
@@ -338,10 +332,10 @@ def test_corrupt_chunk_is_skipped(pose_file, folder, how):
     c = ch[len(ch) // 2]
     if how == "crc":
         # the uncompressed CRC field: opcode(1) len(8) start(8) end(8) size(8) -> crc
-        pos = c.offset + 9 + 24
+        pos = c.chunk_start_offset + 9 + 24
         data[pos] ^= 0xFF
     else:
-        mid = c.offset + c.length // 2
+        mid = c.chunk_start_offset + c.chunk_length // 2
         data[mid : mid + 64] = os.urandom(64)
     bad = folder / f"bad_{how}.mcap"
     bad.write_bytes(bytes(data))
@@ -353,7 +347,7 @@ def test_corrupt_chunk_is_skipped(pose_file, folder, how):
 def test_all_chunks_corrupt_is_format_error(pose_file, folder):
     data = bytearray(Path(pose_file).read_bytes())
     for c in _chunks(pose_file):
-        data[c.offset + 9 + 24] ^= 0xFF
+        data[c.chunk_start_offset + 9 + 24] ^= 0xFF
     bad = folder / "allbad.mcap"
     bad.write_bytes(bytes(data))
     with pytest.raises(FormatError):
@@ -398,29 +392,11 @@ def test_nan_and_unsorted_samples_are_cleaned(twin, folder):
 
 def _write_raw(path, streams, *, use_chunking=True):
     """streams: list of (topic, type, [(t_ns, payload)]) written with the plain mcap Writer."""
-    from mcap.writer import Writer
-
-    from dockfit.io import _cdr
-
-    with open(path, "wb") as fh:
-        w = Writer(fh, use_chunking=use_chunking)
-        w.start(profile="ros2", library="test")
-        sids = {}
-        for topic, typ, msgs in streams:
-            if typ not in sids:
-                sids[typ] = w.register_schema(typ, "ros2msg", _cdr.ROS2_MSGDEFS[typ].encode())
-            ch = w.register_channel(topic, "cdr", sids[typ])
-            for t, m in msgs:
-                w.add_message(ch, log_time=int(t), publish_time=int(t), data=m)
-        w.add_metadata("dockfit.experiment", {"m_c": "23.0"})
-        w.finish()
+    return write_cdr_mcap(path, streams, metadata={"m_c": "23.0"}, use_chunking=use_chunking)
 
 
 def test_unchunked_file_and_big_endian_cdr(twin, folder):
     import struct
-
-    from dockfit.io import _cdr
-    from dockfit.twin import _cdr_encode
 
     def be_pose(t, p, q):
         out = []
@@ -436,11 +412,11 @@ def test_unchunked_file_and_big_endian_cdr(twin, folder):
     t, p, q = _tracked(twin.chaser)
     t2, p2, q2 = _tracked(twin.target)
     w = twin.wrench
-    wm = _cdr_encode.encode_wrench_stamped(w.t_ns, w.force_n, w.torque_nm, "ft")
+    wm = encode_wrench_stamped(w.t_ns, w.force_n, w.torque_nm, "ft")
     streams = [
-        ("/chaser", _cdr.POSE_STAMPED, list(zip(t.tolist(), be_pose(t, p, q), strict=True))),
-        ("/target", _cdr.POSE_STAMPED, list(zip(t2.tolist(), be_pose(t2, p2, q2), strict=True))),
-        ("/ft", _cdr.WRENCH_STAMPED, list(zip(w.t_ns.tolist(), wm, strict=True))),
+        ("/chaser", POSE_STAMPED, list(zip(t.tolist(), be_pose(t, p, q), strict=True))),
+        ("/target", POSE_STAMPED, list(zip(t2.tolist(), be_pose(t2, p2, q2), strict=True))),
+        ("/ft", WRENCH_STAMPED, list(zip(w.t_ns.tolist(), wm, strict=True))),
     ]
     for chunked in (True, False):
         path = folder / f"be_{chunked}.mcap"
@@ -460,9 +436,6 @@ def test_unchunked_file_and_big_endian_cdr(twin, folder):
 def test_mixed_layouts_in_one_channel(twin, folder, n_frames):
     """Frame ids that change between messages: bulk per layout group (up to MAX_LAYOUTS),
     the rest by the general decoder, merged back in message order."""
-    from dockfit.io import _cdr
-    from dockfit.twin import _cdr_encode
-
     t, p, q = _tracked(twin.chaser)
     t2, p2, q2 = _tracked(twin.target)
     frames = [f"f{'x' * k}" for k in range(n_frames)]
@@ -472,28 +445,14 @@ def test_mixed_layouts_in_one_channel(twin, folder, n_frames):
         msgs.append(
             (
                 int(t[i]),
-                _cdr_encode.encode_pose_stamped(t[i : i + 1], p[i : i + 1], q[i : i + 1], fr)[0],
+                encode_pose_stamped(t[i : i + 1], p[i : i + 1], q[i : i + 1], fr)[0],
             )
         )
     w = twin.wrench
     streams = [
-        ("/chaser", _cdr.POSE_STAMPED, msgs),
-        (
-            "/target",
-            _cdr.POSE_STAMPED,
-            list(zip(t2.tolist(), _cdr_encode.encode_pose_stamped(t2, p2, q2, "lab"), strict=True)),
-        ),
-        (
-            "/ft",
-            _cdr.WRENCH_STAMPED,
-            list(
-                zip(
-                    w.t_ns.tolist(),
-                    _cdr_encode.encode_wrench_stamped(w.t_ns, w.force_n, w.torque_nm, "ft"),
-                    strict=True,
-                )
-            ),
-        ),
+        ("/chaser", POSE_STAMPED, msgs),
+        ("/target", POSE_STAMPED, stamped(t2, encode_pose_stamped(t2, p2, q2, "lab"))),
+        _wrench_stream("/ft", w),
     ]
     path = folder / f"mixed_{n_frames}.mcap"
     _write_raw(path, streams)
@@ -524,13 +483,9 @@ def test_memory_is_bounded_by_the_output_arrays(folder):
         approach=ApproachConfig(duration_s=16.0),
     )
     path = write_mcap(tw, folder / "mem.mcap", write_truth=False)
-    with open(path, "rb") as f:
-        cat = fast.read_catalog(f, os.path.getsize(path), "mem")
-        uncompressed = 0
-        for c in cat.chunks:
-            got = fast._load_chunk(f, c, cat, "mem")
-            assert got is not None
-            uncompressed += len(got[0])
+    summary = _summary(path)
+    uncompressed = sum(c.uncompressed_size for c in summary.chunk_indexes)
+    counts = {summary.channels[k].topic: n for k, n in summary.statistics.channel_message_counts.items()}
     del tw
     open_mcap(path)  # warm imports and caches
     tracemalloc.start()
@@ -539,6 +494,8 @@ def test_memory_is_bounded_by_the_output_arrays(folder):
         current, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
+    # every chunk was read: each channel's messages all decoded
+    assert {k: v["fast"] + v["general"] for k, v in rec.meta["decoded"].items()} == counts
     assert uncompressed > rec.nbytes  # holding all chunks would cost more than the output
     assert peak < 1.5 * rec.nbytes + 3e6, (peak, rec.nbytes)
     assert current < rec.nbytes + 1e6
@@ -564,11 +521,9 @@ def test_garbled_message_index_offsets(twin, folder, byte):
 
     path = write_mcap(twin, folder / f"gidx{byte}.mcap", pose_format="tf", chunk_size=32 * 1024)
     full = open_mcap(path)
-    with open(path, "rb") as f:
-        cat = fast.read_catalog(f, os.path.getsize(path), "x")
     data = bytearray(Path(path).read_bytes())
-    for c in cat.chunks[:3]:
-        for ioff in c.index_offsets.values():
+    for c in _chunks(path)[:3]:
+        for ioff in c.message_index_offsets.values():
             data[ioff + 15 + 8 + byte] ^= 0xFF  # first entry's offset field
     # drop the summary so the linear scan (and the gap search for channels) runs too
     for variant in ("summary", "nosummary"):
