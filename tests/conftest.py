@@ -152,6 +152,20 @@ def paper_identified_full() -> Any:
     return identify_campaign(load_campaign(PAPER_CAMPAIGN))
 
 
+@pytest.fixture(scope="session")
+def paper_identify_json(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The file ``dockfit identify data/paper/campaign.csv --json FILE`` writes (read-only)."""
+    import contextlib
+    import io
+
+    from dockfit.cli import main
+
+    out = tmp_path_factory.mktemp("paper_identify") / "identified.json"
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["identify", str(PAPER_CAMPAIGN), "--json", str(out)]) == 0
+    return out
+
+
 @pytest.fixture
 def paper_report(paper_identified_unsimulated: Any) -> Any:
     """``build_report(paper, figures=False, simulate=False)``, a fresh Report (a test may
@@ -176,6 +190,32 @@ def paper_report_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("paper_report") / "paper"
     assert main(["report", str(PAPER_CAMPAIGN), "--out", str(out), "--quiet"]) == 0
     return out
+
+
+# ---------------------------------------------------------------------------------------
+# progress bars
+
+
+@pytest.fixture
+def rich_bars(monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, Any]]:
+    """What rich's progress bars do, recorded instead of drawn: ``("start", clock)``,
+    ``("task", description)`` and ``("stop", clock)``, ``clock`` being
+    :func:`time.monotonic` at that moment."""
+    import time
+
+    import rich.progress
+
+    events: list[tuple[str, Any]] = []
+    add_task = rich.progress.Progress.add_task
+
+    def record_task(self: Any, description: str, *args: Any, **kwargs: Any) -> Any:
+        events.append(("task", description))
+        return add_task(self, description, *args, **kwargs)
+
+    monkeypatch.setattr(rich.progress.Progress, "start", lambda self: events.append(("start", time.monotonic())))
+    monkeypatch.setattr(rich.progress.Progress, "stop", lambda self: events.append(("stop", time.monotonic())))
+    monkeypatch.setattr(rich.progress.Progress, "add_task", record_task)
+    return events
 
 
 # ---------------------------------------------------------------------------------------

@@ -2,19 +2,19 @@
 
 import json
 import math
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from helpers.cli import cli_json, run_cli
+from helpers.params import PAPER_MASS_FLAGS
+from helpers.paths import PAPER_CAMPAIGN
 
 from dockfit import theory as T
 from dockfit.campaign import campaign_from_rows
 from dockfit.identification import cross_validate, identify_campaign
-from dockfit.pipeline.manifest import load_campaign
 from dockfit.twin.campaign import PAPER_DESIGN, make_twin_campaign
 
-PAPER = Path(__file__).resolve().parents[1] / "data" / "paper" / "campaign.csv"
 P_TRUE = {130.0: 0.002, 220.0: 0.001, 270.0: 0.0012}
 B_TRUE = {130.0: 3.0, 220.0: 6.0, 270.0: 5.0}
 D_TRUE = 0.0103
@@ -223,8 +223,8 @@ def test_typed_results_and_frames():
     assert "<table" in r._repr_html_() and "<table" in r.springs[0]._repr_html_()
 
 
-def test_paper_campaign_identification():
-    r = identify_campaign(load_campaign(PAPER))
+def test_paper_campaign_identification(paper_identified_full):
+    r = paper_identified_full
     s = r.to_dict()
     assert [sp["k_cp"] for sp in s["springs"]] == [130.0, 220.0, 270.0]
     assert s["springs"][1]["cases"] == ["B-1", "B-2", "B-3", "D", "E"]
@@ -271,7 +271,7 @@ def test_identify_does_not_import_lmfit_until_asked():
 import sys
 from dockfit.pipeline.manifest import load_campaign
 from dockfit.identification import identify_campaign
-r = identify_campaign(load_campaign({str(PAPER)!r}))
+r = identify_campaign(load_campaign({str(PAPER_CAMPAIGN)!r}))
 print("lmfit" in sys.modules, "pandas" in sys.modules)
 r.lmfit_report()
 print("lmfit" in sys.modules)
@@ -281,12 +281,12 @@ print("lmfit" in sys.modules)
 
 
 @pytest.mark.parametrize("loss", ["viscous", "friction"])
-def test_the_spring_fit_is_lmfits(loss):
+def test_the_spring_fit_is_lmfits(loss, paper_campaign):
     """The springs' estimates and standard errors are those of lmfit's own result of the final
     fit (Parameters named per spring, bounds as lmfit bounds, a bound parameter held)."""
     import lmfit
 
-    r = identify_campaign(load_campaign(PAPER), cv=False, loss=loss)
+    r = identify_campaign(paper_campaign, cv=False, loss=loss)
     assert r.loss_model.selected == loss and r.loss_model.how == "given"
     lkey = {"viscous": "b_c", "friction": "f_cp"}[loss]
     res = r.lmfit_result
@@ -319,16 +319,15 @@ def test_the_spring_fit_is_lmfits(loss):
     assert back.lmfit_result.params[names[lkey]].value == res.params[names[lkey]].value
 
 
-def test_paper_design_is_the_campaign():
-    c = load_campaign(PAPER)
+def test_paper_design_is_the_campaign(paper_campaign):
+    c = paper_campaign
     assert [d[0] for d in PAPER_DESIGN] == c.cases
     np.testing.assert_allclose([d[4] for d in PAPER_DESIGN], c.table["u_rel_0"])
 
 
-def test_eq13_from_t_imp_is_eq14_inverted():
+def test_eq13_from_t_imp_is_eq14_inverted(paper_identified):
     """p_eq13 from the measured t_imp: eq. 13 fitted to the k_c that eq. 14 inverted gives."""
-    c = load_campaign(PAPER)
-    r = identify_campaign(c, cv=False)
+    r = paper_identified
     a = r.springs[0]
     mu = T.two_body_mass(23.0, 15.1)
     per_case = [T.pretension_from_stiffness(r.case(n).k_c, 130.0, r.case(n).u_rel_0, mu)
@@ -336,24 +335,32 @@ def test_eq13_from_t_imp_is_eq14_inverted():
     assert min(per_case) - 1e-4 < a.p_eq13_t_imp < max(per_case) + 1e-4
 
 
-def test_progress_bar_appears_only_after_two_seconds(monkeypatch):
-    from dockfit import _progress as P
+def test_progress_bar_appears_only_after_two_seconds(rich_bars, paper_campaign):
+    """identify's bar (rich, on stderr) waits 2 s of work: none while the clock stands still,
+    one once 2 s have passed (labelled, removed at the end), none with progress=False. (The
+    helper's own delay: tests/test_progress.py.)"""
+    import itertools
+    import time
 
-    assert P.DELAY_S == 2.0  # identify's bars wait this long
-    clock = [0.0]
-    monkeypatch.setattr(P.time, "monotonic", lambda: clock[0])
-    bar = P.Progress(10, enabled=True, delay_s=P.DELAY_S)
-    bar.advance()
-    assert not bar.shown
-    clock[0] = 2.5
-    bar.advance()
-    assert bar.shown
-    bar.close()
-    assert not bar.shown
-    quiet = P.Progress(10, enabled=False, delay_s=P.DELAY_S)
-    clock[0] = 10.0
-    quiet.advance()
-    assert not quiet.shown
+    rows = [r for r in paper_campaign.table.to_dict("records") if r["k_cp"] == 130.0]
+    spring_a = campaign_from_rows(rows)  # three cases: three cross-validation folds
+
+    def run(step, progress):
+        rich_bars.clear()
+        ticks = itertools.count(0.0, step)  # each clock reading `step` s after the last
+        readings = []
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(time, "monotonic", lambda: readings.append(next(ticks)) or readings[-1])
+            identify_campaign(spring_a, simulate=False, progress=progress)
+        return readings[0] if readings else None
+
+    assert run(0.0, True) is not None and rich_bars == []
+    t0 = run(1.0, True)
+    assert [e for e, _ in rich_bars] == ["start", "task", "stop"]
+    assert rich_bars[1][1].startswith("identifying")
+    assert rich_bars[0][1] - t0 >= 2.0  # not before 2 s of work
+    run(1.0, False)
+    assert rich_bars == []
 
 
 def test_one_speed_per_spring():
@@ -390,9 +397,9 @@ def test_a_fit_out_of_budget_says_so(monkeypatch):
     assert sum("budget of 1 evaluations" in w for w in r.warnings) == 1, r.warnings
 
 
-def test_a_parameter_on_its_bound_is_never_identified():
+def test_a_parameter_on_its_bound_is_never_identified(paper_campaign):
     """The paper with --free-k-cp: spring B's p ends on 0; it must be a bound, not 0 +- sigma."""
-    r = identify_campaign(load_campaign(PAPER), cv=False, free_k_cp=True)
+    r = identify_campaign(paper_campaign, cv=False, free_k_cp=True)
     for s in r.springs:
         for e in (s.p, s.b_c, s.f_cp):
             if e.value == 0.0 and e.status != "given":
@@ -400,10 +407,10 @@ def test_a_parameter_on_its_bound_is_never_identified():
     assert r.spring(220.0).p.status == "bound"
 
 
-def test_the_campaigns_p_is_compared_not_used():
+def test_the_campaigns_p_is_compared_not_used(paper_identified):
     """The paper states p = 2 mm for spring A: that is eq. 13's describing-function value, 6.7
     standard errors from the physical p the measurements give; identify says so and fits p."""
-    r = identify_campaign(load_campaign(PAPER), cv=False)
+    r = paper_identified
     msgs = r.warnings
     a = next(s for s in r.springs if s.k_cp_nominal == 130.0)
     assert a.p_campaign == 0.002 and abs(a.p.value - 0.002) > 3 * a.p.stderr
@@ -421,14 +428,14 @@ def test_the_campaigns_p_is_compared_not_used():
     assert {s.k_cp_nominal: s.p_campaign for s in r2.springs} == P_TRUE
 
 
-def test_identified_p_and_p_eq13_go_back_in_as_parameters():
+def test_identified_p_and_p_eq13_go_back_in_as_parameters(paper_identified):
     """identify -> simulate / design: the spring's p drives the passive simulation (round trip
     to the measurements), its p_eq13 eq. 13 (design reproduces the campaign's k_c column)."""
     from dockfit.impedance import design
     from dockfit.params import Params
     from dockfit.sim import simulate
 
-    r = identify_campaign(load_campaign(PAPER), cv=False)
+    r = paper_identified
     a = r.springs[0]
     prm = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=a.p.value, p_eq13=a.p_eq13,
                  b_c=a.b_c.value, f_cp=a.f_cp.value)  # fmt: skip
@@ -440,43 +447,35 @@ def test_identified_p_and_p_eq13_go_back_in_as_parameters():
         assert abs(design(prm, u0=c.u_rel_0).k_c - c.k_c_given) < 1.0
 
 
-def test_simulate_and_design_take_an_identified_spring(tmp_path, capsys):
+def test_simulate_and_design_take_an_identified_spring(paper_identify_json, capsys):
     """--identified FILE --k-cp K: the round trip through the files and the CLI."""
-    from dockfit.cli import main
-
-    ident = tmp_path / "identified.json"
-    assert main(["identify", str(PAPER), "--json", str(ident)]) == 0
-    capsys.readouterr()
+    ident = paper_identify_json  # what `dockfit identify campaign.csv --json FILE` wrote
     doc = json.loads(ident.read_text())
     a = doc["springs"][0]
     cases = {c["case"]: c for c in doc["cases"]}
-    masses = ["--m-c", "23", "--m-t", "15.1", "--m-pt", "0.003"]
+    masses = PAPER_MASS_FLAGS
     for name in a["cases"]:
         c = cases[name]
-        rc = main(["simulate", *masses, "--identified", str(ident), "--k-cp", "130",
-                   "--u0", repr(c["u_rel_0"]), "--json", "-"])  # fmt: skip
-        assert rc == 0
-        sim = json.loads(capsys.readouterr().out)
+        sim = cli_json(capsys, "simulate", *masses, "--identified", ident, "--k-cp", "130",
+                       "--u0", repr(c["u_rel_0"]))  # fmt: skip
         assert sim["mode"] == "passive"  # the identified spring is the passive one
         assert sim["params"]["p"] == pytest.approx(a["p"])
         assert sim["params"]["b_c"] == pytest.approx(a["b_c"])
         assert sim["params"]["f_cp"] == pytest.approx(a["f_cp"])
         assert abs(sim["t_imp"] - c["t_imp"]) < 2 * c["t_imp_sigma"]
         assert abs(sim["u_rel_f"] - c["u_rel_f"]) < 2 * c["u_rel_f_sigma"]
-        rc = main(["design", *masses, "--identified", str(ident), "--k-cp", "130",
-                   "--u0", repr(c["u_rel_0"]), "--json", "-"])  # fmt: skip
-        assert rc == 0
-        des = json.loads(capsys.readouterr().out)
+        des = cli_json(capsys, "design", *masses, "--identified", ident, "--k-cp", "130",
+                       "--u0", repr(c["u_rel_0"]))  # fmt: skip
         assert abs(des["k_c"] - c["k_c_given"]) < 1.0  # p_eq13 through eq. 13: Table 1
     # a flag overrides the file; a spring only bounded says so
-    assert main(["simulate", *masses, "--identified", str(ident), "--k-cp", "220", "--p", "0.001",
-                 "--u0", "0.02", "--json", "-"]) == 0  # fmt: skip
-    out = json.loads(capsys.readouterr().out)
+    out = cli_json(capsys, "simulate", *masses, "--identified", ident, "--k-cp", "220",
+                   "--p", "0.001", "--u0", "0.02")  # fmt: skip
     assert out["params"]["p"] == 0.001 and any("only bounded" in w for w in out["warnings"])
     # no spring chosen, or no such spring: one line, exit 3
     for extra in ([], ["--k-cp", "200"]):
-        assert main(["simulate", *masses, "--identified", str(ident), *extra, "--u0", "0.02"]) == 3
-        err = capsys.readouterr().err
+        code, _, err = run_cli(capsys, "simulate", *masses, "--identified", ident, *extra,
+                               "--u0", "0.02")  # fmt: skip
+        assert code == 3
         assert err.startswith("dockfit: error:") and "--k-cp" in err and err.count("\n") == 1
 
 
@@ -525,29 +524,25 @@ def test_viscous_twins_keep_the_viscous_model():
 
 def test_the_loss_model_can_be_chosen(capsys):
     """identify --loss-model viscous|friction; the JSON says which and why."""
-    from dockfit.cli import main
-
     for loss in ("viscous", "friction"):
-        assert main(["identify", str(PAPER), "--loss-model", loss, "--json", "-"]) == 0
-        doc = json.loads(capsys.readouterr().out)
+        doc = cli_json(capsys, "identify", PAPER_CAMPAIGN, "--loss-model", loss)
         assert doc["loss_model"]["selected"] == loss and doc["loss_model"]["how"] == "given"
         key, other = ("b_c", "f_cp") if loss == "viscous" else ("f_cp", "b_c")
         for sp in doc["springs"]:
             assert sp[f"{other}_status"] == "given" and sp[other] == 0.0
             assert sp[f"{key}_status"] == "identified" and sp[f"{key}_stderr"] > 0
             assert key in sp["covariance"]["names"] and other not in sp["covariance"]["names"]
-    assert main(["identify", str(PAPER), "--loss-model", "dry"]) == 2
-    assert capsys.readouterr().err.startswith("dockfit: error:")
+    code, _, err = run_cli(capsys, "identify", PAPER_CAMPAIGN, "--loss-model", "dry")
+    assert code == 2 and err.startswith("dockfit: error:")
 
 
-def test_montecarlo_samples_an_identified_friction(tmp_path, capsys):
+def test_montecarlo_samples_an_identified_friction(paper_identify_json, tmp_path, capsys):
     """montecarlo --identified with a friction spring draws f_cp (and never b_c) from the fit."""
     import pandas as pd
 
     from dockfit.cli import main
 
-    ident = tmp_path / "identified.json"
-    assert main(["identify", str(PAPER), "--json", str(ident)]) == 0
+    ident = paper_identify_json
     doc = json.loads(ident.read_text())
     sp = doc["springs"][1]
     draws = tmp_path / "draws.csv"

@@ -1,4 +1,10 @@
-"""One progress helper and one terminal check (dockfit._progress) for identify and the engine."""
+"""One progress helper and one terminal check (dockfit._progress) for identify and the engine.
+
+Why this tests an internal: the helper's own contract (``Progress``: its delay, its count,
+``describe``, a closed bar staying closed; the terminal check on odd streams) has no public
+name in src; what the engine and identify show with it is tested through
+:func:`dockfit.parallel.run_tasks` here and ``identify_campaign`` in tests/test_identify.py.
+"""
 
 from __future__ import annotations
 
@@ -10,10 +16,10 @@ from pathlib import Path
 
 import pytest
 
+from helpers.paths import SRC
+
 from dockfit import _progress as P
 from dockfit import parallel
-
-SRC = Path(__file__).resolve().parents[1] / "src" / "dockfit"
 
 
 class _Tty(io.StringIO):
@@ -52,13 +58,23 @@ def test_a_bar_without_delay_is_drawn_at_once_and_removed(monkeypatch: pytest.Mo
     assert not bar.shown  # a closed bar does not come back
 
 
-def test_the_engine_draws_no_bar_for_one_task(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_the_engine_draws_no_bar_for_one_task(
+    monkeypatch: pytest.MonkeyPatch, rich_bars: list[tuple[str, object]]
+) -> None:
+    """run_tasks with a bar asked for: none for one task; for more, one bar (default label
+    "working") drawn at once, before the first result, and removed after the last."""
     monkeypatch.setattr(sys, "stderr", io.StringIO())
-    one = parallel._bar(True, 1, "x")
-    many = parallel._bar(True, 3, "")
-    assert not one.shown and many.shown and many.description == "working"
-    many.close()
+    assert [r for _, r in parallel.run_tasks(abs, [-1], workers=1, progress=True, label="x")] == [1]
+    assert rich_bars == []
+    seen = []
+    for _, r in parallel.run_tasks(abs, [-1, -2, -3], workers=1, progress=True):
+        seen.append((r, [e for e, _ in rich_bars]))
+    assert seen[0] == (1, ["start", "task"])  # drawn at once
+    assert [e for e, _ in rich_bars] == ["start", "task", "stop"]
+    assert ("task", "working") in rich_bars
+    rich_bars.clear()
     assert [r for _, r in parallel.run_tasks(abs, [-1, -2], workers=1, progress=False)] == [1, 2]
+    assert rich_bars == []
 
 
 def test_only_the_helper_asks_whether_stderr_is_a_terminal() -> None:
@@ -79,3 +95,22 @@ def test_the_helper_imports_rich_only_for_a_bar() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_progress_bar_appears_only_after_two_seconds(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A delayed bar (identify's) waits DELAY_S = 2 s of work, and a quiet one never shows."""
+    assert P.DELAY_S == 2.0  # identify's bars wait this long
+    clock = [0.0]
+    monkeypatch.setattr(P.time, "monotonic", lambda: clock[0])
+    bar = P.Progress(10, enabled=True, delay_s=P.DELAY_S)
+    bar.advance()
+    assert not bar.shown
+    clock[0] = 2.5
+    bar.advance()
+    assert bar.shown
+    bar.close()
+    assert not bar.shown
+    quiet = P.Progress(10, enabled=False, delay_s=P.DELAY_S)
+    clock[0] = 10.0
+    quiet.advance()
+    assert not quiet.shown
