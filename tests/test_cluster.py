@@ -23,6 +23,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from helpers.inputs import write_run_manifest
+from helpers.params import WORKED_EXAMPLE as BASE
+from helpers.procs import kill_group
 
 from dockfit import parallel
 from dockfit.params import Params
@@ -30,17 +33,9 @@ from dockfit.probability import engine as engine_mod
 from dockfit.probability import montecarlo
 from dockfit.sim import sweep
 
-BASE = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_c=147.0, d_dc=0.0103, t_d=1.5)
 DASK = Path(sys.executable).parent / "dask"
 MC_ARGS = ["--m-c", "23", "--m-t", "15.1", "--m-pt", "0.003", "--k-c", "147", "--d-dc",
            "0.0103", "--t-d", "1.5", "--dist", "u0=uniform:0.012:0.03"]  # fmt: skip
-
-
-def _kill_group(p: subprocess.Popen[bytes]) -> None:
-    with contextlib.suppress(ProcessLookupError, PermissionError):
-        os.killpg(p.pid, signal.SIGKILL)
-    with contextlib.suppress(subprocess.TimeoutExpired):
-        p.wait(timeout=10)
 
 
 class _Cluster:
@@ -113,7 +108,7 @@ class _Cluster:
             with contextlib.suppress(Exception):
                 client.close(timeout=5)
         for p in reversed(self.procs):
-            _kill_group(p)
+            kill_group(p)
 
 
 @pytest.fixture
@@ -131,15 +126,13 @@ def _twin_manifest(tmp: Path, n: int = 3) -> Path:
     from dockfit.twin.recording import make_twin
 
     mu = float(T.two_body_mass(23.0, 15.1))
-    lines = ["[defaults]", "t_d = 1.5", ""]
+    runs = []
     for i, u0 in enumerate(np.linspace(0.019, 0.035, n)):
         kc = float(T.equivalent_stiffness_self_consistent(130.0, 0.002, u0, mu))
         prm = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, k_c=kc, b_c=3.0, d_dc=0.0103)
         write_mcap(make_twin(prm, float(u0), seed=20 + i, mode="impedance"), tmp / f"run{i}.mcap")
-        lines += ["[[run]]", f'case = "A-{i}"', f'file = "run{i}.mcap"', ""]
-    m = tmp / "campaign.toml"
-    m.write_text("\n".join(lines))
-    return m
+        runs.append({"case": f"A-{i}", "file": f"run{i}.mcap"})
+    return write_run_manifest(tmp / "campaign.toml", runs, defaults={"t_d": 1.5})
 
 
 # ---------------------------------------------------------------------------------------
@@ -226,7 +219,7 @@ def test_ctrl_c_stops_local_workers(tmp_path: Path) -> None:
         assert not _alive(kids), "worker processes left running"
         assert not (tmp_path / "r.json").exists()
     finally:
-        _kill_group(p)
+        kill_group(p)
 
 
 @pytest.mark.slow
@@ -366,7 +359,7 @@ def test_ctrl_c_cancels_the_dask_tasks(cluster: _Cluster, tmp_path: Path) -> Non
         assert not cluster.dockfit_tasks(), "tasks left on the scheduler"
         assert not any(cluster.client.processing().values()), "tasks still running"
     finally:
-        _kill_group(p)
+        kill_group(p)
 
 
 @pytest.mark.slow

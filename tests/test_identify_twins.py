@@ -58,9 +58,13 @@ def test_two_sigma_coverage_without_given_errors():
     import math
 
     import numpy as np
+    from scipy import stats
 
-    from dockfit.identification._stats import t_widening
     from dockfit.twin.campaign import make_twin_campaign
+
+    def t_widening(dof):
+        """The Student-t interval of 2 normal sigmas, in standard errors (scipy)."""
+        return stats.t.ppf(stats.norm.cdf(2.0), dof) / 2.0
 
     rng = np.random.default_rng(11)
     hits = {"p": [], "b_c": []}

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from helpers.params import WORKED_EXAMPLE as BASE
 
 import dockfit
 from dockfit.cli import main
@@ -24,7 +25,6 @@ from dockfit.probability.identified import IdentifiedDistribution
 from dockfit.probability.sketch import ALPHA, LogSketch, wilson_interval
 from dockfit.sim import simulate
 
-BASE = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_c=147.0, d_dc=0.0103, t_d=1.5)
 NAMES = (*BASE.to_dict(), "u0", "k_f", "b_f", "m_f")
 
 
@@ -239,12 +239,11 @@ def identified_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
     A fourth spring, whose damping the campaign could not determine, is appended by hand
     (the shape identify gives a "not identifiable" parameter) to test that refusal.
     """
-    from dockfit._jsonutil import to_jsonable
     from dockfit.identification import identify_campaign
     from dockfit.twin.campaign import make_twin_campaign
 
     camp = make_twin_campaign(p=P_TRUE, b_c=B_TRUE, d_dc=D_TRUE, seed=1)
-    d = to_jsonable(identify_campaign(camp, cv=False).to_dict())
+    d = json.loads(json.dumps(identify_campaign(camp, cv=False).to_dict(), allow_nan=False))
     springs = list(d["springs"])
     springs.append({"k_cp": 500.0, "p": 0.002, "p_stderr": 0.0002, "p_status": "identified",
                     "b_c": None, "b_c_stderr": None, "b_c_status": "not identifiable",

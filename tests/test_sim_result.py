@@ -6,8 +6,9 @@ import json
 
 import numpy as np
 import pytest
+from helpers.cli import cli_json
+from helpers.params import PAPER_MASS_FLAGS, WORKED_EXAMPLE
 
-from dockfit._jsonutil import dumps
 from dockfit.params import Params
 from dockfit.sim import SimResult, simulate
 
@@ -16,8 +17,7 @@ SPEC = ("t_imp", "u_rel_f", "restitution", "peak_force", "t_en", "t_ex", "t_tot"
 
 @pytest.fixture(scope="module")
 def res() -> SimResult:
-    p = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_c=147.0, d_dc=0.0103, t_d=1.5)
-    return simulate(p, 0.038)
+    return simulate(WORKED_EXAMPLE, 0.038)
 
 
 def test_to_dict_has_spec_keys_and_is_json(res: SimResult) -> None:
@@ -30,13 +30,16 @@ def test_to_dict_has_spec_keys_and_is_json(res: SimResult) -> None:
     assert d["t_ex"] == pytest.approx(0.0103 / d["u_rel_f"])
     assert d["params"]["k_c"] == 147.0 and d["params"]["b_i"] > 0
     assert d["events"][0] == {"t": 0.0, "kind": "contact_start"}
-    back = json.loads(dumps(d))
+    back = json.loads(json.dumps(d, allow_nan=False))  # plain, strict JSON as it is
     assert back["n_contacts"] == len(res.contact_intervals)
 
 
-def test_nulls_without_cavity_length() -> None:
+def test_nulls_without_cavity_length(capsys: pytest.CaptureFixture[str]) -> None:
     r = simulate(Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_c=147.0), 0.02, dense=False)
-    d = json.loads(dumps(r.to_dict()))
+    d = r.to_dict()
+    assert d["t_en"] is None and d["t_ex"] is None and d["t_tot"] is None and d["docked"] is None
+    # and as null in the command's JSON
+    d = cli_json(capsys, "simulate", *PAPER_MASS_FLAGS, "--k-c", "147", "--u0", "0.02")
     assert d["t_en"] is None and d["t_ex"] is None and d["t_tot"] is None and d["docked"] is None
 
 
