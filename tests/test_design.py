@@ -8,6 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.cli import cli_json
+from helpers.params import PAPER_MASS_FLAGS
+from helpers.params import PAPER_MASSES as PAPER
+from helpers.paths import SPRING_A
 
 from dockfit import theory
 from dockfit.cli import main
@@ -15,8 +19,6 @@ from dockfit.errors import ParameterError
 from dockfit.impedance import design, k_c_max_search
 from dockfit.params import Params
 from dockfit.sim import simulate
-
-PAPER = dict(m_c=23.0, m_t=15.1, m_pt=0.003)
 
 
 def test_worked_example_from_the_cli(tmp_path: Path) -> None:
@@ -102,7 +104,7 @@ def test_k_c_max_search_handles_non_monotone_and_edges() -> None:
 
 
 def test_design_cli_text_and_k_c_max(capsys: pytest.CaptureFixture[str]) -> None:
-    rc = main(["design", "--params", "data/paper/spring_A.toml", "--u0", "0.038"])
+    rc = main(["design", "--params", str(SPRING_A), "--u0", "0.038"])
     assert rc == 0
     out = capsys.readouterr().out
     assert "k_f" in out and "largest k_c" in out
@@ -121,22 +123,22 @@ def test_design_result_pandas_and_html_faces() -> None:
     assert "<table>" in html and "k_f" in html and "N/m" in html
 
 
-SPRING_A = Path(__file__).resolve().parents[1] / "data" / "paper" / "spring_A.toml"
-
-
 @pytest.mark.parametrize(("u0", "k_c_table"), [(0.019, 168.0), (0.025, 157.0), (0.038, 147.0)])
-def test_eq13_takes_p_eq13_not_the_physical_p(u0: float, k_c_table: float) -> None:
+def test_eq13_takes_p_eq13_not_the_physical_p(
+    u0: float, k_c_table: float, capsys: pytest.CaptureFixture[str]
+) -> None:
     """p_eq13 is what eq. 13 uses; the physical p (here spring A's 0.81 mm) is not eq. 13's."""
     a = Params(**PAPER, k_cp=130.0, p=0.00081, p_eq13=0.002)
     assert abs(design(a, u0=u0).k_c - k_c_table) < 1.0
     physical_only = Params(**PAPER, k_cp=130.0, p=0.00081)
     assert design(physical_only, u0=u0).k_c < k_c_table - 5.0
     # the same through the CLI flag
-    flags = ["--m-c", "23", "--m-t", "15.1", "--m-pt", "0.003", "--k-cp", "130", "--p", "0.00081"]
-    assert main(["design", *flags, "--p-eq13", "0.002", "--u0", str(u0), "--json", "-"]) == 0
+    flags = [*PAPER_MASS_FLAGS, "--k-cp", "130", "--p", "0.00081"]
+    d = cli_json(capsys, "design", *flags, "--p-eq13", "0.002", "--u0", str(u0))
+    assert abs(d["k_c"] - k_c_table) < 1.0
 
 
-def test_p_eq13_reaches_eq13_everywhere_and_the_passive_spring_never() -> None:
+def test_p_eq13_reaches_eq13_everywhere_and_the_passive_spring_never(a3_recording) -> None:
     """simulate: the impedance mode's k_c from eq. 13 uses p_eq13; the passive spring uses p."""
     base = Params(**PAPER, k_cp=130.0, p=0.00081, b_c=2.98)
     with_eq13 = base.merged({"p_eq13": 0.002})
@@ -150,14 +152,20 @@ def test_p_eq13_reaches_eq13_everywhere_and_the_passive_spring_never() -> None:
     a = simulate(base, u0, mode="passive", dense=False)
     b = simulate(with_eq13, u0, mode="passive", dense=False)
     assert (a.t_imp, a.u_rel_f) == (b.t_imp, b.u_rel_f)
-    # the theory beside analyze: eq. 14 with eq. 13's k_c from p_eq13
-    from dockfit.analysis.steps import _theory
+    # the theory beside analyze: eq. 14 with eq. 13's k_c from p_eq13 (the bundled A-3 run)
+    from dockfit.analysis import analyze
 
-    th = _theory(with_eq13, u0)
-    k_c = float(theory.equivalent_stiffness_self_consistent(130.0, 0.002, u0, mu))
+    th = analyze(a3_recording, with_eq13).theory
+    u = th.u_rel_0_used
+    assert u is not None and 0.03 < u < 0.045  # the measured closing speed
+    k_c = float(theory.equivalent_stiffness_self_consistent(130.0, 0.002, u, mu))
+    assert th.k_c == pytest.approx(k_c, rel=1e-12)
     assert th.t_imp == pytest.approx(
-        theory.predict(m_c=23.0, m_t=15.1, m_pt=0.003, u_rel_0=u0, k_c=k_c, b_c=2.98,
+        theory.predict(m_c=23.0, m_t=15.1, m_pt=0.003, u_rel_0=u, k_c=k_c, b_c=2.98,
                        k_i=1e5, b_i_frac=0.05).t_imp, rel=1e-9)  # fmt: skip
+    # the physical p alone: eq. 13 gives a softer k_c, a longer impact
+    th_p = analyze(a3_recording, base).theory
+    assert th_p.k_c < th.k_c - 5 and th_p.t_imp > th.t_imp
 
 
 def test_bundled_spring_A_is_the_papers_case_A3() -> None:

@@ -12,10 +12,8 @@ import ast
 import io
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
-
 from helpers.paths import SRC
 
 from dockfit import _progress as P

@@ -2,23 +2,18 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
 import pytest
-
-from dockfit.cli import main
-
-PAPER = ["--m-c", "23", "--m-t", "15.1", "--m-pt", "0.003"]
+from helpers.cli import cli_json, run_cli
+from helpers.params import PAPER_MASS_FLAGS as PAPER
+from helpers.paths import SPRING_A
 
 
 def test_simulate_json_stdout(capsys: pytest.CaptureFixture[str]) -> None:
-    rc = main(["simulate", *PAPER, "--k-c", "147", "--u0", "0.038", "--d-dc", "0.0103",
-               "--t-d", "1.5", "--json", "-"])  # fmt: skip
-    out = capsys.readouterr().out
-    assert rc == 0
-    d = json.loads(out)
+    d = cli_json(capsys, "simulate", *PAPER, "--k-c", "147", "--u0", "0.038", "--d-dc", "0.0103",
+                 "--t-d", "1.5")  # fmt: skip
     for k in ("t_imp", "u_rel_f", "restitution", "peak_force", "t_en", "t_ex", "t_tot", "docked"):
         assert k in d
     assert abs(d["u_rel_f"] * 1e3 - 35.92) < 0.05
@@ -26,30 +21,20 @@ def test_simulate_json_stdout(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_simulate_ivp_and_passive_text(capsys: pytest.CaptureFixture[str]) -> None:
-    args = [
-        "simulate",
-        "--params",
-        "data/paper/spring_A.toml",
-        "--u0",
-        "0.025",
-        "--mode",
-        "passive",
-    ]
-    assert main([*args, "--method", "ivp", "--json", "-"]) == 0
-    ivp = json.loads(capsys.readouterr().out)
-    assert main([*args, "--json", "-"]) == 0
-    ex = json.loads(capsys.readouterr().out)
+    args = ["simulate", "--params", SPRING_A, "--u0", "0.025", "--mode", "passive"]
+    ivp = cli_json(capsys, *args, "--method", "ivp")
+    ex = cli_json(capsys, *args)
     assert ex["t_imp"] == pytest.approx(ivp["t_imp"], rel=1e-3)
-    assert main(args) == 0
-    text = capsys.readouterr().out
+    code, text, _ = run_cli(capsys, *args)
+    assert code == 0
     assert "t_imp" in text and "pretension" in text
 
 
 def test_simulate_errors(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["simulate", *PAPER, "--k-c", "147"]) == 3  # no --u0
-    err = capsys.readouterr().err
+    code, _, err = run_cli(capsys, "simulate", *PAPER, "--k-c", "147")  # no --u0
+    assert code == 3
     assert err.startswith("dockfit: error:") and "--u0" in err and "Traceback" not in err
-    assert main(["simulate", "--m-c", "23", "--u0", "0.02"]) == 3
+    assert run_cli(capsys, "simulate", "--m-c", "23", "--u0", "0.02")[0] == 3
 
 
 def test_record_without_twin_is_feature_unavailable(
@@ -57,7 +42,8 @@ def test_record_without_twin_is_feature_unavailable(
 ) -> None:
     monkeypatch.setitem(sys.modules, "dockfit.twin.recording", None)  # import fails
     out = tmp_path / "run.mcap"
-    rc = main(["simulate", *PAPER, "--k-c", "147", "--u0", "0.03", "--record", str(out)])
-    assert rc == 7
-    assert "twin" in capsys.readouterr().err
+    code, _, err = run_cli(capsys, "simulate", *PAPER, "--k-c", "147", "--u0", "0.03",
+                           "--record", out)  # fmt: skip
+    assert code == 7
+    assert "twin" in err
     assert not out.exists()

@@ -6,6 +6,7 @@ import itertools
 
 import numpy as np
 import pytest
+from helpers.params import PAPER_MASSES as PAPER
 from hypothesis import HealthCheck, Phase, example, given, settings
 from hypothesis import strategies as st
 
@@ -15,8 +16,6 @@ from dockfit.params import Params
 from dockfit.sim import simulate
 from dockfit.sim.core import resolve_model, run_exact
 from dockfit.sim.reference import IvpTrajectory, run_ivp
-
-PAPER = dict(m_c=23.0, m_t=15.1, m_pt=0.003)
 
 CONFIGS = [
     (Params(**PAPER, k_c=147.0), 0.038, "impedance"),

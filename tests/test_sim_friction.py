@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers.params import PAPER_MASSES as MASSES
 from scipy.integrate import solve_ivp
 
 from dockfit import theory as T
@@ -22,8 +23,6 @@ from dockfit.sim import simulate
 from dockfit.sim.batch import ModelBatch, run_batch_exact
 from dockfit.sim.core import run_exact
 from dockfit.sim.model import resolve_model
-
-MASSES = {"m_c": 23.0, "m_t": 15.1, "m_pt": 0.003}
 
 
 def _slow_mode_ivp(

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers.params import PAPER_MASSES as PAPER
 
 from dockfit.params import Params
 from dockfit.sim import simulate
-
-PAPER = dict(m_c=23.0, m_t=15.1, m_pt=0.003)
 
 CASES = {
     "impedance": (Params(**PAPER, k_c=147.0), 0.038, "impedance", {}),
