@@ -1,29 +1,23 @@
 """Campaign CSV and manifest loading: validation against hand-made files, twin recordings."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.inputs import write_run_manifest, write_text
+from helpers.paths import PAPER_CAMPAIGN
 
 from dockfit import theory as T
 from dockfit.campaign import REQUIRED, campaign_from_rows
 from dockfit.errors import CampaignError, InputError, ParameterError
 from dockfit.pipeline.manifest import load_campaign, read_campaign_manifest
 
-PAPER = Path(__file__).resolve().parents[1] / "data" / "paper" / "campaign.csv"
 HEADER = "case,m_c,m_t,m_pt,k_cp,u_rel_0,u_rel_f,t_imp,t_tot\n"
 GOOD = "A,23,15.1,0.003,130,0.019,0.0167,0.77,2.249\n"
 
 
-def _write(tmp_path, text, name="c.csv"):
-    p = tmp_path / name
-    p.write_text(text)
-    return p
-
-
-def test_paper_campaign_loads_in_si():
-    c = load_campaign(PAPER)
+def test_paper_campaign_loads_in_si(paper_campaign):
+    c = paper_campaign
     assert len(c) == 11
     assert c.cases[0] == "A-1" and c.cases[-1] == "E"
     t = c.table
@@ -34,8 +28,8 @@ def test_paper_campaign_loads_in_si():
     assert c.warnings == []
 
 
-def test_columns_and_table_agree_and_the_table_is_a_copy():
-    c = load_campaign(PAPER)
+def test_columns_and_table_agree_and_the_table_is_a_copy(paper_campaign):
+    c = paper_campaign
     t = c.table
     for name in ("u_rel_0", "t_imp", "k_cp", "t_imp_stderr"):
         np.testing.assert_array_equal(c.column(name), t[name].to_numpy(dtype=float))
@@ -64,7 +58,7 @@ def test_columns_and_table_agree_and_the_table_is_a_copy():
 )
 def test_csv_validation_names_row_and_column(tmp_path, text, needle):
     with pytest.raises(CampaignError) as ei:
-        load_campaign(_write(tmp_path, text))
+        load_campaign(write_text(tmp_path, "c.csv", text))
     assert needle in str(ei.value)
     assert "\n" not in str(ei.value)
 
@@ -75,14 +69,14 @@ def test_empty_cells_are_unknown_and_comments_skipped(tmp_path):
         + HEADER
         + "A,23,15.1,0.003,130,0.019,,,\nB,23,15.1,0.003,220,0.02,0.017,0.6,1.9\n"
     )
-    c = load_campaign(_write(tmp_path, text))
+    c = load_campaign(write_text(tmp_path, "c.csv", text))
     assert math.isnan(c.row("A")["t_imp"]) and math.isnan(c.row("A")["u_rel_f"])
     assert c.row("B")["t_imp"] == 0.6
 
 
 def test_unknown_column_is_a_warning(tmp_path):
     c = load_campaign(
-        _write(tmp_path, "case,m_c,m_t,m_pt,k_cp,u_rel_0,colour\nA,23,15,0.003,130,0.02,red\n")
+        write_text(tmp_path, "c.csv", "case,m_c,m_t,m_pt,k_cp,u_rel_0,colour\nA,23,15,0.003,130,0.02,red\n")
     )
     assert any("colour" in w for w in c.warnings)
 
@@ -166,7 +160,7 @@ def test_manifest_of_twin_recordings(tmp_path):
     from dockfit.twin.recording import make_twin
 
     mu = float(T.two_body_mass(23.0, 15.1))
-    lines = ["[defaults]", "t_d = 1.5", ""]
+    runs = []
     truths = {}
     for i, u0 in enumerate((0.019, 0.03)):
         kc = float(T.equivalent_stiffness_self_consistent(130.0, 0.002, u0, mu))
@@ -174,9 +168,9 @@ def test_manifest_of_twin_recordings(tmp_path):
         tw = make_twin(prm, u0, seed=10 + i, mode="impedance")
         write_mcap(tw, tmp_path / f"run{i}.mcap")
         truths[f"A-{i}"] = tw.truth
-        lines += ["[[run]]", f'case = "A-{i}"', f'file = "run{i}.mcap"', ""]
-    (tmp_path / "campaign.toml").write_text("\n".join(lines))
-    c = load_campaign(tmp_path / "campaign.toml", progress=False)
+        runs.append({"case": f"A-{i}", "file": f"run{i}.mcap"})
+    manifest = write_run_manifest(tmp_path / "campaign.toml", runs, defaults={"t_d": 1.5})
+    c = load_campaign(manifest, progress=False)
     assert c.cases == ["A-0", "A-1"]
     for case, tr in truths.items():
         row = c.row(case)
@@ -186,8 +180,8 @@ def test_manifest_of_twin_recordings(tmp_path):
     assert np.isfinite(c.table["t_tot"]).all()
 
 
-def test_campaign_to_pandas_round_trips_the_table():
-    c = load_campaign(PAPER)
+def test_campaign_to_pandas_round_trips_the_table(paper_campaign):
+    c = paper_campaign
     df = c.to_pandas()
     assert df.index.name == "case" and list(df.index) == c.cases
     assert "case" not in df.columns and list(df.columns) == list(c.table.columns[1:])
@@ -205,14 +199,14 @@ def test_campaign_to_pandas_round_trips_the_table():
 
 
 @pytest.mark.parametrize("delim", [";", "\t"])
-def test_spreadsheet_exports_read_the_same(tmp_path, delim):
+def test_spreadsheet_exports_read_the_same(paper_campaign, tmp_path, delim):
     """Semicolon- or tab-separated exports, with decimal commas, give the comma file's campaign."""
-    ref = load_campaign(PAPER)
-    lines = PAPER.read_text().splitlines()
+    ref = paper_campaign
+    lines = PAPER_CAMPAIGN.read_text().splitlines()
     text = "\n".join(ln.replace(",", delim) for ln in lines) + "\n"
     if delim == ";":
         text = text.replace(".", ",")
-    c = load_campaign(_write(tmp_path, text))
+    c = load_campaign(write_text(tmp_path, "c.csv", text))
     assert c.cases == ref.cases
     for col in ("m_t", "u_rel_0", "u_rel_f", "t_imp", "t_tot", "p", "k_c"):
         np.testing.assert_array_equal(c.column(col), ref.column(col))

@@ -2,32 +2,23 @@
 
 import csv
 import math
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from helpers.paths import PAPER_CAMPAIGN, PAPER_DIR, PAPER_PRINTED
+from helpers.paths import PAPER_REPORT as REPORT
 
 from dockfit import theory as T
-from dockfit.pipeline.manifest import load_campaign
-
-ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT / "data" / "paper"
-REPORT = ROOT / "reports" / "paper"
-
-
-@pytest.fixture(scope="module")
-def camp():
-    return load_campaign(DATA / "campaign.csv")
 
 
 @pytest.fixture(scope="module")
 def printed():
-    return pd.read_csv(DATA / "campaign_printed.csv").set_index("case")
+    return pd.read_csv(PAPER_PRINTED).set_index("case")
 
 
-def test_printed_table1_errors_follow_from_printed_columns(camp, printed):
-    exp = camp.table.set_index("case")["u_rel_f"]
+def test_printed_table1_errors_follow_from_printed_columns(paper_campaign, printed):
+    exp = paper_campaign.table.set_index("case")["u_rel_f"]
     e = 100 * (printed["u_rel_f_sim"] - exp).abs() / exp
     np.testing.assert_allclose(e, printed["e_u_rel_f_pct"], atol=0.06)
 
@@ -38,22 +29,22 @@ def test_printed_means_are_the_papers(printed):
     assert printed["e_t_tot_pct"].mean() == pytest.approx(10.3, abs=0.05)
 
 
-def test_table1_sim_is_the_eq20_restitution(camp, printed):
-    for row in camp.table.to_dict("records"):
+def test_table1_sim_is_the_eq20_restitution(paper_campaign, printed):
+    for row in paper_campaign.table.to_dict("records"):
         zeta = math.sqrt(row["m_pt"] / T.two_body_mass(row["m_c"], row["m_t"]))
         uf = T.kelvin_voigt_restitution(zeta) * row["u_rel_0"]
         assert abs(uf - printed.loc[row["case"], "u_rel_f_sim"]) < 0.05e-3
 
 
-def test_spring_a_k_c_follows_eq13_with_2mm(camp):
-    for row in camp.table[camp.table["k_cp"] == 130].to_dict("records"):
+def test_spring_a_k_c_follows_eq13_with_2mm(paper_campaign):
+    for row in paper_campaign.table[paper_campaign.table["k_cp"] == 130].to_dict("records"):
         mu = T.two_body_mass(row["m_c"], row["m_t"])
         k = T.equivalent_stiffness_self_consistent(130.0, 0.002, row["u_rel_0"], mu)
         assert abs(k - row["k_c"]) < 1.0
 
 
-def test_documented_inconsistencies_hold(camp, printed):
-    t = camp.table.set_index("case")
+def test_documented_inconsistencies_hold(paper_campaign, printed):
+    t = paper_campaign.table.set_index("case")
     assert math.isnan(t.loc["C-3", "t_imp"]) and math.isnan(printed.loc["C-3", "t_imp_theory"])
     mu = T.two_body_mass(23.0, 15.1)
     eq14 = {
@@ -76,7 +67,7 @@ def test_documented_inconsistencies_hold(camp, printed):
     assert d.dropna().between(0.0102, 0.0106).all()
     # C-2 classified differently by experiment and estimate (eq. 2, t_d = 1.5 s)
     assert t.loc["C-2", "t_tot"] >= 1.5 > printed.loc["C-2", "t_tot_estimate"]
-    readme = (DATA / "README.md").read_text()
+    readme = (PAPER_DIR / "README.md").read_text()
     for needle in ("C-3", "C-2", "10.3", "Fig. 5", "k_cp where it says k_c", "one cavity length"):
         assert needle in readme, needle
 
@@ -86,27 +77,13 @@ def _rows(p):
         return list(csv.reader(fh))
 
 
-def test_committed_paper_report_is_reproduced(tmp_path):
-    from dockfit.cli import main
-
-    assert (
-        main(
-            [
-                "report",
-                str(DATA / "campaign.csv"),
-                "--out",
-                str(tmp_path / "r"),
-                "--no-pdf",
-                "--quiet",
-            ]
-        )
-        == 0
-    )
+def test_committed_paper_report_is_reproduced(paper_report_dir):
+    """`dockfit report data/paper/campaign.csv` writes the committed tables again."""
     committed = sorted(p.name for p in REPORT.glob("*.csv"))
     assert "table1.csv" in committed and "cv_errors.csv" in committed
-    assert committed == sorted(p.name for p in (tmp_path / "r").glob("*.csv"))
+    assert committed == sorted(p.name for p in paper_report_dir.glob("*.csv"))
     for name in committed:
-        a, b = _rows(REPORT / name), _rows(tmp_path / "r" / name)
+        a, b = _rows(REPORT / name), _rows(paper_report_dir / name)
         assert a[0] == b[0] and len(a) == len(b), name
         for ra, rb in zip(a[1:], b[1:], strict=False):
             for x, y in zip(ra, rb, strict=True):
@@ -126,7 +103,7 @@ def test_committed_report_has_the_round_trip_and_p_eq13():
     """The paper's report: measured, re-simulated, z per case; p_eq13 gives Table 1's k_c."""
     with (REPORT / "round_trip.csv").open() as fh:
         rows = list(csv.DictReader(fh))
-    assert [r["case"] for r in rows] == list(pd.read_csv(DATA / "campaign.csv")["case"])
+    assert [r["case"] for r in rows] == list(pd.read_csv(PAPER_CAMPAIGN)["case"])
     assert {"t_imp exp (s)", "t_imp sim (s)", "z t_imp", "u_rel_f exp (mm/s)"} <= set(rows[0])
     zs = [abs(float(r["z u_rel_f"])) for r in rows]
     assert max(zs) < 3

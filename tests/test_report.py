@@ -3,12 +3,13 @@
 import csv
 import html.parser
 import os
-from pathlib import Path
 
 import pytest
+from helpers.cli import cli_json, run_cli
+from helpers.inputs import write_run_manifest
+from helpers.paths import PAPER_CAMPAIGN as PAPER
 
 from dockfit.campaign import campaign_from_rows
-from dockfit.cli import main
 from dockfit.errors import FeatureUnavailableError, OutputError
 from dockfit.pipeline.manifest import load_campaign
 from dockfit.report.builder import build_report
@@ -16,7 +17,6 @@ from dockfit.report.latex import latex_escape
 from dockfit.report.writer import write_report
 from dockfit.twin.campaign import make_twin_campaign
 
-PAPER = Path(__file__).resolve().parents[1] / "data" / "paper" / "campaign.csv"
 TABLES = (
     "campaign",
     "table1",
@@ -56,27 +56,20 @@ class _Collect(html.parser.HTMLParser):
         self.text.append(data)
 
 
-@pytest.fixture(scope="module")
-def paper_report(tmp_path_factory):
-    out = tmp_path_factory.mktemp("rep") / "paper"
-    assert main(["report", str(PAPER), "--out", str(out), "--quiet"]) == 0
-    return out
-
-
-def test_report_files(paper_report):
+def test_report_files(paper_report_dir):
     for t in (*TABLES, "ours_vs_printed"):
-        assert (paper_report / f"{t}.csv").is_file(), t
-        tex = (paper_report / f"{t}.tex").read_text()
+        assert (paper_report_dir / f"{t}.csv").is_file(), t
+        tex = (paper_report_dir / f"{t}.tex").read_text()
         assert "\\toprule" in tex and "\\midrule" in tex and "\\bottomrule" in tex
     for f in FIGS:
-        assert (paper_report / "figures" / f"{f}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", f
-    assert (paper_report / "report.pdf").read_bytes()[:5] == b"%PDF-"
-    leftovers = [p for p in paper_report.parent.iterdir() if p.name.startswith(".")]
+        assert (paper_report_dir / "figures" / f"{f}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", f
+    assert (paper_report_dir / "report.pdf").read_bytes()[:5] == b"%PDF-"
+    leftovers = [p for p in paper_report_dir.parent.iterdir() if p.name.startswith(".")]
     assert leftovers == []
 
 
-def test_html_self_contained_and_complete(paper_report):
-    text = (paper_report / "report.html").read_text()
+def test_html_self_contained_and_complete(paper_report_dir):
+    text = (paper_report_dir / "report.html").read_text()
     p = _Collect()
     p.feed(text)
     assert p.srcs and all(s.startswith("data:image/png;base64,") for s in p.srcs)
@@ -100,17 +93,17 @@ def test_html_self_contained_and_complete(paper_report):
         assert needle in body, needle
 
 
-def test_tables_content(paper_report):
-    with (paper_report / "table1.csv").open() as fh:
+def test_tables_content(paper_report_dir):
+    with (paper_report_dir / "table1.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert [r["case"] for r in rows][:3] == ["A-1", "A-2", "A-3"]
     for r in rows:  # our simulated u_rel_f reproduces the paper's Table 1 sim column
         assert abs(float(r["u_rel_f sim (mm/s)"]) - float(r["u_rel_f sim printed (mm/s)"])) < 0.05
-    with (paper_report / "cv_errors.csv").open() as fh:
+    with (paper_report_dir / "cv_errors.csv").open() as fh:
         cv = {r["quantity"]: r for r in csv.DictReader(fh)}
     assert float(cv["t_imp (Table 2)"]["paper printed mean (%)"]) == 8.7
     assert float(cv["t_imp (Table 2)"]["identified, leave-one-out (%)"]) > 0
-    with (paper_report / "docking.csv").open() as fh:
+    with (paper_report_dir / "docking.csv").open() as fh:
         dock = {r["case"]: r for r in csv.DictReader(fh)}
     assert dock["C-2"]["docked exp"] == "yes" and dock["C-2"]["docked printed"] == "no"
 
@@ -160,10 +153,10 @@ def _old_report(folder):
     (folder / "table1.csv").write_text("OLD")
 
 
-def test_failure_leaves_the_old_report(tmp_path, monkeypatch):
+def test_failure_leaves_the_old_report(paper_report, tmp_path, monkeypatch):
     out = tmp_path / "r"
     _old_report(out)
-    rep = build_report(load_campaign(PAPER), figures=False, simulate=False)
+    rep = paper_report  # build_report(paper campaign, figures=False, simulate=False)
     import dockfit.report.html as H
 
     def boom(report):
@@ -180,14 +173,14 @@ def test_failure_leaves_the_old_report(tmp_path, monkeypatch):
     assert not any(p.name.endswith(".part") for p in out.rglob("*"))
 
 
-def test_pdf_unavailable_degrades(tmp_path, monkeypatch):
+def test_pdf_unavailable_degrades(paper_report, tmp_path, monkeypatch):
     import dockfit.report.pdf as P
 
     def no_pdf(report):
         raise FeatureUnavailableError("PDF output needs reportlab, which is not installed")
 
     monkeypatch.setattr(P, "render_pdf", no_pdf)
-    rep = build_report(load_campaign(PAPER), figures=False, simulate=False)
+    rep = paper_report
     write_report(rep, tmp_path / "r")
     assert (tmp_path / "r" / "report.html").is_file() and not (
         tmp_path / "r" / "report.pdf"
@@ -195,7 +188,7 @@ def test_pdf_unavailable_degrades(tmp_path, monkeypatch):
     assert any("reportlab" in w for w in rep.warnings)
 
 
-def test_pdf_without_reportlab_module(monkeypatch):
+def test_pdf_without_reportlab_module(paper_report, monkeypatch):
     import builtins
 
     real = builtins.__import__
@@ -209,37 +202,28 @@ def test_pdf_without_reportlab_module(monkeypatch):
     from dockfit.report.pdf import render_pdf
 
     with pytest.raises(FeatureUnavailableError, match="pip install reportlab"):
-        render_pdf(build_report(load_campaign(PAPER), figures=False, simulate=False))
+        render_pdf(paper_report)
 
 
-def test_out_is_a_file(tmp_path, capsys):
+def test_out_is_a_file(paper_report, tmp_path, capsys):
     f = tmp_path / "x"
     f.write_text("")
-    rep = build_report(load_campaign(PAPER), figures=False, simulate=False)
     with pytest.raises(OutputError):
-        write_report(rep, f)
-    assert main(["report", str(PAPER), "--out", str(f)]) == 6
-    err = capsys.readouterr().err
+        write_report(paper_report, f)
+    code, _, err = run_cli(capsys, "report", PAPER, "--out", f)
+    assert code == 6
     assert err.startswith("dockfit: error:") and "Traceback" not in err
 
 
 def test_no_pdf_flag_and_json(tmp_path, capsys):
-    assert (
-        main(["report", str(PAPER), "--out", str(tmp_path / "r"), "--no-pdf", "--json", "-"]) == 0
-    )
-    import json
-
-    d = json.loads(capsys.readouterr().out)
+    d = cli_json(capsys, "report", PAPER, "--out", tmp_path / "r", "--no-pdf")
     assert not (tmp_path / "r" / "report.pdf").exists()
     assert d["summary"]["cv_errors"]["t_imp"]["paper_printed_mean_pct"] == 8.7
     assert os.path.isfile(d["files"][-1])
 
 
 def test_identify_cli_json(capsys):
-    import json
-
-    assert main(["identify", str(PAPER), "--json", "-"]) == 0
-    d = json.loads(capsys.readouterr().out)
+    d = cli_json(capsys, "identify", PAPER)
     assert {"springs", "cases", "d_dc", "d_dc_stderr", "warnings", "cv"} <= set(d)
     assert all(
         {"k_cp", "p", "p_stderr", "cases", "p_eq13", "p_eq13_stderr"} <= set(s)
@@ -256,14 +240,13 @@ def test_report_of_a_manifest_campaign_has_run_figures(tmp_path):
     from dockfit.twin.recording import make_twin
 
     mu = float(T.two_body_mass(23.0, 15.1))
-    lines = []
+    runs = []
     for i, u0 in enumerate((0.02, 0.03, 0.04)):
         k_c = float(T.equivalent_stiffness_self_consistent(130.0, 0.002, u0, mu))
         prm = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, k_c=k_c, d_dc=0.0103, t_d=1.5)
         write_mcap(make_twin(prm, u0, seed=50 + i, mode="impedance"), tmp_path / f"r{i}.mcap")
-        lines += ["[[run]]", f'case = "<b>run {i}</b>"', f'file = "r{i}.mcap"', ""]
-    (tmp_path / "c.toml").write_text("\n".join(lines))
-    camp = load_campaign(tmp_path / "c.toml", progress=True)
+        runs.append({"case": f"<b>run {i}</b>", "file": f"r{i}.mcap"})
+    camp = load_campaign(write_run_manifest(tmp_path / "c.toml", runs), progress=True)
     rep = build_report(camp)
     names = [f.name for f in rep.figures]
     for i in range(3):
@@ -273,44 +256,42 @@ def test_report_of_a_manifest_campaign_has_run_figures(tmp_path):
     assert "<b>run 0</b>" not in text and "&lt;b&gt;run 0&lt;/b&gt;" in text
 
 
-def test_folder_is_replaced_as_a_whole(tmp_path):
+def test_folder_is_replaced_as_a_whole(paper_report, tmp_path):
     out = tmp_path / "r"
     _old_report(out)
     (out / "figures").mkdir()
     (out / "figures" / "run_stale_pose.png").write_bytes(b"\x89PNG")
-    rep = build_report(load_campaign(PAPER), figures=False, simulate=False)
-    write_report(rep, out, pdf=False)
+    write_report(paper_report, out, pdf=False)
     assert not (out / "figures" / "run_stale_pose.png").exists()  # no stale mixture
     assert (out / "table1.csv").read_text() != "OLD"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
 
 
-def test_folder_with_foreign_files_is_refused(tmp_path):
+def test_folder_with_foreign_files_is_refused(paper_report, tmp_path):
     out = tmp_path / "r"
     out.mkdir()
     (out / "notes.txt").write_text("mine")
-    rep = build_report(load_campaign(PAPER), figures=False, simulate=False)
     with pytest.raises(OutputError, match=r"notes\.txt"):
-        write_report(rep, out)
+        write_report(paper_report, out)
     assert (out / "notes.txt").read_text() == "mine" and sorted(os.listdir(out)) == ["notes.txt"]
 
 
 def test_run_figure_stems_are_unique():
     """Labels that sanitise alike get distinct figure names; the others keep theirs."""
-    from dockfit.report.figures import run_stems as _run_stems
+    from dockfit.report.figures import run_stems
 
     labels = ["A/1", "A:1", "A 1", "B", "run", "x" * 70, "x" * 70 + "y", "A_1_"]
-    stems = _run_stems(labels)
+    stems = run_stems(labels)
     assert len(set(stems.values())) == len(labels)
     assert stems["B"] == "run_B" and stems["run"] == "run_run" and stems["A_1_"] == "run_A_1_"
     for lab in ("A/1", "A:1", "A 1"):
         assert stems[lab].startswith("run_A_1_") and len(stems[lab]) == len("run_A_1_") + 8
     assert all(ch.isalnum() or ch in "-_" for v in stems.values() for ch in v)
-    assert _run_stems(labels) == stems  # stable from run to run
+    assert run_stems(labels) == stems  # stable from run to run
 
 
-def test_round_trip_table_and_pretension_note(paper_report):
-    with (paper_report / "round_trip.csv").open() as fh:
+def test_round_trip_table_and_pretension_note(paper_report_dir):
+    with (paper_report_dir / "round_trip.csv").open() as fh:
         rows = {r["case"]: r for r in csv.DictReader(fh)}
     assert list(rows) == ["A-1", "A-2", "A-3", "B-1", "B-2", "B-3", "C-1", "C-2", "C-3", "D", "E"]
     for r in rows.values():  # measured, re-simulated, z; C-3 has no measured t_imp
@@ -321,12 +302,12 @@ def test_round_trip_table_and_pretension_note(paper_report):
         assert z == pytest.approx(float(r["z u_rel_f"]), rel=1e-4, abs=1e-4)
         assert abs(z) < 3
     assert rows["C-3"]["t_imp exp (s)"] == "" and float(rows["C-3"]["t_imp sim (s)"]) > 0
-    with (paper_report / "identified_springs.csv").open() as fh:
+    with (paper_report_dir / "identified_springs.csv").open() as fh:
         sp = list(csv.DictReader(fh))
     assert [r["p_eq13 source"] for r in sp] == ["campaign k_c"] * 3
     assert float(sp[0]["p_eq13 (mm)"]) == pytest.approx(2.0, abs=0.05)
     assert sp[1]["p status"] == "bound" and float(sp[1]["p bound (mm)"]) > 0
-    text = (paper_report / "report.html").read_text()
+    text = (paper_report_dir / "report.html").read_text()
     assert "Pretension. p is the physical pretension" in text and "twice the pretension" in text
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from helpers.paths import PAPER_CAMPAIGN
 
 from dockfit import theory as T
 from dockfit.campaign import campaign_from_rows
@@ -34,15 +35,6 @@ from dockfit.report.printed import PrintedValues, compare_with_printed, printed_
 from dockfit.twin.campaign import make_twin_campaign
 from dockfit.warn import collect
 
-ROOT = Path(__file__).resolve().parents[1]
-PAPER = ROOT / "data" / "paper" / "campaign.csv"
-
-
-@pytest.fixture(scope="module")
-def paper():
-    camp = load_campaign(PAPER)
-    return camp, identify_campaign(camp, simulate=False)
-
 
 @pytest.fixture(scope="module")
 def twin():
@@ -57,9 +49,9 @@ def twin():
     return camp, identify_campaign(camp, simulate=False)
 
 
-def test_predictions_follow_the_closed_forms(paper):
+def test_predictions_follow_the_closed_forms(paper_campaign, paper_identified_unsimulated):
     """Theory columns: cross-validation's eq. 14/20 values; t_tot by eqs. 1, 3, 24 with d_dc."""
-    camp, res = paper
+    camp, res = paper_campaign, paper_identified_unsimulated
     with collect() as msgs:
         pred = predict_cases(camp, res, simulate=False)
     assert msgs == [] and not pred.simulated and pred.sims == {}
@@ -151,9 +143,9 @@ def test_table3_and_docking_agree(twin):
     assert "docked printed" not in dock
 
 
-def test_printed_comparison_uses_the_printed_rounding(paper):
+def test_printed_comparison_uses_the_printed_rounding(paper_campaign, paper_identified_unsimulated):
     """Half a unit of the last printed digit is rounding; more is a difference."""
-    camp, res = paper
+    camp, res = paper_campaign, paper_identified_unsimulated
     pred = predict_cases(camp, res, simulate=False)
     c0, c1 = camp.cases[:2]
     t0, t1 = pred.cases[c0].t_imp_theory, pred.cases[c1].t_imp_theory
@@ -171,14 +163,14 @@ def test_printed_comparison_uses_the_printed_rounding(paper):
     assert note.startswith("1 of 2 printed model values differ")
 
 
-def test_printed_values_come_from_the_companion_file(paper, tmp_path):
-    camp, _ = paper
+def test_printed_values_come_from_the_companion_file(paper_campaign, tmp_path):
+    camp = paper_campaign
     pv = printed_for(camp)
     assert pv is not None and pv.value("A-1", "u_rel_f_sim") > 0
     assert math.isnan(pv.value("no such case", "u_rel_f_sim"))
     assert math.isnan(pv.value("A-1", "no such column"))
     # a copy of the campaign without its companion file: nothing printed
-    (tmp_path / "campaign.csv").write_bytes(PAPER.read_bytes())
+    (tmp_path / "campaign.csv").write_bytes(PAPER_CAMPAIGN.read_bytes())
     assert printed_for(load_campaign(tmp_path / "campaign.csv")) is None
 
 
@@ -190,7 +182,7 @@ from dockfit.pipeline.manifest import load_campaign
 from dockfit.identification import identify_campaign
 from dockfit.report.builder import build_report
 from dockfit.report.writer import write_report
-camp = load_campaign({str(PAPER)!r})
+camp = load_campaign({str(PAPER_CAMPAIGN)!r})
 res = identify_campaign(camp, simulate=False)
 build_report(camp, result=res, figures=False)  # imports everything once
 writes = []
@@ -349,9 +341,9 @@ def test_writer_swaps_with_its_exchange(twin, tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
 
 
-def test_eq13_k_c_in_the_campaign_table(paper):
+def test_eq13_k_c_in_the_campaign_table(paper_campaign):
     """The campaign table keeps the paper's k_c; spring A's follows eq. 13 with 2 mm."""
-    camp, _ = paper
+    camp = paper_campaign
     t = tb.campaign_table(camp).frame.set_index("case")
     mu = T.two_body_mass(23.0, 15.1)
     k = T.equivalent_stiffness_self_consistent(

@@ -4,7 +4,6 @@ to_pandas(kind), plot(kind) (lmfit's ModelResult, python-control's TimeResponseD
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import matplotlib
 import pandas as pd
@@ -12,22 +11,23 @@ import pytest
 
 import dockfit
 
-ROOT = Path(__file__).resolve().parents[1]
 SPRING = dockfit.Params(
     m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.0008, k_c=147.0, d_dc=0.0103, t_d=1.5
 )
 
 
 @pytest.fixture(scope="module")
-def results() -> dict[str, object]:
-    camp = dockfit.load_campaign(ROOT / "data/paper/campaign.csv")
+def results(paper_identified_full: object) -> dict[str, object]:
+    from dockfit.identification import identify_campaign
+
+    assert dockfit.identify is identify_campaign  # the shared paper result is dockfit.identify's
     return {
         "SimResult": dockfit.simulate(SPRING, 0.038),
         "MonteCarloResult": dockfit.montecarlo(
             SPRING, {"u0": "truncnormal:0.025:0.005:0.005:inf"}, samples=500, workers=1
         ),
         "DesignResult": dockfit.design(SPRING, u0=0.025),
-        "IdentifyResult": dockfit.identify(camp),
+        "IdentifyResult": paper_identified_full,  # dockfit.identify(load_campaign(paper))
     }
 
 
