@@ -14,7 +14,6 @@ and after).
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import pathlib
@@ -27,23 +26,10 @@ from typing import Any
 
 import numpy as np
 import pytest
-from corpus.make_corpus import cached, checksums
+from corpus.make_corpus import checksums
+from helpers.files import sha256, tree_bytes
 
 OLD_PREFIX = b"OLD COMPLETE OUTPUT "
-
-
-def _digest(p: Path) -> str:
-    return hashlib.sha256(p.read_bytes()).hexdigest()
-
-
-def _files(folder: Path) -> dict[str, bytes]:
-    if not folder.exists():
-        return {}
-    return {
-        p.relative_to(folder).as_posix(): p.read_bytes()
-        for p in sorted(folder.rglob("*"))
-        if p.is_file()
-    }
 
 
 def _write_old(folder: Path, names: list[str]) -> dict[str, bytes]:
@@ -96,8 +82,8 @@ def report_state(
     str
         The state.
     """
-    got = {n: b for n, b in _files(folder).items() if not Path(n).name.startswith(".")}
-    hidden = [n for n in _files(folder) if Path(n).name.startswith(".")]
+    got = {n: b for n, b in tree_bytes(folder).items() if not Path(n).name.startswith(".")}
+    hidden = [n for n in tree_bytes(folder) if Path(n).name.startswith(".")]
     if hidden:
         return f"partial: temporary files left inside the folder: {hidden[:3]}"
     if not got:
@@ -122,18 +108,12 @@ def report_state(
 # fixtures
 
 
-@pytest.fixture(scope="module")
-def corpus(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The shared corpus folder (campaign CSVs and parameter files)."""
-    return cached(lambda: tmp_path_factory.mktemp("corpus"))
-
-
 #: A fixed creation time, so that reports built at different moments compare equal.
 _EPOCH = "1800000000"
 
 
 @pytest.fixture(scope="module")
-def built(corpus: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+def built(corpus_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     """One report built in-process, and its complete reference folder (without PDF)."""
     from dockfit.pipeline.manifest import load_campaign
     from dockfit.report.builder import build_report
@@ -141,10 +121,10 @@ def built(corpus: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, A
 
     with pytest.MonkeyPatch.context() as mp:  # the report stamps its creation time
         mp.setenv("SOURCE_DATE_EPOCH", _EPOCH)
-        rep = build_report(load_campaign(corpus / "campaign/small.csv"))
+        rep = build_report(load_campaign(corpus_dir / "campaign/small.csv"))
     ref = tmp_path_factory.mktemp("ref") / "report"
     write_report(rep, ref, pdf=False)
-    return {"report": rep, "ref": _files(ref)}
+    return {"report": rep, "ref": tree_bytes(ref)}
 
 
 # ---------------------------------------------------------------------------------------
@@ -318,10 +298,10 @@ def _kill_after(p: subprocess.Popen[bytes], delay_s: float) -> bool:
 
 
 @pytest.mark.slow
-def test_report_sigkill_random_moments(corpus: Path, built: dict[str, Any], tmp_path: Path) -> None:
+def test_report_sigkill_random_moments(corpus_dir: Path, built: dict[str, Any], tmp_path: Path) -> None:
     """``dockfit report`` (with ``--json PATH``) SIGKILLed at random moments."""
     rng = np.random.default_rng(7)
-    inputs = checksums(corpus / "campaign")
+    inputs = checksums(corpus_dir / "campaign")
     delays = [rng.uniform(0.3, 1.2), rng.uniform(1.2, 3.5)]
     names = sorted(built["ref"])
     for i, delay in enumerate(delays):
@@ -330,7 +310,7 @@ def test_report_sigkill_random_moments(corpus: Path, built: dict[str, Any], tmp_
         old = _write_old(out, names)
         jpath = work / "report.json"
         jpath.write_bytes(b'{"old": true}\n')
-        argv = ["report", str(corpus / "campaign/small.csv"), "--out", str(out), "--no-pdf"]
+        argv = ["report", str(corpus_dir / "campaign/small.csv"), "--out", str(out), "--no-pdf"]
         p = _spawn([*argv, "--json", str(jpath), "-q"], work)
         killed = _kill_after(p, delay)
         state = report_state(out, old, built["ref"])
@@ -341,15 +321,15 @@ def test_report_sigkill_random_moments(corpus: Path, built: dict[str, Any], tmp_
             assert state == "new", state
         j = jpath.read_bytes()
         assert j == b'{"old": true}\n' or json.loads(j)["out"] == str(out)
-    assert checksums(corpus / "campaign") == inputs
+    assert checksums(corpus_dir / "campaign") == inputs
 
 
 @pytest.mark.slow
-def test_sweep_csv_and_json_sigkill(corpus: Path, tmp_path: Path) -> None:
+def test_sweep_csv_and_json_sigkill(corpus_dir: Path, tmp_path: Path) -> None:
     """``sweep --csv PATH --json PATH`` SIGKILLed at random moments: old or complete files."""
     rng = np.random.default_rng(11)
-    params = corpus / "params/good.toml"
-    before = _digest(params)
+    params = corpus_dir / "params/good.toml"
+    before = sha256(params)
     argv = ["sweep", "--params", str(params), "--u0", "0.03", "-q"]
     argv += ["--vary", "u0=0.01:0.05:30", "--vary", "m_c=10:30:30"]
     ref = tmp_path / "ref"
@@ -373,7 +353,7 @@ def test_sweep_csv_and_json_sigkill(corpus: Path, tmp_path: Path) -> None:
         leftovers = [q.name for q in work.iterdir() if q.name not in ("t.csv", "t.json")]
         # a SIGKILL cannot clean up: at most the hidden temporary file of the write
         assert all(n.startswith(".t.") and n.endswith(".part") for n in leftovers), leftovers
-    assert _digest(params) == before
+    assert sha256(params) == before
 
 
 @pytest.mark.slow
@@ -387,7 +367,7 @@ def test_record_csv_killed_midway(tmp_path: Path) -> None:
     ref_old, ref_new = tmp_path / "ref_old", tmp_path / "ref_new"
     write_csv_run(old_twin, ref_old)
     write_csv_run(new_twin, ref_new)
-    old, new = _files(ref_old), _files(ref_new)
+    old, new = tree_bytes(ref_old), tree_bytes(ref_new)
     differ = [k for k in old if old[k] != new[k]]
     assert old.keys() == new.keys() and {"chaser.csv", "target.csv", "ft.csv"} <= set(differ)
     states = {}
@@ -396,7 +376,7 @@ def test_record_csv_killed_midway(tmp_path: Path) -> None:
         write_csv_run(old_twin, out)
         code = _in_child(lambda out=out: write_csv_run(new_twin, out), k, "ops")
         assert code == 137
-        got = _files(out)
+        got = tree_bytes(out)
         states[k] = (
             "old"
             if all(got.get(n) == old[n] for n in differ)

@@ -16,7 +16,8 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from corpus.make_corpus import CASES, Case, cached, checksums
+from corpus.make_corpus import CASES, Case, checksums
+from helpers.cases import case_param, message_matches
 
 from dockfit.cli import main
 
@@ -28,15 +29,10 @@ _STATE: dict[str, Any] = {}
 
 
 @pytest.fixture(scope="module")
-def corpus(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The corpus folder (built once) and the checksums of every file in it."""
-    folder = cached(lambda: tmp_path_factory.mktemp("corpus"))
-    _STATE["sums"] = checksums(folder)
-    return folder
-
-
-def _matches(pattern: str, text: str) -> bool:
-    return any(alt.strip().lower() in text.lower() for alt in pattern.split("|"))
+def corpus(corpus_dir: Path) -> Path:
+    """The corpus folder (built once per session) and the checksums of every file in it."""
+    _STATE["sums"] = checksums(corpus_dir)
+    return corpus_dir
 
 
 def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
@@ -81,14 +77,14 @@ def check_answer(case: Case, corpus: Path, code: int, out: str, err: str) -> Non
         assert len(errors) == 1, err
         msg = errors[0]
         assert "internal error" not in msg
-        assert _matches(case.message, msg), f"{msg!r} does not say {case.message!r}"
+        assert message_matches(case.message, msg), f"{msg!r} does not say {case.message!r}"
         assert out.strip() == "", "a failed --json - run must not write to stdout"
         return
     assert errors == [], err
     data = json.loads(out)
     if case.warning:
         warns = data.get("warnings") or []
-        assert any(_matches(case.warning, w) for w in warns), (
+        assert any(message_matches(case.warning, w) for w in warns), (
             f"no warning about {case.warning!r} in {warns}"
         )
     if case.truth:
@@ -103,12 +99,7 @@ def check_answer(case: Case, corpus: Path, code: int, out: str, err: str) -> Non
         assert abs(data["t_imp"] - truth["t_imp"]) < 6 * data["stderr"]["t_imp"] + 2e-3
 
 
-def _param(case: Case) -> Any:
-    marks = [pytest.mark.xfail(strict=True, reason=case.bug)] if case.bug else []
-    return pytest.param(case, id=case.name, marks=marks)
-
-
-@pytest.mark.parametrize("case", [_param(c) for c in CASES])
+@pytest.mark.parametrize("case", [case_param(c) for c in CASES])
 def test_corpus_case(case: Case, corpus: Path, tmp_path: Path, capsys: Any) -> None:
     """One corpus case: exit status, message / warnings, answer vs truth."""
     code, out, err = _run(case.args(corpus, tmp_path), capsys)

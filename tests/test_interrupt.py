@@ -1,5 +1,8 @@
 """Ctrl-C at any moment, for every command: one line, exit 130, nothing left running or partial.
 
+Why this imports an internal: it tests the Ctrl-C machinery (:mod:`dockfit._interrupt`), and
+holds every run's error line to that module's one ``MESSAGE``.
+
 Each command is started as the installed ``dockfit`` script in a session of its own and sent
 SIGINT (to its whole process group, as a terminal's Ctrl-C is) after a delay from 10 ms on,
 through start-up, imports, work and output. Every run must end with
@@ -32,13 +35,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from helpers.paths import A3_MCAP, PAPER_CAMPAIGN, SPRING_A
+from helpers.procs import group_alive
 
 import dockfit
 from dockfit._interrupt import MESSAGE
 
 pytestmark = pytest.mark.slow
 
-ROOT = Path(__file__).resolve().parents[1]
 PKG_DIR = str(Path(dockfit.__file__).resolve().parent)
 #: The modules that run before the console entry point installs its handler.
 PRE_HANDLER = tuple(
@@ -53,9 +57,9 @@ def _launcher() -> list[str]:
 
 
 def _commands(out: Path) -> dict[str, list[str]]:
-    run = str(ROOT / "data/runs/A3_passive.mcap")
-    spring = str(ROOT / "data/paper/spring_A.toml")
-    campaign = str(ROOT / "data/paper/campaign.csv")
+    run = str(A3_MCAP)
+    spring = str(SPRING_A)
+    campaign = str(PAPER_CAMPAIGN)
     return {
         "analyze": ["analyze", run, "--json", str(out / "a.json"), "--out", str(out / "page")],
         "simulate": [
@@ -87,14 +91,6 @@ class Outcome:
     startup: bool = False  # interrupted inside the interpreter's own start-up
 
 
-def _group_alive(pgid: int) -> bool:
-    try:
-        os.killpg(pgid, 0)
-    except ProcessLookupError:
-        return False
-    return True
-
-
 def _interrupt(command: str, argv: list[str], delay_s: float) -> Outcome:
     p = subprocess.Popen(
         _launcher() + argv,
@@ -111,11 +107,11 @@ def _interrupt(command: str, argv: list[str], delay_s: float) -> Outcome:
             os.killpg(p.pid, signal.SIGINT)
         _out, err = p.communicate(timeout=120)
         t0 = time.monotonic()
-        while _group_alive(p.pid) and time.monotonic() - t0 < 30:
+        while group_alive(p.pid) and time.monotonic() - t0 < 30:
             time.sleep(0.05)
-        assert not _group_alive(p.pid), f"{command} at {delay_s} s: a process outlived it"
+        assert not group_alive(p.pid), f"{command} at {delay_s} s: a process outlived it"
     finally:
-        if _group_alive(p.pid):
+        if group_alive(p.pid):
             os.killpg(p.pid, signal.SIGKILL)
         p.wait(timeout=30)
     return Outcome(command, delay_s, p.returncode, err, _in_python_startup(err, p.returncode))

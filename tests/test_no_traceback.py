@@ -16,10 +16,11 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import pytest
-from corpus.make_corpus import CASES, Case, cached
+from corpus.make_corpus import CASES, Case
+from helpers.cases import case_param, message_matches
+from helpers.procs import group_alive
 
 #: Every test here starts subprocesses over the corpus: the slow set (CI runs it).
 pytestmark = pytest.mark.slow
@@ -155,25 +156,15 @@ def _run(case: Case, corpus: Path, scratch: Path) -> Result:
 
 
 @pytest.fixture(scope="module")
-def results(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Result]:
+def results(corpus_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Result]:
     """Run every selected case once, two subprocesses at a time."""
-    corpus = cached(lambda: tmp_path_factory.mktemp("corpus"))
     scratch = tmp_path_factory.mktemp("out_tb")
     with ThreadPoolExecutor(max_workers=2) as pool:
-        futs = {c.name: pool.submit(_run, c, corpus, scratch) for c in RUN_CASES}
+        futs = {c.name: pool.submit(_run, c, corpus_dir, scratch) for c in RUN_CASES}
         return {k: f.result() for k, f in futs.items()}
 
 
-def _param(case: Case) -> Any:
-    marks = [pytest.mark.xfail(strict=True, reason=case.bug)] if case.bug else []
-    return pytest.param(case, id=case.name, marks=marks)
-
-
-def _matches(pattern: str, text: str) -> bool:
-    return any(alt.strip().lower() in text.lower() for alt in pattern.split("|"))
-
-
-@pytest.mark.parametrize("case", [_param(c) for c in RUN_CASES])
+@pytest.mark.parametrize("case", [case_param(c) for c in RUN_CASES])
 def test_no_traceback(case: Case, results: dict[str, Result]) -> None:
     """Exactly one ``dockfit: error:`` line on failure, nothing else but warnings."""
     r = results[case.name]
@@ -190,7 +181,7 @@ def test_no_traceback(case: Case, results: dict[str, Result]) -> None:
     else:
         assert len(errors) == 1, errors
         assert "internal error" not in errors[0]
-        assert _matches(case.message, errors[0]), errors[0]
+        assert message_matches(case.message, errors[0]), errors[0]
         assert r.out == ""
 
 
@@ -221,12 +212,6 @@ def _design_argv(corpus: Path) -> list[str]:
         "--json",
         "-",
     ]
-
-
-@pytest.fixture(scope="module")
-def corpus_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The shared corpus folder."""
-    return cached(lambda: tmp_path_factory.mktemp("corpus"))
 
 
 def test_stdout_full(corpus_dir: Path) -> None:
@@ -293,19 +278,11 @@ def _sweep_sigint(corpus_dir: Path, n: int, delay_s: float) -> subprocess.Popen[
     return p
 
 
-def _group_alive(pgid: int) -> bool:
-    try:
-        os.killpg(pgid, 0)
-    except ProcessLookupError:
-        return False
-    return True
-
-
 def _reap_group(p: subprocess.Popen[str]) -> None:
     """SIGKILL whatever is left of the sweep's process group (its pool workers), and reap."""
     import signal
 
-    if _group_alive(p.pid):
+    if group_alive(p.pid):
         os.killpg(p.pid, signal.SIGKILL)
     p.wait(timeout=30)
 
@@ -329,7 +306,7 @@ def test_sigint_is_one_clean_line(corpus_dir: Path) -> None:
 def _wait_group_gone(pgid: int, limit_s: float) -> bool:
     """Poll until no process of the group is left (True), or ``limit_s`` passes (False)."""
     t0 = time.monotonic()
-    while _group_alive(pgid):
+    while group_alive(pgid):
         if time.monotonic() - t0 > limit_s:
             return False
         time.sleep(0.05)

@@ -11,10 +11,12 @@ import json
 import math
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.files import tree_bytes
+from helpers.params import SPRING_A_TWIN
+from helpers.paths import RUNS_DIR
 
 from dockfit.errors import ParameterError
 from dockfit.params import Params
@@ -28,8 +30,7 @@ from dockfit.twin.recording import (
     make_twin,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
-A3 = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_cp=130.0, p=0.002, d_dc=0.0103, t_d=1.5)
+A3 = SPRING_A_TWIN
 LINEAR = Params(m_c=19.2, m_t=17.15, m_pt=0.003, k_c=350.0, d_dc=0.0103, t_d=1.5)
 IMP = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_c=147.0)
 R90 = np.array([[0.0, -1, 0], [1, 0, 0], [0, 0, 1]])
@@ -499,10 +500,6 @@ def test_same_recording_as_before_the_split(params, u0, kw, digest):
     assert _fingerprint(make_twin(params, u0, **kw)) == digest
 
 
-def _files(folder: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
-
-
 def _same_truth(got, want) -> None:
     """Equal JSON, floats to 1e-9 relative (the simulator's last bits vary between builds)."""
     if isinstance(want, dict):
@@ -525,18 +522,18 @@ def test_bundled_examples_regenerate_byte_for_byte(tmp_path):
     (byte for byte; the truth files to 1e-9: the last bits of the simulator vary by build).
     """
     spec = importlib.util.spec_from_file_location(
-        "make_examples", ROOT / "data/runs/make_examples.py"
+        "make_examples", RUNS_DIR / "make_examples.py"
     )
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     mod.main(tmp_path)
-    runs = ROOT / "data/runs"
+    runs = RUNS_DIR
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(mod.FILES)
     for name in mod.FILES:
         want = runs / name
         if want.is_dir():
-            got, ref = _files(tmp_path / name), _files(want)
+            got, ref = tree_bytes(tmp_path / name), tree_bytes(want)
             assert sorted(got) == sorted(ref), name
             for k in ref:
                 if k.endswith(".json"):
