@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers.cli import cli_json, dockfit_subprocess, run_cli
 
 from dockfit.cli import main
 from dockfit.params import Params
@@ -59,12 +60,8 @@ def evil_run(tmp_path_factory):
 
 
 def _run(*args):
-    return subprocess.run(
-        [sys.executable, "-m", "dockfit", "analyze", *map(str, args)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    """``python -m dockfit analyze ARGS``."""
+    return dockfit_subprocess("analyze", *args)
 
 
 def test_json_stdout_is_one_object(run_file):
@@ -99,12 +96,10 @@ def test_json_path_imports_nothing_heavy(run_file, tmp_path):
 
 def test_terminal_summary_and_flags_override(run_file, capsys):
     path, truth = run_file
-    rc = main(["analyze", str(path), "--d-dc", "0.04"])
-    out = capsys.readouterr().out
+    rc, out, _ = run_cli(capsys, "analyze", path, "--d-dc", "0.04")
     assert rc == 0
     assert "measured" in out and "theory" in out and "eq. 2" in out
-    rc = main(["analyze", str(path), "--d-dc", "0.04", "--json", "-"])
-    d = json.loads(capsys.readouterr().out)
+    d = cli_json(capsys, "analyze", path, "--d-dc", "0.04")
     assert d["t_en"] == pytest.approx(0.04 / truth["u_rel_0"], rel=0.01)
 
 

@@ -10,10 +10,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers.paths import PAPER_CAMPAIGN, ROOT
 
 pytestmark = pytest.mark.slow
 
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_plain_install_writes_html_and_a_valid_pdf(tmp_path: Path) -> None:
@@ -28,7 +28,7 @@ def test_plain_install_writes_html_and_a_valid_pdf(tmp_path: Path) -> None:
     subprocess.run(pip, check=True, env=env, timeout=1200)
     out = tmp_path / "report"
     p = subprocess.run(
-        [str(venv / "bin/dockfit"), "report", str(ROOT / "data/paper/campaign.csv"), "--out", str(out)],
+        [str(venv / "bin/dockfit"), "report", str(PAPER_CAMPAIGN), "--out", str(out)],
         capture_output=True,
         text=True,
         env={**env, "MPLBACKEND": "Agg"},

@@ -7,8 +7,12 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
+from helpers.paths import A3_CSV_RUN as CSV_RUN
+from helpers.paths import A3_MCAP as MCAP_RUN
+from helpers.paths import SRC
 
 from dockfit.errors import FormatError, InputError
 from dockfit.io import open_recording
@@ -17,10 +21,7 @@ from dockfit.io.csv_ import CsvBackend
 from dockfit.io.mcap_ import McapBackend
 from dockfit.io.registry import ENTRIES, backend_for, backends
 
-ROOT = Path(__file__).resolve().parents[1]
-IO = ROOT / "src" / "dockfit" / "io"
-CSV_RUN = ROOT / "data" / "runs" / "A3_passive_csv" / "run.toml"
-MCAP_RUN = ROOT / "data" / "runs" / "A3_passive.mcap"
+IO = SRC / "io"
 
 
 def test_the_registry_lists_one_instance_of_each_backend_in_order() -> None:
@@ -64,8 +65,8 @@ def test_options_go_to_the_backends_that_take_them() -> None:
         McapBackend().resolve_options({"chaser": "/a"})
 
 
-def test_a_csv_run_ignores_topic_flags() -> None:
-    plain = open_recording(str(CSV_RUN))
+def test_a_csv_run_ignores_topic_flags(a3_csv_recording: Any) -> None:
+    plain = a3_csv_recording  # open_recording(CSV_RUN)
     flagged = open_recording(str(CSV_RUN), chaser_topic="/nowhere")
     assert (plain.chaser.t_ns == flagged.chaser.t_ns).all()
 

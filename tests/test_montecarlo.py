@@ -5,13 +5,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from helpers.cli import dockfit_subprocess, run_cli
+from helpers.params import PAPER_MASS_FLAGS
 from helpers.params import WORKED_EXAMPLE as BASE
 
 import dockfit
@@ -354,16 +354,14 @@ _CLI = ["montecarlo", "--m-c", "23", "--m-t", "15.1", "--m-pt", "0.003", "--k-c"
 def test_bad_input_is_one_line(
     extra: list[str], code: int, word: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    rc = main([*_CLI, *extra])
-    err = capsys.readouterr().err
+    rc, _, err = run_cli(capsys, *_CLI, *extra)
     assert rc == code, err
     assert err.count("\n") == 1 and err.startswith("dockfit: error:") and word in err, err
 
 
 def test_missing_t_d_is_a_parameter_error(capsys: pytest.CaptureFixture[str]) -> None:
-    rc = main(["montecarlo", "--m-c", "23", "--m-t", "15.1", "--m-pt", "0.003", "--k-c", "147",
-               "--d-dc", "0.0103", "--dist", "u0=uniform:0.01:0.03"])  # fmt: skip
-    err = capsys.readouterr().err
+    rc, _, err = run_cli(capsys, "montecarlo", *PAPER_MASS_FLAGS, "--k-c", "147", "--d-dc", "0.0103",
+                         "--dist", "u0=uniform:0.01:0.03")  # fmt: skip
     assert rc == 3 and "t_d" in err and err.count("\n") == 1
 
 
@@ -386,8 +384,7 @@ def test_identified_file_errors(
     shape.write_text(json.dumps({"cases": []}))
     cases.append(([str(shape), "--k-cp", "130"], 4, "springs"))
     for extra, code, word in cases:
-        rc = main([*args, *extra])
-        err = capsys.readouterr().err
+        rc, _, err = run_cli(capsys, *args, *extra)
         assert rc == code and word in err and err.count("\n") == 1, (extra, err)
     # a not-identifiable damping given by a flag is fine
     rc = main(
@@ -420,10 +417,8 @@ def test_cli_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     d = json.loads((tmp_path / "r.json").read_text())
     assert len(d["rows"]) == 3 and d["samples"] == 200 and isinstance(d["target_met"], list)
     # JSON on stdout: one object and nothing else; no progress bar on a non-terminal
-    capsys.readouterr()
-    rc = main([*_CLI, "--dist", "u0=uniform:0.012:0.03", "--json", "-"])
-    cap = capsys.readouterr()
-    assert rc == 0 and json.loads(cap.out)["samples"] == 200 and cap.err == ""
+    rc, out, err = run_cli(capsys, *_CLI, "--dist", "u0=uniform:0.012:0.03", "--json", "-")
+    assert rc == 0 and json.loads(out)["samples"] == 200 and err == ""
 
 
 def test_scheduler_without_dask_exits_7(tmp_path: Path) -> None:
@@ -431,11 +426,8 @@ def test_scheduler_without_dask_exits_7(tmp_path: Path) -> None:
     (fake / "distributed").mkdir(parents=True)
     (fake / "distributed" / "__init__.py").write_text("raise ImportError('no dask here')\n")
     env = {**os.environ, "PYTHONPATH": str(fake)}
-    p = subprocess.run(
-        [sys.executable, "-m", "dockfit", *_CLI, "--dist", "u0=uniform:0.01:0.03",
-         "--scheduler", "tcp://127.0.0.1:8786"],
-        capture_output=True, text=True, env=env, timeout=120,
-    )  # fmt: skip
+    p = dockfit_subprocess(*_CLI, "--dist", "u0=uniform:0.01:0.03",
+                           "--scheduler", "tcp://127.0.0.1:8786", env=env)  # fmt: skip
     assert p.returncode == 7, p.stderr
     assert p.stderr.count("\n") == 1 and "dockfit[dask]" in p.stderr
 

@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 from corpus.make_corpus import CASES, Case
 from helpers.cases import case_param, message_matches
+from helpers.cli import dockfit_subprocess
 from helpers.procs import group_alive
 
 #: Every test here starts subprocesses over the corpus: the slow set (CI runs it).
@@ -141,13 +142,8 @@ def _run(case: Case, corpus: Path, scratch: Path) -> Result:
     env["MPLBACKEND"] = "Agg"
     t0 = time.perf_counter()
     try:
-        p = subprocess.run(
-            [sys.executable, "-m", "dockfit", *case.args(corpus, out_dir)],
-            capture_output=True,
-            text=True,
-            timeout=_LIMITS.get(case.name, TIMEOUT_S),
-            env=env,
-            check=False,
+        p = dockfit_subprocess(
+            *case.args(corpus, out_dir), timeout=_LIMITS.get(case.name, TIMEOUT_S), env=env
         )
     except subprocess.TimeoutExpired as exc:
         err = exc.stderr.decode() if isinstance(exc.stderr, bytes) else (exc.stderr or "")
@@ -187,13 +183,7 @@ def test_no_traceback(case: Case, results: dict[str, Result]) -> None:
 
 def test_debug_shows_traceback(tmp_path: Path) -> None:
     """``--debug`` may show a traceback; the last stderr line is still the one error line."""
-    p = subprocess.run(
-        [sys.executable, "-m", "dockfit", "analyze", str(tmp_path / "none.mcap"), "--debug"],
-        capture_output=True,
-        text=True,
-        timeout=TIMEOUT_S,
-        check=False,
-    )
+    p = dockfit_subprocess("analyze", tmp_path / "none.mcap", "--debug", timeout=TIMEOUT_S)
     assert p.returncode == 4
     assert p.stderr.strip().splitlines()[-1].startswith("dockfit: error: ")
     assert "does not exist" in p.stderr

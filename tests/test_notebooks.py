@@ -20,8 +20,8 @@ from pathlib import Path
 import nbformat
 import nbformat.validator
 import pytest
+from helpers.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 NB_DIR = ROOT / "notebooks"
 PAGES = ROOT / "reports" / "notebooks"
 NOTEBOOKS = sorted(NB_DIR.glob("*.ipynb"))

@@ -7,23 +7,21 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from dockfit.io import open_recording
-from dockfit.pipeline.manifest import read_campaign_manifest
+from helpers.paths import A3_CSV_RUN, README
 
-ROOT = Path(__file__).resolve().parents[1]
+from dockfit.pipeline.manifest import read_campaign_manifest
 
 
 def _toml_blocks() -> list[str]:
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    text = README.read_text(encoding="utf-8")
     section = text[text.index("## Manifests") : text.index("## Design")]
     return re.findall(r"```toml\n(.*?)```", section, flags=re.S)
 
 
-def test_the_csv_run_manifest_example_is_the_bundled_one() -> None:
+def test_the_csv_run_manifest_example_is_the_bundled_one(a3_csv_recording: Any) -> None:
     example = tomllib.loads(_toml_blocks()[0])
-    bundled_path = ROOT / "data/runs/A3_passive_csv/run.toml"
-    assert example == tomllib.loads(bundled_path.read_text(encoding="utf-8"))
-    rec = open_recording(str(bundled_path))
+    assert example == tomllib.loads(A3_CSV_RUN.read_text(encoding="utf-8"))
+    rec = a3_csv_recording  # open_recording of that manifest
     assert rec.params.k_cp == example["k_cp"] and rec.params.p == example["p"]
 
 

@@ -6,6 +6,8 @@ import itertools
 
 import numpy as np
 import pytest
+from helpers.cli import run_cli
+from helpers.params import PAPER_MASS_FLAGS
 from helpers.params import PAPER_MASSES as PAPER
 from hypothesis import HealthCheck, Phase, example, given, settings
 from hypothesis import strategies as st
@@ -360,9 +362,5 @@ def test_extreme_values_are_parameter_errors(over: dict, u0: float, word: str) -
 
 
 def test_extreme_values_on_the_command_line(capsys: pytest.CaptureFixture[str]) -> None:
-    from dockfit.cli import main
-
-    rc = main(["simulate", "--m-c", "23", "--m-t", "15.1", "--m-pt", "0.003", "--k-cp", "1e-300",
-               "--u0", "0.03"])  # fmt: skip
-    err = capsys.readouterr().err
+    rc, _, err = run_cli(capsys, "simulate", *PAPER_MASS_FLAGS, "--k-cp", "1e-300", "--u0", "0.03")
     assert rc == 3 and err.count("\n") == 1 and "k_cp" in err

@@ -8,11 +8,12 @@ stick / slip bookkeeping.
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
 import pytest
+from helpers.cli import cli_json, run_cli
+from helpers.params import PAPER_MASS_FLAGS
 from helpers.params import PAPER_MASSES as MASSES
 from scipy.integrate import solve_ivp
 
@@ -202,13 +203,12 @@ def test_batch_runs_friction_samples_exactly():
 
 
 def test_cli_takes_f_cp_and_refuses_a_negative_one(capsys):
-    base = ["simulate", "--m-c", "23", "--m-t", "15.1", "--m-pt", "0.003", "--k-cp", "220",
-            "--b-c", "0", "--mode", "passive", "--u0", "0.015", "--json", "-"]  # fmt: skip
-    assert main([*base, "--f-cp", "0.08"]) == 0
-    out = json.loads(capsys.readouterr().out)
+    base = ["simulate", *PAPER_MASS_FLAGS, "--k-cp", "220", "--b-c", "0", "--mode", "passive",
+            "--u0", "0.015"]  # fmt: skip
+    out = cli_json(capsys, *base, "--f-cp", "0.08")
     assert out["params"]["f_cp"] == 0.08 and 0.7 < out["restitution"] < 0.85
-    assert main([*base, "--f-cp", "-0.1"]) != 0
-    err = capsys.readouterr().err
+    code, _, err = run_cli(capsys, *base, "--f-cp", "-0.1", "--json", "-")
+    assert code != 0
     assert err.startswith("dockfit: error:") and "f_cp" in err and err.count("\n") == 1
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from helpers.cli import run_cli
 
 from dockfit.cli import main
 from dockfit.errors import ParameterError, UsageError
@@ -111,11 +112,14 @@ def test_cli_csv_and_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
 
 
 def test_cli_errors(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["sweep", "--m-c", "23", "--vary", "nope=1:2:3"]) == 3
-    assert main(["sweep", "--m-c", "23", "--vary", "k_c=1:2"]) == 2
-    assert main(["sweep", "--m-c", "23"]) == 2
-    err = capsys.readouterr().err
-    assert "Traceback" not in err and err.count("dockfit: error:") == 3
+    for argv, code in (
+        (["--vary", "nope=1:2:3"], 3),
+        (["--vary", "k_c=1:2"], 2),
+        ([], 2),
+    ):
+        rc, _, err = run_cli(capsys, "sweep", "--m-c", "23", *argv)
+        assert rc == code, argv
+        assert "Traceback" not in err and err.count("dockfit: error:") == 1, argv
 
 
 def test_eq13_stiffness_follows_u0_in_a_sweep() -> None:
