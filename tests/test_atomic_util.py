@@ -1,4 +1,9 @@
-"""The atomic-write helpers every output goes through."""
+"""The atomic-write helpers every output goes through.
+
+Why this tests an internal: ``dockfit._atomic`` is the Ctrl-C and failure machinery of the
+outputs (write beside, rename, deferring Ctrl-C through ``dockfit._interrupt``) and has no
+public name in src; the commands' side of it is tests/test_atomic.py (real SIGKILLs).
+"""
 
 import os
 

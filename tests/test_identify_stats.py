@@ -1,5 +1,9 @@
 """identify's distribution functions against scipy, and its lmfit-based solver against plain
-scipy least squares and a plain lmfit fit per group."""
+scipy least squares and a plain lmfit fit per group.
+
+Why this tests an internal: ``dockfit.identification._stats`` is a hand-written replacement of
+scipy.stats (the normal and Student-t functions identify needs), held against scipy.stats.
+"""
 
 import numpy as np
 import pytest

@@ -3,6 +3,11 @@
 The traces are the slow two-body mode of §IV sampled exactly (linear spring, and a
 pretensioned spring with its force pedestal), projected on a random sensor axis with a
 bias and white noise; the truth is known in closed form.
+
+Why this imports internals: the pulse models' ends (``dockfit.analysis.pulse.models``'
+``_spring_end``, ``_friction_end``, ``_friction_durations``) are hand-written scalar forms of
+:func:`dockfit.theory.pretensioned_spring_impact`, held against that reference; the fitted
+pulse (public) reports only the posterior of its end, never the closed form itself.
 """
 
 from __future__ import annotations

@@ -1,4 +1,10 @@
-"""Cleaning shared by the loaders: NaN, order, duplicates, gaps, glitches, units."""
+"""Cleaning shared by the loaders: NaN, order, duplicates, gaps, glitches, units.
+
+Why this imports an internal: the cleaning (``dockfit.io._clean.clean_pose`` /
+``clean_wrench``) is tested on series no container can carry (stamps beyond a ROS stamp's
+int32 seconds, exact NaN and duplicate patterns) and has no public name in src; the loaders'
+side of it (zero header stamps, a corrupt message index) goes through ``open_mcap``.
+"""
 
 from __future__ import annotations
 
@@ -111,45 +117,38 @@ def test_wrench_cleaning():
 
 
 def test_zero_header_stamps_fall_back_to_log_time(tmp_path):
-    from mcap.writer import Writer
+    from helpers.cdr import (
+        POSE_STAMPED,
+        WRENCH_STAMPED,
+        encode_pose_stamped,
+        encode_wrench_stamped,
+        stamped,
+        write_cdr_mcap,
+    )
 
-    from dockfit.io import _cdr
     from dockfit.io.mcap_ import open_mcap
-    from dockfit.twin import _cdr_encode
 
     s = _series()
     n = len(s)
     tw = s.t_ns[0] + np.arange(4 * n, dtype=np.int64) * 520_833
-    path = tmp_path / "zero.mcap"
-    with path.open("wb") as fh:
-        w = Writer(fh)
-        w.start(profile="ros2", library="t")
-        sid = w.register_schema(
-            _cdr.POSE_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED].encode()
-        )
-        wid = w.register_schema(
-            _cdr.WRENCH_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.WRENCH_STAMPED].encode()
-        )
-        for topic in ("/chaser", "/target"):
-            ch = w.register_channel(topic, "cdr", sid)
-            msgs = _cdr_encode.encode_pose_stamped(np.zeros(n, np.int64), s.position_m, None, "lab")
-            for t, m in zip(s.t_ns.tolist(), msgs, strict=True):
-                w.add_message(ch, log_time=t, publish_time=t, data=m)
-        ch = w.register_channel("/ft", "cdr", wid)
-        z = np.zeros((4 * n, 3))
-        wrench = _cdr_encode.encode_wrench_stamped(tw, z, z, "ft")
-        for t, m in zip(tw.tolist(), wrench, strict=True):
-            w.add_message(ch, log_time=t, publish_time=t, data=m)
-        w.finish()
+    poses = stamped(s.t_ns, encode_pose_stamped(np.zeros(n, np.int64), s.position_m, None, "lab"))
+    z = np.zeros((4 * n, 3))
+    path = write_cdr_mcap(
+        tmp_path / "zero.mcap",
+        [
+            ("/chaser", POSE_STAMPED, poses),
+            ("/target", POSE_STAMPED, poses),
+            ("/ft", WRENCH_STAMPED, stamped(tw, encode_wrench_stamped(tw, z, z, "ft"))),
+        ],
+    )
     rec = open_mcap(path)
     np.testing.assert_array_equal(rec.chaser.t_ns, s.t_ns)
     assert any("header stamps are all zero" in x for x in rec.warnings)
 
 
 def test_corrupt_message_index_falls_back_to_walking(tmp_path):
-    import os
+    from mcap.reader import make_reader
 
-    from dockfit.io import _mcap_fast as fast
     from dockfit.io.mcap_ import open_mcap
     from dockfit.params import Params
     from dockfit.twin.mcap_writer import write_mcap
@@ -166,10 +165,9 @@ def test_corrupt_message_index_falls_back_to_walking(tmp_path):
     path = write_mcap(tw, tmp_path / "idx.mcap", chunk_size=64 * 1024)
     full = open_mcap(path)
     with open(path, "rb") as f:
-        cat = fast.read_catalog(f, os.path.getsize(path), "x")
-    c = cat.chunks[1]
+        c = make_reader(f).get_summary().chunk_indexes[1]  # the mcap package's reading
     data = bytearray(path.read_bytes())
-    ioff = next(iter(c.index_offsets.values()))
+    ioff = next(iter(c.message_index_offsets.values()))
     # corrupt the first offset entry of one message index record
     data[ioff + 15 + 8] ^= 0x5A
     bad = tmp_path / "idx_bad.mcap"

@@ -1,4 +1,9 @@
-"""Property-based tests (hypothesis) of the CSV, manifest TOML and MCAP record parsers."""
+"""Property-based tests (hypothesis) of the CSV, manifest TOML and MCAP record parsers.
+
+Why this imports internals: the CDR wire format itself, ``dockfit.io._cdr``'s layout walker on
+arbitrary bytes and the twin's bulk CDR encoder (``dockfit.twin._cdr_encode``) held against
+mcap_ros2's decoder, and random valid MCAP files made with that encoder.
+"""
 
 from __future__ import annotations
 
@@ -208,7 +213,15 @@ def test_cdr_encoders_round_trip_through_mcap_ros2(secs, vals):
     st.integers(0, 2**31),
 )
 def test_random_valid_mcap_round_trips(n, compression, chunk_size, frame_a, frame_b, seed):
-    """Any chunking, compression and frame-id length (CDR alignment) decodes exactly."""
+    """Any chunking, compression and frame-id length (CDR alignment) decodes exactly (the
+    messages from the tests' own encoder, helpers.cdr)."""
+    from helpers.cdr import (
+        POSE_STAMPED,
+        WRENCH_STAMPED,
+        encode_pose_stamped,
+        encode_wrench_stamped,
+        msgdef,
+    )
     from mcap.writer import CompressionType, Writer
 
     from dockfit.io.mcap_ import open_mcap
@@ -229,18 +242,14 @@ def test_random_valid_mcap_round_trips(n, compression, chunk_size, frame_a, fram
         with path.open("wb") as fh:
             w = Writer(fh, chunk_size=chunk_size, compression=comp[compression])
             w.start(profile="ros2", library="hypothesis")
-            sp = w.register_schema(
-                _cdr.POSE_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.POSE_STAMPED].encode()
-            )
-            sw = w.register_schema(
-                _cdr.WRENCH_STAMPED, "ros2msg", _cdr.ROS2_MSGDEFS[_cdr.WRENCH_STAMPED].encode()
-            )
+            sp = w.register_schema(POSE_STAMPED, "ros2msg", msgdef(POSE_STAMPED).encode())
+            sw = w.register_schema(WRENCH_STAMPED, "ros2msg", msgdef(WRENCH_STAMPED).encode())
             cc = w.register_channel("/x/Chaser", "cdr", sp)
             ct = w.register_channel("/x/target_pose", "cdr", sp)
             cw = w.register_channel("/ft", "cdr", sw)
-            mc = _cdr_encode.encode_pose_stamped(t, pos[0], quat, frame_a)
-            mt = _cdr_encode.encode_pose_stamped(t, pos[1], quat, frame_b)
-            mw = _cdr_encode.encode_wrench_stamped(tw, force, torque, frame_b)
+            mc = encode_pose_stamped(t, pos[0], quat, frame_a)
+            mt = encode_pose_stamped(t, pos[1], quat, frame_b)
+            mw = encode_wrench_stamped(tw, force, torque, frame_b)
             ev = sorted(
                 [(x, 0, i) for i, x in enumerate(t.tolist())]
                 + [(x, 1, i) for i, x in enumerate(t.tolist())]

@@ -4,6 +4,9 @@ Each bag holds the twin run of :func:`helpers.writers.base_twin` (plus topics of
 a ``/tf_static`` frame); ``dockfit analyze --json`` on it must give the numbers of the
 twin's own MCAP recording of the same run (to 1e-9), with the parameters from the bag's
 ``custom_data``.
+
+Why this imports an internal: ``dockfit.io._sqlite_pages.read_messages`` is a hand-written
+reader of the SQLite file format (a wire-format decoder), held against sqlite3 itself.
 """
 
 from __future__ import annotations

@@ -1,4 +1,9 @@
-"""Property tests of the wire-level decoders: ROS 1 / CDR layouts, SQLite varints."""
+"""Property tests of the wire-level decoders: ROS 1 / CDR layouts, SQLite varints.
+
+Why this tests internals: the wire-format decoders (``dockfit.io._cdr``'s layout walker,
+``dockfit.io._sqlite_pages``' varints and big-endian integers) are checked on the bytes
+themselves, which no public name exposes.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,8 @@
-"""The hand-written optimisers (root finder, 1-D minimiser, Levenberg-Marquardt) against scipy's."""
+"""The hand-written optimisers (root finder, 1-D minimiser, Levenberg-Marquardt) against scipy's.
+
+Why this tests an internal: ``dockfit._optimize`` replaces scipy.optimize in the fits; the
+replacement itself is held against the library it replaces.
+"""
 
 import math
 

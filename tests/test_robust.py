@@ -1,4 +1,8 @@
-"""The robust sigma (scaled MAD) against scipy's and against the expression it replaced."""
+"""The robust sigma (scaled MAD) against scipy's and against the expression it replaced.
+
+Why this tests an internal: ``dockfit._robust.mad_sigma`` is a hand-written replacement of
+scipy.stats.median_abs_deviation, held against it.
+"""
 
 import numpy as np
 import pytest
