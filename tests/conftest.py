@@ -13,11 +13,13 @@ Every failure found that way is kept as an explicit ``@example`` beside its test
 Fixtures
 --------
 Session-scoped where they are expensive to make and no test changes them (treat them as
-read-only): the loader tests' shared twin run as the twin's own MCAP, its recording and its
-``analyze --json`` object; the bundled runs; the paper campaign's identifications and its
-``dockfit report`` folder; the corpus of bad inputs. Function-scoped where a test may change
-what it gets (the paper campaign). Module-scoped: ``folder``, one scratch folder per test
-module. Plain helpers (paths, the CLI, comparisons, writers) are in ``tests/helpers/``.
+read-only; the recordings' arrays are made read-only): the loader tests' shared twin run as
+the twin's own MCAP, its recording and its ``analyze --json`` object; the bundled runs; the
+paper campaign's identifications, its ``identify --json`` file and its ``dockfit report``
+folder; the corpus of bad inputs. Function-scoped where a test may change what it gets (the
+paper campaign, its Report) and for ``rich_bars`` (rich's progress bars recorded, not
+drawn). Module-scoped: ``folder``, one scratch folder per test module. Plain helpers (paths,
+the CLI, comparisons, writers) are in ``tests/helpers/``.
 """
 
 from __future__ import annotations
@@ -51,6 +53,16 @@ settings.register_profile(
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
+def _read_only(rec: Any) -> Any:
+    """A shared recording with its arrays made read-only: a test that writes into them fails
+    instead of changing what the tests after it see."""
+    for series in (rec.chaser, rec.target, rec.wrench):
+        for value in vars(series).values():
+            if hasattr(value, "flags"):
+                value.flags.writeable = False
+    return rec
+
+
 # ---------------------------------------------------------------------------------------
 # scratch
 
@@ -80,7 +92,7 @@ def base_twin_recording(base_twin_mcap: Path) -> Any:
     """:func:`dockfit.io.open_recording` of :func:`base_twin_mcap` (read-only)."""
     from dockfit.io import open_recording
 
-    return open_recording(str(base_twin_mcap))
+    return _read_only(open_recording(str(base_twin_mcap)))
 
 
 @pytest.fixture(scope="session")
@@ -100,7 +112,7 @@ def a3_recording() -> Any:
     """The bundled MCAP run of case A-3, opened (read-only)."""
     from dockfit.io import open_recording
 
-    return open_recording(str(A3_MCAP))
+    return _read_only(open_recording(str(A3_MCAP)))
 
 
 @pytest.fixture(scope="session")
@@ -108,7 +120,7 @@ def a3_csv_recording() -> Any:
     """The bundled CSV run of case A-3, opened (read-only)."""
     from dockfit.io import open_recording
 
-    return open_recording(str(A3_CSV_RUN))
+    return _read_only(open_recording(str(A3_CSV_RUN)))
 
 
 # ---------------------------------------------------------------------------------------
