@@ -15,7 +15,6 @@ from helpers.paths import PAPER_CAMPAIGN, ROOT
 pytestmark = pytest.mark.slow
 
 
-
 def test_plain_install_writes_html_and_a_valid_pdf(tmp_path: Path) -> None:
     src = tmp_path / "src"
     shutil.copytree(

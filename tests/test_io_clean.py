@@ -31,7 +31,6 @@ def _cwrench(raw, what, sink):
     return out
 
 
-
 def _series(n=2000, hz=480.0, v=0.03, seed=0):
     rng = np.random.default_rng(seed)
     t = np.round(np.arange(n) / hz * 1e9).astype(np.int64) + 10**18
