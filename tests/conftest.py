@@ -136,15 +136,6 @@ def paper_campaign() -> Any:
 
 
 @pytest.fixture(scope="session")
-def paper_identified() -> Any:
-    """``identify_campaign(paper, cv=False)``: the fit alone (read-only)."""
-    from dockfit.identification import identify_campaign
-    from dockfit.pipeline.manifest import load_campaign
-
-    return identify_campaign(load_campaign(PAPER_CAMPAIGN), cv=False)
-
-
-@pytest.fixture(scope="session")
 def paper_identified_unsimulated() -> Any:
     """``identify_campaign(paper, simulate=False)``: cross-validated, no simulated round
     trip; what ``build_report(paper, simulate=False)`` identifies (read-only)."""
@@ -162,35 +153,6 @@ def paper_identified_full() -> Any:
     from dockfit.pipeline.manifest import load_campaign
 
     return identify_campaign(load_campaign(PAPER_CAMPAIGN))
-
-
-@pytest.fixture(scope="session")
-def paper_identify_json(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The file ``dockfit identify data/paper/campaign.csv --json FILE`` writes (read-only)."""
-    import contextlib
-    import io
-
-    from dockfit.cli import main
-
-    out = tmp_path_factory.mktemp("paper_identify") / "identified.json"
-    with contextlib.redirect_stdout(io.StringIO()):
-        assert main(["identify", str(PAPER_CAMPAIGN), "--json", str(out)]) == 0
-    return out
-
-
-@pytest.fixture
-def paper_report(paper_identified_unsimulated: Any) -> Any:
-    """``build_report(paper, figures=False, simulate=False)``, a fresh Report (a test may
-    change it or write it), from the shared identification."""
-    from dockfit.pipeline.manifest import load_campaign
-    from dockfit.report.builder import build_report
-
-    return build_report(
-        load_campaign(PAPER_CAMPAIGN),
-        result=paper_identified_unsimulated,
-        figures=False,
-        simulate=False,
-    )
 
 
 @pytest.fixture(scope="session")

@@ -13,11 +13,32 @@ from helpers.paths import PAPER_CAMPAIGN
 from dockfit import theory as T
 from dockfit.campaign import campaign_from_rows
 from dockfit.identification import cross_validate, identify_campaign
+from dockfit.pipeline.manifest import load_campaign
 from dockfit.twin.campaign import PAPER_DESIGN, make_twin_campaign
 
 P_TRUE = {130.0: 0.002, 220.0: 0.001, 270.0: 0.0012}
 B_TRUE = {130.0: 3.0, 220.0: 6.0, 270.0: 5.0}
 D_TRUE = 0.0103
+
+
+@pytest.fixture(scope="module")
+def paper_identified():
+    """``identify_campaign(paper, cv=False)``: the fit alone (read-only)."""
+    return identify_campaign(load_campaign(PAPER_CAMPAIGN), cv=False)
+
+
+@pytest.fixture(scope="module")
+def paper_identify_json(tmp_path_factory):
+    """The file ``dockfit identify data/paper/campaign.csv --json FILE`` writes (read-only)."""
+    import contextlib
+    import io
+
+    from dockfit.cli import main
+
+    out = tmp_path_factory.mktemp("paper_identify") / "identified.json"
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["identify", str(PAPER_CAMPAIGN), "--json", str(out)]) == 0
+    return out
 
 
 def _covered(est, truth, k=2.0):

@@ -56,6 +56,15 @@ class _Collect(html.parser.HTMLParser):
         self.text.append(data)
 
 
+@pytest.fixture
+def paper_report(paper_identified_unsimulated):
+    """``build_report(paper, figures=False, simulate=False)``, a fresh Report (a test may
+    change it or write it), from the shared identification."""
+    return build_report(
+        load_campaign(PAPER), result=paper_identified_unsimulated, figures=False, simulate=False
+    )
+
+
 def test_report_files(paper_report_dir):
     for t in (*TABLES, "ours_vs_printed"):
         assert (paper_report_dir / f"{t}.csv").is_file(), t
