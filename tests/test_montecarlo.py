@@ -5,13 +5,14 @@ from __future__ import annotations
 import json
 import math
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from helpers.cli import dockfit_subprocess, run_cli
+from helpers.params import PAPER_MASS_FLAGS
+from helpers.params import WORKED_EXAMPLE as BASE
 
 import dockfit
 from dockfit.cli import main
@@ -24,7 +25,6 @@ from dockfit.probability.identified import IdentifiedDistribution
 from dockfit.probability.sketch import ALPHA, LogSketch, wilson_interval
 from dockfit.sim import simulate
 
-BASE = Params(m_c=23.0, m_t=15.1, m_pt=0.003, k_c=147.0, d_dc=0.0103, t_d=1.5)
 NAMES = (*BASE.to_dict(), "u0", "k_f", "b_f", "m_f")
 
 
@@ -239,12 +239,11 @@ def identified_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
     A fourth spring, whose damping the campaign could not determine, is appended by hand
     (the shape identify gives a "not identifiable" parameter) to test that refusal.
     """
-    from dockfit._jsonutil import to_jsonable
     from dockfit.identification import identify_campaign
     from dockfit.twin.campaign import make_twin_campaign
 
     camp = make_twin_campaign(p=P_TRUE, b_c=B_TRUE, d_dc=D_TRUE, seed=1)
-    d = to_jsonable(identify_campaign(camp, cv=False).to_dict())
+    d = json.loads(json.dumps(identify_campaign(camp, cv=False).to_dict(), allow_nan=False))
     springs = list(d["springs"])
     springs.append({"k_cp": 500.0, "p": 0.002, "p_stderr": 0.0002, "p_status": "identified",
                     "b_c": None, "b_c_stderr": None, "b_c_status": "not identifiable",
@@ -355,16 +354,14 @@ _CLI = ["montecarlo", "--m-c", "23", "--m-t", "15.1", "--m-pt", "0.003", "--k-c"
 def test_bad_input_is_one_line(
     extra: list[str], code: int, word: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    rc = main([*_CLI, *extra])
-    err = capsys.readouterr().err
+    rc, _, err = run_cli(capsys, *_CLI, *extra)
     assert rc == code, err
     assert err.count("\n") == 1 and err.startswith("dockfit: error:") and word in err, err
 
 
 def test_missing_t_d_is_a_parameter_error(capsys: pytest.CaptureFixture[str]) -> None:
-    rc = main(["montecarlo", "--m-c", "23", "--m-t", "15.1", "--m-pt", "0.003", "--k-c", "147",
-               "--d-dc", "0.0103", "--dist", "u0=uniform:0.01:0.03"])  # fmt: skip
-    err = capsys.readouterr().err
+    rc, _, err = run_cli(capsys, "montecarlo", *PAPER_MASS_FLAGS, "--k-c", "147", "--d-dc", "0.0103",
+                         "--dist", "u0=uniform:0.01:0.03")  # fmt: skip
     assert rc == 3 and "t_d" in err and err.count("\n") == 1
 
 
@@ -387,8 +384,7 @@ def test_identified_file_errors(
     shape.write_text(json.dumps({"cases": []}))
     cases.append(([str(shape), "--k-cp", "130"], 4, "springs"))
     for extra, code, word in cases:
-        rc = main([*args, *extra])
-        err = capsys.readouterr().err
+        rc, _, err = run_cli(capsys, *args, *extra)
         assert rc == code and word in err and err.count("\n") == 1, (extra, err)
     # a not-identifiable damping given by a flag is fine
     rc = main(
@@ -421,10 +417,8 @@ def test_cli_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     d = json.loads((tmp_path / "r.json").read_text())
     assert len(d["rows"]) == 3 and d["samples"] == 200 and isinstance(d["target_met"], list)
     # JSON on stdout: one object and nothing else; no progress bar on a non-terminal
-    capsys.readouterr()
-    rc = main([*_CLI, "--dist", "u0=uniform:0.012:0.03", "--json", "-"])
-    cap = capsys.readouterr()
-    assert rc == 0 and json.loads(cap.out)["samples"] == 200 and cap.err == ""
+    rc, out, err = run_cli(capsys, *_CLI, "--dist", "u0=uniform:0.012:0.03", "--json", "-")
+    assert rc == 0 and json.loads(out)["samples"] == 200 and err == ""
 
 
 def test_scheduler_without_dask_exits_7(tmp_path: Path) -> None:
@@ -432,11 +426,8 @@ def test_scheduler_without_dask_exits_7(tmp_path: Path) -> None:
     (fake / "distributed").mkdir(parents=True)
     (fake / "distributed" / "__init__.py").write_text("raise ImportError('no dask here')\n")
     env = {**os.environ, "PYTHONPATH": str(fake)}
-    p = subprocess.run(
-        [sys.executable, "-m", "dockfit", *_CLI, "--dist", "u0=uniform:0.01:0.03",
-         "--scheduler", "tcp://127.0.0.1:8786"],
-        capture_output=True, text=True, env=env, timeout=120,
-    )  # fmt: skip
+    p = dockfit_subprocess(*_CLI, "--dist", "u0=uniform:0.01:0.03",
+                           "--scheduler", "tcp://127.0.0.1:8786", env=env)  # fmt: skip
     assert p.returncode == 7, p.stderr
     assert p.stderr.count("\n") == 1 and "dockfit[dask]" in p.stderr
 

@@ -6,6 +6,9 @@ import itertools
 
 import numpy as np
 import pytest
+from helpers.cli import run_cli
+from helpers.params import PAPER_MASS_FLAGS
+from helpers.params import PAPER_MASSES as PAPER
 from hypothesis import HealthCheck, Phase, example, given, settings
 from hypothesis import strategies as st
 
@@ -15,8 +18,6 @@ from dockfit.params import Params
 from dockfit.sim import simulate
 from dockfit.sim.core import resolve_model, run_exact
 from dockfit.sim.reference import IvpTrajectory, run_ivp
-
-PAPER = dict(m_c=23.0, m_t=15.1, m_pt=0.003)
 
 CONFIGS = [
     (Params(**PAPER, k_c=147.0), 0.038, "impedance"),
@@ -361,9 +362,5 @@ def test_extreme_values_are_parameter_errors(over: dict, u0: float, word: str) -
 
 
 def test_extreme_values_on_the_command_line(capsys: pytest.CaptureFixture[str]) -> None:
-    from dockfit.cli import main
-
-    rc = main(["simulate", "--m-c", "23", "--m-t", "15.1", "--m-pt", "0.003", "--k-cp", "1e-300",
-               "--u0", "0.03"])  # fmt: skip
-    err = capsys.readouterr().err
+    rc, _, err = run_cli(capsys, "simulate", *PAPER_MASS_FLAGS, "--k-cp", "1e-300", "--u0", "0.03")
     assert rc == 3 and err.count("\n") == 1 and "k_cp" in err
