@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from dockfit.report._numbers import STABLE_DIGITS, stable, stable_frame
+from dockfit.report.rounding import STABLE_DIGITS, stable, stable_frame
 
 ROOT = Path(__file__).resolve().parents[1]
 

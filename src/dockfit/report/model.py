@@ -41,7 +41,7 @@ class ReportTable:
     caption: str = ""
 
     def __post_init__(self) -> None:
-        from dockfit.report._numbers import stable_frame
+        from dockfit.report.rounding import stable_frame
 
         self.frame = stable_frame(self.frame)
 
@@ -142,7 +142,7 @@ class Report:
         dict
             JSON-able (``source, d_dc, ..., tables, figures, warnings``).
         """
-        from dockfit.report._numbers import stable
+        from dockfit.report.rounding import stable
 
         out: dict[str, Any] = stable({**self.summary, "warnings": self.warnings})
         return out
