@@ -23,7 +23,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 def main() -> int:
     """Write every layout, read it with mcap's reader, print the failures."""
-    from io_writers import base_twin, twin_streams, write_mcap_official
+    from helpers.writers import base_twin, twin_streams, write_mcap_official
     from mcap.reader import make_reader
     from test_io_layouts import DEFAULT, LAYOUTS
 
