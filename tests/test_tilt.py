@@ -92,17 +92,34 @@ def test_level_twin_reports_no_tilt(seed):
     assert "table acceleration" in res.fit_report()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known gap (#24): a post-impact drag cuts the straight-line windows by curvature; "
-    "the window's own-acceleration test catches it in some runs (named, own parabola) but not "
-    "in this one, where the Target's velocity after the impact is 14 sigma off",
-)
-def test_drag_is_named_and_widened():
-    truth, d, _ = _run((0.0, 0.0), seed=41, u0=0.035, drag=0.05)
-    assert any("neither in a straight line" in w or "structure" in w for w in d["warnings"])
-    for k in ("xdot_c_f", "xdot_t_f"):
-        assert abs(d[k] - truth[k]) < 4 * d["stderr"][k], (k, d[k], truth[k], d["stderr"][k])
+DRAGS = [
+    # (table acceleration, drag 1/s, u0 m/s, seed)
+    ((0.0, 0.0), 0.05, 0.035, 41),  # the old xfail: xdot_t_f was 14 sigma off, no warning
+    ((0.0, 0.0), 0.01, 0.03, 45),
+    ((0.0, 0.0), 0.1, 0.02, 43),
+    ((2e-4, 0.0), 0.05, 0.03, 44),
+    ((-1e-4, 1.5e-4), 0.02, 0.025, 46),
+]
+
+
+@pytest.mark.parametrize(("acc", "drag", "u0", "seed"), DRAGS)
+def test_drag_is_named_and_modelled(acc, drag, u0, seed):
+    truth, d, res = _run(acc, seed=seed, u0=u0, drag=drag)
+    named = [w for w in d["warnings"] if "decelerates on its own after the impact" in w]
+    # both bodies move after the impact, so both are slowed and both are named
+    assert any(w.startswith("the Target") for w in named), d["warnings"]
+    assert any(w.startswith("the Chaser") for w in named), d["warnings"]
+    # the decelerating fit finds the twin's drag rate on the faster body
+    assert res.target.post.fit.drag_per_s == pytest.approx(drag, rel=0.25)
+    for k in VEL:
+        err = d[k] - truth[k]
+        assert abs(err) < 3 * d["stderr"][k], (k, err, d["stderr"][k])
+        assert abs(err) < max(0.01 * abs(truth[k]), 1e-4), (k, d[k], truth[k])
+    # a drag is no tilt: the table's acceleration is that of the twin (or not significant)
+    ta = d["table_accel"]
+    assert ta["significant"] is (acc != (0.0, 0.0))
+    for key, true in zip(("along", "across"), acc, strict=True):
+        assert abs(ta[key] - true) < 4 * ta["stderr"][key] + 1e-6, (key, ta[key], true)
 
 
 def test_table_accel_config_is_checked():

@@ -39,6 +39,7 @@ __all__ = [
     "Window",
     "approach_axis",
     "body_velocities",
+    "fit_drag",
     "fit_line",
     "fit_shared_accel",
     "lateral_axis",
@@ -86,6 +87,13 @@ class LineFit:
         ``slope`` is the velocity at ``t_ref``.
     accel_stderr : float
         Its standard error, m/s² (0 for a straight line).
+    drag_per_s : float
+        Rate ``k`` of a velocity-proportional deceleration of the body's own, 1/s (0: none).
+        With it the model is ``intercept + slope * (1 - exp(-k dt)) / k + accel * dt**2 / 2``
+        (``dt = t - t_ref``): ``slope`` is still the velocity at ``t_ref``, decaying as
+        ``exp(-k dt)``, and ``accel`` the table's acceleration.
+    drag_stderr : float
+        Its standard error, 1/s.
     """
 
     slope: float
@@ -101,9 +109,11 @@ class LineFit:
     rho: float = 0.0
     accel: float = 0.0
     accel_stderr: float = 0.0
+    drag_per_s: float = 0.0
+    drag_stderr: float = 0.0
 
     def __call__(self, t: FloatArray | float) -> FloatArray:
-        """Evaluate the line (the parabola when ``accel`` is not zero).
+        """Evaluate the line (the parabola when ``accel`` is not zero, with the drag).
 
         Parameters
         ----------
@@ -116,7 +126,11 @@ class LineFit:
             Positions, m.
         """
         dt = np.asarray(t, dtype=float) - self.t_ref
-        return np.asarray(self.intercept + self.slope * dt + 0.5 * self.accel * dt * dt)
+        return np.asarray(
+            self.intercept
+            + self.slope * _drag_path(dt, self.drag_per_s)
+            + 0.5 * self.accel * dt * dt
+        )
 
     def velocity(self, t: float) -> float:
         """Velocity of the model at ``t``.
@@ -129,9 +143,144 @@ class LineFit:
         Returns
         -------
         float
-            ``slope + accel * (t - t_ref)``, m/s.
+            ``slope + accel * (t - t_ref)``, m/s (``slope * exp(-k (t - t_ref))`` in place of
+            ``slope`` with a drag ``k``).
         """
-        return float(self.slope + self.accel * (t - self.t_ref))
+        dt = t - self.t_ref
+        return float(self.slope * math.exp(-self.drag_per_s * dt) + self.accel * dt)
+
+
+def _drag_path(dt: FloatArray, k: float) -> FloatArray:
+    """``(1 - exp(-k dt)) / k``: the path per unit initial velocity under a drag ``k`` (1/s)."""
+    if k == 0.0:
+        return dt
+    return np.asarray(-np.expm1(-k * dt) / k)
+
+
+def _drag_path_dk(dt: FloatArray, k: float) -> FloatArray:
+    """Derivative of :func:`_drag_path` with respect to ``k``."""
+    if abs(k) < 1e-9:
+        return np.asarray(-0.5 * dt * dt + k * dt**3 / 3.0)
+    e = np.exp(-k * dt)
+    return np.asarray((k * dt * e + np.expm1(-k * dt)) / (k * k))
+
+
+def fit_drag(
+    t: FloatArray,
+    s: FloatArray,
+    anchor: float,
+    *,
+    accel: float = 0.0,
+    accel_stderr: float = 0.0,
+    k_guess: float = 0.0,
+    clip: float = 4.0,
+) -> LineFit:
+    """A free flight that slows in proportion to its velocity: ``v(t) = v0 exp(-k (t - anchor))``.
+
+    Least squares of ``s = p + v0 (1 - exp(-k dt)) / k + accel dt**2 / 2`` (``dt = t -
+    anchor``; ``accel`` the table's, fixed): ``p`` and ``v0`` linear, ``k`` by a profile
+    search. The standard errors come from the linearised model, inflated for serially
+    correlated residuals, with the uncertainty of ``accel`` added.
+
+    Parameters
+    ----------
+    t, s : ndarray
+        The window's samples: times (s) and positions (m).
+    anchor : float
+        The instant of the velocity wanted (the impact's end), s.
+    accel, accel_stderr : float, optional
+        The table's acceleration and its standard error, m/s².
+    k_guess : float, optional
+        A first guess of the drag rate, 1/s.
+    clip : float, optional
+        Residuals beyond ``clip`` robust sigmas are dropped (once).
+
+    Returns
+    -------
+    LineFit
+        ``slope`` the velocity at ``anchor``, ``drag_per_s`` the rate ``k``, ``accel`` the
+        table's acceleration.
+
+    Raises
+    ------
+    AnalysisError
+        With fewer than 8 usable samples.
+    """
+    t = np.asarray(t, dtype=float)
+    s = np.asarray(s, dtype=float)
+    keep = np.isfinite(t) & np.isfinite(s)
+    if int(keep.sum()) < 8:
+        raise AnalysisError("too few samples in a free-flight window for a drag fit")
+    dt_all = t - anchor
+    y_all = s - 0.5 * accel * dt_all * dt_all
+    span = max(float(dt_all[keep].max()), 1e-6)
+
+    def solve(k: float, m: NDArray[np.bool_]) -> tuple[float, FloatArray]:
+        A = np.stack([np.ones(int(m.sum())), _drag_path(dt_all[m], k)], axis=1)
+        c, *_ = np.linalg.lstsq(A, y_all[m], rcond=None)
+        r = y_all[m] - A @ c
+        return float(r @ r), np.asarray(c, dtype=float)
+
+    def best_k(m: NDArray[np.bool_]) -> float:
+        hi = max(5.0 * abs(k_guess), 0.5 / span, 1e-3)
+        grid = np.linspace(-0.2 * hi, hi, 41)
+        rss = [solve(float(k), m)[0] for k in grid]
+        j = int(np.argmin(rss))
+        lo_k, hi_k = float(grid[max(j - 1, 0)]), float(grid[min(j + 1, grid.size - 1)])
+        g = (math.sqrt(5.0) - 1.0) / 2.0
+        a_, b_ = lo_k, hi_k
+        for _ in range(40):
+            c1, c2 = b_ - g * (b_ - a_), a_ + g * (b_ - a_)
+            if solve(c1, m)[0] < solve(c2, m)[0]:
+                b_ = c2
+            else:
+                a_ = c1
+        return 0.5 * (a_ + b_)
+
+    k = best_k(keep)
+    _, c = solve(k, keep)
+    r = y_all - c[0] - c[1] * _drag_path(dt_all, k)
+    sg = mad_sigma(r[keep])
+    if sg > 0:
+        new = keep & (np.abs(r) <= clip * sg)
+        if int(new.sum()) >= 8 and not np.array_equal(new, keep):
+            keep = new
+            k = best_k(keep)
+            _, c = solve(k, keep)
+    dt = dt_all[keep]
+    J = np.stack([np.ones(dt.size), _drag_path(dt, k), c[1] * _drag_path_dk(dt, k)], axis=1)
+    r = y_all[keep] - c[0] - c[1] * _drag_path(dt, k)
+    nu = max(r.size - 3, 1)
+    s2 = float(r @ r) / nu
+    rho = 0.0
+    if r.size > 10:
+        rc = r - r.mean()
+        den = float(rc @ rc)
+        rho = float((rc[1:] * rc[:-1]).sum() / den) if den > 0 else 0.0
+    infl2 = (1 + rho) / (1 - rho) if 0 < rho < 0.99 else (100.0 if rho >= 0.99 else 1.0)
+    G = np.linalg.pinv(J.T @ J)
+    cov = G * s2 * infl2
+    # the table's acceleration is fixed in the fit: its uncertainty moves the parameters by
+    # the least-squares response to a change of it
+    sens = G @ (J.T @ (-0.5 * dt * dt))
+    cov = cov + np.outer(sens, sens) * accel_stderr**2
+    return LineFit(
+        slope=float(c[1]),
+        slope_stderr=math.sqrt(max(float(cov[1, 1]), 0.0)),
+        intercept=float(c[0]),
+        intercept_stderr=math.sqrt(max(float(cov[0, 0]), 0.0)),
+        t_ref=float(anchor),
+        sigma=math.sqrt(s2),
+        n_used=int(keep.sum()),
+        n_total=int(t.size),
+        t_start=float(np.nanmin(t)),
+        t_end=float(np.nanmax(t)),
+        rho=rho,
+        accel=float(accel),
+        accel_stderr=float(accel_stderr),
+        drag_per_s=float(k),
+        drag_stderr=math.sqrt(max(float(cov[2, 2]), 0.0)),
+    )
 
 
 @dataclass(frozen=True)

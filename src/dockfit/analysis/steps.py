@@ -47,6 +47,7 @@ from dockfit.analysis.kinematics import (
     Window,
     approach_axis,
     body_velocities,
+    fit_drag,
     fit_shared_accel,
     lateral_axis,
     usable_pose_mask,
@@ -279,11 +280,19 @@ def _fit_motion(
     # windows stop where a curvature shows, so they under-estimate it); then
     # the windows grow while the motion is the table's parabola (a straight line of the
     # positions less the acceleration's share), until the acceleration and the windows agree
-    along, _, _ = _table_accel(windows(0.0, parabola=True), bodies, lateral, clock)
+    par = windows(0.0, parabola=True)
+    dragged = _own_decelerations(par, clock)
+    if dragged:
+        # a body with an acceleration of its own after the impact (a drag) says nothing of
+        # the table: its post-impact window leaves the shared fit
+        kin = line_kin = _with_own_posts(line_kin, par, dragged, clock)
+        along, across, tilt = _table_accel(kin, bodies, lateral, clock, dragged)
+        line_fit = (along, across, tilt)
+    along, _, _ = _table_accel(par, bodies, lateral, clock, dragged)
     for _ in range(MAX_TILT_ITER):
         kin = windows(along.accel)
         prev = along.accel
-        along, across, tilt = _table_accel(kin, bodies, lateral, clock)
+        along, across, tilt = _table_accel(kin, bodies, lateral, clock, dragged)
         if abs(along.accel - prev) < 0.2 * max(along.accel_stderr, 1e-12):
             break
     if not tilt.significant:
@@ -296,13 +305,18 @@ def _fit_motion(
             "the axis in free flight); the velocities are those of the parabolas at the "
             "impact instants"
         )
-        fits = along.fits
+        fits = iter(along.fits)
         kin = [
             dataclasses.replace(
-                k, pre=_with_fit(k.pre, fits[2 * i]), post=_with_fit(k.post, fits[2 * i + 1])
+                k,
+                pre=_with_fit(k.pre, next(fits)),
+                post=k.post if i in dragged else _with_fit(k.post, next(fits)),
             )
             for i, k in enumerate(kin)
         ]
+    if dragged:
+        acc = (along.accel, along.accel_stderr) if tilt.significant else (0.0, 0.0)
+        kin = _with_own_posts(kin, par, dragged, clock, acc)
     kin = [
         _checked_windows(k, name, clock) for k, name in zip(kin, ("Chaser", "Target"), strict=True)
     ]
@@ -328,18 +342,24 @@ def _table_accel(
     bodies: tuple[tuple[FloatArray, FloatArray], ...],
     lateral: FloatArray,
     clock: _Clock,
+    dragged: dict[int, float] | None = None,
 ) -> tuple[SharedAccelFit, SharedAccelFit, TableAccel]:
     """The acceleration the four free-flight windows share, along and across the axis.
 
     Nested models: straight lines (8 parameters) against lines with one common
     acceleration (9), in each direction; the two drops in chi-square add to a 2-dof
-    chi-square on a level table, compared with :data:`TILT_CHI2`.
+    chi-square on a level table, compared with :data:`TILT_CHI2`. The post-impact windows
+    of the bodies in ``dragged`` (0: Chaser, 1: Target), which accelerate on their own,
+    are left out.
     """
     seg_al: list[tuple[FloatArray, FloatArray, float]] = []
     seg_ac: list[tuple[FloatArray, FloatArray, float]] = []
-    for k, (_t, pos) in zip(kin, bodies, strict=True):
+    for i, (k, (_t, pos)) in enumerate(zip(kin, bodies, strict=True)):
         s_lat = (pos - pos.mean(axis=0)) @ lateral
-        for w, anchor in ((k.pre, clock.contact_start), (k.post, clock.contact_end)):
+        sides = [(k.pre, clock.contact_start)]
+        if not dragged or i not in dragged:
+            sides.append((k.post, clock.contact_end))
+        for w, anchor in sides:
             m = _window_samples(k, w)
             seg_al.append((k.s_t[m], k.s_m[m], anchor))
             seg_ac.append((k.s_t[m], s_lat[m], anchor))
@@ -356,6 +376,96 @@ def _table_accel(
         alpha=TILT_ALPHA,
     )
     return along, across, tilt
+
+
+#: |z| of the difference between a body's post-impact acceleration (its window grown on a
+#: parabola of any acceleration) and the one the pre-impact windows share, above which the
+#: body accelerates on its own after the impact (a drag, a hose): two-sided, about 6e-5 per
+#: body on a run without one.
+DRAG_Z = 4.0
+
+_BODY = ("Chaser", "Target")
+
+
+def _own_decelerations(par: list[BodyKinematics], clock: _Clock) -> dict[int, float]:
+    """Bodies (0: Chaser, 1: Target) with an acceleration of their own after the impact.
+
+    The pre-impact windows (grown on parabolas of any acceleration) give the table's
+    acceleration; each post-impact window (grown alike, so that a drag's gradual slowing
+    does not cut it to the noise) gets a parabola of its own. A difference beyond
+    :data:`DRAG_Z` standard errors is named in the warnings.
+
+    Returns
+    -------
+    dict
+        Body index to a first guess of its drag rate, 1/s (``-accel / velocity``; 0 when
+        the own acceleration does not oppose the motion).
+    """
+    pre = fit_shared_accel(
+        [
+            (k.s_t[m], k.s_m[m], clock.contact_start)
+            for k in par
+            for m in [_window_samples(k, k.pre)]
+        ]
+    )
+    out: dict[int, float] = {}
+    for i, k in enumerate(par):
+        m = _window_samples(k, k.post)
+        own = fit_shared_accel([(k.s_t[m], k.s_m[m], clock.contact_end)], own_accel=True).fits[0]
+        d = own.accel - pre.accel
+        se = math.hypot(own.accel_stderr, pre.accel_stderr)
+        z = d / se
+        if abs(z) <= DRAG_Z:
+            continue
+        v = own.slope
+        drag = d * v < 0
+        out[i] = -d / v if drag else 0.0
+        warn(
+            f"the {_BODY[i]} {'decelerates' if drag else 'accelerates'} on its own after the "
+            f"impact ({d * 1e6:+.0f} ± {se * 1e6:.0f} µm/s² beyond the table's acceleration, "
+            f"z = {z:+.1f}"
+            + (f": a drag of about {out[i]:.2g}/s" if drag else ": a hose or a push?")
+            + "); its velocity at the impact end is that of "
+            + ("a decelerating fit" if drag else "its own parabola")
+            + f" over {k.post.t_end - k.post.t_start:.1f} s, with a wider error, and the "
+            "window is left out of the table's acceleration"
+        )
+    return out
+
+
+def _with_own_posts(
+    kin: list[BodyKinematics],
+    par: list[BodyKinematics],
+    dragged: dict[int, float],
+    clock: _Clock,
+    accel: tuple[float, float] = (0.0, 0.0),
+) -> list[BodyKinematics]:
+    """The ``dragged`` bodies' post-impact windows: grown on a parabola, with their own fit.
+
+    A deceleration (a drag guess above 0) is fitted as a velocity-proportional drag on top
+    of the table's acceleration ``accel`` (value, standard error; m/s²), any other own
+    acceleration as a parabola of its own.
+    """
+    out = []
+    for i, k in enumerate(kin):
+        if i in dragged:
+            w = par[i].post
+            m = _window_samples(par[i], w)
+            t, s = par[i].s_t[m], par[i].s_m[m]
+            if dragged[i] > 0:
+                fit = fit_drag(
+                    t,
+                    s,
+                    clock.contact_end,
+                    accel=accel[0],
+                    accel_stderr=accel[1],
+                    k_guess=dragged[i],
+                )
+            else:
+                fit = fit_shared_accel([(t, s, clock.contact_end)], own_accel=True).fits[0]
+            k = dataclasses.replace(k, post=dataclasses.replace(w, fit=fit))
+        out.append(k)
+    return out
 
 
 #: |z| of a window's own acceleration that rejects the model in a window that stopped
