@@ -7,6 +7,7 @@ post-impact drag is named in the warnings. The long coverage loop is ``slow``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -158,3 +159,62 @@ def test_coverage_over_100_tilted_and_level_runs(tmp_path):
             assert r[k]["max_err_over_tolerance"] < 1.0, (k, r[k])
     json.dumps(tilted)
     assert np.isfinite(tilted["xdot_c_0"]["max_abs_z"])
+
+
+def _touched_run(body, after_s, dv, side, seed=51):
+    """A level twin whose ``body`` gets a velocity step ``dv`` (m/s) along the axis
+    ``after_s`` after the impact's end (``side="post"``) or before its start (``"pre"``)."""
+    params = Params(m_c=21.0, m_t=16.0, m_pt=0.003, k_cp=250.0, p=0.0, d_dc=0.02, t_d=1.5)
+    tw = make_twin(
+        params,
+        0.03,
+        seed=seed,
+        mocap=MocapConfig(rate_hz=480.0, noise_m=0.4e-3),
+        approach=ApproachConfig(duration_s=14.0),
+    )
+    ax = np.asarray(tw.truth["axis"])
+    s = getattr(tw, body)
+    ref = tw.truth["impact_end_ns" if side == "post" else "impact_start_ns"]
+    t = (np.asarray(s.t_ns) - ref) * 1e-9
+    if side == "post":
+        shift = np.where(t > after_s, dv * (t - after_s), 0.0)
+    else:  # the step happened before: the earlier motion differs by -dv
+        shift = np.where(t < -after_s, dv * (t + after_s), 0.0)
+    series = {"chaser": tw.chaser, "target": tw.target}
+    series[body] = dataclasses.replace(s, position_m=np.asarray(s.position_m) + shift[:, None] * ax)
+    rec = Recording(**series, wrench=tw.wrench, params=tw.params)
+    res = analyze(rec)
+    t_touch = (ref - res.t_ref_ns) * 1e-9 + (after_s if side == "post" else -after_s)
+    return tw.truth, res.to_dict(), res, t_touch
+
+
+@pytest.mark.parametrize(
+    ("body", "after_s", "dv", "side"),
+    [
+        ("chaser", 1.0, 5e-4, "post"),  # inside the window: found by the break scan, cut
+        ("target", 2.0, 2e-3, "post"),
+        ("target", 1.5, -1e-3, "post"),
+        ("chaser", 1.0, 1e-3, "pre"),
+        ("target", 1.5, 1e-3, "pre"),
+    ],
+)
+def test_a_touch_in_a_window_is_cut_out_or_named(body, after_s, dv, side):
+    truth, d, res, t_touch = _touched_run(body, after_s, dv, side)
+    kin = getattr(res, body)
+    w = kin.post if side == "post" else kin.pre
+    name = body.capitalize()
+    named = any(w_.startswith(f"the {name}") for w_ in d["warnings"])
+    # either the window ends short of the touch or the body is named in the warnings
+    excluded = w.t_end < t_touch if side == "post" else w.t_start > t_touch
+    assert excluded or named, (w.t_start, w.t_end, t_touch, d["warnings"])
+    # and no small sigma on a broken line: every velocity within 3 of its standard errors
+    for k in VEL:
+        assert abs(d[k] - truth[k]) < 3 * d["stderr"][k], (k, d[k], truth[k], d["stderr"][k])
+
+
+def test_a_touch_is_named_with_its_step():
+    _truth, d, res, t_touch = _touched_run("chaser", 1.0, 5e-4, "post")
+    msg = [w for w in d["warnings"] if "a touch or a push" in w]
+    assert msg and msg[0].startswith("the Chaser's velocity steps by +0."), d["warnings"]
+    assert res.chaser.post.limited_by == "touch"
+    assert res.chaser.post.t_end < t_touch

@@ -41,6 +41,7 @@ from dockfit.analysis.kinematics import (
     OWN_ACCEL_Z,
     TILT_ALPHA,
     TILT_CHI2,
+    TOUCH_Z,
     BodyKinematics,
     LineFit,
     SharedAccelFit,
@@ -48,9 +49,11 @@ from dockfit.analysis.kinematics import (
     approach_axis,
     body_velocities,
     fit_drag,
+    fit_line,
     fit_shared_accel,
     lateral_axis,
     usable_pose_mask,
+    window_break,
     window_structure,
 )
 from dockfit.analysis.result import (
@@ -317,8 +320,10 @@ def _fit_motion(
     if dragged:
         acc = (along.accel, along.accel_stderr) if tilt.significant else (0.0, 0.0)
         kin = _with_own_posts(kin, par, dragged, clock, acc)
+    acc_table = along.accel if tilt.significant else 0.0
     kin = [
-        _checked_windows(k, name, clock) for k, name in zip(kin, ("Chaser", "Target"), strict=True)
+        _checked_windows(k, name, clock, acc_table)
+        for k, name in zip(kin, ("Chaser", "Target"), strict=True)
     ]
     approach = ApproachAxis(
         axis=(float(axis[0]), float(axis[1]), float(axis[2])),
@@ -481,7 +486,9 @@ MAX_TILT_ITER = 4
 BLOCK_RATIO_MAX = (6 + 4.0 * math.sqrt(12.0) + 4.0) / 6.0
 
 
-def _checked_windows(k: BodyKinematics, name: str, clock: _Clock) -> BodyKinematics:
+def _checked_windows(
+    k: BodyKinematics, name: str, clock: _Clock, accel: float = 0.0
+) -> BodyKinematics:
     """Each window's residuals against its model: when neither a line nor the table's
     parabola fits, say so and widen the velocity's error honestly.
 
@@ -498,6 +505,7 @@ def _checked_windows(k: BodyKinematics, name: str, clock: _Clock) -> BodyKinemat
         ("before", k.pre, clock.contact_start),
         ("after", k.post, clock.contact_end),
     ):
+        w = _untouched(k, w, name, side, anchor, accel)
         m = _window_samples(k, w)
         t, s = k.s_t[m], k.s_m[m]
         fit = w.fit
@@ -524,6 +532,52 @@ def _checked_windows(k: BodyKinematics, name: str, clock: _Clock) -> BodyKinemat
             )
         out[side] = _with_fit(w, fit) if fit is not w.fit else w
     return dataclasses.replace(k, pre=out["before"], post=out["after"])
+
+
+#: Gap (s) kept between a window cut at a touch and the touch's estimated instant.
+TOUCH_GAP_S = 0.05
+
+
+def _untouched(
+    k: BodyKinematics, w: Window, name: str, side: str, anchor: float, accel: float
+) -> Window:
+    """The window, or its part next to the impact when the body was touched inside it.
+
+    A velocity step in the residuals (:func:`~dockfit.analysis.kinematics.window_break`,
+    ``|z|`` above :data:`TOUCH_Z`) is named in the warnings, and the window is cut
+    :data:`TOUCH_GAP_S` short of it and refitted with the window's table acceleration
+    (a short window has the wide error it deserves).
+    """
+    m = _window_samples(k, w)
+    t, s = k.s_t[m], k.s_m[m]
+    base = w.fit
+    if base.drag_per_s == 0.0 and base.accel != accel:
+        # an own parabola bends like a touch: the scan is against the table's model
+        line = fit_line(t, s - 0.5 * accel * (t - anchor) ** 2, t_ref=anchor)
+        base = dataclasses.replace(line, accel=accel)
+    z, tb, dv = window_break(t, s, base)
+    if abs(z) <= TOUCH_Z:
+        return w
+    lo, hi = (tb + TOUCH_GAP_S, w.t_end) if side == "before" else (w.t_start, tb - TOUCH_GAP_S)
+    mm = (k.s_t >= lo) & (k.s_t <= hi)
+    gap = tb - anchor if side == "after" else anchor - tb
+    warn(
+        f"the {name}'s velocity steps by {dv * 1e3:+.3f} mm/s {abs(gap):.2f} s {side} the "
+        f"impact (z = {z:+.1f}): a touch or a push inside its fit window; the window is cut "
+        "there" + ("" if int(mm.sum()) >= 12 else ", too short to use: its velocity is unreliable")
+    )
+    if int(mm.sum()) < 12:
+        f = abs(z)
+        fit = dataclasses.replace(
+            w.fit, slope_stderr=w.fit.slope_stderr * f, intercept_stderr=w.fit.intercept_stderr * f
+        )
+        return dataclasses.replace(w, fit=fit, limited_by="touch")
+    t, s = k.s_t[mm], k.s_m[mm]
+    a, se_a = base.accel, base.accel_stderr
+    line = fit_line(t, s - 0.5 * a * (t - anchor) ** 2, t_ref=anchor)
+    se = math.hypot(line.slope_stderr, se_a * abs(float(np.mean(t)) - anchor))
+    fit = dataclasses.replace(line, slope_stderr=se, accel=a, accel_stderr=se_a)
+    return Window(float(t.min()), float(t.max()), fit, "touch")
 
 
 def _relative_speeds(motion: _Motion) -> _Speeds:
