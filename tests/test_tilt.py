@@ -218,3 +218,28 @@ def test_a_touch_is_named_with_its_step():
     assert msg and msg[0].startswith("the Chaser's velocity steps by +0."), d["warnings"]
     assert res.chaser.post.limited_by == "touch"
     assert res.chaser.post.t_end < t_touch
+
+
+def test_windows_table_and_pose_legend_name_the_model():
+    pytest.importorskip("pandas")
+    pytest.importorskip("matplotlib")
+    from dockfit.plotting.run import plot_pose
+
+    acc = (2.5e-4, 0.0)
+    _, _, res = _run(acc, seed=11, u0=0.02)
+    df = res.to_pandas("windows")
+    assert set(df["model"]) == {"parabola"}
+    assert np.allclose(df["accel_m_s2"], res.table_accel.along)
+    assert abs(res.table_accel.along - acc[0]) < 4 * float(df["accel_stderr_m_s2"].iloc[0])
+    assert "impact instant" in df.attrs["columns"]["slope_m_s"]
+    labels = [t.get_text() for t in plot_pose(res).axes[0].get_legend().get_texts()]
+    assert any("parabolas" in t and "not level" in t for t in labels), labels
+    _, _, lv = _run((0.0, 0.0), seed=31)
+    dl = lv.to_pandas("windows")
+    assert set(dl["model"]) == {"line"} and (dl["accel_m_s2"] == 0.0).all()
+    labels = [t.get_text() for t in plot_pose(lv).axes[0].get_legend().get_texts()]
+    assert any(t.startswith("free-flight fits (lines;") for t in labels), labels
+    _, _, dr = _run((0.0, 0.0), seed=41, u0=0.035, drag=0.05)
+    dd = dr.to_pandas("windows")
+    assert dd.loc[("target", "post"), "model"] == "drag"
+    assert dd.loc[("target", "post"), "drag_per_s"] == pytest.approx(0.05, rel=0.25)

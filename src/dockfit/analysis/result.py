@@ -366,6 +366,17 @@ class FitWindow:
         The line's position along the approach axis at ``t_ref_s`` (the same coordinate as
         ``RunAnalysis.to_pandas("poses")``), and its standard error, m: the line is
         ``position_m + slope * (t - t_ref_s)``.
+    accel_m_s2, accel_stderr_m_s2 : float
+        The model's constant acceleration and its standard error, m/s² (0 for a straight
+        line). When it is not 0 (a table that is not level, or a body accelerating on its
+        own) the model is the parabola ``position_m + slope * dt + accel_m_s2 * dt**2 / 2``
+        (``dt = t - t_ref_s``) and ``slope`` is the velocity at ``t_ref_s``, the impact
+        instant, not the mean velocity over the window.
+    drag_per_s : float
+        The rate of a velocity-proportional deceleration of the body's own, 1/s (0: none);
+        with it ``slope * dt`` becomes ``slope * (1 - exp(-drag_per_s dt)) / drag_per_s``.
+    model : str
+        ``"line"``, ``"parabola"`` or ``"drag"``.
     """
 
     body: str
@@ -383,6 +394,10 @@ class FitWindow:
     t_ref_s: float = math.nan
     position_m: float = math.nan
     position_stderr_m: float = math.nan
+    accel_m_s2: float = 0.0
+    accel_stderr_m_s2: float = 0.0
+    drag_per_s: float = 0.0
+    model: str = "line"
 
     @property
     def key(self) -> str:
@@ -696,6 +711,12 @@ class RunAnalysis(ResultBase):
             t_ref_s=float(self.seconds_from_start(self._ns(w.fit.t_ref))),
             position_m=w.fit.intercept + origin_m,
             position_stderr_m=w.fit.intercept_stderr,
+            accel_m_s2=w.fit.accel,
+            accel_stderr_m_s2=w.fit.accel_stderr,
+            drag_per_s=w.fit.drag_per_s,
+            model=(
+                "drag" if w.fit.drag_per_s != 0.0 else "parabola" if w.fit.accel != 0.0 else "line"
+            ),
         )
 
     # --- JSON and text -------------------------------------------------------------------
@@ -948,7 +969,12 @@ class RunAnalysis(ResultBase):
         ``n_used, n_total`` (samples), ``noise_m`` (residual scatter), ``limited_by``, and
         the line itself: ``t_ref_s`` (s from the recording start), ``position_m`` and
         ``position_stderr_m`` (along the axis at ``t_ref_s``), so that the fitted line is
-        ``position_m + slope_m_s * (t_s - t_ref_s)`` in ``to_pandas("poses")``'s coordinates.
+        ``position_m + slope_m_s * (t_s - t_ref_s)`` in ``to_pandas("poses")``'s coordinates;
+        ``accel_m_s2, accel_stderr_m_s2`` (the model's acceleration, m/s²: when it is not 0
+        the model is a parabola, ``+ accel_m_s2 * (t_s - t_ref_s)**2 / 2``, and
+        ``slope_m_s`` is the velocity at ``t_ref_s``, the impact instant), ``drag_per_s``
+        (a deceleration of the body's own, 1/s) and ``model`` (``"line"``, ``"parabola"``,
+        ``"drag"``). The frame's ``attrs["columns"]`` says the same per column.
 
         Returns
         -------
@@ -974,10 +1000,24 @@ class RunAnalysis(ResultBase):
                 "t_ref_s": w.t_ref_s,
                 "position_m": w.position_m,
                 "position_stderr_m": w.position_stderr_m,
+                "accel_m_s2": w.accel_m_s2,
+                "accel_stderr_m_s2": w.accel_stderr_m_s2,
+                "drag_per_s": w.drag_per_s,
+                "model": w.model,
             }
             for w in self.windows
         ]
-        return pd.DataFrame.from_records(recs).set_index(["body", "side"])
+        df = pd.DataFrame.from_records(recs).set_index(["body", "side"])
+        df.attrs["columns"] = {
+            "slope_m_s": "velocity along the axis at t_ref_s (the impact instant), m/s; the "
+            "line's slope, or the parabola's (drag model's) velocity at t_ref_s",
+            "accel_m_s2": "the model's constant acceleration, m/s² (0: a straight line; "
+            "otherwise a parabola position_m + slope_m_s dt + accel_m_s2 dt²/2, dt = t_s - "
+            "t_ref_s)",
+            "drag_per_s": "a velocity-proportional deceleration of the body's own, 1/s",
+            "model": "line, parabola or drag",
+        }
+        return df
 
     def _require_recording(self, what: str) -> Recording:
         if self.recording is None:

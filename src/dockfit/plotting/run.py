@@ -43,7 +43,7 @@ def _contact_s(res: RunAnalysis) -> tuple[float, float]:
 
 
 def plot_pose(res: RunAnalysis, ax: Any = None) -> Figure:
-    """Fig. 5: positions of both bodies along the approach axis with the fitted lines.
+    """Fig. 5: positions of both bodies along the approach axis with the free-flight fits.
 
     Parameters
     ----------
@@ -72,13 +72,20 @@ def plot_pose(res: RunAnalysis, ax: Any = None) -> Figure:
             label=f"{name}: {bk.pre.fit.slope * 1e3:.2f} → {bk.post.fit.slope * 1e3:.2f} mm/s",
         )
         for w, ls in ((bk.pre, "-"), (bk.post, "--")):
-            tt = np.array([w.t_start, w.t_end])
+            tt = np.linspace(w.t_start, w.t_end, 50)
             ax.plot(tt + off, w.fit(tt) * 1e3, ls, color="k", lw=1.2)
     ax.axvspan(t_start, t_end, color="0.85", label="contact")
-    ax.plot([], [], "k-", lw=1.2, label="line fits (pre: solid, post: dashed)")
+    fits = [w.fit for bk in (res.chaser, res.target) for w in (bk.pre, bk.post)]
+    if any(f.drag_per_s != 0.0 for f in fits):
+        what = "free-flight fits (lines, parabolas or a drag"
+    elif any(f.accel != 0.0 for f in fits):
+        what = "free-flight fits (parabolas: the table is not level"
+    else:
+        what = "free-flight fits (lines"
+    ax.plot([], [], "k-", lw=1.2, label=f"{what}; pre: solid, post: dashed)")
     ax.set_xlabel(_TIME_LABEL)
     ax.set_ylabel("position along approach axis (mm)")
-    ax.set_title("Pose history with fitted lines (cf. paper Fig. 5)")
+    ax.set_title("Pose history with the free-flight fits (cf. paper Fig. 5)")
     ax.legend(loc="best", fontsize=8)
     return ax.figure  # type: ignore[no-any-return]
 
