@@ -7,7 +7,12 @@ output ``reports/coverage/tilt_coverage.json``). Each run is a testbed twin
 - ``tilted``: a table acceleration of magnitude uniform in 0.5e-4 .. 3e-4 m/s² in a random
   direction of the table plane, with and without pretension, u0 15-40 mm/s, Target drift;
 - ``level``: the same draws with no tilt (the tilt test's false alarms, and the estimator as
-  before).
+  before);
+- ``drag``: N/2 runs with a velocity-proportional post-impact drag of 0.005 .. 0.1 /s, every
+  other one also tilted (the drag must be named and modelled).
+
+The share of runs with a drag (``drag_named``) or a touch (``touch_named``) named in the
+warnings is the false-alarm rate of those checks on the ``tilted`` and ``level`` runs.
 
 For every velocity it reports the share of runs within 2 standard errors of the truth, the
 largest |error| (mm/s) and the largest |error| over the issue's tolerance (1 % of the speed,
@@ -32,7 +37,9 @@ from dockfit.twin.recording import ApproachConfig, ForceSensorConfig, MocapConfi
 VEL = ("xdot_c_0", "xdot_c_f", "xdot_t_0", "xdot_t_f", "u_rel_0", "u_rel_f")
 
 
-def case(i: int, rng: np.random.Generator, tilted: bool) -> tuple[Params, float, dict]:
+def case(
+    i: int, rng: np.random.Generator, tilted: bool, drag: bool = False
+) -> tuple[Params, float, dict]:
     """The i-th run's parameters, closing speed and twin settings."""
     p = 0.0 if i % 2 == 0 else float(rng.choice([0.001, 0.002, 0.003]))
     params = Params(
@@ -49,26 +56,29 @@ def case(i: int, rng: np.random.Generator, tilted: bool) -> tuple[Params, float,
     ang = float(rng.uniform(-math.pi, math.pi))
     acc = (mag * math.cos(ang), mag * math.sin(ang)) if tilted else (0.0, 0.0)
     drift = float(rng.uniform(-2e-3, 2e-3)) if i % 3 else 0.0
+    k = float(rng.uniform(0.005, 0.1)) if drag else 0.0
     kw = dict(
         seed=int(rng.integers(1 << 30)),
         mocap=MocapConfig(
             rate_hz=480.0 if i % 3 else 960.0, noise_m=float(rng.uniform(2e-4, 5e-4))
         ),
         ft=ForceSensorConfig(rate_hz=2000.0, noise_n=0.03),
-        approach=ApproachConfig(duration_s=14.0, target_drift_mps=drift, table_accel_mps2=acc),
+        approach=ApproachConfig(
+            duration_s=14.0, target_drift_mps=drift, table_accel_mps2=acc, drag_per_s=k
+        ),
     )
     return params, u0, kw
 
 
-def run(n: int, tilted: bool, seed: int) -> dict:
-    """Analyse n twins; the coverage figures."""
+def run(n: int, tilted: bool, seed: int, drag: bool = False) -> dict:
+    """Analyse n twins; the coverage figures (``drag``: every other run tilted)."""
     rng = np.random.default_rng(seed)
     z = {k: [] for k in VEL}
     err = {k: [] for k in VEL}
     over = {k: [] for k in VEL}
-    fired, failed, acc_z = 0, 0, []
+    fired, failed, acc_z, dragged, touched = 0, 0, [], 0, 0
     for i in range(n):
-        params, u0, kw = case(i, rng, tilted)
+        params, u0, kw = case(i, rng, tilted if not drag else bool(i % 2), drag)
         tw = make_twin(params, u0, **kw)
         rec = Recording(chaser=tw.chaser, target=tw.target, wrench=tw.wrench, params=tw.params)
         try:
@@ -79,6 +89,8 @@ def run(n: int, tilted: bool, seed: int) -> dict:
             continue
         ta = d["table_accel"]
         fired += bool(ta["significant"])
+        dragged += any("on its own after the impact" in w for w in d["warnings"])
+        touched += any("a touch or a push" in w for w in d["warnings"])
         truth_acc = tw.truth.get("table_accel_mps2", [0.0, 0.0])
         acc_z.append((ta["along"] - truth_acc[0]) / ta["stderr"]["along"])
         for k in VEL:
@@ -86,7 +98,14 @@ def run(n: int, tilted: bool, seed: int) -> dict:
             z[k].append(e / d["stderr"][k])
             err[k].append(abs(e))
             over[k].append(abs(e) / max(0.01 * abs(tw.truth[k]), 1e-4))
-    out: dict = {"runs": n, "failed": failed, "tilt_test_fired": fired / max(n - failed, 1)}
+    ok = max(n - failed, 1)
+    out: dict = {
+        "runs": n,
+        "failed": failed,
+        "tilt_test_fired": fired / ok,
+        "drag_named": dragged / ok,
+        "touch_named": touched / ok,
+    }
     for k in VEL:
         zz = np.abs(np.asarray(z[k]))
         out[k] = {
@@ -111,6 +130,7 @@ def main() -> None:
         "command": f"python reports/coverage/tilt_coverage.py {n}",
         "tilted": run(n, True, 24),
         "level": run(n, False, 24),
+        "drag": run(max(n // 2, 1), False, 25, drag=True),
     }
     res["level"]["false_alarm_rate"] = res["level"]["tilt_test_fired"]
     res["runtime_s"] = round(time.perf_counter() - t0, 1)

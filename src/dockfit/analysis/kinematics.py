@@ -296,7 +296,8 @@ class Window:
         The straight-line fit over the window.
     limited_by : str
         Why the window stopped growing: ``"data"`` (start/end of the recording),
-        ``"curvature"`` (the motion stops being a straight line) or ``"max"``.
+        ``"curvature"`` (the motion stops being a straight line), ``"max"`` or
+        ``"touch"`` (cut short of a velocity step inside it, a touch or a push).
     """
 
     t_start: float

@@ -359,7 +359,8 @@ class FitWindow:
     noise_m : float
         Robust residual scatter, m.
     limited_by : str
-        Why the window stopped growing (``"data"``, ``"curvature"``, ``"max"``).
+        Why the window stopped growing (``"data"``, ``"curvature"``, ``"max"``, or
+        ``"touch"``: cut short of a velocity step inside it).
     t_ref_s : float
         Reference time of the line, s from the recording start.
     position_m, position_stderr_m : float

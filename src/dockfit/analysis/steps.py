@@ -10,7 +10,10 @@ It runs these steps, each a function here:
 - :func:`_pose_clock`, :func:`_check_position_units` -- the impact inside the pose record,
   positions plausibly in metres;
 - :func:`_fit_motion` -- approach axis and straight-line fits before/after the impact
-  (:mod:`dockfit.analysis.kinematics`);
+  (:mod:`dockfit.analysis.kinematics`), the table's shared acceleration, a body's own
+  deceleration after the impact (:func:`_own_decelerations`: a drag, fitted as one), and
+  each window checked for a touch inside it and for residual structure
+  (:func:`_checked_windows`);
 - :func:`_relative_speeds`, :func:`_check_windows` -- the paper's eq. 23 speeds, the
   restitution, sanity of the windows;
 - :func:`_momentum` -- the momentum balance (with the masses);
