@@ -90,9 +90,10 @@ class LineFit:
         Its standard error, m/s² (0 for a straight line).
     drag_per_s : float
         Rate ``k`` of a velocity-proportional deceleration of the body's own, 1/s (0: none).
-        With it the model is ``intercept + slope * (1 - exp(-k dt)) / k + accel * dt**2 / 2``
-        (``dt = t - t_ref``): ``slope`` is still the velocity at ``t_ref``, decaying as
-        ``exp(-k dt)``, and ``accel`` the table's acceleration.
+        With it the motion obeys ``dv/dt = accel - k v`` (``accel`` the table's
+        acceleration): the model is ``intercept + slope * g + accel * (dt - g) / k`` with
+        ``g = (1 - exp(-k dt)) / k`` and ``dt = t - t_ref``, so ``slope`` is still the
+        velocity at ``t_ref``.
     drag_stderr : float
         Its standard error, 1/s.
     """
@@ -130,7 +131,7 @@ class LineFit:
         return np.asarray(
             self.intercept
             + self.slope * _drag_path(dt, self.drag_per_s)
-            + 0.5 * self.accel * dt * dt
+            + self.accel * _drag_field_path(dt, self.drag_per_s)
         )
 
     def velocity(self, t: float) -> float:
@@ -145,10 +146,15 @@ class LineFit:
         -------
         float
             ``slope + accel * (t - t_ref)``, m/s (``slope * exp(-k (t - t_ref))`` in place of
-            ``slope`` with a drag ``k``).
+            ``slope`` and ``accel * (1 - exp(-k dt)) / k`` in place of ``accel * dt`` with a
+            drag ``k``).
         """
         dt = t - self.t_ref
-        return float(self.slope * math.exp(-self.drag_per_s * dt) + self.accel * dt)
+        k = self.drag_per_s
+        return float(
+            self.slope * math.exp(-k * dt)
+            + self.accel * float(_drag_path(np.asarray(dt, dtype=float), k))
+        )
 
 
 def _drag_path(dt: FloatArray, k: float) -> FloatArray:
@@ -156,6 +162,14 @@ def _drag_path(dt: FloatArray, k: float) -> FloatArray:
     if k == 0.0:
         return dt
     return np.asarray(-np.expm1(-k * dt) / k)
+
+
+def _drag_field_path(dt: FloatArray, k: float) -> FloatArray:
+    """``(dt - g) / k``, the path per unit acceleration under a drag ``k`` (``dt**2 / 2`` at 0)."""
+    dt = np.asarray(dt, dtype=float)
+    if abs(k) * float(np.max(np.abs(dt), initial=0.0)) < 1e-4:
+        return np.asarray(0.5 * dt * dt - k * dt**3 / 6.0)
+    return np.asarray((dt - _drag_path(dt, k)) / k)
 
 
 def _drag_path_dk(dt: FloatArray, k: float) -> FloatArray:
@@ -176,10 +190,11 @@ def fit_drag(
     k_guess: float = 0.0,
     clip: float = 4.0,
 ) -> LineFit:
-    """A free flight that slows in proportion to its velocity: ``v(t) = v0 exp(-k (t - anchor))``.
+    """A free flight that slows in proportion to its velocity (a drag ``k``, 1/s).
 
-    Least squares of ``s = p + v0 (1 - exp(-k dt)) / k + accel dt**2 / 2`` (``dt = t -
-    anchor``; ``accel`` the table's, fixed): ``p`` and ``v0`` linear, ``k`` by a profile
+    The motion obeys ``dv/dt = accel - k v`` (``accel`` the table's acceleration, fixed):
+    least squares of ``s = p + v0 g + accel (dt - g) / k``, ``g = (1 - exp(-k dt)) / k``,
+    ``dt = t - anchor``; ``p`` and ``v0`` linear, ``k`` by a profile
     search. The standard errors come from the linearised model, inflated for serially
     correlated residuals, with the uncertainty of ``accel`` added.
 
@@ -213,13 +228,13 @@ def fit_drag(
     if int(keep.sum()) < 8:
         raise AnalysisError("too few samples in a free-flight window for a drag fit")
     dt_all = t - anchor
-    y_all = s - 0.5 * accel * dt_all * dt_all
     span = max(float(dt_all[keep].max()), 1e-6)
 
     def solve(k: float, m: NDArray[np.bool_]) -> tuple[float, FloatArray]:
+        y = s[m] - accel * _drag_field_path(dt_all[m], k)
         A = np.stack([np.ones(int(m.sum())), _drag_path(dt_all[m], k)], axis=1)
-        c, *_ = np.linalg.lstsq(A, y_all[m], rcond=None)
-        r = y_all[m] - A @ c
+        c, *_ = np.linalg.lstsq(A, y, rcond=None)
+        r = y - A @ c
         return float(r @ r), np.asarray(c, dtype=float)
 
     def best_k(m: NDArray[np.bool_]) -> float:
@@ -240,7 +255,7 @@ def fit_drag(
 
     k = best_k(keep)
     _, c = solve(k, keep)
-    r = y_all - c[0] - c[1] * _drag_path(dt_all, k)
+    r = s - c[0] - c[1] * _drag_path(dt_all, k) - accel * _drag_field_path(dt_all, k)
     sg = mad_sigma(r[keep])
     if sg > 0:
         new = keep & (np.abs(r) <= clip * sg)
@@ -249,8 +264,14 @@ def fit_drag(
             k = best_k(keep)
             _, c = solve(k, keep)
     dt = dt_all[keep]
-    J = np.stack([np.ones(dt.size), _drag_path(dt, k), c[1] * _drag_path_dk(dt, k)], axis=1)
-    r = y_all[keep] - c[0] - c[1] * _drag_path(dt, k)
+    # d/dk of the field's share, numerically (it is smooth in k)
+    h = max(1e-6, 1e-4 * abs(k))
+    dfield = (_drag_field_path(dt, k + h) - _drag_field_path(dt, k - h)) / (2 * h)
+    J = np.stack(
+        [np.ones(dt.size), _drag_path(dt, k), c[1] * _drag_path_dk(dt, k) + accel * dfield],
+        axis=1,
+    )
+    r = s[keep] - c[0] - c[1] * _drag_path(dt, k) - accel * _drag_field_path(dt, k)
     nu = max(r.size - 3, 1)
     s2 = float(r @ r) / nu
     rho = 0.0
@@ -263,7 +284,7 @@ def fit_drag(
     cov = G * s2 * infl2
     # the table's acceleration is fixed in the fit: its uncertainty moves the parameters by
     # the least-squares response to a change of it
-    sens = G @ (J.T @ (-0.5 * dt * dt))
+    sens = G @ (J.T @ (-_drag_field_path(dt, k)))
     cov = cov + np.outer(sens, sens) * accel_stderr**2
     return LineFit(
         slope=float(c[1]),

@@ -293,8 +293,9 @@ class ApproachConfig:
         Target), so the impact itself is unchanged (equivalence principle) while the free
         flights become parabolas. Default ``(0, 0)``: a level table.
     drag_per_s : float
-        Velocity-proportional drag of the free flights, 1/s (>= 0; each body's velocity
-        relative to the table decays as ``exp(-drag_per_s t)`` after the impact). Default
+        Velocity-proportional drag of the free flights, 1/s (>= 0; after the impact each
+        body's velocity along the axis relative to the table, that of the table's
+        acceleration ``a`` included, obeys ``dv/dt = a - drag_per_s v``). Default
         0; a non-zero drag is an error case of the analysis (a body-specific deceleration).
     """
 

@@ -323,15 +323,18 @@ def _table_motion(
             pos[:, 0] += ax * shift
             pos[:, 1] += ay * shift
     if approach.drag_per_s > 0.0:
-        # after the impact each body's velocity relative to the table decays: the
-        # displacement beyond the contact end is (1 - exp(-k tau)) / k instead of tau
+        # after the impact each body's velocity along the axis relative to the table
+        # (the field's share a t included) obeys dv/dt = a - k v: from the contact end on,
+        # v = V exp(-k tau) + a g(tau), g = (1 - exp(-k tau)) / k, and the displacement is
+        # V g + a (tau - g) / k instead of V tau + a tau^2 / 2
         t_end = when.contact_s + impact.end_s
         tau = np.maximum(t_true - t_end, 0.0)
         k = float(approach.drag_per_s)
-        lost = tau - (1.0 - np.exp(-k * tau)) / k
+        g = -np.expm1(-k * tau) / k
+        lost = tau - g
         v_end = _post_velocities(impact, vt0, m_c, m_pt)
         for pos, v in zip((pos_c, pos_t), v_end, strict=True):
-            pos[:, 0] -= v * lost
+            pos[:, 0] -= (v + ax * t_end) * lost + ax * (0.5 * tau * tau - lost / k)
     yaw = approach.yaw_rate_rps
     psi_c = 0.01 * np.sin(2 * math.pi * t_true / 3.7) * pd + rng.normal(0, yaw) * ts
     psi_t = math.pi + rng.uniform(-0.05, 0.05) + np.where(ts > 0, rng.normal(0, yaw) * ts, 0.0)
