@@ -392,6 +392,9 @@ def _table_accel(
 #: body on a run without one.
 DRAG_Z = 4.0
 
+#: The same for the other body once one body decelerates beyond :data:`DRAG_Z`.
+DRAG_Z_OTHER = 2.5
+
 _BODY = ("Chaser", "Target")
 
 
@@ -417,13 +420,18 @@ def _own_decelerations(par: list[BodyKinematics], clock: _Clock) -> dict[int, fl
         ]
     )
     out: dict[int, float] = {}
-    for i, k in enumerate(par):
+    tests = []
+    for k in par:
         m = _window_samples(k, k.post)
         own = fit_shared_accel([(k.s_t[m], k.s_m[m], clock.contact_end)], own_accel=True).fits[0]
         d = own.accel - pre.accel
         se = math.hypot(own.accel_stderr, pre.accel_stderr)
-        z = d / se
-        if abs(z) <= DRAG_Z:
+        tests.append((own, d, se, d / se))
+    # a drag is the testbed's (the air film's): once one body shows it plainly, the other
+    # (often the slower, where it is small) is tested at a lower threshold
+    first = any(abs(z) > DRAG_Z and d * own.slope < 0 for own, d, _, z in tests)
+    for i, (k, (own, d, se, z)) in enumerate(zip(par, tests, strict=True)):
+        if abs(z) <= DRAG_Z and not (first and d * own.slope < 0 and abs(z) > DRAG_Z_OTHER):
             continue
         v = own.slope
         drag = d * v < 0
