@@ -2,7 +2,8 @@
 
 Twin runs with a table acceleration (along, across, diagonal; with and without pretension)
 against the twin's truth at the impact instants; level runs report no significant tilt; a
-post-impact drag is named in the warnings. The long coverage loop is ``slow``.
+post-impact drag is named in the warnings and modelled; a touch inside a fit window (a
+velocity step) is cut out or named. The long coverage loop is ``slow``.
 """
 
 from __future__ import annotations
@@ -142,7 +143,7 @@ def test_bundled_run_text_names_the_table():
 
 
 @pytest.mark.slow
-def test_coverage_over_100_tilted_and_level_runs(tmp_path):
+def test_coverage_over_100_tilted_and_level_runs_and_30_dragged(tmp_path):
     sys.path.insert(0, str(ROOT / "reports/coverage"))
     try:
         import tilt_coverage
@@ -157,6 +158,14 @@ def test_coverage_over_100_tilted_and_level_runs(tmp_path):
         for k in VEL:
             assert r[k]["within_2sigma"] > 0.88, (k, r[k])
             assert r[k]["max_err_over_tolerance"] < 1.0, (k, r[k])
+    # the drag and touch checks stay quiet on runs without either
+    for r in (tilted, level):
+        assert r["drag_named"] < 0.02 and r["touch_named"] < 0.02, r
+    drag = tilt_coverage.run(30, False, 8, drag=True)
+    assert drag["failed"] == 0 and drag["drag_named"] == 1.0
+    for k in VEL:
+        assert drag[k]["within_2sigma"] > 0.8, (k, drag[k])
+        assert drag[k]["max_abs_z"] < 5.0, (k, drag[k])
     json.dumps(tilted)
     assert np.isfinite(tilted["xdot_c_0"]["max_abs_z"])
 
