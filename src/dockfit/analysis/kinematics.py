@@ -39,12 +39,14 @@ __all__ = [
     "Window",
     "approach_axis",
     "body_velocities",
+    "fit_drag",
     "fit_line",
     "fit_shared_accel",
     "lateral_axis",
     "point_at",
     "select_window",
     "usable_pose_mask",
+    "window_break",
     "window_structure",
 ]
 
@@ -86,6 +88,14 @@ class LineFit:
         ``slope`` is the velocity at ``t_ref``.
     accel_stderr : float
         Its standard error, m/s² (0 for a straight line).
+    drag_per_s : float
+        Rate ``k`` of a velocity-proportional deceleration of the body's own, 1/s (0: none).
+        With it the motion obeys ``dv/dt = accel - k v`` (``accel`` the table's
+        acceleration): the model is ``intercept + slope * g + accel * (dt - g) / k`` with
+        ``g = (1 - exp(-k dt)) / k`` and ``dt = t - t_ref``, so ``slope`` is still the
+        velocity at ``t_ref``.
+    drag_stderr : float
+        Its standard error, 1/s.
     """
 
     slope: float
@@ -101,9 +111,11 @@ class LineFit:
     rho: float = 0.0
     accel: float = 0.0
     accel_stderr: float = 0.0
+    drag_per_s: float = 0.0
+    drag_stderr: float = 0.0
 
     def __call__(self, t: FloatArray | float) -> FloatArray:
-        """Evaluate the line (the parabola when ``accel`` is not zero).
+        """Evaluate the line (the parabola when ``accel`` is not zero, with the drag).
 
         Parameters
         ----------
@@ -116,7 +128,11 @@ class LineFit:
             Positions, m.
         """
         dt = np.asarray(t, dtype=float) - self.t_ref
-        return np.asarray(self.intercept + self.slope * dt + 0.5 * self.accel * dt * dt)
+        return np.asarray(
+            self.intercept
+            + self.slope * _drag_path(dt, self.drag_per_s)
+            + self.accel * _drag_field_path(dt, self.drag_per_s)
+        )
 
     def velocity(self, t: float) -> float:
         """Velocity of the model at ``t``.
@@ -129,9 +145,164 @@ class LineFit:
         Returns
         -------
         float
-            ``slope + accel * (t - t_ref)``, m/s.
+            ``slope + accel * (t - t_ref)``, m/s (``slope * exp(-k (t - t_ref))`` in place of
+            ``slope`` and ``accel * (1 - exp(-k dt)) / k`` in place of ``accel * dt`` with a
+            drag ``k``).
         """
-        return float(self.slope + self.accel * (t - self.t_ref))
+        dt = t - self.t_ref
+        k = self.drag_per_s
+        return float(
+            self.slope * math.exp(-k * dt)
+            + self.accel * float(_drag_path(np.asarray(dt, dtype=float), k))
+        )
+
+
+def _drag_path(dt: FloatArray, k: float) -> FloatArray:
+    """``(1 - exp(-k dt)) / k``: the path per unit initial velocity under a drag ``k`` (1/s)."""
+    if k == 0.0:
+        return dt
+    return np.asarray(-np.expm1(-k * dt) / k)
+
+
+def _drag_field_path(dt: FloatArray, k: float) -> FloatArray:
+    """``(dt - g) / k``, the path per unit acceleration under a drag ``k`` (``dt**2 / 2`` at 0)."""
+    dt = np.asarray(dt, dtype=float)
+    if abs(k) * float(np.max(np.abs(dt), initial=0.0)) < 1e-4:
+        return np.asarray(0.5 * dt * dt - k * dt**3 / 6.0)
+    return np.asarray((dt - _drag_path(dt, k)) / k)
+
+
+def _drag_path_dk(dt: FloatArray, k: float) -> FloatArray:
+    """Derivative of :func:`_drag_path` with respect to ``k``."""
+    if abs(k) < 1e-9:
+        return np.asarray(-0.5 * dt * dt + k * dt**3 / 3.0)
+    e = np.exp(-k * dt)
+    return np.asarray((k * dt * e + np.expm1(-k * dt)) / (k * k))
+
+
+def fit_drag(
+    t: FloatArray,
+    s: FloatArray,
+    anchor: float,
+    *,
+    accel: float = 0.0,
+    accel_stderr: float = 0.0,
+    k_guess: float = 0.0,
+    clip: float = 4.0,
+) -> LineFit:
+    """A free flight that slows in proportion to its velocity (a drag ``k``, 1/s).
+
+    The motion obeys ``dv/dt = accel - k v`` (``accel`` the table's acceleration, fixed):
+    least squares of ``s = p + v0 g + accel (dt - g) / k``, ``g = (1 - exp(-k dt)) / k``,
+    ``dt = t - anchor``; ``p`` and ``v0`` linear, ``k`` by a profile
+    search. The standard errors come from the linearised model, inflated for serially
+    correlated residuals, with the uncertainty of ``accel`` added.
+
+    Parameters
+    ----------
+    t, s : ndarray
+        The window's samples: times (s) and positions (m).
+    anchor : float
+        The instant of the velocity wanted (the impact's end), s.
+    accel, accel_stderr : float, optional
+        The table's acceleration and its standard error, m/s².
+    k_guess : float, optional
+        A first guess of the drag rate, 1/s.
+    clip : float, optional
+        Residuals beyond ``clip`` robust sigmas are dropped (once).
+
+    Returns
+    -------
+    LineFit
+        ``slope`` the velocity at ``anchor``, ``drag_per_s`` the rate ``k``, ``accel`` the
+        table's acceleration.
+
+    Raises
+    ------
+    AnalysisError
+        With fewer than 8 usable samples.
+    """
+    t = np.asarray(t, dtype=float)
+    s = np.asarray(s, dtype=float)
+    keep = np.isfinite(t) & np.isfinite(s)
+    if int(keep.sum()) < 8:
+        raise AnalysisError("too few samples in a free-flight window for a drag fit")
+    dt_all = t - anchor
+    span = max(float(dt_all[keep].max()), 1e-6)
+
+    def solve(k: float, m: NDArray[np.bool_]) -> tuple[float, FloatArray]:
+        y = s[m] - accel * _drag_field_path(dt_all[m], k)
+        A = np.stack([np.ones(int(m.sum())), _drag_path(dt_all[m], k)], axis=1)
+        c, *_ = np.linalg.lstsq(A, y, rcond=None)
+        r = y - A @ c
+        return float(r @ r), np.asarray(c, dtype=float)
+
+    def best_k(m: NDArray[np.bool_]) -> float:
+        hi = max(5.0 * abs(k_guess), 0.5 / span, 1e-3)
+        grid = np.linspace(-0.2 * hi, hi, 41)
+        rss = [solve(float(k), m)[0] for k in grid]
+        j = int(np.argmin(rss))
+        lo_k, hi_k = float(grid[max(j - 1, 0)]), float(grid[min(j + 1, grid.size - 1)])
+        g = (math.sqrt(5.0) - 1.0) / 2.0
+        a_, b_ = lo_k, hi_k
+        for _ in range(40):
+            c1, c2 = b_ - g * (b_ - a_), a_ + g * (b_ - a_)
+            if solve(c1, m)[0] < solve(c2, m)[0]:
+                b_ = c2
+            else:
+                a_ = c1
+        return 0.5 * (a_ + b_)
+
+    k = best_k(keep)
+    _, c = solve(k, keep)
+    r = s - c[0] - c[1] * _drag_path(dt_all, k) - accel * _drag_field_path(dt_all, k)
+    sg = mad_sigma(r[keep])
+    if sg > 0:
+        new = keep & (np.abs(r) <= clip * sg)
+        if int(new.sum()) >= 8 and not np.array_equal(new, keep):
+            keep = new
+            k = best_k(keep)
+            _, c = solve(k, keep)
+    dt = dt_all[keep]
+    # d/dk of the field's share, numerically (it is smooth in k)
+    h = max(1e-6, 1e-4 * abs(k))
+    dfield = (_drag_field_path(dt, k + h) - _drag_field_path(dt, k - h)) / (2 * h)
+    J = np.stack(
+        [np.ones(dt.size), _drag_path(dt, k), c[1] * _drag_path_dk(dt, k) + accel * dfield],
+        axis=1,
+    )
+    r = s[keep] - c[0] - c[1] * _drag_path(dt, k) - accel * _drag_field_path(dt, k)
+    nu = max(r.size - 3, 1)
+    s2 = float(r @ r) / nu
+    rho = 0.0
+    if r.size > 10:
+        rc = r - r.mean()
+        den = float(rc @ rc)
+        rho = float((rc[1:] * rc[:-1]).sum() / den) if den > 0 else 0.0
+    infl2 = (1 + rho) / (1 - rho) if 0 < rho < 0.99 else (100.0 if rho >= 0.99 else 1.0)
+    G = np.linalg.pinv(J.T @ J)
+    cov = G * s2 * infl2
+    # the table's acceleration is fixed in the fit: its uncertainty moves the parameters by
+    # the least-squares response to a change of it
+    sens = G @ (J.T @ (-_drag_field_path(dt, k)))
+    cov = cov + np.outer(sens, sens) * accel_stderr**2
+    return LineFit(
+        slope=float(c[1]),
+        slope_stderr=math.sqrt(max(float(cov[1, 1]), 0.0)),
+        intercept=float(c[0]),
+        intercept_stderr=math.sqrt(max(float(cov[0, 0]), 0.0)),
+        t_ref=float(anchor),
+        sigma=math.sqrt(s2),
+        n_used=int(keep.sum()),
+        n_total=int(t.size),
+        t_start=float(np.nanmin(t)),
+        t_end=float(np.nanmax(t)),
+        rho=rho,
+        accel=float(accel),
+        accel_stderr=float(accel_stderr),
+        drag_per_s=float(k),
+        drag_stderr=math.sqrt(max(float(cov[2, 2]), 0.0)),
+    )
 
 
 @dataclass(frozen=True)
@@ -146,7 +317,8 @@ class Window:
         The straight-line fit over the window.
     limited_by : str
         Why the window stopped growing: ``"data"`` (start/end of the recording),
-        ``"curvature"`` (the motion stops being a straight line) or ``"max"``.
+        ``"curvature"`` (the motion stops being a straight line), ``"max"`` or
+        ``"touch"`` (cut short of a velocity step inside it, a touch or a push).
     """
 
     t_start: float
@@ -932,6 +1104,72 @@ def window_structure(t: FloatArray, s: FloatArray, fit: LineFit) -> tuple[float,
     counts = np.diff(edges).astype(float)
     z2 = float(((sums / counts) ** 2 / (noise2 * infl2 / counts)).sum())
     return z, z2 / max(nb - 2, 1)
+
+
+#: |z| of the largest velocity step a window's residuals hold (a scan over the break
+#: instant) above which the body was touched during the window.
+TOUCH_Z = 5.5
+
+
+def window_break(
+    t: FloatArray, s: FloatArray, fit: LineFit, n_scan: int = 60
+) -> tuple[float, float, float]:
+    """The largest velocity step (a touch, a push) in a window's residuals from its model.
+
+    For each candidate instant ``tb`` of a grid over the window (its first and last 3 %
+    left out), the residuals are fitted with a line plus a hinge ``dv * max(t - tb, 0)``
+    (position continuous, velocity stepping by ``dv``); the instant of the largest
+    ``|dv| / se(dv)`` is kept. The noise is the residuals' scatter, inflated for serial
+    correlation.
+
+    Parameters
+    ----------
+    t, s : ndarray
+        The window's samples: times (s) and positions (m).
+    fit : LineFit
+        Its model.
+    n_scan : int, optional
+        Candidate break instants.
+
+    Returns
+    -------
+    z : float
+        ``dv / se(dv)`` at the chosen instant (0 for a window too short to scan).
+    t_break : float
+        That instant, s.
+    dv : float
+        The velocity step there, m/s.
+    """
+    t = np.asarray(t, dtype=float)
+    r = np.asarray(s, dtype=float) - fit(t)
+    ok = np.isfinite(r)
+    t, r = t[ok], r[ok]
+    if t.size < 48:
+        return 0.0, math.nan, 0.0
+    sg = mad_sigma(r)
+    if sg > 0:
+        m = np.abs(r) <= 4.0 * sg
+        t, r = t[m], r[m]
+    t0, t1 = float(t.min()), float(t.max())
+    span = max(t1 - t0, 1e-12)
+    x = (t - t0) / span
+    base = np.stack([np.ones(x.size), x - 0.5], axis=1)
+    best = (0.0, math.nan, 0.0)
+    for xb in np.linspace(0.03, 0.97, n_scan):
+        h = np.maximum(x - xb, 0.0)
+        A = np.column_stack([base, h])
+        G = A.T @ A
+        try:
+            Gi = np.linalg.inv(G)
+        except np.linalg.LinAlgError:
+            continue
+        c = Gi @ (A.T @ r)
+        res = r - A @ c
+        noise2 = float(res @ res) / max(r.size - 3, 1) * _inflation2(_lag1(res))
+        z = float(c[2] / math.sqrt(max(noise2 * float(Gi[2, 2]), 1e-300)))
+        if abs(z) > abs(best[0]):
+            best = (z, t0 + float(xb) * span, float(c[2]) / span)
+    return best
 
 
 def lateral_axis(axis: FloatArray, normal: FloatArray | None) -> FloatArray:

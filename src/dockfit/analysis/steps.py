@@ -10,7 +10,10 @@ It runs these steps, each a function here:
 - :func:`_pose_clock`, :func:`_check_position_units` -- the impact inside the pose record,
   positions plausibly in metres;
 - :func:`_fit_motion` -- approach axis and straight-line fits before/after the impact
-  (:mod:`dockfit.analysis.kinematics`);
+  (:mod:`dockfit.analysis.kinematics`), the table's shared acceleration, a body's own
+  deceleration after the impact (:func:`_own_decelerations`: a drag, fitted as one), and
+  each window checked for a touch inside it and for residual structure
+  (:func:`_checked_windows`);
 - :func:`_relative_speeds`, :func:`_check_windows` -- the paper's eq. 23 speeds, the
   restitution, sanity of the windows;
 - :func:`_momentum` -- the momentum balance (with the masses);
@@ -41,15 +44,19 @@ from dockfit.analysis.kinematics import (
     OWN_ACCEL_Z,
     TILT_ALPHA,
     TILT_CHI2,
+    TOUCH_Z,
     BodyKinematics,
     LineFit,
     SharedAccelFit,
     Window,
     approach_axis,
     body_velocities,
+    fit_drag,
+    fit_line,
     fit_shared_accel,
     lateral_axis,
     usable_pose_mask,
+    window_break,
     window_structure,
 )
 from dockfit.analysis.result import (
@@ -279,11 +286,19 @@ def _fit_motion(
     # windows stop where a curvature shows, so they under-estimate it); then
     # the windows grow while the motion is the table's parabola (a straight line of the
     # positions less the acceleration's share), until the acceleration and the windows agree
-    along, _, _ = _table_accel(windows(0.0, parabola=True), bodies, lateral, clock)
+    par = windows(0.0, parabola=True)
+    dragged = _own_decelerations(par, clock)
+    if dragged:
+        # a body with an acceleration of its own after the impact (a drag) says nothing of
+        # the table: its post-impact window leaves the shared fit
+        kin = line_kin = _with_own_posts(line_kin, par, dragged, clock)
+        along, across, tilt = _table_accel(kin, bodies, lateral, clock, dragged)
+        line_fit = (along, across, tilt)
+    along, _, _ = _table_accel(par, bodies, lateral, clock, dragged)
     for _ in range(MAX_TILT_ITER):
         kin = windows(along.accel)
         prev = along.accel
-        along, across, tilt = _table_accel(kin, bodies, lateral, clock)
+        along, across, tilt = _table_accel(kin, bodies, lateral, clock, dragged)
         if abs(along.accel - prev) < 0.2 * max(along.accel_stderr, 1e-12):
             break
     if not tilt.significant:
@@ -296,15 +311,22 @@ def _fit_motion(
             "the axis in free flight); the velocities are those of the parabolas at the "
             "impact instants"
         )
-        fits = along.fits
+        fits = iter(along.fits)
         kin = [
             dataclasses.replace(
-                k, pre=_with_fit(k.pre, fits[2 * i]), post=_with_fit(k.post, fits[2 * i + 1])
+                k,
+                pre=_with_fit(k.pre, next(fits)),
+                post=k.post if i in dragged else _with_fit(k.post, next(fits)),
             )
             for i, k in enumerate(kin)
         ]
+    if dragged:
+        acc = (along.accel, along.accel_stderr) if tilt.significant else (0.0, 0.0)
+        kin = _with_own_posts(kin, par, dragged, clock, acc)
+    acc_table = along.accel if tilt.significant else 0.0
     kin = [
-        _checked_windows(k, name, clock) for k, name in zip(kin, ("Chaser", "Target"), strict=True)
+        _checked_windows(k, name, clock, acc_table)
+        for k, name in zip(kin, ("Chaser", "Target"), strict=True)
     ]
     approach = ApproachAxis(
         axis=(float(axis[0]), float(axis[1]), float(axis[2])),
@@ -328,18 +350,24 @@ def _table_accel(
     bodies: tuple[tuple[FloatArray, FloatArray], ...],
     lateral: FloatArray,
     clock: _Clock,
+    dragged: dict[int, float] | None = None,
 ) -> tuple[SharedAccelFit, SharedAccelFit, TableAccel]:
     """The acceleration the four free-flight windows share, along and across the axis.
 
     Nested models: straight lines (8 parameters) against lines with one common
     acceleration (9), in each direction; the two drops in chi-square add to a 2-dof
-    chi-square on a level table, compared with :data:`TILT_CHI2`.
+    chi-square on a level table, compared with :data:`TILT_CHI2`. The post-impact windows
+    of the bodies in ``dragged`` (0: Chaser, 1: Target), which accelerate on their own,
+    are left out.
     """
     seg_al: list[tuple[FloatArray, FloatArray, float]] = []
     seg_ac: list[tuple[FloatArray, FloatArray, float]] = []
-    for k, (_t, pos) in zip(kin, bodies, strict=True):
+    for i, (k, (_t, pos)) in enumerate(zip(kin, bodies, strict=True)):
         s_lat = (pos - pos.mean(axis=0)) @ lateral
-        for w, anchor in ((k.pre, clock.contact_start), (k.post, clock.contact_end)):
+        sides = [(k.pre, clock.contact_start)]
+        if not dragged or i not in dragged:
+            sides.append((k.post, clock.contact_end))
+        for w, anchor in sides:
             m = _window_samples(k, w)
             seg_al.append((k.s_t[m], k.s_m[m], anchor))
             seg_ac.append((k.s_t[m], s_lat[m], anchor))
@@ -358,6 +386,104 @@ def _table_accel(
     return along, across, tilt
 
 
+#: |z| of the difference between a body's post-impact acceleration (its window grown on a
+#: parabola of any acceleration) and the one the pre-impact windows share, above which the
+#: body accelerates on its own after the impact (a drag, a hose): two-sided, about 6e-5 per
+#: body on a run without one.
+DRAG_Z = 4.0
+
+#: The same for the other body once one body decelerates beyond :data:`DRAG_Z`.
+DRAG_Z_OTHER = 2.5
+
+_BODY = ("Chaser", "Target")
+
+
+def _own_decelerations(par: list[BodyKinematics], clock: _Clock) -> dict[int, float]:
+    """Bodies (0: Chaser, 1: Target) with an acceleration of their own after the impact.
+
+    The pre-impact windows (grown on parabolas of any acceleration) give the table's
+    acceleration; each post-impact window (grown alike, so that a drag's gradual slowing
+    does not cut it to the noise) gets a parabola of its own. A difference beyond
+    :data:`DRAG_Z` standard errors is named in the warnings.
+
+    Returns
+    -------
+    dict
+        Body index to a first guess of its drag rate, 1/s (``-accel / velocity``; 0 when
+        the own acceleration does not oppose the motion).
+    """
+    pre = fit_shared_accel(
+        [
+            (k.s_t[m], k.s_m[m], clock.contact_start)
+            for k in par
+            for m in [_window_samples(k, k.pre)]
+        ]
+    )
+    out: dict[int, float] = {}
+    tests = []
+    for k in par:
+        m = _window_samples(k, k.post)
+        own = fit_shared_accel([(k.s_t[m], k.s_m[m], clock.contact_end)], own_accel=True).fits[0]
+        d = own.accel - pre.accel
+        se = math.hypot(own.accel_stderr, pre.accel_stderr)
+        tests.append((own, d, se, d / se))
+    # a drag is the testbed's (the air film's): once one body shows it plainly, the other
+    # (often the slower, where it is small) is tested at a lower threshold
+    first = any(abs(z) > DRAG_Z and d * own.slope < 0 for own, d, _, z in tests)
+    for i, (k, (own, d, se, z)) in enumerate(zip(par, tests, strict=True)):
+        if abs(z) <= DRAG_Z and not (first and d * own.slope < 0 and abs(z) > DRAG_Z_OTHER):
+            continue
+        v = own.slope
+        drag = d * v < 0
+        out[i] = -d / v if drag else 0.0
+        warn(
+            f"the {_BODY[i]} {'decelerates' if drag else 'accelerates'} on its own after the "
+            f"impact ({d * 1e6:+.0f} ± {se * 1e6:.0f} µm/s² beyond the table's acceleration, "
+            f"z = {z:+.1f}"
+            + (f": a drag of about {out[i]:.2g}/s" if drag else ": a hose or a push?")
+            + "); its velocity at the impact end is that of "
+            + ("a decelerating fit" if drag else "its own parabola")
+            + f" over {k.post.t_end - k.post.t_start:.1f} s, with a wider error, and the "
+            "window is left out of the table's acceleration"
+        )
+    return out
+
+
+def _with_own_posts(
+    kin: list[BodyKinematics],
+    par: list[BodyKinematics],
+    dragged: dict[int, float],
+    clock: _Clock,
+    accel: tuple[float, float] = (0.0, 0.0),
+) -> list[BodyKinematics]:
+    """The ``dragged`` bodies' post-impact windows: grown on a parabola, with their own fit.
+
+    A deceleration (a drag guess above 0) is fitted as a velocity-proportional drag on top
+    of the table's acceleration ``accel`` (value, standard error; m/s²), any other own
+    acceleration as a parabola of its own.
+    """
+    out = []
+    for i, k in enumerate(kin):
+        if i in dragged:
+            w = par[i].post
+            m = _window_samples(par[i], w)
+            t, s = par[i].s_t[m], par[i].s_m[m]
+            if dragged[i] > 0:
+                fit = fit_drag(
+                    t,
+                    s,
+                    clock.contact_end,
+                    accel=accel[0],
+                    accel_stderr=accel[1],
+                    k_guess=dragged[i],
+                )
+            else:
+                fit = fit_shared_accel([(t, s, clock.contact_end)], own_accel=True).fits[0]
+            k = dataclasses.replace(k, post=dataclasses.replace(w, fit=fit))
+        out.append(k)
+    return out
+
+
 #: |z| of a window's own acceleration that rejects the model in a window that stopped
 #: growing at a curvature (a gradual change such as a drag leaves about 2-3 there, the
 #: window having backed off one growth step from the failing test).
@@ -371,7 +497,9 @@ MAX_TILT_ITER = 4
 BLOCK_RATIO_MAX = (6 + 4.0 * math.sqrt(12.0) + 4.0) / 6.0
 
 
-def _checked_windows(k: BodyKinematics, name: str, clock: _Clock) -> BodyKinematics:
+def _checked_windows(
+    k: BodyKinematics, name: str, clock: _Clock, accel: float = 0.0
+) -> BodyKinematics:
     """Each window's residuals against its model: when neither a line nor the table's
     parabola fits, say so and widen the velocity's error honestly.
 
@@ -388,6 +516,7 @@ def _checked_windows(k: BodyKinematics, name: str, clock: _Clock) -> BodyKinemat
         ("before", k.pre, clock.contact_start),
         ("after", k.post, clock.contact_end),
     ):
+        w = _untouched(k, w, name, side, anchor, accel)
         m = _window_samples(k, w)
         t, s = k.s_t[m], k.s_m[m]
         fit = w.fit
@@ -414,6 +543,52 @@ def _checked_windows(k: BodyKinematics, name: str, clock: _Clock) -> BodyKinemat
             )
         out[side] = _with_fit(w, fit) if fit is not w.fit else w
     return dataclasses.replace(k, pre=out["before"], post=out["after"])
+
+
+#: Gap (s) kept between a window cut at a touch and the touch's estimated instant.
+TOUCH_GAP_S = 0.05
+
+
+def _untouched(
+    k: BodyKinematics, w: Window, name: str, side: str, anchor: float, accel: float
+) -> Window:
+    """The window, or its part next to the impact when the body was touched inside it.
+
+    A velocity step in the residuals (:func:`~dockfit.analysis.kinematics.window_break`,
+    ``|z|`` above :data:`TOUCH_Z`) is named in the warnings, and the window is cut
+    :data:`TOUCH_GAP_S` short of it and refitted with the window's table acceleration
+    (a short window has the wide error it deserves).
+    """
+    m = _window_samples(k, w)
+    t, s = k.s_t[m], k.s_m[m]
+    base = w.fit
+    if base.drag_per_s == 0.0 and base.accel != accel:
+        # an own parabola bends like a touch: the scan is against the table's model
+        line = fit_line(t, s - 0.5 * accel * (t - anchor) ** 2, t_ref=anchor)
+        base = dataclasses.replace(line, accel=accel)
+    z, tb, dv = window_break(t, s, base)
+    if abs(z) <= TOUCH_Z:
+        return w
+    lo, hi = (tb + TOUCH_GAP_S, w.t_end) if side == "before" else (w.t_start, tb - TOUCH_GAP_S)
+    mm = (k.s_t >= lo) & (k.s_t <= hi)
+    gap = tb - anchor if side == "after" else anchor - tb
+    warn(
+        f"the {name}'s velocity steps by {dv * 1e3:+.3f} mm/s {abs(gap):.2f} s {side} the "
+        f"impact (z = {z:+.1f}): a touch or a push inside its fit window; the window is cut "
+        "there" + ("" if int(mm.sum()) >= 12 else ", too short to use: its velocity is unreliable")
+    )
+    if int(mm.sum()) < 12:
+        f = abs(z)
+        fit = dataclasses.replace(
+            w.fit, slope_stderr=w.fit.slope_stderr * f, intercept_stderr=w.fit.intercept_stderr * f
+        )
+        return dataclasses.replace(w, fit=fit, limited_by="touch")
+    t, s = k.s_t[mm], k.s_m[mm]
+    a, se_a = base.accel, base.accel_stderr
+    line = fit_line(t, s - 0.5 * a * (t - anchor) ** 2, t_ref=anchor)
+    se = math.hypot(line.slope_stderr, se_a * abs(float(np.mean(t)) - anchor))
+    fit = dataclasses.replace(line, slope_stderr=se, accel=a, accel_stderr=se_a)
+    return Window(float(t.min()), float(t.max()), fit, "touch")
 
 
 def _relative_speeds(motion: _Motion) -> _Speeds:
