@@ -285,7 +285,6 @@ def _analyze_parser(sub: Any) -> None:
     _add_common(p)
 
 
-
 def _simulate_parser(sub: Any) -> None:
     """The ``simulate`` sub-command's options."""
     p = _command(
@@ -311,7 +310,6 @@ def _simulate_parser(sub: Any) -> None:
     _add_common(p)
 
 
-
 def _design_parser(sub: Any) -> None:
     """The ``design`` sub-command's options."""
     p = _command(
@@ -329,7 +327,6 @@ def _design_parser(sub: Any) -> None:
     )
     _add_identified_point(p)
     _add_common(p)
-
 
 
 def _sweep_parser(sub: Any) -> None:
@@ -353,7 +350,6 @@ def _sweep_parser(sub: Any) -> None:
     p.add_argument("--csv", metavar="PATH", help="write the table as CSV")
     _add_scale(p)
     _add_common(p)
-
 
 
 def _montecarlo_parser(sub: Any) -> None:
@@ -405,7 +401,6 @@ def _montecarlo_parser(sub: Any) -> None:
     _add_common(p)
 
 
-
 def _identify_parser(sub: Any) -> None:
     """The ``identify`` sub-command's options."""
     p = _command(
@@ -427,7 +422,6 @@ def _identify_parser(sub: Any) -> None:
     )
     _add_scale(p)
     _add_common(p)
-
 
 
 def _report_parser(sub: Any) -> None:

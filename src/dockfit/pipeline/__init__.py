@@ -101,29 +101,29 @@ def _check_source(values: Mapping[str, float | None], source: str | None) -> Non
 
 
 def _check_ranges(args: argparse.Namespace) -> None:
-    """Refuse ``--vary`` ends and ``--dist`` locations no docking run can have."""
-    from dockfit.plausible import RANGES, check_plausible
+    """Refuse ``--vary`` ends and ``--dist`` locations no docking run can have.
 
-    for spec in getattr(args, "vary", None) or []:
-        name, _, rng = str(spec).partition("=")
-        parts = rng.split(":")
-        if name.strip() in RANGES and len(parts) == 3:
-            for end in parts[:2]:
-                try:
-                    value = float(end)
-                except ValueError:
-                    continue  # the grid parser says what is wrong with the syntax
-                check_plausible(name.strip(), value, f"--vary {spec}")
-    for spec in getattr(args, "dist", None) or []:
-        name, _, rest = str(spec).partition("=")
-        kind, _, nums = rest.partition(":")
-        try:
-            first = float(nums.split(":")[0])
-        except ValueError:
-            continue  # parse_dist says what is wrong with the syntax
-        # the location: a normal's mean, a lognormal's median, a uniform's low end
-        if name.strip() in RANGES and kind in ("normal", "truncnormal", "lognormal", "uniform"):
-            check_plausible(name.strip(), first, f"--dist {spec}")
+    The options are read by their own parsers (which say what is wrong with their syntax);
+    a distribution's location is its mean or median as given (a uniform's: its midpoint).
+    """
+    from dockfit.plausible import check_plausible
+
+    vary = list(getattr(args, "vary", None) or [])
+    if vary:
+        from dockfit.pipeline.sweep import parse_vary
+
+        for name, axis in parse_vary(vary).items():
+            for end in (float(axis[0]), float(axis[-1])):
+                check_plausible(name, end, f"--vary {name}")
+    dists = list(getattr(args, "dist", None) or [])
+    if dists:
+        from dockfit.probability.dists import parse_dist
+        from dockfit.sim.grid import SWEEP_NAMES
+
+        for spec in dists:
+            d = parse_dist(str(spec), SWEEP_NAMES)
+            where = d.center if d.kind == "uniform" else d.args[0]
+            check_plausible(d.name, where, f"--dist {spec}")
 
 
 def _identified_point(args: argparse.Namespace) -> dict[str, float]:

@@ -223,8 +223,9 @@ class MonteCarloResult(ResultBase):
         if self.target is not None:
             d["target"] = self.target
             d["target_met"] = list(self.target_met or [])
-        if self.grid_names and self.design_answer():
-            d["design_answer"] = self.design_answer()
+        answer = self.design_answer() if self.grid_names else []
+        if answer:
+            d["design_answer"] = answer
         d["mode"] = self.mode
         d["uncertain"] = list(self.uncertain)
         d["t_tot_accuracy"] = ALPHA
