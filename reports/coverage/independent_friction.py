@@ -86,7 +86,9 @@ def study(n: int, rng: np.random.Generator, mixed: bool) -> dict[str, Any]:
         is_f = res.loss_model is not None and res.loss_model.selected == "friction"
         fric += is_f
         rt_t.append(res.round_trip["t_imp"].n_within_2_sigma / max(res.round_trip["t_imp"].n, 1))
-        rt_u.append(res.round_trip["u_rel_f"].n_within_2_sigma / max(res.round_trip["u_rel_f"].n, 1))
+        rt_u.append(
+            res.round_trip["u_rel_f"].n_within_2_sigma / max(res.round_trip["u_rel_f"].n, 1)
+        )
         for sp in res.springs:
             tr = next(rows[i] for i in idx if rows[i]["k"] == sp.k_cp_nominal)
             p02.append(sp.p.value is not None and abs(sp.p.value - tr["p"]) < 2e-4)

@@ -173,7 +173,9 @@ def main() -> None:
                     hits.append(abs(est.value - truth) < 2 * est.stderr)
                     z.append((est.value - truth) / est.stderr)
                 elif est.status == "bound" and est.bound is not None:
-                    hits.append(truth <= est.bound if est.bound_side == "upper" else truth >= est.bound)
+                    hits.append(
+                        truth <= est.bound if est.bound_side == "upper" else truth >= est.bound
+                    )
                 else:
                     hits.append(False)
             k, n = int(sum(hits)), len(hits)

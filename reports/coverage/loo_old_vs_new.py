@@ -62,7 +62,10 @@ json.dump(out, sys.stdout)
 
 # (noise of t_imp in s, noise of u_rel_f in m/s): the study's small noise, and the paper's
 # scatter (its residual scales about the viscous model: 24 ms, 1.2 mm/s)
-NOISE = {"small noise (2 ms, 0.2 mm/s)": (2e-3, 2e-4), "paper-like noise (20 ms, 1 mm/s)": (2e-2, 1e-3)}
+NOISE = {
+    "small noise (2 ms, 0.2 mm/s)": (2e-3, 2e-4),
+    "paper-like noise (20 ms, 1 mm/s)": (2e-2, 1e-3),
+}
 
 
 def _campaign_csvs(n_camp: int, seed: int, tmp: Path) -> dict[str, list[Path]]:
@@ -103,7 +106,11 @@ def _new(paths: list[Path]) -> dict[str, Any]:
         out[str(path)] = {
             "errors": {q: cv.errors[q]["identified"].mean_abs_pct for q in ("t_imp", "u_rel_f")},
             "cases": [
-                [r.case, r.errors.get("e_t_imp_identified_pct"), r.errors.get("e_u_rel_f_identified_pct")]
+                [
+                    r.case,
+                    r.errors.get("e_t_imp_identified_pct"),
+                    r.errors.get("e_u_rel_f_identified_pct"),
+                ]
                 for r in cv.cases
             ],
         }
@@ -148,7 +155,10 @@ def _compare(old: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:
                     b.append(float(c[k]))
         per_case = _paired(a, b)
         per_campaign = _paired(
-            [float(o["errors"][q]) if o["errors"][q] is not None else math.nan for o in old.values()],
+            [
+                float(o["errors"][q]) if o["errors"][q] is not None else math.nan
+                for o in old.values()
+            ],
             [
                 float(new[p]["errors"][q]) if new[p]["errors"][q] is not None else math.nan
                 for p in old

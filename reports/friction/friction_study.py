@@ -84,7 +84,9 @@ def impact(k: float, p: float, b: float, f: float, u0: float, mu: float) -> tupl
     for ev in (force_zero, at_stop):
         ev.terminal = True  # type: ignore[attr-defined]
         ev.direction = -1  # type: ignore[attr-defined]
-    s2 = solve_ivp(rhs(-1.0), (0, 10), [x1, 0.0], events=[force_zero, at_stop], rtol=1e-10, atol=1e-13)
+    s2 = solve_ivp(
+        rhs(-1.0), (0, 10), [x1, 0.0], events=[force_zero, at_stop], rtol=1e-10, atol=1e-13
+    )
     te = [float(e[0]) if len(e) else math.inf for e in s2.t_events]
     j = int(np.argmin(te))
     return t1 + te[j], -float(s2.y_events[j][0][1])
@@ -144,9 +146,7 @@ def study(friction: bool, sig: tuple[float, float] | None = None) -> dict[str, o
             dof = n_t + n_u - n_free
             sig_t = math.sqrt(ss_t / max(1.0, dof * n_t / (n_t + n_u)))
             sig_u = math.sqrt(ss_u / max(1.0, dof * n_u / (n_t + n_u)))
-    chi2 = sum(
-        fit([d for d in data if d["k"] == k], sig_t, sig_u, friction)[1] for k in springs
-    )
+    chi2 = sum(fit([d for d in data if d["k"] == k], sig_t, sig_u, friction)[1] for k in springs)
     e_t, e_u, rows = [], [], []
     for d in data:
         cs = [e for e in data if e["k"] == d["k"] and e is not d]
@@ -171,17 +171,25 @@ def main() -> None:
     f = study(True)
     f_at_v = study(True, sig=v["sigma"])  # type: ignore[arg-type]
     for name, r in (("viscous (p, b_c)", v), ("friction (p, b_c, f_c)", f)):
-        print(f"== {name}: errors sigma_t = {r['sigma'][0] * 1e3:.1f} ms, "
-              f"sigma_u = {r['sigma'][1] * 1e3:.3f} mm/s")
+        print(
+            f"== {name}: errors sigma_t = {r['sigma'][0] * 1e3:.1f} ms, "
+            f"sigma_u = {r['sigma'][1] * 1e3:.3f} mm/s"
+        )
         for k, th in r["fits"].items():
-            print(f"   k_cp {k:g} N/m: p = {th[0] * 1e3:.3f} mm, b_c = {th[1]:.2f} N s/m, "
-                  f"f_c = {th[2]:.4f} N")
+            print(
+                f"   k_cp {k:g} N/m: p = {th[0] * 1e3:.3f} mm, b_c = {th[1]:.2f} N s/m, "
+                f"f_c = {th[2]:.4f} N"
+            )
         for case, t, u, e in r["rows"]:
             print(f"   {case:4s} LOO t_imp {t:.4f} s, u_rel_f {u:.2f} mm/s ({e:.1f} %)")
-        print(f"   leave-one-out mean |error|: t_imp {r['loo_t_imp']:.2f} %, "
-              f"u_rel_f {r['loo_u_rel_f']:.2f} %")
-    print(f"chi2 of the full fits at the viscous model's errors: viscous {v['chi2']:.2f}, "
-          f"friction {f_at_v['chi2']:.2f} (3 more parameters)")
+        print(
+            f"   leave-one-out mean |error|: t_imp {r['loo_t_imp']:.2f} %, "
+            f"u_rel_f {r['loo_u_rel_f']:.2f} %"
+        )
+    print(
+        f"chi2 of the full fits at the viscous model's errors: viscous {v['chi2']:.2f}, "
+        f"friction {f_at_v['chi2']:.2f} (3 more parameters)"
+    )
 
 
 if __name__ == "__main__":
