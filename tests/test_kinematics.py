@@ -7,7 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from dockfit.analysis.kinematics import approach_axis, body_velocities, fit_line, select_window
+from dockfit.analysis.kinematics import (
+    approach_axis,
+    body_velocities,
+    fit_line,
+    select_window,
+    step_evidence,
+)
 from dockfit.errors import AnalysisError
 
 
@@ -111,3 +117,34 @@ def test_body_velocities_pre_post():
     assert abs(bk.post.fit.slope - vf) < 4 * bk.post.fit.slope_stderr
     assert bk.pre.t_end < 5.0 and bk.post.t_start > 5.5
     assert math.isfinite(bk.pre.fit.slope_stderr)
+
+
+def test_step_evidence_excludes_a_step_a_clean_window_cannot_hide():
+    rng = np.random.default_rng(2)
+    t = np.arange(0.05, 5.0, 1 / 480)
+    s = 0.004 * t + rng.normal(0, 0.4e-3, t.size)
+    # a 1 mm/s step at the anchor: the first 0.3 s already show it is not there
+    assert step_evidence(t, s, 0.0, 1e-3) < 0.05
+    # one far below the noise of any stretch: no evidence either way
+    assert 0.5 < step_evidence(t, s, 0.0, 1e-6) < 2.0
+
+
+@pytest.mark.parametrize("pre", [False, True])
+def test_step_evidence_favours_a_hidden_step_of_the_right_size(pre):
+    rng = np.random.default_rng(4)
+    dv, t_step = 1e-3, 0.5
+    if pre:
+        t = np.arange(-5.0, -0.05, 1 / 480)
+        v = np.where(t > -t_step, 0.004, 0.004 - dv)  # true at the anchor: 0.004
+        anchor = 0.0
+    else:
+        t = np.arange(0.05, 5.0, 1 / 480)
+        v = np.where(t < t_step, 0.004, 0.004 + dv)
+        anchor = 0.0
+    s = np.cumsum(v) / 480 + rng.normal(0, 0.4e-3, t.size)
+    line = np.polyfit(t, s, 1)[0]
+    shift = line - 0.004  # what the line is off by at the anchor
+    right = step_evidence(t, s, anchor, shift)
+    wrong = step_evidence(t, s, anchor, -shift)
+    assert right > 1.0
+    assert right > 100 * wrong

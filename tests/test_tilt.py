@@ -161,11 +161,13 @@ def test_coverage_over_100_tilted_and_level_runs_and_30_dragged(tmp_path):
     # the drag and touch checks stay quiet on runs without either
     for r in (tilted, level):
         assert r["drag_named"] < 0.02 and r["touch_named"] < 0.02, r
+        assert r["momentum_failed"] == 0.0, r
     drag = tilt_coverage.run(30, False, 8, drag=True)
     assert drag["failed"] == 0 and drag["drag_named"] == 1.0
     for k in VEL:
         assert drag[k]["within_2sigma"] > 0.8, (k, drag[k])
         assert drag[k]["max_abs_z"] < 5.0, (k, drag[k])
+    assert drag["momentum_failed"] == 0.0, drag
     json.dumps(tilted)
     assert np.isfinite(tilted["xdot_c_0"]["max_abs_z"])
 

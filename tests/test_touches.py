@@ -171,3 +171,8 @@ def test_touch_coverage_over_40_runs():
     assert len(r["touched_velocity_beyond_2sigma"]) <= 6, r["touched_velocity_beyond_2sigma"]
     late = [m for m in r["touched_velocity_beyond_2sigma"] if m["time_s"] > 1.0 and not m["named"]]
     assert len(late) <= 1, late
+    # those too close to be named fail the momentum balance, which widens their errors:
+    # no velocity is far off its standard error (before the balance: up to 495 sigma)
+    for k in ("xdot_c_0", "xdot_c_f", "xdot_t_0", "xdot_t_f", "u_rel_0", "u_rel_f"):
+        assert r[k]["max_abs_z"] < 6.0, (k, r[k])
+    assert r["widened_touched"] == r["momentum_failed"]

@@ -12,7 +12,8 @@ output ``reports/coverage/tilt_coverage.json``). Each run is a testbed twin
   other one also tilted (the drag must be named and modelled).
 
 The share of runs with a drag (``drag_named``) or a touch (``touch_named``) named in the
-warnings is the false-alarm rate of those checks on the ``tilted`` and ``level`` runs.
+warnings, or a failed momentum balance (``momentum_failed``; ``momentum_max_abs_z`` its
+largest |z|), is the false-alarm rate of those checks on the ``tilted`` and ``level`` runs.
 
 For every velocity it reports the share of runs within 2 standard errors of the truth, the
 largest |error| (mm/s) and the largest |error| over the issue's tolerance (1 % of the speed,
@@ -77,6 +78,7 @@ def run(n: int, tilted: bool, seed: int, drag: bool = False) -> dict:
     err = {k: [] for k in VEL}
     over = {k: [] for k in VEL}
     fired, failed, acc_z, dragged, touched = 0, 0, [], 0, 0
+    mom_failed, mom_z = 0, []
     for i in range(n):
         params, u0, kw = case(i, rng, tilted if not drag else bool(i % 2), drag)
         tw = make_twin(params, u0, **kw)
@@ -91,6 +93,8 @@ def run(n: int, tilted: bool, seed: int, drag: bool = False) -> dict:
         fired += bool(ta["significant"])
         dragged += any("on its own after the impact" in w for w in d["warnings"])
         touched += any("a touch or a push" in w for w in d["warnings"])
+        mom_failed += not d["momentum"]["consistent"]
+        mom_z.append(abs(d["momentum"]["z"]))
         truth_acc = tw.truth.get("table_accel_mps2", [0.0, 0.0])
         acc_z.append((ta["along"] - truth_acc[0]) / ta["stderr"]["along"])
         for k in VEL:
@@ -105,6 +109,8 @@ def run(n: int, tilted: bool, seed: int, drag: bool = False) -> dict:
         "tilt_test_fired": fired / ok,
         "drag_named": dragged / ok,
         "touch_named": touched / ok,
+        "momentum_failed": mom_failed / ok,
+        "momentum_max_abs_z": float(max(mom_z, default=0.0)),
     }
     for k in VEL:
         zz = np.abs(np.asarray(z[k]))

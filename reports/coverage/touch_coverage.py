@@ -14,8 +14,11 @@ For every velocity it reports the share within 2 standard errors of the truth (t
 at the impact instant: before the touch after the impact, after it before), the largest |z|
 and error; for the touches, the share named in the warnings by time from the impact (and
 among them how close the named instant is), and the runs whose velocity of the touched body
-and side is more than 2 sigma off (with the touch found or not). The false alarms on untouched
-runs are ``touch_named`` in ``tilt_coverage.json``.
+and side is more than 2 sigma off (with the touch found or not); for the momentum balance
+(:mod:`dockfit.analysis.momentum`), the runs where it failed (``momentum_failed``), how many
+of them widened the touched velocity's error (``widened_touched``) and how many velocities
+they widened on average (``widened_mean``). The false alarms on untouched runs are
+``touch_named`` and ``momentum_failed`` in ``tilt_coverage.json``.
 """
 
 from __future__ import annotations
@@ -50,6 +53,7 @@ def run(n: int, tilted: bool, seed: int) -> dict:
     dt_err: list[float] = []
     miss_z: list[dict] = []
     failed = 0
+    mom_failed, widened_touched, n_widened = 0, 0, []
     for i in range(n):
         params, u0, kw = case(i, rng, tilted)
         body = "chaser" if trng.random() < 0.5 else "target"
@@ -83,6 +87,10 @@ def run(n: int, tilted: bool, seed: int) -> dict:
             found[b][0] += 1
             dt_err.append(abs(named - when))
         key = ("xdot_c_" if body == "chaser" else "xdot_t_") + ("f" if after else "0")
+        if not d["momentum"]["consistent"]:
+            mom_failed += 1
+            widened_touched += key in d["momentum"]["widened"]
+            n_widened.append(len(d["momentum"]["widened"]))
         zk = (d[key] - tw.truth[key]) / d["stderr"][key]
         if abs(zk) > 2.0:
             miss_z.append(
@@ -113,6 +121,9 @@ def run(n: int, tilted: bool, seed: int) -> dict:
     out["named_time_error_s"] = (
         {"median": float(np.median(dte)), "max": float(dte.max())} if dte.size else None
     )
+    out["momentum_failed"] = mom_failed
+    out["widened_touched"] = widened_touched
+    out["widened_mean"] = float(np.mean(n_widened)) if n_widened else None
     out["touched_velocity_beyond_2sigma"] = miss_z
     return out
 

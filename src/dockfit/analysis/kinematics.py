@@ -97,6 +97,9 @@ class LineFit:
         velocity at ``t_ref``.
     drag_stderr : float
         Its standard error, 1/s.
+    accel_cov : float
+        Covariance of ``slope`` with an acceleration fitted jointly with other windows
+        (:func:`fit_shared_accel`), m²/s³; 0 when the acceleration is the window's own or none.
     """
 
     slope: float
@@ -114,6 +117,7 @@ class LineFit:
     accel_stderr: float = 0.0
     drag_per_s: float = 0.0
     drag_stderr: float = 0.0
+    accel_cov: float = 0.0
 
     def __call__(self, t: FloatArray | float) -> FloatArray:
         """Evaluate the line (the parabola when ``accel`` is not zero, with the drag).
@@ -1079,6 +1083,7 @@ def fit_shared_accel(
                 rho=_lag1((ss[k] - full[k] @ coef)[keeps[k]]),
                 accel=acc,
                 accel_stderr=acc_se,
+                accel_cov=float(cov[iv, 2 * K]) if n_acc else 0.0,
             )
         )
     if n_acc:
@@ -1277,19 +1282,7 @@ def _scan_step(
     hi = min(int(np.searchsorted(x, 1.0 - min_seg_s / span)), n - min_seg_n)
     if hi <= lo:
         return None
-    # suffix sums over the samples after each candidate j (h_j(x_i) = x_i - x_j for i > j)
-    pw = np.vander(x, degree + 3, increasing=True)  # x**0 .. x**(degree + 2)
-    S = np.cumsum(pw[::-1], axis=0)[::-1]  # S[j, k] = sum_{i >= j} x_i**k
-    R = np.cumsum(np.stack([r, x * r], axis=1)[::-1], axis=0)[::-1]
-    j = np.arange(lo, hi)
-    xb = x[j]
-    Sj = S[j + 1]
-    Rj = R[j + 1]
-    # B^T h: sum_i x_i**k (x_i - xb) for k = 0..degree
-    c = Sj[:, 1 : degree + 2] - xb[:, None] * Sj[:, : degree + 1]
-    hh = Sj[:, 2] - 2.0 * xb * Sj[:, 1] + xb * xb * Sj[:, 0]
-    hp = hh - np.einsum("ik,kl,il->i", c, Gi, c)  # |h| orthogonal to the smooth motion
-    hr = Rj[:, 1] - xb * Rj[:, 0]  # r is orthogonal to B already
+    j, c, hh, hp, hr = _hinge_terms(x, r, Gi, degree, lo, hi)
     good = hp > 1e-12 * np.maximum(hh, 1e-300)
     if not bool(good.any()):
         return None
@@ -1303,3 +1296,98 @@ def _scan_step(
     noise2 = float(res @ res) / max(n - degree - 2, 1) * _inflation2(_lag1(res))
     se_x = math.sqrt(max(noise2 / hpb, 1e-300))
     return Step(t=float(t[jb]), dv=dvx / span, dv_stderr=se_x / span, z=dvx / se_x)
+
+
+def _hinge_terms(
+    x: FloatArray, r: FloatArray, Gi: NDArray[Any], degree: int, lo: int, hi: int
+) -> tuple[NDArray[np.int64], FloatArray, FloatArray, FloatArray, FloatArray]:
+    """A hinge ``max(x - x_j, 0)`` at every candidate ``j`` in ``[lo, hi)``, from suffix sums.
+
+    Returns ``j``, ``c = B^T h`` (per candidate), ``|h|^2``, ``|h|^2`` orthogonal to the
+    smooth basis ``B`` (polynomials of ``degree`` in ``x``, ``Gi = (B^T B)^-1``) and
+    ``h^T r`` (``r`` the smooth fit's residuals, orthogonal to ``B``).
+    """
+    # suffix sums over the samples after each candidate j (h_j(x_i) = x_i - x_j for i > j)
+    pw = np.vander(x, degree + 3, increasing=True)  # x**0 .. x**(degree + 2)
+    S = np.cumsum(pw[::-1], axis=0)[::-1]  # S[j, k] = sum_{i >= j} x_i**k
+    R = np.cumsum(np.stack([r, x * r], axis=1)[::-1], axis=0)[::-1]
+    j = np.arange(lo, hi)
+    xb = x[j]
+    Sj = S[j + 1]
+    Rj = R[j + 1]
+    # B^T h: sum_i x_i**k (x_i - xb) for k = 0..degree
+    c = Sj[:, 1 : degree + 2] - xb[:, None] * Sj[:, : degree + 1]
+    hh = Sj[:, 2] - 2.0 * xb * Sj[:, 1] + xb * xb * Sj[:, 0]
+    hp = hh - np.einsum("ik,kl,il->i", c, Gi, c)  # |h| orthogonal to the smooth motion
+    hr = Rj[:, 1] - xb * Rj[:, 0]  # r is orthogonal to B already
+    return j, c, hh, hp, hr
+
+
+def step_evidence(t: FloatArray, s: FloatArray, anchor: float, shift: float) -> float:
+    """How much better a hidden step explains a window than its straight line (a Bayes factor).
+
+    The hypothesis: the body's velocity at ``anchor`` (the impact instant, before or after
+    the window) was the line's less ``shift``, and a velocity step at some sample instant
+    of the window (any one, alike a priori) took it to what the window shows. Its
+    likelihood, averaged over the instants, over the line's: above 1 the data favour the
+    hidden step; far below 1 they exclude it. Each instant's likelihood is that of the
+    line-and-hinge fit with the constraint, from one cumulative-sum pass (as
+    :func:`find_step`); the noise is the line's residual scatter, inflated for serial
+    correlation.
+
+    Parameters
+    ----------
+    t, s : ndarray
+        Sample times (s, increasing) and positions (m) of the window (any acceleration
+        the model knows, the table's, already taken off).
+    anchor : float
+        The instant the velocity is wanted at, s: at or before ``t[0]`` (a post-impact
+        window) or at or after ``t[-1]`` (a pre-impact window).
+    shift : float
+        The velocity at ``anchor`` the hypothesis takes off the line's, m/s.
+
+    Returns
+    -------
+    float
+        The Bayes factor (1 when the window is too short to say).
+    """
+    t = np.asarray(t, dtype=float)
+    s = np.asarray(s, dtype=float)
+    ok = np.isfinite(t) & np.isfinite(s)
+    t, s = t[ok], s[ok]
+    if t.size < 12:
+        return 1.0
+    if anchor >= 0.5 * (t[0] + t[-1]):
+        # a pre-impact window: time reversed, so the stretch next to the anchor comes first
+        t, s, shift = (anchor - t)[::-1], s[::-1], -shift
+    else:
+        t = t - anchor
+    t0 = float(t[0])
+    span = float(t[-1] - t0)
+    if span <= 0:
+        return 1.0
+    x = (t - t0) / span
+    B = np.vander(x, 2, increasing=True)
+    Gi = np.linalg.inv(B.T @ B)
+    r = s - B @ (Gi @ (B.T @ s))
+    n = x.size
+    noise2 = float(r @ r) / max(n - 2, 1) * _inflation2(_lag1(r))
+    if noise2 <= 0:
+        return 1.0
+    j, c, _hh, hp, hr = _hinge_terms(x, r, Gi, 1, 3, n - 3)
+    good = hp > 1e-12 * float(np.max(np.abs(hp)) or 1.0)
+    if not bool(good.any()):
+        return 1.0
+    c, hp, hr = c[good], hp[good], hr[good]
+    gamma = hr / hp
+    # the slope of the line-and-hinge fit moves by -(Gi c)_1 gamma from the line's; its
+    # variance there (noise units) is Gi_11 + (Gi c)_1**2 / hp
+    gc = (c @ Gi)[:, 1]
+    d_slope = -gc * gamma
+    var_slope = Gi[1, 1] + gc * gc / hp
+    want = -shift * span  # the slope shift the hypothesis asks for, in x units
+    # chi-square relative to the line: the hinge's gain less the constraint's cost
+    d_chi2 = -hr * hr / hp + (d_slope - want) ** 2 / var_slope
+    e = -0.5 * d_chi2 / noise2
+    top = float(np.max(e))
+    return float(math.exp(min(top, 700.0)) * np.mean(np.exp(e - top)))

@@ -514,24 +514,41 @@ class Momentum:
         Velocity changes of Chaser and Target, m/s.
     relative_imbalance : float
         ``(m_c dv_c + m_t dv_t) / (m_c |dv_c|)``, 1.
+    z : float
+        The imbalance less the external impulse during the contact (the table's
+        acceleration, a fitted drag), over its standard error
+        (:func:`dockfit.analysis.momentum.momentum_balance`).
+    consistent : bool
+        False when the balance fails; the velocities' standard errors then carry the
+        discrepancy (and ``warnings`` says so).
+    widened : tuple of str
+        The velocities (``xdot_*`` keys) whose standard errors carry it: those whose
+        windows allow a hidden velocity step of the size that would make the balance hold.
     """
 
     delta_v_c: float
     delta_v_t: float
     relative_imbalance: float
+    z: float = 0.0
+    consistent: bool = True
+    widened: tuple[str, ...] = ()
 
-    def to_dict(self) -> dict[str, float]:
+    def to_dict(self) -> dict[str, Any]:
         """The JSON's ``momentum`` object.
 
         Returns
         -------
         dict
-            ``delta_v_c``, ``delta_v_t``, ``relative_imbalance``.
+            ``delta_v_c``, ``delta_v_t``, ``relative_imbalance``, ``z``, ``consistent``,
+            ``widened`` (a list).
         """
         return {
             "delta_v_c": self.delta_v_c,
             "delta_v_t": self.delta_v_t,
             "relative_imbalance": self.relative_imbalance,
+            "z": self.z,
+            "consistent": self.consistent,
+            "widened": list(self.widened),
         }
 
 

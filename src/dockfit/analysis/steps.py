@@ -19,7 +19,9 @@ It runs these steps, each a function here:
   :func:`_cut_at_touches` names them in the warnings;
 - :func:`_relative_speeds`, :func:`_check_windows` -- the paper's eq. 23 speeds, the
   restitution, sanity of the windows;
-- :func:`_momentum` -- the momentum balance (with the masses);
+- :func:`_momentum` -- the momentum balance (with the masses): swapped topics, and a touch
+  too close to the impact for its window to show (:mod:`dockfit.analysis.momentum`), which
+  widens the velocities' standard errors;
 - :func:`_refined_impact` -- the linear-spring pulse fit again, with the damping that the
   measured restitution implies;
 - :func:`_docking_times` -- eqs. 3, 24, 1 (``t_en``, ``t_ex``, ``t_tot`` from the MEASURED
@@ -60,9 +62,11 @@ from dockfit.analysis.kinematics import (
     fit_line,
     fit_shared_accel,
     lateral_axis,
+    step_evidence,
     usable_pose_mask,
     window_structure,
 )
+from dockfit.analysis.momentum import MomentumBalance, momentum_balance
 from dockfit.analysis.result import (
     ApproachAxis,
     Measurements,
@@ -926,10 +930,17 @@ def _check_windows(motion: _Motion, clock: _Clock) -> None:
         raise AnalysisError("a post-impact fit window overlaps the contact (internal check)")
 
 
-def _momentum(p: Params, sp: _Speeds) -> Momentum | None:
-    """Momentum balance ``m_c dv_c + m_t dv_t = 0``: swapped topics or wrong masses."""
+def _momentum(
+    p: Params, sp: _Speeds, motion: _Motion, clock: _Clock
+) -> tuple[Momentum | None, _Speeds]:
+    """Momentum balance ``m_c dv_c + m_t dv_t``: swapped topics, wrong masses, a hidden touch.
+
+    The balance (:func:`~dockfit.analysis.momentum.momentum_balance`) allows for the table's
+    impulse and a fitted drag's during the contact; when it fails, the velocities' standard
+    errors (and the relative speeds', the restitution's) are widened to cover it.
+    """
     if p.m_c is None or p.m_t is None:
-        return None
+        return None, sp
     dvc, dvt = sp.xdot_c_f - sp.xdot_c_0, sp.xdot_t_f - sp.xdot_t_0
     m_c, m_t = float(p.m_c), float(p.m_t)
     imbalance = (m_c * dvc + m_t * dvt) / max(m_c * abs(dvc), 1e-12)
@@ -941,12 +952,126 @@ def _momentum(p: Params, sp: _Speeds) -> Momentum | None:
                 f"m_t/m_c = {m_t / m_c:.3f}, not m_c/m_t: are the chaser and target "
                 "topics (or masses) swapped?"
             )
-        elif abs(imbalance) > 0.1:
-            warn(
-                f"momentum is not conserved within 10 % (m_c dv_c + m_t dv_t is "
-                f"{imbalance * 100:.1f} % of m_c |dv_c|); check the masses m_c, m_t"
-            )
-    return Momentum(dvc, dvt, imbalance)
+            return Momentum(dvc, dvt, imbalance), sp
+    bal = _balance(m_c, m_t, sp, motion, clock)
+    if bal.consistent:
+        return Momentum(dvc, dvt, imbalance, bal.z, True), sp
+    bal = bal.attributed(_hidden_step_evidence(bal, motion, clock))
+    keys = ("xdot_c_0", "xdot_c_f", "xdot_t_0", "xdot_t_f")
+    widened = tuple(k for k, e in zip(keys, bal.extra_stderr, strict=True) if e > 0)
+    if len(widened) == len(keys):
+        which = (
+            "every velocity's standard error is widened to cover it (the windows cannot tell which)"
+        )
+    else:
+        steps = ", ".join(
+            f"{k} {-d * 1e3:+.3f} mm/s"
+            for k, d, e in zip(keys, bal.shifts, bal.extra_stderr, strict=True)
+            if e > 0
+        )
+        which = (
+            f"the standard errors of {', '.join(widened)} are widened to cover it (a hidden "
+            f"step of {steps} at the impact fits their windows; the others' exclude it)"
+        )
+    warn(
+        f"momentum is not conserved: m_c dv_c + m_t dv_t is {bal.relative * 100:+.1f} % of "
+        f"m_c |dv_c| ({bal.z:+.0f} sigma, the table's impulse during the contact allowed for): "
+        "a body was probably touched or pushed close to the impact, where its fit window "
+        f"cannot show it, or a mass is off by that much (check m_c, m_t); {which}"
+    )
+    return Momentum(dvc, dvt, imbalance, bal.z, False, widened), _widened(sp, bal.extra_stderr)
+
+
+def _balance(
+    m_c: float, m_t: float, sp: _Speeds, motion: _Motion, clock: _Clock
+) -> MomentumBalance:
+    """:func:`momentum_balance` of the measured speeds, with the model's external impulses."""
+    fits = (
+        motion.chaser.pre.fit,
+        motion.chaser.post.fit,
+        motion.target.pre.fit,
+        motion.target.post.fit,
+    )
+    tilt = motion.table_accel
+    acc, acc_se = (tilt.along, tilt.along_stderr) if tilt and tilt.significant else (0.0, 0.0)
+    tau = max(clock.contact_end - clock.contact_start, 0.0)
+    # a fitted drag's impulse during the contact (-m k v tau) is allowed for as an
+    # uncertainty: whether a drag seen after the impact also acts through it is not known
+    ext_var = 0.0
+    for m, f0, ff in ((m_c, fits[0], fits[1]), (m_t, fits[2], fits[3])):
+        if ff.drag_per_s:
+            v = 0.5 * (f0.slope + ff.slope)
+            ext_var += (m * (abs(ff.drag_per_s) + ff.drag_stderr) * v * tau) ** 2
+    return momentum_balance(
+        m_c,
+        m_t,
+        (sp.xdot_c_0, sp.xdot_c_f, sp.xdot_t_0, sp.xdot_t_f),
+        (sp.se_xdot_c_0, sp.se_xdot_c_f, sp.se_xdot_t_0, sp.se_xdot_t_f),
+        contact_s=tau,
+        accel=acc,
+        accel_stderr=acc_se,
+        accel_cov=tuple(f.accel_cov if acc_se > 0 else 0.0 for f in fits),  # type: ignore[arg-type]
+        external_stderr=math.sqrt(ext_var),
+    )
+
+
+def _hidden_step_evidence(
+    bal: MomentumBalance, motion: _Motion, clock: _Clock
+) -> tuple[float, float, float, float]:
+    """Each window's Bayes factor for a hidden step that would make the balance hold.
+
+    The table's parabola (when the velocities come from it) is taken off the positions; a
+    window fitted with a drag of its own cannot say (1).
+    """
+    tilt = motion.table_accel
+    acc = tilt.along if tilt and tilt.significant else 0.0
+    out: list[float] = []
+    sides = (
+        (motion.chaser, True),
+        (motion.chaser, False),
+        (motion.target, True),
+        (motion.target, False),
+    )
+    for (k, pre), shift in zip(sides, bal.shifts, strict=True):
+        w = k.pre if pre else k.post
+        if w.fit.drag_per_s:
+            out.append(1.0)
+            continue
+        anchor = clock.contact_start if pre else clock.contact_end
+        m = _window_samples(k, w)
+        t = k.s_t[m]
+        s = k.s_m[m] - 0.5 * acc * (t - anchor) ** 2
+        out.append(step_evidence(t, s, anchor, shift))
+    return out[0], out[1], out[2], out[3]
+
+
+def _widened(sp: _Speeds, extra: tuple[float, float, float, float]) -> _Speeds:
+    """The speeds with the balance's extra standard errors.
+
+    Each relative speed is off by whichever of its two velocities is (the larger share).
+    """
+    se = [
+        math.hypot(s, e)
+        for s, e in zip(
+            (sp.se_xdot_c_0, sp.se_xdot_c_f, sp.se_xdot_t_0, sp.se_xdot_t_f), extra, strict=True
+        )
+    ]
+    se_u0 = math.hypot(sp.se_u_rel_0, max(extra[0], extra[2]))
+    se_uf = math.hypot(sp.se_u_rel_f, max(extra[1], extra[3]))
+    e, u0, uf = sp.restitution, sp.u_rel_0, sp.u_rel_f
+    se_e = abs(e) * math.hypot(se_uf / max(abs(uf), 1e-12), se_u0 / u0)
+    if abs(uf) < 1e-12:
+        se_e = se_uf / u0
+    return dataclasses.replace(
+        sp,
+        se_xdot_c_0=se[0],
+        se_xdot_c_f=se[1],
+        se_xdot_t_0=se[2],
+        se_xdot_t_f=se[3],
+        se_u_rel_0=se_u0,
+        se_u_rel_f=se_uf,
+        se_restitution=se_e,
+    )
 
 
 def _zeta_from_restitution(e: float) -> float:
@@ -1244,7 +1369,7 @@ def _analyze(recording: Recording, params: Params | None) -> RunAnalysis:
         motion = _fit_motion(inp, clock, imp, recording.clock_offset_stderr_ns)
         speeds = _relative_speeds(motion)
         _check_windows(motion, clock)
-        momentum = _momentum(p, speeds)
+        momentum, speeds = _momentum(p, speeds, motion, clock)
         imp = _refined_impact(imp, inp.wrench, speeds.restitution, motion.margin_s)
         times = _docking_times(p, speeds, imp.t_imp, imp.t_imp_stderr)
         clock_se = float(recording.clock_offset_stderr_ns or 0.0)
