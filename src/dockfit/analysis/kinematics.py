@@ -1282,7 +1282,7 @@ def _scan_step(
     hi = min(int(np.searchsorted(x, 1.0 - min_seg_s / span)), n - min_seg_n)
     if hi <= lo:
         return None
-    j, c, hh, hp, hr = _hinge_terms(x, r, Gi, degree, lo, hi)
+    j, _c, hh, hp, hr = _hinge_terms(x, r, Gi, degree, lo, hi)
     good = hp > 1e-12 * np.maximum(hh, 1e-300)
     if not bool(good.any()):
         return None
@@ -1374,7 +1374,7 @@ def step_evidence(t: FloatArray, s: FloatArray, anchor: float, shift: float) -> 
     noise2 = float(r @ r) / max(n - 2, 1) * _inflation2(_lag1(r))
     if noise2 <= 0:
         return 1.0
-    j, c, _hh, hp, hr = _hinge_terms(x, r, Gi, 1, 3, n - 3)
+    _j, c, _hh, hp, hr = _hinge_terms(x, r, Gi, 1, 3, n - 3)
     good = hp > 1e-12 * float(np.max(np.abs(hp)) or 1.0)
     if not bool(good.any()):
         return 1.0
