@@ -148,3 +148,29 @@ def test_step_evidence_favours_a_hidden_step_of_the_right_size(pre):
     wrong = step_evidence(t, s, anchor, -shift)
     assert right > 1.0
     assert right > 100 * wrong
+
+
+def test_step_evidence_equals_the_constrained_fits_one_by_one():
+    # the cumulative-sum pass against a least-squares fit per candidate instant (numpy)
+    rng = np.random.default_rng(9)
+    t = np.arange(0.05, 1.5, 1 / 120)
+    v = np.where(t < 0.3, 0.004, 0.0048)
+    s = np.cumsum(v) / 120 + rng.normal(0, 0.3e-3, t.size)
+    anchor, shift = 0.0, 6e-4
+    x = (t - t[0]) / (t[-1] - t[0])
+    span = t[-1] - t[0]
+    line = np.linalg.lstsq(np.column_stack([np.ones_like(x), x]), s, rcond=None)
+    r = s - np.column_stack([np.ones_like(x), x]) @ line[0]
+    rc = r - r.mean()
+    rho = float((rc[1:] * rc[:-1]).sum() / (rc * rc).sum())
+    noise2 = float(r @ r) / (x.size - 2) * ((1 + rho) / (1 - rho) if rho > 0 else 1.0)
+    slope = line[0][1] - shift * span  # the slope the hypothesis fixes, x units
+    e = []
+    for j in range(3, x.size - 3):
+        h = np.maximum(x - x[j], 0.0)
+        y = s - slope * x
+        A = np.column_stack([np.ones_like(x), h])
+        res = y - A @ np.linalg.lstsq(A, y, rcond=None)[0]
+        e.append(-0.5 * (float(res @ res) - float(r @ r)) / noise2)
+    brute = float(np.mean(np.exp(np.asarray(e))))
+    assert step_evidence(t, s, anchor, shift) == pytest.approx(brute, rel=1e-6)
