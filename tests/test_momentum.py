@@ -20,7 +20,12 @@ import pytest
 
 from dockfit.analysis import analyze
 from dockfit.analysis.kinematics import fit_shared_accel
-from dockfit.analysis.momentum import MOMENTUM_REL, MOMENTUM_Z, momentum_balance
+from dockfit.analysis.momentum import (
+    MOMENTUM_REL,
+    MOMENTUM_Z,
+    MOMENTUM_Z_TOUCHED,
+    momentum_balance,
+)
 from dockfit.io.recording import Recording
 from dockfit.params import Params
 from dockfit.twin.recording import ApproachConfig, MocapConfig, TouchConfig, make_twin
@@ -75,6 +80,19 @@ def test_the_thresholds_are_both_needed():
     big = (good[0], good[1] + 3 * MOMENTUM_REL * 0.026, good[2], good[3])
     assert momentum_balance(m_c, m_t, big, (1e-3,) * 4, contact_s=0.4).consistent
     assert not momentum_balance(m_c, m_t, big, (1e-6,) * 4, contact_s=0.4).consistent
+
+
+def test_a_named_touch_lowers_the_threshold():
+    m_c, m_t = 21.0, 16.0
+    good = (0.03, 0.004, 0.0, 21 * 0.026 / 16)
+    # 4 sigma off (sigma_R = m_c * 1e-4 from the Chaser's after velocity alone)
+    off = (good[0], good[1] + 4e-4, good[2], good[3])
+    se = (0.0, 1e-4, 0.0, 0.0)
+    assert momentum_balance(m_c, m_t, off, se, contact_s=0.4).consistent
+    assert MOMENTUM_Z_TOUCHED < 4 < MOMENTUM_Z
+    bal = momentum_balance(m_c, m_t, off, se, contact_s=0.4, z_limit=MOMENTUM_Z_TOUCHED)
+    assert not bal.consistent
+    assert bal.z == pytest.approx(4.0)
 
 
 def test_the_tables_impulse_during_the_contact_is_allowed_for():

@@ -12,13 +12,15 @@ and the balance by its mass times the touch.
 
 :func:`momentum_balance` computes the residual with its standard error (the velocities'
 shared acceleration included: their errors are correlated through it) and, where the
-residual is beyond :data:`MOMENTUM_Z` standard errors and :data:`MOMENTUM_REL` of the
+residual is beyond :data:`MOMENTUM_Z` standard errors (:data:`MOMENTUM_Z_TOUCHED` where a
+touch was named and its window cut) and :data:`MOMENTUM_REL` of the
 Chaser's momentum change (a weighing error of that size would explain it), the extra
 standard error each velocity must carry. The balance cannot say which velocity is off, so
 each carries the whole discrepancy it would hold if it alone were off, unless its window's
 data exclude that (:meth:`MomentumBalance.attributed`: a hidden velocity step of that size
 is :data:`EXCLUDE_BF` times less likely there than in the likeliest window, by
-:func:`dockfit.analysis.kinematics.step_evidence`); the estimates are not changed.
+:func:`dockfit.analysis.kinematics.step_evidence` and the windows' lengths, a touch being as
+likely in any second); the estimates are not changed.
 Pure numpy.
 """
 
@@ -28,16 +30,27 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-__all__ = ["EXCLUDE_BF", "MOMENTUM_REL", "MOMENTUM_Z", "MomentumBalance", "momentum_balance"]
+__all__ = [
+    "EXCLUDE_BF",
+    "MOMENTUM_REL",
+    "MOMENTUM_Z",
+    "MOMENTUM_Z_TOUCHED",
+    "MomentumBalance",
+    "momentum_balance",
+]
 
 #: |residual| / its standard error above which the momentum balance fails. On 500 level,
 #: tilted and dragged twin runs without a touch the largest was below 4.
 MOMENTUM_Z = 5.0
 
+#: The same where a touch was named and its window cut: the touch's instant is known only to
+#: tens of ms, and a cut a little late leaves a bias the short stretch's error does not cover.
+MOMENTUM_Z_TOUCHED = 3.0
+
 #: |residual| / ``m_c |dv_c|`` above which it fails (a mass weighed 0.5 % off explains less).
 MOMENTUM_REL = 0.005
 
-#: A window whose Bayes factor for the hidden step is this many times below the largest
+#: A window whose posterior weight for the hidden step is this many times below the largest
 #: one's does not carry the discrepancy.
 EXCLUDE_BF = 100.0
 
@@ -71,27 +84,28 @@ class MomentumBalance:
     extra_stderr: tuple[float, float, float, float]
     shifts: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
-    def attributed(self, bayes_factors: tuple[float, float, float, float]) -> MomentumBalance:
+    def attributed(self, weights: tuple[float, float, float, float]) -> MomentumBalance:
         """The balance with the velocities whose windows exclude the discrepancy cleared.
 
         Parameters
         ----------
-        bayes_factors : tuple of float
-            Each window's Bayes factor for a hidden velocity step of its ``shift``
-            (:func:`dockfit.analysis.kinematics.step_evidence`; 1 where it cannot say).
+        weights : tuple of float
+            Each window's posterior weight for a hidden velocity step of its ``shift``
+            (the Bayes factor of :func:`dockfit.analysis.kinematics.step_evidence` times the
+            prior odds, as the window's length).
 
         Returns
         -------
         MomentumBalance
-            ``extra_stderr`` 0 for each velocity whose factor is :data:`EXCLUDE_BF` times
+            ``extra_stderr`` 0 for each velocity whose weight is :data:`EXCLUDE_BF` times
             below the largest.
         """
         if self.consistent:
             return self
-        top = max(bayes_factors)
+        top = max(weights)
         extra = tuple(
             e if bf * EXCLUDE_BF >= top else 0.0
-            for e, bf in zip(self.extra_stderr, bayes_factors, strict=True)
+            for e, bf in zip(self.extra_stderr, weights, strict=True)
         )
         return dataclasses.replace(self, extra_stderr=extra)  # type: ignore[arg-type]
 
@@ -113,6 +127,7 @@ def momentum_balance(
     accel_cov: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
     external: float = 0.0,
     external_stderr: float = 0.0,
+    z_limit: float = MOMENTUM_Z,
 ) -> MomentumBalance:
     """The momentum balance of the impact and the errors it implies.
 
@@ -134,6 +149,9 @@ def momentum_balance(
         Each velocity's covariance with ``accel``, m²/s³ (0 for a velocity fitted without it).
     external, external_stderr : float, optional
         Any further external impulse during the contact (a fitted drag's), N·s.
+    z_limit : float, optional
+        The |z| beyond which the balance fails (:data:`MOMENTUM_Z`, or
+        :data:`MOMENTUM_Z_TOUCHED` where a touch was named).
 
     Returns
     -------
@@ -155,7 +173,7 @@ def momentum_balance(
     se_r = math.sqrt(max(var, 0.0))
     dv_c = velocities[1] - velocities[0]
     relative = residual / max(m_c * abs(dv_c), 1e-12)
-    bad = abs(residual) > MOMENTUM_Z * se_r and abs(relative) > MOMENTUM_REL
+    bad = abs(residual) > z_limit * se_r and abs(relative) > MOMENTUM_REL
     extra = (0.0, 0.0, 0.0, 0.0)
     if bad:
         w_c, w_t = abs(residual) / m_c, abs(residual) / m_t

@@ -66,7 +66,12 @@ from dockfit.analysis.kinematics import (
     usable_pose_mask,
     window_structure,
 )
-from dockfit.analysis.momentum import MomentumBalance, momentum_balance
+from dockfit.analysis.momentum import (
+    MOMENTUM_Z,
+    MOMENTUM_Z_TOUCHED,
+    MomentumBalance,
+    momentum_balance,
+)
 from dockfit.analysis.result import (
     ApproachAxis,
     Measurements,
@@ -995,6 +1000,8 @@ def _balance(
     tilt = motion.table_accel
     acc, acc_se = (tilt.along, tilt.along_stderr) if tilt and tilt.significant else (0.0, 0.0)
     tau = max(clock.contact_end - clock.contact_start, 0.0)
+    windows = (motion.chaser.pre, motion.chaser.post, motion.target.pre, motion.target.post)
+    touched = any(w.limited_by == "touch" for w in windows)
     # a fitted drag's impulse during the contact (-m k v tau) is allowed for as an
     # uncertainty: whether a drag seen after the impact also acts through it is not known
     ext_var = 0.0
@@ -1012,16 +1019,19 @@ def _balance(
         accel_stderr=acc_se,
         accel_cov=tuple(f.accel_cov if acc_se > 0 else 0.0 for f in fits),  # type: ignore[arg-type]
         external_stderr=math.sqrt(ext_var),
+        z_limit=MOMENTUM_Z_TOUCHED if touched else MOMENTUM_Z,
     )
 
 
 def _hidden_step_evidence(
     bal: MomentumBalance, motion: _Motion, clock: _Clock
 ) -> tuple[float, float, float, float]:
-    """Each window's Bayes factor for a hidden step that would make the balance hold.
+    """Each window's posterior weight for a hidden step that would make the balance hold.
 
+    Its Bayes factor (a step anywhere in the window, alike a priori) times the window's
+    length: a touch is as likely in any second, so a long window's prior odds are larger.
     The table's parabola (when the velocities come from it) is taken off the positions; a
-    window fitted with a drag of its own cannot say (1).
+    window fitted with a drag of its own cannot say (its factor is 1).
     """
     tilt = motion.table_accel
     acc = tilt.along if tilt and tilt.significant else 0.0
@@ -1035,13 +1045,13 @@ def _hidden_step_evidence(
     for (k, pre), shift in zip(sides, bal.shifts, strict=True):
         w = k.pre if pre else k.post
         if w.fit.drag_per_s:
-            out.append(1.0)
+            out.append(max(w.t_end - w.t_start, 0.0))
             continue
         anchor = clock.contact_start if pre else clock.contact_end
         m = _window_samples(k, w)
         t = k.s_t[m]
         s = k.s_m[m] - 0.5 * acc * (t - anchor) ** 2
-        out.append(step_evidence(t, s, anchor, shift))
+        out.append(step_evidence(t, s, anchor, shift) * max(w.t_end - w.t_start, 0.0))
     return out[0], out[1], out[2], out[3]
 
 
