@@ -551,6 +551,22 @@ class Momentum:
             "widened": list(self.widened),
         }
 
+    def sentence(self) -> str:
+        """One line for the text report and the run page.
+
+        Returns
+        -------
+        str
+            The imbalance, its z, and whether it holds (the velocities widened if not).
+        """
+        head = (
+            f"momentum balance: m_c dv_c + m_t dv_t = {self.relative_imbalance * 100:+.2f} % of "
+            f"m_c |dv_c| (z = {self.z:+.1f} after the table's impulse)"
+        )
+        if self.consistent:
+            return head + ": holds"
+        return head + f": fails; errors widened for {', '.join(self.widened) or 'none'}"
+
 
 #: Rows of the measurement tables: key, label, display scale, display unit.
 _TABLE_ROWS: tuple[tuple[str, str, float, str], ...] = (
@@ -867,6 +883,8 @@ class RunAnalysis(ResultBase):
                 )
         if self.table_accel is not None:
             lines.append(self.table_accel.sentence())
+        if self.momentum is not None:
+            lines.append(self.momentum.sentence())
         im = self.impact
         lines.append(
             f"force: axis [{', '.join(f'{a:+.3f}' for a in im.axis)}] (sensor frame), bias "

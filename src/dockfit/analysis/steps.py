@@ -969,14 +969,17 @@ def _momentum(
             "every velocity's standard error is widened to cover it (the windows cannot tell which)"
         )
     else:
-        steps = ", ".join(
-            f"{k} {-d * 1e3:+.3f} mm/s"
+        offs = ", ".join(
+            f"{k} by {-d * 1e3:+.3f} mm/s"
             for k, d, e in zip(keys, bal.shifts, bal.extra_stderr, strict=True)
             if e > 0
         )
+        one = len(widened) == 1
         which = (
-            f"the standard errors of {', '.join(widened)} are widened to cover it (a hidden "
-            f"step of {steps} at the impact fits their windows; the others' exclude it)"
+            f"the standard error{'' if one else 's'} of {', '.join(widened)} "
+            f"{'is' if one else 'are'} widened to cover it (off {offs} if alone: "
+            f"{'its window allows' if one else 'their windows allow'} a hidden step of that "
+            "size next to the impact; the other windows exclude one)"
         )
     warn(
         f"momentum is not conserved: m_c dv_c + m_t dv_t is {bal.relative * 100:+.1f} % of "

@@ -111,6 +111,8 @@ def render_run_page(res: RunAnalysis, *, run_label: str = "") -> str:
         force_deflection_error=res.force_deflection_error,
         table_accel=None if res.table_accel is None else res.table_accel.sentence(),
         table_accel_significant=res.table_accel is not None and res.table_accel.significant,
+        momentum=None if res.momentum is None else res.momentum.sentence(),
+        momentum_fails=res.momentum is not None and not res.momentum.consistent,
     )
 
 
