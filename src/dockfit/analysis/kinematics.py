@@ -233,7 +233,9 @@ def fit_drag(
     if int(keep.sum()) < 8:
         raise AnalysisError("too few samples in a free-flight window for a drag fit")
     dt_all = t - anchor
-    span = max(float(dt_all[keep].max()), 1e-6)
+    # the window's reach from the anchor (after it for a post-impact window, before it for
+    # a pre-impact one)
+    span = max(float(np.abs(dt_all[keep]).max()), 1e-6)
 
     def solve(k: float, m: NDArray[np.bool_]) -> tuple[float, FloatArray]:
         y = s[m] - accel * _drag_field_path(dt_all[m], k)

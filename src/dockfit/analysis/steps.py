@@ -307,9 +307,16 @@ def _fit_motion(
     normal = info["plane_normal"]
     lateral = lateral_axis(axis, None if normal is None else np.asarray(normal, dtype=float))
 
+    everywhere = False  # a drag on both bodies at all times (models' first choice)
+
     def models(
         par: list[BodyKinematics],
     ) -> tuple[list[BodyKinematics], TableAccel, dict[int, float], float]:
+        nonlocal everywhere
+        drag = _drag_before_and_after(par, clock)
+        everywhere = drag is not None
+        if drag is not None:
+            return _drag_models(par, bodies, lateral, clock, drag)
         kin = line_kin = windows(0.0)
         along, across, tilt = _table_accel(kin, bodies, lateral, clock)
         line_fit = (along, across, tilt)
@@ -362,7 +369,7 @@ def _fit_motion(
     for rnd in range(MAX_TOUCH_ROUNDS + 1):
         with collect() as messages:
             kin, tilt, dragged, acc_table = models(par)
-        if rnd == MAX_TOUCH_ROUNDS:
+        if rnd == MAX_TOUCH_ROUNDS or everywhere:
             break
         found = _late_touches(kin, dragged, clock, margin, acc_table)
         if not found:
@@ -495,6 +502,129 @@ def _own_decelerations(par: list[BodyKinematics], clock: _Clock) -> dict[int, fl
             "window is left out of the table's acceleration"
         )
     return out
+
+
+#: |z| of the difference between the two bodies' own accelerations before the impact (their
+#: windows grown on parabolas) above which they do not share one uniform field: with the
+#: faster body slowing more, a drag acting all the time (an air film, a hose), before the
+#: impact as after it.
+PRE_DRAG_Z = 4.5
+
+#: Chi-square (2 dof) of the four windows' accelerations about ``a - k v`` above which no
+#: common drag explains them (false-alarm probability 1e-3).
+DRAG_FIT_CHI2 = -2.0 * math.log(1e-3)
+
+
+@dataclass(frozen=True)
+class _Drag:
+    """A drag common to both bodies and the table's acceleration under it (m/s², 1/s)."""
+
+    accel: float
+    accel_stderr: float
+    k: float
+    k_stderr: float
+    chi2: float
+
+
+def _drag_before_and_after(par: list[BodyKinematics], clock: _Clock) -> _Drag | None:
+    """A drag on both bodies at all times: ``dv/dt = a - k v`` in every free flight.
+
+    A uniform field gives both bodies one acceleration before the impact; when their own
+    accelerations there (parabolas over the windows grown on parabolas) differ beyond
+    :data:`PRE_DRAG_Z` and the faster body slows more, the four windows' accelerations are
+    fitted (weighted least squares) as ``a - k v_w`` (``v_w`` each window's mean velocity): the
+    table's ``a`` and the drag rate ``k``. None when the test does not fire, or ``k`` is not
+    positive and :data:`PRE_DRAG_Z` standard errors from 0, or the four do not fit
+    (:data:`DRAG_FIT_CHI2`).
+    """
+    fits = []
+    for body in par:
+        for w, anchor in ((body.pre, clock.contact_start), (body.post, clock.contact_end)):
+            m = _window_samples(body, w)
+            if int(m.sum()) < 12:
+                return None
+            seg = (body.s_t[m], body.s_m[m], anchor)
+            fits.append(fit_shared_accel([seg], own_accel=True).fits[0])
+    c0, t0 = fits[0], fits[2]
+    d = c0.accel - t0.accel
+    se = math.hypot(c0.accel_stderr, t0.accel_stderr)
+    dv = c0.slope - t0.slope
+    if se <= 0 or abs(d / se) <= PRE_DRAG_Z or d * dv >= 0:
+        return None
+    # a - k v over the four windows, each weighted by its acceleration's error; a
+    # parabola's acceleration is the window's mean, so v is taken at the window's middle
+    A = np.array(
+        [[1.0, -(f.slope + f.accel * (0.5 * (f.t_start + f.t_end) - f.t_ref))] for f in fits]
+    )
+    y = np.array([f.accel for f in fits])
+    wt = np.array([1.0 / max(f.accel_stderr, 1e-12) for f in fits])
+    coef, *_ = np.linalg.lstsq(A * wt[:, None], y * wt, rcond=None)
+    cov = np.linalg.pinv((A * wt[:, None]).T @ (A * wt[:, None]))
+    r = (y - A @ coef) * wt
+    chi2 = float(r @ r)
+    scale = max(chi2 / 2.0, 1.0)  # 2 dof: a model that does not fit widens its errors
+    a, k = float(coef[0]), float(coef[1])
+    se_k = math.sqrt(cov[1, 1] * scale)
+    # one drag must explain all four windows: significant, and a fit (a touch or a push in one
+    # window makes the bodies' accelerations differ too, but no common rate fits them)
+    if k <= 0 or k < PRE_DRAG_Z * se_k or chi2 > DRAG_FIT_CHI2:
+        return None
+    return _Drag(a, math.sqrt(cov[0, 0] * scale), k, se_k, chi2)
+
+
+def _drag_models(
+    par: list[BodyKinematics],
+    bodies: tuple[tuple[FloatArray, FloatArray], ...],
+    lateral: FloatArray,
+    clock: _Clock,
+    drag: _Drag,
+) -> tuple[list[BodyKinematics], TableAccel, dict[int, float], float]:
+    """Every window a decelerating fit on the table's acceleration under a common drag.
+
+    The windows are those grown on parabolas; each gets :func:`fit_drag` (its own rate, from
+    the common one as the guess) with the acceleration ``drag.accel`` and its error; the
+    across-axis acceleration is the straight lines' shared one (a drag across the axis,
+    where the speeds are small, is negligible).
+    """
+    acc = (drag.accel, drag.accel_stderr)
+    kin = []
+    for k in par:
+        sides = {}
+        for name, w, anchor in (
+            ("pre", k.pre, clock.contact_start),
+            ("post", k.post, clock.contact_end),
+        ):
+            m = _window_samples(k, w)
+            fit = fit_drag(
+                k.s_t[m], k.s_m[m], anchor, accel=acc[0], accel_stderr=acc[1], k_guess=drag.k
+            )
+            sides[name] = dataclasses.replace(w, fit=fit)
+        kin.append(dataclasses.replace(k, pre=sides["pre"], post=sides["post"]))
+    _, across, _ = _table_accel(par, bodies, lateral, clock)
+    chi2 = (drag.accel / drag.accel_stderr) ** 2 + across.z**2
+    tilt = TableAccel(
+        along=drag.accel,
+        across=across.accel,
+        along_stderr=drag.accel_stderr,
+        across_stderr=across.accel_stderr,
+        chi2=chi2,
+        significant=bool(chi2 > TILT_CHI2),
+        alpha=TILT_ALPHA,
+    )
+    warn(
+        f"both bodies slow down in proportion to their velocity, before the impact as after it "
+        f"(a drag of about {drag.k:.2g} ± {drag.k_stderr:.1g}/s: an air film, a hose?); the "
+        "velocities at the impact instants are those of decelerating fits"
+        + (
+            f" on the table's acceleration ({drag.accel * 1e6:+.0f} ± "
+            f"{drag.accel_stderr * 1e6:.0f} µm/s² along the axis: the table is not level by "
+            f"about {tilt.tilt_urad:.0f} µrad)"
+            if tilt.significant
+            else ""
+        )
+        + ", with wider errors"
+    )
+    return kin, tilt, {0: drag.k, 1: drag.k}, drag.accel if tilt.significant else 0.0
 
 
 def _with_own_posts(
