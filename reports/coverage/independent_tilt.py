@@ -21,7 +21,7 @@ Chaser's as the centre of mass of base and tip), the largest |z| and the largest
 the issue's tolerance (1 % of the speed, 0.1 mm/s near zero); the share of runs where the
 tilt test fired, a drag or a touch was named, or the momentum balance failed.
 
-Run from the repository root (about 2 minutes for 100 runs of each kind)::
+Run from the repository root (about 2.5 minutes for 100 runs of each kind)::
 
     python reports/coverage/independent_tilt.py [N] [SEED]
 
