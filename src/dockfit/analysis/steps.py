@@ -537,20 +537,25 @@ def _drag_before_and_after(par: list[BodyKinematics], clock: _Clock) -> _Drag | 
     positive and :data:`PRE_DRAG_Z` standard errors from 0, or the four do not fit
     (:data:`DRAG_FIT_CHI2`).
     """
-    fits = []
-    for body in par:
-        for w, anchor in ((body.pre, clock.contact_start), (body.post, clock.contact_end)):
-            m = _window_samples(body, w)
-            if int(m.sum()) < 12:
-                return None
-            seg = (body.s_t[m], body.s_m[m], anchor)
-            fits.append(fit_shared_accel([seg], own_accel=True).fits[0])
-    c0, t0 = fits[0], fits[2]
+
+    def own(body: BodyKinematics, w: Window, anchor: float) -> LineFit | None:
+        m = _window_samples(body, w)
+        if int(m.sum()) < 12:
+            return None
+        return fit_shared_accel([(body.s_t[m], body.s_m[m], anchor)], own_accel=True).fits[0]
+
+    c0, t0 = (own(body, body.pre, clock.contact_start) for body in par)
+    if c0 is None or t0 is None:
+        return None
     d = c0.accel - t0.accel
     se = math.hypot(c0.accel_stderr, t0.accel_stderr)
     dv = c0.slope - t0.slope
     if se <= 0 or abs(d / se) <= PRE_DRAG_Z or d * dv >= 0:
         return None
+    cf, tf = (own(body, body.post, clock.contact_end) for body in par)
+    if cf is None or tf is None:
+        return None
+    fits = [c0, cf, t0, tf]
     # a - k v over the four windows, each weighted by its acceleration's error; a
     # parabola's acceleration is the window's mean, so v is taken at the window's middle
     A = np.array(
