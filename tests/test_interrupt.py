@@ -49,7 +49,10 @@ PRE_HANDLER = tuple(
     f'File "{Path(PKG_DIR) / name}", line '
     for name in ("__init__.py", "_console.py", "_interrupt.py")
 )
-DELAYS_S = (0.01, 0.02, 0.035, 0.06, 0.1, 0.17, 0.3, 0.5, 0.9, 1.6)
+#: Spaced so that each command is caught mid-run at some delay even on a loaded machine, where
+#: the interpreter's start-up alone can take most of a second (one run of six failed without
+#: 0.7 and 1.2 s, 2026-12-24).
+DELAYS_S = (0.01, 0.02, 0.035, 0.06, 0.1, 0.17, 0.3, 0.5, 0.7, 0.9, 1.2, 1.6)
 
 
 def _launcher() -> list[str]:
