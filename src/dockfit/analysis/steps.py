@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -135,6 +136,13 @@ class _Motion:
     target: BodyKinematics
     margin_s: float
     table_accel: TableAccel | None = None
+
+    @property
+    def table_along(self) -> tuple[float, float]:
+        """The table's acceleration along the axis and its error, m/s², when the velocities
+        come from its parabolas (it is significant), else (0, 0)."""
+        t = self.table_accel
+        return (t.along, t.along_stderr) if t is not None and t.significant else (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -478,7 +486,7 @@ def _own_decelerations(par: list[BodyKinematics], clock: _Clock) -> dict[int, fl
     tests = []
     for k in par:
         m = _window_samples(k, k.post)
-        own = fit_shared_accel([(k.s_t[m], k.s_m[m], clock.contact_end)], own_accel=True).fits[0]
+        own = _own_parabola(k.s_t[m], k.s_m[m], clock.contact_end)
         d = own.accel - pre.accel
         se = math.hypot(own.accel_stderr, pre.accel_stderr)
         tests.append((own, d, se, d / se))
@@ -526,6 +534,25 @@ class _Drag:
     chi2: float
 
 
+def _own_parabola(t: FloatArray, s: FloatArray, anchor: float) -> LineFit:
+    """A free flight's parabola of its own acceleration, its velocity at ``anchor``."""
+    return fit_shared_accel([(t, s, anchor)], own_accel=True).fits[0]
+
+
+def _four_windows(
+    kin: Sequence[BodyKinematics], clock: _Clock
+) -> tuple[tuple[BodyKinematics, Window, float], ...]:
+    """The four free flights as (body, window, anchor), in the order ``xdot_c_0, xdot_c_f,
+    xdot_t_0, xdot_t_f``: the anchor is the contact's start before it, its end after it."""
+    c, t = kin
+    return (
+        (c, c.pre, clock.contact_start),
+        (c, c.post, clock.contact_end),
+        (t, t.pre, clock.contact_start),
+        (t, t.post, clock.contact_end),
+    )
+
+
 def _drag_before_and_after(par: list[BodyKinematics], clock: _Clock) -> _Drag | None:
     """A drag on both bodies at all times: ``dv/dt = a - k v`` in every free flight.
 
@@ -538,13 +565,13 @@ def _drag_before_and_after(par: list[BodyKinematics], clock: _Clock) -> _Drag | 
     (:data:`DRAG_FIT_CHI2`).
     """
 
-    def own(body: BodyKinematics, w: Window, anchor: float) -> LineFit | None:
+    def own(i: int) -> LineFit | None:
+        body, w, anchor = windows[i]
         m = _window_samples(body, w)
-        if int(m.sum()) < 12:
-            return None
-        return fit_shared_accel([(body.s_t[m], body.s_m[m], anchor)], own_accel=True).fits[0]
+        return _own_parabola(body.s_t[m], body.s_m[m], anchor) if int(m.sum()) >= 12 else None
 
-    c0, t0 = (own(body, body.pre, clock.contact_start) for body in par)
+    windows = _four_windows(par, clock)
+    c0, t0 = own(0), own(2)
     if c0 is None or t0 is None:
         return None
     d = c0.accel - t0.accel
@@ -552,7 +579,7 @@ def _drag_before_and_after(par: list[BodyKinematics], clock: _Clock) -> _Drag | 
     dv = c0.slope - t0.slope
     if se <= 0 or abs(d / se) <= PRE_DRAG_Z or d * dv >= 0:
         return None
-    cf, tf = (own(body, body.post, clock.contact_end) for body in par)
+    cf, tf = own(1), own(3)  # the post-impact parabolas only once the test fires
     if cf is None or tf is None:
         return None
     fits = [c0, cf, t0, tf]
@@ -591,20 +618,21 @@ def _drag_models(
     across-axis acceleration is the straight lines' shared one (a drag across the axis,
     where the speeds are small, is negligible).
     """
-    acc = (drag.accel, drag.accel_stderr)
-    kin = []
-    for k in par:
-        sides = {}
-        for name, w, anchor in (
-            ("pre", k.pre, clock.contact_start),
-            ("post", k.post, clock.contact_end),
-        ):
-            m = _window_samples(k, w)
-            fit = fit_drag(
-                k.s_t[m], k.s_m[m], anchor, accel=acc[0], accel_stderr=acc[1], k_guess=drag.k
-            )
-            sides[name] = dataclasses.replace(w, fit=fit)
-        kin.append(dataclasses.replace(k, pre=sides["pre"], post=sides["post"]))
+    fitted = []
+    for body, w, anchor in _four_windows(par, clock):
+        m = _window_samples(body, w)
+        fit = fit_drag(
+            body.s_t[m],
+            body.s_m[m],
+            anchor,
+            accel=drag.accel,
+            accel_stderr=drag.accel_stderr,
+            k_guess=drag.k,
+        )
+        fitted.append(_with_fit(w, fit))
+    kin = [
+        dataclasses.replace(k, pre=fitted[2 * i], post=fitted[2 * i + 1]) for i, k in enumerate(par)
+    ]
     _, across, _ = _table_accel(par, bodies, lateral, clock)
     chi2 = (drag.accel / drag.accel_stderr) ** 2 + across.z**2
     tilt = TableAccel(
@@ -661,7 +689,7 @@ def _with_own_posts(
                     k_guess=dragged[i],
                 )
             else:
-                fit = fit_shared_accel([(t, s, clock.contact_end)], own_accel=True).fits[0]
+                fit = _own_parabola(t, s, clock.contact_end)
             k = dataclasses.replace(k, post=dataclasses.replace(w, fit=fit))
         out.append(k)
     return out
@@ -706,7 +734,7 @@ def _checked_windows(
         z, _ratio = window_structure(t, s, fit)
         cut = side == "after" and w.limited_by == "curvature"
         if abs(z) > OWN_ACCEL_Z or (cut and abs(z) > OWN_ACCEL_Z_CUT):
-            own = fit_shared_accel([(t, s, anchor)], own_accel=True).fits[0]
+            own = _own_parabola(t, s, anchor)
             warn(
                 f"the {name} {side} the impact moves neither in a straight line nor with the "
                 f"table's acceleration (its own: {own.accel * 1e6:+.0f} ± "
@@ -909,7 +937,7 @@ def _pre_touches_from_posts(
     for k in kin:
         m = _window_samples(k, k.post)
         segs.append((k.s_t[m], k.s_m[m], clock.contact_end))
-    own = [fit_shared_accel([sg], own_accel=True).fits[0] for sg in segs]
+    own = [_own_parabola(*sg) for sg in segs]
     d = own[0].accel - own[1].accel
     if abs(d) > 3.0 * math.hypot(own[0].accel_stderr, own[1].accel_stderr):
         return []
@@ -921,7 +949,7 @@ def _pre_touches_from_posts(
     for k in kin:
         m = _window_samples(k, k.pre)
         pre.append((k.s_t[m], k.s_m[m]))
-    own_pre = [fit_shared_accel([(t, s, anchor)], own_accel=True).fits[0] for t, s in pre]
+    own_pre = [_own_parabola(t, s, anchor) for t, s in pre]
     out = []
     for i, (t, s) in enumerate(pre):
         # the other body's pre-impact window must move with the post-impact acceleration
@@ -956,7 +984,7 @@ def _step_beats_own(
     coef, *_ = np.linalg.lstsq(A, y, rcond=None)
     rss_step = float(np.sum((y - A @ coef) ** 2))
     noise2 = rss_step / max(t.size - 3, 1)
-    rivals = [fit_shared_accel([(t, s, anchor)], own_accel=True).fits[0]]
+    rivals = [_own_parabola(t, s, anchor)]
     if drag_guess != 0.0 and float(np.min(t)) >= anchor:  # a drag after the impact only
         try:
             drag = fit_drag(t, s, anchor, accel=accel, k_guess=max(drag_guess, 0.0))
@@ -1041,9 +1069,7 @@ def _relative_speeds(motion: _Motion) -> _Speeds:
             "the relative speeds are poorly determined"
         )
     e = uf / u0
-    se_e = abs(e) * math.hypot(se_uf / max(abs(uf), 1e-12), se_u0 / u0)
-    if abs(uf) < 1e-12:
-        se_e = se_uf / u0
+    se_e = _restitution_stderr(u0, uf, se_u0, se_uf)
     if uf <= 0:
         warn(
             f"the bodies do not separate after the impact (u_rel_f = {uf * 1e3:.3f} mm/s); "
@@ -1052,6 +1078,13 @@ def _relative_speeds(motion: _Motion) -> _Speeds:
     return _Speeds(
         xc0, xcf, xt0, xtf, se_c0, se_cf, se_t0, se_tf, u0, uf, se_u0, se_uf, e, se_e
     )  # fmt: skip
+
+
+def _restitution_stderr(u0: float, uf: float, se_u0: float, se_uf: float) -> float:
+    """Standard error of ``uf / u0`` from the relative speeds' (linearised), 1."""
+    if abs(uf) < 1e-12:
+        return se_uf / u0
+    return abs(uf / u0) * math.hypot(se_uf / abs(uf), se_u0 / u0)
 
 
 def _check_windows(motion: _Motion, clock: _Clock) -> None:
@@ -1129,16 +1162,10 @@ def _balance(
     m_c: float, m_t: float, sp: _Speeds, motion: _Motion, clock: _Clock
 ) -> MomentumBalance:
     """:func:`momentum_balance` of the measured speeds, with the model's external impulses."""
-    fits = (
-        motion.chaser.pre.fit,
-        motion.chaser.post.fit,
-        motion.target.pre.fit,
-        motion.target.post.fit,
-    )
-    tilt = motion.table_accel
-    acc, acc_se = (tilt.along, tilt.along_stderr) if tilt and tilt.significant else (0.0, 0.0)
+    windows = [w for _, w, _ in _four_windows((motion.chaser, motion.target), clock)]
+    fits = [w.fit for w in windows]
+    acc, acc_se = motion.table_along
     tau = max(clock.contact_end - clock.contact_start, 0.0)
-    windows = (motion.chaser.pre, motion.chaser.post, motion.target.pre, motion.target.post)
     touched = any(w.limited_by == "touch" for w in windows)
     # a fitted drag's impulse during the contact (-m k v tau) is allowed for as an
     # uncertainty: whether a drag seen after the impact also acts through it is not known
@@ -1171,25 +1198,19 @@ def _hidden_step_evidence(
     The table's parabola (when the velocities come from it) is taken off the positions; a
     window fitted with a drag of its own cannot say (its factor is 1).
     """
-    tilt = motion.table_accel
-    acc = tilt.along if tilt and tilt.significant else 0.0
+    acc, _ = motion.table_along
     out: list[float] = []
-    sides = (
-        (motion.chaser, True),
-        (motion.chaser, False),
-        (motion.target, True),
-        (motion.target, False),
-    )
-    for (k, pre), shift in zip(sides, bal.shifts, strict=True):
-        w = k.pre if pre else k.post
+    for (k, w, anchor), shift in zip(
+        _four_windows((motion.chaser, motion.target), clock), bal.shifts, strict=True
+    ):
+        length = max(w.t_end - w.t_start, 0.0)
         if w.fit.drag_per_s:
-            out.append(max(w.t_end - w.t_start, 0.0))
+            out.append(length)
             continue
-        anchor = clock.contact_start if pre else clock.contact_end
         m = _window_samples(k, w)
         t = k.s_t[m]
         s = k.s_m[m] - 0.5 * acc * (t - anchor) ** 2
-        out.append(step_evidence(t, s, anchor, shift) * max(w.t_end - w.t_start, 0.0))
+        out.append(step_evidence(t, s, anchor, shift) * length)
     return out[0], out[1], out[2], out[3]
 
 
@@ -1206,10 +1227,7 @@ def _widened(sp: _Speeds, extra: tuple[float, float, float, float]) -> _Speeds:
     ]
     se_u0 = math.hypot(sp.se_u_rel_0, max(extra[0], extra[2]))
     se_uf = math.hypot(sp.se_u_rel_f, max(extra[1], extra[3]))
-    e, u0, uf = sp.restitution, sp.u_rel_0, sp.u_rel_f
-    se_e = abs(e) * math.hypot(se_uf / max(abs(uf), 1e-12), se_u0 / u0)
-    if abs(uf) < 1e-12:
-        se_e = se_uf / u0
+    se_e = _restitution_stderr(sp.u_rel_0, sp.u_rel_f, se_u0, se_uf)
     return dataclasses.replace(
         sp,
         se_xdot_c_0=se[0],
