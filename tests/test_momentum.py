@@ -17,6 +17,7 @@ import re
 
 import numpy as np
 import pytest
+from helpers.twins import analyze_twin
 
 from dockfit.analysis import analyze
 from dockfit.analysis.kinematics import fit_shared_accel
@@ -28,7 +29,7 @@ from dockfit.analysis.momentum import (
 )
 from dockfit.io.recording import Recording
 from dockfit.params import Params
-from dockfit.twin.recording import ApproachConfig, MocapConfig, TouchConfig, make_twin
+from dockfit.twin.recording import MocapConfig, TouchConfig, make_twin
 
 VEL = ("xdot_c_0", "xdot_c_f", "xdot_t_0", "xdot_t_f")
 PARAMS = Params(m_c=21.0, m_t=16.0, m_pt=0.003, k_cp=250.0, p=0.0, d_dc=0.02, t_d=1.5)
@@ -37,17 +38,9 @@ _TOUCHED = re.compile(r"^the (Chaser|Target) was touched about")
 
 
 def _run(touches=(), *, seed=3, acc=(0.0, 0.0), drag=0.0, noise=0.4e-3, params=PARAMS):
-    tw = make_twin(
-        params,
-        0.03,
-        seed=seed,
-        mocap=MocapConfig(rate_hz=960.0, noise_m=noise),
-        approach=ApproachConfig(
-            duration_s=14.0, table_accel_mps2=acc, drag_per_s=drag, touches=tuple(touches)
-        ),
+    return analyze_twin(
+        params, 0.03, seed=seed, noise=noise, acc=acc, drag=drag, touches=tuple(touches)
     )
-    rec = Recording(chaser=tw.chaser, target=tw.target, wrench=tw.wrench, params=tw.params)
-    return tw.truth, analyze(rec).to_dict()
 
 
 def test_balanced_velocities_are_consistent():

@@ -12,30 +12,21 @@ import re
 
 import numpy as np
 import pytest
+from helpers.twins import analyze_twin
 
-from dockfit.analysis import analyze
 from dockfit.analysis.kinematics import STEP_Z, find_step
 from dockfit.errors import ParameterError
-from dockfit.io.recording import Recording
 from dockfit.params import Params
-from dockfit.twin.recording import ApproachConfig, MocapConfig, TouchConfig, make_twin
+from dockfit.twin.recording import ApproachConfig, TouchConfig, make_twin
 
 PARAMS = Params(m_c=21.0, m_t=16.0, m_pt=0.003, k_cp=250.0, p=0.0, d_dc=0.02, t_d=1.5)
 _TOUCHED = re.compile(r"^the (Chaser|Target) was touched about ([0-9.]+) s (after|before) the")
 
 
 def _run(touches=(), *, seed=3, u0=0.03, rate=960.0, noise=0.3e-3, acc=(0.0, 0.0), drag=0.0):
-    tw = make_twin(
-        PARAMS,
-        u0,
-        seed=seed,
-        mocap=MocapConfig(rate_hz=rate, noise_m=noise),
-        approach=ApproachConfig(
-            duration_s=14.0, table_accel_mps2=acc, drag_per_s=drag, touches=tuple(touches)
-        ),
+    return analyze_twin(
+        PARAMS, u0, seed=seed, rate=rate, noise=noise, acc=acc, drag=drag, touches=tuple(touches)
     )
-    rec = Recording(chaser=tw.chaser, target=tw.target, wrench=tw.wrench, params=tw.params)
-    return tw.truth, analyze(rec).to_dict()
 
 
 def _named(d):

@@ -7,6 +7,7 @@
 - :mod:`helpers.inputs`: small CSV / TOML inputs (texts, parameter files, run manifests).
 - :mod:`helpers.files`: a folder's files and digests, to see what a run changed.
 - :mod:`helpers.procs`: process groups of subprocesses (alive, killed).
+- :mod:`helpers.twins`: a testbed twin analysed in memory (the truth beside the JSON).
 - :mod:`helpers.cases`: the corpus's cases as pytest parameters, their expected messages.
 - :mod:`helpers.cdr`: the tests' own little-endian CDR encoder and raw MCAP writer.
 - :mod:`helpers.writers`: a twin run as other software records it (rosbags, official mcap).
