@@ -90,6 +90,8 @@ def run(args: argparse.Namespace) -> CommandOutput:
     lines += [format_table(res), "", res.verdict()]
     if res.table_accel is not None:
         lines.append(res.table_accel.sentence())
+    if res.momentum is not None:
+        lines.append(res.momentum.sentence())
     stem = safe_stem(args.run)
     out_dir = getattr(args, "out", None)
     if out_dir:
