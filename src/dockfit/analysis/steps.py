@@ -1125,7 +1125,9 @@ def _momentum(
                 f"m_t/m_c = {m_t / m_c:.3f}, not m_c/m_t: are the chaser and target "
                 "topics (or masses) swapped?"
             )
-            return Momentum(dvc, dvt, imbalance), sp
+            # the balance's figures, not its widening: the warning names the likely cause
+            bal = _balance(m_c, m_t, sp, motion, clock)
+            return Momentum(dvc, dvt, imbalance, bal.z, bal.consistent), sp
     bal = _balance(m_c, m_t, sp, motion, clock)
     if bal.consistent:
         return Momentum(dvc, dvt, imbalance, bal.z, True), sp
